@@ -1,0 +1,79 @@
+"""The ``harvest-arm`` command line.
+
+Each topic module in :mod:`planning.commands` exposes ``register(subparsers)``, adding its
+subcommands with ``set_defaults(run=function)``; ``run(args)`` returns the exit code.
+Errors become one line on stderr: exit 2 for bad input, 1 for other failures, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import logging
+import os
+import sys
+
+from arm.errors import HarvestArmError, InvalidInput
+
+# One entry per topic module; each registers its own subcommands.
+COMMAND_MODULES = [
+    "planning.commands.kinematics",
+    "planning.commands.bench",
+]
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argparse parser whose usage errors exit with code 2 and one line."""
+
+    def error(self, message: str) -> None:  # noqa: D401 - argparse API
+        sys.stderr.write(f"harvest-arm {self.prog.split(' ', 1)[-1]}: {message}\n")
+        raise SystemExit(2)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The full parser with every registered subcommand."""
+    parser = _Parser(
+        prog="harvest-arm",
+        description="Motion and picking controller for fruit-harvesting robot arms.",
+    )
+    parser.add_argument("-v", "--verbose", action="store_true", help="log progress to stderr")
+    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    for name in COMMAND_MODULES:
+        importlib.import_module(name).register(subparsers)
+    return parser
+
+
+def run(argv: list[str] | None = None) -> int:
+    """Parse ``argv`` and run the command; returns the exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    logging.basicConfig(
+        level=logging.INFO if args.verbose else logging.WARNING,
+        format="%(levelname)s %(name)s: %(message)s",
+    )
+    if not getattr(args, "run", None):
+        parser.print_help()
+        return 2
+    try:
+        return int(args.run(args) or 0)
+    except InvalidInput as error:
+        sys.stderr.write(f"error: {error}\n")
+        return 2
+    except HarvestArmError as error:
+        sys.stderr.write(f"error: {error}\n")
+        return 1
+    except KeyboardInterrupt:
+        sys.stderr.write("interrupted\n")
+        return 130
+
+
+def main() -> None:
+    """Console-script entry point.
+
+    Exits through ``os._exit`` after flushing so that native extensions holding Python
+    callbacks (OMPL's nanobind bindings) cannot print leak warnings at interpreter teardown.
+    """
+    code = run()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
