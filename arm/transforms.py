@@ -1,0 +1,92 @@
+"""Elementary homogeneous transforms used to build arms (4x4 numpy arrays, SI units).
+
+Conventions: active rotations, right-handed frames, ``X_AB @ X_BC = X_AC``. RPY is
+roll about x, then pitch about y, then yaw about z in the fixed frame: R = Rz(yaw) Ry(pitch) Rx(roll).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def rot_x(angle: float) -> np.ndarray:
+    """Rotation about x by ``angle`` [rad] as a 4x4 transform."""
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[1, 0, 0, 0], [0, c, -s, 0], [0, s, c, 0], [0, 0, 0, 1.0]])
+
+
+def rot_z(angle: float) -> np.ndarray:
+    """Rotation about z by ``angle`` [rad] as a 4x4 transform."""
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[c, -s, 0, 0], [s, c, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1.0]])
+
+
+def trans(x: float = 0.0, y: float = 0.0, z: float = 0.0) -> np.ndarray:
+    """Translation by (x, y, z) [m] as a 4x4 transform."""
+    X = np.eye(4)
+    X[:3, 3] = (x, y, z)
+    return X
+
+
+def rotation_from_rpy(rpy: np.ndarray) -> np.ndarray:
+    """3x3 rotation R = Rz(yaw) Ry(pitch) Rx(roll) from ``rpy`` = (roll, pitch, yaw) [rad]."""
+    r, p, y = rpy
+    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
+    return np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
+
+
+def rpy_from_rotation(R: np.ndarray) -> np.ndarray:
+    """(roll, pitch, yaw) [rad] of a 3x3 rotation, inverse of :func:`rotation_from_rpy`."""
+    pitch = np.arctan2(-R[2, 0], np.hypot(R[0, 0], R[1, 0]))
+    if np.hypot(R[0, 0], R[1, 0]) < 1e-12:  # gimbal lock: put all of the z rotation in yaw
+        return np.array([0.0, pitch, np.arctan2(-R[0, 1], R[1, 1])])
+    return np.array([np.arctan2(R[2, 1], R[2, 2]), pitch, np.arctan2(R[1, 0], R[0, 0])])
+
+
+def transform_from_xyz_rpy(xyz: np.ndarray, rpy: np.ndarray) -> np.ndarray:
+    """4x4 transform from a translation [m] and RPY angles [rad]."""
+    X = np.eye(4)
+    X[:3, :3] = rotation_from_rpy(np.asarray(rpy, dtype=float))
+    X[:3, 3] = xyz
+    return X
+
+
+def rotation_from_rotvec(rotvec: np.ndarray) -> np.ndarray:
+    """3x3 rotation from a rotation vector (axis * angle [rad]), Rodrigues' formula."""
+    rotvec = np.asarray(rotvec, dtype=float)
+    angle = float(np.linalg.norm(rotvec))
+    if angle < 1e-15:
+        return np.eye(3)
+    k = rotvec / angle
+    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    return np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * (K @ K)
+
+
+def rotvec_from_rotation(R: np.ndarray) -> np.ndarray:
+    """Rotation vector (axis * angle [rad], angle in [0, pi]) of a 3x3 rotation."""
+    cos_angle = np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0)
+    angle = float(np.arccos(cos_angle))
+    if angle < 1e-12:
+        return np.zeros(3)
+    if np.pi - angle < 1e-6:  # near pi: axis from the symmetric part
+        M = (R + np.eye(3)) / 2.0
+        axis = M[np.argmax(np.diag(M))]
+        axis = axis / np.linalg.norm(axis)
+        return axis * angle
+    w = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    return w / (2.0 * np.sin(angle)) * angle
+
+
+def invert(X_AB: np.ndarray) -> np.ndarray:
+    """X_BA from X_AB for a rigid transform."""
+    X_BA = np.eye(4)
+    R = X_AB[:3, :3]
+    X_BA[:3, :3] = R.T
+    X_BA[:3, 3] = -R.T @ X_AB[:3, 3]
+    return X_BA

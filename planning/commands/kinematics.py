@@ -1,0 +1,86 @@
+"""``arms``, ``fk``, ``urdf``: the arm model from the command line."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+import numpy as np
+
+from arm.model import URDF_DIR, load_arm, shipped_arms
+from arm.spec import load_spec
+from arm.transforms import rotvec_from_rotation
+from arm.urdf import write_urdf
+from planning.commands._common import add_json_flag, parse_joint_vector, print_json
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the kinematics subcommands."""
+    p = subparsers.add_parser("arms", help="list the shipped arms")
+    add_json_flag(p)
+    p.set_defaults(run=run_arms)
+
+    p = subparsers.add_parser("fk", help="forward kinematics: pose of the TCP (or a frame)")
+    p.add_argument("arm", help="shipped name, spec YAML or URDF")
+    p.add_argument("q", nargs=6, metavar="Q", help="joint values [rad, or deg with --deg]")
+    p.add_argument("--deg", action="store_true", help="joint values are in degrees")
+    p.add_argument("--frame", default="tcp", help="frame to report (default tcp)")
+    add_json_flag(p)
+    p.set_defaults(run=run_fk)
+
+    p = subparsers.add_parser("urdf", help="write the URDF generated from an arm spec")
+    p.add_argument("arm", help="shipped name or spec YAML")
+    p.add_argument("-o", "--out", required=True, help="output URDF path")
+    p.set_defaults(run=run_urdf)
+
+
+def run_arms(args: argparse.Namespace) -> int:
+    rows = []
+    for name in shipped_arms():
+        spec = load_spec(URDF_DIR / f"{name}.yaml")
+        reach = sum(abs(j.a) for j in spec.joints) + abs(spec.joints[3].d)
+        rows.append(
+            {
+                "name": name,
+                "convention": spec.convention,
+                "spec": str(URDF_DIR / f"{name}.yaml"),
+                "max_velocity_rad_s": spec.limits.velocity.tolist(),
+                "reach_m_approx": round(reach, 4),
+            }
+        )
+    if args.json:
+        print_json({"arms": rows})
+    else:
+        for row in rows:
+            print(f"{row['name']:10s} {row['convention']:9s} reach ~{row['reach_m_approx']} m")
+    return 0
+
+
+def run_fk(args: argparse.Namespace) -> int:
+    arm = load_arm(args.arm)
+    q = parse_joint_vector("Q", args.q, arm.dof, args.deg)
+    frame = args.frame
+    if frame == "tcp" and np.allclose(arm.X_FT, np.eye(4)):
+        frame_name = "flange"
+    else:
+        frame_name = frame
+    X = arm.fk(q, frame)
+    if args.json:
+        print_json({"frame": frame_name, "matrix": X})
+        return 0
+    p, r = X[:3, 3], rotvec_from_rotation(X[:3, :3])
+    print(f"X_B{frame_name} at q = {np.round(q, 6).tolist()} rad")
+    print(f"  position [m]:        {p[0]: .6f} {p[1]: .6f} {p[2]: .6f}")
+    print(f"  rotation vector [rad]: {r[0]: .6f} {r[1]: .6f} {r[2]: .6f}")
+    np.savetxt(sys.stdout, X, fmt="% .6f")
+    return 0
+
+
+def run_urdf(args: argparse.Namespace) -> int:
+    arm = load_arm(args.arm)
+    if arm.spec is None:
+        print(f"{args.arm} is already a URDF", file=sys.stderr)
+        return 2
+    path = write_urdf(arm.spec, args.out)
+    print(f"wrote {path}")
+    return 0
