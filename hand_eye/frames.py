@@ -1,0 +1,183 @@
+"""SE(3) helpers in monogram notation: ``X_AB`` is the pose of frame B in frame A (4x4).
+
+Conventions fixed once here:
+
+- Homogeneous 4x4 matrices, active rotations, pre-multiplication: ``X_AC = X_AB @ X_BC`` and
+  ``p_AF = X_AB @ p_BF`` (see :func:`apply`).
+- Rotation vectors are axis * angle [rad], shape (3,).
+- Quaternions are in **(x, y, z, w)** order (scalar last, as scipy), shape (4,), unit norm.
+- RPY is (roll, pitch, yaw) [rad] about the fixed x, y, z axes: ``R = Rz(yaw) Ry(pitch) Rx(roll)``
+  (the URDF convention).
+
+Validation (:func:`check_rotation`, :func:`check_transform`) raises
+:class:`arm.errors.InvalidInput` naming the field, so a bad ``X_TC`` in a file reads
+``mount.X_TC: got ..., expected an orthonormal rotation (|R^T R - I| <= 1e-06, det +1)``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from arm.errors import InvalidInput
+
+#: Largest |R^T R - I| (max abs entry) accepted as orthonormal.
+ORTHONORMAL_TOLERANCE = 1e-6
+
+__all__ = [
+    "ORTHONORMAL_TOLERANCE",
+    "apply",
+    "check_rotation",
+    "check_transform",
+    "compose",
+    "invert",
+    "make_transform",
+    "quat_from_rotation",
+    "rotation_angle",
+    "rotation_from_quat",
+    "rotation_from_rotvec",
+    "rotation_from_rpy",
+    "rotvec_from_rotation",
+    "rpy_from_rotation",
+    "skew",
+    "transform_from_pq",
+]
+
+
+def _as_array(field: str, value: Any, shape: tuple[int, ...]) -> np.ndarray:
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidInput(field, value, f"an array of numbers of shape {shape}") from None
+    if array.shape != shape:
+        raise InvalidInput(field, f"shape {array.shape}", f"shape {shape}")
+    if not np.all(np.isfinite(array)):
+        raise InvalidInput(field, value, "finite numbers (no NaN or inf)")
+    return array
+
+
+def check_rotation(field: str, value: Any, tolerance: float = ORTHONORMAL_TOLERANCE) -> np.ndarray:
+    """Return ``value`` as a 3x3 rotation matrix, or raise InvalidInput naming ``field``.
+
+    Args:
+        field: name used in the error message (``mount.X_TC``).
+        value: array-like, shape (3, 3).
+        tolerance: largest accepted max-abs entry of ``R^T R - I``.
+    """
+    R = _as_array(field, value, (3, 3))
+    error = float(np.max(np.abs(R.T @ R - np.eye(3))))
+    if error > tolerance or np.linalg.det(R) <= 0.0:
+        raise InvalidInput(
+            field, R, f"an orthonormal rotation (|R^T R - I| <= {tolerance:g}, det +1)"
+        )
+    return R
+
+
+def check_transform(field: str, value: Any, tolerance: float = ORTHONORMAL_TOLERANCE) -> np.ndarray:
+    """Return ``value`` as a validated 4x4 rigid transform, or raise InvalidInput.
+
+    Checks shape (4, 4), finite entries, bottom row ``[0, 0, 0, 1]`` and an orthonormal
+    rotation block with determinant +1.
+    """
+    X = _as_array(field, value, (4, 4))
+    if np.max(np.abs(X[3] - [0.0, 0.0, 0.0, 1.0])) > tolerance:
+        raise InvalidInput(field, X[3], "bottom row [0, 0, 0, 1]")
+    check_rotation(field, X[:3, :3], tolerance)
+    return X
+
+
+def make_transform(R: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """A 4x4 transform from rotation ``R`` (3, 3) and translation ``p`` (3,) [m]."""
+    X = np.eye(4)
+    X[:3, :3] = R
+    X[:3, 3] = p
+    return X
+
+
+def compose(*transforms: np.ndarray) -> np.ndarray:
+    """The product ``X_AB @ X_BC @ ...`` of 4x4 transforms (left to right)."""
+    result = np.eye(4)
+    for X in transforms:
+        result = result @ X
+    return result
+
+
+def invert(X_AB: np.ndarray) -> np.ndarray:
+    """``X_BA`` from ``X_AB`` using the rigid-body structure (R^T, -R^T p).
+
+    Works on a single (4, 4) transform or a batch (N, 4, 4).
+    """
+    X_AB = np.asarray(X_AB, dtype=float)
+    R_BA = np.swapaxes(X_AB[..., :3, :3], -1, -2)
+    out = np.zeros_like(X_AB)
+    out[..., :3, :3] = R_BA
+    out[..., :3, 3] = -np.einsum("...ij,...j->...i", R_BA, X_AB[..., :3, 3])
+    out[..., 3, 3] = 1.0
+    return out
+
+
+def apply(X_AB: np.ndarray, p_B: np.ndarray) -> np.ndarray:
+    """Points expressed in A from points in B: ``p_A = R_AB p_B + p_AB``.
+
+    Args:
+        X_AB: pose of B in A, shape (4, 4).
+        p_B: points in B [m], shape (3,) or (N, 3).
+
+    Returns:
+        points in A [m], same shape as ``p_B``.
+    """
+    p_B = np.asarray(p_B, dtype=float)
+    return p_B @ X_AB[:3, :3].T + X_AB[:3, 3]
+
+
+def skew(w: np.ndarray) -> np.ndarray:
+    """The 3x3 cross-product matrix ``[w]x`` with ``[w]x v = w x v``."""
+    x, y, z = np.asarray(w, dtype=float)
+    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+
+
+def rotation_from_rotvec(rotvec: np.ndarray) -> np.ndarray:
+    """Rotation matrix (3, 3) from a rotation vector (axis * angle [rad]), shape (3,)."""
+    return Rotation.from_rotvec(np.asarray(rotvec, dtype=float)).as_matrix()
+
+
+def rotvec_from_rotation(R: np.ndarray) -> np.ndarray:
+    """Rotation vector (axis * angle [rad], angle in [0, pi]) of a rotation matrix (3, 3)."""
+    return Rotation.from_matrix(np.asarray(R, dtype=float)).as_rotvec()
+
+
+def rotation_angle(R: np.ndarray) -> float:
+    """Angle [rad] in [0, pi] of a rotation matrix (3, 3), accurate near 0 and near pi."""
+    return float(np.linalg.norm(rotvec_from_rotation(R)))
+
+
+def quat_from_rotation(R: np.ndarray) -> np.ndarray:
+    """Unit quaternion in (x, y, z, w) order, shape (4,), with w >= 0."""
+    q = Rotation.from_matrix(np.asarray(R, dtype=float)).as_quat()
+    return q if q[3] >= 0 else -q
+
+
+def rotation_from_quat(quat_xyzw: np.ndarray) -> np.ndarray:
+    """Rotation matrix (3, 3) from a quaternion in (x, y, z, w) order (normalised here)."""
+    q = _as_array("quaternion", quat_xyzw, (4,))
+    norm = float(np.linalg.norm(q))
+    if norm < 1e-12:
+        raise InvalidInput("quaternion", q, "a non-zero quaternion (x, y, z, w)")
+    return Rotation.from_quat(q / norm).as_matrix()
+
+
+def rotation_from_rpy(rpy: np.ndarray) -> np.ndarray:
+    """``Rz(yaw) Ry(pitch) Rx(roll)`` from (roll, pitch, yaw) [rad] about fixed x, y, z."""
+    return Rotation.from_euler("xyz", np.asarray(rpy, dtype=float)).as_matrix()
+
+
+def rpy_from_rotation(R: np.ndarray) -> np.ndarray:
+    """(roll, pitch, yaw) [rad] with ``R = Rz(yaw) Ry(pitch) Rx(roll)``, pitch in [-pi/2, pi/2]."""
+    return Rotation.from_matrix(np.asarray(R, dtype=float)).as_euler("xyz")
+
+
+def transform_from_pq(p: np.ndarray, quat_xyzw: np.ndarray) -> np.ndarray:
+    """4x4 transform from a position [m] (3,) and a quaternion (x, y, z, w) (4,)."""
+    return make_transform(rotation_from_quat(quat_xyzw), _as_array("position", p, (3,)))
