@@ -1,0 +1,96 @@
+"""Trajectory files: the trajectory JSON (``{t, q, qd, qdd}``) and CSV with one row per sample."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from arm.errors import FileFormatError, InvalidInput
+
+if TYPE_CHECKING:
+    from arm.trajectory.trajectory import Trajectory
+
+SUFFIXES = (".json", ".csv")
+
+
+def _suffix(path: Path) -> str:
+    suffix = path.suffix.lower()
+    if suffix not in SUFFIXES:
+        raise InvalidInput("path", str(path), "a .json or .csv file name")
+    return suffix
+
+
+def csv_header(dof: int) -> list[str]:
+    """Column names: ``t, q1..qN, qd1..qdN, qdd1..qddN``."""
+    return (
+        ["t"]
+        + [f"q{j + 1}" for j in range(dof)]
+        + [f"qd{j + 1}" for j in range(dof)]
+        + [f"qdd{j + 1}" for j in range(dof)]
+    )
+
+
+def save_trajectory(traj: Trajectory, path: str | Path, rate_hz: float | None = None) -> Path:
+    """Write ``traj`` to ``path`` (.json or .csv); samples at the breaks unless ``rate_hz``."""
+    path = Path(path)
+    suffix = _suffix(path)
+    data = traj.to_dict(rate_hz=rate_hz)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if suffix == ".json":
+        path.write_text(json.dumps(data) + "\n")
+        return path
+    with path.open("w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(csv_header(traj.dof))
+        for t, q, qd, qdd in zip(data["t"], data["q"], data["qd"], data["qdd"], strict=True):
+            writer.writerow([repr(t)] + [repr(v) for v in (*q, *qd, *qdd)])
+    return path
+
+
+def load_trajectory(path: str | Path) -> Trajectory:
+    """Read a .json or .csv trajectory file into a :class:`Trajectory`."""
+    from arm.trajectory.trajectory import Trajectory
+
+    path = Path(path)
+    suffix = _suffix(path)
+    try:
+        text = path.read_text()
+    except OSError as error:
+        raise FileFormatError(
+            str(path), "unreadable", f"a readable file ({error.strerror})"
+        ) from None
+    if suffix == ".json":
+        try:
+            data = json.loads(text)
+        except json.JSONDecodeError as error:
+            raise FileFormatError(str(path), f"line {error.lineno}", "valid JSON") from None
+        try:
+            return Trajectory.from_dict(data)
+        except InvalidInput as error:
+            raise FileFormatError(f"{path}:{error.field}", error.value, error.expected) from None
+    rows = list(csv.reader(text.splitlines()))
+    if len(rows) < 3:
+        raise FileFormatError(str(path), f"{len(rows)} rows", "a header and at least 2 samples")
+    header = [h.strip() for h in rows[0]]
+    dof = (len(header) - 1) // 3
+    if dof < 1 or header != csv_header(dof):
+        raise FileFormatError(f"{path}:header", ",".join(header), "t,q1..qN,qd1..qdN,qdd1..qddN")
+    try:
+        table = np.array([[float(v) for v in row] for row in rows[1:] if row], dtype=float)
+    except ValueError:
+        raise FileFormatError(str(path), "a non-numeric cell", "numbers in every cell") from None
+    if table.ndim != 2 or table.shape[1] != len(header):
+        raise FileFormatError(str(path), "ragged rows", f"{len(header)} columns in every row")
+    try:
+        return Trajectory.from_samples(
+            table[:, 0],
+            table[:, 1 : 1 + dof],
+            table[:, 1 + dof : 1 + 2 * dof],
+            table[:, 1 + 2 * dof :],
+        )
+    except InvalidInput as error:
+        raise FileFormatError(f"{path}:{error.field}", error.value, error.expected) from None

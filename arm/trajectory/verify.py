@@ -1,0 +1,219 @@
+"""The trajectory verifier: everything downstream checks a trajectory with it before use.
+
+A trajectory that fails :func:`verify_trajectory` never reaches an arm. The check samples the
+trajectory at a fixed rate (>= 1 kHz by default) plus at every piece break, and reports the
+largest ratio of |qd|, |qdd| (and |qddd|) to each joint's limit, position-limit excursions,
+continuity (largest change between consecutive samples) and optional collisions.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from arm.errors import InvalidInput
+from arm.limits import JointLimits
+from arm.trajectory.trajectory import Trajectory
+
+CollisionCheck = Callable[[np.ndarray], np.ndarray]
+
+
+@dataclass(frozen=True)
+class TrajectoryReport:
+    """What :func:`verify_trajectory` found.
+
+    Attributes:
+        ok: every check passed.
+        duration: trajectory duration [s].
+        max_velocity_ratio: max over joints and samples of |qd| / velocity limit.
+        max_acceleration_ratio: the same for |qdd|.
+        max_jerk_ratio: the same for |qddd|, None when the limits state no jerk.
+        velocity_ratio: per-joint max |qd| / limit, shape (dof,).
+        acceleration_ratio: per-joint max |qdd| / limit, shape (dof,).
+        jerk_ratio: per-joint max |qddd| / limit, shape (dof,), or None.
+        position_violation: largest excursion outside the position limits [rad] (0 if none).
+        max_jump_q: largest |q| change between consecutive samples [rad].
+        max_jump_qd: the same for qd [rad/s].
+        max_jump_qdd: the same for qdd [rad/s^2].
+        sample_rate_hz: rate of the uniform samples [Hz].
+        n_samples: number of samples checked.
+        n_collisions: samples found in collision (0 without a collision check).
+        reasons: one human-readable line per failed check.
+    """
+
+    ok: bool
+    duration: float
+    max_velocity_ratio: float
+    max_acceleration_ratio: float
+    max_jerk_ratio: float | None
+    velocity_ratio: np.ndarray
+    acceleration_ratio: np.ndarray
+    jerk_ratio: np.ndarray | None
+    position_violation: float
+    max_jump_q: float
+    max_jump_qd: float
+    max_jump_qdd: float
+    sample_rate_hz: float
+    n_samples: int
+    n_collisions: int = 0
+    reasons: list[str] = field(default_factory=list)
+
+    def summary(self) -> dict:
+        """The scalar figures as a plain dict (for ``--json`` output)."""
+        return {
+            "ok": self.ok,
+            "duration_s": self.duration,
+            "max_velocity_ratio": self.max_velocity_ratio,
+            "max_acceleration_ratio": self.max_acceleration_ratio,
+            "max_jerk_ratio": self.max_jerk_ratio,
+            "velocity_ratio": self.velocity_ratio.tolist(),
+            "acceleration_ratio": self.acceleration_ratio.tolist(),
+            "jerk_ratio": None if self.jerk_ratio is None else self.jerk_ratio.tolist(),
+            "position_violation_rad": self.position_violation,
+            "max_jump_q": self.max_jump_q,
+            "max_jump_qd": self.max_jump_qd,
+            "max_jump_qdd": self.max_jump_qdd,
+            "sample_rate_hz": self.sample_rate_hz,
+            "n_samples": self.n_samples,
+            "n_collisions": self.n_collisions,
+            "reasons": list(self.reasons),
+        }
+
+
+def _ratio_check(
+    name: str, values: np.ndarray, limit: np.ndarray, times: np.ndarray, tolerance: float
+) -> tuple[np.ndarray, list[str]]:
+    """Per-joint max |values| / limit and a reason line per joint above 1 + tolerance."""
+    ratios = np.abs(values) / limit[None, :]
+    per_joint = ratios.max(axis=0)
+    reasons = []
+    for j in np.flatnonzero(per_joint > 1.0 + tolerance):
+        k = int(np.argmax(ratios[:, j]))
+        reasons.append(f"joint {j + 1} {name} {per_joint[j]:.6g} x limit at t={times[k]:.4g} s")
+    return per_joint, reasons
+
+
+def verify_trajectory(
+    traj: Trajectory,
+    limits: JointLimits,
+    *,
+    rate_hz: float = 1000.0,
+    collision_check: CollisionCheck | None = None,
+    tolerance: float = 1e-6,
+    check_jerk: bool = True,
+) -> TrajectoryReport:
+    """Check a trajectory against joint limits, continuity and (optionally) collisions.
+
+    Args:
+        traj: the trajectory.
+        limits: joint limits, dof matching ``traj``.
+        rate_hz: uniform sampling rate [Hz]; the piece breaks are checked as well.
+        collision_check: optional ``f(q_batch (N, dof)) -> bool (N,)``, True where in collision,
+            applied to the uniform samples.
+        tolerance: relative slack on the ratios, and absolute slack [rad] on positions.
+        check_jerk: when False, jerk ratios are still reported (if the limits state jerk) but do
+            not fail the check (for profiles that do not limit jerk, such as toppra or cubic).
+
+    Returns:
+        a :class:`TrajectoryReport`; ``ok`` is False with one reason per failed check.
+    """
+    if not isinstance(traj, Trajectory):
+        raise InvalidInput("traj", type(traj).__name__, "a Trajectory")
+    if limits.dof != traj.dof:
+        raise InvalidInput("limits.dof", limits.dof, f"{traj.dof} joints (the trajectory's)")
+    if not (np.isfinite(rate_hz) and rate_hz > 0):
+        raise InvalidInput("rate_hz", rate_hz, "a positive rate [Hz]")
+    if not (np.isfinite(tolerance) and tolerance >= 0):
+        raise InvalidInput("tolerance", tolerance, "a tolerance >= 0")
+
+    uniform_t = traj.sample_times(rate_hz)
+    uniform = traj.sample(uniform_t)
+    # Breaks are sampled from both sides so that values at a discontinuity are both seen.
+    eps = 1e-9 * max(1.0, traj.duration)
+    edges = np.concatenate([traj.breaks[1:-1] - eps, traj.breaks])
+    at_breaks = traj.sample(edges)
+    times = np.concatenate([uniform.t, at_breaks.t])
+    qd = np.vstack([uniform.qd, at_breaks.qd])
+    qdd = np.vstack([uniform.qdd, at_breaks.qdd])
+    q = np.vstack([uniform.q, at_breaks.q])
+
+    reasons: list[str] = []
+    velocity_ratio, lines = _ratio_check("velocity", qd, limits.velocity, times, tolerance)
+    reasons += lines
+    acceleration_ratio, lines = _ratio_check(
+        "acceleration", qdd, limits.acceleration, times, tolerance
+    )
+    reasons += lines
+    jerk_ratio = None
+    if limits.jerk is not None:
+        qddd = np.vstack([uniform.qddd, at_breaks.qddd])
+        jerk_ratio, lines = _ratio_check("jerk", qddd, limits.jerk, times, tolerance)
+        if check_jerk:
+            reasons += lines
+
+    below = limits.lower[None, :] - q
+    above = q - limits.upper[None, :]
+    excursion = np.maximum(below, above)
+    position_violation = float(max(0.0, excursion.max()))
+    if position_violation > tolerance:
+        k, j = np.unravel_index(int(np.argmax(excursion)), excursion.shape)
+        side = "below lower" if below[k, j] > above[k, j] else "above upper"
+        reasons.append(
+            f"joint {j + 1} position {q[k, j]:.6g} rad {side} limit by "
+            f"{excursion[k, j]:.3g} rad at t={times[k]:.4g} s"
+        )
+
+    def largest_jump(values: np.ndarray) -> tuple[float, np.ndarray]:
+        if values.shape[0] < 2:
+            return 0.0, np.zeros(values.shape[1])
+        steps = np.abs(np.diff(values, axis=0))
+        return float(steps.max()), steps.max(axis=0)
+
+    dt = float(np.max(np.diff(uniform_t))) if uniform_t.shape[0] > 1 else 0.0
+    jump_q, per_q = largest_jump(uniform.q)
+    jump_qd, per_qd = largest_jump(uniform.qd)
+    jump_qdd, _ = largest_jump(uniform.qdd)
+    # Between two samples a continuous trajectory moves at most (its peak rate) x dt; more than
+    # that (with a 5% margin for peaks between samples) is a discontinuity.
+    allowed_q = 1.05 * np.abs(qd).max(axis=0) * dt + tolerance
+    allowed_qd = 1.05 * np.abs(qdd).max(axis=0) * dt + tolerance
+    for j in np.flatnonzero(per_q > allowed_q):
+        reasons.append(f"joint {j + 1} position jumps {per_q[j]:.3g} rad between samples")
+    for j in np.flatnonzero(per_qd > allowed_qd):
+        reasons.append(f"joint {j + 1} velocity jumps {per_qd[j]:.3g} rad/s between samples")
+
+    n_collisions = 0
+    if collision_check is not None:
+        hits = np.asarray(collision_check(uniform.q), dtype=bool).reshape(-1)
+        if hits.shape[0] != uniform.q.shape[0]:
+            raise InvalidInput(
+                "collision_check", f"{hits.shape[0]} results", f"{uniform.q.shape[0]} booleans"
+            )
+        n_collisions = int(hits.sum())
+        if n_collisions:
+            first = int(np.argmax(hits))
+            reasons.append(
+                f"in collision at t={uniform_t[first]:.4g} s "
+                f"({n_collisions} of {hits.shape[0]} samples)"
+            )
+
+    return TrajectoryReport(
+        ok=not reasons,
+        duration=traj.duration,
+        max_velocity_ratio=float(velocity_ratio.max()),
+        max_acceleration_ratio=float(acceleration_ratio.max()),
+        max_jerk_ratio=None if jerk_ratio is None else float(jerk_ratio.max()),
+        velocity_ratio=velocity_ratio,
+        acceleration_ratio=acceleration_ratio,
+        jerk_ratio=jerk_ratio,
+        position_violation=position_violation,
+        max_jump_q=jump_q,
+        max_jump_qd=jump_qd,
+        max_jump_qdd=jump_qdd,
+        sample_rate_hz=float(rate_hz),
+        n_samples=int(times.shape[0]),
+        n_collisions=n_collisions,
+        reasons=reasons,
+    )
