@@ -185,3 +185,16 @@ def test_verifier_position_collision_and_jumps():
     jumped = verify_trajectory(step, JointLimits([-1, -1], [1, 1], [1, 1], [1, 1]))
     assert jumped.max_jump_q == pytest.approx(0.2)
     assert jumped.reasons == ["joint 1 position jumps 0.2 rad between samples"]
+
+
+def test_verifier_finds_a_peak_between_samples():
+    distance, duration = 2.0, 1.5
+    f = quintic_rest(distance, duration)
+    knots = np.array([0.0, duration])
+    traj = Trajectory.from_samples(knots, *[np.asarray(v)[:, None] for v in f(knots)])
+    limit = 1.875 * distance / duration  # the peak, reached at t = 0.75 s only
+    coarse = verify_trajectory(
+        traj, JointLimits([-5.0], [5.0], [limit / 1.000001], [100.0]), rate_hz=7.0
+    )
+    assert coarse.max_velocity_ratio == pytest.approx(1.000001, abs=1e-12)
+    assert not coarse.ok

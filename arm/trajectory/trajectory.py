@@ -191,6 +191,12 @@ class Trajectory:
         """Position at the end [rad], shape (dof,)."""
         return self.sample(self.t_end).q
 
+    def derivative(self, order: int = 1) -> Trajectory:
+        """The ``order``-th time derivative as a trajectory on the same breaks (0 <= order <= 3)."""
+        if order not in (0, 1, 2, 3):
+            raise InvalidInput("order", order, "0, 1, 2 or 3")
+        return Trajectory(self._breaks, self._derivs[order])
+
     def __repr__(self) -> str:
         return (
             f"Trajectory(dof={self.dof}, duration={self.duration:.6g} s, "

@@ -1,7 +1,8 @@
 """The trajectory verifier: everything downstream checks a trajectory with it before use.
 
 A trajectory that fails :func:`verify_trajectory` never reaches an arm. The check samples the
-trajectory at a fixed rate (>= 1 kHz by default) plus at every piece break, and reports the
+trajectory at a fixed rate (>= 1 kHz by default) plus at every piece break, refines the peak of
+every polynomial piece (so a peak between samples is not missed), and reports the
 largest ratio of |qd|, |qdd| (and |qddd|) to each joint's limit, position-limit excursions,
 continuity (largest change between consecutive samples) and optional collisions.
 """
@@ -15,6 +16,7 @@ import numpy as np
 
 from arm.errors import InvalidInput
 from arm.limits import JointLimits
+from arm.trajectory.peaks import peak_abs
 from arm.trajectory.trajectory import Trajectory
 
 CollisionCheck = Callable[[np.ndarray], np.ndarray]
@@ -83,15 +85,24 @@ class TrajectoryReport:
 
 
 def _ratio_check(
-    name: str, values: np.ndarray, limit: np.ndarray, times: np.ndarray, tolerance: float
+    name: str,
+    values: np.ndarray,
+    limit: np.ndarray,
+    times: np.ndarray,
+    tolerance: float,
+    exact: tuple[np.ndarray, np.ndarray],
 ) -> tuple[np.ndarray, list[str]]:
-    """Per-joint max |values| / limit and a reason line per joint above 1 + tolerance."""
+    """Per-joint max |values| / limit (samples and exact piece peaks) and reason lines."""
     ratios = np.abs(values) / limit[None, :]
-    per_joint = ratios.max(axis=0)
-    reasons = []
-    for j in np.flatnonzero(per_joint > 1.0 + tolerance):
-        k = int(np.argmax(ratios[:, j]))
-        reasons.append(f"joint {j + 1} {name} {per_joint[j]:.6g} x limit at t={times[k]:.4g} s")
+    sampled = ratios.max(axis=0)
+    peak, peak_t = exact
+    refined = peak / limit
+    per_joint = np.maximum(sampled, refined)
+    at = np.where(refined >= sampled, peak_t, times[np.argmax(ratios, axis=0)])
+    reasons = [
+        f"joint {j + 1} {name} {per_joint[j]:.6g} x limit at t={at[j]:.4g} s"
+        for j in np.flatnonzero(per_joint > 1.0 + tolerance)
+    ]
     return per_joint, reasons
 
 
@@ -140,16 +151,20 @@ def verify_trajectory(
     q = np.vstack([uniform.q, at_breaks.q])
 
     reasons: list[str] = []
-    velocity_ratio, lines = _ratio_check("velocity", qd, limits.velocity, times, tolerance)
+    velocity_ratio, lines = _ratio_check(
+        "velocity", qd, limits.velocity, times, tolerance, peak_abs(traj, 1)
+    )
     reasons += lines
     acceleration_ratio, lines = _ratio_check(
-        "acceleration", qdd, limits.acceleration, times, tolerance
+        "acceleration", qdd, limits.acceleration, times, tolerance, peak_abs(traj, 2)
     )
     reasons += lines
     jerk_ratio = None
     if limits.jerk is not None:
         qddd = np.vstack([uniform.qddd, at_breaks.qddd])
-        jerk_ratio, lines = _ratio_check("jerk", qddd, limits.jerk, times, tolerance)
+        jerk_ratio, lines = _ratio_check(
+            "jerk", qddd, limits.jerk, times, tolerance, peak_abs(traj, 3)
+        )
         if check_jerk:
             reasons += lines
 
