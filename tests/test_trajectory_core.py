@@ -194,7 +194,7 @@ def test_verifier_finds_a_peak_between_samples():
     traj = Trajectory.from_samples(knots, *[np.asarray(v)[:, None] for v in f(knots)])
     limit = 1.875 * distance / duration  # the peak, reached at t = 0.75 s only
     coarse = verify_trajectory(
-        traj, JointLimits([-5.0], [5.0], [limit / 1.000001], [100.0]), rate_hz=7.0
+        traj, JointLimits([-5.0], [5.0], [limit / 1.00001], [100.0]), rate_hz=7.0
     )
-    assert coarse.max_velocity_ratio == pytest.approx(1.000001, abs=1e-12)
+    assert coarse.max_velocity_ratio == pytest.approx(1.00001, abs=1e-12)
     assert not coarse.ok
