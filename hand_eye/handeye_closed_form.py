@@ -1,0 +1,155 @@
+"""Closed-form hand-eye solutions of ``A X = X B`` from relative motions.
+
+The calibration model is ``A_i X B_i = Z`` for every sample i (see :mod:`hand_eye.calibration`);
+two samples i, j give the motion pair ``A_ij X = X B_ij`` with ``A_ij = A_j^-1 A_i`` and
+``B_ij = B_j B_i^-1``. Two solvers over any set of such pairs:
+
+- :func:`park_martin`: rotation by orthogonal Procrustes on the rotation vectors
+  (``alpha_k = R_X beta_k``; Park & Martin 1994), then translation by linear least squares on
+  ``(R_A - I) t_X = R_X t_B - t_A``.
+- :func:`dual_quaternion`: Daniilidis 1999, rotation and translation together from the null
+  space of the stacked dual-quaternion equations.
+
+Both need at least two motions with non-parallel rotation axes; :func:`motion_pairs` builds the
+pairs (all of them by default, not only consecutive ones).
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from arm.errors import InvalidInput
+from hand_eye.frames import invert, make_transform, quat_from_rotation, rotvec_from_rotation
+
+__all__ = ["dual_quaternion", "motion_pairs", "park_martin", "project_to_rotation"]
+
+
+def project_to_rotation(M: np.ndarray) -> np.ndarray:
+    """The rotation matrix nearest to ``M`` (3, 3) in the Frobenius norm (SVD, det +1)."""
+    U, _, Vt = np.linalg.svd(M)
+    D = np.diag([1.0, 1.0, np.sign(np.linalg.det(U @ Vt)) or 1.0])
+    return U @ D @ Vt
+
+
+def motion_pairs(
+    A: np.ndarray, B: np.ndarray, all_pairs: bool = True
+) -> tuple[np.ndarray, np.ndarray]:
+    """Relative motions (A_ij, B_ij) with ``A_ij X = X B_ij``.
+
+    Args:
+        A, B: per-sample transforms of ``A_i X B_i = Z``, shape (N, 4, 4).
+        all_pairs: every pair i < j (N(N-1)/2 motions); else consecutive pairs only.
+
+    Returns:
+        (A_ij, B_ij), each (M, 4, 4).
+    """
+    n = len(A)
+    pairs = (
+        itertools.combinations(range(n), 2)
+        if all_pairs
+        else zip(range(n - 1), range(1, n), strict=True)
+    )
+    idx = np.array(list(pairs), dtype=int).reshape(-1, 2)
+    i, j = idx[:, 0], idx[:, 1]
+    A_ij = invert(A[j]) @ A[i]
+    B_ij = B[j] @ invert(B[i])
+    return A_ij, B_ij
+
+
+def _translation(A_ij: np.ndarray, B_ij: np.ndarray, R_X: np.ndarray) -> np.ndarray:
+    C = (A_ij[:, :3, :3] - np.eye(3)).reshape(-1, 3)
+    d = (np.einsum("ij,mj->mi", R_X, B_ij[:, :3, 3]) - A_ij[:, :3, 3]).reshape(-1)
+    t, *_ = np.linalg.lstsq(C, d, rcond=None)
+    return t
+
+
+def park_martin(A_ij: np.ndarray, B_ij: np.ndarray) -> np.ndarray:
+    """X (4x4) from motion pairs by Park-Martin (Procrustes rotation, least-squares translation).
+
+    Args:
+        A_ij, B_ij: motion pairs, shape (M, 4, 4), M >= 2.
+    """
+    if len(A_ij) < 2:
+        raise InvalidInput("motions", len(A_ij), "at least 2 relative motions")
+    alpha = np.array([rotvec_from_rotation(R) for R in A_ij[:, :3, :3]])
+    beta = np.array([rotvec_from_rotation(R) for R in B_ij[:, :3, :3]])
+    R_X = project_to_rotation(alpha.T @ beta)
+    return make_transform(R_X, _translation(A_ij, B_ij, R_X))
+
+
+def _qmul(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Hamilton product of quaternions in (w, x, y, z) order (internal to this module)."""
+    pw, pv = p[0], p[1:]
+    qw, qv = q[0], q[1:]
+    return np.concatenate([[pw * qw - pv @ qv], pw * qv + qw * pv + np.cross(pv, qv)])
+
+
+def _dual_quat(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Real and dual parts, (w, x, y, z) each, of the unit dual quaternion of a transform."""
+    x, y, z, w = quat_from_rotation(X[:3, :3])
+    real = np.array([w, x, y, z])
+    dual = 0.5 * _qmul(np.concatenate([[0.0], X[:3, 3]]), real)
+    return real, dual
+
+
+def _skew(v: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+def dual_quaternion(A_ij: np.ndarray, B_ij: np.ndarray) -> np.ndarray:
+    """X (4x4) from motion pairs by Daniilidis' dual-quaternion method.
+
+    Args:
+        A_ij, B_ij: motion pairs, shape (M, 4, 4), M >= 2, with non-parallel rotation axes.
+    """
+    if len(A_ij) < 2:
+        raise InvalidInput("motions", len(A_ij), "at least 2 relative motions")
+    rows = []
+    for Ak, Bk in zip(A_ij, B_ij, strict=True):
+        a, a_d = _dual_quat(Ak)
+        b, b_d = _dual_quat(Bk)
+        if a[0] * b[0] < 0:  # the same rotation angle: make the scalar parts agree in sign
+            b, b_d = -b, -b_d
+        S = np.zeros((6, 8))
+        S[:3, 0] = a[1:] - b[1:]
+        S[:3, 1:4] = _skew(a[1:] + b[1:])
+        S[3:, 0] = a_d[1:] - b_d[1:]
+        S[3:, 1:4] = _skew(a_d[1:] + b_d[1:])
+        S[3:, 4] = a[1:] - b[1:]
+        S[3:, 5:8] = _skew(a[1:] + b[1:])
+        rows.append(S)
+    _, _, Vt = np.linalg.svd(np.vstack(rows))
+    v1, v2 = Vt[-2], Vt[-1]
+    u1, w1, u2, w2 = v1[:4], v1[4:], v2[:4], v2[4:]
+    # lambda1 v1 + lambda2 v2 with |q| = 1 and q . q' = 0: quadratic in s = lambda1 / lambda2.
+    a2, a1, a0 = u1 @ w1, u1 @ w2 + u2 @ w1, u2 @ w2
+    if abs(a2) > 1e-12:
+        disc = max(a1 * a1 - 4 * a2 * a0, 0.0)
+        roots = [(-a1 + np.sqrt(disc)) / (2 * a2), (-a1 - np.sqrt(disc)) / (2 * a2)]
+        candidates = []
+        for s in roots:
+            val = s * s * (u1 @ u1) + 2 * s * (u1 @ u2) + u2 @ u2
+            candidates.append((val, s))
+        val, s = max(candidates)
+        lam2 = 1.0 / np.sqrt(val)
+        lam1 = s * lam2
+    else:  # s^2 term vanishes: either lambda2 = 0 or s = -a0 / a1
+        if abs(a1) > 1e-12:
+            s = -a0 / a1
+            val = s * s * (u1 @ u1) + 2 * s * (u1 @ u2) + u2 @ u2
+            lam2 = 1.0 / np.sqrt(val)
+            lam1 = s * lam2
+        else:
+            lam1, lam2 = 1.0 / np.linalg.norm(u1), 0.0
+    q = lam1 * u1 + lam2 * u2
+    q_d = lam1 * w1 + lam2 * w2
+    norm = np.linalg.norm(q)
+    q, q_d = q / norm, q_d / norm
+    conj = q * np.array([1.0, -1.0, -1.0, -1.0])
+    t = 2.0 * _qmul(q_d, conj)[1:]
+    w, x, y, z = q
+    R = Rotation.from_quat([x, y, z, w]).as_matrix()
+    return make_transform(R, t)
