@@ -1,0 +1,356 @@
+"""The simulator's servers in this process: dashboard, RTDE and script ports around one
+simulated controller, each on threads of their own, started and stopped as a unit.
+
+The ur_rtde Python bindings hold the GIL while they block (construction, moveJ, ...), so a
+client in the same Python process would starve these threads: tests use
+:class:`arm.controller.ursim.URSimulator`, which runs a :class:`SimServer` in a child process.
+``harvest-arm sim-ur`` runs one directly. The ports are the ones the ur_rtde client has fixed
+(29999, 30004, 30003), so parallel simulators need distinct loopback addresses; any host
+outside 127.0.0.0/8 is refused.
+"""
+
+from __future__ import annotations
+
+import ipaddress
+import logging
+import selectors
+import socket
+import threading
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from arm.controller.ursim import dashboard
+from arm.controller.ursim.controller import SimController
+from arm.controller.ursim.rtde_session import RtdeSession
+from arm.controller.ursim.script_text import Program, ProgramSplitter
+from arm.errors import HarvestArmError, InvalidInput
+
+log = logging.getLogger(__name__)
+
+DASHBOARD_PORT = 29999
+RTDE_PORT = 30004
+SCRIPT_PORT = 30003
+
+
+class SimulatorError(HarvestArmError):
+    """The simulator could not start (a port in use on that address, ...)."""
+
+
+@dataclass(frozen=True)
+class SimOptions:
+    """Options of :class:`URSimulator`.
+
+    Attributes:
+        version: PolyScope / controller version "major.minor.bugfix.build"; major 5 is an
+            e-Series (500 Hz), major 3 a CB3 (125 Hz).
+        arm: arm model name or path for joint limits and TCP poses.
+        q0: initial joint positions [rad], shape (6,), or None for the UR5e home pose.
+        robot_model: what the dashboard answers to ``get robot model``.
+        protective_deceleration: joint deceleration after a protective stop [rad/s^2].
+    """
+
+    version: str = "5.11.0.0"
+    arm: str = "ur5e"
+    q0: tuple[float, ...] | None = None
+    robot_model: str = "UR5"
+    protective_deceleration: float = 10.0
+
+
+def check_loopback(host: str) -> str:
+    """Return ``host`` if it is an IPv4 loopback address (127.x.y.z), else raise InvalidInput."""
+    try:
+        address = ipaddress.IPv4Address(host)
+    except (ipaddress.AddressValueError, ValueError):
+        raise InvalidInput("host", host, "an IPv4 loopback address 127.x.y.z") from None
+    if not address.is_loopback:
+        raise InvalidInput("host", host, "an IPv4 loopback address 127.x.y.z (never another host)")
+    return host
+
+
+def parse_version(text: str) -> tuple[int, int, int, int]:
+    """``"5.11.0.0"`` -> (5, 11, 0, 0); raises InvalidInput otherwise."""
+    parts = text.split(".")
+    try:
+        numbers = tuple(int(p) for p in parts)
+    except ValueError:
+        numbers = ()
+    if len(numbers) != 4 or min(numbers) < 0 or numbers[0] not in (3, 5):
+        raise InvalidInput("version", text, "major.minor.bugfix.build with major 3 (CB3) or 5")
+    return numbers  # type: ignore[return-value]
+
+
+class SimServer:
+    """A simulated UR controller on one loopback address, served by threads of this process.
+
+    Args:
+        host: loopback address to serve on (127.x.y.z).
+        options: :class:`SimOptions`.
+    """
+
+    def __init__(self, host: str = "127.0.0.1", options: SimOptions | None = None):
+        self.host = check_loopback(host)
+        self.options = options or SimOptions()
+        self.version = parse_version(self.options.version)
+        self.frequency = 500.0 if self.version[0] >= 5 else 125.0
+        self.ctrl = SimController(
+            arm_name=self.options.arm,
+            frequency=self.frequency,
+            q0=None if self.options.q0 is None else np.asarray(self.options.q0, dtype=float),
+            protective_deceleration=self.options.protective_deceleration,
+        )
+        self._stop = threading.Event()
+        self._threads: list[threading.Thread] = []
+        self._listeners: list[socket.socket] = []
+        self._connections: set[socket.socket] = set()
+        self._sessions: list[RtdeSession] = []
+        self._lock = threading.Lock()
+        self._selector: selectors.BaseSelector | None = None
+        self.late_ticks = 0
+        self.started = False
+
+    # -- public API ----------------------------------------------------------------------
+    def start(self) -> SimServer:
+        """Bind the three ports and start the control and network threads."""
+        if self.started:
+            return self
+        self._stop.clear()
+        self._selector = selectors.DefaultSelector()
+        try:
+            for port, handler in (
+                (DASHBOARD_PORT, self._serve_dashboard),
+                (RTDE_PORT, self._serve_rtde),
+                (SCRIPT_PORT, self._serve_script),
+            ):
+                listener = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+                listener.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+                listener.bind((self.host, port))
+                listener.listen(8)
+                listener.setblocking(False)
+                self._listeners.append(listener)
+                self._selector.register(listener, selectors.EVENT_READ, handler)
+        except OSError as error:
+            self._close_listeners()
+            raise SimulatorError(f"cannot serve on {self.host}: {error}") from None
+        self._spawn(self._control_loop, "ursim-control")
+        self._spawn(self._accept_loop, "ursim-accept")
+        self.started = True
+        log.info("ursim: serving on %s (version %s)", self.host, self.options.version)
+        return self
+
+    def stop(self) -> None:
+        """Close every socket and join every thread the simulator started."""
+        if not self.started:
+            return
+        self._stop.set()
+        with self._lock:
+            sessions = list(self._sessions)
+            connections = list(self._connections)
+        for session in sessions:
+            session.close()
+        for conn in connections:
+            try:
+                conn.shutdown(socket.SHUT_RDWR)
+            except OSError:
+                pass
+            conn.close()
+        for thread in list(self._threads):
+            thread.join(timeout=3.0)
+        self._close_listeners()
+        self._threads = []
+        self._sessions = []
+        self._connections = set()
+        self.started = False
+
+    def __enter__(self) -> SimServer:
+        return self.start()
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
+
+    @property
+    def actual_q(self) -> np.ndarray:
+        """Current joint positions [rad], shape (6,)."""
+        with self.ctrl.lock:
+            return self.ctrl.arm.q.copy()
+
+    @property
+    def actual_qd(self) -> np.ndarray:
+        """Current joint velocities [rad/s], shape (6,)."""
+        with self.ctrl.lock:
+            return self.ctrl.arm.qd.copy()
+
+    @property
+    def runtime_state(self) -> int:
+        """RTDE runtime_state (1 stopped, 2 playing, 4 paused)."""
+        with self.ctrl.lock:
+            return self.ctrl.runtime_state
+
+    @property
+    def programs(self) -> list[Program]:
+        """Every program received on the script port, in order."""
+        with self.ctrl.lock:
+            return list(self.ctrl.programs_received)
+
+    @property
+    def status(self) -> dict:
+        """Safety mode and bits, robot mode, registers 0-2, digital outputs, watchdog count."""
+        c = self.ctrl
+        with c.lock:
+            return {
+                "safety_mode": c.safety_mode,
+                "safety_status_bits": c.safety_status_bits,
+                "robot_mode": c.robot_mode,
+                "runtime_state": c.runtime_state,
+                "output_int_register_0": int(c.out_int[0]),
+                "output_int_register_2": int(c.out_int[2]),
+                "input_int_register_0": int(c.in_int[0]),
+                "digital_out": c.digital_out,
+                "watchdog_fired": c.watchdog_fired,
+                "arm_mode": c.arm.mode,
+            }
+
+    def set_q(self, q: np.ndarray) -> None:
+        """Place the arm at q [rad] at rest (test set-up)."""
+        with self.ctrl.lock:
+            self.ctrl.arm.q = np.asarray(q, dtype=float).copy()
+            self.ctrl.arm.qd[:] = 0.0
+            self.ctrl.arm.mode = "idle"
+
+    def trigger_protective_stop(self) -> None:
+        """Raise a protective stop (safety_status_bits bit 2, safety_mode 3)."""
+        with self.ctrl.lock:
+            self.ctrl.trigger_protective_stop()
+
+    def trigger_emergency_stop(self) -> None:
+        """Raise a robot emergency stop (safety_status_bits bits 6 and 7, safety_mode 7)."""
+        with self.ctrl.lock:
+            self.ctrl.trigger_emergency_stop()
+
+    def clear_faults(self) -> None:
+        """Back to normal safety mode; a paused program stays paused until ``play``."""
+        with self.ctrl.lock:
+            self.ctrl.clear_faults()
+
+    def stream_intervals(self) -> np.ndarray:
+        """Intervals [s] between consecutive RTDE data packages sent, over all connections."""
+        with self._lock:
+            sessions = list(self._sessions)
+        gaps = [np.diff(np.array(s.send_times)) for s in sessions if len(s.send_times) > 1]
+        return np.concatenate(gaps) if gaps else np.zeros(0)
+
+    def thread_count(self) -> int:
+        """Threads the simulator currently runs (0 after :meth:`stop`)."""
+        return sum(t.is_alive() for t in self._threads)
+
+    # -- threads -------------------------------------------------------------------------
+    def _spawn(self, target, name: str, *args) -> threading.Thread:
+        thread = threading.Thread(target=target, name=name, args=args, daemon=True)
+        with self._lock:
+            self._threads = [t for t in self._threads if t.is_alive()]
+            self._threads.append(thread)
+        thread.start()
+        return thread
+
+    def _close_listeners(self) -> None:
+        if self._selector is not None:
+            self._selector.close()
+            self._selector = None
+        for listener in self._listeners:
+            listener.close()
+        self._listeners = []
+
+    def _control_loop(self) -> None:
+        period = self.ctrl.period
+        next_time = time.perf_counter()
+        while not self._stop.is_set():
+            with self.ctrl.lock:
+                self.ctrl.tick()
+            next_time += period
+            delay = next_time - time.perf_counter()
+            if delay > 0:
+                time.sleep(delay)
+            elif delay < -period:
+                self.late_ticks += 1
+                if delay < -20 * period:  # stalled: do not try to catch up all at once
+                    next_time = time.perf_counter()
+
+    def _accept_loop(self) -> None:
+        selector = self._selector
+        while not self._stop.is_set():
+            try:
+                events = selector.select(timeout=0.1)
+            except (OSError, ValueError):
+                break
+            for key, _ in events:
+                try:
+                    conn, _ = key.fileobj.accept()
+                except OSError:
+                    continue
+                conn.setblocking(True)
+                conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+                with self._lock:
+                    if self._stop.is_set():
+                        conn.close()
+                        continue
+                    self._connections.add(conn)
+                self._spawn(self._run_connection, "ursim-conn", key.data, conn)
+
+    def _run_connection(self, handler, conn: socket.socket) -> None:
+        try:
+            handler(conn)
+        except OSError:
+            pass
+        finally:
+            with self._lock:
+                self._connections.discard(conn)
+            try:
+                conn.close()
+            except OSError:
+                pass
+
+    def _serve_dashboard(self, conn: socket.socket) -> None:
+        conn.sendall((dashboard.WELCOME + "\n").encode())
+        pending = b""
+        while not self._stop.is_set():
+            data = conn.recv(4096)
+            if not data:
+                return
+            pending += data
+            while b"\n" in pending:
+                raw, pending = pending.split(b"\n", 1)
+                line = raw.decode("utf-8", errors="replace").rstrip("\r")
+                with self.ctrl.lock:
+                    reply, close = dashboard.answer(
+                        self.ctrl, line, self.options.version, self.options.robot_model
+                    )
+                conn.sendall((reply + "\n").encode())
+                if close:
+                    return
+
+    def _serve_script(self, conn: socket.socket) -> None:
+        splitter = ProgramSplitter()
+        while not self._stop.is_set():
+            data = conn.recv(65536)
+            if not data:
+                return
+            for item in splitter.feed(data):
+                if isinstance(item, Program):
+                    log.info(
+                        "ursim: program %r received (%d chars, %d path waypoints)",
+                        item.name,
+                        len(item.text),
+                        len(item.path),
+                    )
+                    with self.ctrl.lock:
+                        self.ctrl.start_program(item)
+                else:
+                    log.info("ursim: script line ignored: %s", item)
+
+    def _serve_rtde(self, conn: socket.socket) -> None:
+        session = RtdeSession(conn, self.ctrl, self.version, self.frequency)
+        with self._lock:
+            self._sessions = [s for s in self._sessions if not s._closed.is_set()]
+            self._sessions.append(session)
+        session.serve()
