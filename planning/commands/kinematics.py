@@ -1,4 +1,4 @@
-"""``arms``, ``fk``, ``urdf``: the arm model from the command line."""
+"""``arms``, ``fk``, ``ik``, ``urdf``: the arm model from the command line."""
 
 from __future__ import annotations
 
@@ -7,9 +7,10 @@ import sys
 
 import numpy as np
 
+from arm.errors import InvalidInput
 from arm.model import URDF_DIR, load_arm, shipped_arms
 from arm.spec import load_spec
-from arm.transforms import rotvec_from_rotation
+from arm.transforms import rotation_from_rotvec, rotvec_from_rotation
 from arm.urdf import write_urdf
 from planning.commands._common import add_json_flag, parse_joint_vector, print_json
 
@@ -27,6 +28,25 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--frame", default="tcp", help="frame to report (default tcp)")
     add_json_flag(p)
     p.set_defaults(run=run_fk)
+
+    p = subparsers.add_parser(
+        "ik",
+        help="inverse kinematics: every joint solution for a TCP pose",
+        description="All IK solutions (analytic for UR-type arms, numeric otherwise), sorted "
+        "by distance to --ref. Exits 1 with one line when the pose has no solution.",
+    )
+    p.add_argument("arm", help="shipped name, spec YAML or URDF")
+    for name in ("x", "y", "z"):
+        p.add_argument(name, metavar=name.upper(), help="TCP position [m]")
+    for name in ("rx", "ry", "rz"):
+        p.add_argument(name, metavar=name.upper(), help="rotation vector [rad, deg with --deg]")
+    p.add_argument("--deg", action="store_true", help="rotation vector and --ref in degrees")
+    p.add_argument("--ref", default=None, help="reference joint vector 'q1,...,q6'")
+    p.add_argument("--frame", default="tcp", choices=["tcp", "flange"], help="target frame")
+    p.add_argument("--solver", default="auto", choices=["auto", "analytic", "numeric"])
+    p.add_argument("--seed", type=int, default=0, help="seed of the numeric solver")
+    add_json_flag(p)
+    p.set_defaults(run=run_ik)
 
     p = subparsers.add_parser("urdf", help="write the URDF generated from an arm spec")
     p.add_argument("arm", help="shipped name or spec YAML")
@@ -73,6 +93,43 @@ def run_fk(args: argparse.Namespace) -> int:
     print(f"  position [m]:        {p[0]: .6f} {p[1]: .6f} {p[2]: .6f}")
     print(f"  rotation vector [rad]: {r[0]: .6f} {r[1]: .6f} {r[2]: .6f}")
     np.savetxt(sys.stdout, X, fmt="% .6f")
+    return 0
+
+
+def _parse_pose(values: list[str], degrees: bool) -> np.ndarray:
+    try:
+        numbers = np.array([float(v) for v in values])
+    except ValueError:
+        raise InvalidInput("pose", " ".join(values), "6 numbers X Y Z RX RY RZ") from None
+    if not np.all(np.isfinite(numbers)):
+        raise InvalidInput("pose", " ".join(values), "6 finite numbers X Y Z RX RY RZ")
+    rotvec = np.radians(numbers[3:]) if degrees else numbers[3:]
+    X = np.eye(4)
+    X[:3, :3] = rotation_from_rotvec(rotvec)
+    X[:3, 3] = numbers[:3]
+    return X
+
+
+def run_ik(args: argparse.Namespace) -> int:
+    from arm.ik import ik  # compiled kernels: import only when needed
+
+    arm = load_arm(args.arm)
+    X_BT = _parse_pose([args.x, args.y, args.z, args.rx, args.ry, args.rz], args.deg)
+    q_ref = None if args.ref is None else parse_joint_vector("--ref", args.ref, arm.dof, args.deg)
+    result = ik(arm, X_BT, q_ref, seed=args.seed, solver=args.solver, frame=args.frame)
+    if not result.ok:
+        print(f"error: {result.reason}", file=sys.stderr)
+        return 1
+    if args.json:
+        print_json({"solver": result.solver, "solutions": result.solutions})
+        return 0
+    unit = "deg" if args.deg else "rad"
+    shown = np.degrees(result.solutions) if args.deg else result.solutions
+    print(
+        f"{len(result)} solution(s) ({result.solver} solver) [{unit}], nearest the reference first:"
+    )
+    for row in shown:
+        print("  " + " ".join(f"{v: .6f}" for v in row))
     return 0
 
 
