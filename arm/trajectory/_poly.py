@@ -35,6 +35,30 @@ def horner(coeffs: np.ndarray, index: np.ndarray, tau: np.ndarray) -> np.ndarray
     return value
 
 
+def evaluate_derivatives(
+    coeffs: np.ndarray, index: np.ndarray, tau: np.ndarray, orders: int = 4
+) -> list[np.ndarray]:
+    """Values of derivatives 0 .. orders-1 of pieces ``index`` (N,) at ``tau`` (N,).
+
+    Gathers each sample's coefficients once; returns a list of (N, dof) arrays.
+    """
+    c = coeffs[index]  # (N, n, dof)
+    n = c.shape[1]
+    powers = tau[:, None] ** np.arange(n)[None, :]  # (N, n)
+    out = []
+    for k in range(orders):
+        if k >= n:
+            out.append(np.zeros((c.shape[0], c.shape[2])))
+            continue
+        m = np.arange(k, n)
+        factor = np.ones(n - k)
+        for i in range(k):
+            factor *= m - i
+        weights = powers[:, : n - k] * factor[None, :]
+        out.append(np.einsum("nm,nmj->nj", weights, c[:, k:, :]))
+    return out
+
+
 def quintic_hermite(
     h: np.ndarray,
     p0: np.ndarray,

@@ -93,7 +93,9 @@ class Trajectory:
     # ---- construction -------------------------------------------------------------------
 
     @classmethod
-    def from_samples(cls, t: Any, q: Any, qd: Any, qdd: Any | None = None) -> Trajectory:
+    def from_samples(
+        cls, t: Any, q: Any, qd: Any, qdd: Any | None = None, qdd_before: Any | None = None
+    ) -> Trajectory:
         """Rebuild a continuous trajectory through samples.
 
         Piecewise quintic Hermite through q, qd, qdd at each sample (cubic Hermite through q, qd
@@ -104,7 +106,10 @@ class Trajectory:
             t: sample times [s], shape (N,), N >= 2, strictly increasing.
             q: positions [rad], shape (N, dof).
             qd: velocities [rad/s], shape (N, dof).
-            qdd: accelerations [rad/s^2], shape (N, dof), or None.
+            qdd: accelerations [rad/s^2], shape (N, dof), or None; where the acceleration
+                steps at a sample, the value just after it.
+            qdd_before: accelerations just before each sample [rad/s^2], shape (N, dof), or
+                None when the acceleration is continuous (then ``qdd`` serves both sides).
         """
         times = _check_times("t", t)
         n = times.shape[0]
@@ -116,18 +121,24 @@ class Trajectory:
             coeffs = _poly.cubic_hermite(h, q[:-1], qd[:-1], q[1:], qd[1:])
         else:
             qdd = _check_samples("qdd", qdd, n, dof)
-            coeffs = _poly.quintic_hermite(h, q[:-1], qd[:-1], qdd[:-1], q[1:], qd[1:], qdd[1:])
+            end = qdd if qdd_before is None else _check_samples("qdd_before", qdd_before, n, dof)
+            coeffs = _poly.quintic_hermite(h, q[:-1], qd[:-1], qdd[:-1], q[1:], qd[1:], end[1:])
         return cls(times, coeffs)
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> Trajectory:
-        """Rebuild from the trajectory JSON layout ``{t, q, qd, qdd}`` (see :meth:`to_dict`)."""
+        """Rebuild from the trajectory JSON layout ``{t, q, qd, qdd[, qdd_before]}``.
+
+        See :meth:`to_dict`; ``qdd_before`` is optional (continuous acceleration without it).
+        """
         if not isinstance(data, dict):
             raise InvalidInput("trajectory", type(data).__name__, "a mapping with t, q, qd, qdd")
         missing = [key for key in ("t", "q", "qd") if key not in data]
         if missing:
             raise InvalidInput(f"trajectory.{missing[0]}", "missing", "t, q, qd and qdd lists")
-        return cls.from_samples(data["t"], data["q"], data["qd"], data.get("qdd"))
+        return cls.from_samples(
+            data["t"], data["q"], data["qd"], data.get("qdd"), data.get("qdd_before")
+        )
 
     @classmethod
     def hold(cls, q: Any, duration: float) -> Trajectory:
@@ -222,7 +233,7 @@ class Trajectory:
         index = np.searchsorted(self._breaks, times, side="right") - 1
         index = np.clip(index, 0, self._coeffs.shape[0] - 1)
         tau = times - self._breaks[index]
-        values = [_poly.horner(c, index, tau) for c in self._derivs]
+        values = _poly.evaluate_derivatives(self._coeffs, index, tau)
         if scalar:
             return TrajectorySample(times[0], *(v[0] for v in values))
         return TrajectorySample(times, *values)
@@ -270,19 +281,39 @@ class Trajectory:
     def to_dict(self, rate_hz: float | None = None) -> dict[str, list]:
         """The trajectory JSON layout ``{t, q, qd, qdd}``, times in s from 0, joints in rad.
 
+        Where the acceleration steps at a sample (toppra, LSPB), ``qdd`` holds the value just
+        after it and an extra field ``qdd_before`` the value just before, for every sample; it is
+        absent when the acceleration is continuous.
+
         Args:
-            rate_hz: sample at this rate; None samples at the piece breaks, which is lossless for
-                every profile here (pieces of degree <= 5 are rebuilt exactly by
-                :meth:`from_dict`).
+            rate_hz: sample at this rate; None samples at the piece breaks, which is lossless
+                (:meth:`from_dict` rebuilds pieces of degree <= 5 exactly).
         """
         times = self._breaks if rate_hz is None else self.sample_times(rate_hz)
         s = self.sample(times)
-        return {
+        data = {
             "t": (s.t - self.t_start).tolist(),
             "q": s.q.tolist(),
             "qd": s.qd.tolist(),
             "qdd": s.qdd.tolist(),
         }
+        before = self.acceleration_before(times)
+        scale = max(1.0, float(np.abs(s.qdd).max()))
+        if np.abs(before - s.qdd).max() > 1e-12 * scale:
+            data["qdd_before"] = before.tolist()
+        return data
+
+    def acceleration_before(self, t: Any) -> np.ndarray:
+        """Accelerations just before times ``t`` (left limits) [rad/s^2], shape (N, dof).
+
+        Equal to ``sample(t).qdd`` except at a break where the acceleration steps; at the start
+        the value at the start.
+        """
+        times = np.clip(np.atleast_1d(np.asarray(t, dtype=float)), self.t_start, self.t_end)
+        index = np.searchsorted(self._breaks, times, side="left") - 1
+        index = np.clip(index, 0, self._coeffs.shape[0] - 1)
+        tau = times - self._breaks[index]
+        return _poly.horner(self._derivs[2], index, tau)
 
     def save(self, path: str | Path, rate_hz: float | None = None) -> Path:
         """Write as .json (the trajectory JSON) or .csv (t, q1.., qd1.., qdd1.. columns)."""

@@ -198,6 +198,14 @@ def verify_trajectory(
         reasons.append(f"joint {j + 1} position jumps {per_q[j]:.3g} rad between samples")
     for j in np.flatnonzero(per_qd > allowed_qd):
         reasons.append(f"joint {j + 1} velocity jumps {per_qd[j]:.3g} rad/s between samples")
+    if limits.jerk is not None and check_jerk:
+        # With a jerk limit the acceleration must not step either.
+        per_qdd = np.abs(np.diff(uniform.qdd, axis=0)).max(axis=0) if dt else np.zeros(traj.dof)
+        allowed_qdd = limits.jerk * dt * (1 + 1e-3) + tolerance
+        for j in np.flatnonzero(per_qdd > allowed_qdd):
+            reasons.append(
+                f"joint {j + 1} acceleration jumps {per_qdd[j]:.3g} rad/s^2 between samples"
+            )
 
     n_collisions = 0
     if collision_check is not None:
