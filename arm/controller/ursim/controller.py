@@ -105,6 +105,7 @@ class SimController:
         self._watchdog_register = 0
         self._register_written_at: dict[int, float] = {}
         self.watchdog_fired = 0
+        self._scheduled: list[tuple[float, str]] = []
         self._tcp_cache: tuple[bytes, np.ndarray, np.ndarray] | None = None
         self._refresh_tcp()
 
@@ -200,6 +201,13 @@ class SimController:
         self.arm.qd[:] = 0.0
         self.arm.mode = IDLE
 
+    def schedule_fault(self, kind: str, delay: float) -> None:
+        """Raise ``kind`` ("protective_stop" | "emergency_stop") ``delay`` [s] from now.
+
+        For tests whose own thread is blocked in a synchronous client call meanwhile.
+        """
+        self._scheduled.append((self.timestamp + max(delay, 0.0), kind))
+
     def clear_faults(self) -> None:
         """Back to normal safety mode (unlock protective stop / release emergency stop)."""
         self.safety_mode = SAFETY_NORMAL
@@ -245,6 +253,14 @@ class SimController:
         """One controller cycle: watchdog, script, arm, derived outputs."""
         dt = self.period
         self.timestamp += dt
+        if self._scheduled:
+            due = [k for t, k in self._scheduled if t <= self.timestamp]
+            self._scheduled = [(t, k) for t, k in self._scheduled if t > self.timestamp]
+            for kind in due:
+                if kind == "emergency_stop":
+                    self.trigger_emergency_stop()
+                else:
+                    self.trigger_protective_stop()
         if self.script is not None and self.runtime_state == PLAYING:
             if self._watchdog_period is not None:
                 last = self._register_written_at.get(self._watchdog_register, self.timestamp)

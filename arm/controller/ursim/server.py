@@ -218,15 +218,23 @@ class SimServer:
             self.ctrl.arm.qd[:] = 0.0
             self.ctrl.arm.mode = "idle"
 
-    def trigger_protective_stop(self) -> None:
-        """Raise a protective stop (safety_status_bits bit 2, safety_mode 3)."""
+    def trigger_protective_stop(self, delay: float = 0.0) -> None:
+        """Raise a protective stop (safety_status_bits bit 2, safety_mode 3), now or after
+        ``delay`` [s] of controller time."""
         with self.ctrl.lock:
-            self.ctrl.trigger_protective_stop()
+            if delay > 0:
+                self.ctrl.schedule_fault("protective_stop", delay)
+            else:
+                self.ctrl.trigger_protective_stop()
 
-    def trigger_emergency_stop(self) -> None:
-        """Raise a robot emergency stop (safety_status_bits bits 6 and 7, safety_mode 7)."""
+    def trigger_emergency_stop(self, delay: float = 0.0) -> None:
+        """Raise a robot emergency stop (safety_status_bits bits 6 and 7, safety_mode 7), now
+        or after ``delay`` [s] of controller time."""
         with self.ctrl.lock:
-            self.ctrl.trigger_emergency_stop()
+            if delay > 0:
+                self.ctrl.schedule_fault("emergency_stop", delay)
+            else:
+                self.ctrl.trigger_emergency_stop()
 
     def clear_faults(self) -> None:
         """Back to normal safety mode; a paused program stays paused until ``play``."""

@@ -222,13 +222,21 @@ class URSimulator:
         """Place the arm at rest at q [rad], shape (6,)."""
         self._request("call", "set_q", np.asarray(q, dtype=float))
 
-    def trigger_protective_stop(self) -> None:
-        """Raise a protective stop: safety_status_bits bit 2, safety_mode 3, program paused."""
-        self._request("call", "trigger_protective_stop")
+    def trigger_protective_stop(self, delay: float = 0.0) -> None:
+        """Raise a protective stop: safety_status_bits bit 2, safety_mode 3, program paused.
 
-    def trigger_emergency_stop(self) -> None:
-        """Raise a robot emergency stop: bits 6 and 7, safety_mode 7, program stopped."""
-        self._request("call", "trigger_emergency_stop")
+        Args:
+            delay: raise it this long [s] from now (for a test blocked in a client call).
+        """
+        self._request("call", "trigger_protective_stop", delay)
+
+    def trigger_emergency_stop(self, delay: float = 0.0) -> None:
+        """Raise a robot emergency stop: bits 6 and 7, safety_mode 7, program stopped.
+
+        Args:
+            delay: raise it this long [s] from now.
+        """
+        self._request("call", "trigger_emergency_stop", delay)
 
     def clear_faults(self) -> None:
         """Back to normal safety mode (the program stays paused/stopped)."""

@@ -1,0 +1,61 @@
+"""``harvest-arm sim-ur``: run the loopback UR controller simulator until Ctrl-C or SIGTERM."""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import threading
+
+from planning.commands._common import parse_joint_vector
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``sim-ur`` subcommand."""
+    parser = subparsers.add_parser(
+        "sim-ur",
+        help="run the loopback UR controller simulator (dashboard, RTDE, script ports)",
+        description=(
+            "Serve a simulated UR controller on a loopback address (ports 29999, 30004, 30003) "
+            "for the real ur_rtde client, until Ctrl-C or SIGTERM."
+        ),
+    )
+    parser.add_argument("--host", default="127.0.0.1", help="loopback address (127.x.y.z)")
+    parser.add_argument(
+        "--version", default="5.11.0.0", help="PolyScope version; major 5 = e-Series (500 Hz)"
+    )
+    parser.add_argument("--arm", default="ur5e", help="arm model name or spec/URDF path")
+    parser.add_argument("--q0", help="initial joint positions, six numbers (rad unless --deg)")
+    parser.add_argument("--deg", action="store_true", help="--q0 is in degrees")
+    parser.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Serve until interrupted; returns the exit code."""
+    from arm.controller.ursim import SimOptions, SimServer
+
+    q0 = None
+    if args.q0 is not None:
+        q0 = tuple(parse_joint_vector("--q0", args.q0, 6, args.deg))
+    server = SimServer(args.host, SimOptions(version=args.version, arm=args.arm, q0=q0))
+    done = threading.Event()
+
+    def _finish(signum, frame) -> None:  # noqa: ARG001 - signal handler signature
+        done.set()
+
+    previous = {s: signal.signal(s, _finish) for s in (signal.SIGINT, signal.SIGTERM)}
+    server.start()
+    try:
+        sys.stdout.write(
+            f"sim-ur: UR controller simulator (PolyScope {args.version}, {args.arm}) on "
+            f"{args.host}: dashboard 29999, RTDE 30004, script 30003; Ctrl-C stops it\n"
+        )
+        sys.stdout.flush()
+        while not done.wait(0.5):
+            pass
+    finally:
+        server.stop()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    sys.stdout.write("sim-ur: stopped\n")
+    return 0
