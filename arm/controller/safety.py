@@ -1,0 +1,243 @@
+"""Safety checks of the executor: the preflight before motion and the guard on every command.
+
+Preflight (before any motion): the trajectory is verified again against the joint limits
+(:func:`arm.trajectory.verify_trajectory` at the control rate, at least 1 kHz), the TCP box
+and, when a collision check is given, collisions. Collisions are checked at every control cycle,
+densified until consecutive samples differ by at most ``max_joint_step`` [rad] on every joint.
+
+Guard (every command): position limits, speed (from the target and from the step since the last
+target) and the TCP box.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from arm.controller import faults
+from arm.errors import InvalidInput, check_finite_vector
+from arm.kinematics import fk_batch
+from arm.limits import JointLimits
+from arm.model import ArmModel
+from arm.trajectory import Trajectory, TrajectoryReport, verify_trajectory
+
+CollisionCheck = Callable[[np.ndarray], np.ndarray]
+
+
+@dataclass(frozen=True)
+class Workspace:
+    """An axis-aligned box the TCP must stay in, in the arm base frame.
+
+    Attributes:
+        lower: lowest x, y, z [m], shape (3,).
+        upper: highest x, y, z [m], shape (3,).
+    """
+
+    lower: np.ndarray
+    upper: np.ndarray
+
+    def __post_init__(self) -> None:
+        lower = check_finite_vector("workspace.lower", self.lower, 3)
+        upper = check_finite_vector("workspace.upper", self.upper, 3)
+        if np.any(lower >= upper):
+            raise InvalidInput("workspace", [lower.tolist(), upper.tolist()], "lower < upper [m]")
+        object.__setattr__(self, "lower", lower)
+        object.__setattr__(self, "upper", upper)
+
+    @classmethod
+    def around_arm(cls, arm: ArmModel, margin: float = 0.1) -> Workspace:
+        """A cube of half-width reach + ``margin`` [m] about the base (reach from the chain)."""
+        C = arm.chain.C
+        reach = float(np.sum(np.linalg.norm(C[1:, :3, 3], axis=1)))
+        reach += float(np.linalg.norm(arm.X_FT[:3, 3])) + margin
+        return cls(np.full(3, -reach), np.full(3, reach))
+
+    def contains(self, p_BT: np.ndarray) -> np.ndarray:
+        """True where the point(s) [m], shape (3,) or (N, 3), lie in the box."""
+        p = np.asarray(p_BT, dtype=float)
+        return np.all((p >= self.lower) & (p <= self.upper), axis=-1)
+
+    def to_dict(self) -> dict:
+        """Plain dict for JSON."""
+        return {"lower": self.lower.tolist(), "upper": self.upper.tolist()}
+
+
+@dataclass(frozen=True)
+class PreflightReport:
+    """What the preflight found.
+
+    Attributes:
+        ok: every check passed.
+        reasons: one line per failed check.
+        limits: the trajectory verifier's report.
+        collision: how collisions were checked (resolution), or why they were not.
+        collision_samples: number of configurations checked for collision (0 when skipped).
+        collision_step: largest joint change between checked configurations [rad].
+        workspace_ok: every sampled TCP position lies in the workspace box.
+    """
+
+    ok: bool
+    reasons: tuple[str, ...]
+    limits: TrajectoryReport
+    collision: str
+    collision_samples: int
+    collision_step: float
+    workspace_ok: bool
+
+    def to_dict(self) -> dict:
+        """Plain dict for JSON."""
+        return {
+            "ok": self.ok,
+            "reasons": list(self.reasons),
+            "limits": self.limits.to_dict(),
+            "collision": self.collision,
+            "collision_samples": self.collision_samples,
+            "collision_step_rad": self.collision_step,
+            "workspace_ok": self.workspace_ok,
+        }
+
+
+def dense_samples(traj: Trajectory, rate_hz: float, max_joint_step: float) -> np.ndarray:
+    """Joint samples at ``rate_hz`` or faster so that no joint moves more than
+    ``max_joint_step`` [rad] between neighbours; shape (N, dof)."""
+    q = traj.sample(traj.sample_times(rate_hz)).q
+    step = float(np.max(np.abs(np.diff(q, axis=0)))) if len(q) > 1 else 0.0
+    if step > max_joint_step:
+        factor = math.ceil(step / max_joint_step * 1.05)
+        q = traj.sample(traj.sample_times(rate_hz * factor)).q
+    return q
+
+
+def preflight(
+    traj: Trajectory,
+    arm: ArmModel,
+    *,
+    limits: JointLimits | None = None,
+    rate_hz: float = 500.0,
+    collision_check: CollisionCheck | None = None,
+    workspace: Workspace | None = None,
+    max_joint_step: float = 0.01,
+    check_jerk: bool = False,
+) -> PreflightReport:
+    """Verify a trajectory before it is streamed (see the module docstring).
+
+    Args:
+        traj: the trajectory.
+        arm: the arm (limits and FK for the workspace check).
+        limits: joint limits (default the arm's).
+        rate_hz: control rate [Hz]; limits are verified at max(rate_hz, 1000).
+        collision_check: ``f(Q (N, dof)) -> bool (N,)``, True where in collision, or None.
+        workspace: TCP box, or None for no box.
+        max_joint_step: collision sampling resolution [rad].
+        check_jerk: fail on jerk above the limits (reported either way).
+    """
+    limits = arm.limits if limits is None else limits
+    report = verify_trajectory(traj, limits, rate_hz=max(rate_hz, 1000.0), check_jerk=check_jerk)
+    reasons = list(report.reasons)
+    Q = dense_samples(traj, rate_hz, max_joint_step)
+    step = float(np.max(np.abs(np.diff(Q, axis=0)))) if len(Q) > 1 else 0.0
+    workspace_ok = True
+    if workspace is not None:
+        inside = workspace.contains(fk_batch(arm, Q)[:, :3, 3])
+        if not inside.all():
+            workspace_ok = False
+            k = int(np.argmin(inside))
+            reasons.append(f"TCP leaves the workspace box at sample {k} of {len(Q)}")
+    if collision_check is None:
+        collision, n_checked = "skipped: no collision check given", 0
+    else:
+        hits = np.asarray(collision_check(Q), dtype=bool).reshape(-1)
+        if hits.shape[0] != Q.shape[0]:
+            raise InvalidInput("collision_check", f"{hits.shape[0]} results", f"{len(Q)} booleans")
+        n_checked = int(Q.shape[0])
+        collision = (
+            f"{n_checked} configurations, every control cycle ({1 / rate_hz:.4g} s) or finer, "
+            f"largest joint step {step:.4g} rad (<= {max_joint_step} rad)"
+        )
+        if hits.any():
+            reasons.append(
+                f"in collision at {int(hits.sum())} of {n_checked} checked configurations "
+                f"(first at sample {int(np.argmax(hits))})"
+            )
+    return PreflightReport(
+        ok=not reasons,
+        reasons=tuple(reasons),
+        limits=report,
+        collision=collision,
+        collision_samples=n_checked,
+        collision_step=step,
+        workspace_ok=workspace_ok,
+    )
+
+
+class CommandGuard:
+    """Checks every joint target before it is sent.
+
+    Args:
+        arm: the arm (FK for the workspace check).
+        limits: joint limits (default the arm's).
+        workspace: TCP box, or None.
+        tolerance: relative slack on speeds; absolute slack on positions [rad].
+    """
+
+    def __init__(
+        self,
+        arm: ArmModel,
+        *,
+        limits: JointLimits | None = None,
+        workspace: Workspace | None = None,
+        tolerance: float = 1e-6,
+    ):
+        self.arm = arm
+        self.limits = arm.limits if limits is None else limits
+        self.workspace = workspace
+        self.tolerance = tolerance
+
+    def check(
+        self,
+        q: np.ndarray,
+        qd: np.ndarray | None,
+        q_previous: np.ndarray | None,
+        dt: float,
+    ) -> tuple[str, str] | None:
+        """None when the target is safe, else (fault kind, message).
+
+        Args:
+            q: target [rad], shape (dof,).
+            qd: target speed [rad/s], shape (dof,), or None.
+            q_previous: the previous target (or the measured position) [rad], or None.
+            dt: time since the previous target [s] (>= one period).
+        """
+        lim, tol = self.limits, self.tolerance
+        if not np.all(np.isfinite(q)):
+            return faults.JOINT_LIMIT, "target is not finite"
+        bad = np.flatnonzero((q < lim.lower - tol) | (q > lim.upper + tol))
+        if bad.size:
+            j = int(bad[0])
+            return faults.JOINT_LIMIT, (
+                f"joint {j + 1} target {q[j]:.4f} rad outside [{lim.lower[j]:.4f}, "
+                f"{lim.upper[j]:.4f}] rad"
+            )
+        v_max = lim.velocity * (1 + tol) + tol
+        speeds = [("target speed", np.abs(qd))] if qd is not None else []
+        if q_previous is not None:
+            speeds.append(("step speed", np.abs(q - q_previous) / dt))
+        for what, speed in speeds:
+            bad = np.flatnonzero(speed > v_max)
+            if bad.size:
+                j = int(bad[0])
+                return faults.VELOCITY_LIMIT, (
+                    f"joint {j + 1} {what} {speed[j]:.4f} rad/s above the limit "
+                    f"{lim.velocity[j]:.4f} rad/s"
+                )
+        if self.workspace is not None:
+            p = self.arm.fk(q)[:3, 3]
+            if not self.workspace.contains(p):
+                return faults.WORKSPACE_LIMIT, (
+                    f"TCP target {np.round(p, 4).tolist()} m outside the workspace box "
+                    f"{self.workspace.lower.tolist()}..{self.workspace.upper.tolist()} m"
+                )
+        return None
