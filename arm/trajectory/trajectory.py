@@ -276,6 +276,27 @@ class Trajectory:
         breaks = self.t_start + (self._breaks - self.t_start) * float(factor)
         return Trajectory(breaks, self._coeffs * powers[None, :, None])
 
+    def window(self, t0: float, t1: float) -> Trajectory:
+        """The part between times ``t0`` < ``t1`` [s] (clamped to the span), starting at 0."""
+        lo = max(float(t0), self.t_start)
+        hi = min(float(t1), self.t_end)
+        if not (np.isfinite(lo) and np.isfinite(hi) and hi > lo):
+            raise InvalidInput(
+                "window", [t0, t1], f"t0 < t1 overlapping [{self.t_start}, {self.t_end}] s"
+            )
+        inner = self._breaks[(self._breaks > lo) & (self._breaks < hi)]
+        breaks = np.concatenate([[lo], inner, [hi]])
+        starts = breaks[:-1]
+        index = np.clip(
+            np.searchsorted(self._breaks, starts, side="right") - 1, 0, self._coeffs.shape[0] - 1
+        )
+        tau = starts - self._breaks[index]
+        n = self._coeffs.shape[1]
+        values = _poly.evaluate_derivatives(self._coeffs, index, tau, orders=n)
+        factorial = np.cumprod(np.concatenate([[1.0], np.arange(1, n)]))
+        coeffs = np.stack([v / f for v, f in zip(values, factorial, strict=True)], axis=1)
+        return Trajectory(breaks - lo, coeffs)
+
     # ---- export -------------------------------------------------------------------------
 
     def to_dict(self, rate_hz: float | None = None) -> dict[str, list]:
