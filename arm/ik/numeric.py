@@ -35,10 +35,10 @@ class NumericIkOptions:
 
     tol_position: float = 1e-9
     tol_rotation: float = 1e-9
-    max_iterations: int = 60
-    max_restarts: int = 40
+    max_iterations: int = 40
+    max_restarts: int = 100
     solutions: int = 1
-    step_limit: float = 0.6
+    step_limit: float = 0.4
 
 
 @njit(cache=True)
@@ -161,6 +161,7 @@ def _lm(C, X_FT, X_target, q0, lower, upper, tol_p, tol_r, max_iter, step_limit,
     y = np.empty(6)
     dq = np.empty(n)
     q_new = np.empty(n)
+    free = np.ones(n, dtype=np.bool_)
     lam = 1e-3
     _pose_jacobian(C, X_FT, q, X, J)
     ep, er = _error(X_target, X, e)
@@ -171,21 +172,36 @@ def _lm(C, X_FT, X_target, q0, lower, upper, tol_p, tol_r, max_iter, step_limit,
             q_out[:] = q
             return True, ep, er, it
         it += 1
-        for i in range(6):
-            for j in range(6):
+        # Active set: a joint at a limit whose step points outward is frozen and the step
+        # is recomputed without it (at most one extra pass).
+        for k in range(n):
+            free[k] = True
+        for attempt in range(2):
+            for i in range(6):
+                for j in range(6):
+                    acc = 0.0
+                    for k in range(n):
+                        if free[k]:
+                            acc += J[i, k] * J[j, k]
+                    A[i, j] = acc
+                A[i, i] += lam
+            _solve6(A, e, y)
+            frozen = False
+            for k in range(n):
                 acc = 0.0
-                for k in range(n):
-                    acc += J[i, k] * J[j, k]
-                A[i, j] = acc
-            A[i, i] += lam
-        _solve6(A, e, y)
+                if free[k]:
+                    for i in range(6):
+                        acc += J[i, k] * y[i]
+                dq[k] = acc
+                if (q[k] <= lower[k] and acc < 0) or (q[k] >= upper[k] and acc > 0):
+                    if free[k] and attempt == 0:
+                        free[k] = False
+                        frozen = True
+            if not frozen:
+                break
         biggest = 0.0
         for k in range(n):
-            acc = 0.0
-            for i in range(6):
-                acc += J[i, k] * y[i]
-            dq[k] = acc
-            biggest = max(biggest, abs(acc))
+            biggest = max(biggest, abs(dq[k]))
         scale = step_limit / biggest if biggest > step_limit else 1.0
         for k in range(n):
             q_new[k] = min(max(q[k] + scale * dq[k], lower[k]), upper[k])
