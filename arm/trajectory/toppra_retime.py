@@ -1,7 +1,9 @@
 """Time-optimal retiming of a joint path under velocity and acceleration limits with toppra.
 
 The geometric path is a cubic spline through the waypoints, parameterized by chord length
-(so collinear waypoints stay on their line); consecutive repeated waypoints are dropped first.
+(so collinear waypoints stay on their line); consecutive repeated waypoints are dropped first,
+and where the spline would leave the position limits between two waypoints, the midpoint of
+their straight segment is added as a waypoint (repeatedly) until it does not.
 toppra finds the fastest path velocity profile on a grid; the trajectory is rebuilt as a
 piecewise quintic Hermite through the grid samples: position, velocity and toppra's one-sided
 accelerations are exact at every grid point, so, as in toppra's solution, the acceleration
@@ -87,6 +89,24 @@ def _spline_path(waypoints: np.ndarray, v0: np.ndarray, v1: np.ndarray):
         end = (1, v1 / s1) if s1 > 0 else (2, zero)
         bc = (start, end)
     return toppra.SplineInterpolator(ss, waypoints, bc_type=bc), ss, s0, s1
+
+
+def _path_within_limits(waypoints: np.ndarray, v0, v1, limits: JointLimits, rounds: int = 6):
+    """The spline path, with straight-segment midpoints inserted where it overshoots a
+    position limit between waypoints (each insertion pulls the spline towards the segment)."""
+    for _ in range(rounds):
+        path, ss, s0, s1 = _spline_path(waypoints, v0, v1)
+        fractions = np.linspace(0.0, 1.0, 17)[1:-1]
+        dense = (ss[:-1, None] + np.diff(ss)[:, None] * fractions[None, :]).ravel()
+        q = path(dense).reshape(ss.shape[0] - 1, fractions.shape[0], -1)
+        outside = ((q < limits.lower) | (q > limits.upper)).any(axis=(1, 2))
+        if not outside.any():
+            break
+        bad = np.flatnonzero(outside)
+        midpoints = 0.5 * (waypoints[bad] + waypoints[bad + 1])
+        waypoints = np.insert(waypoints, bad + 1, midpoints, axis=0)
+        log.info("spline left the position limits on %d segments: midpoints added", bad.size)
+    return path, ss, s0, s1, waypoints
 
 
 def _interval_constraint_class():
@@ -232,7 +252,7 @@ def toppra_retime(
         hold = Trajectory.hold(path_q[0], 1e-3)
         return TimingResult(True, hold, "", verify_trajectory(hold, limits, check_jerk=False))
     at_rest = not (v0.any() or v1.any())
-    path, ss, s0, s1 = _spline_path(path_q, v0, v1)
+    path, ss, s0, s1, path_q = _path_within_limits(path_q, v0, v1, limits)
 
     v_scale = a_scale = options.limit_margin
     info: dict[str, Any] = {"waypoints": int(path_q.shape[0]), "passes": 0}
