@@ -19,7 +19,9 @@ from arm.errors import HarvestArmError, InvalidInput
 COMMAND_MODULES = [
     "planning.commands.kinematics",
     "planning.commands.bench",
+    "planning.commands.vision",
     "planning.commands.ursim",
+    "planning.commands.workspace",
 ]
 
 

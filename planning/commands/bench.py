@@ -8,7 +8,10 @@ from __future__ import annotations
 import argparse
 import importlib
 
-BENCH_MODULES: list[str] = []
+BENCH_MODULES: list[str] = [
+    "planning.commands.vision",
+    "planning.commands.workspace",
+]
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

@@ -1,0 +1,328 @@
+"""Fused numba kernels over the chain constants (``X_BF = C0 Rz(q1) C1 ... Rz(q6) C6``).
+
+One pass per sample computes the TCP position, its approach (z) axis and, when asked, the
+Yoshikawa manipulability ``|det J|`` of the 6x6 geometric Jacobian (for a square Jacobian
+``sqrt(det(J J^T)) = |det J|``, independent of the reference point and of the frame the
+Jacobian is expressed in), and bins the result straight into the workspace accumulators, so
+no (N, 4, 4) array is ever built.
+
+Written here rather than borrowed from :mod:`arm.kinematics` because the Jacobian columns
+(joint axes and origins) come out of the same loop for free.
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+
+@nb.njit(cache=True, inline="always")
+def _chain_pass(q, C, X_FT, T, Z, P_joint):
+    """One joint vector through the chain: T (3, 4) ends as X_BT; Z, P_joint get axes, origins."""
+    for r in range(3):
+        for c in range(4):
+            T[r, c] = C[0, r, c]
+    dof = q.shape[0]
+    for i in range(dof):
+        for r in range(3):
+            Z[i, r] = T[r, 2]
+            P_joint[i, r] = T[r, 3]
+        cq = np.cos(q[i])
+        sq = np.sin(q[i])
+        for r in range(3):
+            x0 = T[r, 0]
+            x1 = T[r, 1]
+            T[r, 0] = x0 * cq + x1 * sq
+            T[r, 1] = -x0 * sq + x1 * cq
+        _times_constant(T, C[i + 1])
+    _times_constant(T, X_FT)
+
+
+@nb.njit(cache=True, inline="always")
+def _times_constant(T, M):
+    """T <- T @ M for a 3x4 top block T and a homogeneous 4x4 M."""
+    for r in range(3):
+        a0 = T[r, 0]
+        a1 = T[r, 1]
+        a2 = T[r, 2]
+        a3 = T[r, 3]
+        T[r, 0] = a0 * M[0, 0] + a1 * M[1, 0] + a2 * M[2, 0]
+        T[r, 1] = a0 * M[0, 1] + a1 * M[1, 1] + a2 * M[2, 1]
+        T[r, 2] = a0 * M[0, 2] + a1 * M[1, 2] + a2 * M[2, 2]
+        T[r, 3] = a0 * M[0, 3] + a1 * M[1, 3] + a2 * M[2, 3] + a3
+
+
+@nb.njit(cache=True, inline="always")
+def _fill_jacobian(T, Z, P_joint, J):
+    """Geometric Jacobian at the TCP, rows [v; w], columns [z_i x (p - o_i); z_i]."""
+    dof = Z.shape[0]
+    for i in range(dof):
+        dx = T[0, 3] - P_joint[i, 0]
+        dy = T[1, 3] - P_joint[i, 1]
+        dz = T[2, 3] - P_joint[i, 2]
+        J[0, i] = Z[i, 1] * dz - Z[i, 2] * dy
+        J[1, i] = Z[i, 2] * dx - Z[i, 0] * dz
+        J[2, i] = Z[i, 0] * dy - Z[i, 1] * dx
+        J[3, i] = Z[i, 0]
+        J[4, i] = Z[i, 1]
+        J[5, i] = Z[i, 2]
+
+
+@nb.njit(cache=True, inline="always")
+def _abs_det(A):
+    """|det A| of a small square matrix by Gaussian elimination (A is overwritten)."""
+    n = A.shape[0]
+    det = 1.0
+    for k in range(n):
+        pivot = k
+        best = abs(A[k, k])
+        for r in range(k + 1, n):
+            if abs(A[r, k]) > best:
+                best = abs(A[r, k])
+                pivot = r
+        if best == 0.0:
+            return 0.0
+        if pivot != k:
+            for c in range(n):
+                tmp = A[k, c]
+                A[k, c] = A[pivot, c]
+                A[pivot, c] = tmp
+        det *= A[k, k]
+        inv = 1.0 / A[k, k]
+        for r in range(k + 1, n):
+            f = A[r, k] * inv
+            if f != 0.0:
+                for c in range(k + 1, n):
+                    A[r, c] -= f * A[k, c]
+    return abs(det)
+
+
+@nb.njit(cache=True, inline="always")
+def _cell(x, lo, inv_h, n):
+    """Index of the cell holding x on a 1-D grid, or -1 outside."""
+    f = (x - lo) * inv_h
+    if f < 0.0:
+        return -1
+    i = int(f)
+    return i if i < n else -1
+
+
+@nb.njit(cache=True, inline="always")
+def direction_bin(ax, ay, az, table):
+    """Index of the nearest sphere direction through a cube-map lookup table (6, n, n)."""
+    n = table.shape[1]
+    bx, by, bz = abs(ax), abs(ay), abs(az)
+    if bx >= by and bx >= bz:
+        face = 0 if ax > 0 else 1
+        m, u, v = bx, ay, az
+    elif by >= bz:
+        face = 2 if ay > 0 else 3
+        m, u, v = by, ax, az
+    else:
+        face = 4 if az > 0 else 5
+        m, u, v = bz, ax, ay
+    iu = min(int((u / m + 1.0) * 0.5 * n), n - 1)
+    iv = min(int((v / m + 1.0) * 0.5 * n), n - 1)
+    return table[face, iu, iv]
+
+
+@nb.njit(cache=True)
+def accumulate(
+    Q,
+    C,
+    X_FT,
+    occ_lo,
+    occ_inv_h,
+    occ_shape,
+    occ_count,
+    occ_far,
+    ri_lo,
+    ri_inv_h,
+    ri_shape,
+    ri_bits,
+    ri_best,
+    ri_count,
+    table,
+    want_manipulability,
+    proj_lo,
+    proj_inv_h,
+    proj_n,
+    proj_xy,
+    proj_xz,
+    proj_yz,
+    stats,
+):
+    """Bin one chunk of joint samples into the workspace accumulators (all updated in place).
+
+    Args:
+        Q: joint samples [rad], shape (N, dof).
+        C, X_FT: chain constants, shapes (dof + 1, 4, 4) and (4, 4).
+        occ_lo, ri_lo, proj_lo: lower corners of the three grids [m], shape (3,).
+        occ_inv_h, occ_shape, occ_count, occ_far: occupancy grid (1 / voxel [1/m], cells per
+            axis, sample count per voxel (V,), farthest point from the base origin per voxel
+            (V, 4): x, y, z, r^2).
+        ri_inv_h, ri_shape, ri_bits, ri_best, ri_count: reachability grid (direction bit sets
+            (V', W) uint64, best manipulability (V',), sample count (V',)).
+        table: cube-map direction lookup (6, n, n) int32.
+        want_manipulability: compute |det J| (else ri_best stays 0).
+        proj_inv_h, proj_n, proj_xy, proj_xz, proj_yz: projection histograms (n, n).
+        stats: running [min x, max x, min y, max y, min z, max z, min r^2, max r^2].
+    """
+    n, dof = Q.shape
+    T = np.empty((3, 4))
+    Z = np.empty((dof, 3))
+    P_joint = np.empty((dof, 3))
+    J = np.empty((6, dof))
+    onx, ony, onz = occ_shape[0], occ_shape[1], occ_shape[2]
+    rnx, rny, rnz = ri_shape[0], ri_shape[1], ri_shape[2]
+    for k in range(n):
+        _chain_pass(Q[k], C, X_FT, T, Z, P_joint)
+        x, y, z = T[0, 3], T[1, 3], T[2, 3]
+        r2 = x * x + y * y + z * z
+        stats[0] = min(stats[0], x)
+        stats[1] = max(stats[1], x)
+        stats[2] = min(stats[2], y)
+        stats[3] = max(stats[3], y)
+        stats[4] = min(stats[4], z)
+        stats[5] = max(stats[5], z)
+        stats[6] = min(stats[6], r2)
+        stats[7] = max(stats[7], r2)
+        ix = _cell(x, occ_lo[0], occ_inv_h, onx)
+        iy = _cell(y, occ_lo[1], occ_inv_h, ony)
+        iz = _cell(z, occ_lo[2], occ_inv_h, onz)
+        if ix >= 0 and iy >= 0 and iz >= 0:
+            v = (ix * ony + iy) * onz + iz
+            occ_count[v] += 1
+            if r2 > occ_far[v, 3]:
+                occ_far[v, 0] = x
+                occ_far[v, 1] = y
+                occ_far[v, 2] = z
+                occ_far[v, 3] = r2
+        px = _cell(x, proj_lo[0], proj_inv_h, proj_n)
+        py = _cell(y, proj_lo[1], proj_inv_h, proj_n)
+        pz = _cell(z, proj_lo[2], proj_inv_h, proj_n)
+        if px >= 0 and py >= 0:
+            proj_xy[px, py] += 1
+        if px >= 0 and pz >= 0:
+            proj_xz[px, pz] += 1
+        if py >= 0 and pz >= 0:
+            proj_yz[py, pz] += 1
+        jx = _cell(x, ri_lo[0], ri_inv_h, rnx)
+        jy = _cell(y, ri_lo[1], ri_inv_h, rny)
+        jz = _cell(z, ri_lo[2], ri_inv_h, rnz)
+        if jx >= 0 and jy >= 0 and jz >= 0:
+            w = (jx * rny + jy) * rnz + jz
+            d = direction_bin(T[0, 2], T[1, 2], T[2, 2], table)
+            ri_bits[w, d >> 6] |= np.uint64(1) << np.uint64(d & 63)
+            ri_count[w] += 1
+            if want_manipulability:
+                _fill_jacobian(T, Z, P_joint, J)
+                m = _abs_det(J)
+                if m > ri_best[w]:
+                    ri_best[w] = m
+
+
+@nb.njit(cache=True)
+def pose_axis_jacobian(Q, C, X_FT):
+    """TCP positions (N, 3), approach axes (N, 3) and Jacobians (N, 6, dof) for joint batch Q."""
+    n, dof = Q.shape
+    P = np.empty((n, 3))
+    A = np.empty((n, 3))
+    Js = np.empty((n, 6, dof))
+    T = np.empty((3, 4))
+    Z = np.empty((dof, 3))
+    P_joint = np.empty((dof, 3))
+    J = np.empty((6, dof))
+    for k in range(n):
+        _chain_pass(Q[k], C, X_FT, T, Z, P_joint)
+        _fill_jacobian(T, Z, P_joint, J)
+        for r in range(3):
+            P[k, r] = T[r, 3]
+            A[k, r] = T[r, 2]
+        Js[k] = J
+    return P, A, Js
+
+
+@nb.njit(cache=True)
+def manipulability_batch(Q, C, X_FT):
+    """Yoshikawa manipulability |det J| [m^3] for each row of Q, shape (N,)."""
+    n, dof = Q.shape
+    out = np.empty(n)
+    T = np.empty((3, 4))
+    Z = np.empty((dof, 3))
+    P_joint = np.empty((dof, 3))
+    J = np.empty((6, dof))
+    for k in range(n):
+        _chain_pass(Q[k], C, X_FT, T, Z, P_joint)
+        _fill_jacobian(T, Z, P_joint, J)
+        out[k] = _abs_det(J)
+    return out
+
+
+@nb.njit(cache=True)
+def coverage_scan(
+    P_W,
+    mask_bits,
+    xs,
+    ys,
+    z,
+    cos_yaw,
+    sin_yaw,
+    occ_lo,
+    occ_inv_h,
+    occ_shape,
+    occ_count,
+    ri_lo,
+    ri_inv_h,
+    ri_shape,
+    ri_bits,
+    out_reach,
+    out_cone,
+):
+    """Coverage of zone points for every base candidate (x, y, yaw) on a grid.
+
+    The base frame B of a candidate sits at (x, y, z) in the world W, rotated by yaw about W's z.
+
+    Args:
+        P_W: zone points [m], shape (M, 3).
+        mask_bits: per yaw and point, the bit set of directions inside the picking cone,
+            expressed in the candidate's base frame, shape (Y, M, W) uint64.
+        xs, ys: candidate base positions [m], shapes (NX,), (NY,); z: base height [m].
+        cos_yaw, sin_yaw: candidate yaws, shape (Y,).
+        out_reach, out_cone: fractions written per candidate, shape (NX, NY, Y).
+    """
+    m = P_W.shape[0]
+    words = ri_bits.shape[1]
+    for a in range(xs.shape[0]):
+        for b in range(ys.shape[0]):
+            for c in range(cos_yaw.shape[0]):
+                cy = cos_yaw[c]
+                sy = sin_yaw[c]
+                reach = 0
+                cone = 0
+                for k in range(m):
+                    dx = P_W[k, 0] - xs[a]
+                    dy = P_W[k, 1] - ys[b]
+                    pz = P_W[k, 2] - z
+                    px = cy * dx + sy * dy
+                    py = -sy * dx + cy * dy
+                    ix = _cell(px, occ_lo[0], occ_inv_h, occ_shape[0])
+                    iy = _cell(py, occ_lo[1], occ_inv_h, occ_shape[1])
+                    iz = _cell(pz, occ_lo[2], occ_inv_h, occ_shape[2])
+                    if ix < 0 or iy < 0 or iz < 0:
+                        continue
+                    if occ_count[(ix * occ_shape[1] + iy) * occ_shape[2] + iz] == 0:
+                        continue
+                    reach += 1
+                    jx = _cell(px, ri_lo[0], ri_inv_h, ri_shape[0])
+                    jy = _cell(py, ri_lo[1], ri_inv_h, ri_shape[1])
+                    jz = _cell(pz, ri_lo[2], ri_inv_h, ri_shape[2])
+                    if jx < 0 or jy < 0 or jz < 0:
+                        continue
+                    w = (jx * ri_shape[1] + jy) * ri_shape[2] + jz
+                    for t in range(words):
+                        if ri_bits[w, t] & mask_bits[c, k, t]:
+                            cone += 1
+                            break
+                out_reach[a, b, c] = reach / m
+                out_cone[a, b, c] = cone / m

@@ -1,0 +1,230 @@
+"""Monte Carlo workspace analysis: sample joint space, bin the TCP, summarise the shape."""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from tqdm import tqdm
+
+from arm.errors import InvalidInput
+from arm.model import ArmModel
+from arm.workspace import _kernel
+from arm.workspace.directions import direction_set
+from arm.workspace.grid import VoxelGrid, cube_grid
+from arm.workspace.reachability import ReachabilityMap
+from arm.workspace.sampling import CHUNK, check_count, sample_joints
+from arm.workspace.shape import (
+    Ellipsoid,
+    Extents,
+    azimuth_span,
+    boundary_voxels,
+    fit_ellipsoid,
+    footprint_area,
+    hull_volume,
+)
+
+log = logging.getLogger(__name__)
+
+PROJECTION_PIXELS = 240
+
+
+@dataclass(frozen=True)
+class WorkspaceOptions:
+    """How to sample and bin a workspace.
+
+    Attributes:
+        samples: joint-space samples (uniform within the position limits).
+        seed: random seed.
+        voxel: occupancy voxel edge [m] (volume, extents map, coverage).
+        ri_voxel: reachability-map voxel edge [m]; coarser than ``voxel`` so that each voxel
+            gets enough samples to spread over the direction sphere.
+        directions: approach directions on the sphere (Fibonacci lattice).
+        manipulability: compute the best Yoshikawa manipulability per reachability voxel.
+        progress: show a tqdm bar on stderr (only when stderr is a terminal).
+    """
+
+    samples: int = 1_000_000
+    seed: int = 0
+    voxel: float = 0.05
+    ri_voxel: float = 0.10
+    directions: int = 100
+    manipulability: bool = True
+    progress: bool = False
+
+    def __post_init__(self) -> None:
+        check_count("samples", self.samples)
+        check_count("seed", self.seed, 0)
+        for name in ("voxel", "ri_voxel"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
+                raise InvalidInput(name, value, "a positive voxel size [m]")
+
+
+@dataclass(frozen=True)
+class Projections:
+    """Sample counts of the point cloud projected on XY, XZ and YZ (pixels of ``h`` [m] from
+    ``lo`` [m] on both axes), shapes (n, n), first index along the first named axis."""
+
+    lo: float
+    h: float
+    xy: np.ndarray
+    xz: np.ndarray
+    yz: np.ndarray
+
+
+@dataclass(frozen=True)
+class Workspace:
+    """Everything measured about one arm's workspace (base frame B, TCP unless stated).
+
+    Attributes:
+        arm: arm name.
+        options: how it was sampled.
+        extents: per-axis ranges and distance range from the base origin.
+        ellipsoid: moment-fitted solid ellipsoid of the occupied voxels.
+        voxel_volume: occupied voxels x voxel volume [m^3].
+        hull_volume: convex hull volume [m^3].
+        footprint_area: projection on the base XY plane [m^2].
+        azimuth_span: angular range about the base z axis [rad].
+        occupancy: occupancy grid; ``counts`` samples per voxel, shape (V,).
+        reach_map: the reachability map.
+        projections: point cloud projections for the figures.
+        seconds: wall time of the sampling pass [s].
+    """
+
+    arm: str
+    options: WorkspaceOptions
+    extents: Extents
+    ellipsoid: Ellipsoid
+    voxel_volume: float
+    hull_volume: float
+    footprint_area: float
+    azimuth_span: float
+    occupancy: VoxelGrid
+    counts: np.ndarray
+    reach_map: ReachabilityMap
+    projections: Projections
+    seconds: float = 0.0
+    limits_lower: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    limits_upper: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+    @property
+    def occupied(self) -> np.ndarray:
+        """Occupancy as a bool mask, shape (V,)."""
+        return self.counts > 0
+
+    def reachable(self, p_B: np.ndarray) -> np.ndarray:
+        """Whether points ``p_B`` [m] (N, 3) fall in an occupied voxel, shape (N,) bool."""
+        flat = self.occupancy.flat_index(p_B)
+        return (flat >= 0) & (self.counts[np.maximum(flat, 0)] > 0)
+
+
+def reach_bound(arm: ArmModel) -> float:
+    """An upper bound on the TCP distance from the base origin [m]: the sum of the chain's
+    fixed translation lengths (rotations do not change distances)."""
+    chain = arm.chain
+    lengths = [np.linalg.norm(C[:3, 3]) for C in chain.C] + [np.linalg.norm(chain.X_FT[:3, 3])]
+    return float(sum(lengths))
+
+
+def analyze_workspace(arm: ArmModel, options: WorkspaceOptions | None = None) -> Workspace:
+    """Sample the joint space of ``arm`` and measure its TCP workspace.
+
+    Args:
+        arm: the arm (shipped name resolved by the caller with ``load_arm``).
+        options: sampling and binning options (defaults: 1 M samples, 5 cm voxels, 10 cm
+            reachability voxels, 100 directions).
+    """
+    options = options or WorkspaceOptions()
+    bound = reach_bound(arm) * 1.001 + 1e-6
+    occ = cube_grid(bound, options.voxel, "voxel")
+    rig = cube_grid(bound, options.ri_voxel, "ri_voxel")
+    dirs = direction_set(options.directions)
+    chain = arm.chain
+    C = np.ascontiguousarray(chain.C, dtype=float)
+    X_FT = np.ascontiguousarray(chain.X_FT, dtype=float)
+
+    occ_count = np.zeros(occ.size, dtype=np.uint32)
+    occ_far = np.zeros((occ.size, 4), dtype=np.float64)
+    occ_far[:, 3] = -1.0
+    ri_bits = np.zeros((rig.size, dirs.words), dtype=np.uint64)
+    ri_best = np.zeros(rig.size, dtype=np.float64)
+    ri_count = np.zeros(rig.size, dtype=np.uint32)
+    n_pix = PROJECTION_PIXELS
+    proj_lo = np.full(3, -bound)
+    proj_h = 2 * bound / n_pix
+    hists = [np.zeros((n_pix, n_pix), dtype=np.uint32) for _ in range(3)]
+    stats = np.array([np.inf, -np.inf] * 3 + [np.inf, -np.inf])
+
+    start = time.perf_counter()
+    chunks = sample_joints(arm.limits, options.samples, seed=options.seed)
+    total = -(-options.samples // CHUNK)
+    bar = tqdm(
+        chunks,
+        total=total,
+        desc=f"workspace {arm.name}",
+        unit="chunk",
+        disable=None if options.progress and total > 3 else True,
+        leave=False,
+    )
+    for Q in bar:
+        _kernel.accumulate(
+            Q,
+            C,
+            X_FT,
+            occ.lo,
+            1.0 / occ.h,
+            np.array(occ.shape, dtype=np.int64),
+            occ_count,
+            occ_far,
+            rig.lo,
+            1.0 / rig.h,
+            np.array(rig.shape, dtype=np.int64),
+            ri_bits,
+            ri_best,
+            ri_count,
+            dirs.table,
+            options.manipulability,
+            proj_lo,
+            1.0 / proj_h,
+            n_pix,
+            hists[0],
+            hists[1],
+            hists[2],
+            stats,
+        )
+    seconds = time.perf_counter() - start
+    log.info("%s: %d samples binned in %.3f s", arm.name, options.samples, seconds)
+
+    occupied = occ_count > 0
+    centres = occ.centers(np.flatnonzero(occupied))
+    edge = boundary_voxels(occ, occupied)
+    hull_points = occ_far[edge, :3]
+    extents = Extents(
+        lo=stats[0:6:2].copy(),
+        hi=stats[1:6:2].copy(),
+        r_min=float(np.sqrt(stats[6])),
+        r_max=float(np.sqrt(stats[7])),
+    )
+    reach_map = ReachabilityMap(
+        grid=rig, directions=dirs, bits=ri_bits, counts=ri_count, best_manipulability=ri_best
+    )
+    return Workspace(
+        arm=arm.name,
+        options=options,
+        extents=extents,
+        ellipsoid=fit_ellipsoid(centres),
+        voxel_volume=float(occupied.sum() * occ.voxel_volume),
+        hull_volume=hull_volume(hull_points),
+        footprint_area=footprint_area(occ, occupied),
+        azimuth_span=azimuth_span(hists[0], -bound, proj_h),
+        occupancy=occ,
+        counts=occ_count,
+        reach_map=reach_map,
+        projections=Projections(lo=-bound, h=proj_h, xy=hists[0], xz=hists[1], yz=hists[2]),
+        seconds=seconds,
+        limits_lower=np.array(arm.limits.lower),
+        limits_upper=np.array(arm.limits.upper),
+    )

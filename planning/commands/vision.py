@@ -1,0 +1,429 @@
+"""``locate``, ``calibrate`` and ``bench handeye``: the camera side from the command line.
+
+The eye-in-hand tool pose at capture comes from the arm model: ``X_BT = load_arm(ARM).fk(q)``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from arm.errors import FileFormatError, HarvestArmError, InvalidInput
+from hand_eye.calibration import CalibrationOptions, NoiseModel, calibrate, calibrate_document
+from hand_eye.frames import quat_from_rotation, rotation_angle, rpy_from_rotation
+from hand_eye.locate import DEPTH_RANGES, LocateOptions, locate
+from planning.commands._common import add_json_flag, print_json, to_jsonable
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add ``locate`` and ``calibrate``."""
+    p = subparsers.add_parser(
+        "locate",
+        help="detections (pixels + depth or stereo boxes) -> fruit targets in the base frame",
+        description="Every detection is printed once: kept (with its base-frame point) or "
+        "dropped (with the reason). Targets JSON goes to --out.",
+    )
+    p.add_argument("detections", help="detections JSON (DESIGN.md)")
+    p.add_argument("--out", required=True, help="targets JSON to write")
+    p.add_argument("--arm", help="arm (name, spec or URDF) for X_BT = fk(q) of eye-in-hand mounts")
+    p.add_argument("--min-confidence", type=float, default=0.0, help="drop below this confidence")
+    p.add_argument("--classes", help="comma-separated classes to keep (default: all)")
+    p.add_argument("--known-classes", help="comma-separated label set; others are unknown")
+    p.add_argument("--depth-range", help="LO,HI [m]: drop points whose depth is outside")
+    p.add_argument(
+        "--camera-model", choices=sorted(DEPTH_RANGES), help="use this camera's depth range"
+    )
+    p.add_argument("--dedup-mm", type=float, default=20.0, help="merge radius [mm] (0: off)")
+    p.add_argument("--pixel-sigma", type=float, default=1.0, help="pixel uncertainty [px]")
+    p.add_argument("--disparity-sigma", type=float, default=0.5, help="disparity sigma [px]")
+    p.add_argument("--depth-sigma-mm", type=float, default=2.0, help="depth sigma at 0 m [mm]")
+    p.add_argument(
+        "--calibration",
+        help="calibrate's output file: its X_TC / X_BC and sigma replace the mount's",
+    )
+    p.add_argument(
+        "--surface-to-centre",
+        action="store_true",
+        help="the measured point is the fruit's front surface: move it one radius deeper",
+    )
+    add_json_flag(p)
+    p.set_defaults(run=run_locate)
+
+    p = subparsers.add_parser(
+        "calibrate",
+        help="hand-eye calibration from robot poses and board poses",
+        description="Solves X_TC (eye-in-hand) or X_BC (eye-to-hand); prints the transform, "
+        "per-sample residuals and a quality verdict; writes --out unless degenerate.",
+    )
+    p.add_argument("samples", help="calibration samples JSON (DESIGN.md)")
+    p.add_argument("--out", required=True, help="calibration JSON to write")
+    p.add_argument("--arm", help="arm for samples that give q instead of X_BT")
+    p.add_argument("--method", default="joint", choices=["joint", "park_martin", "dual_quaternion"])
+    p.add_argument("--no-outliers", action="store_true", help="keep every sample")
+    p.add_argument(
+        "--board-sigma", default="0.1,1.0", help="board pose noise: DEG,MM per axis (0.1,1.0)"
+    )
+    p.add_argument(
+        "--robot-sigma", default="0.02,0.1", help="tool pose noise: DEG,MM per axis (0.02,0.1)"
+    )
+    add_json_flag(p)
+    p.set_defaults(run=run_calibrate)
+
+
+def register_bench(topics: argparse._SubParsersAction) -> None:
+    """Add ``bench handeye``."""
+    p = topics.add_parser(
+        "handeye",
+        help="hand-eye calibration accuracy vs OpenCV on synthetic eye-in-hand data",
+        description="Random robot poses looking at a board; noise on board and robot poses; "
+        "median and p95 rotation/translation error of X_TC per method.",
+    )
+    p.add_argument("--trials", type=int, default=100, help="seeded trials")
+    p.add_argument("--poses", type=int, default=15, help="samples per trial")
+    p.add_argument("--seed", type=int, default=0, help="first seed")
+    p.add_argument("--roll-deg", type=float, default=45.0, help="max camera roll [deg]")
+    p.add_argument("--cone-deg", type=float, default=35.0, help="max view angle off-normal [deg]")
+    p.add_argument("--distance", default="0.3,0.6", help="camera-board distance LO,HI [m]")
+    p.add_argument("--board-sigma", default="0.1,1.0", help="DEG,MM per axis")
+    p.add_argument("--robot-sigma", default="0.02,0.1", help="DEG,MM per axis")
+    p.add_argument("--out", default="bench_handeye.json", help="JSON result file")
+    add_json_flag(p)
+    p.set_defaults(run=run_bench_handeye)
+
+
+# ---------------------------------------------------------------------------------------------
+
+
+def _read_json(path: str) -> Any:
+    try:
+        text = Path(path).read_text()
+    except OSError as error:
+        raise FileFormatError(path, error.strerror or str(error), "a readable JSON file") from None
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as error:
+        raise FileFormatError(path, f"line {error.lineno}: {error.msg}", "valid JSON") from None
+
+
+def _pair(flag: str, text: str) -> tuple[float, float]:
+    try:
+        lo, hi = (float(v) for v in text.split(","))
+    except ValueError:
+        raise InvalidInput(flag, text, "two comma-separated numbers") from None
+    if not (math.isfinite(lo) and math.isfinite(hi)) or lo < 0 or hi < 0:
+        raise InvalidInput(flag, text, "two finite numbers >= 0")
+    return lo, hi
+
+
+def _names(text: str | None) -> tuple[str, ...] | None:
+    if text is None:
+        return None
+    return tuple(s.strip() for s in text.split(",") if s.strip())
+
+
+def _tool_pose(arm_name: str | None):
+    if arm_name is None:
+        return None
+    from arm.model import load_arm
+
+    arm = load_arm(arm_name)
+    return lambda q: arm.fk(q)
+
+
+def _apply_calibration(document: Any, path: str) -> None:
+    calibration = _read_json(path)
+    if not isinstance(calibration, dict) or not isinstance(document, dict):
+        raise FileFormatError(path, type(calibration).__name__, "a calibration JSON object")
+    mount = document.get("mount")
+    if not isinstance(mount, dict):
+        raise InvalidInput("mount", mount, "a mapping with type eye_in_hand or eye_to_hand")
+    key = "X_TC" if mount.get("type") == "eye_in_hand" else "X_BC"
+    if calibration.get(key) is None:
+        raise FileFormatError(f"{path}: {key}", None, f"{key} for a {mount.get('type')} mount")
+    mount[key] = calibration[key]
+    if isinstance(calibration.get("sigma"), dict):
+        mount["sigma"] = calibration["sigma"]
+
+
+def run_locate(args: argparse.Namespace) -> int:
+    document = _read_json(args.detections)
+    if args.calibration:
+        _apply_calibration(document, args.calibration)
+    depth_range = (0.0, math.inf)
+    if args.camera_model:
+        depth_range = DEPTH_RANGES[args.camera_model]
+    if args.depth_range:
+        depth_range = _pair("--depth-range", args.depth_range)
+    for flag, value in (
+        ("--min-confidence", args.min_confidence),
+        ("--dedup-mm", args.dedup_mm),
+        ("--pixel-sigma", args.pixel_sigma),
+        ("--disparity-sigma", args.disparity_sigma),
+        ("--depth-sigma-mm", args.depth_sigma_mm),
+    ):
+        if not (math.isfinite(value) and value >= 0):
+            raise InvalidInput(flag, value, "a finite number >= 0")
+    options = LocateOptions(
+        min_confidence=args.min_confidence,
+        classes=_names(args.classes),
+        known_classes=_names(args.known_classes),
+        depth_range=depth_range,
+        dedup_radius=args.dedup_mm / 1000.0,
+        pixel_sigma=args.pixel_sigma,
+        disparity_sigma=args.disparity_sigma,
+        depth_sigma=args.depth_sigma_mm / 1000.0,
+        surface_to_centre=args.surface_to_centre,
+    )
+    result = locate(document, tool_pose=_tool_pose(args.arm), options=options)
+    targets = result.targets_document()
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(to_jsonable(targets), indent=2) + "\n")
+    if args.json:
+        print_json(targets)
+        return 0
+    for record in result.records:
+        if record.status == "kept":
+            p = record.fruit["center"]
+            sigma = 1000 * math.sqrt(max(np.linalg.eigvalsh(record.fruit["covariance"])))
+            print(
+                f"kept     {record.id:12s} {record.cls:12s} conf {record.confidence:.2f}  "
+                f"p_B [{p[0]:+.4f}, {p[1]:+.4f}, {p[2]:+.4f}] m  sigma {sigma:.1f} mm  "
+                f"({record.reason})"
+            )
+        else:
+            print(f"dropped  {record.id:12s} {record.reason}")
+    summary = targets["summary"]
+    print(f"{summary['kept']} kept, {summary['dropped']} dropped -> {out}")
+    return 0
+
+
+def _noise(board: str, robot: str) -> NoiseModel:
+    b_deg, b_mm = _pair("--board-sigma", board)
+    r_deg, r_mm = _pair("--robot-sigma", robot)
+    return NoiseModel(
+        board_rotation=math.radians(b_deg),
+        board_translation=b_mm / 1000.0,
+        robot_rotation=math.radians(r_deg),
+        robot_translation=r_mm / 1000.0,
+    )
+
+
+def run_calibrate(args: argparse.Namespace) -> int:
+    document = _read_json(args.samples)
+    options = CalibrationOptions(
+        method=args.method,
+        noise=_noise(args.board_sigma, args.robot_sigma),
+        reject_outliers=not args.no_outliers,
+    )
+    result = calibrate_document(document, tool_pose=_tool_pose(args.arm), options=options)
+    payload = result.to_dict()
+    if result.ok:
+        out = Path(args.out)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(json.dumps(to_jsonable(payload), indent=2) + "\n")
+    if args.json:
+        print_json(payload)
+    else:
+        _print_calibration(result, payload)
+    if not result.ok:
+        raise HarvestArmError(
+            "calibration degenerate, nothing written: " + "; ".join(result.warnings[:1])
+        )
+    if not args.json:
+        print(f"wrote {args.out}")
+    return 0
+
+
+def _print_calibration(result: Any, payload: dict[str, Any]) -> None:
+    x_name, _ = result.names
+    print(f"mount {result.mount}   method {result.method}   verdict {result.verdict.upper()}")
+    if result.X is not None:
+        X = result.X
+        rpy = np.degrees(rpy_from_rotation(X[:3, :3]))
+        quat = quat_from_rotation(X[:3, :3])
+        print(f"{x_name}:")
+        for row in X:
+            print("  [" + ", ".join(f"{v:+.6f}" for v in row) + "]")
+        print(f"  xyz [m]   {X[0, 3]:+.5f} {X[1, 3]:+.5f} {X[2, 3]:+.5f}")
+        print(f"  rpy [deg] {rpy[0]:+.4f} {rpy[1]:+.4f} {rpy[2]:+.4f}")
+        print("  quat (x, y, z, w) " + " ".join(f"{v:+.6f}" for v in quat))
+        print(
+            f"  1-sigma: rotation {payload['sigma']['rotation_deg']:.4f} deg, "
+            f"translation {payload['sigma']['translation_mm']:.3f} mm"
+        )
+        print(
+            f"  rms residual: rotation {payload['rms']['rotation_deg']:.4f} deg, "
+            f"translation {payload['rms']['translation_mm']:.3f} mm"
+        )
+    if result.residuals:
+        print("sample  rot [deg]  trans [mm]  normalized  status")
+        for r in result.residuals:
+            status = "inlier" if r.inlier else "OUTLIER"
+            print(
+                f"{r.index:6d}  {r.rotation_deg:9.4f}  {r.translation_mm:10.3f}  "
+                f"{r.normalized:10.2f}  {status}"
+            )
+    for warning in result.warnings:
+        print(f"warning: {warning}")
+
+
+# ---------------------------------------------------------------------------------------------
+
+
+def _errors(X: np.ndarray, X_true: np.ndarray) -> tuple[float, float]:
+    rot = math.degrees(rotation_angle(X[:3, :3].T @ X_true[:3, :3]))
+    return rot, 1000.0 * float(np.linalg.norm(X[:3, 3] - X_true[:3, 3]))
+
+
+def run_bench_handeye(args: argparse.Namespace) -> int:
+    from arm.benchmark import format_table, median, percentile, pin_to_one_core, write_json
+    from hand_eye.synthetic import random_eye_in_hand
+
+    core = pin_to_one_core()
+    noise = _noise(args.board_sigma, args.robot_sigma)
+    lo, hi = _pair("--distance", args.distance)
+    if args.trials < 1 or args.poses < 3:
+        raise InvalidInput("--trials/--poses", (args.trials, args.poses), ">= 1 trial, >= 3 poses")
+    try:
+        import cv2
+    except ImportError:
+        cv2 = None
+    methods: dict[str, Any] = {
+        "ours joint (AX=ZB, whitened LSQ)": lambda s: calibrate(s.X_BT, s.X_CM, options=opts),
+        "ours park_martin (all pairs)": lambda s: calibrate(
+            s.X_BT, s.X_CM, options=CalibrationOptions(method="park_martin", noise=noise)
+        ),
+        "ours dual_quaternion (all pairs)": lambda s: calibrate(
+            s.X_BT, s.X_CM, options=CalibrationOptions(method="dual_quaternion", noise=noise)
+        ),
+    }
+    opts = CalibrationOptions(noise=noise)
+    if cv2 is not None:
+        for name in ("TSAI", "PARK", "HORAUD", "ANDREFF", "DANIILIDIS"):
+            methods[f"opencv {name.lower()}"] = _opencv_method(cv2, name)
+    errors: dict[str, list[tuple[float, float]]] = {m: [] for m in methods}
+    times: dict[str, list[float]] = {m: [] for m in methods}
+    failures: dict[str, int] = {m: 0 for m in methods}
+    predicted = []
+    for trial in range(args.trials):
+        scene = random_eye_in_hand(
+            args.poses,
+            noise,
+            seed=args.seed + trial,
+            distance=(lo, hi),
+            cone=math.radians(args.cone_deg),
+            roll=math.radians(args.roll_deg),
+        )
+        for name, fn in methods.items():
+            start = time.perf_counter()
+            out = fn(scene)
+            times[name].append(time.perf_counter() - start)
+            X = out.X if hasattr(out, "X") else out
+            if X is None or not np.all(np.isfinite(X)):
+                failures[name] += 1
+                errors[name].append((math.inf, math.inf))
+                continue
+            errors[name].append(_errors(X, scene.X))
+            if name.startswith("ours joint"):
+                predicted.append(1000.0 * math.sqrt(float(np.trace(out.covariance[3:, 3:]))))
+    rows, table = [], []
+    for name in methods:
+        rot = [e[0] for e in errors[name]]
+        trans = [e[1] for e in errors[name]]
+        row = {
+            "method": name,
+            "median_rotation_deg": median(rot),
+            "p95_rotation_deg": percentile(rot, 95),
+            "median_translation_mm": median(trans),
+            "p95_translation_mm": percentile(trans, 95),
+            "median_time_ms": 1000.0 * median(times[name]),
+            "failures": failures[name],
+        }
+        rows.append(row)
+        table.append([name, *(row[k] for k in list(row)[1:])])
+    ours = rows[0]["median_translation_mm"]
+    cv_rows = [r for r in rows if r["method"].startswith("opencv")]
+    best_cv = min(cv_rows, key=lambda r: r["median_translation_mm"]) if cv_rows else None
+    goal = None
+    if best_cv is not None:
+        ratio = ours / best_cv["median_translation_mm"]
+        goal = {
+            "best_opencv": best_cv["method"],
+            "best_opencv_median_translation_mm": best_cv["median_translation_mm"],
+            "ours_median_translation_mm": ours,
+            "reduction_percent": 100.0 * (1.0 - ratio),
+            "target_reduction_percent": 20.0,
+            "met": bool(ratio <= 0.8),
+        }
+    payload = {
+        "benchmark": "handeye",
+        "config": {
+            "trials": args.trials,
+            "poses": args.poses,
+            "seed": args.seed,
+            "roll_deg": args.roll_deg,
+            "cone_deg": args.cone_deg,
+            "distance_m": [lo, hi],
+            "board_sigma_deg_mm": args.board_sigma,
+            "robot_sigma_deg_mm": args.robot_sigma,
+            "noise": "per-axis Gaussian, rotation exp(d)R on the left, translation added",
+            "core": core,
+        },
+        "opencv": None if cv2 is None else cv2.__version__,
+        "results": rows,
+        "ours_predicted_rms_translation_mm": (
+            math.sqrt(sum(p * p for p in predicted) / len(predicted)) if predicted else None
+        ),
+        "goal": goal,
+    }
+    write_json(args.out, to_jsonable(payload))
+    if args.json:
+        print_json(payload)
+        return 0
+    headers = [
+        "method",
+        "med rot deg",
+        "p95 rot deg",
+        "med trans mm",
+        "p95 trans mm",
+        "med time ms",
+        "failures",
+    ]
+    print(format_table(headers, table))
+    if cv2 is None:
+        print("opencv not installed: peer skipped (pip install opencv-python-headless)")
+    if goal:
+        print(
+            f"ours {ours:.3f} mm vs best OpenCV ({goal['best_opencv']}) "
+            f"{goal['best_opencv_median_translation_mm']:.3f} mm median translation error: "
+            f"{goal['reduction_percent']:.1f}% lower (goal >= 20%: "
+            f"{'met' if goal['met'] else 'NOT met'})"
+        )
+    print(f"wrote {args.out}")
+    return 0
+
+
+def _opencv_method(cv2: Any, name: str):
+    flag = getattr(cv2, f"CALIB_HAND_EYE_{name}")
+
+    def solve(scene: Any) -> np.ndarray:
+        R, t = cv2.calibrateHandEye(
+            list(scene.X_BT[:, :3, :3]),
+            list(scene.X_BT[:, :3, 3].reshape(-1, 3, 1)),
+            list(scene.X_CM[:, :3, :3]),
+            list(scene.X_CM[:, :3, 3].reshape(-1, 3, 1)),
+            method=flag,
+        )
+        X = np.eye(4)
+        X[:3, :3] = R
+        X[:3, 3] = np.asarray(t).reshape(3)
+        return X
+
+    return solve

@@ -1,0 +1,366 @@
+"""``workspace``: Monte Carlo workspace report of one or more arms; ``bench workspace``."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import resource
+import sys
+import time
+import tracemalloc
+from pathlib import Path
+
+import numpy as np
+
+from arm.errors import InvalidInput
+from planning.commands._common import add_json_flag, print_json
+
+log = logging.getLogger(__name__)
+
+ZONE_HELP = (
+    "fruit zone: 'cylinder[:R_IN,R_OUT,Z_LO,Z_HI[,TRUNK_X,TRUNK_Y]]' (default 1,2,1,2: the "
+    "apple study's 1-2 m from the trunk, 1-2 m above ground), 'box:X0,Y0,Z0,X1,Y1,Z1', or a "
+    "scene YAML (its fruit centres; base frame)"
+)
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add ``workspace``."""
+    p = subparsers.add_parser(
+        "workspace",
+        help="Monte Carlo workspace, reachability map, orchard coverage and base placement",
+        description="Sample joint space, bin the TCP, and write DIR/report.md, report.html, "
+        "workspace.json and PNG figures. Several arms give a side-by-side comparison.",
+    )
+    p.add_argument("arms", nargs="+", metavar="ARM", help="shipped name, spec YAML or URDF")
+    p.add_argument("--samples", default="1M", help="joint samples per arm (e.g. 100000, 1M)")
+    p.add_argument("--seed", default="0", help="random seed (default 0)")
+    p.add_argument("--voxel", default="0.05", help="occupancy voxel [m] (default 0.05)")
+    p.add_argument("--ri-voxel", default="0.1", help="reachability-map voxel [m] (default 0.1)")
+    p.add_argument("--directions", default="100", help="approach directions (default 100)")
+    p.add_argument("--zone", default="cylinder", help=ZONE_HELP)
+    p.add_argument("--zone-spacing", default="0.1", help="zone sample spacing [m]")
+    p.add_argument(
+        "--approach",
+        default=None,
+        help="picking direction: trunk, outward or X,Y,Z (default trunk; outward for scenes)",
+    )
+    p.add_argument("--cone", default="30", help="picking cone half-angle [deg] (default 30)")
+    p.add_argument(
+        "--base",
+        default=None,
+        help="arm base in the world: X,Y,Z[,YAW_DEG] [m, deg] (default 2.1,0,1,180; "
+        "identity for a scene zone)",
+    )
+    p.add_argument("--place", action="store_true", help="search the best base position and yaw")
+    p.add_argument("--place-step", default="0.1", help="base search grid step [m]")
+    p.add_argument("--place-height", default=None, help="base height for the search [m]")
+    p.add_argument("--spot-check", default="40", help="voxels in the IK spot check (0: skip)")
+    p.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
+    p.add_argument("--out", required=True, help="output folder")
+    add_json_flag(p)
+    p.set_defaults(run=run_workspace)
+
+
+def parse_count(field: str, text: str, minimum: int = 1) -> int:
+    """An integer from ``100000``, ``100k``, ``1M`` or ``1e6``; InvalidInput below ``minimum``."""
+    t = str(text).strip()
+    scale = 1
+    if t[-1:] in ("k", "K", "m", "M"):
+        scale = 1000 if t[-1] in "kK" else 1_000_000
+        t = t[:-1]
+    try:
+        value = float(t) * scale
+    except ValueError:
+        raise InvalidInput(field, text, f"an integer >= {minimum}") from None
+    if not np.isfinite(value) or value != int(value) or value < minimum:
+        raise InvalidInput(field, text, f"an integer >= {minimum}")
+    return int(value)
+
+
+def parse_float(field: str, text: str, *, positive: bool = False) -> float:
+    """A finite float (positive when asked) or InvalidInput naming ``field``."""
+    try:
+        value = float(text)
+    except (TypeError, ValueError):
+        raise InvalidInput(field, text, "a number") from None
+    if not np.isfinite(value) or (positive and value <= 0):
+        raise InvalidInput(field, text, "a positive number" if positive else "a finite number")
+    return value
+
+
+def parse_numbers(field: str, text: str, counts: tuple[int, ...]) -> list[float]:
+    """Comma-separated numbers, as many as one of ``counts``."""
+    parts = [p for p in str(text).replace(" ", "").split(",") if p]
+    try:
+        values = [float(p) for p in parts]
+    except ValueError:
+        raise InvalidInput(field, text, "comma-separated numbers") from None
+    if len(values) not in counts or not all(np.isfinite(values)):
+        want = " or ".join(str(c) for c in counts)
+        raise InvalidInput(field, text, f"{want} comma-separated finite numbers")
+    return values
+
+
+def _approach(text: str | None, default: str):
+    if text is None:
+        return default
+    if text in ("trunk", "outward"):
+        return text
+    return np.array(parse_numbers("--approach", text, (3,)))
+
+
+def _scene_points(path: Path) -> np.ndarray:
+    from planning.scene import load_scene  # noqa: PLC0415 - only for scene zones
+
+    scene = load_scene(path)
+    if not scene.fruits:
+        raise InvalidInput("--zone", str(path), "a scene with at least one fruit")
+    return np.array([f.center for f in scene.fruits])
+
+
+def build_zone(args: argparse.Namespace):
+    """The fruit zone and whether it came from a scene (base frame)."""
+    from arm.workspace.zone import box_zone, cylinder_shell_zone, points_zone  # noqa: PLC0415
+
+    spacing = parse_float("--zone-spacing", args.zone_spacing, positive=True)
+    text = str(args.zone)
+    kind, _, rest = text.partition(":")
+    if kind == "cylinder":
+        values = parse_numbers("--zone", rest, (4, 6)) if rest else [1.0, 2.0, 1.0, 2.0]
+        trunk = tuple(values[4:6]) if len(values) == 6 else (0.0, 0.0)
+        return cylinder_shell_zone(
+            r_in=values[0],
+            r_out=values[1],
+            z_lo=values[2],
+            z_hi=values[3],
+            trunk_xy=trunk,
+            spacing=spacing,
+            approach=_approach(args.approach, "trunk"),
+        ), False
+    if kind == "box":
+        v = parse_numbers("--zone", rest, (6,))
+        return box_zone(
+            v[:3], v[3:], spacing=spacing, approach=_approach(args.approach, "trunk")
+        ), False
+    path = Path(text[6:] if text.startswith("scene:") else text)
+    if path.suffix.lower() in (".yaml", ".yml") and path.exists():
+        return points_zone(
+            _scene_points(path), approach=_approach(args.approach, "outward"), source=str(path)
+        ), True
+    raise InvalidInput(
+        "--zone", text, "cylinder[:R_IN,R_OUT,Z_LO,Z_HI[,X,Y]], box:X0,Y0,Z0,X1,Y1,Z1 or a scene"
+    )
+
+
+def build_options(args: argparse.Namespace):
+    """ReportOptions from the flags (every value validated, InvalidInput naming the flag)."""
+    from arm.workspace import WorkspaceOptions  # noqa: PLC0415
+    from arm.workspace.coverage import PlacementOptions, base_pose  # noqa: PLC0415
+    from arm.workspace.report import DEFAULT_X_WB, ReportOptions  # noqa: PLC0415
+
+    samples = parse_count("--samples", args.samples)
+    directions = parse_count("--directions", args.directions, 2)
+    ws = WorkspaceOptions(
+        samples=samples,
+        seed=parse_count("--seed", args.seed, 0),
+        voxel=parse_float("--voxel", args.voxel, positive=True),
+        ri_voxel=parse_float("--ri-voxel", args.ri_voxel, positive=True),
+        directions=directions,
+        progress=True,
+    )
+    zone, from_scene = build_zone(args)
+    if args.base is not None:
+        v = parse_numbers("--base", args.base, (3, 4))
+        X_WB = base_pose(v[0], v[1], v[2], np.radians(v[3] if len(v) == 4 else 0.0))
+    else:
+        X_WB = np.eye(4) if from_scene else DEFAULT_X_WB.copy()
+    cone = np.radians(parse_float("--cone", args.cone, positive=True))
+    if cone > np.pi:
+        raise InvalidInput("--cone", args.cone, "a half-angle in (0, 180] deg")
+    place = None
+    if args.place:
+        height = (
+            parse_float("--place-height", args.place_height)
+            if args.place_height is not None
+            else float(X_WB[2, 3])
+        )
+        place = PlacementOptions(
+            height=height,
+            step=parse_float("--place-step", args.place_step, positive=True),
+            cone=cone,
+        )
+    return ReportOptions(
+        workspace=ws,
+        zone=zone,
+        X_WB=X_WB,
+        cone=cone,
+        place=place,
+        spot_check_voxels=parse_count("--spot-check", args.spot_check, 0),
+        plots=not args.no_plots,
+    )
+
+
+def run_workspace(args: argparse.Namespace) -> int:
+    from arm.model import load_arm  # noqa: PLC0415
+    from arm.workspace.report import write_report  # noqa: PLC0415
+
+    options = build_options(args)
+    arms = [load_arm(a) for a in args.arms]
+    result = write_report(arms, args.out, options)
+    if args.json:
+        print_json(result.summary)
+        return 0
+    for a in result.summary["arms"]:
+        e, c = a["extents"], a["coverage"]
+        print(
+            f"{a['name']}: reach {e['distance_from_base_origin_m'][1]:.3f} m, "
+            f"x {e['min_m'][0]:+.3f}..{e['max_m'][0]:+.3f}, "
+            f"y {e['min_m'][1]:+.3f}..{e['max_m'][1]:+.3f}, "
+            f"z {e['min_m'][2]:+.3f}..{e['max_m'][2]:+.3f} m, "
+            f"volume {a['volume']['voxel_volume_m3']:.3f} m^3 (hull "
+            f"{a['volume']['convex_hull_m3']:.3f}), mean reachability index "
+            f"{a['reachability']['index_mean']:.2f}, zone reachable {c['reachable_fraction']:.1%}"
+            f" ({c['reachable_in_cone_fraction']:.1%} in cone)"
+        )
+        if "placement" in a:
+            b = a["placement"]["best"]
+            xyz = ", ".join(f"{v:+.2f}" for v in b["base"]["xyz_m"])
+            print(
+                f"  best base ({xyz}) m, yaw {b['base']['yaw_deg']:.0f} deg: "
+                f"{b['reachable_fraction']:.1%} reachable, {b['reachable_in_cone_fraction']:.1%}"
+                " in cone"
+            )
+    print(f"wrote {result.out_dir}/report.md, report.html, workspace.json "
+          f"({result.summary['seconds']:.2f} s)")  # fmt: skip
+    return 0
+
+
+# --- benchmark -----------------------------------------------------------------------------
+
+
+def register_bench(topics: argparse._SubParsersAction) -> None:
+    """Add ``bench workspace``."""
+    p = topics.add_parser(
+        "workspace",
+        help="workspace report time for 100 k, 1 M and 10 M samples, and peak memory",
+    )
+    p.add_argument("--arm", default="ur5e")
+    p.add_argument("--sizes", default="100k,1M,10M", help="sample counts (comma-separated)")
+    p.add_argument("--repeats", default="3", help="timed repeats per size (10 M: 1)")
+    p.add_argument("--out", default="bench_workspace.json", help="JSON result file")
+    add_json_flag(p)
+    p.set_defaults(run=run_bench)
+
+
+def _peer_fk_rate(arm, n: int = 20_000) -> dict:
+    """FK samples per second of the project's numpy fk_batch and (when installed)
+    roboticstoolbox-python's fkine, for comparison with the fused kernel."""
+    from arm.kinematics import fk_batch  # noqa: PLC0415
+
+    rng = np.random.default_rng(1)
+    Q = arm.limits.lower + (arm.limits.upper - arm.limits.lower) * rng.random((200_000, 6))
+    start = time.perf_counter()
+    fk_batch(arm, Q)
+    rates = {"numpy fk_batch (arm.kinematics)": 200_000 / (time.perf_counter() - start)}
+    try:
+        import roboticstoolbox as rtb  # noqa: PLC0415
+    except ImportError:
+        rates["roboticstoolbox fkine"] = None
+        return rates
+    robot = rtb.models.DH.UR5e() if arm.name == "ur5e" else None
+    if robot is not None:
+        start = time.perf_counter()
+        robot.fkine(Q[:n])
+        rates["roboticstoolbox fkine"] = n / (time.perf_counter() - start)
+    return rates
+
+
+def run_bench(args: argparse.Namespace) -> int:
+    import tempfile  # noqa: PLC0415
+
+    from arm.benchmark import format_table, median, pin_to_one_core, time_repeats, write_json
+    from arm.model import load_arm  # noqa: PLC0415
+    from arm.workspace import WorkspaceOptions, analyze_workspace  # noqa: PLC0415
+    from arm.workspace.coverage import PlacementOptions, search_base_placement  # noqa: PLC0415
+    from arm.workspace.report import ReportOptions, write_report  # noqa: PLC0415
+    from arm.workspace.zone import cylinder_shell_zone  # noqa: PLC0415
+
+    core = pin_to_one_core()
+    arm = load_arm(args.arm)
+    sizes = [parse_count("--sizes", s) for s in str(args.sizes).split(",") if s]
+    repeats = parse_count("--repeats", args.repeats)
+    # warm the numba caches and matplotlib once
+    with tempfile.TemporaryDirectory() as tmp:
+        write_report([arm], tmp, ReportOptions(workspace=WorkspaceOptions(samples=10_000)))
+    rows, results = [], []
+    for n in sizes:
+        reps = 1 if n >= 5_000_000 else repeats
+        opts = WorkspaceOptions(samples=n)
+        with tempfile.TemporaryDirectory() as tmp:
+            report_times = time_repeats(
+                lambda o=opts, t=tmp: write_report([arm], t, ReportOptions(workspace=o)),
+                repeats=reps,
+                warmup=0,
+            )
+            sample_times = time_repeats(
+                lambda o=opts: analyze_workspace(arm, o), repeats=reps, warmup=0
+            )
+            tracemalloc.start()
+            write_report([arm], tmp, ReportOptions(workspace=opts))
+            _, peak = tracemalloc.get_traced_memory()
+            tracemalloc.stop()
+        ws = analyze_workspace(arm, opts)
+        zone = cylinder_shell_zone()
+        place_times = time_repeats(
+            lambda w=ws, z=zone: search_base_placement(w, z, PlacementOptions()),
+            repeats=reps,
+            warmup=0,
+        )
+        entry = {
+            "samples": n,
+            "repeats": reps,
+            "report_s": median(report_times),
+            "sampling_binning_s": median(sample_times),
+            "samples_per_s": n / median(sample_times),
+            "placement_search_s": median(place_times),
+            "peak_traced_mb": peak / 2**20,
+        }
+        results.append(entry)
+        rows.append(
+            [
+                f"{n:,}",
+                reps,
+                entry["report_s"],
+                entry["sampling_binning_s"],
+                f"{entry['samples_per_s'] / 1e6:.2f} M/s",
+                entry["placement_search_s"],
+                f"{entry['peak_traced_mb']:.0f}",
+            ]
+        )
+    rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    peers = _peer_fk_rate(arm)
+    payload = {
+        "benchmark": "workspace",
+        "arm": arm.name,
+        "core": core,
+        "goal": "1 M samples with the full report <= 2 s on one core",
+        "report": "write_report: sampling, binning, shape, reachability map, IK spot check, "
+        "zone coverage, 5 PNGs, report.md/.html/workspace.json (no placement search)",
+        "results": results,
+        "process_peak_rss_mb": rss_mb,
+        "peer_fk_samples_per_s": peers,
+    }
+    write_json(args.out, payload)
+    if args.json:
+        print_json(payload)
+        return 0
+    headers = ["samples", "reps", "report [s]", "sample+bin [s]", "rate", "placement [s]",
+               "peak traced [MB]"]  # fmt: skip
+    print(format_table(headers, rows))
+    print(f"process peak RSS {rss_mb:.0f} MB; pinned to core {core}")
+    for name, rate in peers.items():
+        text = "not installed" if rate is None else f"{rate / 1e6:.3f} M samples/s"
+        print(f"peer FK: {name}: {text}")
+    print(f"wrote {args.out}", file=sys.stderr)
+    return 0
