@@ -57,6 +57,8 @@ class ExecutorOptions:
         deceleration: deceleration of controlled stops, leading joint [rad/s^2].
         late_factor: a cycle longer than late_factor x period is late.
         max_late_cycles: late cycles tolerated; one more stops the arm (watchdog).
+        watchdog_grace: cycles at the start whose length is not judged (entering servo mode
+            takes a client round trip on ur_rtde; the arm is at rest on its start target then).
         stale_cycles: this many cycles in a row without a fresh state sample stop the arm.
         start_tolerance: largest |q - q_start| to start a trajectory [rad].
         workspace: TCP box, or None (the CLI passes one around the arm).
@@ -74,6 +76,7 @@ class ExecutorOptions:
     deceleration: float = 4.0
     late_factor: float = 1.5
     max_late_cycles: int = 0
+    watchdog_grace: int = 2
     stale_cycles: int = 3
     start_tolerance: float = 0.01
     workspace: Workspace | None = None
@@ -205,16 +208,17 @@ class Executor:
         rec = _Recorder(arm.dof)
         fault: Fault | None = None
         t0 = prev_start = None
-        last_state_time, stale, late = None, 0, 0
+        last_state_time, stale, late, k = None, 0, 0, -1
         q_prev, t_prev_cmd = state.q.copy(), None
         while True:
             t_start = backend.init_period()
+            k += 1
             t0 = t_start if t0 is None else t0
             t = t_start - t0
             state = backend.read_state()
             cycle_dt = math.nan if prev_start is None else t_start - prev_start
             prev_start = t_start
-            if cycle_dt > o.late_factor * period:
+            if k >= o.watchdog_grace and cycle_dt > o.late_factor * period:
                 late += 1
                 if late > o.max_late_cycles and fault is None:
                     fault = Fault(
@@ -290,16 +294,17 @@ class Executor:
         bound = t_detect + backend.period + speed / o.deceleration
         deadline = bound + o.stop_timeout
         stopped_at = None
+        last_time = state.time
         t_start = backend.init_period()
         while True:
             backend.wait_period(t_start)
             t_start = backend.init_period()
             t = t_start - t0
             state = backend.read_state()
-            fresh = state.connected and fault.kind != fk.COMMUNICATION_LOST
-            ref = rec.last_ref
+            fresh = state.connected and state.time != last_time
+            last_time = state.time
             p_act = self.arm.fk(state.q)[:3, 3]
-            rec.add(t, PHASE_STOP, ref, None, state, rec.last_p_ref, p_act, math.nan)
+            rec.add(t, PHASE_STOP, rec.last_ref, None, state, rec.last_p_ref, p_act, math.nan)
             at_rest = backend.is_stopped(state, o.rest_speed) and state.mode != MODE_STOPPING
             if fresh and at_rest:
                 stopped_at = t

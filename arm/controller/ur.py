@@ -1,0 +1,350 @@
+"""A UR arm through ur_rtde: servoJ streaming, moveJ paths, stops, state from RTDE.
+
+``RTDEControlInterface`` sends commands (its control script runs on the arm),
+``RTDEReceiveInterface`` streams the state. The control cycle uses the client's
+``initPeriod`` / ``waitPeriod`` so that one ``servoJ`` goes out per controller period
+(0.002 s e-Series, 0.008 s CB3); each servoJ carries ``time = period``, ``lookahead_time`` and
+``gain``. Arm faults come from ``safety_status_bits`` (bit 2 protective stop, bit 7 emergency
+stop). A lost connection shows as a state with ``connected=False``; :meth:`URBackend.connect`
+reconnects (``reconnect_attempts`` tries), which :meth:`Executor.resume` calls.
+
+With ``watchdog_hz`` set, the arm's RTDE watchdog (``setWatchdog``) stops the control script
+when no command arrives at that rate: servoJ targets keep it alive while streaming and
+``kickWatchdog`` in cycles without a target.
+
+The ur_rtde modules are imported when a backend connects, so importing this module is cheap.
+"""
+
+from __future__ import annotations
+
+import datetime
+import logging
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from arm.controller.backend import (
+    E_SERIES_PERIOD,
+    FAULT_EMERGENCY_STOP,
+    FAULT_PROTECTIVE_STOP,
+    MODE_DISCONNECTED,
+    MODE_EMERGENCY_STOP,
+    MODE_IDLE,
+    MODE_PROTECTIVE_STOP,
+    MODE_SERVO,
+    MODE_STOPPING,
+    ArmBackend,
+    ArmState,
+    BackendInfo,
+)
+from arm.controller.errors import BackendUnavailable, NotConnected
+from arm.errors import InvalidInput
+
+log = logging.getLogger(__name__)
+
+SAFETY_BIT_PROTECTIVE_STOP = 1 << 2
+SAFETY_BIT_EMERGENCY_STOP = 1 << 7
+
+
+@dataclass(frozen=True)
+class UROptions:
+    """Options of the UR backend.
+
+    Attributes:
+        frequency: control rate [Hz]; None asks the arm (``getStepTime``), falling back to 500.
+        lookahead: servoJ lookahead time [s], in [0.03, 0.2].
+        gain: servoJ proportional gain, in [100, 2000].
+        servo_stop_deceleration: ``servoStop`` deceleration of the tool [m/s^2].
+        watchdog_hz: minimum command rate [Hz] for the arm's RTDE watchdog, or None (off).
+        latency: time from servoJ to the arm following it [s]; None is two periods (the
+            target is reached one period after it is sent, the state arrives a period later).
+        reconnect_attempts: connection tries in :meth:`URBackend.connect`.
+        reconnect_wait: pause between tries [s].
+        gripper_output: standard digital output that closes the gripper.
+    """
+
+    frequency: float | None = None
+    lookahead: float = 0.1
+    gain: float = 300.0
+    servo_stop_deceleration: float = 10.0
+    watchdog_hz: float | None = None
+    latency: float | None = None
+    reconnect_attempts: int = 3
+    reconnect_wait: float = 0.5
+    gripper_output: int = 0
+
+    def __post_init__(self) -> None:
+        if not 0.03 <= self.lookahead <= 0.2:
+            raise InvalidInput("ur.lookahead", self.lookahead, "a lookahead in [0.03, 0.2] s")
+        if not 100 <= self.gain <= 2000:
+            raise InvalidInput("ur.gain", self.gain, "a gain in [100, 2000]")
+        if self.frequency is not None and not (
+            math.isfinite(self.frequency) and self.frequency > 0
+        ):
+            raise InvalidInput("ur.frequency", self.frequency, "a positive rate [Hz]")
+
+
+def _pose_to_matrix(pose) -> np.ndarray:
+    """UR pose [x, y, z, rx, ry, rz] (m, rotation vector rad) -> 4x4."""
+    pose = np.asarray(pose, dtype=float)
+    X = np.eye(4)
+    if pose.shape == (6,):
+        X[:3, :3] = Rotation.from_rotvec(pose[3:]).as_matrix()
+        X[:3, 3] = pose[:3]
+    return X
+
+
+class URBackend(ArmBackend):
+    """A UR arm (or the loopback UR simulator) at ``host`` through ur_rtde.
+
+    Args:
+        host: address of the arm's controller.
+        options: :class:`UROptions`.
+    """
+
+    def __init__(self, host: str, *, options: UROptions | None = None):
+        self.host = host
+        self.options = options or UROptions()
+        self.period = (
+            E_SERIES_PERIOD if self.options.frequency is None else 1.0 / self.options.frequency
+        )
+        self.command_latency = 0.0
+        self._set_latency()
+        self._control = None
+        self._receive = None
+        self._io = None
+        self._servoing = False
+        self._stopping = False
+        self._sent = False
+        self._period_start: datetime.timedelta | None = None
+        self._last = None
+
+    def _set_latency(self) -> None:
+        latency = self.options.latency
+        self.command_latency = 2 * self.period if latency is None else float(latency)
+
+    # ---- connection ---------------------------------------------------------------------
+
+    def info(self) -> BackendInfo:
+        return BackendInfo(
+            name=f"ur ({self.host})",
+            period=self.period,
+            details={
+                "host": self.host,
+                "lookahead_s": self.options.lookahead,
+                "gain": self.options.gain,
+                "watchdog_hz": self.options.watchdog_hz,
+            },
+        )
+
+    @property
+    def connected(self) -> bool:
+        """True when both RTDE interfaces report a connection."""
+        try:
+            return bool(
+                self._control is not None
+                and self._receive is not None
+                and self._control.isConnected()
+                and self._receive.isConnected()
+            )
+        except RuntimeError:
+            return False
+
+    def connect(self) -> None:
+        if self.connected:
+            return
+        import rtde_control
+        import rtde_receive
+
+        o = self.options
+        frequency = -1.0 if o.frequency is None else float(o.frequency)
+        last_error: Exception | None = None
+        for attempt in range(max(1, o.reconnect_attempts)):
+            try:
+                if self._receive is None:
+                    self._receive = rtde_receive.RTDEReceiveInterface(self.host, frequency)
+                elif not self._receive.isConnected():
+                    self._receive.reconnect()
+                if self._control is None:
+                    self._control = rtde_control.RTDEControlInterface(self.host, frequency)
+                elif not self._control.isConnected():
+                    self._control.reconnect()
+                if self.connected:
+                    break
+            except RuntimeError as error:
+                last_error = error
+                log.warning("connect to %s failed (try %d): %s", self.host, attempt + 1, error)
+            time.sleep(o.reconnect_wait)
+        if not self.connected:
+            raise BackendUnavailable(
+                f"cannot connect to a UR controller at {self.host}: {last_error or 'no reply'}"
+            )
+        if o.frequency is None:
+            try:
+                step = float(self._control.getStepTime())
+                if step > 0:
+                    self.period = step
+                    self._set_latency()
+            except RuntimeError:
+                log.warning("getStepTime failed; assuming %s s", self.period)
+        if o.watchdog_hz is not None:
+            self._control.setWatchdog(float(o.watchdog_hz))
+        self._servoing = self._stopping = False
+
+    def close(self) -> None:
+        for name in ("_control", "_receive", "_io"):
+            client = getattr(self, name)
+            if client is None:
+                continue
+            try:
+                if name == "_control" and self._servoing and client.isConnected():
+                    client.servoStop(self.options.servo_stop_deceleration)
+                if name == "_control" and client.isConnected():
+                    client.stopScript()
+                client.disconnect()
+            except RuntimeError as error:
+                log.warning("closing %s: %s", name, error)
+            setattr(self, name, None)
+        self._servoing = False
+
+    def _need(self):
+        if self._control is None or self._receive is None:
+            raise NotConnected("URBackend: call connect() first")
+        return self._control, self._receive
+
+    # ---- state --------------------------------------------------------------------------
+
+    def read_state(self) -> ArmState:
+        control, receive = self._need()
+        if not self.connected:
+            last = self._last
+            q = np.zeros(6) if last is None else last.q
+            return ArmState(
+                time=math.nan if last is None else last.time,
+                q=q,
+                qd=np.zeros(6) if last is None else last.qd,
+                X_BT=np.eye(4) if last is None else last.X_BT,
+                mode=MODE_DISCONNECTED,
+                connected=False,
+            )
+        bits = int(receive.getSafetyStatusBits())
+        faults = []
+        if bits & SAFETY_BIT_EMERGENCY_STOP:
+            faults.append(FAULT_EMERGENCY_STOP)
+        if bits & SAFETY_BIT_PROTECTIVE_STOP:
+            faults.append(FAULT_PROTECTIVE_STOP)
+        qd = np.asarray(receive.getActualQd(), dtype=float)
+        if FAULT_EMERGENCY_STOP in faults:
+            mode = MODE_EMERGENCY_STOP
+        elif FAULT_PROTECTIVE_STOP in faults:
+            mode = MODE_PROTECTIVE_STOP
+        elif self._stopping and np.max(np.abs(qd)) > 1e-3:
+            mode = MODE_STOPPING
+        else:
+            mode = MODE_SERVO if self._servoing else MODE_IDLE
+        digital = int(receive.getActualDigitalOutputBits())
+        state = ArmState(
+            time=float(receive.getTimestamp()),
+            q=np.asarray(receive.getActualQ(), dtype=float),
+            qd=qd,
+            X_BT=_pose_to_matrix(receive.getActualTCPPose()),
+            mode=mode,
+            faults=tuple(faults),
+            gripper_closed=bool(digital >> self.options.gripper_output & 1),
+        )
+        self._last = state
+        return state
+
+    # ---- cycle --------------------------------------------------------------------------
+
+    def init_period(self) -> float:
+        control, _ = self._need()
+        self._period_start = control.initPeriod()
+        self._sent = False
+        return self._period_start.total_seconds()
+
+    def wait_period(self, t_start: float) -> None:
+        control, _ = self._need()
+        if self.options.watchdog_hz is not None and not self._sent and self.connected:
+            control.kickWatchdog()
+        start = self._period_start
+        if start is None or abs(start.total_seconds() - t_start) > 1e-9:
+            start = datetime.timedelta(seconds=t_start)
+        control.waitPeriod(start)
+
+    # ---- commands -----------------------------------------------------------------------
+
+    def servo(
+        self, q: np.ndarray, qd: np.ndarray | None = None, qdd: np.ndarray | None = None
+    ) -> None:
+        control, _ = self._need()
+        o = self.options
+        ok = control.servoJ([float(v) for v in q], 0.0, 0.0, self.period, o.lookahead, o.gain)
+        self._sent = True
+        if ok:
+            self._servoing = True
+            self._stopping = False
+        else:
+            log.warning("servoJ refused by %s", self.host)
+
+    def stop(self, deceleration: float) -> None:
+        if not (math.isfinite(deceleration) and deceleration > 0):
+            raise InvalidInput("deceleration", deceleration, "a positive deceleration [rad/s^2]")
+        control, _ = self._need()
+        if not self.connected:
+            return
+        if self._last is not None and self._last.faults:
+            self._servoing = False  # the arm stopped itself; its script is paused
+            return
+        self._stopping = True
+        if self._servoing:
+            control.servoStop(self.options.servo_stop_deceleration)
+            self._servoing = False
+        control.stopJ(float(deceleration), False)
+
+    def move_path(self, path: np.ndarray, *, speed: float, acceleration: float) -> None:
+        control, _ = self._need()
+        path = np.asarray(path, dtype=float)
+        if path.ndim != 2 or path.shape[1] != 6:
+            raise InvalidInput("path", f"shape {path.shape}", "shape (K, 6)")
+        if self._servoing:
+            control.servoStop(self.options.servo_stop_deceleration)
+            self._servoing = False
+        rows = [[*map(float, q), float(speed), float(acceleration), 0.0] for q in path]
+        if not control.moveJ(rows, False):
+            raise BackendUnavailable(f"moveJ path refused by {self.host}")
+
+    def set_gripper(self, closed: bool, *, duration: float) -> None:
+        self._need()
+        if self._io is None:
+            import rtde_io
+
+            self._io = rtde_io.RTDEIOInterface(self.host)
+        self._io.setStandardDigitalOut(self.options.gripper_output, bool(closed))
+        time.sleep(max(0.0, duration))
+
+    def clear_faults(self) -> None:
+        """Unlock a protective stop on the dashboard and restart the control script."""
+        import dashboard_client
+
+        dash = dashboard_client.DashboardClient(self.host)
+        try:
+            dash.connect()
+            dash.closeSafetyPopup()
+            dash.unlockProtectiveStop()
+        except RuntimeError as error:
+            log.warning("dashboard at %s: %s", self.host, error)
+        finally:
+            try:
+                dash.disconnect()
+            except RuntimeError:
+                pass
+        control, receive = self._need()
+        if not int(receive.getSafetyStatusBits()) & (
+            SAFETY_BIT_PROTECTIVE_STOP | SAFETY_BIT_EMERGENCY_STOP
+        ):
+            control.reuploadScript()
+        self._servoing = self._stopping = False
