@@ -11,6 +11,7 @@ checks it with :func:`verify_trajectory` before it reaches an arm.
 - checks and output: :func:`verify_trajectory`, :func:`peak_abs`, :func:`plot_trajectory`.
 """
 
+from arm.trajectory.lspb import lspb_point_to_point, lspb_via
 from arm.trajectory.peaks import peak_abs
 from arm.trajectory.polynomial import cubic_point_to_point, quintic_point_to_point
 from arm.trajectory.result import TimingResult
@@ -23,6 +24,7 @@ from arm.trajectory.ruckig_motion import (
 from arm.trajectory.toppra_retime import ToppraOptions, toppra_retime
 from arm.trajectory.trajectory import Trajectory, TrajectorySample, concatenate
 from arm.trajectory.verify import TrajectoryReport, verify_trajectory
+from arm.trajectory.via import cubic_spline, quintic_via
 
 __all__ = [
     "FollowerState",
@@ -34,8 +36,12 @@ __all__ = [
     "TrajectorySample",
     "concatenate",
     "cubic_point_to_point",
+    "cubic_spline",
+    "lspb_point_to_point",
+    "lspb_via",
     "peak_abs",
     "quintic_point_to_point",
+    "quintic_via",
     "ruckig_point_to_point",
     "ruckig_through",
     "toppra_retime",
