@@ -19,6 +19,7 @@ from arm.errors import HarvestArmError, InvalidInput
 COMMAND_MODULES = [
     "planning.commands.kinematics",
     "planning.commands.bench",
+    "planning.commands.pick",
     "planning.commands.vision",
     "planning.commands.ursim",
     "planning.commands.workspace",

@@ -9,6 +9,7 @@ import argparse
 import importlib
 
 BENCH_MODULES: list[str] = [
+    "planning.commands.pick",
     "planning.commands.vision",
     "planning.commands.workspace",
 ]

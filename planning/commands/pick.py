@@ -1,0 +1,247 @@
+"""``harvest-arm plan``: fruit targets -> a timed, collision-checked picking plan (JSON).
+
+Also registers ``harvest-arm bench orchard`` (see :mod:`planning.picking.bench`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+from arm.benchmark import format_table
+from arm.errors import FileFormatError, InvalidInput
+from planning.commands._common import add_json_flag, print_json
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add ``plan``."""
+    p = subparsers.add_parser(
+        "plan",
+        help="plan picking motions for fruit targets in a scene (writes the plan JSON)",
+        description="Every fruit gets a status (planned, unreachable, in_collision, rejected, "
+        "failed) and a reason; planned fruits get timed joint trajectories per stage "
+        "(transit, approach, grasp, detach, retreat, place, release), each verified against "
+        "the joint limits and certified collision-free before it enters the plan.",
+    )
+    p.add_argument("--arm", required=True, help="shipped arm name, spec YAML or URDF")
+    p.add_argument("--scene", required=True, help="scene YAML (obstacles, fruits, home, bin)")
+    src = p.add_mutually_exclusive_group()
+    src.add_argument(
+        "--targets", help="targets JSON (what `locate` writes); default: the scene's fruits"
+    )
+    src.add_argument("--detections", help="detections JSON (located with --arm's FK first)")
+    p.add_argument("--out", required=True, help="plan JSON to write")
+    p.add_argument(
+        "--drop-every", type=int, default=1, help="fruits picked per bin trip (default 1)"
+    )
+    p.add_argument("--min-confidence", type=float, default=0.5, help="reject fruits below this")
+    p.add_argument("--min-maturity", type=float, default=None, help="reject fruits below this")
+    p.add_argument("--standoff", type=float, default=0.12, help="pre-grasp stand-off [m]")
+    p.add_argument(
+        "--lenient",
+        action="store_true",
+        help="a fruit inside an obstacle is rejected instead of failing the whole input",
+    )
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    add_json_flag(p)
+    p.set_defaults(run=run_plan)
+
+
+def register_bench(topics: argparse._SubParsersAction) -> None:
+    """Add ``bench orchard``."""
+    p = topics.add_parser(
+        "orchard",
+        help="picking on generated orchards: fraction of pickable fruit planned, times",
+        description="Generated scenes (several trees, 20+ fruits each). A fruit is pickable "
+        "when an exhaustive search over sampled approach directions and IK solutions finds "
+        "a collision-free grasp and pre-grasp. Reports the fraction of pickable fruits "
+        "planned, median/p95 planning time per fruit, arm time per fruit, and verifier / "
+        "collision failures of the planned segments (re-checked independently).",
+    )
+    p.add_argument("--arm", default="ur5e", help="arm (default ur5e)")
+    p.add_argument("--scenes", type=int, default=3, help="number of generated scenes")
+    p.add_argument("--seed", type=int, default=0, help="seed of the first scene")
+    p.add_argument("--trees", type=int, default=3, help="trees per scene")
+    p.add_argument("--fruits", type=int, default=24, help="fruits per scene")
+    p.add_argument("--drop-every", type=int, default=1, help="fruits per bin trip")
+    p.add_argument("--out", default="bench-orchard.json", help="result JSON")
+    add_json_flag(p)
+    p.set_defaults(run=run_bench)
+
+
+def _read_json(path: str, what: str) -> Any:
+    try:
+        text = Path(path).read_text()
+    except OSError as error:
+        raise FileFormatError(path, error.strerror, f"a readable {what} file") from None
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as error:
+        raise FileFormatError(
+            path, f"invalid JSON (line {error.lineno})", f"a {what} JSON"
+        ) from None
+
+
+def load_targets(path: str) -> list:
+    """Fruits of a targets JSON (``frame: base``, ``fruits: [...]``)."""
+    from planning.scene import fruits_from_dict
+
+    doc = _read_json(path, "targets")
+    if not isinstance(doc, dict):
+        raise InvalidInput("targets", type(doc).__name__, "a JSON object with frame and fruits")
+    frame = doc.get("frame", "base")
+    if frame != "base":
+        raise InvalidInput("frame", frame, "base (targets in the arm base frame)")
+    if "fruits" not in doc:
+        raise InvalidInput("fruits", None, "a list of fruit targets")
+    return fruits_from_dict(doc["fruits"], "fruits")
+
+
+def locate_detections(path: str, arm) -> tuple[list, list[dict]]:
+    """Fruits located from a detections JSON, and the dropped detections' records."""
+    from hand_eye.locate import locate
+    from planning.scene import fruits_from_dict
+
+    doc = _read_json(path, "detections")
+    result = locate(doc, tool_pose=arm.fk)
+    dropped = [r.to_dict() for r in result.records if r.status != "kept"]
+    return fruits_from_dict(result.fruits, "fruits"), dropped
+
+
+def run_plan(args: argparse.Namespace) -> int:
+    from arm.model import load_arm
+    from planning.picking.options import PickOptions, SequenceOptions
+    from planning.picking.plan_io import plan_document, write_plan
+    from planning.picking.planner import plan_fruits
+    from planning.scene import load_scene
+
+    arm = load_arm(args.arm)
+    scene = load_scene(args.scene)
+    dropped: list[dict] = []
+    fruits_from = "scene"
+    if args.targets:
+        fruits, fruits_from = load_targets(args.targets), "targets"
+    elif args.detections:
+        (fruits, dropped), fruits_from = locate_detections(args.detections, arm), "detections"
+    else:
+        fruits = list(scene.fruits)
+    options = PickOptions(
+        min_confidence=args.min_confidence,
+        min_maturity=args.min_maturity,
+        standoff=args.standoff,
+    )
+    sequence = SequenceOptions(drop_every=args.drop_every)
+    bar = None
+    if not args.no_progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(fruits), desc="planning", unit="fruit", file=sys.stderr, leave=False)
+
+    def progress(fruit_plan) -> None:
+        if bar is not None:
+            bar.update(1)
+            bar.set_postfix_str(f"{fruit_plan.fruit.id}: {fruit_plan.status}")
+
+    try:
+        plan, context = plan_fruits(
+            arm,
+            scene,
+            fruits,
+            options=options,
+            sequence=sequence,
+            strict=not args.lenient,
+            progress=progress,
+        )
+    finally:
+        if bar is not None:
+            bar.close()
+    doc = plan_document(
+        plan,
+        arm=args.arm,
+        scene=str(Path(args.scene)),
+        gripper=context.gripper,
+        fruits_from=fruits_from,
+    )
+    if dropped:
+        doc["dropped_detections"] = dropped
+    write_plan(args.out, doc)
+    if args.json:
+        print_json(
+            {
+                "plan": str(args.out),
+                "fruits": [
+                    {
+                        k: f[k]
+                        for k in (
+                            "id",
+                            "status",
+                            "reason",
+                            "order",
+                            "planning_time_s",
+                            "motion_time_s",
+                        )
+                    }
+                    for f in doc["fruits"]
+                ],
+                "summary": doc["summary"],
+            }
+        )
+        return 0
+    print(plan_table(doc))
+    return 0
+
+
+def plan_table(doc: dict) -> str:
+    """The per-fruit table and the summary lines of a plan document."""
+    rows = [
+        [
+            f["id"],
+            f["kind"],
+            f["status"],
+            "-" if f["order"] is None else f["order"] + 1,
+            f"{1000 * f['planning_time_s']:.0f}",
+            f"{f['motion_time_s']:.2f}" if f["segments"] else "-",
+            f["reason"],
+        ]
+        for f in doc["fruits"]
+    ]
+    s = doc["summary"]
+    lines = [
+        format_table(["fruit", "kind", "status", "order", "plan ms", "arm s", "reason"], rows),
+        "",
+        f"planned {s['planned']} of {s['planned'] + s['not_planned']} fruits; "
+        f"planning {s['planning_time_s']:.2f} s; arm time {s['motion_time_s']:.2f} s"
+        + (
+            f" ({s['motion_time_per_fruit_s']:.2f} s per planned fruit)"
+            if s["motion_time_per_fruit_s"]
+            else ""
+        ),
+    ]
+    return "\n".join(lines)
+
+
+def run_bench(args: argparse.Namespace) -> int:
+    from planning.picking.bench import BenchOptions, run_orchard_bench
+
+    result = run_orchard_bench(
+        BenchOptions(
+            arm=args.arm,
+            scenes=args.scenes,
+            seed=args.seed,
+            trees=args.trees,
+            fruits=args.fruits,
+            drop_every=args.drop_every,
+        )
+    )
+    from arm.benchmark import write_json
+
+    write_json(args.out, result["json"])
+    if args.json:
+        print_json(result["json"])
+    else:
+        print(result["table"])
+        print(f"wrote {args.out}")
+    return 0

@@ -1,0 +1,145 @@
+"""Checks every motion passes before it enters a plan, and collision-checker construction.
+
+:func:`check_motion` runs the trajectory verifier (joint limits at ``verify_rate_hz``, exact
+per-piece peaks, continuity) and then certifies the trajectory collision-free: it is sampled
+every ``certify_dt`` seconds and the straight joint-space segments between consecutive
+samples are certified by the checker's ``certify_path`` against the exact geometry. A
+trajectory that misses a limit only by its time scaling is slowed down (exactly, by time
+scaling) until it passes; one that fails certification is replaced by rest-to-rest quintics
+along the planner's own (certified) straight segments, and checked again. A trajectory that
+runs exactly along the straight segments of its path (a two-waypoint path, or the quintic
+chain) is certified by certifying those segments.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections import Counter
+from dataclasses import dataclass
+
+import numpy as np
+
+from arm.trajectory import Trajectory, verify_trajectory
+from planning.picking import timing
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class MotionCheck:
+    """Outcome of :func:`check_motion`.
+
+    Attributes:
+        ok: the trajectory passed both checks.
+        reason: why not (empty when ok).
+        trajectory: the (possibly slowed or replaced) trajectory that passed.
+        min_clearance: smallest certified clearance along it [m] (nan when unknown).
+    """
+
+    ok: bool
+    reason: str = ""
+    trajectory: Trajectory | None = None
+    min_clearance: float = float("nan")
+
+
+def make_checker(arm, scene, *, attached: list[dict], allowed: tuple[str, ...]):
+    """A :class:`planning.CollisionChecker` with gripper primitives (dicts in the TCP frame)."""
+    from planning.collision import Attached, CollisionChecker
+    from planning.scene import capsule, sphere
+
+    bodies = []
+    for a in attached:
+        if a["type"] == "capsule":
+            primitive = capsule(a["name"], a["from"], a["to"], a["radius"])
+        else:
+            primitive = sphere(a["name"], a["center"], a["radius"])
+        bodies.append(Attached(a["name"], a.get("frame", "tcp"), primitive))
+    known = set(scene.names())
+    return CollisionChecker(
+        arm, scene, attached=tuple(bodies), allowed=tuple(n for n in allowed if n in known)
+    )
+
+
+def certify_trajectory(checker, traj: Trajectory, dt: float):
+    """Certify ``traj`` sampled every ``dt`` [s] (and at its end) with ``checker.certify_path``."""
+    times = traj.sample_times(1.0 / dt)
+    return checker.certify_path(traj.sample(times).q)
+
+
+def _fit_to_limits(traj: Trajectory, limits, rate_hz: float, check_jerk: bool):
+    """Verify; when only the rate ratios fail (by < 50%), slow down exactly and re-verify."""
+    report = verify_trajectory(traj, limits, rate_hz=rate_hz, check_jerk=check_jerk)
+    for _ in range(3):
+        if report.ok:
+            return traj, report
+        if report.position_violation > 1e-6:
+            return traj, report
+        factor = max(
+            1.0,
+            report.max_velocity_ratio,
+            np.sqrt(report.max_acceleration_ratio),
+            np.cbrt(report.max_jerk_ratio) if (check_jerk and report.max_jerk_ratio) else 1.0,
+        )
+        if factor > 1.5 or factor <= 1.0:
+            return traj, report
+        traj = traj.time_scaled(factor * 1.002)
+        report = verify_trajectory(traj, limits, rate_hz=rate_hz, check_jerk=check_jerk)
+    return traj, report
+
+
+def check_motion(
+    context, traj: Trajectory, checker, path: np.ndarray, *, check_jerk: bool = True
+) -> MotionCheck:
+    """Verify ``traj`` against the arm's full limits and certify it collision-free.
+
+    Args:
+        context: the pick context (arm, options).
+        traj: the timed motion.
+        checker: the collision checker the motion's path was planned with.
+        path: the planner's waypoints (K, 6), whose straight segments are certified; used
+            for the fallback.
+        check_jerk: fail on jerk (False for toppra transits, which do not limit jerk).
+    """
+    o = context.options
+    limits = context.arm.limits
+    tries = [traj]
+    if np.asarray(path).shape[0] > 2:
+        tries.append(None)  # placeholder: rest-to-rest quintics on the straight segments
+    reason = ""
+    path = np.asarray(path)
+    for candidate in tries:
+        on_path = path.shape[0] == 2
+        if candidate is None:
+            candidate = timing.chain_of_quintics(path, context.limits)
+            check_jerk, on_path = True, True
+        candidate, report = _fit_to_limits(candidate, limits, o.verify_rate_hz, check_jerk)
+        if not report.ok:
+            reason = "trajectory verifier: " + "; ".join(report.reasons[:2])
+            continue
+        if on_path:
+            # The motion runs exactly along the straight segments of ``path``: certifying
+            # them certifies every configuration the trajectory passes through.
+            cert = checker.certify_path(path)
+        else:
+            cert = certify_trajectory(checker, candidate, o.certify_dt)
+        if not cert.ok:
+            reason = f"collision check: {cert.reason}"
+            log.info("certification failed (%s); trying the next profile", cert.reason)
+            continue
+        return MotionCheck(True, "", candidate, float(cert.min_clearance))
+    return MotionCheck(False, reason)
+
+
+def pretty_name(name: str) -> str:
+    """A scene name for people: ``fruit:a3`` -> ``fruit a3``."""
+    return name.replace("fruit:", "fruit ", 1) if name.startswith("fruit:") else name
+
+
+def describe_blockers(blockers: Counter, target: str) -> str:
+    """``branch b7`` or ``trunk (and fruit a3, wire w2)`` from counts of blocking names."""
+    names = [n for n, _ in blockers.most_common() if n != target]
+    if not names:
+        return "the arm's own links or joint-branch changes (no single obstacle)"
+    head = pretty_name(names[0])
+    rest = [pretty_name(n) for n in names[1:3]]
+    return head + (f" (and {', '.join(rest)})" if rest else "")

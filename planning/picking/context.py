@@ -1,0 +1,136 @@
+"""Everything the stages of a pick share: the arm, the scene, the gripper, checkers and IK.
+
+The context builds collision checkers on demand and caches them by what they ignore
+(``allowed``: the fruit being grasped and the fruits already picked) and what the gripper holds.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Any
+
+import numpy as np
+
+from arm.model import ArmModel
+from planning.picking.gripper import Gripper
+from planning.picking.options import PickOptions
+
+log = logging.getLogger(__name__)
+
+
+def fruit_name(fruit_id: str) -> str:
+    """The scene name of a fruit's collision sphere."""
+    return f"fruit:{fruit_id}"
+
+
+@dataclass
+class PickContext:
+    """Shared state of one planning run.
+
+    Attributes:
+        arm: the arm model.
+        scene: the scene (obstacles and fruits) in the arm base frame.
+        gripper: the gripper on the arm's TCP.
+        options: per-fruit picking options.
+        approach_from: point in B the nominal approach directions start from [m], shape (3,)
+            (default: the arm's shoulder).
+        removed: scene names no longer present (fruits already picked).
+        forgotten: picked fruits the shared checker ignores (see :meth:`forget_picked`).
+
+    Collision geometry: the gripper body and, in front of it, a sphere where a held fruit sits
+    (radius: the largest fruit's) are always attached. During the approach that sphere sweeps
+    the corridor the target fruit is reached through, which is conservative; during detach,
+    retreat and place it is the held fruit.
+    """
+
+    arm: ArmModel
+    scene: Any
+    gripper: Gripper
+    options: PickOptions = field(default_factory=PickOptions)
+    approach_from: np.ndarray | None = None
+    removed: set[str] = field(default_factory=set)
+    forgotten: set[str] = field(default_factory=set)
+    _checkers: dict = field(default_factory=dict, repr=False)
+
+    def __post_init__(self) -> None:
+        if self.approach_from is None:
+            self.approach_from = self.shoulder
+
+    # ---- geometry of the arm -----------------------------------------------------------
+
+    @cached_property
+    def shoulder(self) -> np.ndarray:
+        """Origin of the second joint at q = 0 in B [m] (the centre of the reach sphere)."""
+        import pinocchio as pin
+
+        data = self.arm.model.createData()
+        pin.forwardKinematics(self.arm.model, data, np.zeros(self.arm.dof))
+        return np.array(data.oMi[2].translation)
+
+    @cached_property
+    def reach(self) -> float:
+        """Largest TCP distance from :attr:`shoulder` over 20,000 random configurations [m]."""
+        from arm.kinematics import fk_batch
+
+        rng = np.random.default_rng(0)
+        lo, hi = self.arm.limits.lower, self.arm.limits.upper
+        Q = rng.uniform(lo, hi, size=(20000, self.arm.dof))
+        p = fk_batch(self.arm, Q)[:, :3, 3]
+        return float(np.max(np.linalg.norm(p - self.shoulder, axis=1)))
+
+    @cached_property
+    def limits(self):
+        """Joint limits used for time parameterisation (scaled by the options' margins)."""
+        return self.arm.limits.scaled(self.options.velocity_scale, self.options.acceleration_scale)
+
+    # ---- IK ----------------------------------------------------------------------------
+
+    def ik(self, X_BT: np.ndarray, q_ref: np.ndarray | None = None) -> tuple[np.ndarray, str]:
+        """Every IK solution of the TCP pose ``X_BT`` within the joint limits.
+
+        Returns:
+            (solutions (K, 6) [rad] sorted by distance to ``q_ref``, each the 2 pi
+            representative nearest it; the solver's reason, ``ok`` or why there is none).
+        """
+        from arm.ik import ik
+
+        result = ik(self.arm, X_BT, q_ref)
+        return np.asarray(result.solutions, dtype=float).reshape(-1, self.arm.dof), result.reason
+
+    # ---- collision checkers ------------------------------------------------------------
+
+    @cached_property
+    def held_radius(self) -> float:
+        """Radius of the fruit sphere attached in front of the gripper [m]: the largest fruit's."""
+        radii = [float(f.radius) for f in getattr(self.scene, "fruits", [])]
+        return max(radii) if radii else 0.05
+
+    def free_checker(self):
+        """The shared checker: gripper and held-fruit sphere attached, every fruit an obstacle.
+
+        Fruits picked after the last :meth:`forget_picked` call are still obstacles here (a
+        conservative view); see :meth:`target_checker` for the per-fruit one.
+        """
+        return self._checker(tuple(sorted(self.forgotten)))
+
+    def target_checker(self, fruit_id: str):
+        """The checker for motions touching fruit ``fruit_id`` (it and picked fruits ignored)."""
+        return self._checker(tuple(sorted({fruit_name(fruit_id)} | self.removed)))
+
+    def forget_picked(self) -> None:
+        """Let the shared checker drop the fruits picked so far (rebuilt on next use)."""
+        self.forgotten = set(self.removed)
+
+    def _checker(self, ignore: tuple[str, ...]):
+        from planning.picking.checking import make_checker
+
+        checker = self._checkers.get(ignore)
+        if checker is None:
+            attached = [self.gripper.body(), self.gripper.held_fruit(self.held_radius)]
+            checker = make_checker(self.arm, self.scene, attached=attached, allowed=ignore)
+            if len(self._checkers) > 64:
+                self._checkers.clear()
+            self._checkers[ignore] = checker
+        return checker

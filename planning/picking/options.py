@@ -1,0 +1,110 @@
+"""Options of the picking pipeline, as small dataclasses passed by keyword."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from arm.errors import InvalidInput
+
+
+@dataclass(frozen=True)
+class PickOptions:
+    """How one fruit is picked.
+
+    Attributes:
+        cone_half_angle: approach directions are sampled in a cone of this half angle [rad]
+            around the nominal direction (from the arm toward the fruit).
+        n_directions: approach directions sampled in the cone (the nominal one first).
+        n_rolls: rotations about the approach axis tried per direction (the rotation is free).
+        standoff: pre-grasp distance from the grasp pose along the approach axis [m].
+        detach_distance: slow pull back along the approach axis with the fruit held [m].
+        retreat_distance: further pull back after detaching, at normal speed [m].
+        approach_speed: top TCP speed on the approach [m/s].
+        detach_speed: top TCP speed while detaching [m/s].
+        retreat_speed: top TCP speed on the retreat [m/s].
+        cartesian_step: TCP step of the Cartesian stages [m].
+        velocity_scale: fraction of the joint velocity limits used for planning (the plan is
+            verified against the full limits; the margin absorbs resampling).
+        acceleration_scale: the same for accelerations.
+        max_ik_goals: most pre-grasp IK solutions handed to the transit planner as a goal set.
+        min_confidence: fruits whose detection confidence is below this are rejected.
+        min_maturity: fruits whose maturity is below this are rejected (None: no filter).
+        transit_timeout: time budget of one transit planning query [s].
+        verify_rate_hz: rate at which every segment is checked against the joint limits [Hz].
+        certify_dt: every segment is sampled at this interval [s] and the straight joint
+            segments between samples are certified collision-free.
+    """
+
+    cone_half_angle: float = np.radians(50.0)
+    n_directions: int = 13
+    n_rolls: int = 2
+    standoff: float = 0.12
+    detach_distance: float = 0.04
+    retreat_distance: float = 0.06
+    approach_speed: float = 0.35
+    detach_speed: float = 0.2
+    retreat_speed: float = 0.6
+    cartesian_step: float = 0.01
+    velocity_scale: float = 0.95
+    acceleration_scale: float = 0.95
+    max_ik_goals: int = 4
+    min_confidence: float = 0.5
+    min_maturity: float | None = None
+    transit_timeout: float = 0.5
+    verify_rate_hz: float = 1000.0
+    certify_dt: float = 0.02
+
+    def __post_init__(self) -> None:
+        positive = (
+            "standoff",
+            "approach_speed",
+            "detach_speed",
+            "retreat_speed",
+            "cartesian_step",
+            "transit_timeout",
+            "verify_rate_hz",
+            "certify_dt",
+        )
+        for name in positive:
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0):
+                raise InvalidInput(f"options.{name}", value, "a positive number")
+        for name in ("detach_distance", "retreat_distance"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0):
+                raise InvalidInput(f"options.{name}", value, "a distance >= 0 [m]")
+        if not 0 <= self.cone_half_angle < np.pi / 2:
+            raise InvalidInput("options.cone_half_angle", self.cone_half_angle, "in [0, pi/2) rad")
+        for name in ("n_directions", "n_rolls", "max_ik_goals"):
+            if int(getattr(self, name)) < 1:
+                raise InvalidInput(f"options.{name}", getattr(self, name), "an integer >= 1")
+        for name in ("velocity_scale", "acceleration_scale"):
+            value = getattr(self, name)
+            if not 0 < value <= 1:
+                raise InvalidInput(f"options.{name}", value, "a fraction in (0, 1]")
+
+
+@dataclass(frozen=True)
+class SequenceOptions:
+    """How many fruits are picked in one run.
+
+    Attributes:
+        drop_every: fruits held before a trip to the bin (1: drop after each fruit).
+        two_opt_rounds: most improvement rounds of 2-opt on the nearest-neighbour tour.
+        defer_occluded: a fruit whose every approach is blocked only by fruits still to be
+            picked is retried after those are picked.
+        return_home: end the run with a transit back to the start configuration.
+    """
+
+    drop_every: int = 1
+    two_opt_rounds: int = 50
+    defer_occluded: bool = True
+    return_home: bool = False
+
+    def __post_init__(self) -> None:
+        if int(self.drop_every) < 1:
+            raise InvalidInput("options.drop_every", self.drop_every, "an integer >= 1")
+        if int(self.two_opt_rounds) < 0:
+            raise InvalidInput("options.two_opt_rounds", self.two_opt_rounds, "an integer >= 0")

@@ -1,0 +1,138 @@
+"""One pick as a sequence of named stages, and its result.
+
+:func:`pick_stages` builds the stages for one fruit; :func:`plan_pick` runs them in planning
+order, stops at the first failure and returns a :class:`PickResult` whose status and reason
+are the failing stage's (prefixed with the stage name), or ``planned`` with the timed
+segments in execution order.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from planning.picking.context import PickContext, fruit_name
+from planning.picking.stage import PickState, StageResult
+from planning.picking.stages import (
+    Approach,
+    GraspCandidates,
+    GripperAction,
+    PreGraspIK,
+    PullBack,
+    Transit,
+)
+from planning.picking.status import FAILED, PLANNED
+
+log = logging.getLogger(__name__)
+
+#: Execution order of the segments a pick adds to the plan.
+SEGMENT_ORDER = ("transit", "approach", "grasp", "detach", "retreat", "place", "release")
+
+
+@dataclass
+class PickResult:
+    """The outcome of planning one fruit.
+
+    Attributes:
+        fruit: the fruit.
+        status: a DESIGN.md status.
+        reason: one line (the failing stage's reason, or a summary when planned).
+        stages: every stage result, in planning order (inspectable).
+        planning_time_s: wall time [s].
+        q_end: configuration at the end of the pick [rad] (6,), or None when not planned.
+    """
+
+    fruit: object
+    status: str
+    reason: str
+    stages: list[StageResult] = field(default_factory=list)
+    planning_time_s: float = 0.0
+    q_end: np.ndarray | None = None
+
+    @property
+    def ok(self) -> bool:
+        """The fruit is planned."""
+        return self.status == PLANNED
+
+    @property
+    def segments(self) -> list[StageResult]:
+        """Stage results that carry motion, in execution order."""
+        timed = [s for s in self.stages if s.trajectory is not None]
+        return sorted(timed, key=lambda s: SEGMENT_ORDER.index(s.name))
+
+    @property
+    def motion_time_s(self) -> float:
+        """Arm time of the pick's segments [s]."""
+        return float(sum(s.trajectory.duration for s in self.segments))
+
+    def stage(self, name: str) -> StageResult | None:
+        """The result of the stage called ``name``, or None if it did not run."""
+        return next((s for s in self.stages if s.name == name), None)
+
+
+def pick_stages(context: PickContext, fruit, *, drop_goal: np.ndarray | None) -> list:
+    """The stages picking ``fruit``, in planning order.
+
+    Args:
+        context: the planning context.
+        fruit: the fruit (a :class:`planning.scene.Fruit`).
+        drop_goal: bin configurations (M, 6) to transit to and release at after the pick, or
+            None to keep the fruit (the next pick starts from the retreat).
+    """
+    o = context.options
+    target = fruit_name(fruit.id)
+    stages = [
+        GraspCandidates(fruit),
+        PreGraspIK(fruit),
+        Approach(fruit),
+        Transit("transit", lambda s: s.chosen.q_pre, from_start=True),
+        GripperAction("grasp", "close", allowed=(target,)),
+        PullBack("detach", fruit, distance=o.detach_distance, speed=o.detach_speed),
+        PullBack("retreat", fruit, distance=o.retreat_distance, speed=o.retreat_speed),
+    ]
+    if drop_goal is not None:
+        stages += [
+            Transit(
+                "place",
+                lambda s: drop_goal,
+                from_start=False,
+                held=(fruit.radius,),
+                attached=(fruit.id,),
+            ),
+            GripperAction("release", "open", attached=(fruit.id,)),
+        ]
+    return stages
+
+
+def plan_pick(
+    context: PickContext, fruit, q_start: np.ndarray, *, drop_goal: np.ndarray | None
+) -> PickResult:
+    """Plan every stage of picking ``fruit`` from ``q_start`` [rad] (6,).
+
+    Never raises for a planning failure: an unexpected error inside a stage becomes status
+    ``failed`` with the error as the reason, so one bad fruit never stops the others.
+    """
+    start = time.perf_counter()
+    state = PickState(q_start=np.asarray(q_start, dtype=float))
+    results: list[StageResult] = []
+    for stage in pick_stages(context, fruit, drop_goal=drop_goal):
+        try:
+            result = stage.run(context, state)
+        except Exception as error:  # noqa: BLE001 - one bad fruit never stops the others
+            log.exception("fruit %s: stage %s raised", fruit.id, stage.name)
+            result = StageResult(stage.name, FAILED, f"{type(error).__name__}: {error}")
+        results.append(result)
+        if not result.ok:
+            return PickResult(
+                fruit,
+                result.status,
+                f"{stage.name}: {result.reason}",
+                results,
+                time.perf_counter() - start,
+            )
+    pick = PickResult(fruit, PLANNED, "", results, time.perf_counter() - start, state.q)
+    pick.reason = f"{len(pick.segments)} segments, {pick.motion_time_s:.2f} s arm time"
+    return pick

@@ -1,0 +1,125 @@
+"""The plan JSON of DESIGN.md: written by ``harvest-arm plan``, read by ``execute``.
+
+``{arm, scene, fruits: [{id, status, reason, order, target, segments: [{name, t, q, qd, qdd}]}],
+summary: {planned, not_planned, planning_time_s, motion_time_s}}``; times in s from each
+segment's start, joints in rad. Extra fields: per fruit ``kind``, ``planning_time_s``,
+``motion_time_s``, ``grasp`` (TCP pose, approach axis); per segment ``gripper`` (close / open),
+``allowed`` (scene names the motion may touch) and ``attached`` (fruit ids held); at the top
+``start`` (q at the start), ``drop`` (bin configurations) and ``gripper``.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from planning.picking.session import PickPlan
+
+
+def fruit_target(fruit) -> dict[str, Any]:
+    """The fruit as a targets-JSON entry."""
+    entry: dict[str, Any] = {
+        "id": fruit.id,
+        "kind": fruit.kind,
+        "center": np.asarray(fruit.center).tolist(),
+        "radius": float(fruit.radius),
+    }
+    for key in ("maturity", "confidence", "source"):
+        if getattr(fruit, key, None) is not None:
+            entry[key] = getattr(fruit, key)
+    if fruit.stem is not None:
+        entry["stem"] = {
+            "point": np.asarray(fruit.stem.point).tolist(),
+            "axis": np.asarray(fruit.stem.axis).tolist(),
+        }
+    if getattr(fruit, "covariance", None) is not None:
+        entry["covariance"] = np.asarray(fruit.covariance).tolist()
+    return entry
+
+
+def segment_dict(segment) -> dict[str, Any]:
+    """One stage result with motion as a plan segment."""
+    out: dict[str, Any] = {"name": segment.name, **segment.trajectory.to_dict()}
+    if segment.gripper is not None:
+        out["gripper"] = segment.gripper
+    out["allowed"] = list(segment.allowed)
+    out["attached"] = list(segment.attached)
+    return out
+
+
+def plan_document(
+    plan: PickPlan,
+    *,
+    arm: str,
+    scene: str | None,
+    gripper=None,
+    fruits_from: str = "scene",
+) -> dict[str, Any]:
+    """The plan JSON mapping of ``plan``.
+
+    Args:
+        plan: the planning result.
+        arm: the arm argument (name or path) the plan was made for.
+        scene: the scene file path (the controller re-verifies collisions against it).
+        gripper: the gripper used (its geometry is recorded), or None.
+        fruits_from: ``scene``, ``targets`` or ``detections``: where the fruits came from.
+    """
+    fruits = []
+    for f in plan.fruits:
+        entry: dict[str, Any] = {
+            "id": f.fruit.id,
+            "kind": f.fruit.kind,
+            "status": f.status,
+            "reason": f.reason,
+            "order": f.order,
+            "target": fruit_target(f.fruit),
+            "planning_time_s": f.planning_time_s,
+            "motion_time_s": f.motion_time_s,
+            "segments": [segment_dict(s) for s in f.segments],
+        }
+        if f.segments and f.pick is not None:
+            chosen = _chosen(f.pick)
+            if chosen is not None:
+                entry["grasp"] = {
+                    "X_BT": chosen.candidate.X_BT.tolist(),
+                    "approach_axis": chosen.candidate.direction.tolist(),
+                    "q_pre": chosen.q_pre.tolist(),
+                    "q_grasp": chosen.q_grasp.tolist(),
+                }
+        fruits.append(entry)
+    doc: dict[str, Any] = {
+        "arm": arm,
+        "scene": scene,
+        "fruits_from": fruits_from,
+        "start": None if plan.q_start is None else np.asarray(plan.q_start).tolist(),
+        "drop": None if plan.drop_goal is None else np.asarray(plan.drop_goal).tolist(),
+        "fruits": fruits,
+        "summary": plan.summary(),
+    }
+    if gripper is not None:
+        doc["gripper"] = {
+            "name": gripper.name,
+            "X_TG": gripper.X_TG.tolist(),
+            "body": gripper.body(),
+            "close_time_s": gripper.close_time,
+            "open_time_s": gripper.open_time,
+        }
+    return doc
+
+
+def _chosen(pick):
+    approach = pick.stage("approach")
+    return approach.info.get("option") if approach is not None else None
+
+
+def write_plan(path: str | Path, document: dict[str, Any]) -> Path:
+    """Write the plan JSON (creating parent folders) and return the path."""
+    from planning.commands._common import to_jsonable
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(to_jsonable(document)) + "\n")
+    return path

@@ -1,0 +1,83 @@
+"""One call from an arm, a scene and fruit targets to a :class:`PickPlan`."""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+
+import numpy as np
+
+from arm.errors import InvalidInput
+from planning.picking.context import PickContext
+from planning.picking.drop import drop_configurations, start_configuration
+from planning.picking.gripper import GRAPE_CUTTER, Gripper
+from planning.picking.options import PickOptions, SequenceOptions
+from planning.picking.session import FruitPlan, PickPlan, plan_picks
+from planning.picking.status import REJECTED
+from planning.picking.validate import fruit_problems
+
+
+def plan_fruits(
+    arm,
+    scene,
+    fruits: list | None = None,
+    *,
+    gripper: Gripper | None = None,
+    options: PickOptions | None = None,
+    sequence: SequenceOptions | None = None,
+    q_start: np.ndarray | None = None,
+    strict: bool = True,
+    progress: Callable[[FruitPlan], None] | None = None,
+) -> tuple[PickPlan, PickContext]:
+    """Plan picking ``fruits`` (default: the scene's) in ``scene`` with ``arm``.
+
+    When ``fruits`` is given (targets from vision), they replace the scene's fruits as the
+    collision spheres: the planner knows only what was seen.
+
+    Args:
+        arm: the arm model.
+        scene: obstacles (and fruits).
+        fruits: fruit targets, or None for the scene's fruits.
+        gripper: default: a soft-finger gripper, or the grape cutter when every fruit is a grape.
+        options: per-fruit options. sequence: ordering options.
+        q_start: start configuration [rad] (6,); default the scene's home, else the bin.
+        strict: a fruit inside an obstacle is bad input (InvalidInput naming it); when False it
+            is ``rejected`` with that reason and the others are planned.
+        progress: called with each fruit's outcome.
+
+    Raises:
+        InvalidInput: no fruits, or (strict) a fruit inside an obstacle.
+        NoSolution: the bin has no collision-free configuration.
+    """
+    fruits = list(scene.fruits if fruits is None else fruits)
+    if not fruits:
+        raise InvalidInput("fruits", [], "at least one fruit to plan")
+    problems = fruit_problems(fruits, scene.obstacles)
+    if problems and strict:
+        k, field, expected = problems[0]
+        raise InvalidInput(field, np.asarray(fruits[k].center), expected)
+    scene = dataclasses.replace(scene, fruits=fruits)
+    if gripper is None:
+        gripper = GRAPE_CUTTER if all(f.kind == "grape" for f in fruits) else Gripper()
+    context = PickContext(arm, scene, gripper, options or PickOptions())
+    bad = {k: why for k, _, why in problems}
+    good = [f for k, f in enumerate(fruits) if k not in bad]
+    drop = drop_configurations(context, good)
+    start = (
+        np.asarray(q_start, dtype=float)
+        if q_start is not None
+        else start_configuration(context, drop)
+    )
+    plan = plan_picks(
+        context, good, q_start=start, drop_goal=drop, options=sequence, progress=progress
+    )
+    if bad:
+        by_id = {f.fruit.id: f for f in plan.fruits}
+        merged = []
+        for k, f in enumerate(fruits):
+            if k in bad:
+                merged.append(FruitPlan(f, REJECTED, f"center {bad[k].replace('a point ', '')}"))
+            else:
+                merged.append(by_id[f.id])
+        plan.fruits = merged
+    return plan, context

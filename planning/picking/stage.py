@@ -1,0 +1,80 @@
+"""The stage framework: a pick is a sequence of named stages, each with its own result.
+
+Like MoveIt Task Constructor: every stage is a small object with a ``name`` and a
+``run(context, state) -> StageResult``. A stage reads what earlier stages left in the
+:class:`PickState` and adds its own; it never raises for a planning failure, it returns a
+result whose status is one of DESIGN.md's (``planned``, ``unreachable``, ``in_collision``,
+``rejected``, ``failed``) with a reason a person understands.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+
+from arm.trajectory import Trajectory
+from planning.picking.status import PLANNED
+
+
+@dataclass
+class StageResult:
+    """What one stage did.
+
+    Attributes:
+        name: the stage name (``transit``, ``approach``, ...).
+        status: a DESIGN.md status; ``planned`` when the stage succeeded.
+        reason: one human-readable line.
+        trajectory: the timed motion this stage adds to the plan, or None (pure computation).
+        planning_time_s: wall time the stage took [s].
+        info: inspectable details (candidate counts, clearances, chosen solution, ...).
+        gripper: ``close`` / ``open`` for gripper stages, else None.
+        allowed: scene names the motion may touch (the fruit being grasped).
+        attached: id of the fruit held during the motion, or None.
+    """
+
+    name: str
+    status: str = PLANNED
+    reason: str = ""
+    trajectory: Trajectory | None = None
+    planning_time_s: float = 0.0
+    info: dict[str, Any] = field(default_factory=dict)
+    gripper: str | None = None
+    allowed: tuple[str, ...] = ()
+    attached: tuple[str, ...] = ()
+
+    @property
+    def ok(self) -> bool:
+        """The stage succeeded."""
+        return self.status == PLANNED
+
+
+@dataclass
+class PickState:
+    """What the stages of one pick share (filled in as they run).
+
+    Attributes:
+        q_start: configuration the pick starts from [rad], shape (6,).
+        candidates: grasp candidates (from the grasp stage).
+        options: ranked feasible (candidate, q_pre, q_grasp, clearance) tuples from the IK stage.
+        chosen: the option the motions use.
+        q: the configuration at the end of the last motion stage [rad], shape (6,).
+    """
+
+    q_start: np.ndarray
+    candidates: list = field(default_factory=list)
+    options: list = field(default_factory=list)
+    chosen: Any = None
+    q: np.ndarray | None = None
+    paths: dict[str, Any] = field(default_factory=dict)
+
+
+class Stage(Protocol):
+    """A named step of a pick."""
+
+    name: str
+
+    def run(self, context: Any, state: PickState) -> StageResult:
+        """Do the stage's work; failures are returned, never raised."""
+        ...

@@ -1,0 +1,428 @@
+"""The stages of one pick, in the order they are planned.
+
+Planning order: grasp candidates -> pre-grasp IK -> approach (tried per ranked option) ->
+transit -> grasp -> detach -> retreat -> place (transit to the bin) -> release. The plan's
+segments come out in execution order (transit, approach, grasp, detach, retreat, place,
+release) whatever the planning order.
+
+Every motion stage time-parameterises its path and checks the result with the trajectory
+verifier and the certified collision check (:func:`planning.picking.checking.check_motion`)
+before it enters the plan.
+"""
+
+from __future__ import annotations
+
+import logging
+import re
+import time
+from collections import Counter
+from dataclasses import dataclass
+
+import numpy as np
+
+from arm.trajectory import Trajectory
+from planning.picking import timing
+from planning.picking.checking import check_motion, describe_blockers
+from planning.picking.context import PickContext, fruit_name
+from planning.picking.grasps import (
+    ROUND_KINDS,
+    STEM_KINDS,
+    GraspCandidate,
+    nominal_direction,
+    round_fruit_grasps,
+    stem_cut_grasps,
+)
+from planning.picking.motion import line_path, transit_path
+from planning.picking.stage import PickState, StageResult
+from planning.picking.status import FAILED, IN_COLLISION, PLANNED, REJECTED, UNREACHABLE
+
+log = logging.getLogger(__name__)
+
+_BEYOND = re.compile(r"([0-9.eE+-]+) m beyond reach")
+
+
+@dataclass
+class GraspOption:
+    """A feasible way to grasp: a candidate with collision-free pre-grasp and grasp IK.
+
+    Attributes:
+        candidate: the grasp candidate.
+        q_pre: pre-grasp configuration [rad], shape (6,).
+        q_grasp: grasp configuration [rad], shape (6,) (same IK branch as ``q_pre``).
+        clearance: smallest clearance of the two configurations [m].
+        cost: ranking cost (joint distance from the start, less a clearance bonus).
+    """
+
+    candidate: GraspCandidate
+    q_pre: np.ndarray
+    q_grasp: np.ndarray
+    clearance: float
+    cost: float
+
+
+def _timed(result: StageResult, start: float) -> StageResult:
+    result.planning_time_s = time.perf_counter() - start
+    return result
+
+
+class GraspCandidates:
+    """Stage 1: grasp poses for the fruit (cone of approach directions, free roll)."""
+
+    name = "grasp_candidates"
+
+    def __init__(self, fruit):
+        self.fruit = fruit
+
+    def run(self, context: PickContext, state: PickState) -> StageResult:
+        start = time.perf_counter()
+        f, o, g = self.fruit, context.options, context.gripper
+        nominal = nominal_direction(f.center, context.approach_from)
+        if f.kind in STEM_KINDS:
+            if f.stem is None:
+                return _timed(
+                    StageResult(self.name, REJECTED, f"{f.kind} without a stem cut point"), start
+                )
+            state.candidates = stem_cut_grasps(
+                f.stem.point,
+                f.stem.axis,
+                g,
+                nominal=nominal_direction(f.stem.point, context.approach_from),
+                half_angle=o.cone_half_angle,
+                n_directions=o.n_directions,
+                standoff=o.standoff,
+            )
+        else:
+            if f.kind not in ROUND_KINDS:
+                log.info("fruit %s: kind %r grasped as a round fruit", f.id, f.kind)
+            state.candidates = round_fruit_grasps(
+                f.center,
+                f.radius,
+                g,
+                nominal=nominal,
+                half_angle=o.cone_half_angle,
+                n_directions=o.n_directions,
+                n_rolls=o.n_rolls,
+                standoff=o.standoff,
+            )
+        result = StageResult(self.name, PLANNED, f"{len(state.candidates)} grasp candidates")
+        result.info = {"candidates": len(state.candidates), "nominal": nominal.tolist()}
+        return _timed(result, start)
+
+
+class PreGraspIK:
+    """Stage 2: IK (all solutions) of pre-grasp and grasp; collision-free ones, ranked.
+
+    A pre-grasp solution pairs with the grasp solution nearest to it in joint space (the
+    approach must stay on one IK branch). Options are ranked by joint distance from the start
+    configuration minus ``clearance_weight`` x clearance; at most ``enough`` options are kept
+    and candidates are evaluated in order of angle from the nominal direction until that many
+    are found.
+    """
+
+    name = "pre_grasp_ik"
+
+    def __init__(self, fruit, *, enough: int = 6, clearance_weight: float = 2.0):
+        self.fruit = fruit
+        self.enough = enough
+        self.clearance_weight = clearance_weight
+
+    def run(self, context: PickContext, state: PickState) -> StageResult:
+        start = time.perf_counter()
+        target = fruit_name(self.fruit.id)
+        free = context.free_checker()
+        n_ik = n_free = 0
+        blockers: Counter = Counter()
+        options: list[GraspOption] = []
+        ik_reasons: Counter = Counter()
+        for cand in state.candidates:
+            Q_pre, why = context.ik(cand.X_BT_pre, state.q_start)
+            if Q_pre.shape[0] == 0:
+                ik_reasons[why] += 1
+                continue
+            any_grasp = False
+            pre_hit = free.in_collision_batch(Q_pre)
+            if pre_hit.all():
+                n_ik += 1
+                for name in _blocker_names(free, Q_pre[:2]):
+                    blockers[name] += 1
+                continue
+            for q_pre in Q_pre[~pre_hit]:
+                Q_grasp, why = context.ik(cand.X_BT, q_pre)
+                if Q_grasp.shape[0] == 0:
+                    ik_reasons[why] += 1
+                    continue
+                any_grasp = True
+                distance = np.max(np.abs(Q_grasp[0] - q_pre))
+                if distance > 1.0:  # no grasp solution on this IK branch
+                    continue
+                q_grasp = Q_grasp[0]
+                if free.in_collision(q_grasp):
+                    others = [n for n in _blocker_names(free, q_grasp[None]) if n != target]
+                    if others:
+                        for name in others:
+                            blockers[name] += 1
+                        continue
+                clearance = free.clearance(q_pre)
+                cost = float(np.linalg.norm(q_pre - state.q_start)) - self.clearance_weight * min(
+                    clearance, 0.1
+                )
+                options.append(GraspOption(cand, q_pre, q_grasp, clearance, cost))
+                n_free += 1
+            n_ik += any_grasp
+            if len(options) >= self.enough:
+                break
+        options.sort(key=lambda o: o.cost)
+        state.options = options
+        info = {"candidates": len(state.candidates), "with_ik": n_ik, "feasible": len(options)}
+        if options:
+            result = StageResult(
+                self.name, PLANNED, f"{len(options)} collision-free grasp/pre-grasp options"
+            )
+        elif n_ik == 0:
+            result = StageResult(
+                self.name, UNREACHABLE, self._no_ik_reason(context, state, ik_reasons)
+            )
+        else:
+            info["blockers"] = dict(blockers.most_common(5))
+            result = StageResult(
+                self.name,
+                IN_COLLISION,
+                f"every approach blocked by {describe_blockers(blockers, target)}",
+            )
+            result.info = info
+            return _timed(result, start)
+        result.info = info
+        return _timed(result, start)
+
+    def _no_ik_reason(self, context: PickContext, state: PickState, reasons: Counter) -> str:
+        excess = [float(m.group(1)) for why in reasons if (m := _BEYOND.search(why)) is not None]
+        if excess:
+            return f"no IK: {min(excess):.2f} m beyond reach"
+        if reasons:
+            why = reasons.most_common(1)[0][0].replace("no solution: ", "")
+            return f"no IK for any of {len(state.candidates)} grasp poses: {why}"
+        d = min(float(np.linalg.norm(c.X_BT[:3, 3] - context.shoulder)) for c in state.candidates)
+        beyond = d - context.reach
+        if beyond > 0:
+            return f"no IK: {beyond:.2f} m beyond reach"
+        return (
+            f"no IK within joint limits for any of {len(state.candidates)} grasp poses "
+            f"({d:.2f} m from the shoulder, reach {context.reach:.2f} m)"
+        )
+
+
+def _blocker_names(checker, Q: np.ndarray) -> list[str]:
+    names = set()
+    for q in Q:
+        for a, b in checker.colliding_pairs(q):
+            names.add(_obstacle_of_pair(a, b))
+    return sorted(names)
+
+
+def _obstacle_of_pair(a: str, b: str) -> str:
+    """The scene side of an (arm part, obstacle) pair, or 'self' for self-collisions."""
+    scene_a = not _is_robot_part(a)
+    scene_b = not _is_robot_part(b)
+    if scene_a and not scene_b:
+        return a
+    if scene_b and not scene_a:
+        return b
+    if not scene_a and not scene_b:
+        return "the arm itself"
+    return a
+
+
+def _is_robot_part(name: str) -> bool:
+    return name.startswith(("link", "arm", "gripper", "held_fruit", "tool", "flange", "robot"))
+
+
+class Approach:
+    """Stage: straight TCP line from pre-grasp to grasp, slow, the target fruit may touch.
+
+    Tries the ranked options in order and keeps the first whose approach line is
+    collision-free; that option is the one the pick uses (``state.chosen``).
+    """
+
+    name = "approach"
+
+    def __init__(self, fruit, *, tries: int = 4):
+        self.fruit = fruit
+        self.tries = tries
+
+    def run(self, context: PickContext, state: PickState) -> StageResult:
+        start = time.perf_counter()
+        target = fruit_name(self.fruit.id)
+        checker = context.target_checker(self.fruit.id)
+        o = context.options
+        reasons = []
+        for option in state.options[: self.tries]:
+            plan = line_path(checker, option.q_pre, option.candidate.X_BT, step=o.cartesian_step)
+            if plan.status != "ok":
+                reasons.append(plan.reason)
+                continue
+            path = np.asarray(plan.path)
+            traj = timing.cartesian_trajectory(path, o.standoff, o.approach_speed, context.limits)
+            check = check_motion(context, traj, checker, path)
+            if not check.ok:
+                reasons.append(check.reason)
+                continue
+            state.chosen = option
+            state.q = check.trajectory.q_end
+            result = StageResult(
+                self.name,
+                PLANNED,
+                f"{o.standoff * 100:.0f} cm straight approach",
+                trajectory=check.trajectory,
+                allowed=(target,),
+            )
+            result.info = {
+                "min_clearance": check.min_clearance,
+                "waypoints": path.shape[0],
+                "option": option,
+            }
+            return _timed(result, start)
+        reason = reasons[0] if reasons else "no option to approach from"
+        return _timed(
+            StageResult(self.name, IN_COLLISION, f"approach line blocked: {reason}"), start
+        )
+
+
+class Transit:
+    """Stage: collision-free joint motion (plan_motion + toppra) between two configurations.
+
+    Args:
+        name: stage name (``transit`` to the pre-grasp, ``place`` to the bin).
+        goal: callable ``state -> q_goal`` (6,) or a goal set (M, 6).
+        from_start: start at the pick's start configuration (else where the last motion
+            ended); a transit from the start leaves ``state.q`` alone, since it is planned
+            after the approach but runs before it.
+        held: radii of fruits held during the motion [m].
+        attached: ids of the held fruits (for the plan file).
+    """
+
+    def __init__(
+        self, name: str, goal, *, from_start: bool, held: tuple[float, ...] = (), attached=()
+    ):
+        self.name = name
+        self.goal = goal
+        self.from_start = from_start
+        self.held = held
+        self.attached = tuple(attached)
+
+    def run(self, context: PickContext, state: PickState) -> StageResult:
+        start = time.perf_counter()
+        q_from = state.q_start if self.from_start else state.q
+        goal = np.asarray(self.goal(state), dtype=float)
+        checker = context.free_checker()
+        motion = plan_transit(context, checker, q_from, goal)
+        if not motion.ok:
+            return _timed(StageResult(self.name, motion.status, motion.reason), start)
+        result = StageResult(
+            self.name,
+            PLANNED,
+            f"{motion.path.shape[0]} waypoints, {motion.trajectory.duration:.2f} s",
+            trajectory=motion.trajectory,
+            attached=self.attached,
+        )
+        result.info = {"min_clearance": motion.min_clearance, "waypoints": motion.path.shape[0]}
+        if not self.from_start:
+            state.q = motion.trajectory.q_end
+        return _timed(result, start)
+
+
+@dataclass
+class TransitResult:
+    """A planned, timed and checked transit (or why not)."""
+
+    ok: bool
+    status: str
+    reason: str
+    path: np.ndarray | None = None
+    trajectory: Trajectory | None = None
+    min_clearance: float = float("nan")
+
+
+def plan_transit(
+    context: PickContext, checker, q_from: np.ndarray, goal: np.ndarray
+) -> TransitResult:
+    """plan_motion from ``q_from`` to ``goal`` (one q or a goal set), toppra, checks."""
+    plan = transit_path(checker, q_from, goal, timeout=context.options.transit_timeout)
+    if plan.status != "ok":
+        status = IN_COLLISION if "collision" in plan.status else FAILED
+        return TransitResult(False, status, f"{plan.status}: {plan.reason}")
+    path = np.asarray(plan.path)
+    traj = timing.transit_trajectory(path, context.limits)
+    check = check_motion(context, traj, checker, path, check_jerk=False)
+    if not check.ok:
+        return TransitResult(False, FAILED, check.reason)
+    return TransitResult(True, PLANNED, "", path, check.trajectory, check.min_clearance)
+
+
+class GripperAction:
+    """Stage: close (grasp) or open (release) the gripper; the arm holds still."""
+
+    def __init__(self, name: str, action: str, *, allowed=(), attached=()):
+        self.name = name
+        self.action = action
+        self.allowed = tuple(allowed)
+        self.attached = tuple(attached)
+
+    def run(self, context: PickContext, state: PickState) -> StageResult:
+        g = context.gripper
+        duration = g.close_time if self.action == "close" else g.open_time
+        traj = Trajectory.hold(state.q, duration)
+        return StageResult(
+            self.name,
+            PLANNED,
+            f"gripper {self.action} {duration:.2f} s",
+            trajectory=traj,
+            gripper=self.action,
+            allowed=self.allowed,
+            attached=self.attached,
+        )
+
+
+class PullBack:
+    """Stage: straight TCP line back along the approach axis with the fruit held.
+
+    Used twice: ``detach`` (slow, breaks the stem) and ``retreat`` (back to the stand-off).
+    """
+
+    def __init__(self, name: str, fruit, *, distance: float, speed: float, held: bool = True):
+        self.name = name
+        self.fruit = fruit
+        self.distance = distance
+        self.speed = speed
+        self.held = held
+
+    def run(self, context: PickContext, state: PickState) -> StageResult:
+        start = time.perf_counter()
+        if self.distance <= 0:
+            return StageResult(self.name, PLANNED, "no motion (distance 0)")
+        target = fruit_name(self.fruit.id)
+        checker = context.target_checker(self.fruit.id)
+        X_now = context.arm.fk(state.q)
+        axis = X_now[:3, 2]
+        X_goal = X_now.copy()
+        X_goal[:3, 3] -= self.distance * axis
+        plan = line_path(checker, state.q, X_goal, step=context.options.cartesian_step)
+        if plan.status != "ok":
+            return _timed(
+                StageResult(self.name, IN_COLLISION, f"{self.name} blocked: {plan.reason}"), start
+            )
+        path = np.asarray(plan.path)
+        traj = timing.cartesian_trajectory(path, self.distance, self.speed, context.limits)
+        check = check_motion(context, traj, checker, path)
+        if not check.ok:
+            return _timed(StageResult(self.name, FAILED, check.reason), start)
+        state.q = check.trajectory.q_end
+        result = StageResult(
+            self.name,
+            PLANNED,
+            f"{self.distance * 100:.0f} cm pull back",
+            trajectory=check.trajectory,
+            allowed=(target,),
+            attached=(self.fruit.id,) if self.held else (),
+        )
+        result.info = {"min_clearance": check.min_clearance}
+        return _timed(result, start)

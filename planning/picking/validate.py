@@ -1,0 +1,43 @@
+"""Input checks on fruit targets before planning: where a fruit cannot be.
+
+A fruit whose centre lies inside a solid obstacle (the trunk, a post, below the ground) is a
+localisation error, not a fruit to pick; :func:`fruit_problems` names each such fruit.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def inside(primitive, p_B: np.ndarray) -> bool:
+    """True when point ``p_B`` (3,) [m] lies strictly inside the solid ``primitive``."""
+    X = primitive.X_BO
+    p = X[:3, :3].T @ (np.asarray(p_B, dtype=float) - X[:3, 3])  # in the primitive's frame
+    kind = primitive.type
+    if kind == "box":
+        return bool(np.all(np.abs(p) < primitive.size / 2))
+    if kind == "sphere":
+        return bool(np.linalg.norm(p) < primitive.radius)
+    if kind == "cylinder":
+        return bool(np.hypot(p[0], p[1]) < primitive.radius and abs(p[2]) < primitive.length / 2)
+    if kind == "capsule":
+        z = float(np.clip(p[2], -primitive.length / 2, primitive.length / 2))
+        return bool(np.linalg.norm(p - np.array([0.0, 0.0, z])) < primitive.radius)
+    if kind == "plane":
+        return bool(p[2] < 0.0)
+    return False
+
+
+def fruit_problems(
+    fruits: list, obstacles: list, field: str = "fruits"
+) -> list[tuple[int, str, str]]:
+    """(index, field, expected) for every fruit whose centre is inside an obstacle."""
+    problems = []
+    for k, fruit in enumerate(fruits):
+        for o in obstacles:
+            if inside(o, fruit.center):
+                problems.append(
+                    (k, f"{field}[{k}].center", f"a point outside every obstacle (inside {o.name})")
+                )
+                break
+    return problems
