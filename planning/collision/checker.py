@@ -1,0 +1,512 @@
+"""CollisionChecker: a conservative sphere screen, exact FCL checks, and certified motions.
+
+Guarantees (for the geometry given: the URDF's collision meshes or the spec's primitives, the
+scene's primitives, and attached bodies):
+
+- ``in_collision(q)`` is exact: the screen's covers contain the bodies, so a state the screen
+  clears is free; every state it cannot clear is decided by FCL on the flagged pairs.
+- ``certify_path(Q)`` proves every straight joint-space segment between consecutive waypoints
+  collision-free, not only the waypoints: at a checked configuration with a clearance bound d_b
+  per body (cover distance, or exact FCL distance where the cover is too coarse), no point of
+  body b can move farther than ``sum_j R[b, j] |dq_j|`` (see :func:`motion_rates`), so the part
+  of the segment over which that stays below d_b is free. The walk covers the whole segment
+  or reports the first configuration it could not clear.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from arm.errors import check_joint_batch
+from arm.model import ArmModel, load_arm
+from planning.collision import kernels as K
+from planning.collision.exact import ExactModel
+from planning.collision.robot import (
+    Attached,
+    RobotBody,
+    bodies_from_spec,
+    bodies_from_urdf,
+    body_from_attached,
+    motion_rates,
+    pair_motion_rates,
+    read_srdf_disabled,
+    self_pairs,
+)
+from planning.scene import Primitive, Scene
+
+log = logging.getLogger(__name__)
+
+EXACT_TOLERANCE = 1e-4  # [m] subtracted from FCL distances before they certify anything
+SCREEN_STUCK = 2e-3  # [m] below this cover bound the walk hands over to exact distances
+EXACT_BELOW = 5e-3  # [m] in the exact walk, cover bounds below this are replaced by FCL's
+TYPE_CODES = {
+    "box": K.BOX,
+    "sphere": K.SPHERE,
+    "cylinder": K.CYLINDER,
+    "capsule": K.CAPSULE,
+    "plane": K.HALFSPACE,
+}
+
+
+@dataclass(frozen=True)
+class PathCertificate:
+    """Result of :meth:`CollisionChecker.certify_path`.
+
+    Attributes:
+        ok: True when every segment is proven collision-free.
+        min_clearance: smallest clearance bound met at the checked configurations [m] (a lower
+            bound of the exact clearance there); 0 when a collision was found.
+        reason: empty when ok, else what failed and where (colliding pair named).
+        bad_segment: index k of the first failing segment Q[k] -> Q[k+1], or -1.
+    """
+
+    ok: bool
+    min_clearance: float
+    reason: str = ""
+    bad_segment: int = -1
+
+
+@dataclass(frozen=True)
+class EdgeResult:
+    """Result of certifying one segment: ok, clearance bound [m], reason, failing t in [0, 1]."""
+
+    ok: bool
+    clearance: float
+    reason: str = ""
+    t: float = -1.0
+
+
+def _enclosing(spheres: np.ndarray) -> list[float]:
+    """A sphere containing every sphere of ``spheres`` (S, 4): AABB centre, farthest extent."""
+    lo = (spheres[:, :3] - spheres[:, 3:]).min(0)
+    hi = (spheres[:, :3] + spheres[:, 3:]).max(0)
+    centre = (lo + hi) / 2
+    r = float(np.max(np.linalg.norm(spheres[:, :3] - centre, axis=1) + spheres[:, 3]))
+    return [*centre, r * (1 + 1e-12) + 1e-12]
+
+
+def _allowed(p: Primitive, allowed: set[str]) -> bool:
+    return (
+        p.name in allowed
+        or p.group in allowed
+        or (p.name.startswith("fruit:") and p.name[6:] in allowed)
+    )
+
+
+class CollisionChecker:
+    """Collision queries of an arm in a scene.
+
+    Args:
+        arm: the arm (or anything :func:`arm.model.load_arm` accepts).
+        scene: obstacles and fruits (fruits are sphere obstacles named ``fruit:<id>``).
+        attached: primitives fixed to arm frames (gripper, held fruit).
+        allowed: obstacle names, groups or fruit ids to ignore (the fruit being grasped).
+        srdf: SRDF whose ``disable_collisions`` pairs are skipped; default: ``<urdf stem>.srdf``
+            or ``ur5.srdf``-style file next to a URDF arm when present.
+        sphere_size: grid size of the mesh covers [m] (smaller: tighter screen, more spheres).
+        self_collision: check pairs of arm bodies.
+    """
+
+    def __init__(
+        self,
+        arm: ArmModel | str | Path,
+        scene: Scene | None = None,
+        *,
+        attached: tuple[Attached, ...] | list[Attached] = (),
+        allowed: tuple[str, ...] | list[str] = (),
+        srdf: str | Path | None = None,
+        sphere_size: float = 0.015,
+        self_collision: bool = True,
+    ):
+        self.arm = load_arm(arm)
+        self.scene = scene if scene is not None else Scene()
+        allowed_set = set(allowed)
+        self.obstacles = [p for p in self.scene.primitives() if not _allowed(p, allowed_set)]
+        if self.arm.spec is None and self.arm.urdf_path is not None:
+            bodies = bodies_from_urdf(self.arm, sphere_size)
+        elif self.arm.spec is not None:
+            bodies = bodies_from_spec(self.arm, sphere_size)
+        else:
+            bodies = []
+        touches = {}
+        for att in attached:
+            bodies.append(body_from_attached(self.arm, att, sphere_size))
+            touches[att.name] = tuple(att.touches)
+        self.bodies: list[RobotBody] = bodies
+        disabled = None
+        if srdf is None and self.arm.urdf_path is not None:
+            cand = Path(self.arm.urdf_path).with_suffix(".srdf")
+            srdf = cand if cand.exists() else None
+        if srdf is not None:
+            disabled = read_srdf_disabled(srdf)
+        self.pairs = (
+            self_pairs(bodies, disabled, touches) if self_collision else np.zeros((0, 2), np.int64)
+        )
+        self.rates = motion_rates(self.arm, bodies)
+        self.pair_rates = pair_motion_rates(bodies, self.pairs, self.rates)
+        self.exact = ExactModel(bodies, self.obstacles)
+        self._pack()
+        self.static_hits = self._static_hits()
+
+    # ------------------------------------------------------------------ set-up
+    def _pack(self, coarse_cell: float = 0.1) -> None:
+        fine, coarse, bound, f_joint, c_joint = [], [], [], [], []
+        c_first, b_first = [0], [0]
+        for body in self.bodies:
+            sp = body.spheres
+            keys = np.floor(sp[:, :3] / coarse_cell).astype(np.int64)
+            _, group = np.unique(keys, axis=0, return_inverse=True)
+            group = group.ravel()
+            for g in range(int(group.max()) + 1):
+                members = sp[group == g]
+                coarse.append(_enclosing(members))
+                fine.append(members)
+                c_first.append(c_first[-1] + len(members))
+            b_first.append(len(coarse))
+            bound.append(_enclosing(sp))
+            f_joint += [body.joint] * len(sp)
+            c_joint += [body.joint] * (b_first[-1] - b_first[-2])
+        fine_arr = np.concatenate(fine) if fine else np.zeros((0, 4))
+        coarse_arr = np.array(coarse).reshape(-1, 4)
+        bound_arr = np.array(bound).reshape(-1, 4)
+        self._local = np.ascontiguousarray(np.concatenate([fine_arr, coarse_arr, bound_arr]))
+        self._joint = np.array(f_joint + c_joint + [b.joint for b in self.bodies], dtype=np.int64)
+        self._c_first = np.array(c_first, dtype=np.int64)
+        self._b_first = np.array(b_first, dtype=np.int64)
+        self._coarse0 = len(fine_arr)
+        self._bound0 = len(fine_arr) + len(coarse_arr)
+        self._nfine = len(fine_arr)
+        self._obs_mask = np.array([b.joint > 0 for b in self.bodies], dtype=np.bool_)
+        no = len(self.obstacles)
+        self._otype = np.array([TYPE_CODES[p.type] for p in self.obstacles], dtype=np.int64)
+        self._oinv = np.zeros((no, 4, 4))
+        self._oparam = np.zeros((no, 3))
+        self._ocenter = np.zeros((no, 3))
+        self._orad = np.zeros(no)
+        for i, p in enumerate(self.obstacles):
+            X = p.X_BO
+            inv = np.eye(4)
+            inv[:3, :3] = X[:3, :3].T
+            inv[:3, 3] = -X[:3, :3].T @ X[:3, 3]
+            self._oinv[i] = inv
+            if p.type == "box":
+                self._oparam[i] = p.size / 2
+            elif p.type == "sphere":
+                self._oparam[i, 0] = p.radius
+            elif p.type in ("cylinder", "capsule"):
+                self._oparam[i, :2] = (p.radius, p.length / 2)
+            self._ocenter[i] = X[:3, 3]
+            self._orad[i] = p.bounding_radius() if p.type != "plane" else 0.0
+        self._C = np.ascontiguousarray(self.arm.chain.C)
+        self._geo = (
+            self._C,
+            self._joint,
+            self._local,
+            self._c_first,
+            self._b_first,
+            self._coarse0,
+            self._bound0,
+        )
+        nbody, npair = len(self.bodies), len(self.pairs)
+        self._d_body = np.empty(nbody)
+        self._o_body = np.empty(nbody, np.int64)
+        self._d_pair = np.empty(npair)
+        self._W = np.empty((len(self._local), 4))
+        self._P = np.empty((self._C.shape[0], 4, 4))
+
+    def _static_hits(self) -> list[tuple[str, str]]:
+        P = np.empty_like(self._P)
+        K.prefix_frames(np.zeros(self.arm.dof), self._C, P)
+        hits = []
+        base = [i for i, b in enumerate(self.bodies) if b.joint == 0]
+        self.exact.set_pose(P, base)
+        for i in base:
+            for o in range(len(self.obstacles)):
+                if self.exact.collide_obstacle(i, o):
+                    hits.append((self.bodies[i].link, self.obstacles[o].name))
+        if hits:
+            log.warning("the fixed base touches the scene: %s", hits)
+        return hits
+
+    @property
+    def sphere_count(self) -> int:
+        """Number of cover spheres of the arm (without bounding spheres)."""
+        return int(self._nfine)
+
+    # ------------------------------------------------------------------ screen
+    def _bounds(self, q: np.ndarray, cap: float = 10.0) -> None:
+        K.body_distances(
+            q,
+            *self._geo,
+            self._obs_mask,
+            self._otype,
+            self._oinv,
+            self._oparam,
+            self._ocenter,
+            self._orad,
+            self.pairs,
+            cap,
+            self._d_body,
+            self._o_body,
+            self._d_pair,
+            self._W,
+            self._P,
+        )
+
+    def _matrix(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        M = np.empty((len(self.bodies), len(self.obstacles)))
+        D = np.empty(len(self.pairs))
+        K.bound_matrix(
+            q,
+            *self._geo,
+            self._otype,
+            self._oinv,
+            self._oparam,
+            self._ocenter,
+            self._orad,
+            self.pairs,
+            M,
+            D,
+        )
+        M[~self._obs_mask] = np.inf
+        return M, D
+
+    def screen_batch(self, Q: np.ndarray) -> np.ndarray:
+        """(N,) True where the sphere screen cannot clear the state (it MAY collide)."""
+        Q = np.ascontiguousarray(check_joint_batch("Q", Q, self.arm.dof))
+        out = np.empty(len(Q), dtype=np.bool_)
+        K.screen_batch(
+            Q,
+            *self._geo,
+            self._obs_mask,
+            self._otype,
+            self._oinv,
+            self._oparam,
+            self._ocenter,
+            self._orad,
+            self.pairs,
+            out,
+        )
+        return out
+
+    # ------------------------------------------------------------------ exact
+    def _exact_hits(self, q: np.ndarray, first: bool) -> list[tuple[str, str]]:
+        hits = list(self.static_hits)
+        if hits and first:
+            return hits
+        M, D = self._matrix(q)
+        P = np.empty_like(self._P)
+        K.prefix_frames(q, self._C, P)
+        bodies = sorted(
+            set(np.flatnonzero((M <= 0).any(axis=1))) | set(self.pairs[D <= 0].ravel().tolist())
+        )
+        if not bodies:
+            return hits
+        self.exact.set_pose(P, bodies)
+        for b, o in zip(*np.nonzero(M <= 0), strict=True):
+            if self.exact.collide_obstacle(int(b), int(o)):
+                hits.append((self.bodies[b].name, self.obstacles[o].name))
+                if first:
+                    return hits
+        for p in np.flatnonzero(D <= 0):
+            a, b = self.pairs[p]
+            if self.exact.collide_pair(int(a), int(b)):
+                hits.append((self.bodies[a].name, self.bodies[b].name))
+                if first:
+                    return hits
+        return hits
+
+    def in_collision(self, q: np.ndarray) -> bool:
+        """True if the arm at ``q`` [rad] (6,) touches an obstacle or itself (exact)."""
+        q = np.ascontiguousarray(self.arm.check_q(q))
+        if self.static_hits:
+            return True
+        self._bounds(q, 1e-9)
+        if (self._d_body > 0).all() and (self._d_pair > 0).all():
+            return False
+        return bool(self._exact_hits(q, first=True))
+
+    def is_free(self, q: np.ndarray) -> bool:
+        """Not :meth:`in_collision`; joint limits are not checked here."""
+        return not self.in_collision(q)
+
+    def in_collision_batch(self, Q: np.ndarray) -> np.ndarray:
+        """(N,) bool, exact per state; the screen clears most states in one numba pass."""
+        Q = np.ascontiguousarray(check_joint_batch("Q", Q, self.arm.dof))
+        maybe = self.screen_batch(Q)
+        out = np.zeros(len(Q), dtype=bool)
+        for i in np.flatnonzero(maybe):
+            out[i] = bool(self._exact_hits(Q[i], first=True))
+        if self.static_hits:
+            out[:] = True
+        return out
+
+    def colliding_pairs(self, q: np.ndarray) -> list[tuple[str, str]]:
+        """Every (robot body, obstacle or robot body) pair in contact at ``q`` (exact)."""
+        q = np.ascontiguousarray(self.arm.check_q(q))
+        return self._exact_hits(q, first=False)
+
+    def _exact_body_bounds(self, q: np.ndarray, M: np.ndarray, D: np.ndarray, need_body, need_pair):
+        """Exact distances for the requested bodies (to their nearest obstacles) and pairs."""
+        P = np.empty_like(self._P)
+        K.prefix_frames(q, self._C, P)
+        bodies = sorted(set(need_body) | set(self.pairs[list(need_pair)].ravel().tolist()))
+        self.exact.set_pose(P, bodies)
+        out_b, out_p = {}, {}
+        for b in need_body:
+            best, arg = math.inf, -1
+            for o in np.argsort(M[b]):
+                if M[b, o] >= best:
+                    break
+                d = self.exact.distance_obstacle(int(b), int(o))
+                if d < best:
+                    best, arg = d, int(o)
+            out_b[b] = (best, arg)
+        for p in need_pair:
+            a, b = self.pairs[p]
+            out_p[p] = self.exact.distance_pair(int(a), int(b))
+        return out_b, out_p
+
+    def clearance(self, q: np.ndarray) -> float:
+        """Exact minimum distance [m] from the arm at ``q`` to the scene and between checked arm
+        pairs (0 in contact; inf when there is nothing to hit)."""
+        q = np.ascontiguousarray(self.arm.check_q(q))
+        if self.static_hits:
+            return 0.0
+        M, D = self._matrix(q)
+        lb = np.concatenate([M.min(axis=1) if M.size else np.full(len(self.bodies), np.inf), D])
+        best = math.inf
+        for k in np.argsort(lb):
+            if lb[k] >= best:
+                break
+            if k < len(self.bodies):
+                d = self._exact_body_bounds(q, M, D, [int(k)], [])[0][int(k)][0]
+            else:
+                d = self._exact_body_bounds(q, M, D, [], [int(k - len(self.bodies))])[1][
+                    int(k - len(self.bodies))
+                ]
+            best = min(best, d)
+        return float(best)
+
+    # ------------------------------------------------------------------ certification
+    def _walk_screen(self, qa: np.ndarray, qb: np.ndarray, max_steps: int) -> np.ndarray:
+        result = np.empty(4)
+        K.walk_edge(
+            qa,
+            qb,
+            self.rates,
+            self.pair_rates,
+            *self._geo,
+            self._obs_mask,
+            self._otype,
+            self._oinv,
+            self._oparam,
+            self._ocenter,
+            self._orad,
+            self.pairs,
+            SCREEN_STUCK,
+            max_steps,
+            result,
+        )
+        return result
+
+    def certify_edge(
+        self, qa: np.ndarray, qb: np.ndarray, *, exact: bool = True, max_steps: int = 2000
+    ) -> EdgeResult:
+        """Prove the straight segment qa -> qb [rad] collision-free (see the module docstring).
+
+        The numba walk uses cover bounds; where they fall below a few mm it continues with
+        exact FCL distances (``exact=True``), or gives up (``exact=False``, a fast rejection
+        used inside planners). Fails on contact, on a clearance below 0.1 mm, or when the walk
+        needs more than ``max_steps`` checks.
+        """
+        qa = np.ascontiguousarray(qa, dtype=float)
+        qb = np.ascontiguousarray(qb, dtype=float)
+        if self.static_hits:
+            a, b = self.static_hits[0]
+            return EdgeResult(False, 0.0, f"{a} touches {b} (fixed base)", 0.0)
+        r = self._walk_screen(qa, qb, max_steps)
+        if r[0] == 0.0:
+            return EdgeResult(True, float(r[3]))
+        if not exact:
+            return EdgeResult(False, float(r[3]), "cover bound too small", float(r[1]))
+        return self._walk_exact(qa, qb, float(r[1]), float(r[2]), float(r[3]), max_steps)
+
+    def _walk_exact(self, qa, qb, ta, tb, clear, max_steps) -> EdgeResult:
+        dq = np.abs(qb - qa)
+        v = self.rates @ dq
+        vp = self.pair_rates @ dq
+        side = 0
+        for _ in range(max_steps):
+            t = ta if side == 0 else tb
+            q = qa + t * (qb - qa)
+            M, D = self._matrix(q)
+            db = M.min(axis=1) if M.size else np.full(len(self.bodies), np.inf)
+            exact_b: dict[int, tuple[float, int]] = {}
+            exact_p: dict[int, float] = {}
+            while True:  # refine the limiting bound until it is an exact distance
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    sb = np.where(v > 0, db / v, np.where(db > 0, np.inf, -np.inf))
+                    sp = np.where(vp > 0, D / vp, np.where(D > 0, np.inf, -np.inf))
+                kb = int(np.argmin(sb)) if len(sb) else -1
+                kp = int(np.argmin(sp)) if len(sp) else -1
+                use_body = kp < 0 or (kb >= 0 and sb[kb] <= sp[kp])
+                limiting = db[kb] if use_body else D[kp]
+                if limiting >= EXACT_BELOW:
+                    break  # the cover bound is good enough here
+                if use_body and kb >= 0 and kb not in exact_b:
+                    exact_b[kb] = self._exact_body_bounds(q, M, D, [kb], [])[0][kb]
+                    db[kb] = exact_b[kb][0] - EXACT_TOLERANCE
+                    continue
+                if not use_body and kp not in exact_p:
+                    exact_p[kp] = self._exact_body_bounds(q, M, D, [], [kp])[1][kp]
+                    D[kp] = exact_p[kp] - EXACT_TOLERANCE
+                    continue
+                break
+            low = min(db.min(initial=np.inf), D.min(initial=np.inf))
+            clear = min(clear, max(low, 0.0))
+            step = min(sb.min(initial=np.inf), sp.min(initial=np.inf))
+            if low <= 0 or step <= 0:
+                if use_body and kb not in exact_b:
+                    exact_b[kb] = self._exact_body_bounds(q, M, D, [kb], [])[0][kb]
+                if use_body:
+                    other = self.obstacles[exact_b[kb][1]].name if exact_b[kb][1] >= 0 else "?"
+                    pair = f"{self.bodies[kb].name} and {other}"
+                else:
+                    a, b = self.pairs[kp]
+                    pair = f"{self.bodies[a].name} and {self.bodies[b].name}"
+                what = "collision" if low <= -EXACT_TOLERANCE + 1e-12 else "contact"
+                return EdgeResult(False, 0.0, f"{what} between {pair} at t={t:.4f}", t)
+            if side == 0:
+                ta += step
+            else:
+                tb -= step
+            if ta >= tb:
+                return EdgeResult(True, clear)
+            side = 1 - side
+        return EdgeResult(False, clear, f"could not certify within {max_steps} checks", ta)
+
+    def certify_path(self, Q: np.ndarray, *, max_steps: int = 2000) -> PathCertificate:
+        """Prove the straight joint-space segments Q[k] -> Q[k+1] collision-free.
+
+        Args:
+            Q: waypoints [rad], shape (K, 6); one waypoint is checked as a state.
+        """
+        Q = check_joint_batch("Q", Q, self.arm.dof)
+        if len(Q) == 1:
+            pairs = self.colliding_pairs(Q[0])
+            if pairs:
+                return PathCertificate(False, 0.0, f"{pairs[0][0]} touches {pairs[0][1]}", 0)
+            return PathCertificate(True, self.clearance(Q[0]))
+        clear = math.inf
+        for k in range(len(Q) - 1):
+            r = self.certify_edge(Q[k], Q[k + 1], max_steps=max_steps)
+            if not r.ok:
+                return PathCertificate(False, 0.0, f"segment {k}: {r.reason}", k)
+            clear = min(clear, r.clearance)
+        return PathCertificate(True, float(clear))

@@ -1,0 +1,416 @@
+"""Numba kernels of the sphere screen: chain FK, sphere-to-primitive distances, edge walking.
+
+All distances are signed lower bounds on the exact distances (the covers contain the bodies).
+Each body has a bounding sphere, coarse spheres, and fine spheres; a coarse sphere contains its
+fine spheres, so pruning by coarse distance never misses a closer fine pair.
+
+Packed model (``geo`` tuple): ``C`` (dof+1, 4, 4) chain constants; ``local`` (S, 4) every
+sphere (fine, then coarse, then bounding) in its prefix frame; ``joint`` (S,) prefix index;
+``c_first`` (NC+1,) fine index range of each coarse sphere (coarse index k is sphere
+``coarse0 + k``); ``b_first`` (B+1,) coarse index range of each body; ``bound0``: index of the
+first bounding sphere; ``coarse0``.
+Obstacle types: 0 box (half extents p0..p2), 1 sphere (radius p0), 2 cylinder (radius p0,
+half length p1), 3 capsule (radius p0, half length p1), 4 half-space (local z <= 0).
+``oinv`` holds X_OB (base -> obstacle frame) per obstacle.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+BOX, SPHERE, CYLINDER, CAPSULE, HALFSPACE = 0, 1, 2, 3, 4
+
+
+@nb.njit(cache=True)
+def prefix_frames(q, C, out):
+    """out[j] = P_j(q) (joint j's prefix frame in B), out[0] = identity. C: (dof+1, 4, 4)."""
+    dof = q.shape[0]
+    M = C[0].copy()
+    out[0] = np.eye(4)
+    for j in range(dof):
+        c = math.cos(q[j])
+        s = math.sin(q[j])
+        for r in range(4):
+            x0 = M[r, 0]
+            x1 = M[r, 1]
+            M[r, 0] = x0 * c + x1 * s
+            M[r, 1] = -x0 * s + x1 * c
+        out[j + 1] = M
+        M = M @ C[j + 1]
+
+
+@nb.njit(cache=True)
+def point_distance(px, py, pz, t, oinv, prm):
+    """Signed distance from a point (in B) to obstacle with type t, X_OB ``oinv``, params."""
+    x = oinv[0, 0] * px + oinv[0, 1] * py + oinv[0, 2] * pz + oinv[0, 3]
+    y = oinv[1, 0] * px + oinv[1, 1] * py + oinv[1, 2] * pz + oinv[1, 3]
+    z = oinv[2, 0] * px + oinv[2, 1] * py + oinv[2, 2] * pz + oinv[2, 3]
+    if t == 0:
+        dx = abs(x) - prm[0]
+        dy = abs(y) - prm[1]
+        dz = abs(z) - prm[2]
+        ox = max(dx, 0.0)
+        oy = max(dy, 0.0)
+        oz = max(dz, 0.0)
+        return math.sqrt(ox * ox + oy * oy + oz * oz) + min(max(dx, max(dy, dz)), 0.0)
+    if t == 1:
+        return math.sqrt(x * x + y * y + z * z) - prm[0]
+    if t == 2:
+        dr = math.sqrt(x * x + y * y) - prm[0]
+        dz = abs(z) - prm[1]
+        o1 = max(dr, 0.0)
+        o2 = max(dz, 0.0)
+        return math.sqrt(o1 * o1 + o2 * o2) + min(max(dr, dz), 0.0)
+    if t == 3:
+        zc = min(max(z, -prm[1]), prm[1])
+        dz = z - zc
+        return math.sqrt(x * x + y * y + dz * dz) - prm[0]
+    return z
+
+
+@nb.njit(cache=True)
+def world_spheres(q, C, joint, local, W, P):
+    """Sphere centres in B: W (S, 4) from local (S, 4) in their prefix frames."""
+    prefix_frames(q, C, P)
+    for s in range(local.shape[0]):
+        M = P[joint[s]]
+        x, y, z = local[s, 0], local[s, 1], local[s, 2]
+        W[s, 0] = M[0, 0] * x + M[0, 1] * y + M[0, 2] * z + M[0, 3]
+        W[s, 1] = M[1, 0] * x + M[1, 1] * y + M[1, 2] * z + M[1, 3]
+        W[s, 2] = M[2, 0] * x + M[2, 1] * y + M[2, 2] * z + M[2, 3]
+        W[s, 3] = local[s, 3]
+
+
+@nb.njit(cache=True)
+def _ss(W, i, j):
+    dx = W[i, 0] - W[j, 0]
+    dy = W[i, 1] - W[j, 1]
+    dz = W[i, 2] - W[j, 2]
+    return math.sqrt(dx * dx + dy * dy + dz * dz) - W[i, 3] - W[j, 3]
+
+
+@nb.njit(cache=True)
+def body_obstacle(
+    W, b, o, c_first, b_first, coarse0, bound0, otype, oinv, oparam, ocenter, orad, best
+):
+    """min(best, lower bound of the distance between body b and obstacle o)."""
+    k = bound0 + b
+    if otype[o] != 4:
+        dx = W[k, 0] - ocenter[o, 0]
+        dy = W[k, 1] - ocenter[o, 1]
+        dz = W[k, 2] - ocenter[o, 2]
+        if math.sqrt(dx * dx + dy * dy + dz * dz) - W[k, 3] - orad[o] >= best:
+            return best
+    if point_distance(W[k, 0], W[k, 1], W[k, 2], otype[o], oinv[o], oparam[o]) - W[k, 3] >= best:
+        return best
+    for c in range(b_first[b], b_first[b + 1]):
+        s = coarse0 + c
+        if (
+            point_distance(W[s, 0], W[s, 1], W[s, 2], otype[o], oinv[o], oparam[o]) - W[s, 3]
+            >= best
+        ):
+            continue
+        for f in range(c_first[c], c_first[c + 1]):
+            d = point_distance(W[f, 0], W[f, 1], W[f, 2], otype[o], oinv[o], oparam[o]) - W[f, 3]
+            if d < best:
+                best = d
+                if best <= 0.0:
+                    return best
+    return best
+
+
+@nb.njit(cache=True)
+def body_pair(W, a, b, c_first, b_first, coarse0, bound0, best):
+    """min(best, lower bound of the distance between bodies a and b); stops at contact."""
+    ka = bound0 + a
+    kb = bound0 + b
+    if _ss(W, ka, kb) >= best:
+        return best
+    for ca in range(b_first[a], b_first[a + 1]):
+        sa = coarse0 + ca
+        if _ss(W, sa, kb) >= best:
+            continue
+        for cb in range(b_first[b], b_first[b + 1]):
+            sb = coarse0 + cb
+            if _ss(W, sa, sb) >= best:
+                continue
+            for fa in range(c_first[ca], c_first[ca + 1]):
+                if _ss(W, fa, sb) >= best:
+                    continue
+                for fb in range(c_first[cb], c_first[cb + 1]):
+                    d = _ss(W, fa, fb)
+                    if d < best:
+                        best = d
+                        if best <= 0.0:
+                            return best
+    return best
+
+
+@nb.njit(cache=True)
+def body_distances(
+    q,
+    C,
+    joint,
+    local,
+    c_first,
+    b_first,
+    coarse0,
+    bound0,
+    obs_mask,
+    otype,
+    oinv,
+    oparam,
+    ocenter,
+    orad,
+    pairs,
+    cap,
+    d_body,
+    o_body,
+    d_pair,
+    W,
+    P,
+):
+    """Lower bounds of each body's distance to the obstacles and of each self pair's distance.
+
+    Distances are capped at ``cap`` [m] and a bound stops improving once it reaches contact
+    (<= 0). ``obs_mask`` (B,) False skips a body against obstacles (the fixed base, decided
+    once, exactly). Writes d_body (B,), o_body (B,) nearest obstacle (-1 none), d_pair (P,).
+    Returns True when every bound is positive (the state is certainly free).
+    """
+    world_spheres(q, C, joint, local, W, P)
+    nbody = b_first.shape[0] - 1
+    free = True
+    for b in range(nbody):
+        best = cap
+        arg = -1
+        if obs_mask[b]:
+            for o in range(otype.shape[0]):
+                d = body_obstacle(
+                    W,
+                    b,
+                    o,
+                    c_first,
+                    b_first,
+                    coarse0,
+                    bound0,
+                    otype,
+                    oinv,
+                    oparam,
+                    ocenter,
+                    orad,
+                    best,
+                )
+                if d < best:
+                    best = d
+                    arg = o
+                    if best <= 0.0:
+                        break
+        d_body[b] = best
+        o_body[b] = arg
+        if best <= 0.0:
+            free = False
+    for p in range(pairs.shape[0]):
+        d = body_pair(W, pairs[p, 0], pairs[p, 1], c_first, b_first, coarse0, bound0, cap)
+        d_pair[p] = d
+        if d <= 0.0:
+            free = False
+    return free
+
+
+@nb.njit(cache=True)
+def screen_batch(
+    Q,
+    C,
+    joint,
+    local,
+    c_first,
+    b_first,
+    coarse0,
+    bound0,
+    obs_mask,
+    otype,
+    oinv,
+    oparam,
+    ocenter,
+    orad,
+    pairs,
+    out,
+):
+    """out[i] = True where state i MAY collide (some cover touches an obstacle or a pair)."""
+    nbody = b_first.shape[0] - 1
+    d_body = np.empty(nbody)
+    o_body = np.empty(nbody, np.int64)
+    d_pair = np.empty(pairs.shape[0])
+    W = np.empty((local.shape[0], 4))
+    P = np.empty((C.shape[0], 4, 4))
+    for i in range(Q.shape[0]):
+        out[i] = not body_distances(
+            Q[i],
+            C,
+            joint,
+            local,
+            c_first,
+            b_first,
+            coarse0,
+            bound0,
+            obs_mask,
+            otype,
+            oinv,
+            oparam,
+            ocenter,
+            orad,
+            pairs,
+            1e-9,
+            d_body,
+            o_body,
+            d_pair,
+            W,
+            P,
+        )
+
+
+@nb.njit(cache=True)
+def walk_edge(
+    qa,
+    qb,
+    rates,
+    pair_rates,
+    C,
+    joint,
+    local,
+    c_first,
+    b_first,
+    coarse0,
+    bound0,
+    obs_mask,
+    otype,
+    oinv,
+    oparam,
+    ocenter,
+    orad,
+    pairs,
+    min_step_clearance,
+    max_steps,
+    result,
+):
+    """Certify the straight segment qa -> qb with the covers, walking from both ends.
+
+    At a checked configuration q(t) with body bounds d_b and pair bounds d_ab, every q(t')
+    with |t' - t| <= min(d_b / v_b, d_ab / (v_a + v_b)) is collision-free, where
+    v_b = sum_j rates[b, j] |qb_j - qa_j| bounds how far any point of body b moves per unit t.
+    The walk advances by that amount from each end until the certified intervals meet.
+
+    result (4,): [status, t_a, t_b, min bound]; status 0 certified, 1 stuck (a bound below
+    ``min_step_clearance`` [m]: the exact check must decide), 2 too many steps.
+    """
+    nbody = b_first.shape[0] - 1
+    npair = pairs.shape[0]
+    dq = np.abs(qb - qa)
+    v = rates @ dq
+    vp = pair_rates @ dq
+    d_body = np.empty(nbody)
+    o_body = np.empty(nbody, np.int64)
+    d_pair = np.empty(npair)
+    W = np.empty((local.shape[0], 4))
+    P = np.empty((C.shape[0], 4, 4))
+    q = np.empty(qa.shape[0])
+    ta = 0.0
+    tb = 1.0
+    clear = 1e9
+    side = 0
+    for _ in range(max_steps):
+        t = ta if side == 0 else tb
+        for j in range(qa.shape[0]):
+            q[j] = qa[j] + t * (qb[j] - qa[j])
+        body_distances(
+            q,
+            C,
+            joint,
+            local,
+            c_first,
+            b_first,
+            coarse0,
+            bound0,
+            obs_mask,
+            otype,
+            oinv,
+            oparam,
+            ocenter,
+            orad,
+            pairs,
+            10.0,
+            d_body,
+            o_body,
+            d_pair,
+            W,
+            P,
+        )
+        step = 1e9
+        low = 1e9
+        for b in range(nbody):
+            low = min(low, d_body[b])
+            if v[b] > 0:
+                step = min(step, d_body[b] / v[b])
+        for p in range(npair):
+            low = min(low, d_pair[p])
+            vv = vp[p]
+            if vv > 0:
+                step = min(step, d_pair[p] / vv)
+        clear = min(clear, low)
+        if low < min_step_clearance:
+            result[0] = 1.0
+            result[1] = ta
+            result[2] = tb
+            result[3] = clear
+            return
+        if side == 0:
+            ta = ta + step
+        else:
+            tb = tb - step
+        if ta >= tb:
+            result[0] = 0.0
+            result[1] = ta
+            result[2] = tb
+            result[3] = clear
+            return
+        side = 1 - side
+    result[0] = 2.0
+    result[1] = ta
+    result[2] = tb
+    result[3] = clear
+
+
+@nb.njit(cache=True)
+def bound_matrix(
+    q,
+    C,
+    joint,
+    local,
+    c_first,
+    b_first,
+    coarse0,
+    bound0,
+    otype,
+    oinv,
+    oparam,
+    ocenter,
+    orad,
+    pairs,
+    M,
+    D,
+):
+    """Full lower-bound tables (capped at 10 m): M (B, O) body-obstacle, D (P,) self pairs."""
+    W = np.empty((local.shape[0], 4))
+    P = np.empty((C.shape[0], 4, 4))
+    world_spheres(q, C, joint, local, W, P)
+    nbody = b_first.shape[0] - 1
+    for b in range(nbody):
+        for o in range(otype.shape[0]):
+            M[b, o] = body_obstacle(
+                W, b, o, c_first, b_first, coarse0, bound0, otype, oinv, oparam, ocenter, orad, 10.0
+            )
+    for p in range(pairs.shape[0]):
+        D[p] = body_pair(W, pairs[p, 0], pairs[p, 1], c_first, b_first, coarse0, bound0, 10.0)
