@@ -1,0 +1,148 @@
+"""End to end: ``harvest-arm locate``, ``calibrate`` and ``bench handeye`` in a subprocess."""
+
+import json
+import math
+import re
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+
+from hand_eye.frames import make_transform, rotation_from_rpy
+
+pytestmark = pytest.mark.skipif(shutil.which("harvest-arm") is None, reason="not installed")
+
+X_TC = make_transform(rotation_from_rpy([0.0, 0.0, math.pi / 2]), [0.0, 0.05, 0.04])
+Q = [0.2, -1.3, 1.6, -1.9, -1.57, 0.4]
+CAMERA = {"fx": 615.3, "fy": 615.9, "cx": 322.1, "cy": 241.7, "width": 640, "height": 480}
+
+
+def run(*args):
+    return subprocess.run(["harvest-arm", *args], capture_output=True, text=True, timeout=120)
+
+
+def test_locate_prints_every_detection_and_writes_targets(tmp_path):
+    detections = [
+        {
+            "id": "a",
+            "class": "apple",
+            "confidence": 0.92,
+            "bbox": [300, 200, 340, 240],
+            "depth": 0.8,
+        },
+        {
+            "id": "b",
+            "class": "apple",
+            "confidence": 0.3,
+            "bbox": [100, 100, 140, 140],
+            "depth": 0.8,
+        },
+        {"id": "c", "class": "leaf", "confidence": 0.9, "bbox": [100, 100, 140, 140], "depth": 0.8},
+        {"id": "d", "class": "apple", "confidence": 0.9, "bbox": [100, 100, 140, 140], "depth": -1},
+        {"id": "e", "class": "apple", "confidence": 0.9, "bbox": [600, 100, 700, 140], "depth": 1},
+    ]
+    doc = {
+        "camera": CAMERA,
+        "mount": {"type": "eye_in_hand", "X_TC": X_TC.tolist(), "q": Q},
+        "detections": detections,
+    }
+    path, out = tmp_path / "det.json", tmp_path / "targets.json"
+    path.write_text(json.dumps(doc))
+    proc = run(
+        "locate",
+        str(path),
+        "--arm",
+        "ur5e",
+        "--out",
+        str(out),
+        "--min-confidence",
+        "0.5",
+        "--classes",
+        "apple",
+    )
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stdout.strip().splitlines()
+    assert [line.split()[0] for line in lines[:5]] == ["kept"] + ["dropped"] * 4
+    assert "confidence 0.300 < 0.500" in lines[1] and "not selected" in lines[2]
+    assert "<= 0" in lines[3] and "outside" in lines[4]
+    targets = json.loads(out.read_text())
+    (fruit,) = targets["fruits"]
+    from arm.model import load_arm
+
+    X_BC = load_arm("ur5e").fk(np.array(Q)) @ X_TC  # explicit composition
+    p_C = np.array([0.8 * (320 - 322.1) / 615.3, 0.8 * (220 - 241.7) / 615.9, 0.8])
+    np.testing.assert_allclose(fruit["center"], X_BC[:3, :3] @ p_C + X_BC[:3, 3], atol=1e-9)
+    assert len(targets["detections"]) == 5
+    proc = run("locate", str(path), "--arm", "ur5e", "--out", str(out), "--json")
+    assert proc.returncode == 0 and json.loads(proc.stdout)["summary"]["kept"] == 3
+
+
+def test_locate_bad_files_exit_2_with_one_line(tmp_path):
+    doc = {
+        "camera": CAMERA,
+        "detections": [],
+        "mount": {"type": "eye_in_hand", "X_TC": np.diag([1, 2, 1, 1]).tolist(), "q": Q},
+    }
+    path = tmp_path / "det.json"
+    path.write_text(json.dumps(doc))
+    proc = run("locate", str(path), "--out", str(tmp_path / "t.json"))
+    assert proc.returncode == 2 and proc.stderr.startswith("error: mount.X_TC:")
+    assert len(proc.stderr.strip().splitlines()) == 1
+    path.write_text("{not json")
+    proc = run("locate", str(path), "--out", str(tmp_path / "t.json"))
+    assert proc.returncode == 2 and "valid JSON" in proc.stderr
+
+
+def _samples(n=12, seed=0):
+    from arm.model import load_arm
+
+    arm = load_arm("ur5e")
+    rng = np.random.default_rng(seed)
+    X_BM = make_transform(rotation_from_rpy([math.pi, 0, 0.3]), [0.5, 0.1, 0.0])
+    samples = []
+    for _ in range(n):
+        q = np.array(Q) + rng.uniform(-0.3, 0.3, 6)
+        X_BT = arm.fk(q)
+        X_CM = np.linalg.inv(X_BT @ X_TC) @ X_BM
+        samples.append({"q": q.tolist(), "X_CM": X_CM.tolist()})
+    return {"mount": "eye_in_hand", "samples": samples}
+
+
+def test_calibrate_with_joint_vectors_and_arm(tmp_path):
+    path, out = tmp_path / "samples.json", tmp_path / "cal.json"
+    path.write_text(json.dumps(_samples()))
+    proc = run("calibrate", str(path), "--arm", "ur5e", "--out", str(out))
+    assert proc.returncode == 0, proc.stderr
+    # noiseless samples; the verdict judges the pose spread under the stated noise model
+    assert re.search(r"verdict (GOOD|FAIR)", proc.stdout) and "sample  rot [deg]" in proc.stdout
+    result = json.loads(out.read_text())
+    np.testing.assert_allclose(result["X_TC"], X_TC, atol=1e-8)
+    assert len(result["residuals"]) == 12
+
+
+def test_calibrate_degenerate_exits_1_and_writes_nothing(tmp_path):
+    doc = _samples(4)
+    from arm.model import load_arm
+
+    arm = load_arm("ur5e")
+    for s in doc["samples"]:  # keep only translations: same orientation everywhere
+        X_BT = arm.fk(np.array(Q))
+        X_BT[:3, 3] += np.random.default_rng(len(s["q"])).uniform(-0.1, 0.1, 3)
+        s.pop("q")
+        s["X_BT"] = X_BT.tolist()
+    path, out = tmp_path / "samples.json", tmp_path / "cal.json"
+    path.write_text(json.dumps(doc))
+    proc = run("calibrate", str(path), "--out", str(out))
+    assert proc.returncode == 1 and "degenerate" in proc.stderr and not out.exists()
+    proc = run("calibrate", str(path), "--out", str(out), "--board-sigma", "x")
+    assert proc.returncode == 2 and "--board-sigma" in proc.stderr
+
+
+def test_bench_handeye_runs_and_writes_json(tmp_path):
+    out = tmp_path / "bench.json"
+    proc = run("bench", "handeye", "--trials", "2", "--out", str(out))
+    assert proc.returncode == 0, proc.stderr
+    payload = json.loads(out.read_text())
+    assert payload["results"][0]["method"].startswith("ours joint")
+    assert payload["results"][0]["failures"] == 0
