@@ -22,13 +22,12 @@ from arm.workspace.shape import (
     azimuth_span,
     boundary_voxels,
     fit_ellipsoid,
-    footprint_area,
     hull_volume,
 )
 
 log = logging.getLogger(__name__)
 
-PROJECTION_PIXELS = 240
+PROJECTION_PIXELS = (64, 1024)  # fewest / most pixels per side of the projection images
 
 
 @dataclass(frozen=True)
@@ -86,7 +85,8 @@ class Workspace:
         ellipsoid: moment-fitted solid ellipsoid of the occupied voxels.
         voxel_volume: occupied voxels x voxel volume [m^3].
         hull_volume: convex hull volume [m^3].
-        footprint_area: projection on the base XY plane [m^2].
+        footprint_area: area of the point cloud's projection on the base XY plane [m^2]
+            (pixels of a quarter voxel holding a sample).
         azimuth_span: angular range about the base z axis [rad].
         occupancy: occupancy grid; ``counts`` samples per voxel, shape (V,).
         reach_map: the reachability map.
@@ -152,7 +152,8 @@ def analyze_workspace(arm: ArmModel, options: WorkspaceOptions | None = None) ->
     ri_bits = np.zeros((rig.size, dirs.words), dtype=np.uint64)
     ri_best = np.zeros(rig.size, dtype=np.float64)
     ri_count = np.zeros(rig.size, dtype=np.uint32)
-    n_pix = PROJECTION_PIXELS
+    # projection pixels a quarter voxel: the footprint area and the figures come from them
+    n_pix = int(np.clip(np.ceil(8 * bound / options.voxel), *PROJECTION_PIXELS))
     proj_lo = np.full(3, -bound)
     proj_h = 2 * bound / n_pix
     hists = [np.zeros((n_pix, n_pix), dtype=np.uint32) for _ in range(3)]
@@ -218,7 +219,7 @@ def analyze_workspace(arm: ArmModel, options: WorkspaceOptions | None = None) ->
         ellipsoid=fit_ellipsoid(centres),
         voxel_volume=float(occupied.sum() * occ.voxel_volume),
         hull_volume=hull_volume(hull_points),
-        footprint_area=footprint_area(occ, occupied),
+        footprint_area=float(np.count_nonzero(hists[0]) * proj_h**2),
         azimuth_span=azimuth_span(hists[0], -bound, proj_h),
         occupancy=occ,
         counts=occ_count,

@@ -79,14 +79,15 @@ class DirectionSet:
         return ((bits[:, d >> 6] >> (d & 63).astype(np.uint64)) & np.uint64(1)).astype(bool)
 
 
-def direction_set(n: int, table_cells: int = 48) -> DirectionSet:
+def direction_set(n: int, table_cells: int = 96) -> DirectionSet:
     """A Fibonacci sphere of ``n`` directions with its cube-map lookup table.
 
     Args:
         n: number of directions (2..512).
-        table_cells: cells per cube-face side; 48 gives cells of about 2.4 deg, far finer than
+        table_cells: cells per cube-face side; 96 gives cells of about 1.2 deg, far finer than
             the spacing of 200 directions (about 14 deg), so the lookup differs from the exact
-            nearest direction only next to Voronoi borders.
+            nearest direction only next to Voronoi borders (about 2% of unit vectors for 100
+            directions, each then off by a fraction of a degree).
     """
     vectors = fibonacci_sphere(n)
     centres = (np.arange(table_cells) + 0.5) / table_cells * 2.0 - 1.0

@@ -95,12 +95,6 @@ def hull_volume(points: np.ndarray) -> float:
         return 0.0
 
 
-def footprint_area(grid: VoxelGrid, occupied: np.ndarray) -> float:
-    """Area of the workspace's projection onto the base XY plane [m^2] (voxel columns)."""
-    columns = occupied.reshape(grid.shape).any(axis=2)
-    return float(columns.sum() * grid.h**2)
-
-
 def azimuth_span(hist_xy: np.ndarray, lo: float, h: float, bins: int = 360) -> float:
     """Angular range of the workspace about the base z axis [rad].
 
