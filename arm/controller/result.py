@@ -253,8 +253,6 @@ class ExecutionResult:
             f"tracking error: TCP max {tr.max_tcp * 1e3:.3f} mm, RMS {tr.rms_tcp * 1e3:.3f} mm; "
             f"joint max {tr.max_joint:.2e} rad, RMS {tr.rms_joint:.2e} rad",
         ]
-        if self.preflight is not None and hasattr(self.preflight, "collision"):
-            lines.append(f"collision check: {self.preflight.collision}")
         for f in self.faults:
             lines.append(f"fault at t={f.time:.3f} s: {f.kind}: {f.message}")
         if self.stop is not None:

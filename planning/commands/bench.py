@@ -12,6 +12,7 @@ BENCH_MODULES: list[str] = [
     "planning.commands.pick",
     "planning.commands.vision",
     "planning.commands.workspace",
+    "planning.commands.execute",
 ]
 
 

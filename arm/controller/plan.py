@@ -1,0 +1,248 @@
+"""Running a plan file: every planned fruit's segments in order, the gripper between them.
+
+A plan (DESIGN.md) is ``{arm, scene?, gripper?, fruits: [{id, status, order, segments: [{name,
+t, q, qd, qdd, gripper?, allowed?, attached?}]}]}``; a bare trajectory ``{t, q, qd, qdd}`` is a
+plan with one segment. Fruits run in ``order``; only ``planned`` fruits have motion. A segment
+with ``gripper: close | open`` is followed by that gripper action (the plan's
+``gripper.close_time_s`` / ``open_time_s``, default 0.3 s). Execution stops at the first
+segment that does not complete.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from arm.controller.executor import Executor
+from arm.controller.result import (
+    CycleStats,
+    ExecutionLog,
+    ExecutionResult,
+    TrackingStats,
+)
+from arm.controller.safety import CollisionCheck
+from arm.errors import FileFormatError, InvalidInput
+from arm.trajectory import Trajectory
+
+DEFAULT_GRIPPER_TIME = 0.3  # [s]
+
+
+@dataclass(frozen=True)
+class PlanSegment:
+    """One timed motion of a plan.
+
+    Attributes:
+        fruit: fruit id ("" for a bare trajectory).
+        name: segment name (``approach``, ``retreat``, ...).
+        trajectory: the motion.
+        gripper: ``close`` / ``open`` after the motion, or None.
+        allowed: scene names the motion may touch.
+        attached: fruit ids held during the motion.
+    """
+
+    fruit: str
+    name: str
+    trajectory: Trajectory
+    gripper: str | None = None
+    allowed: tuple[str, ...] = ()
+    attached: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A plan as the executor runs it.
+
+    Attributes:
+        arm: the arm the plan was made for (name or path), or None.
+        scene: the scene file the plan refers to, or None.
+        segments: the motions in execution order.
+        gripper_times: seconds for ``close`` and ``open``.
+        document: the parsed JSON.
+        path: the file read.
+    """
+
+    arm: str | None
+    scene: str | None
+    segments: tuple[PlanSegment, ...]
+    gripper_times: dict[str, float] = field(default_factory=dict)
+    document: dict = field(default_factory=dict, repr=False)
+    path: Path | None = None
+
+    @property
+    def q_start(self) -> np.ndarray:
+        """Where the first segment starts [rad]."""
+        return self.segments[0].trajectory.q_start
+
+    @property
+    def duration(self) -> float:
+        """Total motion time [s] (gripper actions excluded)."""
+        return float(sum(s.trajectory.duration for s in self.segments))
+
+
+def _trajectory(where: str, data: Any) -> Trajectory:
+    try:
+        return Trajectory.from_dict(data)
+    except InvalidInput as error:
+        raise FileFormatError(f"{where}.{error.field}", error.value, error.expected) from None
+
+
+def plan_from_dict(doc: Any, *, path: Path | None = None) -> Plan:
+    """Build a :class:`Plan` from a plan mapping or a bare trajectory mapping."""
+    where = str(path) if path else "plan"
+    if not isinstance(doc, dict):
+        raise FileFormatError(where, type(doc).__name__, "a plan or trajectory JSON object")
+    if "fruits" not in doc:
+        if "t" in doc and "q" in doc:
+            segment = PlanSegment("", "trajectory", _trajectory(where, doc))
+            return Plan(None, None, (segment,), {}, doc, path)
+        raise FileFormatError(where, sorted(doc)[:6], "a plan (fruits) or a trajectory (t, q)")
+    fruits = doc["fruits"]
+    if not isinstance(fruits, list):
+        raise FileFormatError(f"{where}:fruits", type(fruits).__name__, "a list")
+    planned = [(i, f) for i, f in enumerate(fruits) if isinstance(f, dict) and f.get("segments")]
+    planned.sort(key=lambda item: (_order(item[1]), item[0]))
+    segments = []
+    for i, fruit in planned:
+        if fruit.get("status", "planned") != "planned":
+            continue
+        for k, seg in enumerate(fruit["segments"]):
+            at = f"{where}:fruits[{i}].segments[{k}]"
+            if not isinstance(seg, dict):
+                raise FileFormatError(at, type(seg).__name__, "a trajectory object")
+            gripper = seg.get("gripper")
+            if gripper not in (None, "close", "open"):
+                raise FileFormatError(f"{at}.gripper", gripper, "close, open or absent")
+            segments.append(
+                PlanSegment(
+                    fruit=str(fruit.get("id", i)),
+                    name=str(seg.get("name", f"segment {k}")),
+                    trajectory=_trajectory(at, seg),
+                    gripper=gripper,
+                    allowed=tuple(seg.get("allowed") or ()),
+                    attached=tuple(str(a) for a in seg.get("attached") or ()),
+                )
+            )
+    if not segments:
+        raise FileFormatError(where, "no planned fruit with segments", "at least one motion")
+    grip = doc.get("gripper") or {}
+    times = {
+        "close": float(grip.get("close_time_s", DEFAULT_GRIPPER_TIME)),
+        "open": float(grip.get("open_time_s", DEFAULT_GRIPPER_TIME)),
+    }
+    scene = doc.get("scene")
+    return Plan(doc.get("arm"), scene, tuple(segments), times, doc, path)
+
+
+def _order(fruit: dict) -> float:
+    order = fruit.get("order")
+    return float(order) if isinstance(order, (int, float)) else math.inf
+
+
+def load_plan(path: str | Path) -> Plan:
+    """Read a plan JSON or a bare trajectory JSON file."""
+    path = Path(path)
+    try:
+        doc = json.loads(path.read_text())
+    except OSError as error:
+        raise FileFormatError(
+            str(path), "unreadable", f"a readable file ({error.strerror})"
+        ) from None
+    except json.JSONDecodeError as error:
+        raise FileFormatError(str(path), f"line {error.lineno}", "valid JSON") from None
+    return plan_from_dict(doc, path=path)
+
+
+@dataclass(frozen=True)
+class PlanRun:
+    """The outcome of running a plan.
+
+    Attributes:
+        result: everything merged (log on one time axis, stats over all segments).
+        segments: one result per segment run, in order.
+        names: ``fruit/segment`` per result.
+    """
+
+    result: ExecutionResult
+    segments: tuple[ExecutionResult, ...]
+    names: tuple[str, ...]
+
+
+def run_plan(
+    executor: Executor,
+    plan: Plan,
+    *,
+    collision_for: Callable[[PlanSegment], CollisionCheck | None] | None = None,
+) -> PlanRun:
+    """Execute every segment of ``plan`` (see the module docstring).
+
+    Args:
+        executor: the executor (with its backend).
+        plan: the plan.
+        collision_for: the collision check for a segment, or None for no check.
+    """
+    results, names = [], []
+    for segment in plan.segments:
+        check = collision_for(segment) if collision_for is not None else None
+        result = executor.execute(segment.trajectory, collision_check=check)
+        results.append(result)
+        names.append(f"{segment.fruit}/{segment.name}" if segment.fruit else segment.name)
+        if not result.ok:
+            break
+        if segment.gripper is not None:
+            executor.backend.set_gripper(
+                segment.gripper == "close", duration=plan.gripper_times[segment.gripper]
+            )
+    return PlanRun(merge_results(results, names), tuple(results), tuple(names))
+
+
+def merge_results(results: list[ExecutionResult], names: list[str]) -> ExecutionResult:
+    """One result for consecutive executions: logs joined on one time axis."""
+    last = results[-1]
+    logs = [r.log for r in results if r.log is not None and len(r.log)]
+    if not logs:
+        return last
+    offset, parts = 0.0, []
+    for log in logs:
+        parts.append(replace(log, t=log.t - log.t[0] + offset))
+        offset = parts[-1].t[-1] + (log.t[1] - log.t[0] if len(log) > 1 else 0.0)
+    merged = ExecutionLog(
+        **{
+            name: np.concatenate([getattr(p, name) for p in parts])
+            for name in ExecutionLog.__dataclass_fields__
+        }
+    )
+    dt = merged.cycle_dt[np.isfinite(merged.cycle_dt)]
+    period = last.cycles.period
+    cycles = CycleStats(
+        period=period,
+        p50=float(np.percentile(dt, 50)) if dt.size else 0.0,
+        p99=float(np.percentile(dt, 99)) if dt.size else 0.0,
+        max=float(dt.max()) if dt.size else 0.0,
+        late=sum(r.cycles.late for r in results),
+        count=len(merged),
+    )
+    faults = tuple(f for r in results for f in r.faults)
+    status = last.status
+    reason = (
+        f"{len(results)} segments ran to the end"
+        if status == "completed"
+        else f"segment {names[-1]}: {last.reason}"
+    )
+    return ExecutionResult(
+        status=status,
+        reason=reason,
+        backend=last.backend,
+        duration=float(sum(r.duration for r in results)),
+        tracking=TrackingStats.from_log(merged),
+        faults=faults,
+        cycles=cycles,
+        stop=last.stop,
+        preflight=last.preflight,
+        log=merged,
+    )

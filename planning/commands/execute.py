@@ -1,0 +1,290 @@
+"""``execute PLAN``: run a plan on the simulated arm or a UR arm; ``bench controller``.
+
+Collision re-verification uses the plan's ``scene`` (``planning.load_scene`` and
+``planning.collision.CollisionChecker``, with the plan's gripper body attached and each
+segment's ``allowed`` names ignored); without a scene it is skipped, and the output says so.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+from pathlib import Path
+
+from arm.errors import InvalidInput
+from planning.commands._common import add_json_flag, print_json
+
+log = logging.getLogger(__name__)
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add ``execute``."""
+    p = subparsers.add_parser(
+        "execute",
+        help="run a plan (or a trajectory JSON) on the simulated arm or a UR arm",
+        description="Verifies every segment again (limits, TCP box, collisions against the "
+        "plan's scene), streams it at the controller rate, stops on any fault, and prints "
+        "the tracking error. Exits 0 when every segment completed, 1 otherwise.",
+    )
+    p.add_argument("plan", help="plan JSON (from `harvest-arm plan`) or trajectory JSON")
+    p.add_argument("--backend", choices=["sim", "ur"], default="sim")
+    p.add_argument("--host", default="127.0.0.1", help="UR controller address (ur backend)")
+    p.add_argument("--arm", default=None, help="arm (default: the plan's, else ur5e)")
+    p.add_argument(
+        "--mode", choices=["dynamic", "kinematic"], default="dynamic", help="sim arm model"
+    )
+    p.add_argument(
+        "--rate", type=float, default=None, help="control rate [Hz] (sim default 500; ur: ask)"
+    )
+    p.add_argument("--mass-error", type=float, default=0.0, help="sim plant mass error (0.1)")
+    p.add_argument("--realtime", action="store_true", help="pace the sim to wall time")
+    p.add_argument("--deceleration", type=float, default=4.0, help="stop [rad/s^2]")
+    p.add_argument("--tracking-limit-mm", type=float, default=10.0, help="TCP error stop [mm]")
+    p.add_argument("--tracking-limit-rad", type=float, default=0.05, help="joint error stop")
+    p.add_argument(
+        "--workspace",
+        default=None,
+        help="TCP box 'xmin,ymin,zmin,xmax,ymax,zmax' [m] (default: a cube around the arm)",
+    )
+    p.add_argument("--lookahead", type=float, default=0.1, help="servoJ lookahead [s] (ur)")
+    p.add_argument("--gain", type=float, default=300.0, help="servoJ gain (ur)")
+    p.add_argument(
+        "--move-to-start",
+        action="store_true",
+        help="ur: moveJ to the plan's start first (that move is not collision-checked)",
+    )
+    p.add_argument("--no-scene", action="store_true", help="skip the collision re-check")
+    p.add_argument("--log", default=None, metavar="CSV", help="write the per-cycle log")
+    p.add_argument("--plot", default=None, metavar="PNG", help="write tracking plots")
+    add_json_flag(p)
+    p.set_defaults(run=run_execute)
+
+
+def _workspace(text: str | None, arm):
+    from arm.controller import Workspace
+
+    if text is None:
+        return Workspace.around_arm(arm)
+    parts = text.replace(",", " ").split()
+    try:
+        values = [float(v) for v in parts]
+    except ValueError:
+        raise InvalidInput("--workspace", text, "6 numbers xmin,ymin,zmin,xmax,ymax,zmax") from None
+    if len(values) != 6:
+        raise InvalidInput("--workspace", text, "6 numbers xmin,ymin,zmin,xmax,ymax,zmax")
+    return Workspace(values[:3], values[3:])
+
+
+def collision_checks(arm, plan, *, skip: bool = False):
+    """``(factory, note)``: a per-segment collision-check factory (or None) and what it does."""
+    if skip:
+        return None, "skipped (--no-scene)"
+    if not plan.scene:
+        return None, "skipped: the plan names no scene"
+    try:
+        from planning import load_scene
+        from planning.collision import Attached, CollisionChecker
+        from planning.scene import capsule, sphere
+    except ImportError as error:
+        return None, f"skipped: planning offers no collision checker ({error})"
+    scene_path = Path(plan.scene)
+    if not scene_path.is_absolute() and plan.path is not None:
+        candidate = plan.path.parent / scene_path
+        scene_path = candidate if candidate.exists() else scene_path
+    if not scene_path.exists():
+        return None, f"skipped: scene file {plan.scene} not found"
+    scene = load_scene(scene_path)
+    known = set(scene.names())
+    bodies = []
+    grip = (plan.document.get("gripper") or {}).get("body")
+    if isinstance(grip, dict):
+        if grip.get("type") == "capsule":
+            primitive = capsule(grip["name"], grip["from"], grip["to"], grip["radius"])
+        else:
+            primitive = sphere(grip["name"], grip["center"], grip["radius"])
+        bodies.append(Attached(grip["name"], grip.get("frame", "tcp"), primitive))
+    cache: dict[tuple, object] = {}
+
+    def factory(segment):
+        allowed = tuple(sorted(n for n in segment.allowed if n in known))
+        checker = cache.get(allowed)
+        if checker is None:
+            checker = CollisionChecker(arm, scene, attached=tuple(bodies), allowed=allowed)
+            cache[allowed] = checker
+        return checker.in_collision_batch
+
+    note = f"scene {scene_path}" + (
+        ", gripper body attached" if bodies else ", no gripper geometry in the plan"
+    )
+    note += "; a held fruit is not attached"
+    return factory, note
+
+
+def run_execute(args: argparse.Namespace) -> int:
+    from arm.controller import (
+        Executor,
+        ExecutorOptions,
+        SimOptions,
+        SimulatedArm,
+    )
+    from arm.controller.plan import load_plan, run_plan
+    from arm.model import load_arm
+
+    plan = load_plan(args.plan)
+    arm = load_arm(args.arm or plan.arm or "ur5e")
+    for name in ("deceleration", "tracking_limit_mm", "tracking_limit_rad"):
+        value = getattr(args, name)
+        if not value > 0:
+            raise InvalidInput(f"--{name.replace('_', '-')}", value, "a positive number")
+    options = ExecutorOptions(
+        deceleration=args.deceleration,
+        tracking_limit_tcp=args.tracking_limit_mm * 1e-3,
+        tracking_limit_joint=args.tracking_limit_rad,
+        workspace=_workspace(args.workspace, arm),
+    )
+    if args.backend == "sim":
+        rate = 500.0 if args.rate is None else args.rate
+        if not rate > 0:
+            raise InvalidInput("--rate", rate, "a positive rate [Hz]")
+        backend = SimulatedArm(
+            arm,
+            q0=plan.q_start,
+            options=SimOptions(
+                mode=args.mode,
+                period=1.0 / rate,
+                mass_error=args.mass_error,
+                realtime=args.realtime,
+            ),
+        )
+    else:
+        from arm.controller.ur import URBackend, UROptions
+
+        backend = URBackend(
+            args.host,
+            options=UROptions(frequency=args.rate, lookahead=args.lookahead, gain=args.gain),
+        )
+    factory, note = collision_checks(arm, plan, skip=args.no_scene)
+    try:
+        backend.connect()
+        if args.backend == "ur" and args.move_to_start:
+            backend.move_path(plan.q_start[None, :], speed=0.5, acceleration=1.0)
+        run = run_plan(Executor(backend, arm, options=options), plan, collision_for=factory)
+    finally:
+        backend.close()
+    result = run.result
+    if args.log:
+        result.log.write_csv(args.log)
+    if args.plot:
+        from arm.controller.plots import plot_execution
+
+        plot_execution(result.log, args.plot, title=f"{Path(args.plan).name} on {result.backend}")
+    if args.json:
+        out = result.to_dict()
+        out["collision_check"] = note
+        out["segments"] = [
+            {"name": n, "status": r.status, "reason": r.reason, "tracking": r.tracking.to_dict()}
+            for n, r in zip(run.names, run.segments, strict=True)
+        ]
+        print_json(out)
+    else:
+        lines = [result.summary(), f"collision re-check: {note}"]
+        for n, r in zip(run.names, run.segments, strict=True):
+            lines.append(
+                f"  {n}: {r.status}, {r.duration:.3f} s, TCP max {r.tracking.max_tcp * 1e3:.3f} "
+                f"mm RMS {r.tracking.rms_tcp * 1e3:.3f} mm"
+            )
+        if args.log:
+            lines.append(f"log: {args.log}")
+        if args.plot:
+            lines.append(f"plot: {args.plot}")
+        sys.stdout.write("\n".join(lines) + "\n")
+    return 0 if result.ok else 1
+
+
+# ---- bench controller ---------------------------------------------------------------------
+
+
+def register_bench(topics: argparse._SubParsersAction) -> None:
+    """Add ``bench controller``."""
+    p = topics.add_parser(
+        "controller",
+        help="control-loop jitter of the executor against the simulated arm in real time",
+        description="Runs the executor against the simulated arm paced to wall time at "
+        "--rate Hz (a picking-like motion, kinematic arm unless --mode dynamic), pinned to "
+        "one core, --repeats times; reports cycle-time p50/p99/max against the period and "
+        "the late cycles (longer than 1.5 periods). Medians over the repeats.",
+    )
+    p.add_argument("--arm", default="ur5e")
+    p.add_argument("--rate", type=float, default=500.0, help="control rate [Hz]")
+    p.add_argument("--seconds", type=float, default=3.0, help="length of one run [s]")
+    p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--mode", choices=["dynamic", "kinematic"], default="dynamic")
+    p.add_argument("--out", default="bench_controller.json", help="JSON result file")
+    p.set_defaults(run=run_bench)
+
+
+def run_bench(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from arm.benchmark import format_table, median, pin_to_one_core, write_json
+    from arm.controller import Executor, ExecutorOptions, SimOptions, SimulatedArm
+    from arm.controller.demo_motion import picking_motion
+    from arm.model import load_arm
+
+    if not (args.rate > 0 and args.seconds > 0 and args.repeats >= 1):
+        raise InvalidInput("--rate/--seconds/--repeats", [args.rate, args.seconds], "positive")
+    core = pin_to_one_core()
+    arm = load_arm(args.arm)
+    motion = picking_motion(arm.limits, speed=0.8)
+    period = 1.0 / args.rate
+    rows, runs = [], []
+    for r in range(args.repeats):
+        sim = SimulatedArm(
+            arm,
+            q0=motion.q_start,
+            options=SimOptions(mode=args.mode, period=period, realtime=True),
+        )
+        executor = Executor(
+            sim,
+            arm,
+            options=ExecutorOptions(max_late_cycles=10**9, stale_cycles=10**9, hold=0.0),
+        )
+        # the picking motion, held at its end when --seconds is longer
+        result = executor.follow(lambda t: tuple(motion.sample(t))[1:4], args.seconds)
+        dt = result.log.cycle_dt[np.isfinite(result.log.cycle_dt)]
+        late = int(np.sum(dt > 1.5 * period))
+        run = {
+            "cycles": int(dt.size),
+            "p50_ms": float(np.percentile(dt, 50) * 1e3),
+            "p99_ms": float(np.percentile(dt, 99) * 1e3),
+            "max_ms": float(dt.max() * 1e3),
+            "late": late,
+            "late_fraction": late / max(1, dt.size),
+            "status": result.status,
+        }
+        runs.append(run)
+        rows.append(
+            [f"run {r + 1}", run["cycles"], run["p50_ms"], run["p99_ms"], run["max_ms"], late]
+        )
+    med = {k: median([run[k] for run in runs]) for k in ("p50_ms", "p99_ms", "max_ms", "late")}
+    rows.append(["median", "", med["p50_ms"], med["p99_ms"], med["max_ms"], med["late"]])
+    table = format_table(["run", "cycles", "p50 [ms]", "p99 [ms]", "max [ms]", "late"], rows)
+    sys.stdout.write(
+        f"executor vs simulated arm ({args.mode}) in real time at {args.rate:.0f} Hz "
+        f"(period {period * 1e3:.3f} ms), {args.seconds} s x {args.repeats}, core {core}\n"
+        f"{table}\nlate = cycle longer than 1.5 periods\n"
+    )
+    payload = {
+        "benchmark": "controller",
+        "rate_hz": args.rate,
+        "period_ms": period * 1e3,
+        "seconds": args.seconds,
+        "mode": args.mode,
+        "core": core,
+        "runs": runs,
+        "median": med,
+    }
+    write_json(args.out, payload)
+    sys.stdout.write(f"wrote {args.out}\n")
+    return 0
