@@ -1,41 +1,94 @@
-"""Batched forward kinematics: (N, 6) joint arrays -> N poses.
+"""Batched forward kinematics: (N, 6) joint arrays -> N poses (or N points).
 
 Uses the chain constants of :class:`arm.model.ArmModel` (``X_BF = C0 Rz(q1) C1 ... Rz(q6) C6``),
-so DH and URDF arms share one kernel.
+so DH and URDF arms share one kernel. The default backend is a fused numba kernel
+(:mod:`arm._fk_kernel`, vectorised over blocks of configurations); ``backend="numpy"`` is the
+plain array version kept as a second implementation (and for the benchmark).
 """
 
 from __future__ import annotations
 
+import weakref
+
 import numpy as np
 
+from arm._fk_kernel import LARGE_ANGLE, fk_points, fk_poses
 from arm.errors import UnknownName, check_joint_batch
 from arm.model import ArmModel
 
+FRAMES = ("tcp", "flange")
+BACKENDS = ("numba", "numpy")
 
-def fk_batch(arm: ArmModel, Q: np.ndarray, frame: str = "tcp") -> np.ndarray:
-    """Poses X_B<frame> for many joint vectors.
+_CHAINS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
-    Args:
-        arm: the arm.
-        Q: joint positions [rad], shape (N, 6).
-        frame: ``tcp`` or ``flange``.
 
-    Returns:
-        shape (N, 4, 4).
-    """
-    if frame not in ("tcp", "flange"):
-        raise UnknownName("frame", frame, ["tcp", "flange"])
-    Q = check_joint_batch("Q", Q, arm.dof)
-    chain = arm.chain
+def chain_for(arm: ArmModel, frame: str = "tcp") -> np.ndarray:
+    """Chain constants (dof + 1, 4, 4) with the last one ending at ``frame`` (tcp or flange)."""
+    if frame not in FRAMES:
+        raise UnknownName("frame", frame, FRAMES)
+    cache = _CHAINS.setdefault(arm, {})
+    if frame not in cache:
+        C = np.array(arm.chain.C, dtype=float)
+        if frame == "tcp":
+            C[-1] = C[-1] @ arm.chain.X_FT
+        cache[frame] = np.ascontiguousarray(C)
+    return cache[frame]
+
+
+def _fk_numpy(C: np.ndarray, Q: np.ndarray) -> np.ndarray:
     n = Q.shape[0]
-    X = np.broadcast_to(chain.C[0], (n, 4, 4)).copy()
+    X = np.broadcast_to(C[0], (n, 4, 4)).copy()
     c, s = np.cos(Q), np.sin(Q)
-    for i in range(arm.dof):
+    for i in range(Q.shape[1]):
         # X @ Rz(q_i): mix the first two columns, then apply the constant.
         x0 = X[:, :, 0].copy()
         X[:, :, 0] = x0 * c[:, i, None] + X[:, :, 1] * s[:, i, None]
         X[:, :, 1] = -x0 * s[:, i, None] + X[:, :, 1] * c[:, i, None]
-        X = X @ chain.C[i + 1]
-    if frame == "tcp":
-        X = X @ chain.X_FT
+        X = X @ C[i + 1]
     return X
+
+
+def _prepared(arm: ArmModel, Q: np.ndarray, frame: str, backend: str):
+    if backend not in BACKENDS:
+        raise UnknownName("backend", backend, BACKENDS)
+    C = chain_for(arm, frame)
+    Q = np.ascontiguousarray(check_joint_batch("Q", Q, arm.dof))
+    use_numpy = backend == "numpy" or (Q.size and np.abs(Q).max() > LARGE_ANGLE)
+    return C, Q, use_numpy
+
+
+def fk_batch(
+    arm: ArmModel, Q: np.ndarray, frame: str = "tcp", *, backend: str = "numba"
+) -> np.ndarray:
+    """Poses X_B<frame> for many joint vectors.
+
+    Args:
+        arm: the arm.
+        Q: joint positions [rad], shape (N, 6) (a single (6,) vector gives N = 1).
+        frame: ``tcp`` or ``flange``.
+        backend: ``numba`` (fused compiled kernel) or ``numpy``.
+
+    Returns:
+        shape (N, 4, 4).
+    """
+    C, Q, use_numpy = _prepared(arm, Q, frame, backend)
+    if use_numpy:
+        return _fk_numpy(C, Q)
+    out = np.empty((Q.shape[0], 4, 4))
+    fk_poses(C, Q, out)
+    return out
+
+
+def fk_positions(
+    arm: ArmModel, Q: np.ndarray, frame: str = "tcp", *, backend: str = "numba"
+) -> np.ndarray:
+    """Positions p_B<frame> [m] for many joint vectors (workspace sampling), shape (N, 3).
+
+    Args as :func:`fk_batch`.
+    """
+    C, Q, use_numpy = _prepared(arm, Q, frame, backend)
+    if use_numpy:
+        return _fk_numpy(C, Q)[:, :3, 3]
+    out = np.empty((Q.shape[0], 3))
+    fk_points(C, Q, out)
+    return out

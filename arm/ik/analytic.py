@@ -35,10 +35,12 @@ NEAR_AXIS1 = 1  # wrist centre closer to axis 1 than |d4|
 TOO_FAR = 2  # beyond the stretched arm
 TOO_CLOSE = 3  # inside the folded arm's inner radius
 OUT_OF_LIMITS = 4  # solutions exist but none is inside the joint limits
+INVALID_POSE = -1  # the target is not a finite rigid transform
 
 REACH_TOL = 1e-10  # [m]: slack before a pose counts as out of reach
 SINGULAR_TOL = 1e-10  # |sin th5| (or r for th1) below which the angle is free
 DUPLICATE_TOL = 1e-7  # [rad]: solutions closer than this (modulo 2 pi) are one
+RIGID_TOL = 1e-6  # largest |R^T R - I| entry accepted for a target rotation
 TWO_PI = 2.0 * math.pi
 
 
@@ -231,29 +233,53 @@ def _to_frame0(X_0B, X_BT, X_T6, X_06, tmp):
 
 
 @njit(cache=True)
-def _solve_one(X_0B, X_BT, X_T6, par, sign, offset, lower, upper, q_ref, out):
-    X_06 = np.empty((4, 4))
-    tmp = np.empty((4, 4))
+def _pose_invalid(X):
+    """True unless X is a finite rigid transform (rotation orthonormal to RIGID_TOL)."""
     for i in range(4):
         for j in range(4):
-            tmp[i, j] = 0.0
-            X_06[i, j] = 0.0
-    _to_frame0(X_0B, X_BT, X_T6, X_06, tmp)
-    return _solve_pose(X_06, par, sign, offset, lower, upper, q_ref, out)
+            if not math.isfinite(X[i, j]):
+                return True
+    last = max(abs(X[3, 0]), abs(X[3, 1]), abs(X[3, 2]), abs(X[3, 3] - 1.0))
+    if last > 1e-12:
+        return True
+    for i in range(3):
+        for j in range(3):
+            dot = X[0, i] * X[0, j] + X[1, i] * X[1, j] + X[2, i] * X[2, j]
+            if abs(dot - (1.0 if i == j else 0.0)) > RIGID_TOL:
+                return True
+    det = (
+        X[0, 0] * (X[1, 1] * X[2, 2] - X[1, 2] * X[2, 1])
+        - X[0, 1] * (X[1, 0] * X[2, 2] - X[1, 2] * X[2, 0])
+        + X[0, 2] * (X[1, 0] * X[2, 1] - X[1, 1] * X[2, 0])
+    )
+    return det < 0.0
 
 
 @njit(cache=True)
-def _solve_many(
-    X_0B, X_BT, X_T6, par, sign, offset, lower, upper, Q_ref, out, count, status, excess
-):
+def _solve_one(frames, table, X_BT, q_ref, out):
+    if _pose_invalid(X_BT):
+        return 0, INVALID_POSE, 0.0
+    X_06 = np.zeros((4, 4))
+    tmp = np.zeros((4, 4))
+    _to_frame0(frames[0], X_BT, frames[1], X_06, tmp)
+    return _solve_pose(X_06, table[0], table[1], table[2], table[3], table[4], q_ref, out)
+
+
+@njit(cache=True)
+def _solve_many(frames, table, X_BT, Q_ref, out, count, status, excess):
     X_06 = np.zeros((4, 4))
     tmp = np.zeros((4, 4))
     n = X_BT.shape[0]
     one_ref = Q_ref.shape[0] == 1
     for k in range(n):
-        _to_frame0(X_0B, X_BT[k], X_T6, X_06, tmp)
+        if _pose_invalid(X_BT[k]):
+            count[k] = 0
+            status[k] = INVALID_POSE
+            excess[k] = 0.0
+            continue
+        _to_frame0(frames[0], X_BT[k], frames[1], X_06, tmp)
         ref = Q_ref[0] if one_ref else Q_ref[k]
-        c, s, e = _solve_pose(X_06, par, sign, offset, lower, upper, ref, out[k])
+        c, s, e = _solve_pose(X_06, table[0], table[1], table[2], table[3], table[4], ref, out[k])
         count[k] = c
         status[k] = s
         excess[k] = e
@@ -261,18 +287,19 @@ def _solve_many(
 
 @dataclass(frozen=True)
 class AnalyticSolver:
-    """The closed-form solver bound to one arm's verified UR-type geometry and TCP.
+    """The closed-form solver bound to one arm's verified UR-type geometry and one frame.
 
-    Build with :meth:`for_arm`; call :meth:`solve` (one pose) or :meth:`solve_batch`.
+    Build with :meth:`for_frame`; call :meth:`solve` (one pose) or :meth:`solve_batch`.
+
+    Attributes:
+        frames: (X_0B, X_T6) stacked, shape (2, 4, 4): base -> DH frame 0 inverse, and the
+            target frame -> DH frame 6.
+        table: rows (d1, a2, a3, d4, d5, 0) [m], sign, theta offset [rad], lower and upper
+            joint limits [rad], shape (5, 6).
     """
 
-    X_0B: np.ndarray
-    X_T6: np.ndarray
-    params: np.ndarray
-    sign: np.ndarray
-    offset: np.ndarray
-    lower: np.ndarray
-    upper: np.ndarray
+    frames: np.ndarray
+    table: np.ndarray
 
     @classmethod
     def for_frame(
@@ -280,32 +307,29 @@ class AnalyticSolver:
     ) -> AnalyticSolver:
         """Solver for the frame T = F * X_FT (pass identity for the flange)."""
         X_6T = geometry.X_6F @ X_FT
-        return cls(
-            X_0B=np.ascontiguousarray(invert(geometry.X_B0)),
-            X_T6=np.ascontiguousarray(invert(X_6T)),
-            params=geometry.params,
-            sign=np.ascontiguousarray(geometry.sign, dtype=float),
-            offset=np.ascontiguousarray(geometry.theta_offset, dtype=float),
-            lower=np.ascontiguousarray(lower, dtype=float),
-            upper=np.ascontiguousarray(upper, dtype=float),
+        frames = np.ascontiguousarray(np.stack([invert(geometry.X_B0), invert(X_6T)]))
+        table = np.ascontiguousarray(
+            np.stack(
+                [np.r_[geometry.params, 0.0], geometry.sign, geometry.theta_offset, lower, upper]
+            ),
+            dtype=float,
         )
+        return cls(frames=frames, table=table)
 
     def solve(self, X_BT: np.ndarray, q_ref: np.ndarray) -> tuple[np.ndarray, int, float]:
         """All solutions for one pose.
 
         Args:
-            X_BT: target pose, shape (4, 4), float64 C-contiguous.
-            q_ref: reference joint positions [rad], shape (6,).
+            X_BT: target pose, shape (4, 4), float64.
+            q_ref: reference joint positions [rad], shape (6,), float64.
 
         Returns:
             (solutions (K, 6) sorted by distance to q_ref, status code, excess [m]) where
-            excess is how far the pose lies beyond reach when K = 0 (see the status codes).
+            excess is how far the pose lies beyond reach when K = 0 (see the status codes;
+            INVALID_POSE when X_BT is not a finite rigid transform).
         """
         out = np.empty((8, 6))
-        count, status, excess = _solve_one(
-            self.X_0B, X_BT, self.X_T6, self.params, self.sign, self.offset,
-            self.lower, self.upper, q_ref, out,
-        )  # fmt: skip
+        count, status, excess = _solve_one(self.frames, self.table, X_BT, q_ref, out)
         return out[:count], status, excess
 
     def solve_batch(
@@ -318,8 +342,8 @@ class AnalyticSolver:
             Q_ref: reference joint positions [rad], shape (6,) or (N, 6).
 
         Returns:
-            (Q (N, 8, 6) with the first count[k] rows valid for pose k, count (N,) int,
-            status (N,) int, excess (N,) [m]).
+            (Q (N, 8, 6) with the first count[k] rows valid for pose k and NaN after,
+            count (N,) int, status (N,) int, excess (N,) [m]).
         """
         X_BT = np.ascontiguousarray(X_BT, dtype=float)
         Q_ref = np.ascontiguousarray(np.atleast_2d(Q_ref), dtype=float)
@@ -328,10 +352,7 @@ class AnalyticSolver:
         count = np.zeros(n, dtype=np.int64)
         status = np.zeros(n, dtype=np.int64)
         excess = np.zeros(n)
-        _solve_many(
-            self.X_0B, X_BT, self.X_T6, self.params, self.sign, self.offset,
-            self.lower, self.upper, Q_ref, out, count, status, excess,
-        )  # fmt: skip
+        _solve_many(self.frames, self.table, X_BT, Q_ref, out, count, status, excess)
         return out, count, status, excess
 
 

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from arm.errors import InvalidInput, UnknownName, check_finite_vector
-from arm.ik.analytic import OK, AnalyticSolver, describe_status
+from arm.ik.analytic import INVALID_POSE, OK, RIGID_TOL, AnalyticSolver, describe_status
 from arm.ik.geometry import ur_geometry
 from arm.ik.numeric import NumericIkOptions, solve_numeric
 from arm.ik.result import IkResult
@@ -32,7 +32,7 @@ def check_pose(field: str, X: np.ndarray) -> np.ndarray:
         raise InvalidInput(field, X, "finite numbers (no NaN or inf)")
     R = X[:3, :3]
     if (
-        np.abs(R.T @ R - np.eye(3)).max() > 1e-6
+        np.abs(R.T @ R - np.eye(3)).max() > RIGID_TOL
         or np.linalg.det(R) < 0
         or np.abs(X[3] - (0, 0, 0, 1)).max() > 1e-12
     ):
@@ -61,20 +61,17 @@ def default_reference(arm: ArmModel) -> np.ndarray:
     return np.clip(np.zeros(arm.dof), arm.limits.lower, arm.limits.upper)
 
 
-@dataclass(frozen=True)
-class _Query:
-    X_BT: np.ndarray
-    q_ref: np.ndarray
+def _reference(arm: ArmModel, q_ref) -> np.ndarray:
+    if q_ref is None:
+        cache = _SOLVERS.setdefault(arm, {})
+        if "q_ref" not in cache:
+            cache["q_ref"] = default_reference(arm)
+        return cache["q_ref"]
+    return np.ascontiguousarray(check_finite_vector("q_ref", q_ref, arm.dof), dtype=float)
 
 
-def _prepare(arm: ArmModel, X_BT, q_ref, frame: str, solver: str) -> _Query:
-    if solver not in SOLVERS:
-        raise UnknownName("solver", solver, SOLVERS)
-    if frame not in FRAMES:
-        raise UnknownName("frame", frame, FRAMES)
-    X_BT = check_pose("X_BT", X_BT)
-    q = default_reference(arm) if q_ref is None else check_finite_vector("q_ref", q_ref, arm.dof)
-    return _Query(X_BT, np.ascontiguousarray(q, dtype=float))
+def _is_plain_pose(X) -> bool:
+    return type(X) is np.ndarray and X.dtype == np.float64 and X.shape == (4, 4)
 
 
 def ik(
@@ -109,22 +106,35 @@ def ik(
 
     Returns:
         IkResult(solver, solutions (K, 6), reason).
+
+    Raises:
+        InvalidInput: X_BT not a finite rigid transform, q_ref of the wrong size, unknown
+            solver or frame.
     """
-    query = _prepare(arm, X_BT, q_ref, frame, solver)
+    if solver not in SOLVERS:
+        raise UnknownName("solver", solver, SOLVERS)
+    if frame not in FRAMES:
+        raise UnknownName("frame", frame, FRAMES)
+    q = _reference(arm, q_ref)
     closed = analytic_solver(arm, frame) if solver != "numeric" else None
     if solver == "analytic" and closed is None:
         why = ur_geometry(arm)[1]
         raise InvalidInput("solver", "analytic", f"an arm with UR-type geometry ({why})")
     if closed is not None:
-        solutions, status, excess = closed.solve(query.X_BT, query.q_ref)
+        X = X_BT if _is_plain_pose(X_BT) else check_pose("X_BT", X_BT)
+        solutions, status, excess = closed.solve(X, q)
+        if status == INVALID_POSE:
+            check_pose("X_BT", X)  # raises with the precise message
+            raise InvalidInput("X_BT", X, "a finite rigid transform")
         reason = "ok" if status == OK else describe_status(status, excess)
-        return IkResult("analytic", solutions.copy(), reason)
+        return IkResult("analytic", solutions, reason)
+    X = check_pose("X_BT", X_BT)
     X_FT = arm.X_FT if frame == "tcp" else np.eye(4)
     solutions, reason = solve_numeric(
         arm.chain.C,
         X_FT,
-        query.X_BT,
-        query.q_ref,
+        X,
+        q,
         arm.limits.lower,
         arm.limits.upper,
         seed=seed,
@@ -162,13 +172,12 @@ def ik_batch(
     """IK of N poses at once (compiled loop for UR-type arms, a loop of :func:`ik` otherwise).
 
     Args:
-        X_BT: target poses, shape (N, 4, 4) (not re-validated one by one: finite rigid
-            transforms expected).
+        X_BT: target poses, shape (N, 4, 4), each a finite rigid transform.
         q_ref: reference [rad], shape (6,) or (N, 6).
     """
     X = np.ascontiguousarray(X_BT, dtype=float)
-    if X.ndim != 3 or X.shape[1:] != (4, 4) or not np.all(np.isfinite(X)):
-        raise InvalidInput("X_BT", f"shape {X.shape}", "finite poses of shape (N, 4, 4)")
+    if X.ndim != 3 or X.shape[1:] != (4, 4):
+        raise InvalidInput("X_BT", f"shape {X.shape}", "poses of shape (N, 4, 4)")
     n = X.shape[0]
     if q_ref is None:
         Q_ref = default_reference(arm)[None, :]
@@ -179,6 +188,10 @@ def ik_batch(
     closed = analytic_solver(arm, frame)
     if closed is not None:
         out, count, status, excess = closed.solve_batch(X, Q_ref)
+        bad = np.flatnonzero(status == INVALID_POSE)
+        if bad.size:
+            check_pose(f"X_BT[{bad[0]}]", X[bad[0]])
+            raise InvalidInput(f"X_BT[{bad[0]}]", X[bad[0]], "a finite rigid transform")
         reasons = [describe_status(int(s), float(e)) for s, e in zip(status, excess, strict=True)]
         return IkBatchResult("analytic", out, count, reasons)
     out = np.full((n, 8, arm.dof), np.nan)

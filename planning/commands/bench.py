@@ -12,7 +12,9 @@ BENCH_MODULES: list[str] = [
     "planning.commands.pick",
     "planning.commands.vision",
     "planning.commands.workspace",
+    "planning.commands.trajectory",
     "planning.commands.execute",
+    "planning.commands.kinematics",
 ]
 
 

@@ -1,0 +1,199 @@
+"""``harvest-arm bench kinematics``: FK throughput, analytic and numeric IK timing.
+
+Everything runs pinned to one core, repeated, with medians quoted (and the best run for
+throughput, the least disturbed by other processes on a shared machine).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import logging
+import platform
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from arm.benchmark import median, percentile, time_repeats
+from arm.ik import NumericIkOptions, ik, ik_batch
+from arm.ik.solve import analytic_solver
+from arm.kinematics import fk_batch, fk_positions
+from arm.model import ArmModel
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class KinematicsBenchOptions:
+    """Sizes of the kinematics benchmark.
+
+    Attributes:
+        fk_samples: configurations per batched-FK run (numba); numpy uses a tenth.
+        loop_samples: configurations for the Pinocchio per-call loop.
+        ik_single: poses for the single-call analytic IK timing.
+        ik_batch: poses for the batched analytic IK.
+        numeric_poses: random reachable poses for numeric IK.
+        repeats: timed repeats per measurement.
+        seed: seed of every random draw.
+    """
+
+    fk_samples: int = 1_000_000
+    loop_samples: int = 20_000
+    ik_single: int = 2_000
+    ik_batch: int = 200_000
+    numeric_poses: int = 1_000
+    repeats: int = 7
+    seed: int = 0
+
+
+def _throughput(fn, n: int, repeats: int) -> dict[str, float]:
+    times = time_repeats(fn, repeats=repeats, warmup=1)
+    return {
+        "n": n,
+        "median_per_s": n / median(times),
+        "best_per_s": n / min(times),
+        "median_s": median(times),
+    }
+
+
+def _pinocchio_loop(arm: ArmModel, Q: np.ndarray) -> None:
+    model, data, frame = arm.model, arm.data, arm.frame_id("tcp")
+    for q in Q:
+        pin.framesForwardKinematics(model, data, q)
+        data.oMf[frame].homogeneous  # noqa: B018 - read the pose as a user would
+
+
+def _rtb_peer(arm: ArmModel, Q: np.ndarray, repeats: int) -> dict[str, Any] | None:
+    if arm.spec is None or importlib.util.find_spec("roboticstoolbox") is None:
+        return None
+    import roboticstoolbox as rtb  # optional peer
+
+    links = []
+    for j in arm.spec.joints:
+        kind = rtb.RevoluteDH if arm.spec.convention == "standard" else rtb.RevoluteMDH
+        links.append(kind(d=j.d, a=j.a, alpha=j.alpha, offset=j.theta_offset))
+    robot = rtb.DHRobot(links, name=arm.name)
+    return _throughput(lambda: [robot.fkine(q) for q in Q], len(Q), max(1, repeats // 2))
+
+
+def random_configurations(arm: ArmModel, n: int, seed: int) -> np.ndarray:
+    """Uniform joint vectors inside the limits [rad], shape (n, 6)."""
+    rng = np.random.default_rng(seed)
+    return rng.uniform(arm.limits.lower, arm.limits.upper, size=(n, arm.dof))
+
+
+def run_kinematics_bench(arm: ArmModel, options: KinematicsBenchOptions) -> dict[str, Any]:
+    """Run every measurement; returns the JSON-able result."""
+    o = options
+    Q = random_configurations(arm, o.fk_samples, o.seed)
+    fk_batch(arm, Q[:10])
+    fk_positions(arm, Q[:10])
+    n_np = max(1, o.fk_samples // 10)
+    fk = {
+        "numba_pose": _throughput(lambda: fk_batch(arm, Q), len(Q), o.repeats),
+        "numba_position": _throughput(lambda: fk_positions(arm, Q), len(Q), o.repeats),
+        "numpy_pose": _throughput(
+            lambda: fk_batch(arm, Q[:n_np], backend="numpy"), n_np, o.repeats
+        ),
+        "pinocchio_loop": _throughput(
+            lambda: _pinocchio_loop(arm, Q[: o.loop_samples]), o.loop_samples, 3
+        ),
+    }
+    peer = _rtb_peer(arm, Q[:2000], o.repeats)
+    fk["roboticstoolbox_fkine"] = peer if peer else "not installed"
+
+    result: dict[str, Any] = {"fk": fk}
+    X_single = fk_batch(arm, random_configurations(arm, o.ik_single, o.seed + 1))
+    if analytic_solver(arm) is not None:
+        ik(arm, X_single[0])
+
+        def single() -> None:
+            for X in X_single:
+                ik(arm, X)
+
+        solver = analytic_solver(arm)
+        zero = np.zeros(arm.dof)
+
+        def kernel_only() -> None:
+            for X in X_single:
+                solver.solve(X, zero)
+
+        times = time_repeats(single, repeats=o.repeats)
+        kernel = time_repeats(kernel_only, repeats=o.repeats)
+        X_many = fk_batch(arm, random_configurations(arm, o.ik_batch, o.seed + 2))
+        batch = _throughput(lambda: ik_batch(arm, X_many), len(X_many), o.repeats)
+        result["analytic_ik"] = {
+            "single_call_us": median(times) / len(X_single) * 1e6,
+            "single_call_best_us": min(times) / len(X_single) * 1e6,
+            "solver_kernel_us": median(kernel) / len(X_single) * 1e6,
+            "batched_poses_per_s": batch["median_per_s"],
+            "batched_best_poses_per_s": batch["best_per_s"],
+            "batch_size": len(X_many),
+        }
+    else:
+        result["analytic_ik"] = "not UR-type: analytic IK not available"
+
+    Q_num = random_configurations(arm, o.numeric_poses, o.seed + 3)
+    X_num = fk_batch(arm, Q_num)
+    ik(arm, X_num[0], solver="numeric")
+    per_pose, solved, starts_note = [], 0, NumericIkOptions()
+    for k, X in enumerate(X_num):
+        start = time.perf_counter()
+        r = ik(arm, X, solver="numeric", seed=k)
+        per_pose.append(time.perf_counter() - start)
+        solved += r.ok
+    result["numeric_ik"] = {
+        "poses": len(X_num),
+        "success_rate": solved / len(X_num),
+        "median_ms": median(per_pose) * 1e3,
+        "p95_ms": percentile(per_pose, 95) * 1e3,
+        "max_ms": max(per_pose) * 1e3,
+        "tolerance_m_rad": [starts_note.tol_position, starts_note.tol_rotation],
+        "max_restarts": starts_note.max_restarts,
+    }
+    result["goals"] = {
+        "fk_pose_per_s": 10e6,
+        "analytic_single_us": 20.0,
+        "analytic_batched_per_s": 200e3,
+        "numeric_median_ms": 1.0,
+        "numeric_success": 0.995,
+    }
+    result["machine"] = {"python": platform.python_version(), "processor": platform.processor()}
+    return result
+
+
+def summary_rows(result: dict[str, Any]) -> list[list[Any]]:
+    """Rows (measurement, value, unit, goal) for the printed table."""
+    fk = result["fk"]
+    rows = [
+        ["FK pose, numba batch", fk["numba_pose"]["median_per_s"] / 1e6, "M/s", ">= 10"],
+        ["FK pose, numba batch (best run)", fk["numba_pose"]["best_per_s"] / 1e6, "M/s", ""],
+        ["FK position, numba batch", fk["numba_position"]["median_per_s"] / 1e6, "M/s", ""],
+        ["FK pose, numpy batch", fk["numpy_pose"]["median_per_s"] / 1e6, "M/s", ""],
+        ["FK pose, Pinocchio loop", fk["pinocchio_loop"]["median_per_s"] / 1e6, "M/s", ""],
+    ]
+    peer = fk["roboticstoolbox_fkine"]
+    rows.append(
+        [
+            "FK, roboticstoolbox fkine",
+            peer["median_per_s"] / 1e6 if isinstance(peer, dict) else peer,
+            "M/s",
+            "",
+        ]  # fmt: skip
+    )
+    a = result["analytic_ik"]
+    if isinstance(a, dict):
+        rows += [
+            ["analytic IK, ik() single call", a["single_call_us"], "us/pose", "<= 20"],
+            ["analytic IK, solver kernel single", a["solver_kernel_us"], "us/pose", ""],
+            ["analytic IK, batched", a["batched_poses_per_s"] / 1e3, "k poses/s", ">= 200"],
+        ]
+    n = result["numeric_ik"]
+    rows += [
+        ["numeric IK median", n["median_ms"], "ms", "<= 1"],
+        ["numeric IK p95", n["p95_ms"], "ms", ""],
+        ["numeric IK success", 100 * n["success_rate"], "%", ">= 99.5"],
+    ]
+    return rows
