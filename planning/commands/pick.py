@@ -164,6 +164,7 @@ def run_plan(args: argparse.Namespace) -> int:
         scene=str(Path(args.scene)),
         gripper=context.gripper,
         fruits_from=fruits_from,
+        held_radius=context.held_radius,
     )
     if dropped:
         doc["dropped_detections"] = dropped

@@ -117,7 +117,19 @@ class PickContext:
 
     def target_checker(self, fruit_id: str):
         """The checker for motions touching fruit ``fruit_id`` (it and picked fruits ignored)."""
-        return self._checker(tuple(sorted({fruit_name(fruit_id)} | self.removed)))
+        return self._checker(self.target_ignores(fruit_id))
+
+    def target_ignores(self, fruit_id: str) -> tuple[str, ...]:
+        """Scene names :meth:`target_checker` ignores: the fruit and every picked fruit."""
+        return tuple(sorted({fruit_name(fruit_id)} | self.removed))
+
+    def free_ignores(self) -> tuple[str, ...]:
+        """Scene names :meth:`free_checker` ignores."""
+        return tuple(sorted(self.forgotten))
+
+    def attached_geometry(self) -> list[dict]:
+        """The primitives attached to the TCP in every checker (gripper body, held fruit)."""
+        return [self.gripper.body(), self.gripper.held_fruit(self.held_radius)]
 
     def forget_picked(self) -> None:
         """Let the shared checker drop the fruits picked so far (rebuilt on next use)."""
@@ -128,8 +140,9 @@ class PickContext:
 
         checker = self._checkers.get(ignore)
         if checker is None:
-            attached = [self.gripper.body(), self.gripper.held_fruit(self.held_radius)]
-            checker = make_checker(self.arm, self.scene, attached=attached, allowed=ignore)
+            checker = make_checker(
+                self.arm, self.scene, attached=self.attached_geometry(), allowed=ignore
+            )
             if len(self._checkers) > 64:
                 self._checkers.clear()
             self._checkers[ignore] = checker

@@ -1,9 +1,10 @@
 """Where picked fruit goes, and where the arm starts.
 
 The scene's ``bin`` gives the drop pose (a joint vector, or a TCP pose solved by IK). Without
-one, a default drop pose is used: the TCP pointing down, ``0.4 m`` behind the shoulder on the
-side away from the fruits, 0.2 m above the shoulder. The start configuration is the scene's
-``home``, else the first drop configuration.
+one, a default drop pose is used: the TCP pointing down over a bin beside the arm, 0.4 m
+from the base axis, turned 55 deg from the mean direction of the fruits, at shoulder height
+(a short swing from the canopy keeps the arm time per fruit low). The start configuration is
+the scene's ``home``, else the first drop configuration.
 """
 
 from __future__ import annotations
@@ -22,10 +23,13 @@ def default_drop_pose(context: PickContext, fruits: list) -> np.ndarray:
     else:
         d = np.array([1.0, 0.0])
     d = d / np.linalg.norm(d) if np.linalg.norm(d) > 1e-9 else np.array([1.0, 0.0])
+    angle = np.radians(55.0)
+    c, s = np.cos(angle), np.sin(angle)
+    side = np.array([c * d[0] - s * d[1], s * d[0] + c * d[1]])
     X = np.eye(4)
     X[:3, :3] = np.diag([1.0, -1.0, -1.0])  # tool z down
-    X[:2, 3] = context.shoulder[:2] - 0.4 * d
-    X[2, 3] = context.shoulder[2] + 0.2
+    X[:2, 3] = context.shoulder[:2] + 0.4 * side
+    X[2, 3] = context.shoulder[2]
     return X
 
 

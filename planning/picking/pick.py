@@ -91,7 +91,13 @@ def pick_stages(context: PickContext, fruit, *, drop_goal: np.ndarray | None) ->
         Transit("transit", lambda s: s.chosen.q_pre, from_start=True),
         GripperAction("grasp", "close", allowed=(target,)),
         PullBack("detach", fruit, distance=o.detach_distance, speed=o.detach_speed),
-        PullBack("retreat", fruit, distance=o.retreat_distance, speed=o.retreat_speed),
+        PullBack(
+            "retreat",
+            fruit,
+            distance=o.retreat_distance,
+            speed=o.retreat_speed,
+            direct_to=None if drop_goal is None else (lambda s: drop_goal),
+        ),
     ]
     if drop_goal is not None:
         stages += [
@@ -116,7 +122,7 @@ def plan_pick(
     ``failed`` with the error as the reason, so one bad fruit never stops the others.
     """
     start = time.perf_counter()
-    state = PickState(q_start=np.asarray(q_start, dtype=float))
+    state = PickState(q_start=np.asarray(q_start, dtype=float), fruit_id=fruit.id)
     results: list[StageResult] = []
     for stage in pick_stages(context, fruit, drop_goal=drop_goal):
         try:

@@ -3,8 +3,9 @@
 ``{arm, scene, fruits: [{id, status, reason, order, target, segments: [{name, t, q, qd, qdd}]}],
 summary: {planned, not_planned, planning_time_s, motion_time_s}}``; times in s from each
 segment's start, joints in rad. Extra fields: per fruit ``kind``, ``planning_time_s``,
-``motion_time_s``, ``grasp`` (TCP pose, approach axis); per segment ``gripper`` (close / open),
-``allowed`` (scene names the motion may touch) and ``attached`` (fruit ids held); at the top
+``motion_time_s``, ``grasp`` (TCP pose, approach axis); per segment ``gripper`` (close /
+open, acted on after the motion), ``allowed`` (scene names the motion may touch) and
+``attached`` (fruit ids held); at the top
 ``start`` (q at the start), ``drop`` (bin configurations) and ``gripper``.
 """
 
@@ -50,6 +51,23 @@ def segment_dict(segment) -> dict[str, Any]:
     return out
 
 
+def plan_segments(segments: list) -> list[dict[str, Any]]:
+    """Plan segments of a pick: the motions, each gripper stage folded into the motion before.
+
+    The arm holds still while the gripper acts, so a gripper stage (``grasp``, ``release``)
+    is written as ``gripper: close | open`` on the motion that precedes it (executors act on
+    the gripper after that motion, for the plan's ``gripper.close_time_s`` / ``open_time_s``);
+    its time still counts in ``motion_time_s``.
+    """
+    out: list[dict[str, Any]] = []
+    for segment in segments:
+        if segment.gripper is not None and out:
+            out[-1]["gripper"] = segment.gripper
+            continue
+        out.append(segment_dict(segment))
+    return out
+
+
 def plan_document(
     plan: PickPlan,
     *,
@@ -57,6 +75,7 @@ def plan_document(
     scene: str | None,
     gripper=None,
     fruits_from: str = "scene",
+    held_radius: float = 0.05,
 ) -> dict[str, Any]:
     """The plan JSON mapping of ``plan``.
 
@@ -66,6 +85,7 @@ def plan_document(
         scene: the scene file path (the controller re-verifies collisions against it).
         gripper: the gripper used (its geometry is recorded), or None.
         fruits_from: ``scene``, ``targets`` or ``detections``: where the fruits came from.
+        held_radius: radius of the held-fruit sphere attached in front of the gripper [m].
     """
     fruits = []
     for f in plan.fruits:
@@ -78,7 +98,7 @@ def plan_document(
             "target": fruit_target(f.fruit),
             "planning_time_s": f.planning_time_s,
             "motion_time_s": f.motion_time_s,
-            "segments": [segment_dict(s) for s in f.segments],
+            "segments": plan_segments(f.segments),
         }
         if f.segments and f.pick is not None:
             chosen = _chosen(f.pick)
@@ -104,6 +124,7 @@ def plan_document(
             "name": gripper.name,
             "X_TG": gripper.X_TG.tolist(),
             "body": gripper.body(),
+            "held": gripper.held_fruit(held_radius),
             "close_time_s": gripper.close_time,
             "open_time_s": gripper.open_time,
         }

@@ -130,7 +130,7 @@ class _Screen:
 def _screen(context: PickContext, fruit, q_from: np.ndarray) -> _Screen:
     """Run the grasp-candidate and pre-grasp IK stages of ``fruit`` from ``q_from``."""
     start = time.perf_counter()
-    state = PickState(q_start=np.asarray(q_from, dtype=float))
+    state = PickState(q_start=np.asarray(q_from, dtype=float), fruit_id=fruit.id)
     results = []
     for stage in pick_stages(context, fruit, drop_goal=None)[:2]:
         try:
@@ -157,7 +157,7 @@ def _run_pick(
 ) -> PickResult:
     """The remaining stages of a screened fruit from ``q_start``."""
     start = time.perf_counter()
-    state = PickState(q_start=np.asarray(q_start, dtype=float))
+    state = PickState(q_start=np.asarray(q_start, dtype=float), fruit_id=fruit.id)
     state.candidates = screen.state.candidates
     state.options = sorted(
         screen.state.options,

@@ -60,9 +60,12 @@ class PickState:
         options: ranked feasible (candidate, q_pre, q_grasp, clearance) tuples from the IK stage.
         chosen: the option the motions use.
         q: the configuration at the end of the last motion stage [rad], shape (6,).
+        fruit_id: the fruit being picked.
+        paths: certified paths a stage hands to a later one (by stage name).
     """
 
     q_start: np.ndarray
+    fruit_id: str = ""
     candidates: list = field(default_factory=list)
     options: list = field(default_factory=list)
     chosen: Any = None

@@ -251,7 +251,6 @@ class Approach:
 
     def run(self, context: PickContext, state: PickState) -> StageResult:
         start = time.perf_counter()
-        target = fruit_name(self.fruit.id)
         checker = context.target_checker(self.fruit.id)
         o = context.options
         reasons = []
@@ -273,7 +272,7 @@ class Approach:
                 PLANNED,
                 f"{o.standoff * 100:.0f} cm straight approach",
                 trajectory=check.trajectory,
-                allowed=(target,),
+                allowed=context.target_ignores(self.fruit.id),
             )
             result.info = {
                 "min_clearance": check.min_clearance,
@@ -313,8 +312,14 @@ class Transit:
         start = time.perf_counter()
         q_from = state.q_start if self.from_start else state.q
         goal = np.asarray(self.goal(state), dtype=float)
-        checker = context.free_checker()
-        motion = plan_transit(context, checker, q_from, goal)
+        checker, allowed = context.free_checker(), context.free_ignores()
+        direct = state.paths.get(self.name)
+        if direct is not None:  # a straight segment certified by the stage before
+            checker = context.target_checker(state.fruit_id)
+            allowed = context.target_ignores(state.fruit_id)
+            motion = time_path(context, checker, direct)
+        else:
+            motion = plan_transit(context, checker, q_from, goal)
         if not motion.ok:
             return _timed(StageResult(self.name, motion.status, motion.reason), start)
         result = StageResult(
@@ -322,6 +327,7 @@ class Transit:
             PLANNED,
             f"{motion.path.shape[0]} waypoints, {motion.trajectory.duration:.2f} s",
             trajectory=motion.trajectory,
+            allowed=allowed,
             attached=self.attached,
         )
         result.info = {"min_clearance": motion.min_clearance, "waypoints": motion.path.shape[0]}
@@ -350,7 +356,11 @@ def plan_transit(
     if plan.status != "ok":
         status = IN_COLLISION if "collision" in plan.status else FAILED
         return TransitResult(False, status, f"{plan.status}: {plan.reason}")
-    path = np.asarray(plan.path)
+    return time_path(context, checker, np.asarray(plan.path))
+
+
+def time_path(context: PickContext, checker, path: np.ndarray) -> TransitResult:
+    """Time a certified joint path with toppra and check the result."""
     traj = timing.transit_trajectory(path, context.limits)
     check = check_motion(context, traj, checker, path, check_jerk=False)
     if not check.ok:
@@ -386,20 +396,51 @@ class PullBack:
     """Stage: straight TCP line back along the approach axis with the fruit held.
 
     Used twice: ``detach`` (slow, breaks the stem) and ``retreat`` (back to the stand-off).
+
+    Args:
+        direct_to: for the retreat: ``state -> goal set (M, 6)`` of the next transit (the bin).
+            When the straight joint segment from here to one of them is certified
+            collision-free, the retreat is not needed: it is skipped and the next transit
+            (named ``then``) takes that straight segment, without stopping in between.
+        then: name of the transit stage that uses the direct segment.
     """
 
-    def __init__(self, name: str, fruit, *, distance: float, speed: float, held: bool = True):
+    def __init__(
+        self,
+        name: str,
+        fruit,
+        *,
+        distance: float,
+        speed: float,
+        held: bool = True,
+        direct_to=None,
+        then: str = "place",
+    ):
         self.name = name
         self.fruit = fruit
         self.distance = distance
         self.speed = speed
         self.held = held
+        self.direct_to = direct_to
+        self.then = then
 
     def run(self, context: PickContext, state: PickState) -> StageResult:
         start = time.perf_counter()
         if self.distance <= 0:
             return StageResult(self.name, PLANNED, "no motion (distance 0)")
-        target = fruit_name(self.fruit.id)
+        if self.direct_to is not None:
+            checker = context.target_checker(self.fruit.id)
+            goals = np.atleast_2d(self.direct_to(state))
+            for k in np.argsort(np.linalg.norm(goals - state.q, axis=1)):
+                path = np.vstack([state.q, goals[k]])
+                if checker.certify_path(path).ok:
+                    state.paths[self.then] = path
+                    return _timed(
+                        StageResult(
+                            self.name, PLANNED, f"not needed: straight {self.then} is free"
+                        ),
+                        start,
+                    )
         checker = context.target_checker(self.fruit.id)
         X_now = context.arm.fk(state.q)
         axis = X_now[:3, 2]
@@ -421,7 +462,7 @@ class PullBack:
             PLANNED,
             f"{self.distance * 100:.0f} cm pull back",
             trajectory=check.trajectory,
-            allowed=(target,),
+            allowed=context.target_ignores(self.fruit.id),
             attached=(self.fruit.id,) if self.held else (),
         )
         result.info = {"min_clearance": check.min_clearance}
