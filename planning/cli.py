@@ -23,6 +23,7 @@ COMMAND_MODULES = [
     "planning.commands.vision",
     "planning.commands.ursim",
     "planning.commands.workspace",
+    "planning.commands.trajectory",
     "planning.commands.execute",
 ]
 

@@ -127,12 +127,13 @@ def test_toppra_overshoot_without_fix_is_measured_and_removed():
     assert result.ok and result.report.max_acceleration_ratio <= 1 + 1e-6
 
 
-def test_toppra_round_trip_through_json_keeps_acceleration_steps(tmp_path):
+@pytest.mark.parametrize("suffix", [".json", ".csv"])
+def test_toppra_round_trip_through_files_keeps_acceleration_steps(tmp_path, suffix):
     limits = ur5e_limits()
     traj = toppra_retime(np.random.default_rng(3).uniform(-1, 1, (5, 6)), limits).trajectory
     data = traj.to_dict()
     assert "qdd_before" in data
-    back = Trajectory.load(traj.save(tmp_path / "t.json"))
+    back = Trajectory.load(traj.save(tmp_path / f"t{suffix}"))
     t = traj.sample_times(997.0)
     np.testing.assert_allclose(back.sample(t).qdd, traj.sample(t).qdd, atol=1e-9)
     assert verify_trajectory(back, limits).ok

@@ -24,14 +24,16 @@ def _suffix(path: Path) -> str:
     return suffix
 
 
-def csv_header(dof: int) -> list[str]:
-    """Column names: ``t, q1..qN, qd1..qdN, qdd1..qddN``."""
-    return (
+def csv_header(dof: int, steps: bool = False) -> list[str]:
+    """Column names: ``t, q1..qN, qd1..qdN, qdd1..qddN`` (then ``qdd_before1..N`` when the
+    acceleration steps at samples, see :meth:`Trajectory.to_dict`)."""
+    names = (
         ["t"]
         + [f"q{j + 1}" for j in range(dof)]
         + [f"qd{j + 1}" for j in range(dof)]
         + [f"qdd{j + 1}" for j in range(dof)]
     )
+    return names + ([f"qdd_before{j + 1}" for j in range(dof)] if steps else [])
 
 
 def save_trajectory(traj: Trajectory, path: str | Path, rate_hz: float | None = None) -> Path:
@@ -45,9 +47,12 @@ def save_trajectory(traj: Trajectory, path: str | Path, rate_hz: float | None = 
         return path
     with path.open("w", newline="") as handle:
         writer = csv.writer(handle)
-        writer.writerow(csv_header(traj.dof))
-        for t, q, qd, qdd in zip(data["t"], data["q"], data["qd"], data["qdd"], strict=True):
-            writer.writerow([repr(t)] + [repr(v) for v in (*q, *qd, *qdd)])
+        steps = "qdd_before" in data
+        writer.writerow(csv_header(traj.dof, steps))
+        before = data["qdd_before"] if steps else [[] for _ in data["t"]]
+        rows = zip(data["t"], data["q"], data["qd"], data["qdd"], before, strict=True)
+        for t, q, qd, qdd, qb in rows:
+            writer.writerow([repr(t)] + [repr(v) for v in (*q, *qd, *qdd, *qb)])
     return path
 
 
@@ -76,9 +81,12 @@ def load_trajectory(path: str | Path) -> Trajectory:
     if len(rows) < 3:
         raise FileFormatError(str(path), f"{len(rows)} rows", "a header and at least 2 samples")
     header = [h.strip() for h in rows[0]]
-    dof = (len(header) - 1) // 3
-    if dof < 1 or header != csv_header(dof):
-        raise FileFormatError(f"{path}:header", ",".join(header), "t,q1..qN,qd1..qdN,qdd1..qddN")
+    steps = any(h.startswith("qdd_before") for h in header)
+    dof = (len(header) - 1) // (4 if steps else 3)
+    if dof < 1 or header != csv_header(dof, steps):
+        raise FileFormatError(
+            f"{path}:header", ",".join(header), "t,q1..qN,qd1..qdN,qdd1..qddN[,qdd_before1..N]"
+        )
     try:
         table = np.array([[float(v) for v in row] for row in rows[1:] if row], dtype=float)
     except ValueError:
@@ -90,7 +98,8 @@ def load_trajectory(path: str | Path) -> Trajectory:
             table[:, 0],
             table[:, 1 : 1 + dof],
             table[:, 1 + dof : 1 + 2 * dof],
-            table[:, 1 + 2 * dof :],
+            table[:, 1 + 2 * dof : 1 + 3 * dof],
+            table[:, 1 + 3 * dof :] if steps else None,
         )
     except InvalidInput as error:
         raise FileFormatError(f"{path}:{error.field}", error.value, error.expected) from None

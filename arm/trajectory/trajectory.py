@@ -337,7 +337,7 @@ class Trajectory:
         return _poly.horner(self._derivs[2], index, tau)
 
     def save(self, path: str | Path, rate_hz: float | None = None) -> Path:
-        """Write as .json (the trajectory JSON) or .csv (t, q1.., qd1.., qdd1.. columns)."""
+        """Write as .json (the trajectory JSON) or .csv (t, q1.., qd1.., qdd1.. [qdd_before1..])."""
         from arm.trajectory import io
 
         return io.save_trajectory(self, path, rate_hz=rate_hz)

@@ -1,0 +1,224 @@
+"""``trajectory``: a verified joint trajectory from the command line; ``bench trajectory``."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from arm.errors import InvalidInput, NoSolution
+from planning.commands._common import add_json_flag, parse_joint_vector, print_json
+
+log = logging.getLogger(__name__)
+
+PROFILES = ("cubic", "quintic", "lspb", "toppra", "ruckig")
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``trajectory`` subcommand."""
+    p = subparsers.add_parser(
+        "trajectory",
+        help="joint trajectory from --from to --to (via --via) with a profile, verified",
+        description="Builds a rest-to-rest joint trajectory, checks it against the arm's limits "
+        "(velocity, acceleration, position; jerk for ruckig) at 1 kHz and writes it as the "
+        "trajectory JSON ({t, q, qd, qdd}) or CSV. A trajectory that fails the check is not "
+        "written (exit 1, the reasons on stderr).",
+    )
+    p.add_argument("arm", help="shipped name, spec YAML or URDF")
+    p.add_argument("--from", dest="q_from", required=True, metavar="Q", help="start 'q1,...,q6'")
+    p.add_argument("--to", dest="q_to", required=True, metavar="Q", help="goal 'q1,...,q6'")
+    p.add_argument(
+        "--via", action="append", default=[], metavar="Q", help="via point (repeatable, in order)"
+    )
+    p.add_argument("--profile", required=True, choices=PROFILES, help="interpolation profile")
+    p.add_argument(
+        "--duration",
+        type=float,
+        default=None,
+        help="total duration [s] (default: the fastest the limits allow)",
+    )
+    p.add_argument(
+        "--rate",
+        type=float,
+        default=None,
+        metavar="HZ",
+        help="write samples at this rate (default: the pieces' breaks, lossless)",
+    )
+    p.add_argument("--deg", action="store_true", help="joint values are in degrees")
+    p.add_argument("--out", required=True, help="output file, .json or .csv")
+    p.add_argument("--plot", default=None, metavar="PNG", help="also write a PNG plot")
+    add_json_flag(p)
+    p.set_defaults(run=run_trajectory)
+
+
+def run_trajectory(args: argparse.Namespace) -> int:
+    from arm.model import load_arm
+    from arm.trajectory import plan_profile, plot_trajectory
+    from arm.trajectory.io import SUFFIXES
+
+    out = Path(args.out)
+    if out.suffix.lower() not in SUFFIXES:
+        raise InvalidInput("--out", args.out, "a .json or .csv file name")
+    if args.plot is not None and Path(args.plot).suffix.lower() != ".png":
+        raise InvalidInput("--plot", args.plot, "a .png file name")
+    if args.rate is not None and not (math.isfinite(args.rate) and args.rate > 0):
+        raise InvalidInput("--rate", args.rate, "a positive rate [Hz]")
+    if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
+        raise InvalidInput("--duration", args.duration, "a positive duration [s]")
+    arm = load_arm(args.arm)
+    limits = arm.limits
+    points = [parse_joint_vector("--from", args.q_from, arm.dof, args.deg)]
+    points += [parse_joint_vector("--via", v, arm.dof, args.deg) for v in args.via]
+    points.append(parse_joint_vector("--to", args.q_to, arm.dof, args.deg))
+    flags = ["--from"] + ["--via"] * len(args.via) + ["--to"]
+    for flag, q in zip(flags, points, strict=True):
+        outside = np.flatnonzero((q < limits.lower) | (q > limits.upper))
+        if outside.size:
+            j = int(outside[0])
+            raise InvalidInput(
+                f"{flag}[{j + 1}]",
+                float(np.degrees(q[j]) if args.deg else q[j]),
+                f"within joint {j + 1}'s limits [{limits.lower[j]:.6g}, {limits.upper[j]:.6g}] rad",
+            )
+    result = plan_profile(args.profile, np.array(points), limits, duration=args.duration)
+    if result.trajectory is None or not result.ok:
+        raise NoSolution(f"{args.profile} trajectory rejected: {result.reason}")
+    traj = result.trajectory
+    traj.save(out, rate_hz=args.rate)
+    if args.plot:
+        plot_trajectory(
+            traj,
+            args.plot,
+            limits=limits,
+            title=f"{arm.name}: {args.profile}, {traj.duration:.3f} s",
+        )
+    report = result.report
+    if args.json:
+        print_json(
+            {
+                "arm": arm.name,
+                "profile": args.profile,
+                "waypoints": len(points),
+                "duration_s": traj.duration,
+                "out": str(out),
+                "plot": args.plot,
+                "verification": report.summary(),
+            }
+        )
+    else:
+        jerk = "" if report.max_jerk_ratio is None else f", jerk {report.max_jerk_ratio:.4f}"
+        sys.stdout.write(
+            f"{args.profile}: {traj.duration:.4f} s through {len(points)} points -> {out}\n"
+            f"peak / limit: velocity {report.max_velocity_ratio:.4f}, acceleration "
+            f"{report.max_acceleration_ratio:.4f}{jerk}; verified at "
+            f"{report.sample_rate_hz:g} Hz: ok\n"
+        )
+    return 0
+
+
+# ---- benchmark --------------------------------------------------------------------------------
+
+
+def register_bench(topics: argparse._SubParsersAction) -> None:
+    """Add ``bench trajectory``."""
+    p = topics.add_parser(
+        "trajectory",
+        help="toppra retiming time vs grid/solver, ruckig us per calculation, motion durations",
+        description="toppra retiming of 2, 8, 32 random waypoints (UR5e limits) at toppra's "
+        "default settings and ours over grid sizes and in-interval checks; ruckig time per "
+        "calculation; motion durations of every profile vs the time-optimal bound. One core, "
+        "medians.",
+    )
+    p.add_argument("--repeats", type=int, default=7, help="timed repeats per case (median)")
+    p.add_argument("--paths", type=int, default=5, help="random paths per waypoint count")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", default="bench_trajectory.json", help="JSON result file")
+    p.set_defaults(run=run_bench)
+
+
+def run_bench(args: argparse.Namespace) -> int:
+    from arm.benchmark import format_table, pin_to_one_core, write_json
+    from arm.trajectory.bench import BenchOptions, run_benchmark
+
+    if args.repeats < 1 or args.paths < 1:
+        raise InvalidInput("--repeats/--paths", [args.repeats, args.paths], "at least 1")
+    core = pin_to_one_core()
+    result = run_benchmark(BenchOptions(repeats=args.repeats, paths=args.paths, seed=args.seed))
+    result["core"] = core
+
+    def fmt(value, spec=".3f"):
+        return "-" if value is None else format(value, spec)
+
+    rows = [
+        [
+            r["waypoints"],
+            r["config"],
+            r["grid"],
+            r["checks"],
+            fmt(r["retime_ms"], ".2f"),
+            fmt(r["with_verify_ms"], ".2f"),
+            fmt(r["max_velocity_ratio"], ".5f"),
+            fmt(r["max_acceleration_ratio"], ".5f"),
+            r["violations"],
+            fmt(r["duration_vs_bound"], ".4f"),
+            fmt(r["worst_duration_vs_bound"], ".4f"),
+        ]
+        for r in result["toppra"]
+    ]
+    out = sys.stdout
+    out.write(
+        f"toppra retiming, UR5e limits, {args.paths} random paths per row, medians of "
+        f"{args.repeats} repeats, core {core}; solvers available: "
+        f"{', '.join(result['toppra_solvers_available'])}\n"
+    )
+    out.write(
+        format_table(
+            [
+                "wp",
+                "config",
+                "grid",
+                "checks",
+                "ms",
+                "ms+verify",
+                "max v ratio",
+                "max a ratio",
+                "violations",
+                "T/bound",
+                "worst T/bound",
+            ],
+            rows,
+        )
+        + "\n\n"
+    )
+    r = result["ruckig"]
+    out.write(
+        f"ruckig: {r['calculate_us']:.1f} us per calculation ({r['cases']} cases, half moving), "
+        f"{r['online_update_us']:.1f} us per online update, "
+        f"{r['verified_motion_ms']:.2f} ms per verified motion (convert + 1 kHz check)\n\n"
+    )
+    out.write(
+        "motion durations on straight rest-to-rest moves / straight-line time-optimal bound\n"
+    )
+    out.write(
+        format_table(
+            ["profile", "median", "min", "max", "verified"],
+            [
+                [
+                    d["profile"],
+                    fmt(d["median_vs_bound"]),
+                    fmt(d["min_vs_bound"]),
+                    fmt(d["max_vs_bound"]),
+                    d["verified"],
+                ]
+                for d in result["durations"]
+            ],
+        )
+        + "\n"
+    )
+    path = write_json(args.out, result)
+    out.write(f"wrote {path}\n")
+    return 0
