@@ -41,7 +41,7 @@ class VoxelGrid:
     def flat_index(self, p: np.ndarray) -> np.ndarray:
         """Voxel numbers of points ``p`` [m] (N, 3), -1 for points outside the grid, shape (N,)."""
         p = np.atleast_2d(np.asarray(p, dtype=float))
-        f = np.floor((p - self.lo) / self.h)
+        f = np.floor((p - self.lo) * (1.0 / self.h))  # as the compiled kernels do
         shape = np.array(self.shape)
         inside = np.all((f >= 0) & (f < shape), axis=1)
         i = np.where(inside[:, None], f, 0).astype(np.int64)
