@@ -55,8 +55,10 @@ def _chain_block(C, Q, start, m, a, sn, cs):
         for k in range(m):
             a[r, k] = v
     for i in range(dof):
+        for k in range(m):  # gather the joint's column first: the sincos loop is contiguous
+            cs[k] = Q[start + k, i]
         for k in range(m):
-            s_, c_ = sincos(Q[start + k, i])
+            s_, c_ = sincos(cs[k])
             sn[k] = s_
             cs[k] = c_
         M = C[i + 1]

@@ -13,7 +13,7 @@ import weakref
 import numpy as np
 
 from arm._fk_kernel import LARGE_ANGLE, fk_points, fk_poses
-from arm.errors import UnknownName, check_joint_batch
+from arm.errors import InvalidInput, UnknownName, check_joint_batch
 from arm.model import ArmModel
 
 FRAMES = ("tcp", "flange")
@@ -57,8 +57,27 @@ def _prepared(arm: ArmModel, Q: np.ndarray, frame: str, backend: str):
     return C, Q, use_numpy
 
 
+def _output(out: np.ndarray | None, shape: tuple[int, ...]) -> np.ndarray:
+    if out is None:
+        return np.empty(shape)
+    if (
+        not isinstance(out, np.ndarray)
+        or out.shape != shape
+        or out.dtype != np.float64
+        or not out.flags.c_contiguous
+    ):
+        got = getattr(out, "shape", type(out).__name__)
+        raise InvalidInput("out", got, f"a C-contiguous float64 array of shape {shape}")
+    return out
+
+
 def fk_batch(
-    arm: ArmModel, Q: np.ndarray, frame: str = "tcp", *, backend: str = "numba"
+    arm: ArmModel,
+    Q: np.ndarray,
+    frame: str = "tcp",
+    *,
+    backend: str = "numba",
+    out: np.ndarray | None = None,
 ) -> np.ndarray:
     """Poses X_B<frame> for many joint vectors.
 
@@ -67,28 +86,37 @@ def fk_batch(
         Q: joint positions [rad], shape (N, 6) (a single (6,) vector gives N = 1).
         frame: ``tcp`` or ``flange``.
         backend: ``numba`` (fused compiled kernel) or ``numpy``.
+        out: optional float64 C-contiguous array of shape (N, 4, 4) to write into (reusing
+            one buffer across calls avoids page faults on large fresh allocations).
 
     Returns:
-        shape (N, 4, 4).
+        shape (N, 4, 4) (``out`` when given).
     """
     C, Q, use_numpy = _prepared(arm, Q, frame, backend)
+    out = _output(out, (Q.shape[0], 4, 4))
     if use_numpy:
-        return _fk_numpy(C, Q)
-    out = np.empty((Q.shape[0], 4, 4))
-    fk_poses(C, Q, out)
+        out[:] = _fk_numpy(C, Q)
+    else:
+        fk_poses(C, Q, out)
     return out
 
 
 def fk_positions(
-    arm: ArmModel, Q: np.ndarray, frame: str = "tcp", *, backend: str = "numba"
+    arm: ArmModel,
+    Q: np.ndarray,
+    frame: str = "tcp",
+    *,
+    backend: str = "numba",
+    out: np.ndarray | None = None,
 ) -> np.ndarray:
     """Positions p_B<frame> [m] for many joint vectors (workspace sampling), shape (N, 3).
 
     Args as :func:`fk_batch`.
     """
     C, Q, use_numpy = _prepared(arm, Q, frame, backend)
+    out = _output(out, (Q.shape[0], 3))
     if use_numpy:
-        return _fk_numpy(C, Q)[:, :3, 3]
-    out = np.empty((Q.shape[0], 3))
-    fk_points(C, Q, out)
+        out[:] = _fk_numpy(C, Q)[:, :3, 3]
+    else:
+        fk_points(C, Q, out)
     return out

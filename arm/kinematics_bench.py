@@ -48,12 +48,24 @@ class KinematicsBenchOptions:
     seed: int = 0
 
 
+def _cpu_times(fn, repeats: int) -> list[float]:
+    """CPU time of this thread [s] per run: what the code costs when the machine is shared."""
+    times = []
+    for _ in range(repeats):
+        start = time.thread_time()
+        fn()
+        times.append(time.thread_time() - start)
+    return times
+
+
 def _throughput(fn, n: int, repeats: int) -> dict[str, float]:
     times = time_repeats(fn, repeats=repeats, warmup=1)
+    cpu = _cpu_times(fn, repeats)
     return {
         "n": n,
         "median_per_s": n / median(times),
         "best_per_s": n / min(times),
+        "cpu_median_per_s": n / max(median(cpu), 1e-9),
         "median_s": median(times),
     }
 
@@ -88,11 +100,15 @@ def run_kinematics_bench(arm: ArmModel, options: KinematicsBenchOptions) -> dict
     """Run every measurement; returns the JSON-able result."""
     o = options
     Q = random_configurations(arm, o.fk_samples, o.seed)
+    buffer = np.empty((len(Q), 4, 4))
     fk_batch(arm, Q[:10])
     fk_positions(arm, Q[:10])
     n_np = max(1, o.fk_samples // 10)
     fk = {
         "numba_pose": _throughput(lambda: fk_batch(arm, Q), len(Q), o.repeats),
+        "numba_pose_reused_out": _throughput(
+            lambda: fk_batch(arm, Q, out=buffer), len(Q), o.repeats
+        ),
         "numba_position": _throughput(lambda: fk_positions(arm, Q), len(Q), o.repeats),
         "numpy_pose": _throughput(
             lambda: fk_batch(arm, Q[:n_np], backend="numpy"), n_np, o.repeats
@@ -121,15 +137,18 @@ def run_kinematics_bench(arm: ArmModel, options: KinematicsBenchOptions) -> dict
                 solver.solve(X, zero)
 
         times = time_repeats(single, repeats=o.repeats)
+        cpu = _cpu_times(single, o.repeats)
         kernel = time_repeats(kernel_only, repeats=o.repeats)
         X_many = fk_batch(arm, random_configurations(arm, o.ik_batch, o.seed + 2))
         batch = _throughput(lambda: ik_batch(arm, X_many), len(X_many), o.repeats)
         result["analytic_ik"] = {
             "single_call_us": median(times) / len(X_single) * 1e6,
             "single_call_best_us": min(times) / len(X_single) * 1e6,
+            "single_call_cpu_us": median(cpu) / len(X_single) * 1e6,
             "solver_kernel_us": median(kernel) / len(X_single) * 1e6,
             "batched_poses_per_s": batch["median_per_s"],
             "batched_best_poses_per_s": batch["best_per_s"],
+            "batched_cpu_poses_per_s": batch["cpu_median_per_s"],
             "batch_size": len(X_many),
         }
     else:
@@ -138,16 +157,18 @@ def run_kinematics_bench(arm: ArmModel, options: KinematicsBenchOptions) -> dict
     Q_num = random_configurations(arm, o.numeric_poses, o.seed + 3)
     X_num = fk_batch(arm, Q_num)
     ik(arm, X_num[0], solver="numeric")
-    per_pose, solved, starts_note = [], 0, NumericIkOptions()
+    per_pose, per_pose_cpu, solved, starts_note = [], [], 0, NumericIkOptions()
     for k, X in enumerate(X_num):
-        start = time.perf_counter()
+        start, start_cpu = time.perf_counter(), time.thread_time()
         r = ik(arm, X, solver="numeric", seed=k)
         per_pose.append(time.perf_counter() - start)
+        per_pose_cpu.append(time.thread_time() - start_cpu)
         solved += r.ok
     result["numeric_ik"] = {
         "poses": len(X_num),
         "success_rate": solved / len(X_num),
         "median_ms": median(per_pose) * 1e3,
+        "cpu_median_ms": median(per_pose_cpu) * 1e3,
         "p95_ms": percentile(per_pose, 95) * 1e3,
         "max_ms": max(per_pose) * 1e3,
         "tolerance_m_rad": [starts_note.tol_position, starts_note.tol_rotation],
@@ -165,35 +186,48 @@ def run_kinematics_bench(arm: ArmModel, options: KinematicsBenchOptions) -> dict
 
 
 def summary_rows(result: dict[str, Any]) -> list[list[Any]]:
-    """Rows (measurement, value, unit, goal) for the printed table."""
+    """Rows (measurement, wall-clock median, CPU-time median, unit, goal) for the table."""
     fk = result["fk"]
-    rows = [
-        ["FK pose, numba batch", fk["numba_pose"]["median_per_s"] / 1e6, "M/s", ">= 10"],
-        ["FK pose, numba batch (best run)", fk["numba_pose"]["best_per_s"] / 1e6, "M/s", ""],
-        ["FK position, numba batch", fk["numba_position"]["median_per_s"] / 1e6, "M/s", ""],
-        ["FK pose, numpy batch", fk["numpy_pose"]["median_per_s"] / 1e6, "M/s", ""],
-        ["FK pose, Pinocchio loop", fk["pinocchio_loop"]["median_per_s"] / 1e6, "M/s", ""],
-    ]
-    peer = fk["roboticstoolbox_fkine"]
-    rows.append(
-        [
-            "FK, roboticstoolbox fkine",
-            peer["median_per_s"] / 1e6 if isinstance(peer, dict) else peer,
-            "M/s",
-            "",
-        ]  # fmt: skip
+    rows = []
+    names = (
+        ("numba_pose", "FK pose, numba batch", ">= 10"),
+        ("numba_pose_reused_out", "FK pose, numba batch, reused out", ">= 10"),
+        ("numba_position", "FK position, numba batch", ""),
+        ("numpy_pose", "FK pose, numpy batch", ""),
+        ("pinocchio_loop", "FK pose, Pinocchio loop", ""),
     )
+    for key, label, goal in names:
+        m = fk[key]
+        rows.append([label, m["median_per_s"] / 1e6, m["cpu_median_per_s"] / 1e6, "M/s", goal])
+    peer = fk["roboticstoolbox_fkine"]
+    if isinstance(peer, dict):
+        wall, cpu = peer["median_per_s"] / 1e6, peer["cpu_median_per_s"] / 1e6
+        rows.append(["FK, roboticstoolbox fkine", wall, cpu, "M/s", ""])
+    else:
+        rows.append(["FK, roboticstoolbox fkine", peer, "", "", ""])
     a = result["analytic_ik"]
     if isinstance(a, dict):
         rows += [
-            ["analytic IK, ik() single call", a["single_call_us"], "us/pose", "<= 20"],
-            ["analytic IK, solver kernel single", a["solver_kernel_us"], "us/pose", ""],
-            ["analytic IK, batched", a["batched_poses_per_s"] / 1e3, "k poses/s", ">= 200"],
+            [
+                "analytic IK, ik() single call",
+                a["single_call_us"],
+                a["single_call_cpu_us"],
+                "us/pose",
+                "<= 20",
+            ],
+            ["analytic IK, solver kernel single", a["solver_kernel_us"], "", "us/pose", ""],
+            [
+                "analytic IK, batched",
+                a["batched_poses_per_s"] / 1e3,
+                a["batched_cpu_poses_per_s"] / 1e3,
+                "k poses/s",
+                ">= 200",
+            ],
         ]
     n = result["numeric_ik"]
     rows += [
-        ["numeric IK median", n["median_ms"], "ms", "<= 1"],
-        ["numeric IK p95", n["p95_ms"], "ms", ""],
-        ["numeric IK success", 100 * n["success_rate"], "%", ">= 99.5"],
+        ["numeric IK median", n["median_ms"], n["cpu_median_ms"], "ms", "<= 1"],
+        ["numeric IK p95", n["p95_ms"], "", "ms", ""],
+        ["numeric IK success", 100 * n["success_rate"], "", "%", ">= 99.5"],
     ]
     return rows

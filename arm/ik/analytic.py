@@ -71,7 +71,7 @@ def _wrap(value, ref, lo, hi):
 
 
 @njit(cache=True)
-def _solve_pose(X_06, par, sign, offset, lower, upper, q_ref, out):
+def _solve_pose(X_06, par, sign, offset, lower, upper, q_ref, out, work, vec):
     """All solutions of one pose X_06 (DH frame 6 in DH frame 0).
 
     Writes up to 8 joint vectors into ``out`` (8, 6) sorted by distance to ``q_ref`` and returns
@@ -80,10 +80,8 @@ def _solve_pose(X_06, par, sign, offset, lower, upper, q_ref, out):
     d1, a2, a3, d4, d5 = par[0], par[1], par[2], par[3], par[4]
     px, py = X_06[0, 3], X_06[1, 3]
     r = math.sqrt(px * px + py * py)
-    th = np.empty(6)
-    A = np.empty((4, 4))
-    B = np.empty((4, 4))
-    T = np.empty((4, 4))
+    A, B, T = work[0], work[1], work[2]
+    th, dist, row = vec[0], vec[1], vec[2]
     count = 0
     found_any = False
     best_excess = math.inf
@@ -205,24 +203,25 @@ def _solve_pose(X_06, par, sign, offset, lower, upper, q_ref, out):
             return 0, OUT_OF_LIMITS, 0.0
         return 0, status, best_excess
     # insertion sort by distance to q_ref
-    dist = np.empty(count)
     for k in range(count):
         acc = 0.0
         for j in range(6):
             e = out[k, j] - q_ref[j]
             acc += e * e
         dist[k] = acc
-    row = np.empty(6)
     for k in range(1, count):
         dk = dist[k]
-        row[:] = out[k]
+        for j in range(6):
+            row[j] = out[k, j]
         m = k - 1
         while m >= 0 and dist[m] > dk:
             dist[m + 1] = dist[m]
-            out[m + 1] = out[m]
+            for j in range(6):
+                out[m + 1, j] = out[m, j]
             m -= 1
         dist[m + 1] = dk
-        out[m + 1] = row
+        for j in range(6):
+            out[m + 1, j] = row[j]
     return count, OK, 0.0
 
 
@@ -259,16 +258,20 @@ def _pose_invalid(X):
 def _solve_one(frames, table, X_BT, q_ref, out):
     if _pose_invalid(X_BT):
         return 0, INVALID_POSE, 0.0
-    X_06 = np.zeros((4, 4))
-    tmp = np.zeros((4, 4))
+    work = np.zeros((5, 4, 4))
+    vec = np.empty((3, 8))
+    X_06, tmp = work[3], work[4]
     _to_frame0(frames[0], X_BT, frames[1], X_06, tmp)
-    return _solve_pose(X_06, table[0], table[1], table[2], table[3], table[4], q_ref, out)
+    return _solve_pose(
+        X_06, table[0], table[1], table[2], table[3], table[4], q_ref, out, work, vec
+    )
 
 
 @njit(cache=True)
 def _solve_many(frames, table, X_BT, Q_ref, out, count, status, excess):
-    X_06 = np.zeros((4, 4))
-    tmp = np.zeros((4, 4))
+    work = np.zeros((5, 4, 4))
+    vec = np.empty((3, 8))
+    X_06, tmp = work[3], work[4]
     n = X_BT.shape[0]
     one_ref = Q_ref.shape[0] == 1
     for k in range(n):
@@ -279,7 +282,9 @@ def _solve_many(frames, table, X_BT, Q_ref, out, count, status, excess):
             continue
         _to_frame0(frames[0], X_BT[k], frames[1], X_06, tmp)
         ref = Q_ref[0] if one_ref else Q_ref[k]
-        c, s, e = _solve_pose(X_06, table[0], table[1], table[2], table[3], table[4], ref, out[k])
+        c, s, e = _solve_pose(
+            X_06, table[0], table[1], table[2], table[3], table[4], ref, out[k], work, vec
+        )
         count[k] = c
         status[k] = s
         excess[k] = e

@@ -151,13 +151,32 @@ class IkBatchResult:
         solver: ``analytic`` or ``numeric``.
         solutions: shape (N, 8, 6) [rad]; rows beyond ``count[k]`` are NaN.
         count: number of solutions per pose, shape (N,).
-        reasons: one line per pose (``ok`` or why not), length N.
+        status: analytic status code per pose (0 ok; see :mod:`arm.ik.analytic`), or for the
+            numeric solver 0 ok and NUMERIC_FAILED otherwise, shape (N,).
+        excess: how far beyond reach [m] (analytic, unreachable poses), shape (N,).
+        messages: the numeric solver's reasons, or None (analytic reasons are built on demand).
     """
 
     solver: str
     solutions: np.ndarray
     count: np.ndarray
-    reasons: list[str]
+    status: np.ndarray
+    excess: np.ndarray
+    messages: tuple[str, ...] | None = None
+
+    @property
+    def ok(self) -> np.ndarray:
+        """True where a pose has at least one solution, shape (N,)."""
+        return self.count > 0
+
+    def reason(self, k: int) -> str:
+        """``ok`` or one line saying why pose k has no solution."""
+        if self.messages is not None:
+            return self.messages[k]
+        return describe_status(int(self.status[k]), float(self.excess[k]))
+
+
+NUMERIC_FAILED = 5
 
 
 def ik_batch(
@@ -175,6 +194,8 @@ def ik_batch(
         X_BT: target poses, shape (N, 4, 4), each a finite rigid transform.
         q_ref: reference [rad], shape (6,) or (N, 6).
     """
+    if frame not in FRAMES:
+        raise UnknownName("frame", frame, FRAMES)
     X = np.ascontiguousarray(X_BT, dtype=float)
     if X.ndim != 3 or X.shape[1:] != (4, 4):
         raise InvalidInput("X_BT", f"shape {X.shape}", "poses of shape (N, 4, 4)")
@@ -192,16 +213,16 @@ def ik_batch(
         if bad.size:
             check_pose(f"X_BT[{bad[0]}]", X[bad[0]])
             raise InvalidInput(f"X_BT[{bad[0]}]", X[bad[0]], "a finite rigid transform")
-        reasons = [describe_status(int(s), float(e)) for s, e in zip(status, excess, strict=True)]
-        return IkBatchResult("analytic", out, count, reasons)
+        return IkBatchResult("analytic", out, count, status, excess)
     out = np.full((n, 8, arm.dof), np.nan)
     count = np.zeros(n, dtype=np.int64)
-    reasons = []
+    messages = []
     for k in range(n):
         ref = Q_ref[0] if Q_ref.shape[0] == 1 else Q_ref[k]
         result = ik(arm, X[k], ref, seed=seed, solver="numeric", frame=frame, options=options)
         m = min(len(result), 8)
         out[k, :m] = result.solutions[:m]
         count[k] = m
-        reasons.append(result.reason)
-    return IkBatchResult("numeric", out, count, reasons)
+        messages.append(result.reason)
+    status = np.where(count > 0, OK, NUMERIC_FAILED)
+    return IkBatchResult("numeric", out, count, status, np.zeros(n), tuple(messages))

@@ -99,7 +99,8 @@ def run_bench(args: argparse.Namespace) -> int:
         print_json(result)
         return 0
     print(f"bench kinematics: {arm.name}, pinned to core {core}")
-    print(format_table(["measurement", "value", "unit", "goal"], summary_rows(result)))
+    headers = ["measurement", "wall median", "cpu median", "unit", "goal"]
+    print(format_table(headers, summary_rows(result)))
     print(f"wrote {args.out}")
     return 0
 
