@@ -8,9 +8,9 @@ Both mounts reduce to one model over the samples i, ``A_i X B_i = Z``:
   ``X_TB_i X_BC X_CM_i = X_TM``: ``A_i = X_BT_i^-1``, ``X = X_BC``, ``B_i = X_CM_i``, ``Z = X_TM``.
 
 The solver (method ``"joint"``) starts from the closed forms of ``A X = X B`` over all sample
-pairs (Park-Martin and Daniilidis' dual quaternions, whichever fits better), then refines X and Z
-together by nonlinear least squares over every sample (the ``A X = Z B`` form, no differencing
-of consecutive poses). Each sample's residual is the predicted board pose in the camera
+pairs (Park-Martin, Tsai-Lenz, Daniilidis' dual quaternions: whichever fits best), then refines
+X and Z together by nonlinear least squares over every sample (the ``A X = Z B`` form, no
+differencing of consecutive poses). Each sample's residual is the predicted board pose in the camera
 ``B^_i = X^-1 A_i^-1 Z`` against the measured one, whitened by its covariance: the board pose
 noise plus the robot pose noise carried through the chain (first order, at the estimate). So
 rotation and translation residuals are weighted by their noise levels, and a sample far from the
@@ -34,12 +34,20 @@ from scipy.optimize import least_squares
 from scipy.spatial.transform import Rotation
 
 from arm.errors import InvalidInput, UnknownName
-from hand_eye.frames import check_transform, invert, make_transform, rotation_from_rotvec
+from hand_eye.frames import (
+    check_transform,
+    invert,
+    make_transform,
+    rotation_from_rotvec,
+    rotation_from_rotvec_fast,
+    rotvecs_from_rotations,
+)
 from hand_eye.handeye_closed_form import (
     dual_quaternion,
     motion_pairs,
     park_martin,
     project_to_rotation,
+    tsai_lenz,
 )
 
 log = logging.getLogger(__name__)
@@ -51,11 +59,12 @@ __all__ = [
     "SampleResidual",
     "calibrate",
     "calibrate_document",
+    "cramer_rao_bound",
     "perturb_pose",
 ]
 
 MOUNTS = ("eye_in_hand", "eye_to_hand")
-METHODS = ("joint", "park_martin", "dual_quaternion")
+METHODS = ("joint", "park_martin", "tsai_lenz", "dual_quaternion")
 
 
 @dataclass(frozen=True)
@@ -81,7 +90,7 @@ class CalibrationOptions:
 
     Attributes:
         method: ``"joint"`` (closed form then joint refinement of X and Z, the default),
-            ``"park_martin"`` or ``"dual_quaternion"`` (closed form only).
+            ``"park_martin"``, ``"tsai_lenz"`` or ``"dual_quaternion"`` (closed form only).
         noise: the input noise model used to weight residuals.
         reject_outliers: drop samples whose whitened residual exceeds ``outlier_chi2``.
         outlier_chi2: bound on the squared whitened residual of one sample (6 dof; 22.46 is the
@@ -216,7 +225,7 @@ def _residuals(A: np.ndarray, B: np.ndarray, X: np.ndarray, Z: np.ndarray) -> np
     """(N, 6) residuals [log(R^_B R_B^T), t^_B - t_B] of the predicted B^ = X^-1 A^-1 Z."""
     B_hat = invert(X) @ invert(A) @ Z
     R_err = B_hat[:, :3, :3] @ np.swapaxes(B[:, :3, :3], 1, 2)
-    rot = Rotation.from_matrix(R_err).as_rotvec()
+    rot = rotvecs_from_rotations(R_err)
     return np.concatenate([rot, B_hat[:, :3, 3] - B[:, :3, 3]], axis=1)
 
 
@@ -267,8 +276,8 @@ def _skew_batch(v: np.ndarray) -> np.ndarray:
 
 
 def _unpack(x: np.ndarray, X0: np.ndarray, Z0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    X = make_transform(X0[:3, :3] @ rotation_from_rotvec(x[0:3]), X0[:3, 3] + x[3:6])
-    Z = make_transform(Z0[:3, :3] @ rotation_from_rotvec(x[6:9]), Z0[:3, 3] + x[9:12])
+    X = make_transform(X0[:3, :3] @ rotation_from_rotvec_fast(x[0:3]), X0[:3, 3] + x[3:6])
+    Z = make_transform(Z0[:3, :3] @ rotation_from_rotvec_fast(x[6:9]), Z0[:3, 3] + x[9:12])
     return X, Z
 
 
@@ -297,7 +306,7 @@ def _refine(
         method="trf",
         loss=loss,
         f_scale=3.0,
-        jac="3-point",
+        jac="2-point",
         x_scale=np.array([1e-3] * 3 + [1e-3] * 3 + [1e-3] * 3 + [1e-3] * 3),
         xtol=1e-15,
         ftol=1e-15,
@@ -403,6 +412,7 @@ def calibrate(
     A_ij, B_ij = motion_pairs(A, B)
     initial = {
         "park_martin": park_martin(A_ij, B_ij),
+        "tsai_lenz": tsai_lenz(A_ij, B_ij),
         "dual_quaternion": dual_quaternion(A_ij, B_ij),
     }
     noise = options.noise
@@ -541,6 +551,33 @@ def _finish(
     return CalibrationResult(
         mount, verdict, X, Z, residuals, sigma_rot, sigma_trans, cov_X, warnings, method
     )
+
+
+def cramer_rao_bound(
+    X_BT: np.ndarray,
+    X_CM: np.ndarray,
+    X: np.ndarray,
+    Z: np.ndarray,
+    mount: str = "eye_in_hand",
+    noise: NoiseModel | None = None,
+) -> np.ndarray:
+    """The Cramer-Rao lower bound on the covariance of (X, Z), 12x12, at the given truth.
+
+    Rows/columns: X rotation [rad] (in X's frame), X translation [m], then the same for Z.
+    No unbiased estimator has a smaller covariance on samples with this geometry and noise;
+    ``sqrt(trace(bound[3:6, 3:6]))`` is the least achievable RMS translation error of X [m].
+    """
+    noise = noise or NoiseModel()
+    A = _to_model(mount, X_BT)
+    W = _whiteners(mount, X_BT, X_CM, X, Z, noise)
+
+    def fun(x: np.ndarray) -> np.ndarray:
+        Xx, Zx = _unpack(x, X, Z)
+        return np.einsum("nij,nj->ni", W, _residuals(A, X_CM, Xx, Zx)).reshape(-1)
+
+    h = 1e-7
+    J = np.stack([(fun(h * e) - fun(-h * e)) / (2 * h) for e in np.eye(12)], axis=1)
+    return np.linalg.inv(J.T @ J)
 
 
 def _level(sigma_rot: float, sigma_trans: float, options: CalibrationOptions) -> int:

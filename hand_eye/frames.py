@@ -40,6 +40,7 @@ __all__ = [
     "rotation_from_rotvec",
     "rotation_from_rpy",
     "rotvec_from_rotation",
+    "rotvecs_from_rotations",
     "rpy_from_rotation",
     "skew",
     "transform_from_pq",
@@ -141,6 +142,38 @@ def skew(w: np.ndarray) -> np.ndarray:
 def rotation_from_rotvec(rotvec: np.ndarray) -> np.ndarray:
     """Rotation matrix (3, 3) from a rotation vector (axis * angle [rad]), shape (3,)."""
     return Rotation.from_rotvec(np.asarray(rotvec, dtype=float)).as_matrix()
+
+
+def rotvecs_from_rotations(R: np.ndarray) -> np.ndarray:
+    """Rotation vectors (N, 3) of a batch of rotation matrices (N, 3, 3), fast near identity.
+
+    Uses ``atan2(|v|, (tr R - 1) / 2)`` with v the skew part (accurate up to about 3 rad) and
+    falls back to scipy's quaternion route for angles near pi.
+    """
+    R = np.asarray(R, dtype=float)
+    v = 0.5 * np.stack(
+        [R[:, 2, 1] - R[:, 1, 2], R[:, 0, 2] - R[:, 2, 0], R[:, 1, 0] - R[:, 0, 1]], axis=1
+    )
+    s = np.linalg.norm(v, axis=1)
+    c = 0.5 * (R[:, 0, 0] + R[:, 1, 1] + R[:, 2, 2] - 1.0)
+    angle = np.arctan2(s, c)
+    small = s < 1e-8
+    scale = np.where(small, 1.0 + angle**2 / 6.0, angle / np.where(small, 1.0, s))
+    out = v * scale[:, None]
+    far = angle > 3.0
+    if np.any(far):
+        out[far] = Rotation.from_matrix(R[far]).as_rotvec()
+    return out
+
+
+def rotation_from_rotvec_fast(rotvec: np.ndarray) -> np.ndarray:
+    """Rodrigues' formula for one rotation vector (3,) -> (3, 3), without scipy overhead."""
+    w = np.asarray(rotvec, dtype=float)
+    angle = float(np.sqrt(w @ w))
+    K = skew(w)
+    if angle < 1e-8:
+        return np.eye(3) + K + 0.5 * K @ K
+    return np.eye(3) + (np.sin(angle) / angle) * K + ((1 - np.cos(angle)) / angle**2) * K @ K
 
 
 def rotvec_from_rotation(R: np.ndarray) -> np.ndarray:

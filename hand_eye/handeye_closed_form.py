@@ -2,11 +2,13 @@
 
 The calibration model is ``A_i X B_i = Z`` for every sample i (see :mod:`hand_eye.calibration`);
 two samples i, j give the motion pair ``A_ij X = X B_ij`` with ``A_ij = A_j^-1 A_i`` and
-``B_ij = B_j B_i^-1``. Two solvers over any set of such pairs:
+``B_ij = B_j B_i^-1``. Three solvers over any set of such pairs:
 
 - :func:`park_martin`: rotation by orthogonal Procrustes on the rotation vectors
   (``alpha_k = R_X beta_k``; Park & Martin 1994), then translation by linear least squares on
   ``(R_A - I) t_X = R_X t_B - t_A``.
+- :func:`tsai_lenz`: Tsai & Lenz 1989, rotation from modified Rodrigues vectors by linear least
+  squares, translation as above.
 - :func:`dual_quaternion`: Daniilidis 1999, rotation and translation together from the null
   space of the stacked dual-quaternion equations.
 
@@ -22,9 +24,15 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from arm.errors import InvalidInput
-from hand_eye.frames import invert, make_transform, quat_from_rotation, rotvec_from_rotation
+from hand_eye.frames import invert, make_transform
 
-__all__ = ["dual_quaternion", "motion_pairs", "park_martin", "project_to_rotation"]
+__all__ = [
+    "dual_quaternion",
+    "motion_pairs",
+    "park_martin",
+    "project_to_rotation",
+    "tsai_lenz",
+]
 
 
 def project_to_rotation(M: np.ndarray) -> np.ndarray:
@@ -74,10 +82,40 @@ def park_martin(A_ij: np.ndarray, B_ij: np.ndarray) -> np.ndarray:
     """
     if len(A_ij) < 2:
         raise InvalidInput("motions", len(A_ij), "at least 2 relative motions")
-    alpha = np.array([rotvec_from_rotation(R) for R in A_ij[:, :3, :3]])
-    beta = np.array([rotvec_from_rotation(R) for R in B_ij[:, :3, :3]])
+    alpha = Rotation.from_matrix(A_ij[:, :3, :3]).as_rotvec()
+    beta = Rotation.from_matrix(B_ij[:, :3, :3]).as_rotvec()
     R_X = project_to_rotation(alpha.T @ beta)
     return make_transform(R_X, _translation(A_ij, B_ij, R_X))
+
+
+def tsai_lenz(A_ij: np.ndarray, B_ij: np.ndarray) -> np.ndarray:
+    """X (4x4) from motion pairs by Tsai-Lenz (modified Rodrigues vectors, 1989).
+
+    With ``P = 2 sin(theta / 2) axis`` of each rotation, solves
+    ``[P_A + P_B]x P' = P_B - P_A`` in least squares, then
+    ``P_X = 2 P' / sqrt(1 + |P'|^2)`` gives R_X; translation as in :func:`park_martin`.
+    """
+    if len(A_ij) < 2:
+        raise InvalidInput("motions", len(A_ij), "at least 2 relative motions")
+    P_A = _modified_rodrigues(A_ij[:, :3, :3])
+    P_B = _modified_rodrigues(B_ij[:, :3, :3])
+    rows = np.concatenate([_skew(p) for p in P_A + P_B])
+    P_prime, *_ = np.linalg.lstsq(rows, (P_B - P_A).reshape(-1), rcond=None)
+    P_X = 2.0 * P_prime / np.sqrt(1.0 + P_prime @ P_prime)
+    n2 = P_X @ P_X
+    R_X = (1.0 - n2 / 2.0) * np.eye(3) + 0.5 * (
+        np.outer(P_X, P_X) + np.sqrt(max(4.0 - n2, 0.0)) * _skew(P_X)
+    )
+    R_X = project_to_rotation(R_X)
+    return make_transform(R_X, _translation(A_ij, B_ij, R_X))
+
+
+def _modified_rodrigues(R: np.ndarray) -> np.ndarray:
+    """2 sin(theta / 2) * axis of rotations (M, 3, 3) -> (M, 3)."""
+    rotvec = Rotation.from_matrix(R).as_rotvec()
+    angle = np.linalg.norm(rotvec, axis=1, keepdims=True)
+    scale = np.where(angle > 1e-15, 2.0 * np.sin(angle / 2.0) / np.maximum(angle, 1e-300), 1.0)
+    return rotvec * scale
 
 
 def _qmul(p: np.ndarray, q: np.ndarray) -> np.ndarray:
@@ -87,12 +125,26 @@ def _qmul(p: np.ndarray, q: np.ndarray) -> np.ndarray:
     return np.concatenate([[pw * qw - pv @ qv], pw * qv + qw * pv + np.cross(pv, qv)])
 
 
-def _dual_quat(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Real and dual parts, (w, x, y, z) each, of the unit dual quaternion of a transform."""
-    x, y, z, w = quat_from_rotation(X[:3, :3])
-    real = np.array([w, x, y, z])
-    dual = 0.5 * _qmul(np.concatenate([[0.0], X[:3, 3]]), real)
+def _dual_quats(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Real and dual parts, (w, x, y, z) each, (M, 4), of the unit dual quaternions of (M, 4, 4)."""
+    xyzw = Rotation.from_matrix(X[:, :3, :3]).as_quat()
+    real = np.concatenate([xyzw[:, 3:], xyzw[:, :3]], axis=1)
+    real[real[:, 0] < 0] *= -1.0
+    t = X[:, :3, 3]
+    # 0.5 * (0, t) * real, Hamilton product written out
+    dual = 0.5 * np.concatenate(
+        [-(t * real[:, 1:]).sum(1, keepdims=True), real[:, :1] * t + np.cross(t, real[:, 1:])],
+        axis=1,
+    )
     return real, dual
+
+
+def _skew_batch(v: np.ndarray) -> np.ndarray:
+    S = np.zeros(v.shape[:-1] + (3, 3))
+    S[..., 0, 1], S[..., 0, 2] = -v[..., 2], v[..., 1]
+    S[..., 1, 0], S[..., 1, 2] = v[..., 2], -v[..., 0]
+    S[..., 2, 0], S[..., 2, 1] = -v[..., 1], v[..., 0]
+    return S
 
 
 def _skew(v: np.ndarray) -> np.ndarray:
@@ -107,21 +159,17 @@ def dual_quaternion(A_ij: np.ndarray, B_ij: np.ndarray) -> np.ndarray:
     """
     if len(A_ij) < 2:
         raise InvalidInput("motions", len(A_ij), "at least 2 relative motions")
-    rows = []
-    for Ak, Bk in zip(A_ij, B_ij, strict=True):
-        a, a_d = _dual_quat(Ak)
-        b, b_d = _dual_quat(Bk)
-        if a[0] * b[0] < 0:  # the same rotation angle: make the scalar parts agree in sign
-            b, b_d = -b, -b_d
-        S = np.zeros((6, 8))
-        S[:3, 0] = a[1:] - b[1:]
-        S[:3, 1:4] = _skew(a[1:] + b[1:])
-        S[3:, 0] = a_d[1:] - b_d[1:]
-        S[3:, 1:4] = _skew(a_d[1:] + b_d[1:])
-        S[3:, 4] = a[1:] - b[1:]
-        S[3:, 5:8] = _skew(a[1:] + b[1:])
-        rows.append(S)
-    _, _, Vt = np.linalg.svd(np.vstack(rows))
+    a, a_d = _dual_quats(A_ij)
+    b, b_d = _dual_quats(B_ij)
+    # the same rotation angle: make the scalar parts agree in sign (both are >= 0 already)
+    S = np.zeros((len(a), 6, 8))
+    S[:, :3, 0] = a[:, 1:] - b[:, 1:]
+    S[:, :3, 1:4] = _skew_batch(a[:, 1:] + b[:, 1:])
+    S[:, 3:, 0] = a_d[:, 1:] - b_d[:, 1:]
+    S[:, 3:, 1:4] = _skew_batch(a_d[:, 1:] + b_d[:, 1:])
+    S[:, 3:, 4] = a[:, 1:] - b[:, 1:]
+    S[:, 3:, 5:8] = _skew_batch(a[:, 1:] + b[:, 1:])
+    _, _, Vt = np.linalg.svd(S.reshape(-1, 8))
     v1, v2 = Vt[-2], Vt[-1]
     u1, w1, u2, w2 = v1[:4], v1[4:], v2[:4], v2[4:]
     # lambda1 v1 + lambda2 v2 with |q| = 1 and q . q' = 0: quadratic in s = lambda1 / lambda2.

@@ -6,9 +6,16 @@ import numpy as np
 import pytest
 
 from arm.errors import InvalidInput
-from hand_eye.calibration import CalibrationOptions, NoiseModel, calibrate, calibrate_document
+from hand_eye.calibration import (
+    CalibrationOptions,
+    NoiseModel,
+    calibrate,
+    calibrate_document,
+    cramer_rao_bound,
+    perturb_pose,
+)
 from hand_eye.frames import make_transform, rotation_angle, rotation_from_rotvec
-from hand_eye.handeye_closed_form import motion_pairs, park_martin
+from hand_eye.handeye_closed_form import dual_quaternion, motion_pairs, park_martin
 from hand_eye.synthetic import random_eye_in_hand, random_eye_to_hand
 
 
@@ -19,7 +26,7 @@ def errors(X, X_true):
     )
 
 
-@pytest.mark.parametrize("method", ["joint", "park_martin", "dual_quaternion"])
+@pytest.mark.parametrize("method", ["joint", "park_martin", "tsai_lenz", "dual_quaternion"])
 @pytest.mark.parametrize("mount", ["eye_in_hand", "eye_to_hand"])
 def test_noiseless_samples_recover_the_known_transform(mount, method):
     scene = (random_eye_in_hand if mount == "eye_in_hand" else random_eye_to_hand)(12, None, 5)
@@ -48,19 +55,65 @@ def test_noisy_samples_within_bound_and_within_reported_uncertainty():
     assert 0.8 < np.mean(normalized) < 6.0
 
 
-def test_park_martin_matches_opencv():
+@pytest.mark.parametrize(
+    "ours, theirs",
+    [(park_martin, "CALIB_HAND_EYE_PARK"), (dual_quaternion, "CALIB_HAND_EYE_DANIILIDIS")],
+)
+def test_closed_forms_match_opencv(ours, theirs):
     cv2 = pytest.importorskip("cv2")
     scene = random_eye_in_hand(15, NoiseModel(), 2)
-    X = park_martin(*motion_pairs(scene.X_BT, scene.X_CM))
+    X = ours(*motion_pairs(scene.X_BT, scene.X_CM))
     R, t = cv2.calibrateHandEye(
         list(scene.X_BT[:, :3, :3]),
         list(scene.X_BT[:, :3, 3]),
         list(scene.X_CM[:, :3, :3]),
         list(scene.X_CM[:, :3, 3]),
-        method=cv2.CALIB_HAND_EYE_PARK,
+        method=getattr(cv2, theirs),
     )
     np.testing.assert_allclose(X[:3, :3], R, atol=1e-9)
     np.testing.assert_allclose(X[:3, 3], np.ravel(t), atol=1e-9)
+
+
+def test_joint_refinement_is_near_the_cramer_rao_bound():
+    """Same geometry, 30 noise draws: RMS error within 25% of the bound (and the bound is real:
+    the closed form does not beat it)."""
+    truth = random_eye_in_hand(15, None, 7)
+    bound = cramer_rao_bound(truth.X_BT, truth.X_CM, truth.X, truth.Z)
+    rms_bound = math.sqrt(np.trace(bound[3:6, 3:6]))
+    ours, closed = [], []
+    rng = np.random.default_rng(11)
+    noise = NoiseModel()
+    for _ in range(30):
+        X_BT = np.array(
+            [
+                perturb_pose(
+                    T,
+                    np.r_[
+                        rng.normal(0, noise.robot_rotation, 3),
+                        rng.normal(0, noise.robot_translation, 3),
+                    ],
+                )
+                for T in truth.X_BT
+            ]
+        )
+        X_CM = np.array(
+            [
+                perturb_pose(
+                    T,
+                    np.r_[
+                        rng.normal(0, noise.board_rotation, 3),
+                        rng.normal(0, noise.board_translation, 3),
+                    ],
+                )
+                for T in truth.X_CM
+            ]
+        )
+        result = calibrate(X_BT, X_CM, options=CalibrationOptions(reject_outliers=False))
+        ours.append(np.sum((result.X[:3, 3] - truth.X[:3, 3]) ** 2))
+        X = park_martin(*motion_pairs(X_BT, X_CM))
+        closed.append(np.sum((X[:3, 3] - truth.X[:3, 3]) ** 2))
+    assert math.sqrt(np.mean(ours)) < 1.25 * rms_bound
+    assert math.sqrt(np.mean(closed)) > 0.75 * rms_bound
 
 
 def _about_axis(scene, axis):

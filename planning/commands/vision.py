@@ -64,7 +64,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("samples", help="calibration samples JSON (DESIGN.md)")
     p.add_argument("--out", required=True, help="calibration JSON to write")
     p.add_argument("--arm", help="arm for samples that give q instead of X_BT")
-    p.add_argument("--method", default="joint", choices=["joint", "park_martin", "dual_quaternion"])
+    p.add_argument(
+        "--method",
+        default="joint",
+        choices=["joint", "park_martin", "tsai_lenz", "dual_quaternion"],
+    )
     p.add_argument("--no-outliers", action="store_true", help="keep every sample")
     p.add_argument(
         "--board-sigma", default="0.1,1.0", help="board pose noise: DEG,MM per axis (0.1,1.0)"
@@ -92,6 +96,9 @@ def register_bench(topics: argparse._SubParsersAction) -> None:
     p.add_argument("--distance", default="0.3,0.6", help="camera-board distance LO,HI [m]")
     p.add_argument("--board-sigma", default="0.1,1.0", help="DEG,MM per axis")
     p.add_argument("--robot-sigma", default="0.02,0.1", help="DEG,MM per axis")
+    p.add_argument(
+        "--outliers", type=int, default=0, help="gross board-pose errors per trial (2 deg, 10 mm)"
+    )
     p.add_argument("--out", default="bench_handeye.json", help="JSON result file")
     add_json_flag(p)
     p.set_defaults(run=run_bench_handeye)
@@ -282,36 +289,62 @@ def _errors(X: np.ndarray, X_true: np.ndarray) -> tuple[float, float]:
     return rot, 1000.0 * float(np.linalg.norm(X[:3, 3] - X_true[:3, 3]))
 
 
+def _closed_form(fn: Any):
+    from hand_eye.handeye_closed_form import motion_pairs
+
+    return lambda scene: fn(*motion_pairs(scene.X_BT, scene.X_CM))
+
+
+def _corrupt(scene: Any, count: int, rng: np.random.Generator) -> Any:
+    """Replace ``count`` board poses with gross errors (2 deg and 10 mm off, random axes)."""
+    from dataclasses import replace
+
+    from hand_eye.calibration import perturb_pose
+
+    X_CM = scene.X_CM.copy()
+    for i in rng.choice(len(X_CM), size=count, replace=False):
+        axis = rng.normal(size=(2, 3))
+        axis /= np.linalg.norm(axis, axis=1, keepdims=True)
+        X_CM[i] = perturb_pose(
+            X_CM[i], np.concatenate([math.radians(2.0) * axis[0], 0.010 * axis[1]])
+        )
+    return replace(scene, X_CM=X_CM)
+
+
 def run_bench_handeye(args: argparse.Namespace) -> int:
     from arm.benchmark import format_table, median, percentile, pin_to_one_core, write_json
+    from hand_eye.calibration import cramer_rao_bound
+    from hand_eye.handeye_closed_form import dual_quaternion, park_martin, tsai_lenz
     from hand_eye.synthetic import random_eye_in_hand
 
     core = pin_to_one_core()
     noise = _noise(args.board_sigma, args.robot_sigma)
     lo, hi = _pair("--distance", args.distance)
-    if args.trials < 1 or args.poses < 3:
-        raise InvalidInput("--trials/--poses", (args.trials, args.poses), ">= 1 trial, >= 3 poses")
+    if args.trials < 1 or args.poses < 3 or not 0 <= args.outliers < args.poses:
+        raise InvalidInput(
+            "--trials/--poses/--outliers",
+            (args.trials, args.poses, args.outliers),
+            ">= 1 trial, >= 3 poses, 0 <= outliers < poses",
+        )
     try:
         import cv2
     except ImportError:
         cv2 = None
-    methods: dict[str, Any] = {
-        "ours joint (AX=ZB, whitened LSQ)": lambda s: calibrate(s.X_BT, s.X_CM, options=opts),
-        "ours park_martin (all pairs)": lambda s: calibrate(
-            s.X_BT, s.X_CM, options=CalibrationOptions(method="park_martin", noise=noise)
-        ),
-        "ours dual_quaternion (all pairs)": lambda s: calibrate(
-            s.X_BT, s.X_CM, options=CalibrationOptions(method="dual_quaternion", noise=noise)
-        ),
-    }
     opts = CalibrationOptions(noise=noise)
+    methods: dict[str, Any] = {
+        "ours joint (AX=ZB, whitened LSQ)": lambda s: calibrate(s.X_BT, s.X_CM, options=opts).X,
+        "ours park_martin (all pairs)": _closed_form(park_martin),
+        "ours tsai_lenz (all pairs)": _closed_form(tsai_lenz),
+        "ours dual_quaternion (all pairs)": _closed_form(dual_quaternion),
+    }
     if cv2 is not None:
         for name in ("TSAI", "PARK", "HORAUD", "ANDREFF", "DANIILIDIS"):
             methods[f"opencv {name.lower()}"] = _opencv_method(cv2, name)
     errors: dict[str, list[tuple[float, float]]] = {m: [] for m in methods}
     times: dict[str, list[float]] = {m: [] for m in methods}
     failures: dict[str, int] = {m: 0 for m in methods}
-    predicted = []
+    bound = []
+    rng = np.random.default_rng(args.seed)
     for trial in range(args.trials):
         scene = random_eye_in_hand(
             args.poses,
@@ -321,18 +354,22 @@ def run_bench_handeye(args: argparse.Namespace) -> int:
             cone=math.radians(args.cone_deg),
             roll=math.radians(args.roll_deg),
         )
+        if args.outliers:
+            scene = _corrupt(scene, args.outliers, rng)
+        crb = cramer_rao_bound(scene.X_BT_true, scene.X_CM_true, scene.X, scene.Z, noise=noise)
+        bound.append(float(np.trace(crb[3:6, 3:6])))
         for name, fn in methods.items():
             start = time.perf_counter()
-            out = fn(scene)
+            try:
+                X = fn(scene)
+            except Exception:  # a peer that throws counts as a failure, like one returning NaN
+                X = None
             times[name].append(time.perf_counter() - start)
-            X = out.X if hasattr(out, "X") else out
             if X is None or not np.all(np.isfinite(X)):
                 failures[name] += 1
                 errors[name].append((math.inf, math.inf))
                 continue
             errors[name].append(_errors(X, scene.X))
-            if name.startswith("ours joint"):
-                predicted.append(1000.0 * math.sqrt(float(np.trace(out.covariance[3:, 3:]))))
     rows, table = [], []
     for name in methods:
         rot = [e[0] for e in errors[name]]
@@ -343,11 +380,13 @@ def run_bench_handeye(args: argparse.Namespace) -> int:
             "p95_rotation_deg": percentile(rot, 95),
             "median_translation_mm": median(trans),
             "p95_translation_mm": percentile(trans, 95),
+            "rms_translation_mm": math.sqrt(sum(t * t for t in trans) / len(trans)),
             "median_time_ms": 1000.0 * median(times[name]),
             "failures": failures[name],
         }
         rows.append(row)
         table.append([name, *(row[k] for k in list(row)[1:])])
+    crb_rms = 1000.0 * math.sqrt(sum(bound) / len(bound))
     ours = rows[0]["median_translation_mm"]
     cv_rows = [r for r in rows if r["method"].startswith("opencv")]
     best_cv = min(cv_rows, key=lambda r: r["median_translation_mm"]) if cv_rows else None
@@ -371,16 +410,15 @@ def run_bench_handeye(args: argparse.Namespace) -> int:
             "roll_deg": args.roll_deg,
             "cone_deg": args.cone_deg,
             "distance_m": [lo, hi],
+            "outliers_per_trial": args.outliers,
             "board_sigma_deg_mm": args.board_sigma,
             "robot_sigma_deg_mm": args.robot_sigma,
-            "noise": "per-axis Gaussian, rotation exp(d)R on the left, translation added",
+            "noise": "per-axis Gaussian; rotation exp([d]x) R on the left, translation added",
             "core": core,
         },
         "opencv": None if cv2 is None else cv2.__version__,
         "results": rows,
-        "ours_predicted_rms_translation_mm": (
-            math.sqrt(sum(p * p for p in predicted) / len(predicted)) if predicted else None
-        ),
+        "cramer_rao_rms_translation_mm": crb_rms,
         "goal": goal,
     }
     write_json(args.out, to_jsonable(payload))
@@ -393,10 +431,15 @@ def run_bench_handeye(args: argparse.Namespace) -> int:
         "p95 rot deg",
         "med trans mm",
         "p95 trans mm",
+        "rms trans mm",
         "med time ms",
         "failures",
     ]
     print(format_table(headers, table))
+    print(
+        f"Cramer-Rao bound on the RMS translation error (no unbiased estimator does better): "
+        f"{crb_rms:.3f} mm"
+    )
     if cv2 is None:
         print("opencv not installed: peer skipped (pip install opencv-python-headless)")
     if goal:
