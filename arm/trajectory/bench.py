@@ -49,7 +49,7 @@ class BenchOptions:
     paths: int = 5
     seed: int = 0
     waypoint_counts: tuple[int, ...] = (2, 8, 32)
-    grids: tuple[int, ...] = (25, 50, 100, 200)
+    per_segment: tuple[int, ...] = (6, 10, 14, 20)
     checks: tuple[int, ...] = (0, 4)
     straight_moves: int = 20
     ruckig_cases: int = 200
@@ -127,11 +127,13 @@ def bench_toppra(options: BenchOptions, limits: JointLimits) -> list[dict[str, A
                 "worst_duration_vs_bound": 1.0,
             }
         )
-        for grid in options.grids:
+        for per in options.per_segment:
             for checks in options.checks:
-                fast = ToppraOptions(grid_points=grid, interval_checks=checks, verify_rate_hz=None)
-                full = ToppraOptions(grid_points=grid, interval_checks=checks)
-                t_fast, t_full, ratios, vr, ar, bad = [], [], [], [], [], 0
+                fast = ToppraOptions(
+                    points_per_segment=per, interval_checks=checks, verify_rate_hz=None
+                )
+                full = ToppraOptions(points_per_segment=per, interval_checks=checks)
+                t_fast, t_full, ratios, vr, ar, bad, grid = [], [], [], [], [], 0, 0
                 for path, bound in zip(paths, bounds, strict=True):
                     t_fast.append(
                         median(
@@ -150,6 +152,7 @@ def bench_toppra(options: BenchOptions, limits: JointLimits) -> list[dict[str, A
                         )
                     )
                     result = toppra_retime(path, limits, options=full)
+                    grid = max(grid, result.info["grid_points"])
                     report = result.report
                     vr.append(report.max_velocity_ratio)
                     ar.append(report.max_acceleration_ratio)
@@ -158,7 +161,7 @@ def bench_toppra(options: BenchOptions, limits: JointLimits) -> list[dict[str, A
                 rows.append(
                     {
                         "waypoints": m,
-                        "config": "toppra_retime",
+                        "config": f"ours {per}/segment",
                         "grid": grid,
                         "checks": checks,
                         "retime_ms": median(t_fast) * 1e3,
@@ -170,7 +173,7 @@ def bench_toppra(options: BenchOptions, limits: JointLimits) -> list[dict[str, A
                         "worst_duration_vs_bound": max(ratios),
                     }
                 )
-                log.info("toppra m=%d grid=%d checks=%d done", m, grid, checks)
+                log.info("toppra m=%d per-segment=%d checks=%d done", m, per, checks)
     return rows
 
 

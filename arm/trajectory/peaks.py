@@ -33,7 +33,7 @@ def _eval_each(coeffs: np.ndarray, tau: np.ndarray) -> np.ndarray:
 
 
 def peak_abs(
-    traj: Trajectory, order: int, samples_per_piece: int = 24, newton_steps: int = 4
+    traj: Trajectory, order: int, samples_per_piece: int = 16, newton_steps: int = 4
 ) -> tuple[np.ndarray, np.ndarray]:
     """Largest |d^order q / dt^order| of each joint and the time it occurs.
 

@@ -43,8 +43,12 @@ class ToppraOptions:
     """Settings of :func:`toppra_retime`.
 
     Attributes:
-        grid_points: number of toppra grid points, uniform in path length; 0 lets toppra
-            propose its own grid (its default: hundreds of points, ~10x slower).
+        grid_points: None for ``points_per_segment`` grid points on each waypoint-to-waypoint
+            segment of the path (knots on the grid, at least ``min_grid_points`` in all);
+            N >= 3 for N points uniform in path length; 0 lets toppra propose its own grid
+            (its default: hundreds of points, ~10x slower).
+        points_per_segment: grid intervals per path segment when ``grid_points`` is None.
+        min_grid_points: fewest grid points when ``grid_points`` is None.
         interval_checks: points per grid interval (ends included) where the limits are enforced;
             below 2, toppra's own joint-acceleration constraint (interpolation scheme) is used.
         solver: toppra solver wrapper (``seidel`` is the fast one shipped with toppra).
@@ -56,7 +60,9 @@ class ToppraOptions:
         touch_limits: from rest to rest, time-scale so that the tightest limit is touched exactly.
     """
 
-    grid_points: int = 50
+    grid_points: int | None = None
+    points_per_segment: int = 14
+    min_grid_points: int = 30
     interval_checks: int = 4
     solver: str = "seidel"
     limit_margin: float = 1.0
@@ -65,8 +71,16 @@ class ToppraOptions:
     touch_limits: bool = True
 
     def __post_init__(self) -> None:
-        if self.grid_points != 0 and self.grid_points < 3:
-            raise InvalidInput("grid_points", self.grid_points, "0 (toppra's choice) or >= 3")
+        if self.grid_points is not None and self.grid_points != 0 and self.grid_points < 3:
+            raise InvalidInput(
+                "grid_points", self.grid_points, "None (per segment), 0 (toppra's) or >= 3"
+            )
+        if self.points_per_segment < 1 or self.min_grid_points < 3:
+            raise InvalidInput(
+                "points_per_segment/min_grid_points",
+                [self.points_per_segment, self.min_grid_points],
+                ">= 1 and >= 3",
+            )
         if self.solver not in SOLVERS:
             raise InvalidInput("solver", self.solver, "one of " + ", ".join(SOLVERS))
         if not 0 < self.limit_margin <= 1:
@@ -172,6 +186,19 @@ def _constraints(vlim: tuple[float, ...], alim: tuple[float, ...], checks: int) 
     return (velocity, _interval_constraint_class()(v, a, np.linspace(0.0, 1.0, checks)))
 
 
+def _grid(ss: np.ndarray, options: ToppraOptions) -> np.ndarray | None:
+    """Grid points in path length (None: toppra proposes its own)."""
+    if options.grid_points == 0:
+        return None
+    if options.grid_points is not None:
+        return np.linspace(0.0, ss[-1], options.grid_points)
+    segments = ss.shape[0] - 1
+    per = max(options.points_per_segment, int(np.ceil((options.min_grid_points - 1) / segments)))
+    fractions = np.arange(per) / per
+    inner = (ss[:-1, None] + np.diff(ss)[:, None] * fractions[None, :]).ravel()
+    return np.append(inner, ss[-1])
+
+
 def _parameterize(path, ss, limits: JointLimits, v_scale, a_scale, s0, s1, options):
     """One toppra run; returns (s, sd, sdd) at the grid or None with a reason."""
     import toppra.algorithm as algorithm
@@ -183,7 +210,7 @@ def _parameterize(path, ss, limits: JointLimits, v_scale, a_scale, s0, s1, optio
             options.interval_checks,
         )
     )
-    grid = None if options.grid_points == 0 else np.linspace(0.0, ss[-1], options.grid_points)
+    grid = _grid(ss, options)
     instance = algorithm.TOPPRA(constraints, path, gridpoints=grid, solver_wrapper=options.solver)
     sdd, sd, _ = instance.compute_parameterization(s0, s1)
     if sd is None or sdd is None or not np.all(np.isfinite(sd)):
@@ -270,16 +297,16 @@ def toppra_retime(
         if at_rest:
             factor = max(rv, np.sqrt(ra))
             if factor > 1.0 or options.touch_limits:
-                traj = traj.time_scaled(factor * (1.0 + 1e-12))
+                scale = factor * (1.0 + 1e-12)
+                traj = traj.time_scaled(scale)
                 info["time_scale"] = factor
+                rv, ra = rv / scale, ra / scale**2  # exact: peaks scale with the time
             break
         if rv <= 1.0 and ra <= 1.0:
             break
         v_scale *= min(1.0, 1.0 / rv) * 0.9999
         a_scale *= min(1.0, 1.0 / ra) * 0.9999
     if options.verify_rate_hz is None:
-        rv = float((peak_abs(traj, 1)[0] / limits.velocity).max())
-        ra = float((peak_abs(traj, 2)[0] / limits.acceleration).max())
         ok = max(rv, ra) <= 1.0 + 1e-6
         reason = "" if ok else f"velocity ratio {rv:.6g}, acceleration ratio {ra:.6g}"
         return TimingResult(ok, traj, reason, None, info)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import logging
 import math
+import os
 import sys
 from pathlib import Path
 
@@ -146,6 +147,24 @@ def run_bench(args: argparse.Namespace) -> int:
 
     if args.repeats < 1 or args.paths < 1:
         raise InvalidInput("--repeats/--paths", [args.repeats, args.paths], "at least 1")
+    script = sys.argv[0] if sys.argv else ""
+    if (
+        os.environ.get("OPENBLAS_NUM_THREADS") != "1"
+        and os.environ.get("HARVEST_BENCH_EXEC") != "1"
+        and os.path.basename(script) == "harvest-arm"
+        and os.access(script, os.X_OK)
+    ):
+        # BLAS reads its thread count when numpy loads (already done): re-run this command once
+        # with single-threaded BLAS, or its worker threads fight the pinned core.
+        env = dict(
+            os.environ,
+            OPENBLAS_NUM_THREADS="1",
+            OMP_NUM_THREADS="1",
+            MKL_NUM_THREADS="1",
+            HARVEST_BENCH_EXEC="1",
+        )
+        sys.stdout.flush()
+        os.execve(script, sys.argv, env)
     core = pin_to_one_core()
     result = run_benchmark(BenchOptions(repeats=args.repeats, paths=args.paths, seed=args.seed))
     result["core"] = core
