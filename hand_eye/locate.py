@@ -170,6 +170,16 @@ def locate(
     detections = document.get("detections")
     if not isinstance(detections, list):
         raise InvalidInput("detections", detections, "a list of detections")
+    if (
+        isinstance(mount, EyeInHand)
+        and tool_pose is None
+        and X_BT is None
+        and mount.X_BT is None
+        and any(not (isinstance(d, dict) and d.get("X_BT") is not None) for d in detections)
+    ):
+        raise InvalidInput(
+            "arm", None, "an arm (--arm) or X_BT to place an eye-in-hand camera at its capture q"
+        )
     known = options.known_classes
     if known is None and isinstance(document.get("classes"), list):
         known = tuple(str(c) for c in document["classes"])

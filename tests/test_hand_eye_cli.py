@@ -119,6 +119,32 @@ def test_calibrate_with_joint_vectors_and_arm(tmp_path):
     result = json.loads(out.read_text())
     np.testing.assert_allclose(result["X_TC"], X_TC, atol=1e-8)
     assert len(result["residuals"]) == 12
+    # the calibration feeds locate: its X_TC replaces a wrong one in the detections file
+    doc = {
+        "camera": CAMERA,
+        "detections": [
+            {
+                "id": "a",
+                "class": "apple",
+                "confidence": 0.9,
+                "bbox": [300, 200, 340, 240],
+                "depth": 0.8,
+            }
+        ],
+        "mount": {"type": "eye_in_hand", "X_TC": np.eye(4).tolist(), "q": Q},
+    }
+    det, targets = tmp_path / "det.json", tmp_path / "targets.json"
+    det.write_text(json.dumps(doc))
+    proc = run(
+        "locate", str(det), "--arm", "ur5e", "--calibration", str(out), "--out", str(targets)
+    )
+    assert proc.returncode == 0, proc.stderr
+    from arm.model import load_arm
+
+    X_BC = load_arm("ur5e").fk(np.array(Q)) @ X_TC
+    p_C = np.array([0.8 * (320 - 322.1) / 615.3, 0.8 * (220 - 241.7) / 615.9, 0.8])
+    center = json.loads(targets.read_text())["fruits"][0]["center"]
+    np.testing.assert_allclose(center, X_BC[:3, :3] @ p_C + X_BC[:3, 3], atol=1e-7)
 
 
 def test_calibrate_degenerate_exits_1_and_writes_nothing(tmp_path):

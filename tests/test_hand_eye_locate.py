@@ -258,9 +258,8 @@ def test_bad_mount_rejects_the_file_naming_the_field(mount, field):
         locate(doc, tool_pose=fake_fk)
 
 
-def test_eye_in_hand_without_an_arm_drops_with_reason_or_rejects():
-    doc = eye_in_hand_doc([_det(0)])
-    result = locate(doc)  # q but no arm: the detection cannot be placed
-    assert result.records[0].status == "dropped" and "--arm" in result.records[0].reason
+def test_eye_in_hand_without_an_arm_is_rejected_naming_the_arm():
+    with pytest.raises(InvalidInput, match=r"^arm: .*--arm"):
+        locate(eye_in_hand_doc([_det(0)]))
     with pytest.raises(UnknownName):
         locate({"camera": CAMERA, "mount": {"type": "x"}, "detections": []})
