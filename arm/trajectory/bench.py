@@ -55,6 +55,23 @@ class BenchOptions:
     ruckig_cases: int = 200
 
 
+def time_both(fn, repeats: int, warmup: int = 1) -> tuple[float, float]:
+    """Median wall time and median CPU time of ``fn()`` [s] over ``repeats`` runs.
+
+    On a shared machine the CPU time of this (pinned, single-threaded) process is the better
+    estimate of the time on an idle one; both are reported.
+    """
+    for _ in range(warmup):
+        fn()
+    wall, cpu = [], []
+    for _ in range(repeats):
+        w0, c0 = time.perf_counter(), time.process_time()
+        fn()
+        cpu.append(time.process_time() - c0)
+        wall.append(time.perf_counter() - w0)
+    return median(wall), median(cpu)
+
+
 def random_paths(count: int, waypoints: int, rng: np.random.Generator) -> list[np.ndarray]:
     """Random joint paths inside +-2 rad (every UR5e joint, the elbow included)."""
     return [rng.uniform(-2.0, 2.0, (waypoints, 6)) for _ in range(count)]
@@ -106,7 +123,7 @@ def bench_toppra(options: BenchOptions, limits: JointLimits) -> list[dict[str, A
             output, instance = toppra_default(path, limits)
             bounds.append(float(output.duration))
             default_times.append(
-                median(time_repeats(lambda p=path: toppra_default(p, limits), options.repeats))
+                time_both(lambda p=path: toppra_default(p, limits), options.repeats)
             )
             rv, ra = _toppra_default_ratio(output, limits)
             default_v.append(rv)
@@ -118,7 +135,8 @@ def bench_toppra(options: BenchOptions, limits: JointLimits) -> list[dict[str, A
                 "config": "toppra default",
                 "grid": int(median(default_n)),
                 "checks": "interp",
-                "retime_ms": median(default_times) * 1e3,
+                "retime_ms": median([w for w, _ in default_times]) * 1e3,
+                "retime_cpu_ms": median([c for _, c in default_times]) * 1e3,
                 "with_verify_ms": None,
                 "max_velocity_ratio": max(default_v),
                 "max_acceleration_ratio": max(default_a),
@@ -136,11 +154,9 @@ def bench_toppra(options: BenchOptions, limits: JointLimits) -> list[dict[str, A
                 t_fast, t_full, ratios, vr, ar, bad, grid = [], [], [], [], [], 0, 0
                 for path, bound in zip(paths, bounds, strict=True):
                     t_fast.append(
-                        median(
-                            time_repeats(
-                                lambda p=path, o=fast: toppra_retime(p, limits, options=o),
-                                options.repeats,
-                            )
+                        time_both(
+                            lambda p=path, o=fast: toppra_retime(p, limits, options=o),
+                            options.repeats,
                         )
                     )
                     t_full.append(
@@ -164,7 +180,8 @@ def bench_toppra(options: BenchOptions, limits: JointLimits) -> list[dict[str, A
                         "config": f"ours {per}/segment",
                         "grid": grid,
                         "checks": checks,
-                        "retime_ms": median(t_fast) * 1e3,
+                        "retime_ms": median([w for w, _ in t_fast]) * 1e3,
+                        "retime_cpu_ms": median([c for _, c in t_fast]) * 1e3,
                         "with_verify_ms": median(t_full) * 1e3,
                         "max_velocity_ratio": max(vr),
                         "max_acceleration_ratio": max(ar),
@@ -196,7 +213,8 @@ def bench_ruckig(options: BenchOptions, limits: JointLimits) -> dict[str, Any]:
         for inp in cases:
             otg.calculate(inp, out)
 
-    per_call = median(time_repeats(calculate_all, options.repeats)) / len(cases)
+    call_wall, call_cpu = time_both(calculate_all, options.repeats)
+    per_call, per_call_cpu = call_wall / len(cases), call_cpu / len(cases)
     sample = cases[: min(20, len(cases))]
 
     def verified() -> None:
@@ -220,6 +238,7 @@ def bench_ruckig(options: BenchOptions, limits: JointLimits) -> dict[str, Any]:
         steps.append(time.perf_counter() - start)
     return {
         "calculate_us": per_call * 1e6,
+        "calculate_cpu_us": per_call_cpu * 1e6,
         "verified_motion_ms": per_motion * 1e3,
         "online_update_us": median(steps) * 1e6,
         "cases": len(cases),

@@ -199,10 +199,22 @@ def _grid(ss: np.ndarray, options: ToppraOptions) -> np.ndarray | None:
     return np.append(inner, ss[-1])
 
 
+@lru_cache(maxsize=1)
+def _install_solver_probe_cache() -> None:
+    """toppra probes every solver package (importlib searches, ~1-2 ms) on each instance;
+    the answer cannot change within a process, so remember it."""
+    import toppra.solverwrapper as solverwrapper
+
+    probe = solverwrapper.available_solvers
+    if getattr(probe, "cache_info", None) is None:
+        solverwrapper.available_solvers = lru_cache(maxsize=4)(probe)
+
+
 def _parameterize(path, ss, limits: JointLimits, v_scale, a_scale, s0, s1, options):
     """One toppra run; returns (s, sd, sdd) at the grid or None with a reason."""
     import toppra.algorithm as algorithm
 
+    _install_solver_probe_cache()
     constraints = list(
         _constraints(
             tuple((limits.velocity * v_scale).tolist()),

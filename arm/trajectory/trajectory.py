@@ -77,8 +77,8 @@ class Trajectory:
     """
 
     def __init__(self, breaks: Any, coeffs: Any):
-        breaks = _check_times("breaks", breaks)
-        coeffs = np.asarray(coeffs, dtype=float)
+        breaks = np.array(_check_times("breaks", breaks))  # own copies: frozen below
+        coeffs = np.array(coeffs, dtype=float)
         k = breaks.shape[0] - 1
         if coeffs.ndim != 3 or coeffs.shape[0] != k or coeffs.shape[2] < 1:
             raise InvalidInput("coeffs", f"shape {coeffs.shape}", f"shape ({k}, degree + 1, dof)")
@@ -88,7 +88,13 @@ class Trajectory:
         coeffs.setflags(write=False)
         self._breaks = breaks
         self._coeffs = coeffs
-        self._derivs = [coeffs] + [_poly.derivative_coeffs(coeffs, m) for m in (1, 2, 3)]
+
+    def _deriv(self, order: int) -> np.ndarray:
+        """Coefficients of the ``order``-th derivative (computed when first needed)."""
+        cache = self.__dict__.setdefault("_deriv_cache", {})
+        if order not in cache:
+            cache[order] = _poly.derivative_coeffs(self._coeffs, order) if order else self._coeffs
+        return cache[order]
 
     # ---- construction -------------------------------------------------------------------
 
@@ -206,7 +212,7 @@ class Trajectory:
         """The ``order``-th time derivative as a trajectory on the same breaks (0 <= order <= 3)."""
         if order not in (0, 1, 2, 3):
             raise InvalidInput("order", order, "0, 1, 2 or 3")
-        return Trajectory(self._breaks, self._derivs[order])
+        return Trajectory(self._breaks, self._deriv(order))
 
     def __repr__(self) -> str:
         return (
@@ -334,7 +340,7 @@ class Trajectory:
         index = np.searchsorted(self._breaks, times, side="left") - 1
         index = np.clip(index, 0, self._coeffs.shape[0] - 1)
         tau = times - self._breaks[index]
-        return _poly.horner(self._derivs[2], index, tau)
+        return _poly.horner(self._deriv(2), index, tau)
 
     def save(self, path: str | Path, rate_hz: float | None = None) -> Path:
         """Write as .json (the trajectory JSON) or .csv (t, q1.., qd1.., qdd1.. [qdd_before1..])."""

@@ -179,6 +179,7 @@ def run_bench(args: argparse.Namespace) -> int:
             r["grid"],
             r["checks"],
             fmt(r["retime_ms"], ".2f"),
+            fmt(r["retime_cpu_ms"], ".2f"),
             fmt(r["with_verify_ms"], ".2f"),
             fmt(r["max_velocity_ratio"], ".5f"),
             fmt(r["max_acceleration_ratio"], ".5f"),
@@ -201,8 +202,9 @@ def run_bench(args: argparse.Namespace) -> int:
                 "config",
                 "grid",
                 "checks",
-                "ms",
-                "ms+verify",
+                "wall ms",
+                "cpu ms",
+                "wall ms+verify",
                 "max v ratio",
                 "max a ratio",
                 "violations",
@@ -215,7 +217,8 @@ def run_bench(args: argparse.Namespace) -> int:
     )
     r = result["ruckig"]
     out.write(
-        f"ruckig: {r['calculate_us']:.1f} us per calculation ({r['cases']} cases, half moving), "
+        f"ruckig: {r['calculate_us']:.1f} us per calculation (cpu {r['calculate_cpu_us']:.1f} us; "
+        f"{r['cases']} cases, half moving), "
         f"{r['online_update_us']:.1f} us per online update, "
         f"{r['verified_motion_ms']:.2f} ms per verified motion (convert + 1 kHz check)\n\n"
     )
