@@ -19,16 +19,24 @@ import numpy as np
 @nb.njit(cache=True, inline="always")
 def _chain_pass(q, C, X_FT, T, Z, P_joint):
     """One joint vector through the chain: T (3, 4) ends as X_BT; Z, P_joint get axes, origins."""
+    cs = np.cos(q)
+    sn = np.sin(q)
+    _chain_pass_trig(cs, sn, C, X_FT, T, Z, P_joint)
+
+
+@nb.njit(cache=True, inline="always")
+def _chain_pass_trig(cs, sn, C, X_FT, T, Z, P_joint):
+    """As :func:`_chain_pass` from cos q and sin q, shapes (dof,)."""
     for r in range(3):
         for c in range(4):
             T[r, c] = C[0, r, c]
-    dof = q.shape[0]
+    dof = cs.shape[0]
     for i in range(dof):
         for r in range(3):
             Z[i, r] = T[r, 2]
             P_joint[i, r] = T[r, 3]
-        cq = np.cos(q[i])
-        sq = np.sin(q[i])
+        cq = cs[i]
+        sq = sn[i]
         for r in range(3):
             x0 = T[r, 0]
             x1 = T[r, 1]
@@ -128,7 +136,8 @@ def direction_bin(ax, ay, az, table):
 
 @nb.njit(cache=True)
 def accumulate(
-    Q,
+    codes,
+    tables,
     C,
     X_FT,
     occ_lo,
@@ -155,7 +164,8 @@ def accumulate(
     """Bin one chunk of joint samples into the workspace accumulators (all updated in place).
 
     Args:
-        Q: joint samples [rad], shape (N, dof).
+        codes: joint sample codes, shape (N, dof) int32 (see :mod:`arm.workspace.sampling`).
+        tables: cos/sin tables of the split codes, shape (4, dof, 2^11).
         C, X_FT: chain constants, shapes (dof + 1, 4, 4) and (4, 4).
         occ_lo, ri_lo, proj_lo: lower corners of the three grids [m], shape (3,).
         occ_inv_h, occ_shape, occ_count, occ_far: occupancy grid (1 / voxel [1/m], cells per
@@ -168,15 +178,27 @@ def accumulate(
         proj_inv_h, proj_n, proj_xy, proj_xz, proj_yz: projection histograms (n, n).
         stats: running [min x, max x, min y, max y, min z, max z, min r^2, max r^2].
     """
-    n, dof = Q.shape
+    n, dof = codes.shape
     T = np.empty((3, 4))
     Z = np.empty((dof, 3))
     P_joint = np.empty((dof, 3))
     J = np.empty((6, dof))
+    cs = np.empty(dof)
+    sn = np.empty(dof)
+    half = tables.shape[2]
+    mask = half - 1
+    shift = int(np.log2(half) + 0.5)
     onx, ony, onz = occ_shape[0], occ_shape[1], occ_shape[2]
     rnx, rny, rnz = ri_shape[0], ri_shape[1], ri_shape[2]
     for k in range(n):
-        _chain_pass(Q[k], C, X_FT, T, Z, P_joint)
+        for i in range(dof):
+            hi = codes[k, i] >> shift
+            lo = codes[k, i] & mask
+            ch, sh = tables[0, i, hi], tables[1, i, hi]
+            cl, sl = tables[2, i, lo], tables[3, i, lo]
+            cs[i] = ch * cl - sh * sl
+            sn[i] = sh * cl + ch * sl
+        _chain_pass_trig(cs, sn, C, X_FT, T, Z, P_joint)
         x, y, z = T[0, 3], T[1, 3], T[2, 3]
         r2 = x * x + y * y + z * z
         stats[0] = min(stats[0], x)

@@ -15,7 +15,7 @@ from arm.workspace import _kernel
 from arm.workspace.directions import direction_set
 from arm.workspace.grid import VoxelGrid, cube_grid
 from arm.workspace.reachability import ReachabilityMap
-from arm.workspace.sampling import CHUNK, check_count, sample_joints
+from arm.workspace.sampling import CHUNK, check_count, sample_codes, trig_tables
 from arm.workspace.shape import (
     Ellipsoid,
     Extents,
@@ -160,7 +160,8 @@ def analyze_workspace(arm: ArmModel, options: WorkspaceOptions | None = None) ->
     stats = np.array([np.inf, -np.inf] * 3 + [np.inf, -np.inf])
 
     start = time.perf_counter()
-    chunks = sample_joints(arm.limits, options.samples, seed=options.seed)
+    chunks = sample_codes(options.samples, arm.dof, seed=options.seed)
+    tables = trig_tables(arm.limits)
     total = -(-options.samples // CHUNK)
     bar = tqdm(
         chunks,
@@ -170,9 +171,10 @@ def analyze_workspace(arm: ArmModel, options: WorkspaceOptions | None = None) ->
         disable=None if options.progress and total > 3 else True,
         leave=False,
     )
-    for Q in bar:
+    for codes in bar:
         _kernel.accumulate(
-            Q,
+            codes,
+            tables,
             C,
             X_FT,
             occ.lo,

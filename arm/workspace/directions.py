@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -79,6 +80,7 @@ class DirectionSet:
         return ((bits[:, d >> 6] >> (d & 63).astype(np.uint64)) & np.uint64(1)).astype(bool)
 
 
+@lru_cache(maxsize=8)
 def direction_set(n: int, table_cells: int = 96) -> DirectionSet:
     """A Fibonacci sphere of ``n`` directions with its cube-map lookup table.
 
@@ -88,6 +90,8 @@ def direction_set(n: int, table_cells: int = 96) -> DirectionSet:
             the spacing of 200 directions (about 14 deg), so the lookup differs from the exact
             nearest direction only next to Voronoi borders (about 2% of unit vectors for 100
             directions, each then off by a fraction of a degree).
+
+    Cached: the same (n, table_cells) returns the same (read-only) object.
     """
     vectors = fibonacci_sphere(n)
     centres = (np.arange(table_cells) + 0.5) / table_cells * 2.0 - 1.0
@@ -106,4 +110,6 @@ def direction_set(n: int, table_cells: int = 96) -> DirectionSet:
         a = np.stack([x, y, z], axis=-1).reshape(-1, 3)
         a /= np.linalg.norm(a, axis=1, keepdims=True)
         table[f] = np.argmax(a @ vectors.T, axis=1).reshape(table_cells, table_cells)
+    vectors.setflags(write=False)
+    table.setflags(write=False)
     return DirectionSet(vectors=vectors, table=table, spacing=float(np.sqrt(4 * np.pi / n)))
