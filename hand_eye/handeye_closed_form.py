@@ -169,7 +169,7 @@ def dual_quaternion(A_ij: np.ndarray, B_ij: np.ndarray) -> np.ndarray:
     S[:, 3:, 1:4] = _skew_batch(a_d[:, 1:] + b_d[:, 1:])
     S[:, 3:, 4] = a[:, 1:] - b[:, 1:]
     S[:, 3:, 5:8] = _skew_batch(a[:, 1:] + b[:, 1:])
-    _, _, Vt = np.linalg.svd(S.reshape(-1, 8))
+    _, _, Vt = np.linalg.svd(S.reshape(-1, 8), full_matrices=False)
     v1, v2 = Vt[-2], Vt[-1]
     u1, w1, u2, w2 = v1[:4], v1[4:], v2[:4], v2[4:]
     # lambda1 v1 + lambda2 v2 with |q| = 1 and q . q' = 0: quadratic in s = lambda1 / lambda2.

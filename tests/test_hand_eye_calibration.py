@@ -195,3 +195,15 @@ def test_document_with_joint_vectors_uses_the_given_fk():
     result = calibrate_document(doc, tool_pose=lambda q: poses[int(q[0])])
     np.testing.assert_allclose(result.X, scene.X, atol=1e-9)
     assert result.to_dict()["X_TC"] is not None
+
+
+def test_eye_to_hand_noisy_within_bound():
+    trans = []
+    for seed in range(5):
+        scene = random_eye_to_hand(15, NoiseModel(), seed)
+        result = calibrate(scene.X_BT, scene.X_CM, "eye_to_hand")
+        assert result.ok and result.names == ("X_BC", "X_TM")
+        rot, t = errors(result.X, scene.X)
+        assert rot < 0.3 and t < 4.0
+        trans.append(t)
+    assert np.median(trans) < 2.0
