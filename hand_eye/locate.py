@@ -9,6 +9,17 @@ stereo pair) -> point in C (undistorted deprojection or triangulation) with its 
 from the pixel, depth / disparity sigmas -> ``X_BC`` of the mount at capture -> point and
 covariance in B (adding the mount's calibration uncertainty) -> de-duplication among kept
 targets (the higher confidence one stays).
+
+Detection fields read (DESIGN.md, plus optional extras):
+
+- ``id``, ``class``, ``confidence`` (0..1), ``bbox: [u1, v1, u2, v2]`` [px];
+- depth camera: ``depth`` [m] (z in C) at the box centre, or at ``point: [u, v]``; or
+  ``depth_patch`` (2-D list of the depth pixels inside the box, times ``depth_scale``, default 1)
+  reduced by a robust statistic (:mod:`hand_eye.depth`);
+- stereo: ``left`` and ``right`` boxes of a rectified pair (pixels taken as rectified: the
+  distortion is not applied), ``camera.baseline`` [m];
+- optional ``stem: {point: [u, v], depth, direction: [du, dv]}`` for grape picking points;
+- optional ``q`` or ``X_BT`` per detection (several captures in one file, eye-in-hand).
 """
 
 from __future__ import annotations
