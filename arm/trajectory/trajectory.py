@@ -106,7 +106,8 @@ class Trajectory:
 
         Piecewise quintic Hermite through q, qd, qdd at each sample (cubic Hermite through q, qd
         when ``qdd`` is None), so the result reproduces every sample exactly, and any piecewise
-        polynomial of degree <= 5 sampled at its breaks is reproduced exactly everywhere.
+        polynomial of degree <= 5 sampled at its breaks (with ``qdd_before`` where its
+        acceleration steps) is reproduced exactly everywhere.
 
         Args:
             t: sample times [s], shape (N,), N >= 2, strictly increasing.
