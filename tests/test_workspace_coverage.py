@@ -104,7 +104,7 @@ def test_placement_scan_matches_direct_coverage(ur5e_ws):
     # the best pose stands outside the canopy and beats the default pose
     b = place.X_WB[:3, 3]
     assert np.hypot(b[0], b[1]) >= 1.6
-    assert place.coverage.cone_fraction == np.nanmax(place.cone_map)
+    assert place.coverage.cone_fraction >= np.nanmax(place.cone_map)  # refined around the best
     default = zone_coverage(ur5e_ws, zone, base_pose(2.1, 0.0, 1.0, np.pi))
     assert place.coverage.cone_fraction >= default.cone_fraction
 

@@ -290,6 +290,8 @@ def coverage_scan(
     z,
     cos_yaw,
     sin_yaw,
+    skip,
+    reach,
     occ_lo,
     occ_inv_h,
     occ_shape,
@@ -306,26 +308,36 @@ def coverage_scan(
     The base frame B of a candidate sits at (x, y, z) in the world W, rotated by yaw about W's z.
 
     Args:
-        P_W: zone points [m], shape (M, 3).
+        P_W: zone points [m], shape (M, 3), sorted by x.
         mask_bits: per yaw and point, the bit set of directions inside the picking cone,
             expressed in the candidate's base frame, shape (Y, M, W) uint64.
         xs, ys: candidate base positions [m], shapes (NX,), (NY,); z: base height [m].
         cos_yaw, sin_yaw: candidate yaws, shape (Y,).
+        skip: candidates not to evaluate, shape (NX, NY) bool (left at 0).
+        reach: no sample lies farther than this from the base origin [m]; points beyond it
+            are skipped without a lookup.
         out_reach, out_cone: fractions written per candidate, shape (NX, NY, Y).
     """
     m = P_W.shape[0]
     words = ri_bits.shape[1]
+    reach2 = reach * reach
     for a in range(xs.shape[0]):
+        first = np.searchsorted(P_W[:, 0], xs[a] - reach)
+        last = np.searchsorted(P_W[:, 0], xs[a] + reach, side="right")
         for b in range(ys.shape[0]):
+            if skip[a, b]:
+                continue
             for c in range(cos_yaw.shape[0]):
                 cy = cos_yaw[c]
                 sy = sin_yaw[c]
-                reach = 0
+                reached = 0
                 cone = 0
-                for k in range(m):
+                for k in range(first, last):
                     dx = P_W[k, 0] - xs[a]
                     dy = P_W[k, 1] - ys[b]
                     pz = P_W[k, 2] - z
+                    if dx * dx + dy * dy + pz * pz > reach2:
+                        continue
                     px = cy * dx + sy * dy
                     py = -sy * dx + cy * dy
                     ix = _cell(px, occ_lo[0], occ_inv_h, occ_shape[0])
@@ -335,7 +347,7 @@ def coverage_scan(
                         continue
                     if occ_count[(ix * occ_shape[1] + iy) * occ_shape[2] + iz] == 0:
                         continue
-                    reach += 1
+                    reached += 1
                     jx = _cell(px, ri_lo[0], ri_inv_h, ri_shape[0])
                     jy = _cell(py, ri_lo[1], ri_inv_h, ri_shape[1])
                     jz = _cell(pz, ri_lo[2], ri_inv_h, ri_shape[2])
@@ -346,5 +358,5 @@ def coverage_scan(
                         if ri_bits[w, t] & mask_bits[c, k, t]:
                             cone += 1
                             break
-                out_reach[a, b, c] = reach / m
+                out_reach[a, b, c] = reached / m
                 out_cone[a, b, c] = cone / m

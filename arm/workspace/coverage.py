@@ -85,7 +85,9 @@ class PlacementOptions:
 
     Attributes:
         height: base height above the ground (platform) [m].
-        step: grid step of the base positions [m].
+        step: grid step of the coverage map of base positions [m]; the best cell is then
+            refined on a grid ``refine`` times finer around it.
+        refine: refinement factor (1: none).
         margin: how far beyond the zone's bounding box (plus the arm reach) to search [m].
         yaws: yaw angles to try [rad]; None tries 8 when joint 1 turns less than a full turn
             and only 0 otherwise (the workspace is then symmetric about the base axis).
@@ -94,7 +96,8 @@ class PlacementOptions:
     """
 
     height: float = 1.0
-    step: float = 0.1
+    step: float = 0.2
+    refine: int = 4
     margin: float = 0.0
     yaws: tuple[float, ...] | None = None
     cone: float = DEFAULT_CONE
@@ -108,12 +111,13 @@ class Placement:
     Attributes:
         X_WB: best base pose, 4x4.
         coverage: coverage at the best pose.
-        xs, ys: candidate base positions [m], shapes (NX,), (NY,).
+        xs, ys: candidate base positions of the map [m], shapes (NX,), (NY,).
         yaws: candidate yaws [rad], shape (Y,).
-        reach_map: reachable fraction per candidate position, best yaw, shape (NX, NY)
+        reach_map: reachable fraction per map position, best yaw, shape (NX, NY)
             (NaN where the base would stand in the keep-out region).
-        cone_map: reachable-within-cone fraction per candidate position, shape (NX, NY).
+        cone_map: reachable-within-cone fraction per map position, shape (NX, NY).
         objective: what was maximised.
+        candidates: base poses evaluated (map and refinement, times yaws).
     """
 
     X_WB: np.ndarray
@@ -124,12 +128,72 @@ class Placement:
     reach_map: np.ndarray
     cone_map: np.ndarray
     objective: str
+    candidates: int = 0
+
+
+class _Scanner:
+    """Runs the compiled coverage scan of one zone over grids of base positions."""
+
+    def __init__(self, ws: Workspace, zone: FruitZone, yaws: np.ndarray, cone: float, height):
+        order = np.argsort(zone.points_W[:, 0], kind="stable")
+        self.P_W = np.ascontiguousarray(zone.points_W[order])
+        rm = ws.reach_map
+        self.masks = np.empty((yaws.size, zone.count, rm.directions.words), dtype=np.uint64)
+        for c, yaw in enumerate(yaws):
+            cy, sy = np.cos(yaw), np.sin(yaw)
+            R_BW = np.array([[cy, sy, 0.0], [-sy, cy, 0.0], [0.0, 0.0, 1.0]])
+            a_B = zone.approach_W[order] @ R_BW.T
+            self.masks[c] = rm.directions.pack(rm.directions.within_cone(a_B, cone))
+        self.ws, self.zone, self.yaws, self.height = ws, zone, yaws, float(height)
+
+    def scan(self, xs: np.ndarray, ys: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Reach and cone fractions (NX, NY, Y) and the keep-out mask (NX, NY)."""
+        ws, rm = self.ws, self.ws.reach_map
+        X, Y = np.meshgrid(xs, ys, indexing="ij")
+        blocked = self.zone.blocked(X, Y)
+        out_reach = np.zeros((xs.size, ys.size, self.yaws.size))
+        out_cone = np.zeros_like(out_reach)
+        _kernel.coverage_scan(
+            self.P_W,
+            self.masks,
+            xs,
+            ys,
+            self.height,
+            np.cos(self.yaws),
+            np.sin(self.yaws),
+            blocked,
+            ws.extents.r_max + 1e-9,
+            ws.occupancy.lo,
+            1.0 / ws.occupancy.h,
+            np.array(ws.occupancy.shape, dtype=np.int64),
+            ws.counts,
+            rm.grid.lo,
+            1.0 / rm.grid.h,
+            np.array(rm.grid.shape, dtype=np.int64),
+            rm.bits,
+            out_reach,
+            out_cone,
+        )
+        return out_reach, out_cone, blocked
+
+
+def _best(score: np.ndarray, blocked: np.ndarray) -> tuple[int, int, int, float]:
+    """Index (a, b, c) and value of the best unblocked candidate (ties: smallest index)."""
+    masked = np.where(blocked[:, :, None], -1.0, score)
+    a, b, c = np.unravel_index(int(np.argmax(masked)), masked.shape)
+    return int(a), int(b), int(c), float(masked[a, b, c])
 
 
 def search_base_placement(
     ws: Workspace, zone: FruitZone, options: PlacementOptions | None = None
 ) -> Placement:
-    """Grid search over base position (x, y) at a fixed height and yaw for the best coverage."""
+    """Grid search over base position (x, y) at a fixed height and yaw for the best coverage.
+
+    The coverage map is computed on a grid of ``options.step`` over the zone's bounding box
+    grown by the arm's reach; the best cell is refined on a grid ``options.refine`` times
+    finer over the neighbouring cells. Base positions inside the zone's keep-out region (the
+    canopy footprint) are excluded.
+    """
     options = options or PlacementOptions()
     if options.objective not in ("cone", "reach"):
         raise InvalidInput("objective", options.objective, "'cone' or 'reach'")
@@ -137,6 +201,12 @@ def search_base_placement(
         raise InvalidInput("place step", options.step, "a positive step [m]")
     if not np.isfinite(options.height):
         raise InvalidInput("place height", options.height, "a finite height [m]")
+    if (
+        isinstance(options.refine, bool)
+        or not isinstance(options.refine, int)
+        or options.refine < 1
+    ):
+        raise InvalidInput("place refine", options.refine, "an integer >= 1")
     cone = _check_cone(options.cone)
     if options.yaws is None:
         full_turn = ws.limits_upper[0] - ws.limits_lower[0] >= 2 * np.pi - 1e-9
@@ -148,47 +218,25 @@ def search_base_placement(
     hi = zone.points_W[:, :2].max(axis=0) + reach
     xs = np.arange(lo[0], hi[0] + 1e-9, options.step)
     ys = np.arange(lo[1], hi[1] + 1e-9, options.step)
-    rm = ws.reach_map
-    masks = np.empty((yaws.size, zone.count, rm.directions.words), dtype=np.uint64)
-    for c, yaw in enumerate(yaws):
-        cy, sy = np.cos(yaw), np.sin(yaw)
-        R_BW = np.array([[cy, sy, 0.0], [-sy, cy, 0.0], [0.0, 0.0, 1.0]])
-        a_B = zone.approach_W @ R_BW.T
-        masks[c] = rm.directions.pack(rm.directions.within_cone(a_B, cone))
-    out_reach = np.zeros((xs.size, ys.size, yaws.size))
-    out_cone = np.zeros_like(out_reach)
-    _kernel.coverage_scan(
-        np.ascontiguousarray(zone.points_W),
-        masks,
-        xs,
-        ys,
-        float(options.height),
-        np.cos(yaws),
-        np.sin(yaws),
-        ws.occupancy.lo,
-        1.0 / ws.occupancy.h,
-        np.array(ws.occupancy.shape, dtype=np.int64),
-        ws.counts,
-        rm.grid.lo,
-        1.0 / rm.grid.h,
-        np.array(rm.grid.shape, dtype=np.int64),
-        rm.bits,
-        out_reach,
-        out_cone,
-    )
-    X, Y = np.meshgrid(xs, ys, indexing="ij")
-    blocked = zone.blocked(X, Y)
-    score = out_cone if options.objective == "cone" else out_reach
-    score = np.where(blocked[:, :, None], -1.0, score)
-    # ties (symmetric zones) broken towards the smallest index, deterministically
-    a, b, c = np.unravel_index(int(np.argmax(score)), score.shape)
-    best_yaw = np.argmax(score, axis=2)
-    pick = np.take_along_axis
-    reach_map = pick(out_reach, best_yaw[:, :, None], axis=2)[:, :, 0]
-    cone_map = pick(out_cone, best_yaw[:, :, None], axis=2)[:, :, 0]
-    reach_map = np.where(blocked, np.nan, reach_map)
-    cone_map = np.where(blocked, np.nan, cone_map)
-    X_WB = base_pose(xs[a], ys[b], options.height, yaws[c])
+    scanner = _Scanner(ws, zone, yaws, cone, options.height)
+    out_reach, out_cone, blocked = scanner.scan(xs, ys)
+    pick = 0 if options.objective == "reach" else 1
+    a, b, c, value = _best((out_reach, out_cone)[pick], blocked)
+    best = (xs[a], ys[b], yaws[c], value)
+    candidates = out_reach.size
+    if options.refine > 1:
+        fine = options.step / options.refine
+        offsets = np.arange(-options.refine, options.refine + 1) * fine
+        fx, fy = xs[a] + offsets, ys[b] + offsets
+        f_reach, f_cone, f_blocked = scanner.scan(fx, fy)
+        fa, fb, fc, f_value = _best((f_reach, f_cone)[pick], f_blocked)
+        candidates += f_reach.size
+        if f_value > value:
+            best = (fx[fa], fy[fb], yaws[fc], f_value)
+    best_yaw = np.argmax(out_cone if pick else out_reach, axis=2)[:, :, None]
+    reach_map = np.where(blocked, np.nan, np.take_along_axis(out_reach, best_yaw, axis=2)[..., 0])
+    cone_map = np.where(blocked, np.nan, np.take_along_axis(out_cone, best_yaw, axis=2)[..., 0])
+    X_WB = base_pose(best[0], best[1], options.height, best[2])
     return Placement(
         X_WB=X_WB,
         coverage=zone_coverage(ws, zone, X_WB, cone=cone),
@@ -198,4 +246,5 @@ def search_base_placement(
         reach_map=reach_map,
         cone_map=cone_map,
         objective=options.objective,
+        candidates=candidates,
     )

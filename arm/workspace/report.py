@@ -372,7 +372,8 @@ def _zone_section(doc: Document, s: dict) -> None:
         doc.paragraph(
             f"Grid search of the base position at height {g['height_m']} m "
             f"(x {g['x_m'][0]:+.2f} .. {g['x_m'][1]:+.2f} m, y {g['y_m'][0]:+.2f} .. "
-            f"{g['y_m'][1]:+.2f} m, {g['x_m'][2]} x {g['y_m'][2]} positions) and yaw "
+            f"{g['y_m'][1]:+.2f} m, {g['x_m'][2]} x {g['y_m'][2]} positions, the best refined "
+            f"on a finer grid around it; {g['candidates_evaluated']:,} poses in all) and yaw "
             f"({', '.join(f'{v:.0f}' for v in g['yaws_deg'])} deg; one yaw when joint 1 turns a "
             "full turn), maximising the zone fraction reachable in the cone; positions inside "
             "the canopy (the zone's footprint) are excluded."

@@ -127,5 +127,6 @@ def placement_summary(p: Placement) -> dict:
             "y_m": [_f(p.ys[0]), _f(p.ys[-1]), p.ys.size],
             "yaws_deg": _v(np.degrees(p.yaws), 3),
             "height_m": _f(p.X_WB[2, 3]),
+            "candidates_evaluated": int(p.candidates),
         },
     }

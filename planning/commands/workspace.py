@@ -53,7 +53,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "identity for a scene zone)",
     )
     p.add_argument("--place", action="store_true", help="search the best base position and yaw")
-    p.add_argument("--place-step", default="0.1", help="base search grid step [m]")
+    p.add_argument(
+        "--place-step", default="0.2", help="base search map step [m] (best refined 4x finer)"
+    )
     p.add_argument("--place-height", default=None, help="base height for the search [m]")
     p.add_argument("--spot-check", default="40", help="voxels in the IK spot check (0: skip)")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
