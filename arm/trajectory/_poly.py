@@ -40,8 +40,13 @@ def evaluate_derivatives(
 ) -> list[np.ndarray]:
     """Values of derivatives 0 .. orders-1 of pieces ``index`` (N,) at ``tau`` (N,).
 
-    Gathers each sample's coefficients once; returns a list of (N, dof) arrays.
+    Returns a list of (N, dof) arrays. Many samples per piece with ``index`` sorted (a
+    trajectory sampled at a rate) are evaluated piece by piece as small matrix products;
+    otherwise each sample's coefficients are gathered once.
     """
+    n_samples = index.shape[0]
+    if n_samples >= 16 * coeffs.shape[0] and np.all(index[1:] >= index[:-1]):
+        return _evaluate_by_piece(coeffs, index, tau, orders)
     c = coeffs[index]  # (N, n, dof)
     n = c.shape[1]
     powers = tau[:, None] ** np.arange(n)[None, :]  # (N, n)
@@ -56,6 +61,24 @@ def evaluate_derivatives(
             factor *= m - i
         weights = powers[:, : n - k] * factor[None, :]
         out.append(np.einsum("nm,nmj->nj", weights, c[:, k:, :]))
+    return out
+
+
+def _evaluate_by_piece(
+    coeffs: np.ndarray, index: np.ndarray, tau: np.ndarray, orders: int
+) -> list[np.ndarray]:
+    """:func:`evaluate_derivatives` for sorted ``index``: one Vandermonde product per piece."""
+    n = coeffs.shape[1]
+    derivs = [derivative_coeffs(coeffs, k) if k else coeffs for k in range(orders)]
+    out = [np.zeros((index.shape[0], coeffs.shape[2])) for _ in range(orders)]
+    powers = tau[:, None] ** np.arange(n)[None, :]
+    bounds = np.searchsorted(index, np.arange(coeffs.shape[0] + 1), side="left")
+    for k in np.flatnonzero(bounds[1:] > bounds[:-1]):
+        lo, hi = bounds[k], bounds[k + 1]
+        block = powers[lo:hi]
+        for d in range(orders):
+            if d < n:
+                out[d][lo:hi] = block[:, : n - d] @ derivs[d][k]
     return out
 
 
