@@ -138,6 +138,7 @@ def bench_toppra(options: BenchOptions, limits: JointLimits) -> list[dict[str, A
                 "retime_ms": median([w for w, _ in default_times]) * 1e3,
                 "retime_cpu_ms": median([c for _, c in default_times]) * 1e3,
                 "with_verify_ms": None,
+                "with_verify_cpu_ms": None,
                 "max_velocity_ratio": max(default_v),
                 "max_acceleration_ratio": max(default_a),
                 "violations": int(np.sum(np.maximum(default_v, default_a) > 1 + 1e-6)),
@@ -160,11 +161,9 @@ def bench_toppra(options: BenchOptions, limits: JointLimits) -> list[dict[str, A
                         )
                     )
                     t_full.append(
-                        median(
-                            time_repeats(
-                                lambda p=path, o=full: toppra_retime(p, limits, options=o),
-                                max(1, options.repeats // 2),
-                            )
+                        time_both(
+                            lambda p=path, o=full: toppra_retime(p, limits, options=o),
+                            max(1, options.repeats // 2),
                         )
                     )
                     result = toppra_retime(path, limits, options=full)
@@ -182,7 +181,8 @@ def bench_toppra(options: BenchOptions, limits: JointLimits) -> list[dict[str, A
                         "checks": checks,
                         "retime_ms": median([w for w, _ in t_fast]) * 1e3,
                         "retime_cpu_ms": median([c for _, c in t_fast]) * 1e3,
-                        "with_verify_ms": median(t_full) * 1e3,
+                        "with_verify_ms": median([w for w, _ in t_full]) * 1e3,
+                        "with_verify_cpu_ms": median([c for _, c in t_full]) * 1e3,
                         "max_velocity_ratio": max(vr),
                         "max_acceleration_ratio": max(ar),
                         "violations": bad,
