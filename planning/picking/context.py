@@ -38,6 +38,8 @@ class PickContext:
             (default: the arm's shoulder).
         removed: scene names no longer present (fruits already picked).
         forgotten: picked fruits the shared checker ignores (see :meth:`forget_picked`).
+        q_ref: the arm's ready posture facing the fruits [rad] (6,): IK branch reference and
+            via point of transits that cannot go straight.
 
     Collision geometry: the gripper body and, in front of it, a sphere where a held fruit sits
     (radius: the largest fruit's) are always attached. During the approach that sphere sweeps
@@ -52,6 +54,7 @@ class PickContext:
     approach_from: np.ndarray | None = None
     removed: set[str] = field(default_factory=set)
     forgotten: set[str] = field(default_factory=set)
+    q_ref: np.ndarray | None = None
     _checkers: dict = field(default_factory=dict, repr=False)
 
     def __post_init__(self) -> None:

@@ -15,6 +15,40 @@ from arm.errors import NoSolution
 from planning.picking.context import PickContext
 
 
+def elbow_height(context: PickContext, q: np.ndarray) -> float:
+    """Height [m] in B of the third joint's origin (the elbow of a UR-type arm) at ``q``."""
+    import pinocchio as pin
+
+    data = context.arm.model.createData()
+    pin.forwardKinematics(context.arm.model, data, np.asarray(q, dtype=float))
+    return float(data.oMi[min(3, context.arm.model.njoints - 1)].translation[2])
+
+
+def reference_configuration(context: PickContext, fruits: list) -> np.ndarray:
+    """A configuration facing the fruits, elbow up: the IK branch every pick starts near.
+
+    The TCP is put 0.55 m from the shoulder (or at the fruits' centroid when closer) on the
+    line toward the centroid, tool z along it; among its IK solutions the one with the
+    highest elbow (forearm above the low branches) and the smallest joint values wins.
+    """
+    if fruits:
+        centroid = np.mean([np.asarray(f.center, dtype=float) for f in fruits], axis=0)
+    else:
+        centroid = context.shoulder + np.array([0.6, 0.0, 0.0])
+    d = centroid - context.shoulder
+    distance = float(np.linalg.norm(d))
+    d = d / distance if distance > 1e-9 else np.array([1.0, 0.0, 0.0])
+    from planning.picking.grasps import frame_from_axes, perpendicular
+
+    for reach in (0.55, 0.45, 0.35):
+        p = context.shoulder + min(distance, reach) * d
+        Q, _ = context.ik(frame_from_axes(d, perpendicular(d), p), np.zeros(context.arm.dof))
+        if Q.shape[0]:
+            scores = [elbow_height(context, q) - 0.05 * float(np.abs(q).sum()) for q in Q]
+            return Q[int(np.argmax(scores))]
+    return np.clip(np.zeros(context.arm.dof), context.arm.limits.lower, context.arm.limits.upper)
+
+
 def default_drop_pose(context: PickContext, fruits: list) -> np.ndarray:
     """The default drop TCP pose X_BD (4, 4), away from the fruits (see the module docstring)."""
     if fruits:
@@ -33,8 +67,10 @@ def default_drop_pose(context: PickContext, fruits: list) -> np.ndarray:
     return X
 
 
-def drop_configurations(context: PickContext, fruits: list, *, keep: int = 4) -> np.ndarray:
-    """Collision-free bin configurations (M, 6) [rad] with a fruit held, best first.
+def drop_configurations(
+    context: PickContext, fruits: list, *, q_ref: np.ndarray, keep: int = 2
+) -> np.ndarray:
+    """Collision-free bin configurations (M, 6) [rad] with a fruit held, nearest ``q_ref`` first.
 
     Raises:
         NoSolution: the bin pose has no collision-free IK solution.
@@ -51,15 +87,13 @@ def drop_configurations(context: PickContext, fruits: list, *, keep: int = 4) ->
         X_BD, source = scene_bin.X_BD, "bin pose"
     else:
         X_BD, source = default_drop_pose(context, fruits), "default drop pose"
-    Q, why = context.ik(X_BD, np.zeros(context.arm.dof))
+    Q, why = context.ik(X_BD, q_ref)
     if Q.shape[0] == 0:
         raise NoSolution(f"{source}: no IK ({why})")
-    free = Q[~checker.in_collision_batch(Q)]
+    free = Q[~checker.in_collision_batch(Q)]  # sorted by distance to q_ref
     if free.shape[0] == 0:
         raise NoSolution(f"{source}: every IK solution is in collision")
-    clearance = np.array([checker.clearance(q) for q in free])
-    order = np.argsort(-np.minimum(clearance, 0.1) + 0.01 * np.linalg.norm(free, axis=1))
-    return free[order[:keep]]
+    return free[:keep]
 
 
 def start_configuration(context: PickContext, drop: np.ndarray | None) -> np.ndarray:

@@ -29,7 +29,7 @@ class Motion:
 def transit_path(checker, q_from: np.ndarray, goal: np.ndarray, *, timeout: float) -> Motion:
     """A collision-free joint path from ``q_from`` to ``goal`` (6,) or a goal set (M, 6)."""
     try:
-        from planning import PlannerOptions, plan_motion
+        from planning.motion import PlannerOptions, plan_motion
     except ImportError:
         return _straight_transit(checker, q_from, goal)
     plan = plan_motion(checker, q_from, goal, options=PlannerOptions(timeout=timeout))
@@ -39,7 +39,7 @@ def transit_path(checker, q_from: np.ndarray, goal: np.ndarray, *, timeout: floa
 def line_path(checker, q_from: np.ndarray, X_BT_goal: np.ndarray, *, step: float) -> Motion:
     """Joint waypoints moving the TCP on the straight line to ``X_BT_goal`` (4x4)."""
     try:
-        from planning import cartesian_path
+        from planning.cartesian import cartesian_path
     except ImportError:
         return _stepped_line(checker, q_from, X_BT_goal, step)
     plan = cartesian_path(checker, q_from, X_BT_goal, step=step)

@@ -20,7 +20,8 @@ class PickOptions:
         n_rolls: rotations about the approach axis tried per direction (the rotation is free).
         standoff: pre-grasp distance from the grasp pose along the approach axis [m].
         detach_distance: slow pull back along the approach axis with the fruit held [m].
-        retreat_distance: further pull back after detaching, at normal speed [m].
+        retreat_distance: further pull back after detaching, at normal speed [m]; None: back
+            to the stand-off (``standoff - detach_distance``), where the way in started.
         approach_speed: top TCP speed on the approach [m/s].
         detach_speed: top TCP speed while detaching [m/s].
         retreat_speed: top TCP speed on the retreat [m/s].
@@ -42,7 +43,7 @@ class PickOptions:
     n_rolls: int = 2
     standoff: float = 0.12
     detach_distance: float = 0.04
-    retreat_distance: float = 0.06
+    retreat_distance: float | None = None
     approach_speed: float = 0.35
     detach_speed: float = 0.2
     retreat_speed: float = 0.6
@@ -71,6 +72,10 @@ class PickOptions:
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
                 raise InvalidInput(f"options.{name}", value, "a positive number")
+        if self.retreat_distance is None:
+            object.__setattr__(
+                self, "retreat_distance", max(0.0, self.standoff - self.detach_distance)
+            )
         for name in ("detach_distance", "retreat_distance"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0):

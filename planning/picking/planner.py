@@ -9,7 +9,11 @@ import numpy as np
 
 from arm.errors import InvalidInput
 from planning.picking.context import PickContext
-from planning.picking.drop import drop_configurations, start_configuration
+from planning.picking.drop import (
+    drop_configurations,
+    reference_configuration,
+    start_configuration,
+)
 from planning.picking.gripper import GRAPE_CUTTER, Gripper
 from planning.picking.options import PickOptions, SequenceOptions
 from planning.picking.session import FruitPlan, PickPlan, plan_picks
@@ -62,7 +66,13 @@ def plan_fruits(
     context = PickContext(arm, scene, gripper, options or PickOptions())
     bad = {k: why for k, _, why in problems}
     good = [f for k, f in enumerate(fruits) if k not in bad]
-    drop = drop_configurations(context, good)
+    q_ref = reference_configuration(context, good)
+    if context.free_checker().in_collision(q_ref):
+        q_ref = None
+    context.q_ref = q_ref
+    drop = drop_configurations(
+        context, good, q_ref=q_ref if q_ref is not None else np.zeros(arm.dof)
+    )
     start = (
         np.asarray(q_start, dtype=float)
         if q_start is not None

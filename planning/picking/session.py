@@ -123,7 +123,7 @@ class _Screen:
     results: list[StageResult]
     status: str
     reason: str
-    blockers: set[str]
+    blockers: set[str]  # fruits that alone block some grasp (picking them may free it)
     time_s: float
 
 
@@ -140,7 +140,7 @@ def _screen(context: PickContext, fruit, q_from: np.ndarray) -> _Screen:
             result = StageResult(stage.name, FAILED, f"{type(error).__name__}: {error}")
         results.append(result)
         if not result.ok:
-            blockers = set(result.info.get("blockers", {}))
+            blockers = set(result.info.get("occluders", ()))
             return _Screen(
                 state,
                 results,

@@ -134,6 +134,7 @@ class PreGraspIK:
         blockers: Counter = Counter()
         options: list[GraspOption] = []
         ik_reasons: Counter = Counter()
+        occluders: set[str] = set()  # fruits that alone block some candidate
         for cand in state.candidates:
             Q_pre, why = context.ik(cand.X_BT_pre, state.q_start)
             if Q_pre.shape[0] == 0:
@@ -143,8 +144,11 @@ class PreGraspIK:
             pre_hit = free.in_collision_batch(Q_pre)
             if pre_hit.all():
                 n_ik += 1
-                for name in _blocker_names(free, Q_pre[:2]):
+                names = _blocker_names(free, Q_pre[:2])
+                for name in names:
                     blockers[name] += 1
+                if names and all(n.startswith("fruit:") for n in names):
+                    occluders.update(names)
                 continue
             for q_pre in Q_pre[~pre_hit]:
                 Q_grasp, why = context.ik(cand.X_BT, q_pre)
@@ -161,6 +165,8 @@ class PreGraspIK:
                     if others:
                         for name in others:
                             blockers[name] += 1
+                        if all(n.startswith("fruit:") for n in others):
+                            occluders.update(others)
                         continue
                 clearance = free.clearance(q_pre)
                 cost = float(np.linalg.norm(q_pre - state.q_start)) - self.clearance_weight * min(
@@ -184,6 +190,7 @@ class PreGraspIK:
             )
         else:
             info["blockers"] = dict(blockers.most_common(5))
+            info["occluders"] = sorted(occluders)
             result = StageResult(
                 self.name,
                 IN_COLLISION,
@@ -319,7 +326,17 @@ class Transit:
             allowed = context.target_ignores(state.fruit_id)
             motion = time_path(context, checker, direct)
         else:
-            motion = plan_transit(context, checker, q_from, goal)
+            extra = []
+            way_in = state.paths.get("transit_path")
+            if not self.from_start and way_in is not None:
+                # the way in, reversed, then straight on to the goal
+                back = np.vstack([q_from, way_in[::-1]])
+                goals = np.atleast_2d(goal)
+                k = int(np.argmin(np.linalg.norm(goals - back[-1], axis=1)))
+                if np.max(np.abs(goals[k] - back[-1])) > 1e-9:
+                    back = np.vstack([back, goals[k]])
+                extra.append(back)
+            motion = plan_transit(context, checker, q_from, goal, extra=extra)
         if not motion.ok:
             return _timed(StageResult(self.name, motion.status, motion.reason), start)
         result = StageResult(
@@ -333,6 +350,8 @@ class Transit:
         result.info = {"min_clearance": motion.min_clearance, "waypoints": motion.path.shape[0]}
         if not self.from_start:
             state.q = motion.trajectory.q_end
+        else:
+            state.paths["transit_path"] = motion.path
         return _timed(result, start)
 
 
@@ -349,9 +368,30 @@ class TransitResult:
 
 
 def plan_transit(
-    context: PickContext, checker, q_from: np.ndarray, goal: np.ndarray
+    context: PickContext,
+    checker,
+    q_from: np.ndarray,
+    goal: np.ndarray,
+    *,
+    extra: list[np.ndarray] = (),
 ) -> TransitResult:
-    """plan_motion from ``q_from`` to ``goal`` (one q or a goal set), toppra, checks."""
+    """A transit from ``q_from`` to ``goal`` (one q or a goal set), timed and checked.
+
+    Tried in order: the straight joint segment to each goal (nearest first); the two straight
+    segments through the context's reference configuration (the arm's "ready" posture facing
+    the canopy: in an orchard most transits that cannot go straight can go through it); the
+    ``extra`` candidate paths (e.g. the way in, reversed); then the sampling-based planner
+    (plan_motion).
+    """
+    goals = np.atleast_2d(np.asarray(goal, dtype=float))
+    order = np.argsort(np.linalg.norm(goals - q_from, axis=1))
+    candidates = [np.vstack([q_from, goals[k]]) for k in order[:2]]
+    if context.q_ref is not None:
+        candidates += [np.vstack([q_from, context.q_ref, goals[k]]) for k in order[:2]]
+    candidates += [np.asarray(p) for p in extra]
+    for path in candidates:
+        if checker.certify_path(path).ok:
+            return time_path(context, checker, path)
     plan = transit_path(checker, q_from, goal, timeout=context.options.transit_timeout)
     if plan.status != "ok":
         status = IN_COLLISION if "collision" in plan.status else FAILED
