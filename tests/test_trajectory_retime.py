@@ -213,3 +213,17 @@ def test_follower_retargets_while_moving_within_limits():
 def test_ruckig_needs_jerk_limits():
     with pytest.raises(InvalidInput, match=r"^limits.jerk: got None, expected jerk limits"):
         ruckig_point_to_point(np.zeros(6), np.ones(6), ur5e_limits(jerk=False))
+
+
+@settings(max_examples=8, deadline=None)
+@given(waypoint_paths)
+def test_ruckig_through_random_paths_passes_the_verifier(waypoints):
+    limits = ur5e_limits(jerk=True)
+    result = ruckig_through(waypoints, limits)
+    assert result.ok, result.reason
+    report = result.report
+    worst = max(report.max_velocity_ratio, report.max_acceleration_ratio, report.max_jerk_ratio)
+    assert worst <= 1 + 1e-6
+    traj = result.trajectory
+    np.testing.assert_allclose(traj.q_start, waypoints[0], atol=1e-9)
+    np.testing.assert_allclose(traj.q_end, waypoints[-1], atol=1e-8)
