@@ -5,9 +5,10 @@ Works on the canonical table of :mod:`arm.ik.geometry` (standard DH, alpha = (pi
 axes 2-4 in DH frame 0 and p the wrist centre (DH frame 6 origin):
 
 - th1: p . n = d4, two branches th1 = phi + asin(d4 / r) and phi + pi - asin(d4 / r);
-- th5: z6 . n = cos th5, two branches +-acos;
-- th6: (x6 . n, y6 . n) = sin th5 (cos th6, -sin th6); free when sin th5 = 0 (wrist
-  singularity: th6 is taken from the reference configuration);
+- th5, th6: n in frame 6 is (sin th5 cos th6, -sin th5 sin th6, cos th5), so
+  th5 = atan2(+-hypot(x6 . n, y6 . n), z6 . n) (two branches; atan2 rather than acos keeps
+  full accuracy near the singularity) and th6 = atan2(-y6 . n, x6 . n) / sin th5's sign;
+  th6 is free when sin th5 = 0 (wrist singularity: taken from the reference configuration);
 - th2, th3, th4: the planar 2R arm in DH frame 1 (elbow up / down) and th2 + th3 + th4 from the
   orientation of frame 4.
 
@@ -102,16 +103,19 @@ def _solve_pose(X_06, par, sign, offset, lower, upper, q_ref, out, work, vec):
         th1 = th1s[b1]
         s1, c1 = math.sin(th1), math.cos(th1)
         # n = (s1, -c1, 0): axes 2-4 in frame 0
-        c5 = min(max(X_06[0, 2] * s1 - X_06[1, 2] * c1, -1.0), 1.0)
+        c5 = X_06[0, 2] * s1 - X_06[1, 2] * c1
         xn = X_06[0, 0] * s1 - X_06[1, 0] * c1
         yn = X_06[0, 1] * s1 - X_06[1, 1] * c1
+        s5_abs = math.sqrt(xn * xn + yn * yn)  # |sin th5|, accurate near the singularity
         for b5 in range(2):
-            th5 = math.acos(c5) if b5 == 0 else -math.acos(c5)
-            s5 = math.sin(th5)
-            if abs(s5) < SINGULAR_TOL:
+            s5 = s5_abs if b5 == 0 else -s5_abs
+            th5 = math.atan2(s5, c5)
+            if s5_abs < SINGULAR_TOL:
                 th6 = th6_ref
+            elif b5 == 0:
+                th6 = math.atan2(-yn, xn)
             else:
-                th6 = math.atan2(-yn / s5, xn / s5)
+                th6 = math.atan2(yn, -xn)
             # T14 = T01^-1 T06 T56^-1 T45^-1
             # T01^-1 = Rx(-pi/2) Tz(-d1) Rz(-th1)
             for j in range(4):

@@ -274,6 +274,11 @@ class SimController:
                     self._end_program("the script ended")
         self.arm.step(dt)
         self._refresh_tcp()
+        if log.isEnabledFor(logging.DEBUG):
+            key = (int(self.in_int[0]), int(self.out_int[0]), self.runtime_state, self.arm.mode)
+            if key != getattr(self, "_last_key", None):
+                log.debug("ursim: t=%.3f cmd=%d out0=%d runtime=%d arm=%s", self.timestamp, *key)
+                self._last_key = key
 
     # -- outputs -------------------------------------------------------------------------
     @property

@@ -217,6 +217,7 @@ class SimServer:
             self.ctrl.arm.q = np.asarray(q, dtype=float).copy()
             self.ctrl.arm.qd[:] = 0.0
             self.ctrl.arm.mode = "idle"
+            self.ctrl._refresh_tcp()
 
     def trigger_protective_stop(self, delay: float = 0.0) -> None:
         """Raise a protective stop (safety_status_bits bit 2, safety_mode 3), now or after

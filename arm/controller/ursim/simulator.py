@@ -59,6 +59,12 @@ def _mp_context() -> mp.context.BaseContext:
 
 def _child_main(host: str, options: SimOptions, conn: Connection) -> None:
     """Child process: run a SimServer and answer requests until told to stop."""
+    import os
+
+    if os.environ.get("URSIM_LOG"):
+        import logging
+
+        logging.basicConfig(level=getattr(logging, os.environ['URSIM_LOG']), format="%(relativeCreated)d child %(message)s")
     server = SimServer(host, options)
     try:
         server.start()
