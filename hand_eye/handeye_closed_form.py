@@ -12,8 +12,10 @@ two samples i, j give the motion pair ``A_ij X = X B_ij`` with ``A_ij = A_j^-1 A
 - :func:`dual_quaternion`: Daniilidis 1999, rotation and translation together from the null
   space of the stacked dual-quaternion equations.
 
-Both need at least two motions with non-parallel rotation axes; :func:`motion_pairs` builds the
-pairs (all of them by default, not only consecutive ones).
+All need at least two motions with non-parallel rotation axes and do not check for it (on
+degenerate motions they return garbage, as OpenCV's do): :func:`hand_eye.calibration.calibrate`
+is the guarded entry point. :func:`motion_pairs` builds the pairs (all of them by default, not
+only consecutive ones).
 """
 
 from __future__ import annotations

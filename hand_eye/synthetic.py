@@ -14,7 +14,7 @@ import numpy as np
 from hand_eye.calibration import NoiseModel, perturb_pose
 from hand_eye.frames import invert, make_transform, rotation_from_rotvec
 
-__all__ = ["HandEyeScene", "random_eye_in_hand", "random_eye_to_hand"]
+__all__ = ["HandEyeScene", "degenerate_eye_in_hand", "random_eye_in_hand", "random_eye_to_hand"]
 
 
 @dataclass(frozen=True)
@@ -113,6 +113,36 @@ def random_eye_to_hand(n: int = 15, noise: NoiseModel | None = None, seed: int =
         X_BT.append(X_BM @ invert(X_TM))
         X_CM.append(invert(X_BC) @ X_BM)
     return _with_noise(X_BC, X_TM, np.array(X_BT), np.array(X_CM), noise, rng)
+
+
+def degenerate_eye_in_hand(
+    kind: str, n: int = 8, noise: NoiseModel | None = None, seed: int = 0
+) -> HandEyeScene:
+    """Eye-in-hand samples whose motions cannot determine X_TC.
+
+    Args:
+        kind: ``"pure_translation"`` (the tool never rotates) or ``"single_axis"`` (every
+            motion rotates about the same tool axis, so the offset along it is unobservable).
+        n: number of samples.
+        noise: input noise (None: noiseless).
+        seed: random seed.
+    """
+    base = random_eye_in_hand(n, None, seed)
+    rng = np.random.default_rng(seed + 1000)
+    X_BT = []
+    for k in range(n):
+        if kind == "pure_translation":
+            step = make_transform(np.eye(3), rng.uniform(-0.1, 0.1, 3))
+        elif kind == "single_axis":
+            step = make_transform(
+                rotation_from_rotvec([0.0, 0.0, 0.25 * k - 0.9]), rng.uniform(-0.05, 0.05, 3)
+            )
+        else:
+            raise ValueError(f"unknown degenerate kind {kind!r}")
+        X_BT.append(base.X_BT_true[0] @ step)
+    X_BT = np.array(X_BT)
+    X_CM = np.array([invert(T @ base.X) @ base.Z for T in X_BT])
+    return _with_noise(base.X, base.Z, X_BT, X_CM, noise, rng)
 
 
 def _with_noise(

@@ -16,7 +16,7 @@ from hand_eye.calibration import (
 )
 from hand_eye.frames import make_transform, rotation_angle, rotation_from_rotvec
 from hand_eye.handeye_closed_form import dual_quaternion, motion_pairs, park_martin
-from hand_eye.synthetic import random_eye_in_hand, random_eye_to_hand
+from hand_eye.synthetic import degenerate_eye_in_hand, random_eye_in_hand, random_eye_to_hand
 
 
 def errors(X, X_true):
@@ -141,6 +141,14 @@ def test_degenerate_motions_are_reported_not_solved():
     X_BT, X_CM = _about_axis(scene, [0.0, 0.0, 1.0])
     result = calibrate(X_BT, X_CM)
     assert not result.ok and "nearly parallel" in result.warnings[0]
+
+
+@pytest.mark.parametrize("kind", ["pure_translation", "single_axis"])
+def test_noisy_degenerate_motions_are_refused(kind):
+    scene = degenerate_eye_in_hand(kind, 10, NoiseModel(), seed=2)
+    for method in ("joint", "park_martin", "tsai_lenz", "dual_quaternion"):
+        result = calibrate(scene.X_BT, scene.X_CM, options=CalibrationOptions(method=method))
+        assert result.verdict == "degenerate" and result.X is None and result.warnings
 
 
 def test_bad_input_names_the_field():

@@ -172,3 +172,5 @@ def test_bench_handeye_runs_and_writes_json(tmp_path):
     payload = json.loads(out.read_text())
     assert payload["results"][0]["method"].startswith("ours joint")
     assert payload["results"][0]["failures"] == 0
+    for case in payload["degenerate_cases"].values():
+        assert case["ours joint (AX=ZB, whitened LSQ)"] == "refused: degenerate"

@@ -285,8 +285,12 @@ def _print_calibration(result: Any, payload: dict[str, Any]) -> None:
 
 
 def _errors(X: np.ndarray, X_true: np.ndarray) -> tuple[float, float]:
-    rot = math.degrees(rotation_angle(X[:3, :3].T @ X_true[:3, :3]))
-    return rot, 1000.0 * float(np.linalg.norm(X[:3, 3] - X_true[:3, 3]))
+    """(rotation [deg], translation [mm]) error; rotation inf if X's block is not a rotation."""
+    trans = 1000.0 * float(np.linalg.norm(X[:3, 3] - X_true[:3, 3]))
+    R = X[:3, :3]
+    if np.max(np.abs(R.T @ R - np.eye(3))) > 1e-6 or np.linalg.det(R) <= 0:
+        return math.inf, trans
+    return math.degrees(rotation_angle(R.T @ X_true[:3, :3])), trans
 
 
 def _closed_form(fn: Any):
@@ -365,11 +369,13 @@ def run_bench_handeye(args: argparse.Namespace) -> int:
             except Exception:  # a peer that throws counts as a failure, like one returning NaN
                 X = None
             times[name].append(time.perf_counter() - start)
-            if X is None or not np.all(np.isfinite(X)):
+            error = (math.inf, math.inf)
+            if X is not None and np.all(np.isfinite(X)):
+                error = _errors(X, scene.X)
+            if math.isinf(error[0]):
                 failures[name] += 1
-                errors[name].append((math.inf, math.inf))
-                continue
-            errors[name].append(_errors(X, scene.X))
+                error = (math.inf, math.inf)
+            errors[name].append(error)
     rows, table = [], []
     for name in methods:
         rot = [e[0] for e in errors[name]]
@@ -387,6 +393,7 @@ def run_bench_handeye(args: argparse.Namespace) -> int:
         rows.append(row)
         table.append([name, *(row[k] for k in list(row)[1:])])
     crb_rms = 1000.0 * math.sqrt(sum(bound) / len(bound))
+    degenerate = _degenerate_cases(methods, noise, opts)
     ours = rows[0]["median_translation_mm"]
     cv_rows = [r for r in rows if r["method"].startswith("opencv")]
     best_cv = min(cv_rows, key=lambda r: r["median_translation_mm"]) if cv_rows else None
@@ -419,6 +426,7 @@ def run_bench_handeye(args: argparse.Namespace) -> int:
         "opencv": None if cv2 is None else cv2.__version__,
         "results": rows,
         "cramer_rao_rms_translation_mm": crb_rms,
+        "degenerate_cases": degenerate,
         "goal": goal,
     }
     write_json(args.out, to_jsonable(payload))
@@ -440,6 +448,13 @@ def run_bench_handeye(args: argparse.Namespace) -> int:
         f"Cramer-Rao bound on the RMS translation error (no unbiased estimator does better): "
         f"{crb_rms:.3f} mm"
     )
+    print("\ndegenerate input (X_TC cannot be determined): what each method returns")
+    print(
+        format_table(
+            ["method", *degenerate],
+            [[m, *(degenerate[k][m] for k in degenerate)] for m in methods],
+        )
+    )
     if cv2 is None:
         print("opencv not installed: peer skipped (pip install opencv-python-headless)")
     if goal:
@@ -451,6 +466,46 @@ def run_bench_handeye(args: argparse.Namespace) -> int:
         )
     print(f"wrote {args.out}")
     return 0
+
+
+def _degenerate_cases(
+    methods: dict[str, Any], noise: NoiseModel, opts: CalibrationOptions
+) -> dict[str, dict[str, str]]:
+    """What every method returns on motions that cannot determine X (noisy, 8 poses)."""
+    import warnings
+    from dataclasses import replace
+
+    from hand_eye.synthetic import degenerate_eye_in_hand
+
+    cases = {}
+    for kind in ("pure_translation", "single_axis"):
+        scene = degenerate_eye_in_hand(kind, 8, noise, seed=3)
+        outcome = {}
+        for name, fn in methods.items():
+            if name.startswith("ours"):  # through calibrate(), the guarded API
+                method = name.split()[1]
+                result = calibrate(scene.X_BT, scene.X_CM, options=replace(opts, method=method))
+                if not result.ok:
+                    outcome[name] = "refused: degenerate"
+                    continue
+                X = result.X
+            else:
+                try:
+                    with warnings.catch_warnings():
+                        warnings.simplefilter("ignore")
+                        with np.errstate(all="ignore"):
+                            X = fn(scene)
+                except Exception as error:  # noqa: BLE001 - report whatever the peer does
+                    outcome[name] = f"raised {type(error).__name__}"
+                    continue
+            if X is None or not np.all(np.isfinite(X)):
+                outcome[name] = "NaN"
+                continue
+            rot, trans = _errors(X, scene.X)
+            shape = "not a rotation, " if math.isinf(rot) else ""
+            outcome[name] = f"silent, {shape}{trans:.3g} mm off"
+        cases[kind] = outcome
+    return cases
 
 
 def _opencv_method(cv2: Any, name: str):
