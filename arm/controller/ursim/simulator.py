@@ -15,7 +15,9 @@ first. Every call below is a round trip to the child over a pipe.
 
 from __future__ import annotations
 
+import logging
 import multiprocessing as mp
+import os
 import threading
 from multiprocessing.connection import Connection
 
@@ -59,12 +61,12 @@ def _mp_context() -> mp.context.BaseContext:
 
 def _child_main(host: str, options: SimOptions, conn: Connection) -> None:
     """Child process: run a SimServer and answer requests until told to stop."""
-    import os
-
-    if os.environ.get("URSIM_LOG"):
-        import logging
-
-        logging.basicConfig(level=getattr(logging, os.environ['URSIM_LOG']), format="%(relativeCreated)d child %(message)s")
+    level = os.environ.get("URSIM_LOG")  # e.g. URSIM_LOG=INFO: the child logs to stderr
+    if level:
+        logging.basicConfig(
+            level=getattr(logging, level.upper(), logging.INFO),
+            format="%(relativeCreated)d ursim-child %(message)s",
+        )
     server = SimServer(host, options)
     try:
         server.start()
