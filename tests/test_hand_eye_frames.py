@@ -93,3 +93,16 @@ def test_round_trips(roll, pitch, yaw, x, y, z):
 def test_check_transform_names_the_field(value, message):
     with pytest.raises(InvalidInput, match=rf"^mount\.X_TC: .*{message}"):
         frames.check_transform("mount.X_TC", value)
+
+
+def test_hand_eye_imports_no_arm_model_or_planning():
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, hand_eye, hand_eye.synthetic; "
+        "bad = [m for m in sys.modules if m.split('.')[0] in ('pinocchio', 'planning') "
+        "or m == 'arm.model']; print(bad); sys.exit(1 if bad else 0)"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stdout
