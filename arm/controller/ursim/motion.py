@@ -165,7 +165,7 @@ class KinematicArm:
             s, sd, _ = prof.sample(prof.t)
             self.q = prof.q0 + prof.direction * s
             self.qd = prof.direction * sd
-            if prof.t >= prof.duration:
+            if prof.t >= prof.duration - 1e-9:
                 self.q = prof.q0 + prof.direction * prof.length
                 self.qd[:] = 0.0
                 self.mode = IDLE
