@@ -74,10 +74,15 @@ def test_ten_thousand_random_configurations(arm):
     assert np.abs(nearest - Q).max() < 1e-6
 
 
+_ARMS: dict = {}
+
+
 @settings(max_examples=60, deadline=None)
 @given(st.integers(0, 2**32 - 1), st.sampled_from(ARMS))
 def test_hypothesis_round_trip(seed, name):
-    arm = load_arm(name)
+    if name not in _ARMS:
+        _ARMS[name] = load_arm(name)
+    arm = _ARMS[name]
     q = random_q(arm, 1, seed)[0]
     result = ik(arm, arm.fk(q), q)
     assert result.ok and result.solver == "analytic"
@@ -251,3 +256,34 @@ def test_bad_pose_is_invalid_input():
         ik(arm, 2 * np.eye(4))
     with pytest.raises(InvalidInput, match="q_ref"):
         ik(arm, np.eye(4), q_ref=[0, 0, 0])
+
+
+@pytest.mark.parametrize("joint, value", [(4, 0.0), (4, 1e-12), (4, 1e-9), (4, np.pi),
+                                          (2, 0.0), (2, 1e-12), (2, np.pi)])  # fmt: skip
+def test_poses_at_and_near_singularities_are_exact(joint, value):
+    """Wrist (q5 = 0, pi) and elbow (q3 = 0, pi) singularities and their neighbourhoods."""
+    arm = load_arm("ur5e")
+    Q = random_q(arm, 40, seed=joint * 100 + int(value * 1e3))
+    Q[:, joint] = value
+    X = pinocchio_poses(arm, Q)
+    batch = ik_batch(arm, X, Q)
+    assert np.all(batch.count >= 1)
+    rows = np.concatenate([batch.solutions[k, : batch.count[k]] for k in range(len(Q))])
+    owner = np.repeat(np.arange(len(Q)), batch.count)
+    dp, dr = pose_errors(pinocchio_poses(arm, rows), X[owner])
+    assert dp.max() <= POSE_TOL and dr.max() <= POSE_TOL
+    if value in (0.0, np.pi):  # exactly singular: q is recovered (q6 or the elbow from q_ref)
+        assert angle_gap(batch.solutions[:, 0, :], Q).diagonal().max() < 1e-6
+
+
+def test_analytic_flange_and_tcp_frames():
+    spec = d4_zero_spec()
+    spec["tool"] = {"xyz": [0.01, 0, 0.15], "rpy": [0.2, 0, 0.5]}
+    arm = load_arm(spec_from_dict(spec))
+    q = np.array([0.3, -1.0, 1.2, -0.5, 0.9, 0.7])
+    for frame in ("tcp", "flange"):
+        result = ik(arm, arm.fk(q, frame), q, frame=frame)
+        assert result.solver == "analytic"
+        assert np.abs(result.solutions[0] - q).max() < 1e-9
+        for s in result.solutions:
+            assert np.abs(arm.fk(s, frame) - arm.fk(q, frame)).max() < 1e-9

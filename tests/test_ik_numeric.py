@@ -83,3 +83,24 @@ def test_starts_from_the_reference():
     q = np.array([0.4, -1.1, 1.3, -1.7, 1.2, 0.3])
     result = ik(arm, arm.fk(q), q + 0.05, solver="numeric")
     assert np.abs(result.solutions[0] - q).max() < 1e-8  # the nearby branch, not another one
+
+
+def test_bad_options_name_the_field():
+    from arm.errors import InvalidInput
+
+    with pytest.raises(InvalidInput, match="max_restarts"):
+        NumericIkOptions(max_restarts=-1)
+    with pytest.raises(InvalidInput, match="tol_position"):
+        NumericIkOptions(tol_position=float("nan"))
+
+
+def test_flange_frame_with_a_tool():
+    """With a tool, frame='flange' solves for the flange, frame='tcp' for the TCP."""
+    spec = skewed_arm_spec()
+    spec["tool"] = {"xyz": [0, 0, 0.2], "rpy": [0, 0.3, 0]}
+    arm = load_arm(spec_from_dict(spec))
+    q = np.array([0.3, -0.4, 0.5, 0.6, -0.7, 0.8])
+    for frame in ("tcp", "flange"):
+        result = ik(arm, arm.fk(q, frame), q + 0.02, frame=frame)
+        assert result.ok
+        assert np.abs(arm.fk(result.solutions[0], frame) - arm.fk(q, frame)).max() < 1e-9

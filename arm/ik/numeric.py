@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from arm.errors import InvalidInput
 from arm.ik.analytic import _wrap
 
 
@@ -39,6 +40,16 @@ class NumericIkOptions:
     max_restarts: int = 100
     solutions: int = 1
     step_limit: float = 0.4
+
+    def __post_init__(self) -> None:
+        for name in ("tol_position", "tol_rotation", "step_limit"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise InvalidInput(f"NumericIkOptions.{name}", value, "a positive number")
+        for name, least in (("max_iterations", 1), ("max_restarts", 0), ("solutions", 1)):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < least:
+                raise InvalidInput(f"NumericIkOptions.{name}", value, f"an integer >= {least}")
 
 
 @njit(cache=True)
@@ -291,13 +302,13 @@ def solve_numeric(
     starts = np.empty((options.max_restarts + 1, len(q_ref)))
     starts[0] = np.clip(q_ref, lower, upper)
     starts[1:] = rng.uniform(lo, hi, size=(options.max_restarts, len(q_ref)))
-    out = np.empty((max(options.solutions, 1), len(q_ref)))
+    out = np.empty((options.solutions, len(q_ref)))
     count, best_p, best_r, used = _solve_restarts(
         np.ascontiguousarray(C, dtype=float), np.ascontiguousarray(X_FT, dtype=float),
         np.ascontiguousarray(X_BT, dtype=float), starts, np.asarray(q_ref, dtype=float),
         np.asarray(lower, dtype=float), np.asarray(upper, dtype=float),
         options.tol_position, options.tol_rotation, options.max_iterations,
-        options.step_limit, max(options.solutions, 1), out,
+        options.step_limit, options.solutions, out,
     )  # fmt: skip
     solutions = out[:count]
     if count == 0:
