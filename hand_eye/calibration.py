@@ -335,9 +335,12 @@ def _motion_check(A: np.ndarray, B: np.ndarray, options: CalibrationOptions) -> 
             "the camera rotation cannot be determined",
             warnings,
         )
-    axes = rotvecs[angles >= options.min_rotation] / angles[angles >= options.min_rotation, None]
-    cosines = np.clip(np.abs(axes @ axes.T), 0.0, 1.0)
-    spread = float(np.arccos(cosines.min()))
+    # Angle-weighted spread of the rotation axes: with M = sum(rotvec rotvec^T) and its two
+    # largest eigenvalues l1 >= l2, 2 atan(sqrt(l2 / l1)) is the angle between two equally
+    # weighted axes; small motions (whose axes are mostly noise) count little.
+    informative = rotvecs[angles >= options.min_rotation]
+    eig = np.sort(np.linalg.eigvalsh(informative.T @ informative))[::-1]
+    spread = float(2.0 * np.arctan(np.sqrt(max(eig[1], 0.0) / eig[0])))
     if spread < options.min_axis_spread:
         return (
             f"rotation axes nearly parallel (they span {math.degrees(spread):.2f} deg, need "
