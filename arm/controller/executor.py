@@ -65,7 +65,10 @@ class ExecutorOptions:
         max_joint_step: collision-check resolution [rad] (see :mod:`arm.controller.safety`).
         lead: targets are sent this far ahead of the reference [s]; None is the backend's
             command latency.
-        hold: time the final target is held after the trajectory's end [s].
+        hold: time the final target is held after the trajectory's end [s], at least.
+        settle_tolerance: after ``hold``, the final target is held until every joint is this
+            close to it [rad] and slower than 10 x ``rest_speed`` ...
+        settle_timeout: ... or this long after the end [s] (the result's reason says so).
         rest_speed: joint speed below which the arm counts as at rest [rad/s].
         stop_timeout: longest wait for rest after a stop beyond the deceleration time [s].
         check_jerk: fail the preflight on jerk above the limits.
@@ -83,6 +86,8 @@ class ExecutorOptions:
     max_joint_step: float = 0.01
     lead: float | None = None
     hold: float = 0.02
+    settle_tolerance: float = 5e-3
+    settle_timeout: float = 1.0
     rest_speed: float = 1e-3
     stop_timeout: float = 0.5
     check_jerk: bool = False
@@ -205,6 +210,7 @@ class Executor:
             )
         period = backend.period
         lead = backend.command_latency if o.lead is None else o.lead
+        q_end = sample(duration).q
         rec = _Recorder(arm.dof)
         fault: Fault | None = None
         t0 = prev_start = None
@@ -263,7 +269,14 @@ class Executor:
                         t,
                     )
             q_cmd = None
-            if fault is None and t <= duration + o.hold:
+            settled = t > duration + o.hold and (
+                t > duration + o.settle_timeout
+                or (
+                    float(np.max(np.abs(state.q - q_end))) <= o.settle_tolerance
+                    and float(np.max(np.abs(state.qd))) < 10 * o.rest_speed
+                )
+            )
+            if fault is None and not settled:
                 cmd = sample(min(t + lead, duration))
                 dt = period if t_prev_cmd is None else max(period, t - t_prev_cmd)
                 bad = self.guard.check(cmd.q, cmd.qd, q_prev, dt)
@@ -279,7 +292,13 @@ class Executor:
             backend.servo(cmd.q, cmd.qd, cmd.qdd)
             q_prev, t_prev_cmd = cmd.q, t
             backend.wait_period(t_start)
-        return self._result("completed", "ran to the end", rec, (), None, late, report)
+        error = float(np.max(np.abs(state.q - q_end)))
+        reason = (
+            "ran to the end"
+            if error <= o.settle_tolerance
+            else f"ran to the end; {error:.4f} rad from the end point after {o.settle_timeout} s"
+        )
+        return self._result("completed", reason, rec, (), None, late, report)
 
     def _stop(self, fault, rec, t0, t_detect, state, late, report) -> ExecutionResult:
         """Stop in the detecting cycle, then follow the arm until it is at rest."""

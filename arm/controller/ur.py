@@ -20,6 +20,7 @@ from __future__ import annotations
 import datetime
 import logging
 import math
+import re
 import time
 from dataclasses import dataclass
 
@@ -27,6 +28,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from arm.controller.backend import (
+    CB3_PERIOD,
     E_SERIES_PERIOD,
     FAULT_EMERGENCY_STOP,
     FAULT_PROTECTIVE_STOP,
@@ -183,16 +185,35 @@ class URBackend(ArmBackend):
                 f"cannot connect to a UR controller at {self.host}: {last_error or 'no reply'}"
             )
         if o.frequency is None:
-            try:
-                step = float(self._control.getStepTime())
-                if step > 0:
-                    self.period = step
-                    self._set_latency()
-            except RuntimeError:
-                log.warning("getStepTime failed; assuming %s s", self.period)
+            self.period = self._detect_period()
+            self._set_latency()
         if o.watchdog_hz is not None:
             self._control.setWatchdog(float(o.watchdog_hz))
         self._servoing = self._stopping = False
+
+    def _detect_period(self) -> float:
+        """The controller period [s]: ``getStepTime``, else from the PolyScope major version
+        (5 and later e-Series 0.002 s, earlier CB3 0.008 s)."""
+        try:
+            step = float(self._control.getStepTime())
+            if step > 0:
+                return step
+        except RuntimeError as error:
+            log.info("getStepTime failed: %s", error)
+        import dashboard_client
+
+        dash = dashboard_client.DashboardClient(self.host)
+        try:
+            dash.connect()
+            version = str(dash.polyscopeVersion())
+            dash.disconnect()
+        except RuntimeError as error:
+            log.warning("no PolyScope version from %s (%s): assuming e-Series", self.host, error)
+            return E_SERIES_PERIOD
+        match = re.search(r"(\d+)\.\d+\.\d+", version)
+        if match is None:
+            return E_SERIES_PERIOD
+        return E_SERIES_PERIOD if int(match.group(1)) >= 5 else CB3_PERIOD
 
     def close(self) -> None:
         for name in ("_control", "_receive", "_io"):
@@ -343,8 +364,10 @@ class URBackend(ArmBackend):
             except RuntimeError:
                 pass
         control, receive = self._need()
-        if not int(receive.getSafetyStatusBits()) & (
-            SAFETY_BIT_PROTECTIVE_STOP | SAFETY_BIT_EMERGENCY_STOP
-        ):
+        fault_bits = SAFETY_BIT_PROTECTIVE_STOP | SAFETY_BIT_EMERGENCY_STOP
+        deadline = time.monotonic() + 1.0  # the state stream shows the unlock a cycle later
+        while int(receive.getSafetyStatusBits()) & fault_bits and time.monotonic() < deadline:
+            time.sleep(self.period)
+        if not int(receive.getSafetyStatusBits()) & fault_bits:
             control.reuploadScript()
         self._servoing = self._stopping = False

@@ -1,0 +1,133 @@
+"""The UR backend with the real ur_rtde client against the loopback UR simulator.
+
+Each simulator runs in its own process on a loopback address of 127.0.0.40-59. The loopback
+simulator shares this 2-core machine with the client and other test runs, so it cannot promise
+500 Hz without gaps (a stalled simulator process lags the arm behind the wall-clock reference
+by tens of mm): these tests relax the executor's late-cycle, stale-state and tracking-error
+stops (each proven against the simulated arm in test_controller_executor.py) and keep the
+preflight, the per-command guard and the arm-fault checks.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from arm.controller import BackendUnavailable, Executor, ExecutorOptions
+from arm.controller.demo_motion import quintic_duration, quintic_segment
+from arm.controller.ur import URBackend, UROptions
+from arm.controller.ursim import SimOptions as URSimOptions
+from arm.controller.ursim import URSimulator
+from arm.model import load_arm
+
+HOME = np.array([0.0, -1.571, 1.571, -1.571, -1.571, 0.0])
+A = np.array([0.4, -1.3, 1.4, -1.7, -1.571, 0.4])
+B = np.array([0.8, -1.2, 1.3, -1.8, -1.571, 0.8])
+LOOPBACK = ExecutorOptions(
+    max_late_cycles=10**6, stale_cycles=500, tracking_limit_tcp=1.0, tracking_limit_joint=1.0
+)
+
+
+@pytest.fixture(scope="module")
+def arm():
+    return load_arm("ur5e")
+
+
+@pytest.fixture(scope="module")
+def ur():
+    with URSimulator(host="127.0.0.40", options=URSimOptions(q0=tuple(HOME))) as sim:
+        backend = URBackend("127.0.0.40", options=UROptions(lookahead=0.03, gain=1000))
+        backend.connect()
+        try:
+            yield sim, backend
+        finally:
+            backend.close()
+
+
+def move(arm, q_a, q_b, speed=0.6):
+    return quintic_segment(q_a, q_b, quintic_duration(q_b - q_a, arm.limits, speed))
+
+
+def test_connects_reads_state_and_the_e_series_period(ur, arm):
+    sim, backend = ur
+    state = backend.read_state()
+    assert backend.period == pytest.approx(0.002)
+    assert np.allclose(state.q, sim.actual_q, atol=1e-9)
+    assert state.faults == () and state.connected
+    assert np.allclose(state.p_BT, arm.fk(state.q)[:3, 3], atol=1e-6)
+
+
+def test_actual_q_follows_a_movej_path(ur):
+    sim, backend = ur
+    backend.move_path(np.array([A, HOME]), speed=1.0, acceleration=3.0)
+    assert np.allclose(sim.actual_q, HOME, atol=1e-6)
+    assert len(sim.programs[-1].path) == 2
+    backend.move_path(A[None, :], speed=1.0, acceleration=3.0)
+    assert np.allclose(backend.read_state().q, A, atol=1e-4)
+    assert np.allclose(sim.actual_q, A, atol=1e-6)
+
+
+def test_servoj_stream_of_a_plan_executes_end_to_end(ur, arm):
+    sim, backend = ur
+    start = backend.read_state().q
+    result = Executor(backend, arm, options=LOOPBACK).execute(move(arm, start, B))
+    assert result.status == "completed", result.reason
+    assert np.allclose(sim.actual_q, B, atol=5e-3)  # the executor's settle tolerance
+    assert result.tracking.samples == result.cycles.count
+
+
+def test_stop_ends_the_stream_and_the_arm_comes_to_rest(ur, arm):
+    sim, backend = ur
+    start = backend.read_state().q
+    traj = move(arm, start, A)
+
+    def source(t):  # follows the move, then jumps: the guard refuses and the arm is stopped
+        s = traj.sample(t)
+        q = s.q if t < 0.5 * traj.duration else s.q + 0.2
+        return q, s.qd, s.qdd
+
+    result = Executor(backend, arm, options=LOOPBACK).follow(source, traj.duration)
+    assert result.status == "stopped"
+    assert result.faults[0].kind == "velocity_limit"
+    assert result.stop.stopped_at is not None
+    assert np.max(np.abs(sim.actual_qd)) < 1e-6
+    assert np.max(np.abs(sim.actual_q - A)) > 0.05  # it did not finish the move
+
+
+def test_protective_stop_is_a_fault_and_resume_is_explicit(ur, arm):
+    sim, backend = ur
+    start = backend.read_state().q
+    ex = Executor(backend, arm, options=LOOPBACK)
+    sim.trigger_protective_stop(delay=0.3)
+    result = ex.execute(move(arm, start, HOME))
+    assert result.status == "stopped"
+    assert result.faults[0].kind == "protective_stop"
+    assert "protective_stop" in result.faults[0].message
+    assert backend.read_state().faults == ("protective_stop",)
+    here = backend.read_state().q
+    refused = ex.execute(move(arm, here, HOME))
+    assert refused.status == "refused" and "resume" in refused.reason
+    assert ex.resume()
+    done = ex.execute(move(arm, backend.read_state().q, HOME))
+    assert done.status == "completed", done.reason
+    assert np.allclose(sim.actual_q, HOME, atol=5e-3)
+
+
+def test_cb3_controller_runs_at_125_hz(arm):
+    options = URSimOptions(version="3.15.0.0", q0=tuple(HOME))
+    with URSimulator(host="127.0.0.41", options=options) as sim:
+        backend = URBackend("127.0.0.41")
+        backend.connect()
+        try:
+            assert backend.period == pytest.approx(0.008)
+            result = Executor(backend, arm, options=LOOPBACK).execute(move(arm, HOME, A, 0.8))
+            assert result.status == "completed", result.reason
+            assert np.allclose(sim.actual_q, A, atol=5e-3)
+        finally:
+            backend.close()
+
+
+def test_no_controller_is_a_clear_error():
+    backend = URBackend("127.0.0.59", options=UROptions(reconnect_attempts=1, reconnect_wait=0))
+    with pytest.raises(BackendUnavailable, match="127.0.0.59"):
+        backend.connect()
