@@ -229,7 +229,9 @@ def placement_map(zone: FruitZone, placements: list[tuple[str, Placement]], path
         if zone.keep_out_xy is not None and zone.keep_out_xy[0] == "disc":
             _, cx, cy, radius = zone.keep_out_xy
             t = np.linspace(0, 2 * np.pi, 200)
-            ax.plot(cx + radius * np.cos(t), cy + radius * np.sin(t), "w--", lw=1, label="canopy")
+            ax.plot(
+                cx + radius * np.cos(t), cy + radius * np.sin(t), "r--", lw=0.8, label="canopy edge"
+            )
         b = p.X_WB[:3, 3]
         ax.plot(b[0], b[1], "r*", ms=14, label=f"best base ({b[0]:+.2f}, {b[1]:+.2f}) m")
         ax.set_title(

@@ -278,10 +278,22 @@ def _peer_fk_rate(arm, n: int = 20_000) -> dict:
     return rates
 
 
+def _timed(fn, repeats: int) -> tuple[float, float]:
+    """Median wall and CPU time [s] of ``fn()`` over ``repeats`` runs."""
+    wall, cpu = [], []
+    for _ in range(repeats):
+        w, c = time.perf_counter(), time.process_time()
+        fn()
+        cpu.append(time.process_time() - c)
+        wall.append(time.perf_counter() - w)
+    return float(np.median(wall)), float(np.median(cpu))
+
+
 def run_bench(args: argparse.Namespace) -> int:
+    import os  # noqa: PLC0415
     import tempfile  # noqa: PLC0415
 
-    from arm.benchmark import format_table, median, pin_to_one_core, time_repeats, write_json
+    from arm.benchmark import format_table, pin_to_one_core, write_json  # noqa: PLC0415
     from arm.model import load_arm  # noqa: PLC0415
     from arm.workspace import WorkspaceOptions, analyze_workspace  # noqa: PLC0415
     from arm.workspace.coverage import PlacementOptions, search_base_placement  # noqa: PLC0415
@@ -292,6 +304,7 @@ def run_bench(args: argparse.Namespace) -> int:
     arm = load_arm(args.arm)
     sizes = [parse_count("--sizes", s) for s in str(args.sizes).split(",") if s]
     repeats = parse_count("--repeats", args.repeats)
+    zone = cylinder_shell_zone()
     # warm the numba caches and matplotlib once
     with tempfile.TemporaryDirectory() as tmp:
         write_report([arm], tmp, ReportOptions(workspace=WorkspaceOptions(samples=10_000)))
@@ -300,32 +313,30 @@ def run_bench(args: argparse.Namespace) -> int:
         reps = 1 if n >= 5_000_000 else repeats
         opts = WorkspaceOptions(samples=n)
         with tempfile.TemporaryDirectory() as tmp:
-            report_times = time_repeats(
-                lambda o=opts, t=tmp: write_report([arm], t, ReportOptions(workspace=o)),
-                repeats=reps,
-                warmup=0,
-            )
-            sample_times = time_repeats(
-                lambda o=opts: analyze_workspace(arm, o), repeats=reps, warmup=0
+            report_wall, report_cpu = _timed(
+                lambda o=opts, t=tmp: write_report([arm], t, ReportOptions(workspace=o)), reps
             )
             tracemalloc.start()
             write_report([arm], tmp, ReportOptions(workspace=opts))
             _, peak = tracemalloc.get_traced_memory()
             tracemalloc.stop()
-        ws = analyze_workspace(arm, opts)
-        zone = cylinder_shell_zone()
-        place_times = time_repeats(
-            lambda w=ws, z=zone: search_base_placement(w, z, PlacementOptions()),
-            repeats=reps,
-            warmup=0,
+        holder = {}
+        sample_wall, sample_cpu = _timed(
+            lambda o=opts, h=holder: h.update(ws=analyze_workspace(arm, o)), reps
+        )
+        place_wall, place_cpu = _timed(
+            lambda h=holder: search_base_placement(h["ws"], zone, PlacementOptions()), reps
         )
         entry = {
             "samples": n,
             "repeats": reps,
-            "report_s": median(report_times),
-            "sampling_binning_s": median(sample_times),
-            "samples_per_s": n / median(sample_times),
-            "placement_search_s": median(place_times),
+            "report_wall_s": report_wall,
+            "report_cpu_s": report_cpu,
+            "sampling_binning_wall_s": sample_wall,
+            "sampling_binning_cpu_s": sample_cpu,
+            "samples_per_cpu_s": n / sample_cpu,
+            "placement_search_wall_s": place_wall,
+            "placement_search_cpu_s": place_cpu,
             "peak_traced_mb": peak / 2**20,
         }
         results.append(entry)
@@ -333,19 +344,21 @@ def run_bench(args: argparse.Namespace) -> int:
             [
                 f"{n:,}",
                 reps,
-                entry["report_s"],
-                entry["sampling_binning_s"],
-                f"{entry['samples_per_s'] / 1e6:.2f} M/s",
-                entry["placement_search_s"],
+                f"{report_wall:.3f} / {report_cpu:.3f}",
+                f"{sample_wall:.3f} / {sample_cpu:.3f}",
+                f"{entry['samples_per_cpu_s'] / 1e6:.2f} M/s",
+                f"{place_wall:.3f} / {place_cpu:.3f}",
                 f"{entry['peak_traced_mb']:.0f}",
             ]
         )
     rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     peers = _peer_fk_rate(arm)
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
     payload = {
         "benchmark": "workspace",
         "arm": arm.name,
         "core": core,
+        "load_average_1min": load,
         "goal": "1 M samples with the full report <= 2 s on one core",
         "report": "write_report: sampling, binning, shape, reachability map, IK spot check, "
         "zone coverage, 5 PNGs, report.md/.html/workspace.json (no placement search)",
@@ -357,12 +370,13 @@ def run_bench(args: argparse.Namespace) -> int:
     if args.json:
         print_json(payload)
         return 0
-    headers = ["samples", "reps", "report [s]", "sample+bin [s]", "rate", "placement [s]",
-               "peak traced [MB]"]  # fmt: skip
+    headers = ["samples", "reps", "report wall/cpu [s]", "sample+bin wall/cpu [s]",
+               "rate (cpu)", "placement wall/cpu [s]", "peak traced [MB]"]  # fmt: skip
     print(format_table(headers, rows))
-    print(f"process peak RSS {rss_mb:.0f} MB; pinned to core {core}")
+    print(f"process peak RSS {rss_mb:.0f} MB; pinned to core {core}; load average {load}")
     for name, rate in peers.items():
         text = "not installed" if rate is None else f"{rate / 1e6:.3f} M samples/s"
         print(f"peer FK: {name}: {text}")
+    sys.stdout.flush()
     print(f"wrote {args.out}", file=sys.stderr)
     return 0
