@@ -137,6 +137,7 @@ def register_bench(topics: argparse._SubParsersAction) -> None:
     p.add_argument("--repeats", type=int, default=7, help="timed repeats per case (median)")
     p.add_argument("--paths", type=int, default=5, help="random paths per waypoint count")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--core", type=int, default=None, help="CPU core to pin to (default: last)")
     p.add_argument("--out", default="bench_trajectory.json", help="JSON result file")
     p.set_defaults(run=run_bench)
 
@@ -165,7 +166,7 @@ def run_bench(args: argparse.Namespace) -> int:
         )
         sys.stdout.flush()
         os.execve(script, sys.argv, env)
-    core = pin_to_one_core()
+    core = pin_to_one_core(args.core)
     result = run_benchmark(BenchOptions(repeats=args.repeats, paths=args.paths, seed=args.seed))
     result["core"] = core
 
