@@ -1,9 +1,9 @@
 """Where picked fruit goes, and where the arm starts.
 
 The scene's ``bin`` gives the drop pose (a joint vector, or a TCP pose solved by IK). Without
-one, a default drop pose is used: the TCP pointing down over a bin beside the arm, 0.4 m
-from the base axis, turned 55 deg from the mean direction of the fruits, at shoulder height
-(a short swing from the canopy keeps the arm time per fruit low). The start configuration is
+one, the first collision-free of :data:`DEFAULT_BIN_PLACES` is used: the TCP pointing down
+over a bin low and near the arm, turned 35 deg from the mean direction of the fruits (then
+further round). The start configuration is
 the scene's ``home``, else the first drop configuration.
 """
 
@@ -49,22 +49,38 @@ def reference_configuration(context: PickContext, fruits: list) -> np.ndarray:
     return np.clip(np.zeros(context.arm.dof), context.arm.limits.lower, context.arm.limits.upper)
 
 
-def default_drop_pose(context: PickContext, fruits: list) -> np.ndarray:
-    """The default drop TCP pose X_BD (4, 4), away from the fruits (see the module docstring)."""
+#: Default bin places tried in order: (turn from the fruits' mean direction [deg], distance
+#: from the base axis [m], height above the shoulder [m]). Near and low first: a short swing
+#: from the canopy keeps the arm time per fruit low.
+DEFAULT_BIN_PLACES = (
+    (35.0, 0.45, -0.15),
+    (-35.0, 0.45, -0.15),
+    (55.0, 0.4, 0.0),
+    (-55.0, 0.4, 0.0),
+    (90.0, 0.4, 0.0),
+    (-90.0, 0.4, 0.0),
+    (180.0, 0.4, 0.2),
+)
+
+
+def default_drop_poses(context: PickContext, fruits: list) -> list[np.ndarray]:
+    """Candidate drop TCP poses X_BD (4, 4), tool down, in :data:`DEFAULT_BIN_PLACES` order."""
     if fruits:
         mean = np.mean([np.asarray(f.center) for f in fruits], axis=0)
         d = mean[:2] - context.shoulder[:2]
     else:
         d = np.array([1.0, 0.0])
     d = d / np.linalg.norm(d) if np.linalg.norm(d) > 1e-9 else np.array([1.0, 0.0])
-    angle = np.radians(55.0)
-    c, s = np.cos(angle), np.sin(angle)
-    side = np.array([c * d[0] - s * d[1], s * d[0] + c * d[1]])
-    X = np.eye(4)
-    X[:3, :3] = np.diag([1.0, -1.0, -1.0])  # tool z down
-    X[:2, 3] = context.shoulder[:2] + 0.4 * side
-    X[2, 3] = context.shoulder[2]
-    return X
+    poses = []
+    for turn, distance, height in DEFAULT_BIN_PLACES:
+        c, s = np.cos(np.radians(turn)), np.sin(np.radians(turn))
+        side = np.array([c * d[0] - s * d[1], s * d[0] + c * d[1]])
+        X = np.eye(4)
+        X[:3, :3] = np.diag([1.0, -1.0, -1.0])  # tool z down
+        X[:2, 3] = context.shoulder[:2] + distance * side
+        X[2, 3] = context.shoulder[2] + height
+        poses.append(X)
+    return poses
 
 
 def drop_configurations(
@@ -84,16 +100,19 @@ def drop_configurations(
             raise NoSolution(f"bin.q is in collision ({pairs[:1]})")
         return q[None, :]
     if scene_bin is not None and scene_bin.X_BD is not None:
-        X_BD, source = scene_bin.X_BD, "bin pose"
+        poses, source = [scene_bin.X_BD], "bin pose"
     else:
-        X_BD, source = default_drop_pose(context, fruits), "default drop pose"
-    Q, why = context.ik(X_BD, q_ref)
-    if Q.shape[0] == 0:
-        raise NoSolution(f"{source}: no IK ({why})")
-    free = Q[~checker.in_collision_batch(Q)]  # sorted by distance to q_ref
-    if free.shape[0] == 0:
-        raise NoSolution(f"{source}: every IK solution is in collision")
-    return free[:keep]
+        poses, source = default_drop_poses(context, fruits), "every default drop pose"
+    why = ""
+    for X_BD in poses:
+        Q, why = context.ik(X_BD, q_ref)
+        if Q.shape[0] == 0:
+            continue
+        free = Q[~checker.in_collision_batch(Q)]  # sorted by distance to q_ref
+        if free.shape[0]:
+            return free[:keep]
+        why = "every IK solution is in collision"
+    raise NoSolution(f"{source}: {why}")
 
 
 def start_configuration(context: PickContext, drop: np.ndarray | None) -> np.ndarray:

@@ -128,7 +128,8 @@ def plan_pick(
         try:
             result = stage.run(context, state)
         except Exception as error:  # noqa: BLE001 - one bad fruit never stops the others
-            log.exception("fruit %s: stage %s raised", fruit.id, stage.name)
+            log.warning("fruit %s: stage %s raised %r", fruit.id, stage.name, error)
+            log.debug("traceback", exc_info=True)
             result = StageResult(stage.name, FAILED, f"{type(error).__name__}: {error}")
         results.append(result)
         if not result.ok:

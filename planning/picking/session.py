@@ -136,7 +136,8 @@ def _screen(context: PickContext, fruit, q_from: np.ndarray) -> _Screen:
         try:
             result = stage.run(context, state)
         except Exception as error:  # noqa: BLE001 - one bad fruit never stops the others
-            log.exception("fruit %s: stage %s raised", fruit.id, stage.name)
+            log.warning("fruit %s: stage %s raised %r", fruit.id, stage.name, error)
+            log.debug("traceback", exc_info=True)
             result = StageResult(stage.name, FAILED, f"{type(error).__name__}: {error}")
         results.append(result)
         if not result.ok:
@@ -161,14 +162,19 @@ def _run_pick(
     state.candidates = screen.state.candidates
     state.options = sorted(
         screen.state.options,
-        key=lambda o: float(np.linalg.norm(o.q_pre - q_start)) - 2.0 * min(o.clearance, 0.1),
+        key=lambda o: (
+            o.cost
+            - float(np.linalg.norm(o.q_pre - screen.state.q_start))
+            + float(np.linalg.norm(o.q_pre - q_start))
+        ),
     )
     results = list(screen.results)
     for stage in pick_stages(context, fruit, drop_goal=drop_goal)[2:]:
         try:
             result = stage.run(context, state)
         except Exception as error:  # noqa: BLE001 - one bad fruit never stops the others
-            log.exception("fruit %s: stage %s raised", fruit.id, stage.name)
+            log.warning("fruit %s: stage %s raised %r", fruit.id, stage.name, error)
+            log.debug("traceback", exc_info=True)
             result = StageResult(stage.name, FAILED, f"{type(error).__name__}: {error}")
         results.append(result)
         if not result.ok:

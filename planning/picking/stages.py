@@ -38,6 +38,12 @@ from planning.picking.status import FAILED, IN_COLLISION, PLANNED, REJECTED, UNR
 
 log = logging.getLogger(__name__)
 
+#: Most certification steps per edge spent on a speculative shortcut (a direct or via path
+#: tried before the planner); an edge that needs more is left to the planner.
+SPECULATIVE_STEPS = 150
+#: Blocked candidates whose colliding pairs are looked up (for the reason and occluders).
+MAX_BLOCKER_LOOKUPS = 8
+
 _BEYOND = re.compile(r"([0-9.eE+-]+) m beyond reach")
 
 
@@ -114,17 +120,27 @@ class PreGraspIK:
 
     A pre-grasp solution pairs with the grasp solution nearest to it in joint space (the
     approach must stay on one IK branch). Options are ranked by joint distance from the start
-    configuration minus ``clearance_weight`` x clearance; at most ``enough`` options are kept
+    configuration, plus ``approach_weight`` x the largest joint change of the approach (near
+    a wrist singularity a short TCP line needs large, slow joint motions), minus
+    ``clearance_weight`` x clearance [m] (capped at 0.1 m); at most ``enough`` options are kept
     and candidates are evaluated in order of angle from the nominal direction until that many
     are found.
     """
 
     name = "pre_grasp_ik"
 
-    def __init__(self, fruit, *, enough: int = 6, clearance_weight: float = 2.0):
+    def __init__(
+        self,
+        fruit,
+        *,
+        enough: int = 6,
+        clearance_weight: float = 2.0,
+        approach_weight: float = 2.0,
+    ):
         self.fruit = fruit
         self.enough = enough
         self.clearance_weight = clearance_weight
+        self.approach_weight = approach_weight
 
     def run(self, context: PickContext, state: PickState) -> StageResult:
         start = time.perf_counter()
@@ -135,6 +151,7 @@ class PreGraspIK:
         options: list[GraspOption] = []
         ik_reasons: Counter = Counter()
         occluders: set[str] = set()  # fruits that alone block some candidate
+        lookups = 0
         for cand in state.candidates:
             Q_pre, why = context.ik(cand.X_BT_pre, state.q_start)
             if Q_pre.shape[0] == 0:
@@ -144,7 +161,8 @@ class PreGraspIK:
             pre_hit = free.in_collision_batch(Q_pre)
             if pre_hit.all():
                 n_ik += 1
-                names = _blocker_names(free, Q_pre[:2])
+                lookups += 1
+                names = _blocker_names(free, Q_pre[:1]) if lookups <= MAX_BLOCKER_LOOKUPS else []
                 for name in names:
                     blockers[name] += 1
                 if names and all(n.startswith("fruit:") for n in names):
@@ -161,6 +179,9 @@ class PreGraspIK:
                     continue
                 q_grasp = Q_grasp[0]
                 if free.in_collision(q_grasp):
+                    lookups += 1
+                    if lookups > MAX_BLOCKER_LOOKUPS:
+                        continue
                     others = [n for n in _blocker_names(free, q_grasp[None]) if n != target]
                     if others:
                         for name in others:
@@ -169,8 +190,10 @@ class PreGraspIK:
                             occluders.update(others)
                         continue
                 clearance = free.clearance(q_pre)
-                cost = float(np.linalg.norm(q_pre - state.q_start)) - self.clearance_weight * min(
-                    clearance, 0.1
+                cost = (
+                    float(np.linalg.norm(q_pre - state.q_start))
+                    + self.approach_weight * float(np.max(np.abs(q_grasp - q_pre)))
+                    - self.clearance_weight * min(clearance, 0.1)
                 )
                 options.append(GraspOption(cand, q_pre, q_grasp, clearance, cost))
                 n_free += 1
@@ -390,7 +413,7 @@ def plan_transit(
         candidates += [np.vstack([q_from, context.q_ref, goals[k]]) for k in order[:2]]
     candidates += [np.asarray(p) for p in extra]
     for path in candidates:
-        if checker.certify_path(path).ok:
+        if checker.certify_path(path, max_steps=SPECULATIVE_STEPS).ok:
             return time_path(context, checker, path)
     plan = transit_path(checker, q_from, goal, timeout=context.options.transit_timeout)
     if plan.status != "ok":
@@ -473,7 +496,7 @@ class PullBack:
             goals = np.atleast_2d(self.direct_to(state))
             for k in np.argsort(np.linalg.norm(goals - state.q, axis=1)):
                 path = np.vstack([state.q, goals[k]])
-                if checker.certify_path(path).ok:
+                if checker.certify_path(path, max_steps=SPECULATIVE_STEPS).ok:
                     state.paths[self.then] = path
                     return _timed(
                         StageResult(

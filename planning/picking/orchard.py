@@ -1,0 +1,89 @@
+"""Generated orchard scenes for the picking benchmark, tests and demo.
+
+Uses :func:`planning.generate_orchard` when the checkout has it; otherwise (and always when
+``own=True``) a small generator of its own: a row of trees in front of the arm (trunk
+cylinders, branch capsules reaching toward the arm, fruits hanging under the branches), a
+ground plane below the arm's platform, and some fruits out of reach.
+"""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+
+log = logging.getLogger(__name__)
+
+
+def orchard_scene(seed: int, *, trees: int = 3, fruits: int = 24, own: bool = False):
+    """A generated orchard scene with about ``fruits`` fruits on ``trees`` trees.
+
+    Args:
+        seed: random seed (same seed, same scene).
+        trees: number of trees in the row.
+        fruits: number of fruits in total.
+        own: use this module's generator even when ``planning.generate_orchard`` exists.
+    """
+    if not own:
+        try:
+            from planning import generate_orchard
+        except (ImportError, AttributeError):
+            generate_orchard = None
+        if generate_orchard is not None:
+            try:
+                return generate_orchard(seed=seed)
+            except Exception as error:  # noqa: BLE001 - fall back to the own generator
+                log.warning("generate_orchard failed (%s); using the built-in generator", error)
+    return _own_orchard(seed, trees, fruits)
+
+
+def _own_orchard(seed: int, trees: int, n_fruits: int):
+    from planning.scene import Fruit, Scene, capsule, cylinder, plane
+
+    rng = np.random.default_rng(seed)
+    obstacles = [plane("ground", [0, 0, 1], -0.45)]
+    fruits: list = []
+    ys = np.linspace(-0.55, 0.55, trees) if trees > 1 else np.array([0.0])
+    per_tree = np.full(trees, n_fruits // trees)
+    per_tree[: n_fruits % trees] += 1
+    for t, y in enumerate(ys):
+        x = rng.uniform(0.85, 1.0)
+        y = y + rng.uniform(-0.05, 0.05)
+        X = np.eye(4)
+        X[:3, 3] = [x, y, 0.45]
+        obstacles.append(cylinder(f"trunk{t}", rng.uniform(0.05, 0.08), 1.8, X))
+        branch_tips = []
+        for b in range(5):
+            z0 = rng.uniform(0.0, 1.0)
+            yaw = rng.uniform(-1.0, 1.0) + np.pi  # toward the arm, spread sideways
+            length = rng.uniform(0.25, 0.4)
+            tip = np.array([x, y, z0]) + length * np.array(
+                [np.cos(yaw), np.sin(yaw), rng.uniform(0.1, 0.5)]
+            )
+            obstacles.append(capsule(f"branch_t{t}b{b}", [x, y, z0], tip, rng.uniform(0.012, 0.02)))
+            branch_tips.append((np.array([x, y, z0]), tip))
+        for k in range(per_tree[t]):
+            start, tip = branch_tips[k % len(branch_tips)]
+            s = rng.uniform(0.35, 1.0)
+            on_branch = start + s * (tip - start)
+            radius = rng.uniform(0.035, 0.045)
+            center = on_branch + np.array(
+                [rng.uniform(-0.04, 0.04), rng.uniform(-0.04, 0.04), -(0.03 + radius)]
+            )
+            fid = f"t{t}f{k}"
+            clash = any(
+                np.linalg.norm(center - f.center) < radius + f.radius + 0.005 for f in fruits
+            )
+            if clash:
+                center = center + np.array([0.0, 0.0, -2.2 * radius])
+            fruits.append(
+                Fruit(
+                    fid,
+                    "apple",
+                    center,
+                    radius,
+                    maturity=float(rng.uniform(0.6, 1.0)),
+                    confidence=float(rng.uniform(0.7, 1.0)),
+                )
+            )
+    return Scene(obstacles, fruits, None, None, f"orchard-{seed}")
