@@ -77,7 +77,8 @@ def _pinocchio_loop(arm: ArmModel, Q: np.ndarray) -> None:
         data.oMf[frame].homogeneous  # noqa: B018 - read the pose as a user would
 
 
-def _rtb_peer(arm: ArmModel, Q: np.ndarray, repeats: int) -> dict[str, Any] | None:
+def _rtb_robot(arm: ArmModel):
+    """The arm as a roboticstoolbox DHRobot (DH arms only), or None when rtb is absent."""
     if arm.spec is None or importlib.util.find_spec("roboticstoolbox") is None:
         return None
     import roboticstoolbox as rtb  # optional peer
@@ -86,8 +87,32 @@ def _rtb_peer(arm: ArmModel, Q: np.ndarray, repeats: int) -> dict[str, Any] | No
     for j in arm.spec.joints:
         kind = rtb.RevoluteDH if arm.spec.convention == "standard" else rtb.RevoluteMDH
         links.append(kind(d=j.d, a=j.a, alpha=j.alpha, offset=j.theta_offset))
-    robot = rtb.DHRobot(links, name=arm.name)
-    return _throughput(lambda: [robot.fkine(q) for q in Q], len(Q), max(1, repeats // 2))
+    return rtb.DHRobot(links, name=arm.name, tool=arm.X_FT)
+
+
+def _rtb_fk(robot, Q: np.ndarray, repeats: int) -> dict[str, Any]:
+    ets = robot.ets()
+    return {
+        "dhrobot_fkine_loop": _throughput(lambda: [robot.fkine(q) for q in Q], len(Q), repeats),
+        "ets_fkine_loop": _throughput(lambda: [ets.fkine(q) for q in Q], len(Q), repeats),
+    }
+
+
+def _rtb_ik(robot, X_all: np.ndarray) -> dict[str, Any]:
+    from spatialmath import SE3
+
+    times, solved = [], 0
+    for k, X in enumerate(X_all):
+        target = SE3(X, check=False)
+        start = time.perf_counter()
+        solution = robot.ikine_LM(target, seed=k)
+        times.append(time.perf_counter() - start)
+        solved += bool(solution.success)
+    return {
+        "poses": len(X_all),
+        "median_ms": median(times) * 1e3,
+        "success_rate": solved / len(X_all),
+    }
 
 
 def random_configurations(arm: ArmModel, n: int, seed: int) -> np.ndarray:
@@ -117,8 +142,11 @@ def run_kinematics_bench(arm: ArmModel, options: KinematicsBenchOptions) -> dict
             lambda: _pinocchio_loop(arm, Q[: o.loop_samples]), o.loop_samples, 3
         ),
     }
-    peer = _rtb_peer(arm, Q[:2000], o.repeats)
-    fk["roboticstoolbox_fkine"] = peer if peer else "not installed"
+    robot = _rtb_robot(arm)
+    if robot is None:
+        fk["roboticstoolbox"] = "not installed (or not a DH arm)"
+    else:
+        fk["roboticstoolbox"] = _rtb_fk(robot, Q[:500], 3)
 
     result: dict[str, Any] = {"fk": fk}
     X_single = fk_batch(arm, random_configurations(arm, o.ik_single, o.seed + 1))
@@ -174,6 +202,8 @@ def run_kinematics_bench(arm: ArmModel, options: KinematicsBenchOptions) -> dict
         "tolerance_m_rad": [starts_note.tol_position, starts_note.tol_rotation],
         "max_restarts": starts_note.max_restarts,
     }
+    if robot is not None:
+        result["numeric_ik"]["roboticstoolbox_ikine_LM"] = _rtb_ik(robot, X_num[:100])
     result["goals"] = {
         "fk_pose_per_s": 10e6,
         "analytic_single_us": 20.0,
@@ -199,12 +229,14 @@ def summary_rows(result: dict[str, Any]) -> list[list[Any]]:
     for key, label, goal in names:
         m = fk[key]
         rows.append([label, m["median_per_s"] / 1e6, m["cpu_median_per_s"] / 1e6, "M/s", goal])
-    peer = fk["roboticstoolbox_fkine"]
+    peer = fk["roboticstoolbox"]
     if isinstance(peer, dict):
-        wall, cpu = peer["median_per_s"] / 1e6, peer["cpu_median_per_s"] / 1e6
-        rows.append(["FK, roboticstoolbox fkine", wall, cpu, "M/s", ""])
+        for key, label in (("dhrobot_fkine_loop", "DHRobot.fkine"), ("ets_fkine_loop", "ETS")):
+            m = peer[key]
+            wall, cpu = m["median_per_s"] / 1e6, m["cpu_median_per_s"] / 1e6
+            rows.append([f"FK, roboticstoolbox {label} loop", wall, cpu, "M/s", ""])
     else:
-        rows.append(["FK, roboticstoolbox fkine", peer, "", "", ""])
+        rows.append(["FK, roboticstoolbox", peer, "", "", ""])
     a = result["analytic_ik"]
     if isinstance(a, dict):
         rows += [
@@ -230,4 +262,10 @@ def summary_rows(result: dict[str, Any]) -> list[list[Any]]:
         ["numeric IK p95", n["p95_ms"], "", "ms", ""],
         ["numeric IK success", 100 * n["success_rate"], "", "%", ">= 99.5"],
     ]
+    peer_ik = n.get("roboticstoolbox_ikine_LM")
+    if peer_ik:
+        rows += [
+            ["roboticstoolbox ikine_LM median", peer_ik["median_ms"], "", "ms", ""],
+            ["roboticstoolbox ikine_LM success", 100 * peer_ik["success_rate"], "", "%", ""],
+        ]
     return rows
