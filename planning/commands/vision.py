@@ -332,8 +332,12 @@ def run_bench_handeye(args: argparse.Namespace) -> int:
         )
     try:
         import cv2
+
+        cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_SILENT)
     except ImportError:
         cv2 = None
+    except AttributeError:  # an OpenCV build without the logging utilities
+        pass
     opts = CalibrationOptions(noise=noise)
     methods: dict[str, Any] = {
         "ours joint (AX=ZB, whitened LSQ)": lambda s: calibrate(s.X_BT, s.X_CM, options=opts).X,
@@ -472,11 +476,13 @@ def _degenerate_cases(
     methods: dict[str, Any], noise: NoiseModel, opts: CalibrationOptions
 ) -> dict[str, dict[str, str]]:
     """What every method returns on motions that cannot determine X (noisy, 8 poses)."""
+    import logging
     import warnings
     from dataclasses import replace
 
     from hand_eye.synthetic import degenerate_eye_in_hand
 
+    logging.getLogger("hand_eye.calibration").setLevel(logging.ERROR)  # refusals are expected
     cases = {}
     for kind in ("pure_translation", "single_axis"):
         scene = degenerate_eye_in_hand(kind, 8, noise, seed=3)
