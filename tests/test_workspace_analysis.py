@@ -168,3 +168,23 @@ def test_bad_options_name_the_field(kwargs, match):
 def test_too_fine_voxels_are_refused():
     with pytest.raises(InvalidInput, match="voxel: got 0.001"):
         analyze_workspace(load_arm("ur5e"), WorkspaceOptions(samples=10, voxel=0.001))
+
+
+def test_flange_workspace_is_the_tcp_workspace_of_a_tool_less_arm(tmp_path):
+    """With a 0.2 m tool along the flange z axis, the flange cloud equals the TCP cloud of the
+    same arm without a tool, and the TCP reaches 0.2 m further."""
+    spec = yaml.safe_load(open(load_arm("ur5e").spec.source))
+    spec["name"] = "ur5e_tool"
+    spec["tool"] = {"xyz": [0, 0, 0.2], "rpy": [0, 0, 0]}
+    path = tmp_path / "ur5e_tool.yaml"
+    path.write_text(yaml.safe_dump(spec))
+    tooled = load_arm(path)
+    opts = {"samples": 100_000, "seed": 3, "manipulability": False}
+    flange = analyze_workspace(tooled, WorkspaceOptions(frame="flange", **opts))
+    bare = analyze_workspace(load_arm("ur5e"), WorkspaceOptions(**opts))
+    tcp = analyze_workspace(tooled, WorkspaceOptions(**opts))
+    np.testing.assert_allclose(flange.extents.lo, bare.extents.lo, atol=1e-9)
+    np.testing.assert_allclose(flange.extents.hi, bare.extents.hi, atol=1e-9)
+    assert tcp.extents.r_max > bare.extents.r_max + 0.15
+    with pytest.raises(InvalidInput, match="frame: got 'elbow'"):
+        WorkspaceOptions(frame="elbow")

@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from tqdm import tqdm
 
-from arm.errors import InvalidInput
+from arm.errors import InvalidInput, UnknownName
 from arm.model import ArmModel
 from arm.workspace import _kernel
 from arm.workspace.directions import direction_set
@@ -27,6 +27,7 @@ from arm.workspace.shape import (
 
 log = logging.getLogger(__name__)
 
+FRAMES = ("tcp", "flange")
 PROJECTION_PIXELS = (64, 1024)  # fewest / most pixels per side of the projection images
 
 
@@ -42,6 +43,8 @@ class WorkspaceOptions:
             gets enough samples to spread over the direction sphere.
         directions: approach directions on the sphere (Fibonacci lattice).
         manipulability: compute the best Yoshikawa manipulability per reachability voxel.
+        frame: ``tcp`` (the tool centre point) or ``flange``: which point and approach axis
+            the workspace describes.
         progress: show a tqdm bar on stderr (only when stderr is a terminal).
     """
 
@@ -51,9 +54,12 @@ class WorkspaceOptions:
     ri_voxel: float = 0.10
     directions: int = 100
     manipulability: bool = True
+    frame: str = "tcp"
     progress: bool = False
 
     def __post_init__(self) -> None:
+        if self.frame not in FRAMES:
+            raise UnknownName("frame", self.frame, FRAMES)
         check_count("samples", self.samples)
         check_count("seed", self.seed, 0)
         for name in ("voxel", "ri_voxel"):
@@ -121,12 +127,18 @@ class Workspace:
         return (flat >= 0) & (self.counts[np.maximum(flat, 0)] > 0)
 
 
-def reach_bound(arm: ArmModel) -> float:
-    """An upper bound on the TCP distance from the base origin [m]: the sum of the chain's
-    fixed translation lengths (rotations do not change distances)."""
-    chain = arm.chain
-    lengths = [np.linalg.norm(C[:3, 3]) for C in chain.C] + [np.linalg.norm(chain.X_FT[:3, 3])]
-    return float(sum(lengths))
+def tool_transform(arm: ArmModel, frame: str = "tcp") -> np.ndarray:
+    """The transform appended to the flange for ``frame``: X_FT for the TCP, I for the flange."""
+    if frame not in FRAMES:
+        raise UnknownName("frame", frame, FRAMES)
+    return np.ascontiguousarray(arm.chain.X_FT if frame == "tcp" else np.eye(4), dtype=float)
+
+
+def reach_bound(arm: ArmModel, frame: str = "tcp") -> float:
+    """An upper bound on the TCP (or flange) distance from the base origin [m]: the sum of
+    the chain's fixed translation lengths (rotations do not change distances)."""
+    lengths = [np.linalg.norm(C[:3, 3]) for C in arm.chain.C]
+    return float(sum(lengths) + np.linalg.norm(tool_transform(arm, frame)[:3, 3]))
 
 
 def analyze_workspace(arm: ArmModel, options: WorkspaceOptions | None = None) -> Workspace:
@@ -138,13 +150,13 @@ def analyze_workspace(arm: ArmModel, options: WorkspaceOptions | None = None) ->
             reachability voxels, 100 directions).
     """
     options = options or WorkspaceOptions()
-    bound = reach_bound(arm) * 1.001 + 1e-6
+    bound = reach_bound(arm, options.frame) * 1.001 + 1e-6
     occ = cube_grid(bound, options.voxel, "voxel")
     rig = cube_grid(bound, options.ri_voxel, "ri_voxel")
     dirs = direction_set(options.directions)
     chain = arm.chain
     C = np.ascontiguousarray(chain.C, dtype=float)
-    X_FT = np.ascontiguousarray(chain.X_FT, dtype=float)
+    X_FT = tool_transform(arm, options.frame)
 
     occ_count = np.zeros(occ.size, dtype=np.uint32)
     occ_far = np.zeros((occ.size, 4), dtype=np.float64)

@@ -175,7 +175,8 @@ def _document(s: dict) -> Document:
     arms = s["arms"]
     doc = Document("Workspace report: " + ", ".join(a["arm"] for a in arms))
     doc.paragraph(
-        "Monte Carlo workspace of the TCP: joint positions sampled uniformly within the limits, "
+        "Monte Carlo workspace of the tool point (the TCP, or the flange where stated): joint "
+        "positions sampled uniformly within the limits, "
         "forward kinematics of every sample, binned into voxels. Workspace figures are in the "
         "arm base frame B; the fruit zone and base poses in the world (orchard) frame W, z up, "
         "ground at z = 0. Lengths in m, angles in deg."
@@ -228,7 +229,8 @@ def _comparison_rows():
 
 def _arm_section(doc: Document, a: dict) -> None:
     sm, ex, el, vo, rc = a["sampling"], a["extents"], a["ellipsoid"], a["volume"], a["reachability"]
-    doc.heading(f"Arm {a['arm']}")
+    point = "TCP" if sm["frame"].startswith("tcp") else "flange"
+    doc.heading(f"Arm {a['arm']}" + ("" if point == "TCP" else " (flange)"))
     doc.paragraph(
         f"{sm['samples']:,} samples (seed {sm['seed']}), {sm['method']}; sampling and binning "
         f"took {sm['seconds']:.3f} s. Joint limits [deg]: "
@@ -248,7 +250,7 @@ def _arm_section(doc: Document, a: dict) -> None:
     )
     r0, r1 = ex["distance_from_base_origin_m"]
     doc.paragraph(
-        f"Distance of the TCP from the base origin: {r0:.3f} .. {r1:.3f} m. Angular range "
+        f"Distance of the {point} from the base origin: {r0:.3f} .. {r1:.3f} m. Angular range "
         f"about the base z axis: {a['azimuth_span_deg']:.0f} deg."
     )
     doc.heading("Shape and volume", 3)
@@ -310,10 +312,11 @@ def _arm_section(doc: Document, a: dict) -> None:
     doc.table(["figure", "value"], rows)
     if spot:
         doc.paragraph(
-            f"Spot check: IK ({spot['solver']}) asked for the TCP at the voxel centre with its z "
-            f"axis along the direction ({spot['rolls_per_direction']} roll angles). A reached "
-            "verdict may fail at the centre when the samples lay near a voxel face; a missed "
-            "verdict that IK reaches is a direction the sampling did not hit (more samples fix it)."
+            f"Spot check: IK ({spot['solver']}) asked for the {point} at the voxel centre with "
+            f"its z axis along the direction ({spot['rolls_per_direction']} roll angles). A "
+            "reached verdict may fail at the centre when the samples lay near a voxel face; a "
+            "missed verdict that IK reaches is a direction the sampling did not hit (more "
+            "samples fix it)."
         )
     if "figures" in a:
         doc.image(a["figures"]["reachability_slice"], f"{a['arm']}: reachability index slices")

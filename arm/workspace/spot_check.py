@@ -20,7 +20,7 @@ import numpy as np
 
 from arm.model import ArmModel
 from arm.workspace import _kernel
-from arm.workspace.analysis import Workspace
+from arm.workspace.analysis import Workspace, tool_transform
 from arm.workspace.sampling import check_count
 
 log = logging.getLogger(__name__)
@@ -75,7 +75,7 @@ def frames_with_z(z: np.ndarray, rolls: int) -> np.ndarray:
     return np.stack([x, y, zz], axis=-1)
 
 
-def _reach_with_ik_module(arm: ArmModel, p: np.ndarray, z: np.ndarray, rolls: int):
+def _reach_with_ik_module(arm: ArmModel, p: np.ndarray, z: np.ndarray, rolls: int, frame: str):
     from arm.ik import ik_batch  # noqa: PLC0415 - optional, lands with the IK issue
 
     R = frames_with_z(z, rolls)
@@ -83,7 +83,7 @@ def _reach_with_ik_module(arm: ArmModel, p: np.ndarray, z: np.ndarray, rolls: in
     X = np.tile(np.eye(4), (n, rolls, 1, 1))
     X[:, :, :3, :3] = R
     X[:, :, :3, 3] = p[:, None]
-    result = ik_batch(arm, X.reshape(-1, 4, 4))
+    result = ik_batch(arm, X.reshape(-1, 4, 4), frame=frame)
     return result.solver, (result.count.reshape(n, rolls) > 0).any(axis=1)
 
 
@@ -96,8 +96,10 @@ def reach_dls(
     iterations: int = 80,
     damping: float = 1e-2,
     seed: int = 0,
+    frame: str = "tcp",
 ) -> np.ndarray:
-    """Whether some q within the limits puts the TCP at ``p`` (N, 3) [m] with z axis ``z`` (N, 3).
+    """Whether some q within the limits puts the TCP (or flange) at ``p`` (N, 3) [m] with its
+    z axis along ``z`` (N, 3).
 
     Batched damped least squares on the residual [p* - p; a x a*] from ``restarts`` random
     starts per target. Returns shape (N,) bool.
@@ -109,7 +111,7 @@ def reach_dls(
     target_a = np.repeat(z / np.linalg.norm(z, axis=1, keepdims=True), restarts, axis=0)
     Q = lo + (hi - lo) * rng.random((n * restarts, arm.dof))
     C = np.ascontiguousarray(arm.chain.C)
-    X_FT = np.ascontiguousarray(arm.chain.X_FT)
+    X_FT = tool_transform(arm, frame)
     eye = np.eye(6)
     for _ in range(iterations):
         P, A, J = _kernel.pose_axis_jacobian(Q, C, X_FT)
@@ -147,10 +149,11 @@ def spot_check(
             miss_d.append(rm.directions.vectors[rng.choice(no)])
     p = np.array(hit_p + miss_p).reshape(-1, 3)
     d = np.array(hit_d + miss_d).reshape(-1, 3)
+    frame = ws.options.frame
     try:
-        solver, ok = _reach_with_ik_module(arm, p, d, rolls)
+        solver, ok = _reach_with_ik_module(arm, p, d, rolls, frame)
     except ImportError:
-        solver, ok = "dls-5d", reach_dls(arm, p, d, seed=seed)
+        solver, ok = "dls-5d", reach_dls(arm, p, d, seed=seed, frame=frame)
     nh = len(hit_p)
     return SpotCheck(
         solver=solver,

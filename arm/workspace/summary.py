@@ -36,7 +36,7 @@ def workspace_summary(ws: Workspace) -> dict:
             "limits_lower_rad": _v(ws.limits_lower),
             "limits_upper_rad": _v(ws.limits_upper),
             "seconds": _f(ws.seconds, 4),
-            "frame": "tcp in base frame B",
+            "frame": f"{o.frame} in base frame B",
         },
         "extents": {
             "min_m": _v(e.lo),
@@ -64,7 +64,7 @@ def workspace_summary(ws: Workspace) -> dict:
             "voxel_m": o.ri_voxel,
             "directions": rm.directions.count,
             "direction_spacing_deg": _f(np.degrees(rm.directions.spacing), 2),
-            "approach_axis": "TCP z",
+            "approach_axis": f"{o.frame} z",
             "occupied_voxels": int(occupied.size),
             "samples_per_voxel_median": _f(np.median(counts) if counts.size else 0, 1),
             "samples_per_voxel_min": int(counts.min()) if counts.size else 0,

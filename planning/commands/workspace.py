@@ -38,6 +38,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--voxel", default="0.05", help="occupancy voxel [m] (default 0.05)")
     p.add_argument("--ri-voxel", default="0.1", help="reachability-map voxel [m] (default 0.1)")
     p.add_argument("--directions", default="100", help="approach directions (default 100)")
+    p.add_argument("--frame", default="tcp", help="point analysed: tcp (default) or flange")
     p.add_argument("--zone", default="cylinder", help=ZONE_HELP)
     p.add_argument("--zone-spacing", default="0.1", help="zone sample spacing [m]")
     p.add_argument(
@@ -169,6 +170,7 @@ def build_options(args: argparse.Namespace):
         voxel=parse_float("--voxel", args.voxel, positive=True),
         ri_voxel=parse_float("--ri-voxel", args.ri_voxel, positive=True),
         directions=directions,
+        frame=args.frame,
         progress=True,
     )
     zone, from_scene = build_zone(args)
