@@ -25,7 +25,7 @@ rtde_control = pytest.importorskip("rtde_control")
 rtde_receive = pytest.importorskip("rtde_receive")
 rtde_io = pytest.importorskip("rtde_io")
 
-from arm.controller.ursim import URSimulator  # noqa: E402
+from arm.controller.ursim import SimOptions, URSimulator  # noqa: E402
 
 HOST = "127.0.0.20"
 HOME = np.array([0.0, -1.5708, 1.5708, -1.5708, -1.5708, 0.0])
@@ -311,6 +311,21 @@ def test_stop_leaves_no_threads_sockets_or_process():
         receive = rtde_receive.RTDEReceiveInterface(host)
         assert np.allclose(receive.getActualQ(), again.actual_q)
         receive.disconnect()
+
+
+def test_cb3_version_streams_at_125_hz_and_moves():
+    host = "127.0.0.33"
+    with URSimulator(host=host, options=SimOptions(version="3.15.7.0")) as sim:
+        receive = rtde_receive.RTDEReceiveInterface(host)
+        control = rtde_control.RTDEControlInterface(host)
+        target = HOME + np.array([0.2, 0.0, 0.0, 0.0, 0.0, -0.2])
+        assert control.moveJ(list(target), 1.0, 2.0) is True
+        assert _wait(lambda: np.allclose(receive.getActualQ(), target, atol=1e-9), 1.0)
+        frequencies = sim.stream_frequencies()
+        control.stopScript()
+        control.disconnect()
+        receive.disconnect()
+    assert frequencies == [125.0, 125.0]  # both clients chose the CB3 rate
 
 
 def test_sim_ur_command_serves_until_sigterm():

@@ -27,6 +27,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--arm", default="ur5e", help="arm model name or spec/URDF path")
     parser.add_argument("--q0", help="initial joint positions, six numbers (rad unless --deg)")
     parser.add_argument("--deg", action="store_true", help="--q0 is in degrees")
+    parser.add_argument(
+        "--realtime-priority",
+        type=int,
+        default=0,
+        metavar="N",
+        help="run the control and streaming threads SCHED_FIFO at priority N (needs privilege)",
+    )
     parser.set_defaults(run=run)
 
 
@@ -37,7 +44,10 @@ def run(args: argparse.Namespace) -> int:
     q0 = None
     if args.q0 is not None:
         q0 = tuple(parse_joint_vector("--q0", args.q0, 6, args.deg))
-    server = SimServer(args.host, SimOptions(version=args.version, arm=args.arm, q0=q0))
+    options = SimOptions(
+        version=args.version, arm=args.arm, q0=q0, realtime_priority=args.realtime_priority
+    )
+    server = SimServer(args.host, options)
     done = threading.Event()
 
     def _finish(signum, frame) -> None:  # noqa: ARG001 - signal handler signature

@@ -37,6 +37,7 @@ class RtdeSession:
         version: controller version (major, minor, bugfix, build).
         max_frequency: highest output frequency [Hz] (the controller rate).
         record: how many recent send times to keep for jitter statistics.
+        realtime_priority: SCHED_FIFO priority of the streaming thread (0: normal).
     """
 
     def __init__(
@@ -46,7 +47,9 @@ class RtdeSession:
         version: tuple[int, int, int, int],
         max_frequency: float,
         record: int = 20000,
+        realtime_priority: int = 0,
     ):
+        self.realtime_priority = realtime_priority
         self.sock = sock
         self.ctrl = ctrl
         self.version = version
@@ -187,6 +190,10 @@ class RtdeSession:
         self._streamer = None
 
     def _stream(self) -> None:
+        if self.realtime_priority > 0:
+            from arm.controller.ursim.server import use_realtime_priority
+
+            use_realtime_priority(self.realtime_priority)
         _, fmt, getters = self._output
         period = 1.0 / self.frequency
         chain = itertools.chain.from_iterable

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import ipaddress
 import logging
+import os
 import selectors
 import socket
 import threading
@@ -49,6 +50,9 @@ class SimOptions:
         q0: initial joint positions [rad], shape (6,), or None for the UR5e home pose.
         robot_model: what the dashboard answers to ``get robot model``.
         protective_deceleration: joint deceleration after a protective stop [rad/s^2].
+        realtime_priority: when > 0, the control and streaming threads ask for SCHED_FIFO at
+            this priority (needs the privilege; a warning and normal scheduling otherwise).
+            Off by default: on a shared machine it only helps the simulator's own timing.
     """
 
     version: str = "5.11.0.0"
@@ -56,6 +60,19 @@ class SimOptions:
     q0: tuple[float, ...] | None = None
     robot_model: str = "UR5"
     protective_deceleration: float = 10.0
+    realtime_priority: int = 0
+
+
+def use_realtime_priority(priority: int) -> bool:
+    """Ask SCHED_FIFO at ``priority`` for the calling thread; False (and a log) if refused."""
+    if priority <= 0:
+        return False
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except (AttributeError, PermissionError, OSError) as error:
+        log.warning("ursim: realtime priority %d refused (%s)", priority, error)
+        return False
+    return True
 
 
 def check_loopback(host: str) -> str:
@@ -249,6 +266,11 @@ class SimServer:
         gaps = [np.diff(np.array(s.send_times)) for s in sessions if len(s.send_times) > 1]
         return np.concatenate(gaps) if gaps else np.zeros(0)
 
+    def stream_frequencies(self) -> list[float]:
+        """Output frequency [Hz] each open RTDE connection asked for (0 before its setup)."""
+        with self._lock:
+            return [s.frequency for s in self._sessions if not s._closed.is_set()]
+
     def thread_count(self) -> int:
         """Threads the simulator currently runs (0 after :meth:`stop`)."""
         return sum(t.is_alive() for t in self._threads)
@@ -271,6 +293,7 @@ class SimServer:
         self._listeners = []
 
     def _control_loop(self) -> None:
+        use_realtime_priority(self.options.realtime_priority)
         period = self.ctrl.period
         next_time = time.perf_counter()
         while not self._stop.is_set():
@@ -358,7 +381,13 @@ class SimServer:
                     log.info("ursim: script line ignored: %s", item)
 
     def _serve_rtde(self, conn: socket.socket) -> None:
-        session = RtdeSession(conn, self.ctrl, self.version, self.frequency)
+        session = RtdeSession(
+            conn,
+            self.ctrl,
+            self.version,
+            self.frequency,
+            realtime_priority=self.options.realtime_priority,
+        )
         with self._lock:
             self._sessions = [s for s in self._sessions if not s._closed.is_set()]
             self._sessions.append(session)

@@ -18,6 +18,7 @@ from __future__ import annotations
 import logging
 import multiprocessing as mp
 import os
+import sys
 import threading
 from multiprocessing.connection import Connection
 
@@ -38,6 +39,7 @@ _GETTABLE = frozenset(
 _CALLABLE = frozenset(
     {
         "set_q",
+        "stream_frequencies",
         "trigger_protective_stop",
         "trigger_emergency_stop",
         "clear_faults",
@@ -67,6 +69,7 @@ def _child_main(host: str, options: SimOptions, conn: Connection) -> None:
             level=getattr(logging, level.upper(), logging.INFO),
             format="%(relativeCreated)d ursim-child %(message)s",
         )
+    sys.setswitchinterval(2e-4)  # hand the GIL over fast: streaming threads wake every 2 ms
     server = SimServer(host, options)
     try:
         server.start()
@@ -253,6 +256,10 @@ class URSimulator:
     def stream_intervals(self) -> np.ndarray:
         """Intervals [s] between consecutive RTDE data packages sent (all connections)."""
         return self._request("call", "stream_intervals")
+
+    def stream_frequencies(self) -> list[float]:
+        """Output frequency [Hz] each open RTDE connection asked for."""
+        return self._request("call", "stream_frequencies")
 
     def thread_count(self) -> int:
         """Threads the simulator runs inside its process."""
