@@ -41,13 +41,13 @@ def test_default_report_writes_every_file(tmp_path):
 
 def test_two_arms_side_by_side_with_placement_and_scene_zone(tmp_path):
     scene = tmp_path / "scene.yaml"
-    centres = [[0.5, 0.2, 0.4], [0.6, -0.3, 0.7], [2.5, 0.0, 0.5]]
+    centres = [[0.4, 0.2, 0.3], [0.3, -0.3, 0.5], [2.5, 0.0, 0.5]]
     fruits = [
         {"id": f"a{k}", "kind": "apple", "center": c, "radius": 0.04} for k, c in enumerate(centres)
     ]
     scene.write_text(yaml.safe_dump({"fruits": fruits}))
     out = tmp_path / "cmp"
-    done = run("workspace", "ur5e", "ur5", "--samples", "60000", "--zone", str(scene),
+    done = run("workspace", "ur5e", "ur5", "--samples", "200k", "--zone", str(scene),
                "--place", "--place-step", "0.2", "--no-plots", "--spot-check", "0",
                "--out", str(out))  # fmt: skip
     assert done.returncode == 0, done.stderr
