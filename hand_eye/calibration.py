@@ -73,13 +73,15 @@ class NoiseModel:
 
     Attributes:
         board_rotation: board pose X_CM rotation [rad].
-        board_translation: board pose X_CM translation [m].
+        board_translation: board pose X_CM translation [m]: one sigma for every axis, or
+            three (x, y, z of the camera frame; pose estimates from a board are usually worse
+            along the optical axis z).
         robot_rotation: tool pose X_BT rotation [rad].
         robot_translation: tool pose X_BT translation [m].
     """
 
     board_rotation: float = math.radians(0.1)
-    board_translation: float = 0.001
+    board_translation: float | tuple[float, float, float] = 0.001
     robot_rotation: float = math.radians(0.02)
     robot_translation: float = 0.0001
 
@@ -261,7 +263,8 @@ def _whiteners(
         J_A[:, 3:, :3] = -G @ _skew_batch(lever)
         J_A[:, 3:, 3:] = G
     sig_A = np.array([noise.robot_rotation] * 3 + [noise.robot_translation] * 3) ** 2
-    sig_B = np.array([noise.board_rotation] * 3 + [noise.board_translation] * 3) ** 2
+    board_t = np.broadcast_to(np.asarray(noise.board_translation, dtype=float), (3,))
+    sig_B = np.concatenate([[noise.board_rotation] * 3, board_t]) ** 2
     cov = np.einsum("nij,j,nkj->nik", J_A, sig_A, J_A) + np.diag(sig_B)
     cov += np.eye(6) * 1e-24
     return np.linalg.inv(np.linalg.cholesky(0.5 * (cov + np.swapaxes(cov, 1, 2))))

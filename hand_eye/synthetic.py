@@ -8,6 +8,7 @@ Used by ``harvest-arm bench handeye`` and the tests. The noise model matches
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -49,8 +50,10 @@ def _look_at(eye: np.ndarray, target: np.ndarray, roll: float) -> np.ndarray:
     return make_transform(R, eye)
 
 
-def _noisy(X: np.ndarray, rot: float, trans: float, rng: np.random.Generator) -> np.ndarray:
-    return perturb_pose(X, np.concatenate([rng.normal(0, rot, 3), rng.normal(0, trans, 3)]))
+def _noisy(X: np.ndarray, rot: float, trans: Any, rng: np.random.Generator) -> np.ndarray:
+    """``trans`` is one sigma [m] or three (per axis of X's parent frame)."""
+    sigma_t = np.broadcast_to(np.asarray(trans, dtype=float), (3,))
+    return perturb_pose(X, np.concatenate([rng.normal(0, rot, 3), rng.normal(0, 1, 3) * sigma_t]))
 
 
 def random_eye_in_hand(

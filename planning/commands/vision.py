@@ -76,6 +76,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--robot-sigma", default="0.02,0.1", help="tool pose noise: DEG,MM per axis (0.02,0.1)"
     )
+    p.add_argument(
+        "--board-depth-factor",
+        type=float,
+        default=1.0,
+        help="board translation noise along the optical axis / lateral (same mean variance)",
+    )
     add_json_flag(p)
     p.set_defaults(run=run_calibrate)
 
@@ -98,6 +104,12 @@ def register_bench(topics: argparse._SubParsersAction) -> None:
     p.add_argument("--robot-sigma", default="0.02,0.1", help="DEG,MM per axis")
     p.add_argument(
         "--outliers", type=int, default=0, help="gross board-pose errors per trial (2 deg, 10 mm)"
+    )
+    p.add_argument(
+        "--board-depth-factor",
+        type=float,
+        default=1.0,
+        help="board translation noise along the optical axis / lateral (1: isotropic, the spec)",
     )
     p.add_argument("--out", default="bench_handeye.json", help="JSON result file")
     add_json_flag(p)
@@ -211,12 +223,19 @@ def run_locate(args: argparse.Namespace) -> int:
     return 0
 
 
-def _noise(board: str, robot: str) -> NoiseModel:
+def _noise(board: str, robot: str, depth_factor: float = 1.0) -> NoiseModel:
+    """The noise model from the DEG,MM flags; ``depth_factor`` makes the board translation
+    noise along the optical axis that many times the lateral one, keeping the mean per-axis
+    variance equal to the flag's (so the total noise energy is unchanged)."""
     b_deg, b_mm = _pair("--board-sigma", board)
     r_deg, r_mm = _pair("--robot-sigma", robot)
+    if not (math.isfinite(depth_factor) and depth_factor > 0):
+        raise InvalidInput("--board-depth-factor", depth_factor, "a positive factor")
+    lateral = b_mm / 1000.0 * math.sqrt(3.0 / (2.0 + depth_factor**2))
+    board_t = (lateral, lateral, depth_factor * lateral) if depth_factor != 1.0 else b_mm / 1e3
     return NoiseModel(
         board_rotation=math.radians(b_deg),
-        board_translation=b_mm / 1000.0,
+        board_translation=board_t,
         robot_rotation=math.radians(r_deg),
         robot_translation=r_mm / 1000.0,
     )
@@ -226,7 +245,7 @@ def run_calibrate(args: argparse.Namespace) -> int:
     document = _read_json(args.samples)
     options = CalibrationOptions(
         method=args.method,
-        noise=_noise(args.board_sigma, args.robot_sigma),
+        noise=_noise(args.board_sigma, args.robot_sigma, args.board_depth_factor),
         reject_outliers=not args.no_outliers,
     )
     result = calibrate_document(document, tool_pose=_tool_pose(args.arm), options=options)
@@ -322,7 +341,7 @@ def run_bench_handeye(args: argparse.Namespace) -> int:
     from hand_eye.synthetic import random_eye_in_hand
 
     core = pin_to_one_core()
-    noise = _noise(args.board_sigma, args.robot_sigma)
+    noise = _noise(args.board_sigma, args.robot_sigma, args.board_depth_factor)
     lo, hi = _pair("--distance", args.distance)
     if args.trials < 1 or args.poses < 3 or not 0 <= args.outliers < args.poses:
         raise InvalidInput(
@@ -422,6 +441,7 @@ def run_bench_handeye(args: argparse.Namespace) -> int:
             "cone_deg": args.cone_deg,
             "distance_m": [lo, hi],
             "outliers_per_trial": args.outliers,
+            "board_depth_factor": args.board_depth_factor,
             "board_sigma_deg_mm": args.board_sigma,
             "robot_sigma_deg_mm": args.robot_sigma,
             "noise": "per-axis Gaussian; rotation exp([d]x) R on the left, translation added",
