@@ -215,3 +215,17 @@ def test_eye_to_hand_noisy_within_bound():
         assert rot < 0.3 and t < 4.0
         trans.append(t)
     assert np.median(trans) < 2.0
+
+
+@pytest.mark.parametrize("board_translation", [0.001, (0.0006, 0.0006, 0.0018)])
+def test_whitened_residuals_follow_the_noise_model(board_translation):
+    """At the fit, sum of squared whitened residuals ~ chi-square with 6N - 12 dof."""
+    noise = NoiseModel(board_translation=board_translation)
+    total, dof = 0.0, 0
+    for seed in range(12):
+        scene = random_eye_in_hand(15, noise, seed)
+        options = CalibrationOptions(noise=noise, reject_outliers=False)
+        result = calibrate(scene.X_BT, scene.X_CM, options=options)
+        total += sum(r.normalized**2 for r in result.residuals)
+        dof += 6 * 15 - 12
+    assert 0.85 < total / dof < 1.15
