@@ -144,3 +144,13 @@ def test_bad_input_one_line_errors():
         InvalidInput, match=r"^limits.velocity\[1\]: got .*0.0.*, expected a positive"
     ):
         JointLimits(-np.ones(6), np.ones(6), [1, 0, 1, 1, 1, 1], np.ones(6))
+
+
+def test_motion_shorter_than_a_sample_period_verifies():
+    """A 1 urad move lasts < 1 ms: fewer samples than pieces must not look like a jump."""
+    limits = ur5e_limits()
+    tiny = quintic_point_to_point(Q0, Q0 + 1e-6, limits=limits)
+    assert tiny.duration < 1e-3
+    report = verify_trajectory(tiny, limits)
+    assert report.ok, report.reasons
+    assert max(report.max_velocity_ratio, report.max_acceleration_ratio) == pytest.approx(1.0)

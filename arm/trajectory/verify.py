@@ -192,8 +192,10 @@ def verify_trajectory(
     jump_qdd, _ = largest_jump(uniform.qdd)
     # Between two samples a continuous trajectory moves at most (its peak rate) x dt; more than
     # that (with a 5% margin for peaks between samples) is a discontinuity.
-    allowed_q = 1.05 * np.abs(qd).max(axis=0) * dt + tolerance
-    allowed_qd = 1.05 * np.abs(qdd).max(axis=0) * dt + tolerance
+    peak_qd = velocity_ratio * limits.velocity  # exact per-joint peaks (samples and pieces)
+    peak_qdd = acceleration_ratio * limits.acceleration
+    allowed_q = 1.05 * peak_qd * dt + tolerance
+    allowed_qd = 1.05 * peak_qdd * dt + tolerance
     for j in np.flatnonzero(per_q > allowed_q):
         reasons.append(f"joint {j + 1} position jumps {per_q[j]:.3g} rad between samples")
     for j in np.flatnonzero(per_qd > allowed_qd):
