@@ -6,6 +6,8 @@ import json
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from arm.errors import FileFormatError, InvalidInput
 from arm.limits import JointLimits
@@ -198,3 +200,29 @@ def test_verifier_finds_a_peak_between_samples():
     )
     assert coarse.max_velocity_ratio == pytest.approx(1.00001, abs=1e-12)
     assert not coarse.ok
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.integers(min_value=0, max_value=2**32 - 1))
+def test_verifier_never_under_reports_a_peak(seed):
+    """Against dense evaluation of each piece with numpy's own polynomial class."""
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(2, 7))
+    t = np.concatenate([[0.0], np.cumsum(rng.uniform(0.05, 0.8, n - 1))])
+    traj = Trajectory.from_samples(
+        t, rng.uniform(-1, 1, (n, 3)), rng.uniform(-2, 2, (n, 3)), rng.uniform(-5, 5, (n, 3))
+    )
+    limits = JointLimits(-10 * np.ones(3), 10 * np.ones(3), np.ones(3), np.ones(3), np.ones(3))
+    report = verify_trajectory(traj, limits, rate_hz=50.0)
+    dense = np.zeros((3, 3))
+    for k, h in enumerate(np.diff(t)):
+        tau = np.linspace(0.0, h, 4001)
+        for j in range(3):
+            p = np.polynomial.Polynomial(traj.coeffs[k, :, j])
+            for order in (1, 2, 3):
+                dense[order - 1, j] = max(dense[order - 1, j], np.abs(p.deriv(order)(tau)).max())
+    assert np.all(report.velocity_ratio >= dense[0] * (1 - 1e-9))
+    assert np.all(report.acceleration_ratio >= dense[1] * (1 - 1e-9))
+    assert np.all(report.jerk_ratio >= dense[2] * (1 - 1e-9))
+    # ... and is tight: no more than the dense maximum plus the dense grid's resolution.
+    assert np.all(report.velocity_ratio <= dense[0] * (1 + 1e-4) + 1e-9)
