@@ -29,8 +29,7 @@ from planning.collision.exact import ExactModel
 from planning.collision.robot import (
     Attached,
     RobotBody,
-    bodies_from_spec,
-    bodies_from_urdf,
+    arm_bodies,
     body_from_attached,
     motion_rates,
     pair_motion_rates,
@@ -43,7 +42,7 @@ log = logging.getLogger(__name__)
 
 EXACT_TOLERANCE = 1e-4  # [m] subtracted from FCL distances before they certify anything
 SCREEN_STUCK = 2e-3  # [m] below this cover bound the walk hands over to exact distances
-EXACT_BELOW = 5e-3  # [m] in the exact walk, cover bounds below this are replaced by FCL's
+EXACT_BELOW = 2e-3  # [m] in the exact walk, cover bounds below this are replaced by FCL's
 TYPE_CODES = {
     "box": K.BOX,
     "sphere": K.SPHERE,
@@ -127,12 +126,8 @@ class CollisionChecker:
         self.scene = scene if scene is not None else Scene()
         allowed_set = set(allowed)
         self.obstacles = [p for p in self.scene.primitives() if not _allowed(p, allowed_set)]
-        if self.arm.spec is None and self.arm.urdf_path is not None:
-            bodies = bodies_from_urdf(self.arm, sphere_size)
-        elif self.arm.spec is not None:
-            bodies = bodies_from_spec(self.arm, sphere_size)
-        else:
-            bodies = []
+        bodies = list(arm_bodies(self.arm, sphere_size))
+        n_arm = len(bodies)
         touches = {}
         for att in attached:
             bodies.append(body_from_attached(self.arm, att, sphere_size))
@@ -149,7 +144,9 @@ class CollisionChecker:
         )
         self.rates = motion_rates(self.arm, bodies)
         self.pair_rates = pair_motion_rates(bodies, self.pairs, self.rates)
-        self.exact = ExactModel(bodies, self.obstacles)
+        self.exact = ExactModel(
+            bodies, self.obstacles, shared=arm_bodies(self.arm, sphere_size), n_shared=n_arm
+        )
         self._pack()
         self.static_hits = self._static_hits()
 
@@ -182,6 +179,7 @@ class CollisionChecker:
         self._bound0 = len(fine_arr) + len(coarse_arr)
         self._nfine = len(fine_arr)
         self._obs_mask = np.array([b.joint > 0 for b in self.bodies], dtype=np.bool_)
+        self._body_joint = np.array([b.joint for b in self.bodies], dtype=np.int64)
         no = len(self.obstacles)
         self._otype = np.array([TYPE_CODES[p.type] for p in self.obstacles], dtype=np.int64)
         self._oinv = np.zeros((no, 4, 4))
@@ -402,6 +400,7 @@ class CollisionChecker:
             self.rates,
             self.pair_rates,
             *self._geo,
+            self._body_joint,
             self._obs_mask,
             self._otype,
             self._oinv,
@@ -416,7 +415,13 @@ class CollisionChecker:
         return result
 
     def certify_edge(
-        self, qa: np.ndarray, qb: np.ndarray, *, exact: bool = True, max_steps: int = 2000
+        self,
+        qa: np.ndarray,
+        qb: np.ndarray,
+        *,
+        exact: bool = True,
+        max_steps: int = 2000,
+        max_exact_steps: int = 400,
     ) -> EdgeResult:
         """Prove the straight segment qa -> qb [rad] collision-free (see the module docstring).
 
@@ -435,57 +440,107 @@ class CollisionChecker:
             return EdgeResult(True, float(r[3]))
         if not exact:
             return EdgeResult(False, float(r[3]), "cover bound too small", float(r[1]))
-        return self._walk_exact(qa, qb, float(r[1]), float(r[2]), float(r[3]), max_steps)
+        clear = float(r[3]) if r[3] >= SCREEN_STUCK else math.inf  # stuck bounds are not kept
+        return self._walk_exact(qa, qb, float(r[1]), float(r[2]), clear, max_exact_steps)
+
+    def _exact_body(self, q: np.ndarray, P: np.ndarray, b: int) -> tuple[float, int]:
+        """Exact distance of body b to its nearest obstacle (pruned by cover bounds)."""
+        row = np.empty(len(self.obstacles))
+        K.body_row(
+            q,
+            *self._geo,
+            self._otype,
+            self._oinv,
+            self._oparam,
+            self._ocenter,
+            self._orad,
+            b,
+            10.0,
+            row,
+        )
+        self.exact.set_pose(P, [b])
+        best, arg = math.inf, -1
+        for o in np.argsort(row):
+            if row[o] >= best:
+                break
+            d = self.exact.distance_obstacle(b, int(o))
+            if d < best:
+                best, arg = d, int(o)
+        return best, arg
 
     def _walk_exact(self, qa, qb, ta, tb, clear, max_steps) -> EdgeResult:
+        """Continue a walk over [ta, tb] with exact FCL distances where covers are too coarse.
+
+        At each configuration the limiting bound is replaced by its exact distance (less
+        ``EXACT_TOLERANCE``) while it is below ``EXACT_BELOW``; the step follows from the
+        resulting bounds exactly as in the cover walk.
+        """
         dq = np.abs(qb - qa)
         v = self.rates @ dq
         vp = self.pair_rates @ dq
+        P = np.empty_like(self._P)
+        W = np.empty_like(self._W)
+        out = np.empty(4)
         side = 0
         for _ in range(max_steps):
             t = ta if side == 0 else tb
-            q = qa + t * (qb - qa)
-            M, D = self._matrix(q)
-            db = M.min(axis=1) if M.size else np.full(len(self.bodies), np.inf)
-            exact_b: dict[int, tuple[float, int]] = {}
-            exact_p: dict[int, float] = {}
-            while True:  # refine the limiting bound until it is an exact distance
-                with np.errstate(divide="ignore", invalid="ignore"):
-                    sb = np.where(v > 0, db / v, np.where(db > 0, np.inf, -np.inf))
-                    sp = np.where(vp > 0, D / vp, np.where(D > 0, np.inf, -np.inf))
-                kb = int(np.argmin(sb)) if len(sb) else -1
-                kp = int(np.argmin(sp)) if len(sp) else -1
-                use_body = kp < 0 or (kb >= 0 and sb[kb] <= sp[kp])
-                limiting = db[kb] if use_body else D[kp]
-                if limiting >= EXACT_BELOW:
-                    break  # the cover bound is good enough here
-                if use_body and kb >= 0 and kb not in exact_b:
-                    exact_b[kb] = self._exact_body_bounds(q, M, D, [kb], [])[0][kb]
-                    db[kb] = exact_b[kb][0] - EXACT_TOLERANCE
+            q = np.ascontiguousarray(qa + t * (qb - qa))
+            over_b = np.full(len(self.bodies), np.nan)
+            over_p = np.full(len(self.pairs), np.nan)
+            K.prefix_frames(q, self._C, P)
+            nearest: dict[int, int] = {}
+            while True:
+                K.walk_point(
+                    q,
+                    dq,
+                    v,
+                    vp,
+                    tb - ta + 1e-9,
+                    *self._geo,
+                    self._body_joint,
+                    self._obs_mask,
+                    self._otype,
+                    self._oinv,
+                    self._oparam,
+                    self._ocenter,
+                    self._orad,
+                    self.pairs,
+                    over_b,
+                    over_p,
+                    W,
+                    P,
+                    out,
+                )
+                kind, k, lim = int(out[1]), int(out[2]), float(out[3])
+                if kind < 0 or lim >= EXACT_BELOW:
+                    break
+                if kind == 0 and np.isnan(over_b[k]):
+                    d, o = self._exact_body(q, P, k)
+                    over_b[k] = d - EXACT_TOLERANCE
+                    nearest[k] = o
                     continue
-                if not use_body and kp not in exact_p:
-                    exact_p[kp] = self._exact_body_bounds(q, M, D, [], [kp])[1][kp]
-                    D[kp] = exact_p[kp] - EXACT_TOLERANCE
+                if kind == 1 and np.isnan(over_p[k]):
+                    a, b = self.pairs[k]
+                    self.exact.set_pose(P, [int(a), int(b)])
+                    over_p[k] = self.exact.distance_pair(int(a), int(b)) - EXACT_TOLERANCE
                     continue
                 break
-            low = min(db.min(initial=np.inf), D.min(initial=np.inf))
-            clear = min(clear, max(low, 0.0))
-            step = min(sb.min(initial=np.inf), sp.min(initial=np.inf))
-            if low <= 0 or step <= 0:
-                if use_body and kb not in exact_b:
-                    exact_b[kb] = self._exact_body_bounds(q, M, D, [kb], [])[0][kb]
-                if use_body:
-                    other = self.obstacles[exact_b[kb][1]].name if exact_b[kb][1] >= 0 else "?"
-                    pair = f"{self.bodies[kb].name} and {other}"
+            if kind >= 0:
+                clear = min(clear, max(lim, 0.0))
+            if kind >= 0 and lim <= 0:
+                if kind == 0:
+                    o = nearest.get(k, -1)
+                    other = self.obstacles[o].name if o >= 0 else "an obstacle"
+                    pair = f"{self.bodies[k].name} and {other}"
                 else:
-                    a, b = self.pairs[kp]
+                    a, b = self.pairs[k]
                     pair = f"{self.bodies[a].name} and {self.bodies[b].name}"
-                what = "collision" if low <= -EXACT_TOLERANCE + 1e-12 else "contact"
+                what = "collision" if lim <= -EXACT_TOLERANCE + 1e-12 else "contact"
                 return EdgeResult(False, 0.0, f"{what} between {pair} at t={t:.4f}", t)
             if side == 0:
-                ta += step
+                ta += out[0]
             else:
-                tb -= step
+                tb -= out[0]
             if ta >= tb:
                 return EdgeResult(True, clear)
             side = 1 - side

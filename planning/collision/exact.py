@@ -35,6 +35,22 @@ def body_geometry(body: RobotBody) -> fcl.CollisionGeometry:
     return fcl.Capsule(body.radius, body.length)
 
 
+def hull_geometry(body: RobotBody) -> fcl.CollisionGeometry | None:
+    """The convex hull of a mesh body (None for primitives): it contains the mesh, so its
+    distance to anything is a lower bound of the mesh's, and GJK on it is fast."""
+    if body.kind != "mesh":
+        return None
+    from scipy.spatial import ConvexHull
+
+    hull = ConvexHull(body.vertices)
+    keep = hull.vertices
+    remap = np.full(len(body.vertices), -1)
+    remap[keep] = np.arange(len(keep))
+    tris = remap[hull.simplices]
+    faces = np.hstack([np.full((len(tris), 1), 3), tris]).ravel()
+    return fcl.Convex(np.ascontiguousarray(body.vertices[keep]), len(tris), faces)
+
+
 def obstacle_object(p: Primitive) -> fcl.CollisionObject:
     """An FCL collision object for a scene primitive, placed at its pose."""
     if p.type == "plane":
@@ -51,19 +67,48 @@ def obstacle_object(p: Primitive) -> fcl.CollisionObject:
     return fcl.CollisionObject(g, _transform(p.X_BO))
 
 
+HULL_TRUST = 1e-3  # [m] hull distances above this are used as (lower-bound) distances
+_GEOMETRY: dict[int, tuple[tuple, list]] = {}
+
+
+def _shared_geometry(bodies: tuple[RobotBody, ...]) -> list:
+    hit = _GEOMETRY.get(id(bodies))
+    if hit is None or hit[0] is not bodies:
+        hit = (bodies, [(body_geometry(b), hull_geometry(b)) for b in bodies])
+        _GEOMETRY[id(bodies)] = hit
+    return hit[1]
+
+
 class ExactModel:
     """FCL objects of the robot bodies and the obstacles, with pair queries."""
 
-    def __init__(self, bodies: list[RobotBody], obstacles: list[Primitive]):
+    def __init__(
+        self,
+        bodies: list[RobotBody],
+        obstacles: list[Primitive],
+        *,
+        shared: tuple[RobotBody, ...] = (),
+        n_shared: int = 0,
+    ):
+        """``bodies[:n_shared]`` are the cached arm bodies ``shared``: their FCL geometry
+        (BVH models take a while to build) is built once per cached tuple and reused."""
         self.bodies = bodies
-        self.robot = [fcl.CollisionObject(body_geometry(b), fcl.Transform()) for b in bodies]
+        geoms = _shared_geometry(shared)[:n_shared] if n_shared else []
+        geoms = list(geoms) + [(body_geometry(b), hull_geometry(b)) for b in bodies[n_shared:]]
+        self.robot = [fcl.CollisionObject(g, fcl.Transform()) for g, _ in geoms]
+        self.hulls = [
+            None if h is None else fcl.CollisionObject(h, fcl.Transform()) for _, h in geoms
+        ]
         self.obstacles = [obstacle_object(p) for p in obstacles]
 
     def set_pose(self, P: np.ndarray, which=None) -> None:
         """Place the robot bodies (all, or indices ``which``) from prefix frames P (dof+1, 4, 4)."""
         for i in range(len(self.bodies)) if which is None else which:
             b = self.bodies[i]
-            self.robot[i].setTransform(_transform(P[b.joint] @ b.X_PG))
+            X = _transform(P[b.joint] @ b.X_PG)
+            self.robot[i].setTransform(X)
+            if self.hulls[i] is not None:
+                self.hulls[i].setTransform(X)
 
     def collide_obstacle(self, body: int, obstacle: int) -> bool:
         """True if body and obstacle overlap (touching counts)."""
@@ -85,7 +130,15 @@ class ExactModel:
         )
 
     def distance_obstacle(self, body: int, obstacle: int) -> float:
-        """Distance [m] between body and obstacle; <= 0 when they overlap."""
+        """Distance [m] between body and obstacle (0 when they overlap), or a lower bound of
+        it: for meshes the distance of the convex hull when that is clearly positive."""
+        hull = self.hulls[body]
+        if hull is not None:
+            d = fcl.distance(
+                hull, self.obstacles[obstacle], fcl.DistanceRequest(), fcl.DistanceResult()
+            )
+            if d > HULL_TRUST:
+                return float(d)
         if self.collide_obstacle(body, obstacle):
             return 0.0
         return max(
@@ -101,7 +154,14 @@ class ExactModel:
         )
 
     def distance_pair(self, a: int, b: int) -> float:
-        """Distance [m] between robot bodies a and b; 0 when they overlap."""
+        """Distance [m] between robot bodies a and b (0 when they overlap), or a lower bound
+        of it from their convex hulls when that is clearly positive."""
+        ha = self.hulls[a] or self.robot[a]
+        hb = self.hulls[b] or self.robot[b]
+        if ha is not self.robot[a] or hb is not self.robot[b]:
+            d = fcl.distance(ha, hb, fcl.DistanceRequest(), fcl.DistanceResult())
+            if d > HULL_TRUST:
+                return float(d)
         if self.collide_pair(a, b):
             return 0.0
         return max(

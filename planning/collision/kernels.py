@@ -273,6 +273,170 @@ def screen_batch(
 
 
 @nb.njit(cache=True)
+def _step_of(d, v, A, S):
+    """Largest certified parameter step for bound d [m]: the better of the static bound
+    (displacement <= v s) and the local one (displacement <= A (exp(S s) - 1) / S)."""
+    if d <= 0.0:
+        return d / max(v, 1e-12)
+    s1 = d / max(v, 1e-12)
+    if A > 1e-12 and S > 1e-12:
+        s2 = math.log1p(d * S / A) / S
+        if s2 > s1:
+            return s2
+    elif A <= 1e-12:
+        return 1e9
+    return s1
+
+
+@nb.njit(cache=True)
+def _cap_of(step, v, A, S):
+    """The bound d at which :func:`_step_of` equals ``step`` (larger d cannot limit)."""
+    c1 = step * max(v, 1e-12)
+    if A > 1e-12 and S > 1e-12:
+        c2 = A * math.expm1(step * S) / S
+        return min(c1, c2)
+    return c1
+
+
+@nb.njit(cache=True)
+def local_rates(W, P, bound0, body_joint, dq, lo, A, S, b):
+    """Local motion constants of body b for joints lo+1..J_b (lo = 0: all joints).
+
+    A = sum_i (dist(c_b, axis_i) + R_b) |dq_i| with the bounding sphere (c_b, R_b) and the
+    axes at the current configuration, S = sum_i |dq_i|. The distance of any point of b to
+    axis i grows by at most the displacement h itself, so h' <= A + S h and, by Gronwall,
+    h(s) <= A (exp(S s) - 1) / S over a parameter step s.
+    """
+    k = bound0 + b
+    a = 0.0
+    ss = 0.0
+    for i in range(lo + 1, body_joint[b] + 1):
+        ox = W[k, 0] - P[i, 0, 3]
+        oy = W[k, 1] - P[i, 1, 3]
+        oz = W[k, 2] - P[i, 2, 3]
+        zx = P[i, 0, 2]
+        zy = P[i, 1, 2]
+        zz = P[i, 2, 2]
+        t = ox * zx + oy * zy + oz * zz
+        rx = ox - t * zx
+        ry = oy - t * zy
+        rz = oz - t * zz
+        r = math.sqrt(rx * rx + ry * ry + rz * rz) + W[k, 3]
+        a += r * dq[i - 1]
+        ss += dq[i - 1]
+    A[0] = a
+    S[0] = ss
+
+
+@nb.njit(cache=True)
+def walk_point(
+    q,
+    dq,
+    v,
+    vp,
+    max_step,
+    C,
+    joint,
+    local,
+    c_first,
+    b_first,
+    coarse0,
+    bound0,
+    body_joint,
+    obs_mask,
+    otype,
+    oinv,
+    oparam,
+    ocenter,
+    orad,
+    pairs,
+    over_b,
+    over_p,
+    W,
+    P,
+    out,
+):
+    """The certified step from configuration q along an edge qa -> qb (dq = |qb - qa|).
+
+    Every body b (pair p) is free over a parameter step that keeps its displacement (relative
+    displacement) below its clearance bound d; two displacement bounds are used, the static
+    one ``v s`` (v from :func:`motion_rates`) and the local one of :func:`local_rates`,
+    whichever allows more. The step is the minimum over bodies and pairs, at most
+    ``max_step``. Bounds are only computed as far as needed (a body whose bound exceeds what
+    the current step needs cannot limit). ``over_b`` / ``over_p`` hold exact distances that
+    replace the cover bounds (NaN: none).
+
+    out (4,): [step, kind (0 body, 1 pair, -1 none), index, limiting bound [m]].
+    """
+    world_spheres(q, C, joint, local, W, P)
+    nbody = b_first.shape[0] - 1
+    step = max_step
+    kind = -1
+    index = -1
+    lim = 1e9
+    A = np.empty(1)
+    S = np.empty(1)
+    for b in range(nbody):
+        if not obs_mask[b]:
+            continue
+        local_rates(W, P, bound0, body_joint, dq, 0, A, S, b)
+        if not math.isnan(over_b[b]):
+            d = over_b[b]
+        else:
+            cap = _cap_of(step, v[b], A[0], S[0])
+            d = cap
+            for o in range(otype.shape[0]):
+                d = body_obstacle(
+                    W,
+                    b,
+                    o,
+                    c_first,
+                    b_first,
+                    coarse0,
+                    bound0,
+                    otype,
+                    oinv,
+                    oparam,
+                    ocenter,
+                    orad,
+                    d,
+                )
+                if d <= 0.0:
+                    break
+            if d >= cap:
+                continue
+        sb = _step_of(d, v[b], A[0], S[0])
+        if sb < step:
+            step = sb
+            kind = 0
+            index = b
+            lim = d
+    for p in range(pairs.shape[0]):
+        a_ = pairs[p, 0]
+        b_ = pairs[p, 1]
+        if body_joint[a_] > body_joint[b_]:
+            a_, b_ = b_, a_
+        local_rates(W, P, bound0, body_joint, dq, body_joint[a_], A, S, b_)
+        if not math.isnan(over_p[p]):
+            d = over_p[p]
+        else:
+            cap = _cap_of(step, vp[p], A[0], S[0])
+            d = body_pair(W, pairs[p, 0], pairs[p, 1], c_first, b_first, coarse0, bound0, cap)
+            if d >= cap:
+                continue
+        sp = _step_of(d, vp[p], A[0], S[0])
+        if sp < step:
+            step = sp
+            kind = 1
+            index = p
+            lim = d
+    out[0] = step
+    out[1] = kind
+    out[2] = index
+    out[3] = lim
+
+
+@nb.njit(cache=True)
 def walk_edge(
     qa,
     qb,
@@ -285,6 +449,7 @@ def walk_edge(
     b_first,
     coarse0,
     bound0,
+    body_joint,
     obs_mask,
     otype,
     oinv,
@@ -298,24 +463,26 @@ def walk_edge(
 ):
     """Certify the straight segment qa -> qb with the covers, walking from both ends.
 
-    At a checked configuration q(t) with body bounds d_b and pair bounds d_ab, every q(t')
-    with |t' - t| <= min(d_b / v_b, d_ab / (v_a + v_b)) is collision-free, where
-    v_b = sum_j rates[b, j] |qb_j - qa_j| bounds how far any point of body b moves per unit t.
-    The walk advances by that amount from each end until the certified intervals meet.
+    At a checked configuration q(t), every q(t') with |t' - t| <= step is collision-free,
+    where step = min(d_b / v_b, d_ab / v_ab) (see :func:`walk_point`);
+    v_b = sum_j rates[b, j] |qb_j - qa_j| bounds how far any point of body b moves per unit t
+    and v_ab = sum_j pair_rates[p, j] |dq_j| how far a pair's points move relative to each
+    other. The walk advances by that step from each end until the certified intervals meet.
 
-    result (4,): [status, t_a, t_b, min bound]; status 0 certified, 1 stuck (a bound below
-    ``min_step_clearance`` [m]: the exact check must decide), 2 too many steps.
+    result (4,): [status, t_a, t_b, smallest limiting bound]; status 0 certified, 1 stuck (the
+    limiting bound is below ``min_step_clearance`` [m]: the exact check must decide), 2 too
+    many steps.
     """
     nbody = b_first.shape[0] - 1
     npair = pairs.shape[0]
     dq = np.abs(qb - qa)
     v = rates @ dq
     vp = pair_rates @ dq
-    d_body = np.empty(nbody)
-    o_body = np.empty(nbody, np.int64)
-    d_pair = np.empty(npair)
+    over_b = np.full(nbody, np.nan)
+    over_p = np.full(npair, np.nan)
     W = np.empty((local.shape[0], 4))
     P = np.empty((C.shape[0], 4, 4))
+    out = np.empty(4)
     q = np.empty(qa.shape[0])
     ta = 0.0
     tb = 1.0
@@ -325,8 +492,12 @@ def walk_edge(
         t = ta if side == 0 else tb
         for j in range(qa.shape[0]):
             q[j] = qa[j] + t * (qb[j] - qa[j])
-        body_distances(
+        walk_point(
             q,
+            dq,
+            v,
+            vp,
+            tb - ta + 1e-9,
             C,
             joint,
             local,
@@ -334,6 +505,7 @@ def walk_edge(
             b_first,
             coarse0,
             bound0,
+            body_joint,
             obs_mask,
             otype,
             oinv,
@@ -341,35 +513,24 @@ def walk_edge(
             ocenter,
             orad,
             pairs,
-            10.0,
-            d_body,
-            o_body,
-            d_pair,
+            over_b,
+            over_p,
             W,
             P,
+            out,
         )
-        step = 1e9
-        low = 1e9
-        for b in range(nbody):
-            low = min(low, d_body[b])
-            if v[b] > 0:
-                step = min(step, d_body[b] / v[b])
-        for p in range(npair):
-            low = min(low, d_pair[p])
-            vv = vp[p]
-            if vv > 0:
-                step = min(step, d_pair[p] / vv)
-        clear = min(clear, low)
-        if low < min_step_clearance:
-            result[0] = 1.0
-            result[1] = ta
-            result[2] = tb
-            result[3] = clear
-            return
+        if out[1] >= 0:
+            clear = min(clear, out[3])
+            if out[3] < min_step_clearance:
+                result[0] = 1.0
+                result[1] = ta
+                result[2] = tb
+                result[3] = clear
+                return
         if side == 0:
-            ta = ta + step
+            ta = ta + out[0]
         else:
-            tb = tb - step
+            tb = tb - out[0]
         if ta >= tb:
             result[0] = 0.0
             result[1] = ta
@@ -414,3 +575,32 @@ def bound_matrix(
             )
     for p in range(pairs.shape[0]):
         D[p] = body_pair(W, pairs[p, 0], pairs[p, 1], c_first, b_first, coarse0, bound0, 10.0)
+
+
+@nb.njit(cache=True)
+def body_row(
+    q,
+    C,
+    joint,
+    local,
+    c_first,
+    b_first,
+    coarse0,
+    bound0,
+    otype,
+    oinv,
+    oparam,
+    ocenter,
+    orad,
+    b,
+    cap,
+    out,
+):
+    """out (O,): lower bounds of body b's distance to every obstacle (capped at ``cap``)."""
+    W = np.empty((local.shape[0], 4))
+    P = np.empty((C.shape[0], 4, 4))
+    world_spheres(q, C, joint, local, W, P)
+    for o in range(otype.shape[0]):
+        out[o] = body_obstacle(
+            W, b, o, c_first, b_first, coarse0, bound0, otype, oinv, oparam, ocenter, orad, cap
+        )

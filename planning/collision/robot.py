@@ -80,6 +80,26 @@ class RobotBody:
     length: float = 0.0
 
 
+_CACHE: dict[tuple, tuple[ArmModel, tuple[RobotBody, ...]]] = {}
+
+
+def arm_bodies(arm: ArmModel, cell: float = 0.015) -> tuple[RobotBody, ...]:
+    """The arm's collision bodies (URDF collision elements, or the spec's primitives), cached
+    per arm object and cover size (building mesh covers takes a moment)."""
+    key = (id(arm), cell)
+    hit = _CACHE.get(key)
+    if hit is not None and hit[0] is arm:
+        return hit[1]
+    if arm.spec is None and arm.urdf_path is not None:
+        bodies = bodies_from_urdf(arm, cell)
+    elif arm.spec is not None:
+        bodies = bodies_from_spec(arm, cell)
+    else:
+        bodies = []
+    _CACHE[key] = (arm, tuple(bodies))
+    return _CACHE[key][1]
+
+
 def _prefix_frames(arm: ArmModel) -> list[np.ndarray]:
     """Inverse of oMi[j] @ A_j at q = 0, i.e. (P_j(0))^-1 @ oMi[j](0) = A_j^T, per joint j."""
     q0 = np.zeros(arm.dof)

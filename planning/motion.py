@@ -1,0 +1,300 @@
+"""Joint-space motion planning: a certified direct edge first, then OMPL, then shortcutting.
+
+Guarantee: every path :func:`plan_motion` returns with status ``ok`` has each straight
+joint-space segment between consecutive waypoints proven collision-free against the exact
+geometry by :meth:`CollisionChecker.certify_edge` (see :mod:`planning.collision.checker`), and
+all waypoints lie within the joint limits. OMPL sees the certified edge check as its motion
+validator, so its tree only grows along certified edges; shortcutting only adds certified edges.
+
+Pipeline: (1) start and goal checks (failures name the colliding pair); (2) the direct edge to
+each goal, nearest first; (3) OMPL (RRT-Connect by default; BIT*, PRM, KPIECE selectable) with
+joint limits as bounds and the goal set as ``GoalStates``; (4) random shortcuts and corner
+cutting, each new edge certified; (5) a final certification pass.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from arm.errors import InvalidInput, UnknownName, check_finite_vector, check_joint_batch
+from planning.collision.checker import CollisionChecker
+
+log = logging.getLogger(__name__)
+
+PLANNERS = ("rrtconnect", "bitstar", "prm", "kpiece")
+STATUSES = ("ok", "start_in_collision", "goal_in_collision", "no_solution", "timeout")
+LIMIT_TOLERANCE = 1e-6  # [rad] joint values this close outside a limit are clipped onto it
+
+
+@dataclass(frozen=True)
+class PlannerOptions:
+    """Options of :func:`plan_motion`.
+
+    Attributes:
+        planner: ``rrtconnect``, ``bitstar``, ``prm`` or ``kpiece``.
+        timeout: wall-time budget of the whole call [s].
+        seed: seed of OMPL's and the shortcutter's random numbers (same seed, same path).
+        direct: try the straight edge to each goal before sampling.
+        range: OMPL's extension step [rad] (None: OMPL's default).
+        shortcut_rounds: random shortcut attempts after a solution (0: none).
+        smooth_rounds: corner-cutting passes (replace a corner by the two mid-points of its
+            edges when the new edge is certified).
+        max_walk_steps: exact (FCL) checks allowed per edge certification during planning.
+    """
+
+    planner: str = "rrtconnect"
+    timeout: float = 1.0
+    seed: int = 0
+    direct: bool = True
+    range: float | None = 1.0
+    shortcut_rounds: int = 40
+    smooth_rounds: int = 2
+    max_walk_steps: int = 30
+
+
+@dataclass
+class MotionPlan:
+    """Result of :func:`plan_motion` or :func:`planning.cartesian.cartesian_path`.
+
+    Attributes:
+        status: ``ok``, ``start_in_collision``, ``goal_in_collision``, ``no_solution`` or
+            ``timeout``.
+        reason: empty when ok, else a one-line explanation (colliding pair named).
+        path: waypoints [rad], shape (K, 6), or None when not ok.
+        planning_time_s: wall time of the call [s].
+        goal_index: index of the goal reached in the goal set (-1 when not ok).
+        min_clearance: smallest clearance bound at the certification checks [m].
+        stats: timings [s] (``solve``, ``simplify``, ``certify``) and counts.
+    """
+
+    status: str
+    reason: str = ""
+    path: np.ndarray | None = None
+    planning_time_s: float = 0.0
+    goal_index: int = -1
+    min_clearance: float = float("nan")
+    stats: dict = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        """True when a certified path was found."""
+        return self.status == "ok"
+
+    @property
+    def length(self) -> float:
+        """Joint-space length of the path [rad] (sum of Euclidean segment lengths)."""
+        if self.path is None or len(self.path) < 2:
+            return 0.0
+        return float(np.linalg.norm(np.diff(self.path, axis=0), axis=1).sum())
+
+
+class _EdgeCache:
+    """Certified-edge checks with memory (a path's edges are not certified twice)."""
+
+    def __init__(self, checker: CollisionChecker, max_steps: int, max_cover_steps: int = 400):
+        self.checker = checker
+        self.max_steps = max_steps
+        self.max_cover_steps = max_cover_steps
+        self.known: dict[tuple, bool] = {}
+        self.clearance: dict[tuple, float] = {}
+        self.calls = 0
+
+    def __call__(self, qa: np.ndarray, qb: np.ndarray) -> bool:
+        key = (qa.tobytes(), qb.tobytes())
+        if key in self.known:
+            return self.known[key]
+        self.calls += 1
+        r = self.checker.certify_edge(
+            qa, qb, max_steps=self.max_cover_steps, max_exact_steps=self.max_steps
+        )
+        self.known[key] = self.known[(key[1], key[0])] = r.ok
+        if r.ok:
+            self.clearance[key] = self.clearance[(key[1], key[0])] = r.clearance
+        return r.ok
+
+
+def _first_pair(checker: CollisionChecker, q: np.ndarray) -> str:
+    pairs = checker.colliding_pairs(q)
+    return f"{pairs[0][0]} touches {pairs[0][1]}" if pairs else ""
+
+
+def plan_motion(
+    checker: CollisionChecker,
+    q_start: np.ndarray,
+    goal: np.ndarray,
+    options: PlannerOptions | None = None,
+) -> MotionPlan:
+    """A certified collision-free joint path from ``q_start`` to ``goal``.
+
+    Args:
+        checker: the collision checker (arm + scene).
+        q_start: start [rad], shape (6,).
+        goal: one goal (6,) or a goal set (M, 6) [rad]; the path ends at one of them.
+        options: :class:`PlannerOptions`.
+
+    Returns:
+        a :class:`MotionPlan`; failures are values (start or goal in collision with the pair
+        named, no solution, timeout). Raises InvalidInput for malformed vectors, a start outside
+        the joint limits, or an unknown planner.
+    """
+    t0 = time.perf_counter()
+    opt = options or PlannerOptions()
+    if opt.planner not in PLANNERS:
+        raise UnknownName("planner", opt.planner, PLANNERS)
+    if not opt.timeout > 0:
+        raise InvalidInput("timeout", opt.timeout, "a positive time [s]")
+    arm = checker.arm
+    lo, hi = arm.limits.lower, arm.limits.upper
+    q_start = check_finite_vector("q_start", q_start, arm.dof)
+    if not arm.limits.within(q_start, LIMIT_TOLERANCE):
+        raise InvalidInput("q_start", q_start, "joint values within the arm's limits [rad]")
+    q_start = np.clip(q_start, lo, hi)
+    goals = check_joint_batch("goal", goal, arm.dof)
+    inside = arm.limits.within(goals, LIMIT_TOLERANCE)
+    stats: dict = {"solve": 0.0, "simplify": 0.0, "certify": 0.0}
+
+    def done(status: str, reason: str = "", path=None, k: int = -1, clear=float("nan")):
+        return MotionPlan(status, reason, path, time.perf_counter() - t0, k, clear, stats)
+
+    why = _first_pair(checker, q_start)
+    if why:
+        return done("start_in_collision", f"start: {why}")
+    if not inside.any():
+        return done("goal_in_collision", "every goal is outside the joint limits")
+    valid_idx = []
+    first_reason = ""
+    for k in np.flatnonzero(inside):
+        g = np.clip(goals[k], lo, hi)
+        if checker.in_collision(g):
+            first_reason = first_reason or f"goal {k}: {_first_pair(checker, g)}"
+        else:
+            valid_idx.append(int(k))
+    if not valid_idx:
+        return done("goal_in_collision", first_reason)
+    valid = np.clip(goals[valid_idx], lo, hi)
+    edge = _EdgeCache(checker, opt.max_walk_steps)
+
+    path, k_goal = None, -1
+    t_solve = time.perf_counter()
+    if opt.direct:
+        for k in np.argsort(np.linalg.norm(valid - q_start, axis=1)):
+            if edge(q_start, valid[k]):
+                path, k_goal = np.vstack([q_start, valid[k]]), int(k)
+                break
+            if time.perf_counter() - t0 > opt.timeout:
+                break
+    if path is None:
+        from planning.planners import ompl_solve
+
+        budget = opt.timeout - (time.perf_counter() - t0)
+        if budget <= 0:
+            stats["solve"] = time.perf_counter() - t_solve
+            return done("timeout", f"no path within {opt.timeout:g} s")
+        path, k_goal, status = ompl_solve(checker, edge, q_start, valid, opt, budget)
+        if path is None:
+            stats["solve"] = time.perf_counter() - t_solve
+            reason = (
+                f"no path within {opt.timeout:g} s"
+                if status == "timeout"
+                else f"the planner found no path ({status})"
+            )
+            return done("timeout" if status == "timeout" else "no_solution", reason)
+    stats["solve"] = time.perf_counter() - t_solve
+    t_simp = time.perf_counter()
+    rng = np.random.default_rng(opt.seed)
+    if len(path) > 2:
+        path = shortcut(path, edge, rng, opt.shortcut_rounds, deadline=t0 + opt.timeout * 1.5)
+        path = smooth_corners(path, edge, opt.smooth_rounds)
+    stats["simplify"] = time.perf_counter() - t_simp
+    t_cert = time.perf_counter()
+    clear = np.inf
+    for a, b in zip(path[:-1], path[1:], strict=True):
+        if not edge(a, b):  # never expected: every edge was certified when created
+            stats["certify"] = time.perf_counter() - t_cert
+            return done("no_solution", "a path edge failed certification")
+        clear = min(clear, edge.clearance.get((a.tobytes(), b.tobytes()), np.inf))
+    stats["certify"] = time.perf_counter() - t_cert
+    stats["edge_checks"] = edge.calls
+    return done("ok", "", path, valid_idx[k_goal], float(clear))
+
+
+def shortcut(path: np.ndarray, edge, rng: np.random.Generator, rounds: int, deadline: float):
+    """Random shortcuts between points on the path (vertices or edge interpolations).
+
+    Each attempt picks two path parameters, and replaces the stretch between them by the
+    straight edge when ``edge`` certifies it. Points on certified edges are free, so the
+    result stays certified. Vertex-to-vertex shortcuts are tried first.
+    """
+    path = np.array(path, dtype=float)
+    # greedy: from the start, jump to the farthest vertex reachable
+    out = [path[0]]
+    i = 0
+    while i < len(path) - 1:
+        for j in range(len(path) - 1, i, -1):
+            if j == i + 1 or edge(path[i], path[j]):
+                out.append(path[j])
+                i = j
+                break
+    path = np.array(out)
+    for _ in range(rounds):
+        if len(path) < 3 or time.perf_counter() > deadline:
+            break
+        seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
+        s = np.concatenate([[0.0], np.cumsum(seg)])
+        a, b = np.sort(rng.uniform(0, s[-1], 2))
+        ia = int(np.searchsorted(s, a, side="right") - 1)
+        ib = int(np.searchsorted(s, b, side="right") - 1)
+        ia, ib = min(ia, len(seg) - 1), min(ib, len(seg) - 1)
+        if ia == ib:
+            continue
+        pa = path[ia] + (a - s[ia]) / max(seg[ia], 1e-12) * (path[ia + 1] - path[ia])
+        pb = path[ib] + (b - s[ib]) / max(seg[ib], 1e-12) * (path[ib + 1] - path[ib])
+        if edge(pa, pb):
+            # pa..path[ia+1] and path[ib]..pb are pieces of certified edges: still certified
+            _inherit(edge, path[ia], path[ia + 1], pa)
+            _inherit(edge, path[ib], path[ib + 1], pb)
+            path = np.vstack([path[: ia + 1], pa, pb, path[ib + 1 :]])
+            path = _drop_duplicates(path)
+    return path
+
+
+def _inherit(edge, qa: np.ndarray, qb: np.ndarray, p: np.ndarray) -> None:
+    """Mark the two pieces qa-p and p-qb of the certified edge qa-qb as certified."""
+    key = (qa.tobytes(), qb.tobytes())
+    if edge.known.get(key):
+        c = edge.clearance.get(key, np.inf)
+        for u, v in ((qa, p), (p, qb)):
+            k = (u.tobytes(), v.tobytes())
+            edge.known[k] = edge.known[(k[1], k[0])] = True
+            edge.clearance[k] = edge.clearance[(k[1], k[0])] = c
+
+
+def _drop_duplicates(path: np.ndarray) -> np.ndarray:
+    keep = np.concatenate([[True], np.linalg.norm(np.diff(path, axis=0), axis=1) > 1e-12])
+    return path[keep]
+
+
+def smooth_corners(path: np.ndarray, edge, rounds: int) -> np.ndarray:
+    """Cut corners: replace vertex i by the mid-points of its two edges when certified."""
+    for _ in range(rounds):
+        if len(path) < 3:
+            break
+        out = [path[0]]
+        i = 1
+        while i < len(path) - 1:
+            a = (out[-1] + path[i]) / 2
+            b = (path[i] + path[i + 1]) / 2
+            if edge(a, b):
+                _inherit(edge, out[-1], path[i], a)
+                _inherit(edge, path[i], path[i + 1], b)
+                out.extend([a, b])
+            else:
+                out.append(path[i])
+            i += 1
+        out.append(path[-1])
+        path = _drop_duplicates(np.array(out))
+    return path
