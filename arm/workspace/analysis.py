@@ -98,6 +98,10 @@ class Workspace:
         reach_map: the reachability map.
         projections: point cloud projections for the figures.
         seconds: wall time of the sampling pass [s].
+        convergence: voxel volume and mean reachability index after 1, 2, 4, ... chunks of
+            samples and at the end (``samples``, ``voxel_volume_m3``, ``index_mean``): how far
+            the estimates still move as samples are added.
+        limits_lower, limits_upper: the joint limits sampled [rad], shape (dof,).
     """
 
     arm: str
@@ -113,6 +117,7 @@ class Workspace:
     reach_map: ReachabilityMap
     projections: Projections
     seconds: float = 0.0
+    convergence: tuple[dict, ...] = ()
     limits_lower: np.ndarray = field(default_factory=lambda: np.zeros(0))
     limits_upper: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
@@ -132,6 +137,16 @@ def tool_transform(arm: ArmModel, frame: str = "tcp") -> np.ndarray:
     if frame not in FRAMES:
         raise UnknownName("frame", frame, FRAMES)
     return np.ascontiguousarray(arm.chain.X_FT if frame == "tcp" else np.eye(4), dtype=float)
+
+
+def _milestone(done: int, occ_count, voxel_volume: float, ri_count, ri_bits, n_dirs) -> dict:
+    """Running estimates after ``done`` samples."""
+    reached = np.bitwise_count(ri_bits[ri_count > 0]).sum(axis=1)
+    return {
+        "samples": int(done),
+        "voxel_volume_m3": float(np.count_nonzero(occ_count) * voxel_volume),
+        "index_mean": float(reached.mean() / n_dirs) if reached.size else 0.0,
+    }
 
 
 def reach_bound(arm: ArmModel, frame: str = "tcp") -> float:
@@ -183,7 +198,10 @@ def analyze_workspace(arm: ArmModel, options: WorkspaceOptions | None = None) ->
         disable=None if options.progress and total > 3 else True,
         leave=False,
     )
-    for codes in bar:
+    convergence = []
+    done = 0
+    for k, codes in enumerate(bar, start=1):
+        done += codes.shape[0]
         _kernel.accumulate(
             codes,
             tables,
@@ -210,6 +228,10 @@ def analyze_workspace(arm: ArmModel, options: WorkspaceOptions | None = None) ->
             hists[2],
             stats,
         )
+        if k & (k - 1) == 0 or done == options.samples:  # after 1, 2, 4, 8, ... chunks
+            convergence.append(
+                _milestone(done, occ_count, occ.voxel_volume, ri_count, ri_bits, dirs.count)
+            )
     seconds = time.perf_counter() - start
     log.info("%s: %d samples binned in %.3f s", arm.name, options.samples, seconds)
 
@@ -240,6 +262,7 @@ def analyze_workspace(arm: ArmModel, options: WorkspaceOptions | None = None) ->
         reach_map=reach_map,
         projections=Projections(lo=-bound, h=proj_h, xy=hists[0], xz=hists[1], yz=hists[2]),
         seconds=seconds,
+        convergence=tuple(convergence),
         limits_lower=np.array(arm.limits.lower),
         limits_upper=np.array(arm.limits.upper),
     )

@@ -273,6 +273,17 @@ def _arm_section(doc: Document, a: dict) -> None:
         f"Ellipsoid: {el['method']}. The voxel volume over-estimates by about half a voxel "
         "over the boundary surface; the convex hull includes any holes and concave parts."
     )
+    conv = a.get("convergence", [])
+    if len(conv) > 1:
+        doc.paragraph(
+            "Convergence (the same run after fewer samples): the estimates still growing at the "
+            "end mean more samples would add to them."
+        )
+        doc.table(
+            ["samples", "voxel volume [m^3]", "mean reachability index"],
+            [[f"{m['samples']:,}", f"{m['voxel_volume_m3']:.3f}", f"{m['index_mean']:.3f}"]
+             for m in conv],
+        )  # fmt: skip
     if "figures" in a:
         doc.image(a["figures"]["point_cloud"], f"{a['arm']}: point cloud projections, extents")
     doc.heading("Reachability and dexterity", 3)

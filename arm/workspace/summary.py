@@ -59,6 +59,14 @@ def workspace_summary(ws: Workspace) -> dict:
             "footprint_xy_m2": _f(ws.footprint_area),
         },
         "azimuth_span_deg": _f(np.degrees(ws.azimuth_span), 2),
+        "convergence": [
+            {
+                "samples": m["samples"],
+                "voxel_volume_m3": _f(m["voxel_volume_m3"]),
+                "index_mean": _f(m["index_mean"], 4),
+            }
+            for m in ws.convergence
+        ],
         "reachability": {
             "reference": "Zacharias, Borst, Hirzinger 2007",
             "voxel_m": o.ri_voxel,
