@@ -188,3 +188,15 @@ def test_flange_workspace_is_the_tcp_workspace_of_a_tool_less_arm(tmp_path):
     assert tcp.extents.r_max > bare.extents.r_max + 0.15
     with pytest.raises(InvalidInput, match="frame: got 'elbow'"):
         WorkspaceOptions(frame="elbow")
+
+
+def test_convergence_milestones_grow_to_the_final_figures():
+    ws = analyze_workspace(load_arm("ur5e"), WorkspaceOptions(samples=600_000, seed=8))
+    samples = [m["samples"] for m in ws.convergence]
+    assert samples == [131_072, 262_144, 524_288, 600_000]
+    volumes = [m["voxel_volume_m3"] for m in ws.convergence]
+    assert volumes == sorted(volumes)  # occupancy only grows as samples are added
+    assert volumes[-1] == pytest.approx(ws.voxel_volume)
+    assert ws.convergence[-1]["index_mean"] == pytest.approx(
+        ws.reach_map.index()[ws.reach_map.occupied].mean()
+    )
