@@ -92,7 +92,7 @@ class PreflightReport:
         return {
             "ok": self.ok,
             "reasons": list(self.reasons),
-            "limits": self.limits.to_dict(),
+            "limits": self.limits.summary(),
             "collision": self.collision,
             "collision_samples": self.collision_samples,
             "collision_step_rad": self.collision_step,

@@ -202,6 +202,20 @@ def run_execute(args: argparse.Namespace) -> int:
     return 0 if result.ok else 1
 
 
+def _compute_per_cycle(arm, motion, period: float, mode: str) -> float:
+    """CPU time per control cycle [s] of the executor and the simulated arm, unpaced
+    (process time, so that other processes on the core do not count)."""
+    import time
+
+    from arm.controller import Executor, ExecutorOptions, SimOptions, SimulatedArm
+
+    sim = SimulatedArm(arm, q0=motion.q_start, options=SimOptions(mode=mode, period=period))
+    executor = Executor(sim, arm, options=ExecutorOptions(hold=0.0))
+    start = time.process_time()
+    result = executor.execute(motion)
+    return (time.process_time() - start) / max(1, result.cycles.count)
+
+
 # ---- bench controller ---------------------------------------------------------------------
 
 
@@ -211,13 +225,15 @@ def register_bench(topics: argparse._SubParsersAction) -> None:
         "controller",
         help="control-loop jitter of the executor against the simulated arm in real time",
         description="Runs the executor against the simulated arm paced to wall time at "
-        "--rate Hz (a picking-like motion, kinematic arm unless --mode dynamic), pinned to "
+        "--rate Hz (a picking-like motion, dynamic arm unless --mode kinematic), pinned to "
         "one core, --repeats times; reports cycle-time p50/p99/max against the period and "
         "the late cycles (longer than 1.5 periods). Medians over the repeats.",
     )
     p.add_argument("--arm", default="ur5e")
     p.add_argument("--rate", type=float, default=500.0, help="control rate [Hz]")
-    p.add_argument("--seconds", type=float, default=3.0, help="length of one run [s]")
+    p.add_argument(
+        "--seconds", type=float, default=3.0, help="run length [s] (at least one pick: 5.2 s)"
+    )
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--mode", choices=["dynamic", "kinematic"], default="dynamic")
     p.add_argument("--out", default="bench_controller.json", help="JSON result file")
@@ -237,6 +253,8 @@ def run_bench(args: argparse.Namespace) -> int:
     core = pin_to_one_core()
     arm = load_arm(args.arm)
     motion = picking_motion(arm.limits, speed=0.8)
+    if args.seconds > motion.duration:  # slower, never faster than the picking motion
+        motion = motion.time_scaled(args.seconds / motion.duration)
     period = 1.0 / args.rate
     rows, runs = [], []
     for r in range(args.repeats):
@@ -248,10 +266,15 @@ def run_bench(args: argparse.Namespace) -> int:
         executor = Executor(
             sim,
             arm,
-            options=ExecutorOptions(max_late_cycles=10**9, stale_cycles=10**9, hold=0.0),
+            options=ExecutorOptions(
+                max_late_cycles=10**9,
+                stale_cycles=10**9,
+                tracking_limit_joint=1e9,
+                tracking_limit_tcp=1e9,
+                hold=0.0,
+            ),
         )
-        # the picking motion, held at its end when --seconds is longer
-        result = executor.follow(lambda t: tuple(motion.sample(t))[1:4], args.seconds)
+        result = executor.execute(motion)
         dt = result.log.cycle_dt[np.isfinite(result.log.cycle_dt)]
         late = int(np.sum(dt > 1.5 * period))
         run = {
@@ -268,18 +291,23 @@ def run_bench(args: argparse.Namespace) -> int:
             [f"run {r + 1}", run["cycles"], run["p50_ms"], run["p99_ms"], run["max_ms"], late]
         )
     med = {k: median([run[k] for run in runs]) for k in ("p50_ms", "p99_ms", "max_ms", "late")}
+    compute = _compute_per_cycle(arm, motion, period, args.mode)
+    med["cpu_per_cycle_ms"] = compute * 1e3
     rows.append(["median", "", med["p50_ms"], med["p99_ms"], med["max_ms"], med["late"]])
     table = format_table(["run", "cycles", "p50 [ms]", "p99 [ms]", "max [ms]", "late"], rows)
     sys.stdout.write(
         f"executor vs simulated arm ({args.mode}) in real time at {args.rate:.0f} Hz "
-        f"(period {period * 1e3:.3f} ms), {args.seconds} s x {args.repeats}, core {core}\n"
+        f"(period {period * 1e3:.3f} ms), {motion.duration:.2f} s x {args.repeats}, "
+        f"core {core}\n"
         f"{table}\nlate = cycle longer than 1.5 periods\n"
+        f"executor + simulated arm CPU time per cycle (simulated time, no pacing): "
+        f"{compute * 1e3:.3f} ms of the {period * 1e3:.3f} ms period\n"
     )
     payload = {
         "benchmark": "controller",
         "rate_hz": args.rate,
         "period_ms": period * 1e3,
-        "seconds": args.seconds,
+        "seconds": motion.duration,
         "mode": args.mode,
         "core": core,
         "runs": runs,

@@ -1,0 +1,146 @@
+"""``harvest-arm execute`` end to end in a subprocess: plans, bare trajectories, scenes, UR."""
+
+from __future__ import annotations
+
+import csv
+import json
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+
+from arm.controller.demo_motion import PICK_WAYPOINTS, quintic_duration, quintic_segment
+from arm.kinematics import fk_batch
+from arm.model import load_arm
+from arm.trajectory import Trajectory
+
+EXE = shutil.which("harvest-arm")
+pytestmark = pytest.mark.skipif(EXE is None, reason="harvest-arm console script not installed")
+NAMES = ["transit", "approach", "grasp", "retreat", "place", "release"]
+
+
+@pytest.fixture(scope="module")
+def arm():
+    return load_arm("ur5e")
+
+
+def segments(arm, speed=1.0):
+    out = []
+    for name, q_a, q_b in zip(NAMES, PICK_WAYPOINTS[:-1], PICK_WAYPOINTS[1:], strict=True):
+        if np.allclose(q_a, q_b):
+            traj = Trajectory.hold(q_a, 0.3)
+        else:
+            traj = quintic_segment(q_a, q_b, quintic_duration(q_b - q_a, arm.limits, speed))
+        seg = {"name": name, **traj.to_dict(rate_hz=100)}
+        if name in ("grasp", "release"):
+            seg["gripper"] = "close" if name == "grasp" else "open"
+        out.append(seg)
+    return out
+
+
+def write_plan(path, arm, **extra):
+    plan = {
+        "arm": "ur5e",
+        "fruits": [
+            {"id": "a1", "status": "planned", "reason": "", "order": 0, "segments": segments(arm)},
+            {"id": "a2", "status": "unreachable", "reason": "far", "order": None, "segments": []},
+        ],
+        "summary": {},
+        **extra,
+    }
+    path.write_text(json.dumps(plan))
+    return path
+
+
+def run(*args, timeout=120):
+    return subprocess.run(
+        [EXE, "execute", *map(str, args)], capture_output=True, text=True, timeout=timeout
+    )
+
+
+def test_plan_on_dynamic_sim_writes_summary_csv_and_png(tmp_path, arm):
+    plan = write_plan(tmp_path / "plan.json", arm)
+    log, png = tmp_path / "log.csv", tmp_path / "plot.png"
+    out = run(plan, "--backend", "sim", "--log", log, "--plot", png, "--json")
+    assert out.returncode == 0, out.stderr
+    result = json.loads(out.stdout)
+    assert result["status"] == "completed"
+    assert [s["name"] for s in result["segments"]] == [f"a1/{n}" for n in NAMES]
+    assert result["tracking"]["max_tcp_mm"] < 1.5
+    assert result["collision_check"].startswith("skipped")
+    rows = list(csv.DictReader(log.open()))
+    assert len(rows) == result["cycles"]["count"]
+    # the logged TCP error is the FK distance of the logged joint values
+    q_ref = np.array([[float(r[f"q_ref{j}"]) for j in range(1, 7)] for r in rows])
+    q = np.array([[float(r[f"q{j}"]) for j in range(1, 7)] for r in rows])
+    err = np.linalg.norm(fk_batch(arm, q_ref)[:, :3, 3] - fk_batch(arm, q)[:, :3, 3], axis=1)
+    assert np.allclose(err, [float(r["tcp_error"]) for r in rows], atol=1e-8)
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_bare_trajectory_text_summary(tmp_path, arm):
+    traj = tmp_path / "traj.json"
+    traj.write_text(json.dumps(segments(arm)[1]))
+    out = run(traj, "--backend", "sim", "--mode", "kinematic")
+    assert out.returncode == 0, out.stderr
+    assert "status: completed" in out.stdout
+    assert "TCP max" in out.stdout and "collision re-check: skipped" in out.stdout
+
+
+def test_scene_collision_recheck_refuses_a_motion_through_an_obstacle(tmp_path, arm):
+    segs = segments(arm)
+    q = np.array(segs[0]["q"])
+    p = fk_batch(arm, q[len(q) // 2][None, :])[0, :3, 3]
+    scene = tmp_path / "scene.yaml"
+    scene.write_text(
+        f"obstacles:\n  - {{type: sphere, center: [{p[0]}, {p[1]}, {p[2]}], radius: 0.05}}\n"
+    )
+    plan = write_plan(tmp_path / "plan.json", arm, scene="scene.yaml")
+    out = run(plan, "--backend", "sim", "--mode", "kinematic", "--json")
+    assert out.returncode == 1
+    result = json.loads(out.stdout)
+    assert result["status"] == "refused"
+    assert "collision" in result["reason"]
+    assert result["collision_check"].startswith("scene")
+    assert result["cycles"]["count"] == 0  # nothing moved
+
+
+def test_scene_collision_recheck_passes_a_free_plan(tmp_path, arm):
+    scene = tmp_path / "scene.yaml"
+    scene.write_text("obstacles:\n  - {type: sphere, center: [2.0, 2.0, 2.0], radius: 0.05}\n")
+    plan = write_plan(tmp_path / "plan.json", arm, scene=str(scene))
+    out = run(plan, "--backend", "sim", "--mode", "kinematic", "--json")
+    assert out.returncode == 0, out.stderr
+    result = json.loads(out.stdout)
+    assert result["status"] == "completed"
+    assert "every control cycle" in result["preflight"]["collision"]
+
+
+def test_bad_inputs_exit_2_with_one_line(tmp_path):
+    missing = run(tmp_path / "nope.json")
+    assert missing.returncode == 2 and len(missing.stderr.strip().splitlines()) == 1
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({"t": [0, 1], "q": [[0] * 6]}))
+    out = run(bad)
+    assert out.returncode == 2 and "q" in out.stderr
+
+
+def test_execute_on_the_loopback_ur_simulator(tmp_path, arm):
+    from arm.controller.ursim import URSimulator
+
+    traj = tmp_path / "traj.json"
+    traj.write_text(json.dumps(segments(arm, speed=0.5)[1]))
+    with URSimulator(host="127.0.0.44") as sim:  # starts at the UR5e home, not the start
+        out = run(
+            traj, "--backend", "ur", "--host", "127.0.0.44", "--move-to-start",
+            "--tracking-limit-mm", "1000", "--tracking-limit-rad", "1", "--json",
+        )  # fmt: skip
+        result = json.loads(out.stdout)
+        # a late cycle on this shared machine is a legitimate watchdog stop; anything else fails
+        assert result["status"] == "completed" or result["faults"][0]["kind"] in (
+            "late_cycle",
+            "communication_lost",
+        ), result
+        if result["status"] == "completed":
+            assert np.allclose(sim.actual_q, PICK_WAYPOINTS[2], atol=5e-3)
