@@ -140,6 +140,7 @@ class RtdeSession:
         with self.ctrl.lock:
             getters = [self.ctrl.output_getter(n) for n in names]
         self._output = (names, recipe_struct(["UINT8", *types]), getters)
+        log.info("ursim: output recipe at %.0f Hz: %s", frequency, ",".join(names))
         self._send(wire.SETUP_OUTPUTS, b"\x01" + ",".join(types).encode())
 
     def _setup_inputs(self, payload: bytes) -> None:
@@ -150,6 +151,7 @@ class RtdeSession:
             return
         recipe_id = len(self._inputs) + 1
         self._inputs[recipe_id] = (names, types, recipe_struct(types))
+        log.debug("ursim: input recipe %d: %s", recipe_id, ",".join(names))
         self._send(wire.SETUP_INPUTS, struct.pack(">B", recipe_id) + ",".join(types).encode())
 
     def _data(self, payload: bytes) -> None:
