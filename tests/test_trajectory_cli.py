@@ -54,7 +54,7 @@ def test_every_profile_writes_a_verified_trajectory(tmp_path, profile):
 def test_csv_at_a_fixed_rate(tmp_path):
     out = tmp_path / "traj.csv"
     done = run(
-        "trajectory", "ur5e", "--from", "0,0,0,0,0,0", "--to", "1,0.5,-0.5,0,0,0.2",
+        "trajectory", "ur5e", "--from", "-0.5,0,0,0,0,0", "--to", "1,0.5,-0.5,0,0,0.2",
         "--profile", "quintic", "--duration", "2", "--rate", "125", "--out", str(out),
     )  # fmt: skip
     assert done.returncode == 0, done.stderr
@@ -63,6 +63,7 @@ def test_csv_at_a_fixed_rate(tmp_path):
     assert lines[0].startswith("t,q1,q2,q3,q4,q5,q6,qd1")
     assert len(lines) == 1 + 251  # 0 .. 2 s at 125 Hz
     assert float(lines[-1].split(",")[0]) == 2.0
+    assert float(lines[1].split(",")[1]) == -0.5  # a leading minus sign is a value
 
 
 @pytest.mark.parametrize(

@@ -6,6 +6,7 @@ import argparse
 import logging
 import math
 import os
+import re
 import sys
 from pathlib import Path
 
@@ -29,6 +30,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "trajectory JSON ({t, q, qd, qdd}) or CSV. A trajectory that fails the check is not "
         "written (exit 1, the reasons on stderr).",
     )
+    # Let joint vectors start with a minus sign (--from -1.2,0,...): argparse takes only plain
+    # negative numbers for values, so widen its test to comma-separated ones.
+    p._negative_number_matcher = re.compile(r"^-\.?\d[\d.,eE+-]*$")
     p.add_argument("arm", help="shipped name, spec YAML or URDF")
     p.add_argument("--from", dest="q_from", required=True, metavar="Q", help="start 'q1,...,q6'")
     p.add_argument("--to", dest="q_to", required=True, metavar="Q", help="goal 'q1,...,q6'")
