@@ -287,3 +287,11 @@ def test_analytic_flange_and_tcp_frames():
         assert np.abs(result.solutions[0] - q).max() < 1e-9
         for s in result.solutions:
             assert np.abs(arm.fk(s, frame) - arm.fk(q, frame)).max() < 1e-9
+
+
+def test_reference_far_outside_the_limits_still_gives_solutions():
+    arm = load_arm("aubo_i5")  # +-175 deg
+    q = np.array([0.4, -1.1, 1.3, -1.7, 1.2, 0.3])
+    result = ik(arm, arm.fk(q), q + 40 * np.pi)
+    assert result.ok and np.all(arm.limits.within(result.solutions))
+    assert angle_gap(result.solutions, q[None]).min() < 1e-9

@@ -62,10 +62,10 @@ def _wrap(value, ref, lo, hi):
     """The 2 pi representative of ``value`` nearest ``ref`` within [lo, hi], or NaN."""
     w = value + TWO_PI * math.floor((ref - value) / TWO_PI + 0.5)
     tol = 1e-12
-    if w < lo - tol:
-        w += TWO_PI
-    elif w > hi + tol:
-        w -= TWO_PI
+    if w < lo - tol:  # the nearest representative inside is the lowest one above lo
+        w += TWO_PI * math.ceil((lo - tol - w) / TWO_PI)
+    elif w > hi + tol:  # ... or the highest one below hi
+        w -= TWO_PI * math.ceil((w - hi - tol) / TWO_PI)
     if w < lo - tol or w > hi + tol:
         return math.nan
     return min(max(w, lo), hi)
