@@ -13,6 +13,7 @@ from hand_eye.calibration import (
     SampleResidual,
     calibrate,
     calibrate_document,
+    cramer_rao_bound,
     perturb_pose,
 )
 from hand_eye.camera import Intrinsics, distort, undistort
@@ -32,7 +33,7 @@ from hand_eye.frames import (
     rpy_from_rotation,
     transform_from_pq,
 )
-from hand_eye.handeye_closed_form import dual_quaternion, motion_pairs, park_martin
+from hand_eye.handeye_closed_form import dual_quaternion, motion_pairs, park_martin, tsai_lenz
 from hand_eye.locate import DEPTH_RANGES, DetectionRecord, LocateOptions, LocateResult, locate
 from hand_eye.mounts import EyeInHand, EyeToHand, mount_from_dict
 from hand_eye.stereo import (
@@ -65,6 +66,7 @@ __all__ = [
     "check_rotation",
     "check_transform",
     "compose",
+    "cramer_rao_bound",
     "depth_from_patch",
     "depth_sigma_from_disparity",
     "distort",
@@ -85,5 +87,6 @@ __all__ = [
     "rpy_from_rotation",
     "transform_from_pq",
     "triangulate",
+    "tsai_lenz",
     "undistort",
 ]
