@@ -9,6 +9,7 @@ own gripper geometry and allowed names.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import shutil
 import subprocess
@@ -102,23 +103,35 @@ def planned(tmp_path_factory):
 def segment_checker_factory(doc: dict, scene_path: Path):
     """Collision checkers built from the plan's gripper geometry, per allowed-name set."""
     from planning.collision import Attached, CollisionChecker
-    from planning.scene import capsule, load_scene, sphere
+    from planning.scene import box, capsule, load_scene, sphere
 
     arm = load_arm(doc["arm"])
     scene = load_scene(scene_path)
+    # python-fcl's capsule/half-space distance crashes the process: the ground plane is
+    # checked as the equivalent large box below it
+    obstacles = []
+    for o in scene.obstacles:
+        if o.type == "plane":
+            X = o.X_BO.copy()
+            X[:3, 3] -= X[:3, 2] * 20.0
+            o = box(o.name, [40.0, 40.0, 40.0], X)
+        obstacles.append(o)
+    scene = dataclasses.replace(scene, obstacles=obstacles)
     body, held = doc["gripper"]["body"], doc["gripper"]["held"]
-    attached = (
-        Attached(
-            body["name"], "tcp", capsule(body["name"], body["from"], body["to"], body["radius"])
-        ),
-        Attached(held["name"], "tcp", sphere(held["name"], held["center"], held["radius"])),
-    )
+    fingers = held["center"][2] - held["radius"]  # where the held sphere meets the gripper
     cache: dict = {}
 
-    def checker(allowed):
-        key = tuple(sorted(allowed))
+    def checker(segment):
+        radius = float(segment.get("held_radius", held["radius"]))
+        key = (tuple(sorted(segment["allowed"])), radius)
         if key not in cache:
-            cache[key] = CollisionChecker(arm, scene, attached=attached, allowed=key)
+            shape = capsule(body["name"], body["from"], body["to"], body["radius"])
+            ball = sphere(held["name"], [0.0, 0.0, fingers + radius], radius)
+            attached = (
+                Attached(body["name"], "tcp", shape),
+                Attached(held["name"], "tcp", ball),
+            )
+            cache[key] = CollisionChecker(arm, scene, attached=attached, allowed=key[0])
         return cache[key]
 
     return arm, checker
@@ -168,7 +181,7 @@ def test_every_segment_verified_and_certified(planned):
             report = verify_trajectory(traj, arm.limits, rate_hz=1000, check_jerk=not toppra)
             assert report.ok, (fruit["id"], seg["name"], report.reasons)
             Q = traj.sample(traj.sample_times(100.0)).q
-            cert = checker(seg["allowed"]).certify_path(Q)
+            cert = checker(seg).certify_path(Q)
             assert cert.ok, (fruit["id"], seg["name"], cert.reason)
             n += 1
     assert n >= 4 * 4

@@ -94,12 +94,20 @@ def recheck_plan(doc: dict, scene, arm) -> tuple[int, int, int]:
     from planning.scene import capsule, sphere
 
     body, held = doc["gripper"]["body"], doc["gripper"]["held"]
-    attached = (
-        Attached(
-            body["name"], "tcp", capsule(body["name"], body["from"], body["to"], body["radius"])
-        ),
-        Attached(held["name"], "tcp", sphere(held["name"], held["center"], held["radius"])),
-    )
+    fingers = held["center"][2] - held["radius"]  # where the held sphere meets the gripper
+
+    def attached(radius: float):
+        return (
+            Attached(
+                body["name"],
+                "tcp",
+                capsule(body["name"], body["from"], body["to"], body["radius"]),
+            ),
+            Attached(
+                held["name"], "tcp", sphere(held["name"], [0.0, 0.0, fingers + radius], radius)
+            ),
+        )
+
     safe = fcl_safe_scene(scene)
     cache: dict = {}
     n = bad_verify = bad_collision = 0
@@ -110,9 +118,10 @@ def recheck_plan(doc: dict, scene, arm) -> tuple[int, int, int]:
             toppra = seg["name"] in ("transit", "place")
             if not verify_trajectory(traj, arm.limits, check_jerk=not toppra).ok:
                 bad_verify += 1
-            key = tuple(sorted(seg["allowed"]))
+            radius = float(seg.get("held_radius", held["radius"]))
+            key = (tuple(sorted(seg["allowed"])), radius)
             if key not in cache:
-                cache[key] = CollisionChecker(arm, safe, attached=attached, allowed=key)
+                cache[key] = CollisionChecker(arm, safe, attached=attached(radius), allowed=key[0])
             Q = traj.sample(traj.sample_times(100.0)).q
             if not cache[key].certify_path(Q).ok:
                 bad_collision += 1

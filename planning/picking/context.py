@@ -119,8 +119,18 @@ class PickContext:
         return self._checker(tuple(sorted(self.forgotten)))
 
     def target_checker(self, fruit_id: str):
-        """The checker for motions touching fruit ``fruit_id`` (it and picked fruits ignored)."""
-        return self._checker(self.target_ignores(fruit_id))
+        """The checker for motions touching fruit ``fruit_id`` (it and picked fruits ignored).
+
+        Its held-fruit sphere has that fruit's own radius.
+        """
+        return self._checker(self.target_ignores(fruit_id), self.radius_of(fruit_id))
+
+    def radius_of(self, fruit_id: str) -> float:
+        """Radius [m] of the scene's fruit ``fruit_id`` (the held radius when unknown)."""
+        for f in getattr(self.scene, "fruits", []):
+            if f.id == fruit_id:
+                return float(f.radius)
+        return self.held_radius
 
     def target_ignores(self, fruit_id: str) -> tuple[str, ...]:
         """Scene names :meth:`target_checker` ignores: the fruit and every picked fruit."""
@@ -130,23 +140,25 @@ class PickContext:
         """Scene names :meth:`free_checker` ignores."""
         return tuple(sorted(self.forgotten))
 
-    def attached_geometry(self) -> list[dict]:
-        """The primitives attached to the TCP in every checker (gripper body, held fruit)."""
-        return [self.gripper.body(), self.gripper.held_fruit(self.held_radius)]
+    def attached_geometry(self, held_radius: float | None = None) -> list[dict]:
+        """The primitives attached to the TCP (gripper body, held fruit of ``held_radius``)."""
+        radius = self.held_radius if held_radius is None else held_radius
+        return [self.gripper.body(), self.gripper.held_fruit(radius)]
 
     def forget_picked(self) -> None:
         """Let the shared checker drop the fruits picked so far (rebuilt on next use)."""
         self.forgotten = set(self.removed)
 
-    def _checker(self, ignore: tuple[str, ...]):
+    def _checker(self, ignore: tuple[str, ...], held_radius: float | None = None):
         from planning.picking.checking import make_checker
 
-        checker = self._checkers.get(ignore)
+        key = (ignore, held_radius)
+        checker = self._checkers.get(key)
         if checker is None:
             checker = make_checker(
-                self.arm, self.scene, attached=self.attached_geometry(), allowed=ignore
+                self.arm, self.scene, attached=self.attached_geometry(held_radius), allowed=ignore
             )
             if len(self._checkers) > 64:
                 self._checkers.clear()
-            self._checkers[ignore] = checker
+            self._checkers[key] = checker
         return checker

@@ -18,6 +18,9 @@ class PickOptions:
             around the nominal direction (from the arm toward the fruit).
         n_directions: approach directions sampled in the cone (the nominal one first).
         n_rolls: rotations about the approach axis tried per direction (the rotation is free).
+        wide_half_angle: when no candidate in the cone is feasible, a wider cone of this half
+            angle [rad] is searched with ``wide_directions`` x ``wide_rolls`` candidates
+            (``wide_directions = 0`` disables it).
         standoff: pre-grasp distance from the grasp pose along the approach axis [m].
         detach_distance: slow pull back along the approach axis with the fruit held [m].
         retreat_distance: further pull back after detaching, at normal speed [m]; None: back
@@ -41,6 +44,9 @@ class PickOptions:
     cone_half_angle: float = np.radians(50.0)
     n_directions: int = 13
     n_rolls: int = 2
+    wide_half_angle: float = np.radians(85.0)
+    wide_directions: int = 80
+    wide_rolls: int = 3
     standoff: float = 0.12
     detach_distance: float = 0.04
     retreat_distance: float | None = None

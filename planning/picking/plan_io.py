@@ -4,8 +4,9 @@
 summary: {planned, not_planned, planning_time_s, motion_time_s}}``; times in s from each
 segment's start, joints in rad. Extra fields: per fruit ``kind``, ``planning_time_s``,
 ``motion_time_s``, ``grasp`` (TCP pose, approach axis); per segment ``gripper`` (close /
-open, acted on after the motion), ``allowed`` (scene names the motion may touch) and
-``attached`` (fruit ids held); at the top
+open, acted on after the motion), ``allowed`` (scene names the motion may touch),
+``attached`` (fruit ids held) and ``held_radius`` (the radius of the held-fruit sphere the
+motion was checked with, when not the default ``gripper.held``); at the top
 ``start`` (q at the start), ``drop`` (bin configurations) and ``gripper``.
 """
 
@@ -48,6 +49,8 @@ def segment_dict(segment) -> dict[str, Any]:
         out["gripper"] = segment.gripper
     out["allowed"] = list(segment.allowed)
     out["attached"] = list(segment.attached)
+    if segment.held_radius is not None:
+        out["held_radius"] = segment.held_radius
     return out
 
 

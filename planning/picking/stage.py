@@ -32,6 +32,8 @@ class StageResult:
         gripper: ``close`` / ``open`` for gripper stages, else None.
         allowed: scene names the motion may touch (the fruit being grasped).
         attached: id of the fruit held during the motion, or None.
+        held_radius: radius [m] of the held-fruit sphere the motion was checked with (None:
+            the plan's default, ``gripper.held``).
     """
 
     name: str
@@ -43,6 +45,7 @@ class StageResult:
     gripper: str | None = None
     allowed: tuple[str, ...] = ()
     attached: tuple[str, ...] = ()
+    held_radius: float | None = None
 
     @property
     def ok(self) -> bool:

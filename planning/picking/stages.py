@@ -81,38 +81,50 @@ class GraspCandidates:
 
     def run(self, context: PickContext, state: PickState) -> StageResult:
         start = time.perf_counter()
-        f, o, g = self.fruit, context.options, context.gripper
-        nominal = nominal_direction(f.center, context.approach_from)
-        if f.kind in STEM_KINDS:
-            if f.stem is None:
-                return _timed(
-                    StageResult(self.name, REJECTED, f"{f.kind} without a stem cut point"), start
-                )
-            state.candidates = stem_cut_grasps(
-                f.stem.point,
-                f.stem.axis,
-                g,
-                nominal=nominal_direction(f.stem.point, context.approach_from),
-                half_angle=o.cone_half_angle,
-                n_directions=o.n_directions,
-                standoff=o.standoff,
+        f, o = self.fruit, context.options
+        if f.kind in STEM_KINDS and f.stem is None:
+            return _timed(
+                StageResult(self.name, REJECTED, f"{f.kind} without a stem cut point"), start
             )
-        else:
-            if f.kind not in ROUND_KINDS:
-                log.info("fruit %s: kind %r grasped as a round fruit", f.id, f.kind)
-            state.candidates = round_fruit_grasps(
-                f.center,
-                f.radius,
-                g,
-                nominal=nominal,
-                half_angle=o.cone_half_angle,
-                n_directions=o.n_directions,
-                n_rolls=o.n_rolls,
-                standoff=o.standoff,
-            )
+        if f.kind not in ROUND_KINDS + STEM_KINDS:
+            log.info("fruit %s: kind %r grasped as a round fruit", f.id, f.kind)
+        state.candidates = grasp_candidates(
+            context,
+            f,
+            half_angle=o.cone_half_angle,
+            n_directions=o.n_directions,
+            n_rolls=o.n_rolls,
+        )
         result = StageResult(self.name, PLANNED, f"{len(state.candidates)} grasp candidates")
-        result.info = {"candidates": len(state.candidates), "nominal": nominal.tolist()}
+        result.info = {"candidates": len(state.candidates)}
         return _timed(result, start)
+
+
+def grasp_candidates(
+    context: PickContext, fruit, *, half_angle: float, n_directions: int, n_rolls: int
+) -> list[GraspCandidate]:
+    """Grasp candidates of ``fruit``: stem cuts for grapes, round-fruit grasps otherwise."""
+    g, o = context.gripper, context.options
+    if fruit.kind in STEM_KINDS and fruit.stem is not None:
+        return stem_cut_grasps(
+            fruit.stem.point,
+            fruit.stem.axis,
+            g,
+            nominal=nominal_direction(fruit.stem.point, context.approach_from),
+            half_angle=half_angle,
+            n_directions=n_directions,
+            standoff=o.standoff,
+        )
+    return round_fruit_grasps(
+        fruit.center,
+        fruit.radius,
+        g,
+        nominal=nominal_direction(fruit.center, context.approach_from),
+        half_angle=half_angle,
+        n_directions=n_directions,
+        n_rolls=n_rolls,
+        standoff=o.standoff,
+    )
 
 
 class PreGraspIK:
@@ -142,8 +154,8 @@ class PreGraspIK:
         self.clearance_weight = clearance_weight
         self.approach_weight = approach_weight
 
-    def run(self, context: PickContext, state: PickState) -> StageResult:
-        start = time.perf_counter()
+    def _evaluate(self, context: PickContext, state: PickState, candidates: list):
+        """(options, candidates with IK, blocker counts, occluders, IK failure reasons)."""
         target = fruit_name(self.fruit.id)
         free = context.free_checker()
         n_ik = n_free = 0
@@ -152,7 +164,7 @@ class PreGraspIK:
         ik_reasons: Counter = Counter()
         occluders: set[str] = set()  # fruits that alone block some candidate
         lookups = 0
-        for cand in state.candidates:
+        for cand in candidates:
             Q_pre, why = context.ik(cand.X_BT_pre, state.q_start)
             if Q_pre.shape[0] == 0:
                 ik_reasons[why] += 1
@@ -178,10 +190,7 @@ class PreGraspIK:
                 if distance > 1.0:  # no grasp solution on this IK branch
                     continue
                 q_grasp = Q_grasp[0]
-                if free.in_collision(q_grasp):
-                    lookups += 1
-                    if lookups > MAX_BLOCKER_LOOKUPS:
-                        continue
+                if free.in_collision(q_grasp):  # touching the target is expected here
                     others = [n for n in _blocker_names(free, q_grasp[None]) if n != target]
                     if others:
                         for name in others:
@@ -201,6 +210,25 @@ class PreGraspIK:
             if len(options) >= self.enough:
                 break
         options.sort(key=lambda o: o.cost)
+        return options, n_ik, blockers, occluders, ik_reasons
+
+    def run(self, context: PickContext, state: PickState) -> StageResult:
+        start = time.perf_counter()
+        target = fruit_name(self.fruit.id)
+        found = self._evaluate(context, state, state.candidates)
+        o = context.options
+        if not found[0] and o.wide_directions > 0:
+            # nothing in the cone: search the wide cone before giving up
+            state.candidates = grasp_candidates(
+                context,
+                self.fruit,
+                half_angle=o.wide_half_angle,
+                n_directions=o.wide_directions,
+                n_rolls=o.wide_rolls,
+            )
+            found = self._evaluate(context, state, state.candidates)
+        options, n_ik, blockers, occluders, ik_reasons = found
+
         state.options = options
         info = {"candidates": len(state.candidates), "with_ik": n_ik, "feasible": len(options)}
         if options:
@@ -303,6 +331,7 @@ class Approach:
                 f"{o.standoff * 100:.0f} cm straight approach",
                 trajectory=check.trajectory,
                 allowed=context.target_ignores(self.fruit.id),
+                held_radius=context.radius_of(self.fruit.id),
             )
             result.info = {
                 "min_clearance": check.min_clearance,
@@ -343,10 +372,12 @@ class Transit:
         q_from = state.q_start if self.from_start else state.q
         goal = np.asarray(self.goal(state), dtype=float)
         checker, allowed = context.free_checker(), context.free_ignores()
+        held_radius = None
         direct = state.paths.get(self.name)
         if direct is not None:  # a straight segment certified by the stage before
             checker = context.target_checker(state.fruit_id)
             allowed = context.target_ignores(state.fruit_id)
+            held_radius = context.radius_of(state.fruit_id)
             motion = time_path(context, checker, direct)
         else:
             extra = []
@@ -369,6 +400,7 @@ class Transit:
             trajectory=motion.trajectory,
             allowed=allowed,
             attached=self.attached,
+            held_radius=held_radius,
         )
         result.info = {"min_clearance": motion.min_clearance, "waypoints": motion.path.shape[0]}
         if not self.from_start:
@@ -527,6 +559,7 @@ class PullBack:
             trajectory=check.trajectory,
             allowed=context.target_ignores(self.fruit.id),
             attached=(self.fruit.id,) if self.held else (),
+            held_radius=context.radius_of(self.fruit.id),
         )
         result.info = {"min_clearance": check.min_clearance}
         return _timed(result, start)
