@@ -191,17 +191,18 @@ def analyze_workspace(arm: ArmModel, options: WorkspaceOptions | None = None) ->
     tables = trig_tables(arm.limits)
     total = -(-options.samples // CHUNK)
     bar = tqdm(
-        chunks,
-        total=total,
+        total=options.samples,
         desc=f"workspace {arm.name}",
-        unit="chunk",
+        unit="sample",
+        unit_scale=True,
         disable=None if options.progress and total > 3 else True,
         leave=False,
     )
     convergence = []
     done = 0
-    for k, codes in enumerate(bar, start=1):
+    for k, codes in enumerate(chunks, start=1):
         done += codes.shape[0]
+        bar.update(codes.shape[0])
         _kernel.accumulate(
             codes,
             tables,
@@ -232,6 +233,7 @@ def analyze_workspace(arm: ArmModel, options: WorkspaceOptions | None = None) ->
             convergence.append(
                 _milestone(done, occ_count, occ.voxel_volume, ri_count, ri_bits, dirs.count)
             )
+    bar.close()
     seconds = time.perf_counter() - start
     log.info("%s: %d samples binned in %.3f s", arm.name, options.samples, seconds)
 
