@@ -295,7 +295,8 @@ def test_stop_leaves_no_threads_sockets_or_process():
     receive = rtde_receive.RTDEReceiveInterface(host)
     assert len(receive.getActualQ()) == 6
     receive.disconnect()
-    assert sim.thread_count() >= 2
+    # the connection's threads end with it: only the control and accept threads remain
+    assert _wait(lambda: sim.thread_count() == 2, 3.0, period=0.05)
     process = sim._process
     sim.stop()
     assert not process.is_alive()
