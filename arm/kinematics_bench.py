@@ -236,7 +236,7 @@ def summary_rows(result: dict[str, Any]) -> list[list[Any]]:
             wall, cpu = m["median_per_s"] / 1e6, m["cpu_median_per_s"] / 1e6
             rows.append([f"FK, roboticstoolbox {label} loop", wall, cpu, "M/s", ""])
     else:
-        rows.append(["FK, roboticstoolbox", peer, "", "", ""])
+        rows.append(["FK, roboticstoolbox", "not installed", "", "", ""])
     a = result["analytic_ik"]
     if isinstance(a, dict):
         rows += [
@@ -256,6 +256,8 @@ def summary_rows(result: dict[str, Any]) -> list[list[Any]]:
                 ">= 200",
             ],
         ]
+    else:
+        rows.append(["analytic IK", "not UR-type", "", "", ""])
     n = result["numeric_ik"]
     rows += [
         ["numeric IK median", n["median_ms"], n["cpu_median_ms"], "ms", "<= 1"],
