@@ -240,9 +240,9 @@ def spec_from_dict(data: Any, source: str = "") -> ArmSpec:
     units = data.get("units", {"length": "m", "angle": "rad"})
     if not isinstance(units, dict):
         raise InvalidInput(f"{where}units", units, "a mapping with length and angle")
-    if units.get("length", "m") not in LENGTH_UNITS:
+    if units.get("length", "m") not in tuple(LENGTH_UNITS):  # tuple: unhashable values
         raise UnknownName(f"{where}units.length", units.get("length"), list(LENGTH_UNITS))
-    if units.get("angle", "rad") not in ANGLE_UNITS:
+    if units.get("angle", "rad") not in tuple(ANGLE_UNITS):
         raise UnknownName(f"{where}units.angle", units.get("angle"), list(ANGLE_UNITS))
     length = LENGTH_UNITS[units.get("length", "m")]
     angle = ANGLE_UNITS[units.get("angle", "rad")]

@@ -110,3 +110,9 @@ def test_millimetres_and_degrees_equal_metres_and_radians(ur5e_dict):
         spec = spec_from_dict(variant)
         assert np.allclose(load_arm(spec).fk(q), X, atol=1e-12)
         assert np.allclose(spec.limits.velocity, np.radians(180))
+
+
+def test_unit_of_the_wrong_type_is_invalid_input_not_a_crash(ur5e_dict):
+    ur5e_dict["units"]["length"] = ["m"]
+    with pytest.raises(InvalidInput, match=r"units\.length"):
+        spec_from_dict(ur5e_dict)
