@@ -10,6 +10,8 @@ preflight, the per-command guard and the arm-fault checks.
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import pytest
 
@@ -44,6 +46,14 @@ def ur():
             backend.close()
 
 
+def at_rest(sim, timeout=3.0):
+    """Wait until the simulated arm is still (the loopback arm may lag after a stall)."""
+    deadline = time.monotonic() + timeout
+    while np.max(np.abs(sim.actual_qd)) > 1e-6 and time.monotonic() < deadline:
+        time.sleep(0.02)
+    return sim.actual_q
+
+
 def move(arm, q_a, q_b, speed=0.6):
     return quintic_segment(q_a, q_b, quintic_duration(q_b - q_a, arm.limits, speed))
 
@@ -72,7 +82,7 @@ def test_servoj_stream_of_a_plan_executes_end_to_end(ur, arm):
     start = backend.read_state().q
     result = Executor(backend, arm, options=LOOPBACK).execute(move(arm, start, B))
     assert result.status == "completed", result.reason
-    assert np.allclose(sim.actual_q, B, atol=5e-3)  # the executor's settle tolerance
+    assert np.allclose(at_rest(sim), B, atol=5e-3)  # the executor's settle tolerance
     assert result.tracking.samples == result.cycles.count
 
 
@@ -110,7 +120,7 @@ def test_protective_stop_is_a_fault_and_resume_is_explicit(ur, arm):
     assert ex.resume()
     done = ex.execute(move(arm, backend.read_state().q, HOME))
     assert done.status == "completed", done.reason
-    assert np.allclose(sim.actual_q, HOME, atol=5e-3)
+    assert np.allclose(at_rest(sim), HOME, atol=5e-3)
 
 
 def test_cb3_controller_runs_at_125_hz(arm):
@@ -122,7 +132,7 @@ def test_cb3_controller_runs_at_125_hz(arm):
             assert backend.period == pytest.approx(0.008)
             result = Executor(backend, arm, options=LOOPBACK).execute(move(arm, HOME, A, 0.8))
             assert result.status == "completed", result.reason
-            assert np.allclose(sim.actual_q, A, atol=5e-3)
+            assert np.allclose(at_rest(sim), A, atol=5e-3)
         finally:
             backend.close()
 

@@ -67,7 +67,8 @@ class ExecutorOptions:
             command latency.
         hold: time the final target is held after the trajectory's end [s], at least.
         settle_tolerance: after ``hold``, the final target is held until every joint is this
-            close to it [rad] and slower than 10 x ``rest_speed`` ...
+            close to it [rad] and slower than 10 x ``rest_speed`` for ``settle_cycles``
+            fresh samples in a row ...
         settle_timeout: ... or this long after the end [s] (the result's reason says so).
         rest_speed: joint speed below which the arm counts as at rest [rad/s].
         stop_timeout: longest wait for rest after a stop beyond the deceleration time [s].
@@ -87,6 +88,7 @@ class ExecutorOptions:
     lead: float | None = None
     hold: float = 0.02
     settle_tolerance: float = 5e-3
+    settle_cycles: int = 5
     settle_timeout: float = 1.0
     rest_speed: float = 1e-3
     stop_timeout: float = 0.5
@@ -214,7 +216,7 @@ class Executor:
         rec = _Recorder(arm.dof)
         fault: Fault | None = None
         t0 = prev_start = None
-        last_state_time, stale, late, k = None, 0, 0, -1
+        last_state_time, stale, late, k, calm = None, 0, 0, -1, 0
         q_prev, t_prev_cmd = state.q.copy(), None
         while True:
             t_start = backend.init_period()
@@ -255,7 +257,7 @@ class Executor:
                     f"arm reported {', '.join(state.faults)}: clear it on the arm, then resume",
                     t,
                 )
-            ref = sample(min(t, duration))
+            ref = _at(sample, t, duration)
             p_ref = arm.fk(ref.q)[:3, 3]
             p_act = arm.fk(state.q)[:3, 3]
             if fault is None and fresh:
@@ -269,15 +271,16 @@ class Executor:
                         t,
                     )
             q_cmd = None
+            near = (
+                float(np.max(np.abs(state.q - q_end))) <= o.settle_tolerance
+                and float(np.max(np.abs(state.qd))) < 10 * o.rest_speed
+            )
+            calm = calm + 1 if near and fresh else 0
             settled = t > duration + o.hold and (
-                t > duration + o.settle_timeout
-                or (
-                    float(np.max(np.abs(state.q - q_end))) <= o.settle_tolerance
-                    and float(np.max(np.abs(state.qd))) < 10 * o.rest_speed
-                )
+                t > duration + o.settle_timeout or calm >= o.settle_cycles
             )
             if fault is None and not settled:
-                cmd = sample(min(t + lead, duration))
+                cmd = _at(sample, t + lead, duration)
                 dt = period if t_prev_cmd is None else max(period, t - t_prev_cmd)
                 bad = self.guard.check(cmd.q, cmd.qd, q_prev, dt)
                 if bad is not None:
@@ -357,6 +360,15 @@ class Executor:
             preflight=report,
             log=log_,
         )
+
+
+def _at(sample, t: float, duration: float):
+    """The sample at ``t`` [s]; from the end on, the end point held (acceleration zero: a
+    trajectory's last piece may end with a nonzero one-sided acceleration)."""
+    if t < duration:
+        return sample(t)
+    end = sample(duration)
+    return _Sample(end.q, end.qd, np.zeros_like(end.q))
 
 
 @dataclass(frozen=True)
