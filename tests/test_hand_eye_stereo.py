@@ -2,6 +2,8 @@
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from arm.errors import InvalidInput
 from hand_eye.stereo import (
@@ -73,3 +75,13 @@ def test_match_boxes_pairs_by_rule_and_positive_disparity():
     lefts, rights = [np.array(b) for b in lefts], [np.array(b) for b in rights][::-1]
     pairs = match_boxes(lefts, rights, ["grape"] * 2, ["grape"] * 2)
     assert pairs == [(0, 1), (1, 0)]
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.floats(-1.0, 1.0), st.floats(-0.6, 0.6), st.floats(0.2, 10.0))
+def test_triangulation_round_trip(x, y, z):
+    p_C = np.array([x * z, y * z, z])
+    uL, v = FX * p_C[0] / z + U0, FX * p_C[1] / z + V0
+    uR = FX * (p_C[0] - B) / z + U0
+    back = triangulate([uL, v], uR, FX, FX, U0, V0, B)
+    assert np.linalg.norm(back - p_C) <= 1e-9 * np.linalg.norm(p_C)
