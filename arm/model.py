@@ -73,9 +73,7 @@ class ArmModel:
             raise UnknownName("tip", flange_frame, [f.name for f in model.frames])
         self.flange_frame = flange_frame
         self._flange_id = model.getFrameId(flange_frame)
-        self._tcp_id = (
-            model.getFrameId("tcp") if model.existFrame("tcp") else self._add_tcp_frame()
-        )
+        self._tcp_id = model.getFrameId("tcp") if model.existFrame("tcp") else self._add_tcp_frame()
 
     def _add_tcp_frame(self) -> int:
         parent = self.model.frames[self._flange_id]
@@ -141,7 +139,7 @@ class ArmModel:
         for joint_id in range(1, self.model.njoints):
             joint = self.model.joints[joint_id]
             X_parent_joint = self.model.jointPlacements[joint_id].homogeneous
-            axis = _joint_axis(joint.shortname())
+            axis = _joint_axis(joint)
             A = _frame_with_z(axis)
             C.append(carry @ X_parent_joint @ A)
             carry = A.T
@@ -154,22 +152,35 @@ class ArmModel:
         return f"ArmModel({self.name!r}, {kind}, dof={self.dof})"
 
 
-def _joint_axis(shortname: str) -> np.ndarray:
+def _joint_axis(joint) -> np.ndarray:
+    """Unit rotation axis of a revolute Pinocchio joint model, in its joint frame."""
+    shortname = joint.shortname()
     axes = {"JointModelRX": (1, 0, 0), "JointModelRY": (0, 1, 0), "JointModelRZ": (0, 0, 1)}
     if shortname in axes:
         return np.array(axes[shortname], dtype=float)
-    raise InvalidInput("joint type", shortname, "revolute joints (RX, RY, RZ)")
+    if shortname == "JointModelRevoluteUnaligned":  # URDF axes such as "0 0 -1"
+        axis = np.array(joint.extract().axis, dtype=float)
+        return axis / np.linalg.norm(axis)
+    raise InvalidInput("joint type", shortname, "revolute joints (RX, RY, RZ or unaligned)")
 
 
 def _frame_with_z(axis: np.ndarray) -> np.ndarray:
-    """A 4x4 rotation whose z column is ``axis`` (a unit coordinate axis)."""
-    if axis[2] == 1:
-        return np.eye(4)
+    """A 4x4 rotation whose z column is the unit vector ``axis``: the smallest rotation taking
+    z to ``axis`` (about y by +90 deg for x, about x by -90 deg for y, about x by 180 deg
+    for -z)."""
+    z = np.array([0.0, 0.0, 1.0])
     A = np.eye(4)
-    if axis[0] == 1:  # x -> z: rotate about y by +90 deg
-        A[:3, :3] = [[0, 0, 1], [0, 1, 0], [-1, 0, 0]]
-    else:  # y -> z: rotate about x by -90 deg
-        A[:3, :3] = [[1, 0, 0], [0, 0, 1], [0, -1, 0]]
+    c = float(axis @ z)
+    if c > 1 - 1e-12:
+        return A
+    if c < -1 + 1e-12:
+        A[:3, :3] = np.diag([1.0, -1.0, -1.0])
+        return A
+    k = np.cross(z, axis)
+    s = float(np.linalg.norm(k))
+    k /= s
+    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    A[:3, :3] = np.eye(3) + s * K + (1 - c) * (K @ K)
     return A
 
 
@@ -242,17 +253,41 @@ def arm_from_urdf(
         model=model,
         limits=limits,
         flange_frame=tip,
-        X_FT=np.eye(4) if X_FT is None else X_FT,
+        X_FT=_tool_from_urdf(model, tip, X_FT),
         urdf_path=path,
     )
 
 
+def _tool_from_urdf(model: pin.Model, tip: str, X_FT: np.ndarray | None) -> np.ndarray:
+    """tip -> TCP: the URDF's own ``tcp`` frame when it has one (ArmModel uses that frame),
+    else ``X_FT`` (identity by default)."""
+    if not model.existFrame("tcp") or tip == "tcp":
+        return np.eye(4) if X_FT is None else np.asarray(X_FT, dtype=float)
+    flange = model.frames[model.getFrameId(tip)]
+    tcp = model.frames[model.getFrameId("tcp")]
+    if tcp.parentJoint != flange.parentJoint:
+        raise InvalidInput("tip", tip, "a link on the same body as the URDF's tcp frame")
+    X_urdf = (flange.placement.inverse() * tcp.placement).homogeneous
+    if X_FT is not None and not np.allclose(X_FT, X_urdf, atol=1e-9):
+        raise InvalidInput("X_FT", X_FT, "the URDF's own tcp frame (it defines one)")
+    return X_urdf
+
+
 def _deepest_body(model: pin.Model) -> str:
+    """The body frame deepest in the tree: most joints from the root, then most fixed links."""
     bodies = [f for f in model.frames if f.type == pin.FrameType.BODY]
     depth = {0: 0}
     for j in range(1, model.njoints):
         depth[j] = depth[model.parents[j]] + 1
-    return max(bodies, key=lambda f: depth[f.parentJoint]).name
+
+    def fixed_depth(frame: pin.Frame) -> int:
+        hops = 0
+        while frame.type != pin.FrameType.JOINT and frame.parentFrame != 0 and hops < 1000:
+            frame = model.frames[frame.parentFrame]
+            hops += 1
+        return hops
+
+    return max(bodies, key=lambda f: (depth[f.parentJoint], fixed_depth(f))).name
 
 
 def load_arm(arm: str | Path | ArmSpec | ArmModel, *, tip: str | None = None) -> ArmModel:

@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 
 from arm.errors import InvalidInput
 from arm.ik import NumericIkOptions, analytic_solver, ik, ik_batch, ur_geometry
-from arm.model import load_arm
+from arm.model import URDF_DIR, load_arm
 from arm.spec import spec_from_dict
 from arm.transforms import rotation_from_rotvec
 
@@ -295,3 +295,31 @@ def test_reference_far_outside_the_limits_still_gives_solutions():
     result = ik(arm, arm.fk(q), q + 40 * np.pi)
     assert result.ok and np.all(arm.limits.within(result.solutions))
     assert angle_gap(result.solutions, q[None]).min() < 1e-9
+
+
+@pytest.mark.parametrize("flipped", [(2,), (0, 3, 5), (0, 1, 2, 3, 4, 5)])
+def test_urdf_with_reversed_joint_axes(tmp_path, flipped):
+    """A URDF whose joints turn about -z (Pinocchio's unaligned revolute joints) is still
+    recognised as UR-type, with the reversed joints as negative signs in the canonical table;
+    its FK (batched) and IK agree with Pinocchio."""
+    from arm.kinematics import fk_batch
+
+    lines = (URDF_DIR / "ur5.urdf").read_text().splitlines()
+    axis_lines = [k for k, line in enumerate(lines) if '<axis xyz="0 0 1"/>' in line]
+    for j in flipped:
+        lines[axis_lines[j]] = lines[axis_lines[j]].replace('"0 0 1"', '"0 0 -1"')
+    path = tmp_path / "ur5_flipped.urdf"
+    path.write_text("\n".join(lines) + "\n")
+    arm = load_arm(path)
+    Q = random_q(arm, 300, seed=len(flipped))
+    X = pinocchio_poses(arm, Q)
+    assert np.abs(fk_batch(arm, Q) - X).max() < 1e-13
+    geometry, why = ur_geometry(arm)
+    assert geometry is not None, why
+    batch = ik_batch(arm, X, Q)
+    assert batch.solver == "analytic" and np.all(batch.count >= 1)
+    rows = np.concatenate([batch.solutions[k, : batch.count[k]] for k in range(len(Q))])
+    owner = np.repeat(np.arange(len(Q)), batch.count)
+    dp, dr = pose_errors(pinocchio_poses(arm, rows), X[owner])
+    assert dp.max() <= POSE_TOL and dr.max() <= POSE_TOL
+    assert np.abs(batch.solutions[:, 0, :] - Q).max() < 1e-6
