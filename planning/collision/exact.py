@@ -51,6 +51,18 @@ def hull_geometry(body: RobotBody) -> fcl.CollisionGeometry | None:
     return fcl.Convex(np.ascontiguousarray(body.vertices[keep]), len(tris), faces)
 
 
+def _support_points(body: RobotBody) -> tuple[np.ndarray, float]:
+    """Points and radius whose swept spheres give the body's extreme points along any
+    direction: mesh vertices (radius 0), sphere centre or capsule ends (radius r)."""
+    if body.kind == "mesh":
+        return np.asarray(body.vertices, float), 0.0
+    if body.kind == "sphere":
+        return np.zeros((1, 3)), body.radius
+    if body.kind == "capsule":
+        return np.array([[0, 0, -body.length / 2], [0, 0, body.length / 2]]), body.radius
+    return np.zeros((1, 3)), 0.0  # box and cylinder have their own closed forms
+
+
 def obstacle_object(p: Primitive) -> fcl.CollisionObject:
     """An FCL collision object for a scene primitive, placed at its pose."""
     if p.type == "plane":
@@ -100,18 +112,48 @@ class ExactModel:
             None if h is None else fcl.CollisionObject(h, fcl.Transform()) for _, h in geoms
         ]
         self.obstacles = [obstacle_object(p) for p in obstacles]
+        # half-spaces are handled in closed form (FCL's distance to a Halfspace crashes)
+        self.planes = [
+            (p.X_BO[:3, 2].copy(), float(p.X_BO[:3, 2] @ p.X_BO[:3, 3]))
+            if p.type == "plane"
+            else None
+            for p in obstacles
+        ]
+        self.poses = [np.eye(4) for _ in bodies]
+        self.support_points = [_support_points(b) for b in bodies]
 
     def set_pose(self, P: np.ndarray, which=None) -> None:
         """Place the robot bodies (all, or indices ``which``) from prefix frames P (dof+1, 4, 4)."""
         for i in range(len(self.bodies)) if which is None else which:
             b = self.bodies[i]
-            X = _transform(P[b.joint] @ b.X_PG)
+            X_BG = P[b.joint] @ b.X_PG
+            self.poses[i] = X_BG
+            X = _transform(X_BG)
             self.robot[i].setTransform(X)
             if self.hulls[i] is not None:
                 self.hulls[i].setTransform(X)
 
+    def plane_distance(self, body: int, obstacle: int) -> float:
+        """Signed distance [m] of a body above a half-space obstacle (closed form)."""
+        n, offset = self.planes[obstacle]
+        b = self.bodies[body]
+        X = self.poses[body]
+        pts, radius = self.support_points[body]
+        if b.kind == "box":
+            h = b.size / 2
+            return float(n @ X[:3, 3] - offset - np.abs(X[:3, :3].T @ n) @ h)
+        if b.kind == "cylinder":
+            c = abs(float(n @ X[:3, 2]))
+            return float(
+                n @ X[:3, 3] - offset - b.length / 2 * c - b.radius * np.sqrt(max(0.0, 1 - c * c))
+            )
+        world = pts @ X[:3, :3].T + X[:3, 3]
+        return float((world @ n).min() - offset - radius)
+
     def collide_obstacle(self, body: int, obstacle: int) -> bool:
         """True if body and obstacle overlap (touching counts)."""
+        if self.planes[obstacle] is not None:
+            return self.plane_distance(body, obstacle) <= 0.0
         return (
             fcl.collide(
                 self.robot[body],
@@ -132,6 +174,8 @@ class ExactModel:
     def distance_obstacle(self, body: int, obstacle: int) -> float:
         """Distance [m] between body and obstacle (0 when they overlap), or a lower bound of
         it: for meshes the distance of the convex hull when that is clearly positive."""
+        if self.planes[obstacle] is not None:
+            return max(0.0, self.plane_distance(body, obstacle))
         hull = self.hulls[body]
         if hull is not None:
             d = fcl.distance(

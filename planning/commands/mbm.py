@@ -1,0 +1,92 @@
+"""``harvest-arm bench mbm``: the MotionBenchMaker UR5 problems, planned and re-checked."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from planning.commands._common import add_json_flag, print_json
+
+
+def register_bench(bench_subparsers: argparse._SubParsersAction) -> None:
+    """Add ``bench mbm``."""
+    p = bench_subparsers.add_parser(
+        "mbm",
+        help="MotionBenchMaker UR5: success, planning time, paths re-checked against the meshes",
+        description="Plans every MotionBenchMaker UR5 problem (whole joint-space problems) with "
+        "plan_motion, pinned to one core. A problem is valid when its start and goal are "
+        "collision-free under the URDF meshes (coal, SRDF pairs disabled); every returned path "
+        "is re-checked densely with coal, independently of the planner's checker.",
+    )
+    p.add_argument("--problems", default=None, help="problem folder or problems.tar.bz2")
+    p.add_argument("--families", nargs="+", default=None, help="families to run (default all)")
+    p.add_argument("--limit", type=int, default=None, help="first N problems of each family")
+    p.add_argument("--timeout", type=float, default=1.0, help="planning time limit per problem [s]")
+    p.add_argument("--planner", default="rrtconnect", help="rrtconnect | bitstar | prm | kpiece")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument(
+        "--recheck-step", type=float, default=0.002, help="dense re-check step [rad] (max joint)"
+    )
+    p.add_argument("--out", default="bench-mbm.json", help="JSON output path")
+    p.add_argument("--progress", action="store_true", help="one line per problem on stderr")
+    add_json_flag(p)
+    p.set_defaults(run=run_bench)
+
+
+def run_bench(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from arm.benchmark import format_table, pin_to_one_core, write_json
+    from arm.errors import InvalidInput
+    from arm.model import load_arm
+    from planning.mbm import DEFAULT_DIR, list_problems, problems_root, run_problem, summarize
+    from planning.motion import PLANNERS, PlannerOptions
+
+    if args.limit is not None and args.limit < 1:
+        raise InvalidInput("--limit", args.limit, "a positive number of problems")
+    if not args.timeout > 0:
+        raise InvalidInput("--timeout", args.timeout, "a positive time [s]")
+    if args.planner not in PLANNERS:
+        raise InvalidInput("--planner", args.planner, "one of " + ", ".join(PLANNERS))
+    core = pin_to_one_core()
+    root = problems_root(args.problems)
+    robot_dir = DEFAULT_DIR if args.problems is None else Path(args.problems)
+    urdf = next(
+        (d / "ur5.urdf" for d in (robot_dir, root, root.parent) if (d / "ur5.urdf").exists()),
+        DEFAULT_DIR / "ur5.urdf",
+    )
+    arm = load_arm(urdf)
+    srdf = urdf.with_suffix(".srdf")
+    problems = list_problems(root, args.families, args.limit)
+    options = PlannerOptions(planner=args.planner, timeout=args.timeout, seed=args.seed)
+    records = []
+    for k, problem in enumerate(problems):
+        rec = run_problem(arm, problem, options, args.recheck_step, srdf)
+        records.append(rec)
+        if args.progress:
+            sys.stderr.write(
+                f"[{k + 1}/{len(problems)}] {problem.family} {problem.index}: "
+                f"{'invalid' if not rec['valid'] else rec['status']} "
+                f"{1e3 * rec.get('time_s', 0):.1f} ms"
+                f"{' IN COLLISION' if rec.get('recheck_hit') else ''}\n"
+            )
+    rows = summarize(records, args.timeout)
+    payload = {
+        "benchmark": "mbm-ur5",
+        "core": core,
+        "options": {
+            "planner": args.planner,
+            "timeout": args.timeout,
+            "seed": args.seed,
+            "recheck_step": args.recheck_step,
+        },
+        "summary": rows,
+        "problems": records,
+    }
+    write_json(args.out, payload)
+    if args.json:
+        print_json(payload)
+    else:
+        print(format_table(list(rows[0]), [list(r.values()) for r in rows]))
+        print(f"(times: solve + simplify + certify of solved problems; wrote {args.out})")
+    return 0

@@ -1,0 +1,204 @@
+"""A seeded orchard scene generator: an apple tree (trunk, branches, leaves, fruit) or a grape
+trellis row (posts, wires, hanging bunches), in the arm base frame B.
+
+Fruit placement follows the apple-harvesting paper's distribution: most fruits 1-2 m above the
+ground and 1-2 m from the trunk axis, here on the side facing the arm. Grape bunches hang below
+the top trellis wire (about 2 m up) with their stems on it. The same seed gives the same scene.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from arm.errors import InvalidInput, UnknownName
+from planning.scene import DropPose, Fruit, Primitive, Scene, Stem, box, capsule, cylinder, plane
+
+KINDS = ("apple", "grape")
+
+
+@dataclass(frozen=True)
+class OrchardOptions:
+    """Options of :func:`generate_orchard` (lengths in [m]).
+
+    Attributes:
+        kind: ``apple`` (a tree) or ``grape`` (a trellis row).
+        fruits: number of fruits (bunches for grapes).
+        base_height: height of the arm base above the ground (the ground is z = -base_height).
+        distance: horizontal distance from the arm base to the trunk axis (apple) or to the
+            trellis row (grape), along +x.
+        branches: number of branches (apple).
+        leaves: number of leaf boxes (apple canopy).
+        fruit_height: range of fruit heights above the ground.
+        fruit_radius: range of fruit radii (grape: bunch radius).
+    """
+
+    kind: str = "apple"
+    fruits: int = 12
+    base_height: float = 0.6
+    distance: float = 1.7
+    branches: int = 8
+    leaves: int = 60
+    fruit_height: tuple[float, float] = (1.0, 2.0)
+    fruit_radius: tuple[float, float] = (0.035, 0.045)
+
+
+def _clear_of(p: np.ndarray, r: float, obstacles: list[Primitive], margin: float) -> bool:
+    for o in obstacles:
+        if o.type == "capsule":
+            z = o.X_BO[:3, 2]
+            c = o.X_BO[:3, 3]
+            t = np.clip((p - c) @ z, -o.length / 2, o.length / 2)
+            if np.linalg.norm(p - (c + t * z)) < r + o.radius + margin:
+                return False
+        elif o.type == "box":
+            local = o.X_BO[:3, :3].T @ (p - o.X_BO[:3, 3])
+            if np.linalg.norm(np.maximum(np.abs(local) - o.size / 2, 0)) < r + margin:
+                return False
+        elif o.type == "cylinder":
+            local = o.X_BO[:3, :3].T @ (p - o.X_BO[:3, 3])
+            dr = max(np.hypot(local[0], local[1]) - o.radius, 0)
+            dz = max(abs(local[2]) - o.length / 2, 0)
+            if np.hypot(dr, dz) < r + margin:
+                return False
+    return True
+
+
+def _apple_tree(opt: OrchardOptions, rng: np.random.Generator):
+    ground = -opt.base_height
+    trunk_xy = np.array([opt.distance, 0.0])
+    top = ground + 2.6
+    obstacles: list[Primitive] = [
+        capsule("trunk", [*trunk_xy, ground], [*trunk_xy, top], 0.08),
+    ]
+    for k in range(opt.branches):
+        h = ground + rng.uniform(0.8, 2.3)
+        yaw = rng.uniform(0, 2 * np.pi)
+        length = rng.uniform(1.2, 2.0)
+        rise = rng.uniform(0.1, 0.5)
+        start = np.array([*trunk_xy, h])
+        end = start + np.array([np.cos(yaw) * length, np.sin(yaw) * length, rise])
+        obstacles.append(
+            capsule(f"branch{k}", start, end, rng.uniform(0.015, 0.035), group="branches")
+        )
+    fruits: list[Fruit] = []
+    tries = 0
+    while len(fruits) < opt.fruits and tries < 5000:
+        tries += 1
+        r = rng.uniform(*opt.fruit_radius)
+        # facing the arm: yaw within +-60 deg of the direction trunk -> arm (-x)
+        yaw = np.pi + rng.uniform(-np.pi / 3, np.pi / 3)
+        rho = rng.uniform(1.0, 2.0)
+        p = np.array(
+            [
+                *(trunk_xy + rho * np.array([np.cos(yaw), np.sin(yaw)])),
+                ground + rng.uniform(*opt.fruit_height),
+            ]
+        )
+        if not _clear_of(p, r, obstacles, 0.03):
+            continue
+        if any(np.linalg.norm(p - f.center) < r + f.radius + 0.03 for f in fruits):
+            continue
+        fruits.append(
+            Fruit(
+                id=f"apple{len(fruits)}",
+                kind="apple",
+                center=p,
+                radius=float(r),
+                maturity=float(rng.uniform(0.5, 1.0)),
+                confidence=1.0,
+                stem=Stem(p + np.array([0, 0, r]), np.array([0.0, 0.0, 1.0])),
+            )
+        )
+    leaves = []
+    for k in range(opt.leaves):
+        for _ in range(50):
+            branch = (
+                obstacles[1 + int(rng.integers(opt.branches))] if opt.branches else obstacles[0]
+            )
+            z = branch.X_BO[:3, 2]
+            t = rng.uniform(-0.5, 0.5) * branch.length
+            p = branch.X_BO[:3, 3] + t * z + rng.normal(0, 0.12, 3)
+            size = rng.uniform(0.03, 0.06, 3) * np.array([1, 1, 0.3])
+            X = np.eye(4)
+            X[:3, 3] = p
+            if all(np.linalg.norm(p - f.center) > f.radius + 0.08 for f in fruits):
+                leaves.append(box(f"leaf{k}", size, X, group="canopy"))
+                break
+    return [plane("ground", [0, 0, 1], ground), *obstacles, *leaves], fruits
+
+
+def _grape_row(opt: OrchardOptions, rng: np.random.Generator):
+    ground = -opt.base_height
+    x = opt.distance
+    span = 3.0
+    obstacles: list[Primitive] = [plane("ground", [0, 0, 1], ground)]
+    for k, y in enumerate(np.arange(-span / 2, span / 2 + 1e-9, 1.5)):
+        X = np.eye(4)
+        X[:3, 3] = (x, y, ground + 1.1)
+        obstacles.append(cylinder(f"post{k}", 0.05, 2.2, X))
+    wire_heights = (1.0, 1.5, 2.0)
+    for k, h in enumerate(wire_heights):
+        obstacles.append(
+            capsule(
+                f"wire{k}",
+                [x, -span / 2, ground + h],
+                [x, span / 2, ground + h],
+                0.002,
+                group="wires",
+            )
+        )
+    fruits: list[Fruit] = []
+    top = ground + wire_heights[-1]
+    tries = 0
+    while len(fruits) < opt.fruits and tries < 5000:
+        tries += 1
+        r = rng.uniform(0.05, 0.07)
+        y = rng.uniform(-span / 2 + 0.15, span / 2 - 0.15)
+        stem_len = rng.uniform(0.05, 0.1)
+        c = np.array([x + rng.uniform(-0.03, 0.03), y, top - stem_len - r])
+        if any(np.linalg.norm(c - f.center) < r + f.radius + 0.05 for f in fruits):
+            continue
+        if not _clear_of(c, r, [o for o in obstacles if o.type == "cylinder"], 0.05):
+            continue
+        fruits.append(
+            Fruit(
+                id=f"grape{len(fruits)}",
+                kind="grape",
+                center=c,
+                radius=float(r),
+                maturity=float(rng.uniform(0.6, 1.0)),
+                confidence=1.0,
+                stem=Stem(c + np.array([0, 0, r + stem_len / 2]), np.array([0.0, 0.0, 1.0])),
+            )
+        )
+    return obstacles, fruits
+
+
+def generate_orchard(seed: int = 0, options: OrchardOptions | None = None, **overrides) -> Scene:
+    """A reproducible orchard scene (same seed and options, same scene).
+
+    Args:
+        seed: random seed.
+        options: :class:`OrchardOptions`; keyword ``overrides`` replace single fields
+            (``generate_orchard(3, kind="grape", fruits=6)``).
+    """
+    opt = options or OrchardOptions()
+    if overrides:
+        unknown = sorted(set(overrides) - set(OrchardOptions.__dataclass_fields__))
+        if unknown:
+            raise UnknownName(
+                "orchard option", unknown[0], sorted(OrchardOptions.__dataclass_fields__)
+            )
+        opt = OrchardOptions(**{**opt.__dict__, **overrides})
+    if opt.kind not in KINDS:
+        raise UnknownName("kind", opt.kind, KINDS)
+    if opt.fruits < 0 or opt.base_height < 0 or opt.distance <= 0:
+        raise InvalidInput("orchard options", opt, "fruits >= 0, base_height >= 0, distance > 0")
+    rng = np.random.default_rng(seed)
+    obstacles, fruits = _apple_tree(opt, rng) if opt.kind == "apple" else _grape_row(opt, rng)
+    X_BD = np.eye(4)
+    X_BD[:3, :3] = np.diag([1.0, -1.0, -1.0])  # tool pointing down
+    X_BD[:3, 3] = (-0.45, 0.0, 0.1)
+    return Scene(obstacles, fruits, None, DropPose(X_BD=X_BD), f"orchard-{opt.kind}-{seed}")

@@ -1,0 +1,120 @@
+"""plan_motion and cartesian_path: certified paths, dense re-checks, seeds, failures as values."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from arm.errors import UnknownName
+from planning.cartesian import cartesian_path
+from planning.collision import CollisionChecker
+from planning.mbm import DEFAULT_DIR, MeshJudge, list_problems, problems_root
+from planning.motion import PlannerOptions, plan_motion
+from planning.scene import Scene, box, plane
+
+Q_START = np.array([1.2, -1.2, 1.5, -1.9, -1.57, 0.0])
+Q_GOAL = np.array([-1.2, -1.2, 1.5, -1.9, -1.57, 0.0])
+
+
+@pytest.fixture(scope="module")
+def wall():
+    """A wall in the way of the straight joint motion from Q_START to Q_GOAL (ur5e)."""
+    X = np.eye(4)
+    X[:3, 3] = (-0.6, -0.1, 0.2)
+    scene = Scene([box("wall", [0.1, 0.6, 0.6], X), plane("ground", [0, 0, 1], -0.1)])
+    return CollisionChecker("ur5e", scene)
+
+
+def dense_hits(checker, path, step=0.002):
+    """Exact state checks every ``step`` rad (largest joint) along the path."""
+    hits = 0
+    for a, b in zip(path[:-1], path[1:], strict=True):
+        n = max(1, int(np.ceil(np.abs(b - a).max() / step)))
+        hits += sum(checker.in_collision(a + t * (b - a)) for t in np.linspace(0, 1, n + 1))
+    return hits
+
+
+def test_direct_edge_through_the_wall_is_refused(wall):
+    cert = wall.certify_path(np.array([Q_START, Q_GOAL]))
+    assert not cert.ok and "wall" in cert.reason and cert.bad_segment == 0
+    assert not wall.in_collision(Q_START) and not wall.in_collision(Q_GOAL)
+
+
+@pytest.mark.parametrize("planner", ["rrtconnect", "prm", "kpiece"])
+def test_planned_paths_pass_the_dense_recheck(wall, planner):
+    plan = plan_motion(wall, Q_START, Q_GOAL, PlannerOptions(planner=planner, timeout=3.0, seed=1))
+    assert plan.status == "ok", plan.reason
+    assert np.allclose(plan.path[0], Q_START) and np.allclose(plan.path[-1], Q_GOAL)
+    assert wall.arm.limits.within(plan.path).all()
+    assert dense_hits(wall, plan.path) == 0
+    assert wall.certify_path(plan.path).ok
+
+
+def test_same_seed_same_path(wall):
+    opt = PlannerOptions(timeout=3.0, seed=5)
+    a = plan_motion(wall, Q_START, Q_GOAL, opt)
+    b = plan_motion(wall, Q_START, Q_GOAL, opt)
+    assert a.ok and b.ok
+    assert np.array_equal(a.path, b.path)
+
+
+def test_failures_are_values_naming_the_pair(wall):
+    q_low = Q_START.copy()
+    q_low[1] = 0.0
+    q_low[2] = 2.0  # forearm folded down through the ground
+    assert wall.in_collision(q_low)
+    plan = plan_motion(wall, q_low, Q_GOAL)
+    assert plan.status == "start_in_collision" and "ground" in plan.reason and plan.path is None
+    plan = plan_motion(wall, Q_START, np.array([q_low, q_low]))
+    assert plan.status == "goal_in_collision" and "ground" in plan.reason
+    plan = plan_motion(wall, Q_START, np.array([q_low, Q_GOAL]))  # a goal set: one is free
+    assert plan.ok and plan.goal_index == 1
+    with pytest.raises(UnknownName, match="planner"):
+        plan_motion(wall, Q_START, Q_GOAL, PlannerOptions(planner="astar"))
+
+
+def test_cartesian_line_stays_on_the_line(wall):
+    arm = wall.arm
+    q0 = np.array([0.4, -1.4, 1.6, -1.8, -1.57, 0.3])
+    X0 = arm.fk(q0)
+    X1 = X0.copy()
+    X1[:3, 3] += (0.0, 0.0, 0.12)
+    plan = cartesian_path(wall, q0, X1, step=0.01)
+    assert plan.status == "ok", plan.reason
+    p = np.array([arm.fk(q)[:3, 3] for q in plan.path])
+    assert np.abs(p[:, :2] - X0[:2, 3]).max() < 1e-4  # x, y fixed: a vertical line
+    assert np.all(np.diff(p[:, 2]) > 0)
+    assert np.allclose(arm.fk(plan.path[-1]), X1, atol=1e-4)
+    assert np.abs(np.diff(plan.path, axis=0)).max() < 0.2  # continuous joints
+
+
+def test_cartesian_line_into_the_ground_is_blocked(wall):
+    arm = wall.arm
+    q0 = np.array([0.4, -1.4, 1.6, -1.8, -1.57, 0.3])
+    X1 = arm.fk(q0)
+    X1[2, 3] = -0.3
+    plan = cartesian_path(wall, q0, X1, step=0.01)
+    assert plan.status in ("no_solution", "goal_in_collision") and "ground" in plan.reason
+
+
+@pytest.mark.skipif(not (DEFAULT_DIR / "problems.tar.bz2").exists(), reason="MBM data absent")
+def test_mbm_problem_path_passes_the_coal_mesh_recheck():
+    from arm.model import load_arm
+    from planning.moveit_import import load_moveit_request, load_moveit_scene
+
+    urdf = DEFAULT_DIR / "ur5.urdf"
+    arm = load_arm(urdf)
+    problem = list_problems(problems_root(), ["table_pick"], 1)[0]
+    scene = load_moveit_scene(problem.scene)
+    q0, q1 = load_moveit_request(problem.request, arm.joint_names)
+    judge = MeshJudge(Path(urdf), urdf.with_suffix(".srdf"), arm, scene)
+    assert not judge.in_collision(q0) and not judge.in_collision(q1)
+    checker = CollisionChecker(arm, scene)
+    rng = np.random.default_rng(2)
+    Q = q0 + rng.normal(0, 0.4, (60, 6))
+    assert [checker.in_collision(q) for q in Q] == [judge.in_collision(q) for q in Q]
+    plan = plan_motion(checker, q0, q1, PlannerOptions(timeout=10.0))
+    assert plan.status == "ok", plan.reason
+    assert judge.first_hit(plan.path, 0.002) == -1

@@ -1,0 +1,159 @@
+"""Scene files, MoveIt import (against values read by hand), and the orchard generator."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from arm.errors import InvalidInput
+from planning.mbm import DEFAULT_DIR, problems_root
+from planning.moveit_import import load_moveit_request, load_moveit_scene
+from planning.orchard import generate_orchard
+from planning.scene import load_scene, scene_from_dict, scene_to_dict
+
+SCENE = {
+    "obstacles": [
+        {
+            "name": "post",
+            "type": "box",
+            "size": [0.1, 0.2, 1.0],
+            "xyz": [1, 0, 0.5],
+            "rpy": [0, 0, 0.3],
+        },
+        {"name": "ball", "type": "sphere", "center": [0.5, 0.5, 0.5], "radius": 0.1},
+        {"name": "pipe", "type": "cylinder", "radius": 0.05, "length": 0.4, "xyz": [0, 1, 0]},
+        {"name": "branch", "type": "capsule", "from": [0, 0, 1], "to": [1, 0, 1.5], "radius": 0.03},
+        {"name": "wire", "type": "wire", "from": [-1, -1, 2], "to": [-1, 1, 2]},
+        {"name": "ground", "type": "plane", "normal": [0, 0, 1], "offset": -0.5},
+        {
+            "name": "canopy",
+            "type": "points",
+            "voxel": 0.1,
+            "points": [[0.01, 0.01, 0.01], [0.02, 0.03, 0.04], [0.31, 0.0, 0.0]],
+        },
+    ],
+    "fruits": [
+        {
+            "id": "a1",
+            "kind": "apple",
+            "center": [0.6, 0.1, 0.9],
+            "radius": 0.04,
+            "maturity": 0.8,
+            "stem": {"point": [0.6, 0.1, 0.94], "axis": [0, 0, 2]},
+        },
+    ],
+    "home": [0, -1.57, 1.57, -1.57, -1.57, 0],
+    "bin": {"xyz": [-0.4, 0, 0.2], "rpy": [3.14159, 0, 0]},
+}
+
+
+def test_scene_dict_round_trip(tmp_path):
+    scene = scene_from_dict(SCENE)
+    names = [o.name for o in scene.obstacles]
+    assert names[:6] == ["post", "ball", "pipe", "branch", "wire", "ground"]
+    assert len([o for o in scene.obstacles if o.group == "canopy"]) == 2  # two occupied voxels
+    assert scene.fruits[0].stem.axis == pytest.approx([0, 0, 1])
+    again = scene_from_dict(scene_to_dict(scene))
+    for a, b in zip(scene.obstacles, again.obstacles, strict=True):
+        assert a.type == b.type and a.radius == pytest.approx(b.radius)
+        assert np.allclose(a.X_BO[:3, 3], b.X_BO[:3, 3])
+        assert np.allclose(a.size, b.size)
+    branch = scene.obstacles[3]
+    assert branch.length == pytest.approx(np.hypot(1.0, 0.5))
+    path = tmp_path / "s.yaml"
+    import yaml
+
+    path.write_text(yaml.safe_dump(SCENE))
+    assert len(load_scene(path).obstacles) == len(scene.obstacles)
+
+
+def test_world_frame_scene_is_moved_into_the_base_frame():
+    d = {
+        "frame": "world",
+        "robot_base": {"xyz": [1, 2, 0], "rpy": [0, 0, np.pi / 2]},
+        "obstacles": [{"name": "b", "type": "sphere", "center": [1, 3, 0.5], "radius": 0.1}],
+    }
+    # world point (1, 3, 0.5) is 1 m along world y from the base, which is base x
+    assert scene_from_dict(d).obstacles[0].center == pytest.approx([1, 0, 0.5])
+
+
+def test_bad_scene_entries_name_the_field():
+    with pytest.raises(InvalidInput, match=r"obstacles\[0\]\.type"):
+        scene_from_dict({"obstacles": [{"type": "cone"}]})
+    with pytest.raises(InvalidInput, match=r"obstacles\[0\]\.size"):
+        scene_from_dict({"obstacles": [{"type": "box", "size": [1, -1, 1]}]})
+    with pytest.raises(InvalidInput, match=r"fruits\[0\]\.center"):
+        scene_from_dict({"fruits": [{"id": "x", "center": [1, 2]}]})
+
+
+@pytest.fixture(scope="module")
+def mbm_root():
+    if not (DEFAULT_DIR / "problems.tar.bz2").exists():
+        pytest.skip("MotionBenchMaker data absent")
+    return problems_root()
+
+
+def _yaw(q):
+    x, y, z, w = q
+    return 2 * np.arctan2(z, w)
+
+
+def test_moveit_import_reproduces_the_cage_scene(mbm_root):
+    """cage_ur5/scene0001.yaml read by hand: 8 boxes; 'base' is 0.7 x 0.7 x 0.04 at
+    (0.2087649, 0.7522271, 0.5371388), rotated about z by 2 atan2(0.638043, 0.770001)."""
+    scene = load_moveit_scene(mbm_root / "cage_ur5" / "scene0001.yaml")
+    assert len(scene.obstacles) == 8
+    assert {o.type for o in scene.obstacles} == {"box"}
+    base = next(o for o in scene.obstacles if o.name == "base")
+    assert base.size == pytest.approx([0.7, 0.7, 0.04])
+    assert base.center == pytest.approx(
+        [0.2087649192765714, 0.7522271298442013, 0.5371387767074634]
+    )
+    yaw = _yaw([0, 0, 0.6380427775893096, 0.77000091815927])
+    assert base.X_BO[:3, 0] == pytest.approx([np.cos(yaw), np.sin(yaw), 0])
+
+
+def test_moveit_object_pose_composes_with_primitive_pose(mbm_root):
+    """table_pick scene0001 'Cube': object pose (t, yaw) times primitive pose (0.75, 0.4, 0.85)."""
+    scene = load_moveit_scene(mbm_root / "table_pick_ur5" / "scene0001.yaml")
+    cube = next(o for o in scene.obstacles if o.name == "Cube")
+    t = np.array([-0.08791923452392993, -0.08940951248661265, 0.08705641176758652])
+    yaw = _yaw([0, 0, 0.9974531188710987, 0.07132514040868118])
+    R = np.array([[np.cos(yaw), -np.sin(yaw), 0], [np.sin(yaw), np.cos(yaw), 0], [0, 0, 1]])
+    assert cube.center == pytest.approx(R @ [0.75, 0.4, 0.85] + t)
+    assert cube.size == pytest.approx([0.25, 0.25, 0.25])
+    names = [
+        "shoulder_pan_joint",
+        "shoulder_lift_joint",
+        "elbow_joint",
+        "wrist_1_joint",
+        "wrist_2_joint",
+        "wrist_3_joint",
+    ]
+    q0, q1 = load_moveit_request(mbm_root / "table_pick_ur5" / "request0001.yaml", names)
+    assert q0 == pytest.approx([1.57, -1.5707, 0, -1.5707, -1.57, 3.14])
+    assert q1[0] == pytest.approx(1.438775553350176)
+
+
+def test_orchard_is_seeded_and_follows_the_fruit_distribution():
+    a, b = generate_orchard(seed=3), generate_orchard(seed=3)
+    assert scene_to_dict(a) == scene_to_dict(b)
+    assert scene_to_dict(generate_orchard(seed=4)) != scene_to_dict(a)
+    opt_ground = -0.6
+    trunk = next(o for o in a.obstacles if o.name == "trunk")
+    assert len(a.fruits) == 12
+    for f in a.fruits:
+        height = f.center[2] - opt_ground
+        radial = np.linalg.norm(f.center[:2] - trunk.center[:2])
+        assert 1.0 <= height <= 2.0 and 1.0 <= radial <= 2.0
+        for o in a.obstacles:
+            if o.type == "capsule":  # no fruit inside a branch
+                z = o.X_BO[:3, 2]
+                t = np.clip((f.center - o.center) @ z, -o.length / 2, o.length / 2)
+                assert np.linalg.norm(f.center - o.center - t * z) > f.radius + o.radius
+    grapes = generate_orchard(seed=1, kind="grape", fruits=5)
+    top = max(o.center[2] for o in grapes.obstacles if o.group == "wires")
+    assert top == pytest.approx(2.0 + opt_ground)
+    assert all(g.stem is not None and g.stem.point[2] < top for g in grapes.fruits)
+    with pytest.raises(InvalidInput, match="kind"):
+        generate_orchard(kind="banana")
