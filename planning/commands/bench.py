@@ -15,6 +15,7 @@ BENCH_MODULES: list[str] = [
     "planning.commands.trajectory",
     "planning.commands.execute",
     "planning.commands.kinematics",
+    "planning.commands.mbm",
 ]
 
 
