@@ -20,6 +20,7 @@ COMMAND_MODULES = [
     "planning.commands.kinematics",
     "planning.commands.bench",
     "planning.commands.pick",
+    "planning.commands.demo",
     "planning.commands.vision",
     "planning.commands.ursim",
     "planning.commands.workspace",

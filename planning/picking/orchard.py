@@ -1,6 +1,7 @@
 """Generated orchard scenes for the picking benchmark, tests and demo.
 
-Uses :func:`planning.generate_orchard` when the checkout has it; otherwise (and always when
+Uses :func:`planning.generate_orchard` (one apple tree with ``fruits`` fruits, its bin behind
+the arm; ``trees`` is not used) when the checkout has it; otherwise (and always when
 ``own=True``) a small generator of its own: a row of trees in front of the arm (trunk
 cylinders, branch capsules reaching toward the arm, fruits hanging under the branches), a
 ground plane below the arm's platform, and some fruits out of reach.
@@ -31,7 +32,7 @@ def orchard_scene(seed: int, *, trees: int = 3, fruits: int = 24, own: bool = Fa
             generate_orchard = None
         if generate_orchard is not None:
             try:
-                return generate_orchard(seed=seed)
+                return generate_orchard(seed, fruits=fruits)
             except Exception as error:  # noqa: BLE001 - fall back to the own generator
                 log.warning("generate_orchard failed (%s); using the built-in generator", error)
     return _own_orchard(seed, trees, fruits)

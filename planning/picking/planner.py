@@ -36,7 +36,8 @@ def plan_fruits(
     """Plan picking ``fruits`` (default: the scene's) in ``scene`` with ``arm``.
 
     When ``fruits`` is given (targets from vision), they replace the scene's fruits as the
-    collision spheres: the planner knows only what was seen.
+    collision spheres: the planner knows only what was seen. Fruits below the confidence
+    threshold are rejected and are not collision spheres either.
 
     Args:
         arm: the arm model.
@@ -60,10 +61,14 @@ def plan_fruits(
     if problems and strict:
         k, field, expected = problems[0]
         raise InvalidInput(field, np.asarray(fruits[k].center), expected)
-    scene = dataclasses.replace(scene, fruits=fruits)
+    o = options or PickOptions()
+    # Detections below the confidence threshold are likely not fruit at all: they are
+    # rejected and kept out of the collision scene (unripe fruits stay obstacles).
+    unsure = {f.id for f in fruits if f.confidence is not None and f.confidence < o.min_confidence}
+    scene = dataclasses.replace(scene, fruits=[f for f in fruits if f.id not in unsure])
     if gripper is None:
         gripper = GRAPE_CUTTER if all(f.kind == "grape" for f in fruits) else Gripper()
-    context = PickContext(arm, scene, gripper, options or PickOptions())
+    context = PickContext(arm, scene, gripper, o)
     bad = {k: why for k, _, why in problems}
     good = [f for k, f in enumerate(fruits) if k not in bad]
     q_ref = reference_configuration(context, good)
