@@ -23,8 +23,9 @@ def cli(*args: str) -> subprocess.CompletedProcess:
 def test_arms_json_lists_shipped_arms():
     run = cli("arms", "--json")
     assert run.returncode == 0, run.stderr
-    names = {row["name"] for row in json.loads(run.stdout)["arms"]}
-    assert {"ur5e", "ur5", "aubo_i5"} <= names
+    rows = {row["name"]: row for row in json.loads(run.stdout)["arms"]}
+    assert {"ur5e", "ur5", "aubo_i5"} <= set(rows)
+    assert all(rows[name]["ik"] == "analytic" for name in ("ur5e", "ur5", "aubo_i5"))
 
 
 def test_fk_json_ur5e_zero_is_the_published_flange_pose():

@@ -106,10 +106,13 @@ def run_bench(args: argparse.Namespace) -> int:
 
 
 def run_arms(args: argparse.Namespace) -> int:
+    from arm.ik.geometry import ur_geometry
+
     rows = []
     for name in shipped_arms():
         spec = load_spec(URDF_DIR / f"{name}.yaml")
         reach = sum(abs(j.a) for j in spec.joints) + abs(spec.joints[3].d)
+        analytic = ur_geometry(load_arm(spec))[0] is not None
         rows.append(
             {
                 "name": name,
@@ -117,13 +120,17 @@ def run_arms(args: argparse.Namespace) -> int:
                 "spec": str(URDF_DIR / f"{name}.yaml"),
                 "max_velocity_rad_s": spec.limits.velocity.tolist(),
                 "reach_m_approx": round(reach, 4),
+                "ik": "analytic" if analytic else "numeric",
             }
         )
     if args.json:
         print_json({"arms": rows})
     else:
         for row in rows:
-            print(f"{row['name']:10s} {row['convention']:9s} reach ~{row['reach_m_approx']} m")
+            print(
+                f"{row['name']:10s} {row['convention']:9s} reach ~{row['reach_m_approx']} m"
+                f"  ik: {row['ik']}"
+            )
     return 0
 
 
