@@ -67,3 +67,20 @@ def test_bit_sets_round_trip():
     rng = np.random.default_rng(1)
     mask = rng.random((7, 130)) < 0.3
     np.testing.assert_array_equal(dirs.unpack(dirs.pack(mask)), mask)
+
+
+def test_kernel_matches_roboticstoolbox_on_the_dh_table(ur5e):
+    """A third, independent FK (Corke's Robotics Toolbox) from the same standard DH rows."""
+    rtb = pytest.importorskip("roboticstoolbox")
+    robot = rtb.DHRobot(
+        [
+            rtb.RevoluteDH(d=j.d, a=j.a, alpha=j.alpha, offset=j.theta_offset)
+            for j in ur5e.spec.joints
+        ]
+    )
+    Q = _random_q(ur5e, 50, seed=11)
+    P, A, _ = _kernel.pose_axis_jacobian(Q, ur5e.chain.C, ur5e.chain.X_FT)
+    for k, q in enumerate(Q):
+        X = robot.fkine(q).A
+        np.testing.assert_allclose(P[k], X[:3, 3], atol=1e-12)
+        np.testing.assert_allclose(A[k], X[:3, 2], atol=1e-12)

@@ -258,25 +258,33 @@ def register_bench(topics: argparse._SubParsersAction) -> None:
 
 
 def _peer_fk_rate(arm, n: int = 20_000) -> dict:
-    """FK samples per second of the project's numpy fk_batch and (when installed)
-    roboticstoolbox-python's fkine, for comparison with the fused kernel."""
+    """FK samples per CPU second of the project's batched FK (full 4x4 poses, no binning) and,
+    when installed, roboticstoolbox-python's ``fkine`` on the same DH table, for comparison
+    with the fused workspace kernel (FK + Jacobian + binning)."""
     from arm.kinematics import fk_batch  # noqa: PLC0415
 
     rng = np.random.default_rng(1)
-    Q = arm.limits.lower + (arm.limits.upper - arm.limits.lower) * rng.random((200_000, 6))
-    start = time.perf_counter()
+    Q = arm.limits.lower + (arm.limits.upper - arm.limits.lower) * rng.random((1_000_000, 6))
+    fk_batch(arm, Q[:100])
+    start = time.process_time()
     fk_batch(arm, Q)
-    rates = {"numpy fk_batch (arm.kinematics)": 200_000 / (time.perf_counter() - start)}
+    rates = {"arm.kinematics.fk_batch (poses only)": 1_000_000 / (time.process_time() - start)}
     try:
         import roboticstoolbox as rtb  # noqa: PLC0415
     except ImportError:
         rates["roboticstoolbox fkine"] = None
         return rates
-    robot = rtb.models.DH.UR5e() if arm.name == "ur5e" else None
-    if robot is not None:
-        start = time.perf_counter()
-        robot.fkine(Q[:n])
-        rates["roboticstoolbox fkine"] = n / (time.perf_counter() - start)
+    if arm.spec is None or arm.spec.convention != "standard":
+        rates["roboticstoolbox fkine"] = None
+        return rates
+    links = [
+        rtb.RevoluteDH(d=j.d, a=j.a, alpha=j.alpha, offset=j.theta_offset) for j in arm.spec.joints
+    ]
+    robot = rtb.DHRobot(links, name=arm.name)
+    robot.fkine(Q[:10])
+    start = time.process_time()
+    robot.fkine(Q[:n])
+    rates["roboticstoolbox fkine"] = n / (time.process_time() - start)
     return rates
 
 
