@@ -26,7 +26,11 @@ HOME = np.array([0.0, -1.571, 1.571, -1.571, -1.571, 0.0])
 A = np.array([0.4, -1.3, 1.4, -1.7, -1.571, 0.4])
 B = np.array([0.8, -1.2, 1.3, -1.8, -1.571, 0.8])
 LOOPBACK = ExecutorOptions(
-    max_late_cycles=10**6, stale_cycles=500, tracking_limit_tcp=1.0, tracking_limit_joint=1.0
+    max_late_cycles=10**6,
+    stale_cycles=500,
+    tracking_limit_tcp=1.0,
+    tracking_limit_joint=1.0,
+    settle_timeout=3.0,
 )
 
 
@@ -141,3 +145,34 @@ def test_no_controller_is_a_clear_error():
     backend = URBackend("127.0.0.59", options=UROptions(reconnect_attempts=1, reconnect_wait=0))
     with pytest.raises(BackendUnavailable, match="127.0.0.59"):
         backend.connect()
+
+
+def test_arm_watchdog_stops_the_arm_when_the_loop_hangs(arm):
+    options = URSimOptions(q0=tuple(HOME))
+    with URSimulator(host="127.0.0.42", options=options) as sim:
+        backend = URBackend("127.0.0.42", options=UROptions(watchdog_hz=20.0))
+        backend.connect()
+        try:
+            ex = Executor(backend, arm, options=LOOPBACK)
+            assert ex.execute(move(arm, HOME, A)).status == "completed"
+            time.sleep(0.2)  # idle: nothing kicks the watchdog, the arm ends the script
+            assert sim.status["watchdog_fired"] >= 1
+            traj = move(arm, at_rest(sim), HOME)  # the next stream re-uploads the script
+
+            hung = []
+
+            def hanging(t):  # our loop hangs for 0.3 s in the middle of the motion
+                if 0.4 <= t < 0.5 and not hung:
+                    hung.append(t)
+                    time.sleep(0.3)
+                return tuple(traj.sample(t))[1:4]
+
+            fired = sim.status["watchdog_fired"]
+            result = ex.follow(hanging, traj.duration)
+            assert sim.status["watchdog_fired"] == fired + 1
+            assert result.status == "stopped"
+            assert result.faults[0].kind == "backend_error"
+            assert "watchdog" in result.faults[0].message
+            assert np.max(np.abs(sim.actual_qd)) < 1e-6
+        finally:
+            backend.close()

@@ -141,6 +141,9 @@ class ArmBackend(ABC):
     def clear_faults(self) -> None:
         """Acknowledge arm faults (unlock a protective stop) so that motion may resume."""
 
+    def finish(self) -> None:  # noqa: B027 - optional hook, a no-op by default
+        """End a completed servo stream (the arm holds its last target). Default: nothing."""
+
     def is_stopped(self, state: ArmState, velocity_tolerance: float = 1e-3) -> bool:
         """True when every joint speed is below ``velocity_tolerance`` [rad/s]."""
         return bool(np.max(np.abs(state.qd)) < velocity_tolerance)

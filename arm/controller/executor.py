@@ -26,6 +26,7 @@ from arm.controller.backend import (
     MODE_STOPPING,
     ArmBackend,
 )
+from arm.controller.errors import ControllerError
 from arm.controller.faults import Fault
 from arm.controller.result import (
     PHASE_STOP,
@@ -245,18 +246,7 @@ class Executor:
                     t,
                 )
             if fault is None and state.faults:
-                kind = (
-                    fk.EMERGENCY_STOP
-                    if FAULT_EMERGENCY_STOP in state.faults
-                    else fk.PROTECTIVE_STOP
-                    if FAULT_PROTECTIVE_STOP in state.faults
-                    else fk.BACKEND_ERROR
-                )
-                fault = Fault(
-                    kind,
-                    f"arm reported {', '.join(state.faults)}: clear it on the arm, then resume",
-                    t,
-                )
+                fault = _arm_fault(state, t)
             ref = _at(sample, t, duration)
             p_ref = arm.fk(ref.q)[:3, 3]
             p_act = arm.fk(state.q)[:3, 3]
@@ -292,9 +282,19 @@ class Executor:
                 return self._stop(fault, rec, t0, t, state, late, report)
             if q_cmd is None:
                 break
-            backend.servo(cmd.q, cmd.qd, cmd.qdd)
+            try:
+                backend.servo(cmd.q, cmd.qd, cmd.qdd)
+            except ControllerError as error:
+                again = backend.read_state()  # a refused target: did the arm stop itself?
+                fault = _arm_fault(again, t) if again.faults else None
+                fault = fault or Fault(fk.BACKEND_ERROR, str(error), t)
+                return self._stop(fault, rec, t0, t, state, late, report)
             q_prev, t_prev_cmd = cmd.q, t
             backend.wait_period(t_start)
+        try:
+            backend.finish()
+        except ControllerError as error:
+            log.warning("ending the stream: %s", error)
         error = float(np.max(np.abs(state.q - q_end)))
         reason = (
             "ran to the end"
@@ -360,6 +360,19 @@ class Executor:
             preflight=report,
             log=log_,
         )
+
+
+def _arm_fault(state, t: float) -> Fault:
+    """The fault for the stops an arm reports by itself."""
+    if FAULT_EMERGENCY_STOP in state.faults:
+        kind = fk.EMERGENCY_STOP
+    elif FAULT_PROTECTIVE_STOP in state.faults:
+        kind = fk.PROTECTIVE_STOP
+    else:
+        kind = fk.BACKEND_ERROR
+    return Fault(
+        kind, f"arm reported {', '.join(state.faults)}: clear it on the arm, then resume", t
+    )
 
 
 def _at(sample, t: float, duration: float):

@@ -10,7 +10,10 @@ reconnects (``reconnect_attempts`` tries), which :meth:`Executor.resume` calls.
 
 With ``watchdog_hz`` set, the arm's RTDE watchdog (``setWatchdog``) stops the control script
 when no command arrives at that rate: servoJ targets keep it alive while streaming and
-``kickWatchdog`` in cycles without a target.
+``kickWatchdog`` in cycles without a target. Between executions nothing kicks it, so the script
+ends; the next servo or path move re-uploads it. A servoJ refused mid-stream (the script ended:
+our loop hung past the watchdog) raises :class:`BackendUnavailable`, which the executor turns
+into a fault and a stop.
 
 The ur_rtde modules are imported when a backend connects, so importing this module is cheap.
 """
@@ -303,13 +306,24 @@ class URBackend(ArmBackend):
     ) -> None:
         control, _ = self._need()
         o = self.options
+        if not self._servoing:
+            self._ensure_running()
         ok = control.servoJ([float(v) for v in q], 0.0, 0.0, self.period, o.lookahead, o.gain)
         self._sent = True
-        if ok:
-            self._servoing = True
-            self._stopping = False
-        else:
-            log.warning("servoJ refused by %s", self.host)
+        if not ok:
+            raise BackendUnavailable(
+                f"servoJ refused by {self.host}: the control script is not running "
+                "(the arm's watchdog or a stop ended it)"
+            )
+        self._servoing = True
+        self._stopping = False
+
+    def finish(self) -> None:
+        """Leave servo mode (``servoStop``) after a completed stream."""
+        control, _ = self._need()
+        if self._servoing and self.connected:
+            control.servoStop(self.options.servo_stop_deceleration)
+        self._servoing = False
 
     def stop(self, deceleration: float) -> None:
         if not (math.isfinite(deceleration) and deceleration > 0):
@@ -334,6 +348,7 @@ class URBackend(ArmBackend):
         if self._servoing:
             control.servoStop(self.options.servo_stop_deceleration)
             self._servoing = False
+        self._ensure_running()
         rows = [[*map(float, q), float(speed), float(acceleration), 0.0] for q in path]
         if not control.moveJ(rows, False):
             raise BackendUnavailable(f"moveJ path refused by {self.host}")
@@ -346,6 +361,30 @@ class URBackend(ArmBackend):
             self._io = rtde_io.RTDEIOInterface(self.host)
         self._io.setStandardDigitalOut(self.options.gripper_output, bool(closed))
         time.sleep(max(0.0, duration))
+
+    def _ensure_running(self) -> None:
+        """Re-upload the control script when it stopped (the watchdog ends it when idle)."""
+        control, receive = self._need()
+        if control.isProgramRunning():
+            return
+        if int(receive.getSafetyStatusBits()) & (
+            SAFETY_BIT_PROTECTIVE_STOP | SAFETY_BIT_EMERGENCY_STOP
+        ):
+            return  # the arm reports a stop: resume() first
+        log.info("control script not running on %s: re-uploading it", self.host)
+        self._reupload()
+
+    def _reupload(self, timeout: float = 5.0) -> None:
+        """Upload the control script again and wait until it plays (then the watchdog)."""
+        control, _ = self._need()
+        control.reuploadScript()
+        deadline = time.monotonic() + timeout
+        while not control.isProgramRunning():
+            if time.monotonic() > deadline:
+                raise BackendUnavailable(f"control script does not start on {self.host}")
+            time.sleep(0.01)
+        if self.options.watchdog_hz is not None:
+            control.setWatchdog(float(self.options.watchdog_hz))
 
     def clear_faults(self) -> None:
         """Unlock a protective stop on the dashboard and restart the control script."""
@@ -369,5 +408,5 @@ class URBackend(ArmBackend):
         while int(receive.getSafetyStatusBits()) & fault_bits and time.monotonic() < deadline:
             time.sleep(self.period)
         if not int(receive.getSafetyStatusBits()) & fault_bits:
-            control.reuploadScript()
+            self._reupload()
         self._servoing = self._stopping = False
