@@ -324,7 +324,13 @@ def _arm_section(doc: Document, a: dict) -> None:
     if spot:
         doc.paragraph(
             f"Spot check: IK ({spot['solver']}) asked for the {point} at the voxel centre with "
-            f"its z axis along the direction ({spot['rolls_per_direction']} roll angles). A "
+            f"its z axis along the direction ("
+            + (
+                f"{spot['rolls_per_direction']} roll angles"
+                if spot["rolls_per_direction"]
+                else "roll free"
+            )
+            + "). A "
             "reached verdict may fail at the centre when the samples lay near a voxel face; a "
             "missed verdict that IK reaches is a direction the sampling did not hit (more "
             "samples fix it)."

@@ -6,9 +6,10 @@ along that direction (several roll angles about it, since only the approach is f
 reports how many "reached" verdicts IK confirms and how many "missed" verdicts IK overturns
 (the map's false negatives: sampling that never hit a direction the arm can take).
 
-IK is :func:`arm.ik.ik_batch` when that module is present; otherwise a batched damped
-least-squares solve of the 5-D task (position and approach axis) over this package's own
-Jacobian kernel, with random restarts.
+IK is the closed-form solver of :mod:`arm.ik` (``ik_batch``) when the arm has UR-type geometry;
+otherwise (or without :mod:`arm.ik`) a batched damped least-squares solve of the 5-D task
+(position and approach axis, roll free) over this package's own Jacobian kernel, with random
+restarts: one vectorised solve instead of hundreds of numeric 6-D IK calls.
 """
 
 from __future__ import annotations
@@ -39,7 +40,7 @@ class SpotCheck:
         hits_confirmed: of those, how many IK reaches at the voxel centre.
         misses: pairs the map marks not reached (in occupied voxels).
         misses_reachable: of those, how many IK reaches (false negatives of the map).
-        rolls: roll angles tried about each approach direction.
+        rolls: roll angles tried about each approach direction (0: roll left free).
     """
 
     solver: str
@@ -76,7 +77,10 @@ def frames_with_z(z: np.ndarray, rolls: int) -> np.ndarray:
 
 
 def _reach_with_ik_module(arm: ArmModel, p: np.ndarray, z: np.ndarray, rolls: int, frame: str):
-    from arm.ik import ik_batch  # noqa: PLC0415 - optional, lands with the IK issue
+    from arm.ik import analytic_solver, ik_batch  # noqa: PLC0415 - optional module
+
+    if analytic_solver(arm, frame) is None:
+        raise ImportError("no closed-form IK for this arm")
 
     R = frames_with_z(z, rolls)
     n = p.shape[0]
@@ -154,6 +158,7 @@ def spot_check(
         solver, ok = _reach_with_ik_module(arm, p, d, rolls, frame)
     except ImportError:
         solver, ok = "dls-5d", reach_dls(arm, p, d, seed=seed, frame=frame)
+        rolls = 0  # the 5-D task leaves the roll free
     nh = len(hit_p)
     return SpotCheck(
         solver=solver,
