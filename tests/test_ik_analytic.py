@@ -323,3 +323,18 @@ def test_urdf_with_reversed_joint_axes(tmp_path, flipped):
     dp, dr = pose_errors(pinocchio_poses(arm, rows), X[owner])
     assert dp.max() <= POSE_TOL and dr.max() <= POSE_TOL
     assert np.abs(batch.solutions[:, 0, :] - Q).max() < 1e-6
+
+
+def test_wrist_centre_on_the_shoulder_cylinder():
+    """UR5e with the wrist centre exactly |d4| from axis 1 (the two shoulder branches merge)."""
+    arm = load_arm("ur5e")
+    a2, a3, q2 = -0.425, -0.3922, -1.0
+    q23 = -np.arccos(-a2 * np.cos(q2) / a3)
+    q = np.array([0.7, q2, q23 - q2, -q23, 0.8, -0.3])
+    p = arm.fk(q, "link6")[:3, 3]  # the wrist centre
+    assert np.hypot(p[0], p[1]) == pytest.approx(0.1333, abs=1e-12)
+    result = ik(arm, arm.fk(q), q)
+    assert result.ok
+    dp, dr = pose_errors(pinocchio_poses(arm, result.solutions), arm.fk(q)[None])
+    assert dp.max() <= POSE_TOL and dr.max() <= POSE_TOL
+    assert np.abs(result.solutions[0] - q).max() < 1e-6
