@@ -207,7 +207,7 @@ def zone_coverage(
     fig.colorbar(
         im,
         cax=fig.add_axes((0.91, 0.15, 0.015, 0.7)),
-        label="fraction of zone points in the column reached in the cone (grey: none reached)",
+        label="zone points reached in the cone, per cell (grey: none)",
     )
     fig.suptitle(f"Fruit zone ({zone.kind}, {zone.count} points) coverage", fontsize=10)
     return _save(fig, path)
