@@ -5,10 +5,11 @@ per-piece peaks, continuity) and then certifies the trajectory collision-free: i
 every ``certify_dt`` seconds and the straight joint-space segments between consecutive
 samples are certified by the checker's ``certify_path`` against the exact geometry. A
 trajectory that misses a limit only by its time scaling is slowed down (exactly, by time
-scaling) until it passes; one that fails certification is replaced by rest-to-rest quintics
-along the planner's own (certified) straight segments, and checked again. A trajectory that
-runs exactly along the straight segments of its path (a two-waypoint path, or the quintic
-chain) is certified by certifying those segments.
+scaling) until it passes; one that fails certification is re-timed through a densified path
+(points every 0.05 rad, so the spline hugs the certified straight segments) and, if that
+fails too, replaced by rest-to-rest quintics along the planner's own straight segments. A
+trajectory that runs exactly along the straight segments of its path (a two-waypoint path,
+or the quintic chain) is certified by certifying those segments.
 """
 
 from __future__ import annotations
@@ -135,14 +136,17 @@ def check_motion(
     """
     o = context.options
     limits = context.arm.limits
-    tries = [traj]
+    tries: list = [traj]
     if np.asarray(path).shape[0] > 2:
-        tries.append(None)  # placeholder: rest-to-rest quintics on the straight segments
+        tries.append("dense")  # toppra through the path with points every 0.05 rad
+        tries.append("chain")  # rest-to-rest quintics on the straight segments
     reason = ""
     path = np.asarray(path)
     for candidate in tries:
         on_path = path.shape[0] == 2
-        if candidate is None:
+        if isinstance(candidate, str) and candidate == "dense":
+            candidate = timing.transit_trajectory(densify(path, 0.05), context.limits)
+        elif isinstance(candidate, str):
             candidate = timing.chain_of_quintics(path, context.limits)
             check_jerk, on_path = True, True
         candidate, report = _fit_to_limits(candidate, limits, o.verify_rate_hz, check_jerk)
@@ -161,6 +165,16 @@ def check_motion(
             continue
         return MotionCheck(True, "", candidate, float(cert.min_clearance))
     return MotionCheck(False, reason)
+
+
+def densify(path: np.ndarray, step: float) -> np.ndarray:
+    """``path`` (K, dof) with points inserted so no segment is longer than ``step`` [rad]
+    (max-norm): a spline through it hugs the straight segments."""
+    out = [path[0]]
+    for a, b in zip(path[:-1], path[1:], strict=True):
+        n = max(1, int(np.ceil(np.max(np.abs(b - a)) / step)))
+        out.extend(a + (b - a) * (k / n) for k in range(1, n + 1))
+    return np.array(out)
 
 
 def pretty_name(name: str) -> str:

@@ -24,12 +24,16 @@ def elbow_height(context: PickContext, q: np.ndarray) -> float:
     return float(data.oMi[min(3, context.arm.model.njoints - 1)].translation[2])
 
 
-def reference_configuration(context: PickContext, fruits: list) -> np.ndarray:
+def reference_configuration(
+    context: PickContext, fruits: list, *, check: bool = True
+) -> np.ndarray | None:
     """A configuration facing the fruits, elbow up: the IK branch every pick starts near.
 
     The TCP is put 0.55 m from the shoulder (or at the fruits' centroid when closer) on the
-    line toward the centroid, tool z along it; among its IK solutions the one with the
-    highest elbow (forearm above the low branches) and the smallest joint values wins.
+    line toward the centroid, tool z along it; among its (collision-free, when ``check``)
+    IK solutions the one with the highest elbow (forearm above the low branches) and the
+    smallest joint values wins. Closer and higher / lower TCP points are tried when none is
+    free; None when none of them is.
     """
     if fruits:
         centroid = np.mean([np.asarray(f.center, dtype=float) for f in fruits], axis=0)
@@ -40,13 +44,17 @@ def reference_configuration(context: PickContext, fruits: list) -> np.ndarray:
     d = d / distance if distance > 1e-9 else np.array([1.0, 0.0, 0.0])
     from planning.picking.grasps import frame_from_axes, perpendicular
 
-    for reach in (0.55, 0.45, 0.35):
-        p = context.shoulder + min(distance, reach) * d
-        Q, _ = context.ik(frame_from_axes(d, perpendicular(d), p), np.zeros(context.arm.dof))
-        if Q.shape[0]:
-            scores = [elbow_height(context, q) - 0.05 * float(np.abs(q).sum()) for q in Q]
-            return Q[int(np.argmax(scores))]
-    return np.clip(np.zeros(context.arm.dof), context.arm.limits.lower, context.arm.limits.upper)
+    checker = context.free_checker() if check else None
+    for reach in (0.55, 0.45, 0.35, 0.25):
+        for lift in (0.0, 0.15, -0.15, 0.3):
+            p = context.shoulder + min(distance, reach) * d + np.array([0.0, 0.0, lift])
+            Q, _ = context.ik(frame_from_axes(d, perpendicular(d), p), np.zeros(context.arm.dof))
+            if checker is not None and Q.shape[0]:
+                Q = Q[~checker.in_collision_batch(Q)]
+            if Q.shape[0]:
+                scores = [elbow_height(context, q) - 0.05 * float(np.abs(q).sum()) for q in Q]
+                return Q[int(np.argmax(scores))]
+    return None
 
 
 #: Default bin places tried in order: (turn from the fruits' mean direction [deg], distance

@@ -47,7 +47,7 @@ class PickOptions:
     wide_half_angle: float = np.radians(85.0)
     wide_directions: int = 80
     wide_rolls: int = 3
-    standoff: float = 0.12
+    standoff: float = 0.10
     detach_distance: float = 0.04
     retreat_distance: float | None = None
     approach_speed: float = 0.35
@@ -59,7 +59,7 @@ class PickOptions:
     max_ik_goals: int = 4
     min_confidence: float = 0.5
     min_maturity: float | None = None
-    transit_timeout: float = 0.5
+    transit_timeout: float = 1.0
     verify_rate_hz: float = 1000.0
     certify_dt: float = 0.02
 

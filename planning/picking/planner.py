@@ -72,8 +72,6 @@ def plan_fruits(
     bad = {k: why for k, _, why in problems}
     good = [f for k, f in enumerate(fruits) if k not in bad]
     q_ref = reference_configuration(context, good)
-    if context.free_checker().in_collision(q_ref):
-        q_ref = None
     context.q_ref = q_ref
     drop = drop_configurations(
         context, good, q_ref=q_ref if q_ref is not None else np.zeros(arm.dof)
