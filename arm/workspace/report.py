@@ -364,7 +364,9 @@ def _zone_section(doc: Document, s: dict) -> None:
     text += (
         f"Picking direction (tool z): {direction}. A point counts as reachable when its "
         "occupancy voxel holds a sample, and reachable in the cone when its reachability voxel "
-        "holds a sample whose approach lies within the cone."
+        "holds a sample whose approach direction bin (the nearest of the sphere's directions) "
+        "lies within the cone; the direction spacing blurs the cone edge by about half a "
+        "spacing, and the nearest direction always counts, so narrow cones stay meaningful."
     )
     doc.paragraph(text)
     rows = []
