@@ -94,19 +94,16 @@ def recheck_plan(doc: dict, scene, arm) -> tuple[int, int, int]:
     from planning.scene import capsule, sphere
 
     body, held = doc["gripper"]["body"], doc["gripper"]["held"]
-    fingers = held["center"][2] - held["radius"]  # where the held sphere meets the gripper
+    shape = Attached(
+        body["name"], "tcp", capsule(body["name"], body["from"], body["to"], body["radius"])
+    )
 
     def attached(radius: float):
-        return (
-            Attached(
-                body["name"],
-                "tcp",
-                capsule(body["name"], body["from"], body["to"], body["radius"]),
-            ),
-            Attached(
-                held["name"], "tcp", sphere(held["name"], [0.0, 0.0, fingers + radius], radius)
-            ),
-        )
+        if held is None:  # a cutter: nothing held in front of it
+            return (shape,)
+        fingers = held["center"][2] - held["radius"]  # where the held sphere meets the gripper
+        ball = sphere(held["name"], [0.0, 0.0, fingers + radius], radius)
+        return (shape, Attached(held["name"], "tcp", ball))
 
     safe = fcl_safe_scene(scene)
     cache: dict = {}
@@ -118,7 +115,7 @@ def recheck_plan(doc: dict, scene, arm) -> tuple[int, int, int]:
             toppra = seg["name"] in ("transit", "place")
             if not verify_trajectory(traj, arm.limits, check_jerk=not toppra).ok:
                 bad_verify += 1
-            radius = float(seg.get("held_radius", held["radius"]))
+            radius = float(seg.get("held_radius", held["radius"] if held else 0.0))
             key = (tuple(sorted(seg["allowed"])), radius)
             if key not in cache:
                 cache[key] = CollisionChecker(arm, safe, attached=attached(radius), allowed=key[0])

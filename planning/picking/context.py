@@ -143,6 +143,8 @@ class PickContext:
     def attached_geometry(self, held_radius: float | None = None) -> list[dict]:
         """The primitives attached to the TCP (gripper body, held fruit of ``held_radius``)."""
         radius = self.held_radius if held_radius is None else held_radius
+        if not self.gripper.holds_sphere:
+            return [self.gripper.body()]
         return [self.gripper.body(), self.gripper.held_fruit(radius)]
 
     def forget_picked(self) -> None:

@@ -30,6 +30,9 @@ class Gripper:
             [m]; negative values go into the fruit (fingers closing around it).
         close_time: time to close the gripper [s].
         open_time: time to open it (release) [s].
+        holds_sphere: the held fruit sits in front of G, centred on the tool z axis, and is
+            attached as a sphere there (False for a cutter: a grape bunch hangs below the cut
+            and is not modelled as attached geometry).
     """
 
     name: str = "soft-finger gripper"
@@ -39,6 +42,7 @@ class Gripper:
     surface_offset: float = -0.01
     close_time: float = 0.25
     open_time: float = 0.2
+    holds_sphere: bool = True
     extra: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -92,4 +96,5 @@ GRAPE_CUTTER = Gripper(
     surface_offset=0.0,
     close_time=0.2,
     open_time=0.2,
+    holds_sphere=False,
 )

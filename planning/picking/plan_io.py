@@ -127,7 +127,7 @@ def plan_document(
             "name": gripper.name,
             "X_TG": gripper.X_TG.tolist(),
             "body": gripper.body(),
-            "held": gripper.held_fruit(held_radius),
+            "held": gripper.held_fruit(held_radius) if gripper.holds_sphere else None,
             "close_time_s": gripper.close_time,
             "open_time_s": gripper.open_time,
         }
