@@ -176,3 +176,40 @@ def test_arm_watchdog_stops_the_arm_when_the_loop_hangs(arm):
             assert np.max(np.abs(sim.actual_qd)) < 1e-6
         finally:
             backend.close()
+
+
+def test_gripper_is_a_timed_digital_output(ur):
+    sim, backend = ur
+    start = time.monotonic()
+    backend.set_gripper(True, duration=0.1)
+    assert time.monotonic() - start >= 0.1
+    assert sim.status["digital_out"] & 1
+    assert backend.read_state().gripper_closed
+    backend.set_gripper(False, duration=0.05)
+    assert not sim.status["digital_out"] & 1
+
+
+def test_reconnects_after_the_controller_comes_back(arm):
+    options = URSimOptions(q0=tuple(HOME))
+    sim = URSimulator(host="127.0.0.43", options=options).start()
+    backend = URBackend("127.0.0.43", options=UROptions(reconnect_attempts=2, reconnect_wait=0.1))
+    try:
+        backend.connect()
+        backend.set_gripper(True, duration=0.0)
+        sim.stop()
+        deadline = time.monotonic() + 3.0
+        while backend.connected and time.monotonic() < deadline:
+            time.sleep(0.02)
+        state = backend.read_state()
+        assert not state.connected and state.mode == "disconnected"
+        ex = Executor(backend, arm, options=LOOPBACK)
+        lost = ex.follow(lambda t: (HOME, np.zeros(6), np.zeros(6)), 0.05)
+        assert lost.status == "refused" and "cannot connect" in lost.reason
+        sim = URSimulator(host="127.0.0.43", options=options).start()
+        assert ex.resume()  # reconnects the clients
+        done = ex.execute(move(arm, backend.read_state().q, A))
+        assert done.status == "completed", done.reason
+        assert np.allclose(at_rest(sim), A, atol=5e-3)
+    finally:
+        backend.close()
+        sim.stop()

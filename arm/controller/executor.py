@@ -199,7 +199,10 @@ class Executor:
             return self._refused(
                 f"fault latched ({self._latched.kind}): call resume() first", report
             )
-        backend.connect()
+        try:
+            backend.connect()
+        except ControllerError as error:
+            return self._refused(str(error), report)
         state = backend.read_state()
         if state.faults:
             return self._refused(f"arm reports {', '.join(state.faults)}: resume first", report)
@@ -327,12 +330,15 @@ class Executor:
             last_time = state.time
             p_act = self.arm.fk(state.q)[:3, 3]
             rec.add(t, PHASE_STOP, rec.last_ref, None, state, rec.last_p_ref, p_act, math.nan)
+            if fault.kind == fk.BACKEND_ERROR and state.faults:
+                fault = _arm_fault(state, fault.time)  # the arm's own stop explains it
             at_rest = backend.is_stopped(state, o.rest_speed) and state.mode != MODE_STOPPING
             if fresh and at_rest:
                 stopped_at = t
                 break
             if t > deadline:
                 break
+        self._latched = fault
         stop = StopInfo(t_detect, speed, o.deceleration, stopped_at, bound)
         return self._result("stopped", fault.message, rec, (fault,), stop, late, report)
 

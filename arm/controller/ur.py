@@ -120,7 +120,6 @@ class URBackend(ArmBackend):
         self._set_latency()
         self._control = None
         self._receive = None
-        self._io = None
         self._servoing = False
         self._stopping = False
         self._sent = False
@@ -219,7 +218,7 @@ class URBackend(ArmBackend):
         return E_SERIES_PERIOD if int(match.group(1)) >= 5 else CB3_PERIOD
 
     def close(self) -> None:
-        for name in ("_control", "_receive", "_io"):
+        for name in ("_receive", "_control"):
             client = getattr(self, name)
             if client is None:
                 continue
@@ -328,17 +327,19 @@ class URBackend(ArmBackend):
     def stop(self, deceleration: float) -> None:
         if not (math.isfinite(deceleration) and deceleration > 0):
             raise InvalidInput("deceleration", deceleration, "a positive deceleration [rad/s^2]")
-        control, _ = self._need()
+        control, receive = self._need()
         if not self.connected:
             return
-        if self._last is not None and self._last.faults:
-            self._servoing = False  # the arm stopped itself; its script is paused
+        fault_bits = SAFETY_BIT_PROTECTIVE_STOP | SAFETY_BIT_EMERGENCY_STOP
+        if int(receive.getSafetyStatusBits()) & fault_bits or not control.isProgramRunning():
+            # the arm stopped itself (its script is paused or ended): a synchronous command
+            # would wait for an answer that never comes
+            self._servoing = False
             return
         self._stopping = True
-        if self._servoing:
-            control.servoStop(self.options.servo_stop_deceleration)
-            self._servoing = False
-        control.stopJ(float(deceleration), False)
+        self._servoing = False
+        # asynchronous: returns at once, the arm decelerates; the executor watches it stop
+        control.stopJ(float(deceleration), True)
 
     def move_path(self, path: np.ndarray, *, speed: float, acceleration: float) -> None:
         control, _ = self._need()
@@ -354,13 +355,22 @@ class URBackend(ArmBackend):
             raise BackendUnavailable(f"moveJ path refused by {self.host}")
 
     def set_gripper(self, closed: bool, *, duration: float) -> None:
-        self._need()
-        if self._io is None:
-            import rtde_io
+        """Set the gripper output through a short-lived ``RTDEIOInterface``, then wait.
 
-            self._io = rtde_io.RTDEIOInterface(self.host)
-        self._io.setStandardDigitalOut(self.options.gripper_output, bool(closed))
-        time.sleep(max(0.0, duration))
+        A fresh I/O client per action: a long-lived one would outlive a reconnect on a dead
+        socket (and the client aborts the process when such a one is closed).
+        """
+        self._need()
+        import rtde_io
+
+        start = time.monotonic()
+        io = rtde_io.RTDEIOInterface(self.host)
+        try:
+            if not io.setStandardDigitalOut(self.options.gripper_output, bool(closed)):
+                raise BackendUnavailable(f"digital output refused by {self.host}")
+        finally:
+            io.disconnect()
+        time.sleep(max(0.0, duration - (time.monotonic() - start)))
 
     def _ensure_running(self) -> None:
         """Re-upload the control script when it stopped (the watchdog ends it when idle)."""
