@@ -4,6 +4,7 @@
 - :class:`SimulatedArm`: Pinocchio dynamics or kinematics, in simulated time, fault injection.
 - :class:`URBackend`: a UR arm (or the loopback simulator) through ur_rtde (imported lazily).
 - :class:`Executor`: preflight, streaming, safety checks every cycle, controlled stops.
+- :func:`load_plan` / :func:`run_plan`: a plan file's segments in order, gripper in between.
 """
 
 from __future__ import annotations
@@ -14,6 +15,8 @@ from arm.controller.backend import CB3_PERIOD, E_SERIES_PERIOD, ArmBackend, ArmS
 from arm.controller.errors import BackendUnavailable, ControllerError, NotConnected
 from arm.controller.executor import Executor, ExecutorOptions
 from arm.controller.faults import Fault, FaultInjection
+from arm.controller.plan import Plan, PlanRun, PlanSegment, load_plan, plan_from_dict, run_plan
+from arm.controller.plots import plot_execution
 from arm.controller.result import ExecutionLog, ExecutionResult, StopInfo, TrackingStats
 from arm.controller.safety import CommandGuard, PreflightReport, Workspace, preflight
 from arm.controller.simulated import SimOptions, SimulatedArm
@@ -37,6 +40,9 @@ __all__ = [
     "Fault",
     "FaultInjection",
     "NotConnected",
+    "Plan",
+    "PlanRun",
+    "PlanSegment",
     "PreflightReport",
     "SimOptions",
     "SimulatedArm",
@@ -45,7 +51,11 @@ __all__ = [
     "URBackend",
     "UROptions",
     "Workspace",
+    "load_plan",
+    "plan_from_dict",
+    "plot_execution",
     "preflight",
+    "run_plan",
 ]
 
 

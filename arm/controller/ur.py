@@ -319,8 +319,14 @@ class URBackend(ArmBackend):
 
     def finish(self) -> None:
         """Leave servo mode (``servoStop``) after a completed stream."""
-        control, _ = self._need()
-        if self._servoing and self.connected:
+        control, receive = self._need()
+        fault_bits = SAFETY_BIT_PROTECTIVE_STOP | SAFETY_BIT_EMERGENCY_STOP
+        if (
+            self._servoing
+            and self.connected
+            and control.isProgramRunning()
+            and not int(receive.getSafetyStatusBits()) & fault_bits
+        ):
             control.servoStop(self.options.servo_stop_deceleration)
         self._servoing = False
 
