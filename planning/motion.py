@@ -44,6 +44,11 @@ class PlannerOptions:
         smooth_rounds: corner-cutting passes (replace a corner by the two mid-points of its
             edges when the new edge is certified).
         max_walk_steps: exact (FCL) checks allowed per edge certification during planning.
+        lazy: search with OMPL's discrete motion checks (every ``resolution`` rad), shortcut
+            with discrete checks, then certify the few remaining edges; an edge that fails is
+            bisected, and re-planned with certified checks if that does not help. False:
+            certify every edge OMPL tries (slower, no repair needed).
+        resolution: discrete check spacing of the lazy search [rad].
     """
 
     planner: str = "rrtconnect"
@@ -51,9 +56,11 @@ class PlannerOptions:
     seed: int = 0
     direct: bool = True
     range: float | None = 1.0
-    shortcut_rounds: int = 40
-    smooth_rounds: int = 2
-    max_walk_steps: int = 30
+    shortcut_rounds: int = 30
+    smooth_rounds: int = 1
+    max_walk_steps: int = 150
+    lazy: bool = True
+    resolution: float = 0.05
 
 
 @dataclass
@@ -102,19 +109,42 @@ class _EdgeCache:
         self.known: dict[tuple, bool] = {}
         self.clearance: dict[tuple, float] = {}
         self.calls = 0
+        self.exact_ends: set[bytes] = set()  # edges touching these use exact checks
+        self.lazy = False  # when True, other edges are decided by the covers alone
 
     def __call__(self, qa: np.ndarray, qb: np.ndarray) -> bool:
         key = (qa.tobytes(), qb.tobytes())
         if key in self.known:
             return self.known[key]
         self.calls += 1
+        exact = not self.lazy or key[0] in self.exact_ends or key[1] in self.exact_ends
         r = self.checker.certify_edge(
-            qa, qb, max_steps=self.max_cover_steps, max_exact_steps=self.max_steps
+            qa, qb, exact=exact, max_steps=self.max_cover_steps, max_exact_steps=self.max_steps
         )
         self.known[key] = self.known[(key[1], key[0])] = r.ok
         if r.ok:
             self.clearance[key] = self.clearance[(key[1], key[0])] = r.clearance
         return r.ok
+
+
+class _Screened:
+    """A certified edge check behind a cheap discrete pre-check (most shortcuts that fail
+    are rejected by a few state checks instead of a certification walk)."""
+
+    def __init__(self, edge: _EdgeCache, res: float):
+        self.edge = edge
+        self.res = res
+        self.known = edge.known
+        self.clearance = edge.clearance
+
+    def __call__(self, qa: np.ndarray, qb: np.ndarray) -> bool:
+        key = (qa.tobytes(), qb.tobytes())
+        if key in self.known:
+            return self.known[key]
+        if not _discrete_free(self.edge.checker, qa, qb, self.res):
+            self.known[key] = self.known[(key[1], key[0])] = False
+            return False
+        return self.edge(qa, qb)
 
 
 def _first_pair(checker: CollisionChecker, q: np.ndarray) -> str:
@@ -177,6 +207,7 @@ def plan_motion(
         return done("goal_in_collision", first_reason)
     valid = np.clip(goals[valid_idx], lo, hi)
     edge = _EdgeCache(checker, opt.max_walk_steps)
+    edge.exact_ends = {q_start.tobytes(), *(g.tobytes() for g in valid)}
 
     path, k_goal = None, -1
     t_solve = time.perf_counter()
@@ -190,11 +221,18 @@ def plan_motion(
     if path is None:
         from planning.planners import ompl_solve
 
+        edge.lazy = opt.lazy
         budget = opt.timeout - (time.perf_counter() - t0)
         if budget <= 0:
             stats["solve"] = time.perf_counter() - t_solve
             return done("timeout", f"no path within {opt.timeout:g} s")
-        path, k_goal, status = ompl_solve(checker, edge, q_start, valid, opt, budget)
+        if opt.lazy:
+            path, k_goal, status = _lazy_solve(checker, edge, q_start, valid, opt, t0, stats)
+        else:
+            path, k_goal, status = ompl_solve(checker, edge, q_start, valid, opt, budget)
+        if path is None and status == "uncertified":
+            stats["solve"] = time.perf_counter() - t_solve
+            return done("timeout", f"no certified path within {opt.timeout:g} s")
         if path is None:
             stats["solve"] = time.perf_counter() - t_solve
             reason = (
@@ -204,11 +242,13 @@ def plan_motion(
             )
             return done("timeout" if status == "timeout" else "no_solution", reason)
     stats["solve"] = time.perf_counter() - t_solve
+    edge.lazy = False
     t_simp = time.perf_counter()
     rng = np.random.default_rng(opt.seed)
     if len(path) > 2:
-        path = shortcut(path, edge, rng, opt.shortcut_rounds, deadline=t0 + opt.timeout * 1.5)
-        path = smooth_corners(path, edge, opt.smooth_rounds)
+        screened = _Screened(edge, opt.resolution / 2)
+        path = shortcut(path, screened, rng, opt.shortcut_rounds, deadline=t0 + opt.timeout * 1.5)
+        path = smooth_corners(path, screened, opt.smooth_rounds)
     stats["simplify"] = time.perf_counter() - t_simp
     t_cert = time.perf_counter()
     clear = np.inf
@@ -298,3 +338,72 @@ def smooth_corners(path: np.ndarray, edge, rounds: int) -> np.ndarray:
         out.append(path[-1])
         path = _drop_duplicates(np.array(out))
     return path
+
+
+def _discrete_free(checker: CollisionChecker, qa: np.ndarray, qb: np.ndarray, res: float) -> bool:
+    """States every ``res`` rad (largest joint) along qa -> qb are collision-free (exact)."""
+    n = max(1, int(np.ceil(np.abs(qb - qa).max() / res)))
+    Q = qa + np.linspace(0.0, 1.0, n + 1)[:, None] * (qb - qa)
+    return not checker.in_collision_batch(Q[1:-1]).any() if n > 1 else True
+
+
+def _certify_or_repair(checker, edge, path: np.ndarray, opt, deadline: float, depth: int = 0):
+    """Certified version of a discretely-checked path: each failing edge is bisected (its
+    midpoint is free by the discrete checks) up to 5 times, then re-planned with certified
+    OMPL checks. Returns the certified path or None."""
+    from planning.planners import ompl_solve
+
+    out = [path[0]]
+    for a, b in zip(path[:-1], path[1:], strict=True):
+        if time.perf_counter() > deadline:
+            return None
+        if edge(a, b):
+            out.append(b)
+            continue
+        m = (a + b) / 2
+        if depth < 5 and not checker.in_collision(m):
+            sub = _certify_or_repair(checker, edge, np.array([a, m, b]), opt, deadline, depth + 1)
+            if sub is not None:
+                out.extend(sub[1:])
+                continue
+        if depth > 0:
+            return None
+        budget = deadline - time.perf_counter()
+        if budget <= 0:
+            return None
+        sub, _, _ = ompl_solve(checker, edge, a, b[None], opt, budget)
+        if sub is None:
+            return None
+        out.extend(sub[1:])
+    return np.array(out)
+
+
+def _lazy_solve(checker, edge, q_start, goals, opt, t0: float, stats: dict):
+    """OMPL with discrete checks, discrete shortcutting, then certification with repair."""
+    from planning.planners import ompl_solve
+
+    deadline = t0 + opt.timeout
+    path, k, status = ompl_solve(checker, None, q_start, goals, opt, deadline - time.perf_counter())
+    if path is None:
+        return None, -1, status
+    t = time.perf_counter()
+    rng = np.random.default_rng(opt.seed)
+    cheap = _EdgeCache(checker, 0)
+    cheap.checker = checker
+
+    class _Discrete(_EdgeCache):
+        def __call__(self, qa, qb):
+            key = (qa.tobytes(), qb.tobytes())
+            if key not in self.known:
+                ok = _discrete_free(checker, qa, qb, opt.resolution / 2)
+                self.known[key] = self.known[(key[1], key[0])] = ok
+            return self.known[key]
+
+    discrete = _Discrete(checker, 0)
+    if len(path) > 2:
+        path = shortcut(path, discrete, rng, opt.shortcut_rounds, deadline=deadline)
+    stats["discrete_simplify"] = time.perf_counter() - t
+    certified = _certify_or_repair(checker, edge, path, opt, t0 + opt.timeout * 1.5)
+    if certified is None:
+        return None, -1, "uncertified"
+    return certified, k, "ok"

@@ -48,7 +48,9 @@ def ompl_solve(checker, edge, q_start: np.ndarray, goals: np.ndarray, opt, budge
 
     Args:
         checker: the CollisionChecker (state validity).
-        edge: certified edge check ``edge(qa, qb) -> bool``.
+        edge: certified edge check ``edge(qa, qb) -> bool`` used as OMPL's motion validator, or
+            None for OMPL's discrete motion checks every ``opt.resolution`` [rad] (the path
+            must then be certified by the caller).
         q_start: (6,) [rad]; goals: (M, 6) collision-free goals [rad].
         opt: PlannerOptions (planner, seed, range).
 
@@ -84,8 +86,12 @@ def ompl_solve(checker, edge, q_start: np.ndarray, goals: np.ndarray, opt, budge
         def checkMotion(self, s1, s2, *rest) -> bool:  # noqa: N802 - OMPL API
             return edge(vec(s1), vec(s2))
 
-    mv = _Certified(si)
-    si.setMotionValidator(mv)
+    if edge is not None:
+        mv = _Certified(si)
+        si.setMotionValidator(mv)
+    else:  # discrete checks every ``opt.resolution`` rad; the caller certifies afterwards
+        mv = None
+        si.setStateValidityCheckingResolution(float(opt.resolution) / space.getMaximumExtent())
     start = space.allocState()
     for j in range(dof):
         start[j] = float(q_start[j])

@@ -22,6 +22,7 @@ import numba as nb
 import numpy as np
 
 BOX, SPHERE, CYLINDER, CAPSULE, HALFSPACE = 0, 1, 2, 3, 4
+PAIR_CAP = 0.04  # [m] self-pair searches stop here (the bound then is PAIR_CAP)
 
 
 @nb.njit(cache=True)
@@ -420,10 +421,12 @@ def walk_point(
         if not math.isnan(over_p[p]):
             d = over_p[p]
         else:
-            cap = _cap_of(step, vp[p], A[0], S[0])
+            need = _cap_of(step, vp[p], A[0], S[0])
+            cap = min(need, PAIR_CAP)
             d = body_pair(W, pairs[p, 0], pairs[p, 1], c_first, b_first, coarse0, bound0, cap)
-            if d >= cap:
+            if d >= need:
                 continue
+            d = min(d, cap)  # a search limited to PAIR_CAP still gives a lower bound
         sp = _step_of(d, vp[p], A[0], S[0])
         if sp < step:
             step = sp
