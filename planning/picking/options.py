@@ -45,8 +45,8 @@ class PickOptions:
     n_directions: int = 13
     n_rolls: int = 2
     wide_half_angle: float = np.radians(85.0)
-    wide_directions: int = 80
-    wide_rolls: int = 3
+    wide_directions: int = 48
+    wide_rolls: int = 2
     standoff: float = 0.10
     detach_distance: float = 0.04
     retreat_distance: float | None = None

@@ -59,9 +59,12 @@ class PickResult:
 
     @property
     def segments(self) -> list[StageResult]:
-        """Stage results that carry motion, in execution order."""
-        timed = [s for s in self.stages if s.trajectory is not None]
-        return sorted(timed, key=lambda s: SEGMENT_ORDER.index(s.name))
+        """Stage results that carry motion, in execution order (the last try of each)."""
+        last: dict[str, StageResult] = {}
+        for s in self.stages:
+            if s.trajectory is not None and s.ok:
+                last[s.name] = s
+        return sorted(last.values(), key=lambda s: SEGMENT_ORDER.index(s.name))
 
     @property
     def motion_time_s(self) -> float:
@@ -69,8 +72,8 @@ class PickResult:
         return float(sum(s.trajectory.duration for s in self.segments))
 
     def stage(self, name: str) -> StageResult | None:
-        """The result of the stage called ``name``, or None if it did not run."""
-        return next((s for s in self.stages if s.name == name), None)
+        """The (last) result of the stage called ``name``, or None if it did not run."""
+        return next((s for s in reversed(self.stages) if s.name == name), None)
 
 
 def pick_stages(context: PickContext, fruit, *, drop_goal: np.ndarray | None) -> list:

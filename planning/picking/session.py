@@ -153,6 +153,10 @@ def _screen(context: PickContext, fruit, q_from: np.ndarray) -> _Screen:
     return _Screen(state, results, PLANNED, "", set(), time.perf_counter() - start)
 
 
+#: Other grasp options tried when the transit to the chosen one fails.
+MAX_TRANSIT_RETRIES = 2
+
+
 def _run_pick(
     context: PickContext, fruit, screen: _Screen, q_start: np.ndarray, drop_goal
 ) -> PickResult:
@@ -169,7 +173,10 @@ def _run_pick(
         ),
     )
     results = list(screen.results)
-    for stage in pick_stages(context, fruit, drop_goal=drop_goal)[2:]:
+    stages = pick_stages(context, fruit, drop_goal=drop_goal)[2:]
+    k, retries = 0, 0
+    while k < len(stages):
+        stage = stages[k]
         try:
             result = stage.run(context, state)
         except Exception as error:  # noqa: BLE001 - one bad fruit never stops the others
@@ -177,6 +184,13 @@ def _run_pick(
             log.debug("traceback", exc_info=True)
             result = StageResult(stage.name, FAILED, f"{type(error).__name__}: {error}")
         results.append(result)
+        if not result.ok and stage.name == "transit" and retries < MAX_TRANSIT_RETRIES:
+            # backtrack: drop the option the transit could not reach, approach the next one
+            state.options = [o for o in state.options if o is not state.chosen]
+            if state.options:
+                retries += 1
+                k = 0
+                continue
         if not result.ok:
             return PickResult(
                 fruit,
@@ -185,6 +199,7 @@ def _run_pick(
                 results,
                 time.perf_counter() - start,
             )
+        k += 1
     pick = PickResult(fruit, PLANNED, "", results, time.perf_counter() - start, state.q)
     pick.reason = f"{len(pick.segments)} segments, {pick.motion_time_s:.2f} s arm time"
     return pick

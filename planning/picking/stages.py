@@ -255,7 +255,12 @@ class PreGraspIK:
     def _no_ik_reason(self, context: PickContext, state: PickState, reasons: Counter) -> str:
         excess = [float(m.group(1)) for why in reasons if (m := _BEYOND.search(why)) is not None]
         if excess:
-            return f"no IK: {min(excess):.2f} m beyond reach"
+            e = min(excess)
+            return (
+                f"no IK: {e:.2f} m beyond reach"
+                if e >= 0.01
+                else (f"no IK: {1000 * e:.0f} mm beyond reach")
+            )
         if reasons:
             why = reasons.most_common(1)[0][0].replace("no solution: ", "")
             return f"no IK for any of {len(state.candidates)} grasp poses: {why}"
