@@ -191,12 +191,35 @@ def test_flange_workspace_is_the_tcp_workspace_of_a_tool_less_arm(tmp_path):
 
 
 def test_convergence_milestones_grow_to_the_final_figures():
-    ws = analyze_workspace(load_arm("ur5e"), WorkspaceOptions(samples=600_000, seed=8))
+    ws = analyze_workspace(load_arm("ur5e"), WorkspaceOptions(samples=3_000_000, seed=8))
+    assert ws.copies == 8 and ws.fk_samples == 375_000
     samples = [m["samples"] for m in ws.convergence]
-    assert samples == [131_072, 262_144, 524_288, 600_000]
+    assert samples == [8 * 131_072, 8 * 262_144, 3_000_000]
     volumes = [m["voxel_volume_m3"] for m in ws.convergence]
     assert volumes == sorted(volumes)  # occupancy only grows as samples are added
     assert volumes[-1] == pytest.approx(ws.voxel_volume)
     assert ws.convergence[-1]["index_mean"] == pytest.approx(
         ws.reach_map.index()[ws.reach_map.occupied].mean()
     )
+
+
+def test_rotated_copies_agree_with_independent_samples():
+    """Binning each FK sample at 8 rotations about joint 1 gives the figures that as many
+    independent samples give (the workspace is symmetric about that axis)."""
+    arm = load_arm("ur5e")
+    copies = analyze_workspace(arm, WorkspaceOptions(samples=800_000, seed=1))
+    plain = analyze_workspace(arm, WorkspaceOptions(samples=800_000, seed=2, symmetry=False))
+    assert copies.copies == 8 and plain.copies == 1
+    assert copies.voxel_volume == pytest.approx(plain.voxel_volume, rel=0.01)
+    ri_a = copies.reach_map.index()[copies.reach_map.occupied].mean()
+    ri_b = plain.reach_map.index()[plain.reach_map.occupied].mean()
+    assert ri_a == pytest.approx(ri_b, abs=0.02)
+    best_a = copies.reach_map.best_manipulability.max()
+    assert best_a == pytest.approx(plain.reach_map.best_manipulability.max(), rel=0.02)
+
+
+def test_no_rotated_copies_for_a_limited_base_joint(tmp_path):
+    joints = [_joint(a=L1, limits=(-60, 60)), _joint(a=L2)] + [_joint() for _ in range(4)]
+    arm = _spec(tmp_path, "fan2", joints)
+    ws = analyze_workspace(arm, WorkspaceOptions(samples=10_000))
+    assert ws.copies == 1 and ws.fk_samples == 10_000

@@ -140,6 +140,8 @@ def accumulate(
     tables,
     C,
     X_FT,
+    rot_cos,
+    rot_sin,
     occ_lo,
     occ_inv_h,
     occ_shape,
@@ -167,6 +169,9 @@ def accumulate(
         codes: joint sample codes, shape (N, dof) int32 (see :mod:`arm.workspace.sampling`).
         tables: cos/sin tables of the split codes, shape (4, dof, 2^11).
         C, X_FT: chain constants, shapes (dof + 1, 4, 4) and (4, 4).
+        rot_cos, rot_sin: rotations about the base z axis applied to every FK result, shape
+            (K,) (K = 1, angle 0, unless the workspace is symmetric about that axis: each FK
+            sample then also stands for the same joint vector with q1 advanced by 2 pi r / K).
         occ_lo, ri_lo, proj_lo: lower corners of the three grids [m], shape (3,).
         occ_inv_h, occ_shape, occ_count, occ_far: occupancy grid (1 / voxel [1/m], cells per
             axis, sample count per voxel (V,), farthest point from the base origin per voxel
@@ -174,7 +179,8 @@ def accumulate(
         ri_inv_h, ri_shape, ri_bits, ri_best, ri_count: reachability grid (direction bit sets
             (V', W) uint64, best manipulability (V',), sample count (V',)).
         table: cube-map direction lookup (6, n, n) int32.
-        want_manipulability: compute |det J| (else ri_best stays 0).
+        want_manipulability: compute |det J| (else ri_best stays 0); it does not change under
+            a rotation about the joint 1 axis.
         proj_inv_h, proj_n, proj_xy, proj_xz, proj_yz: projection histograms (n, n).
         stats: running [min x, max x, min y, max y, min z, max z, min r^2, max r^2].
     """
@@ -199,47 +205,53 @@ def accumulate(
             cs[i] = ch * cl - sh * sl
             sn[i] = sh * cl + ch * sl
         _chain_pass_trig(cs, sn, C, X_FT, T, Z, P_joint)
-        x, y, z = T[0, 3], T[1, 3], T[2, 3]
-        r2 = x * x + y * y + z * z
-        stats[0] = min(stats[0], x)
-        stats[1] = max(stats[1], x)
-        stats[2] = min(stats[2], y)
-        stats[3] = max(stats[3], y)
+        m = 0.0
+        if want_manipulability:
+            _fill_jacobian(T, Z, P_joint, J)
+            m = _abs_det(J)
+        x0, y0, z = T[0, 3], T[1, 3], T[2, 3]
+        a0, b0, az = T[0, 2], T[1, 2], T[2, 2]
+        r2 = x0 * x0 + y0 * y0 + z * z
         stats[4] = min(stats[4], z)
         stats[5] = max(stats[5], z)
         stats[6] = min(stats[6], r2)
         stats[7] = max(stats[7], r2)
-        ix = _cell(x, occ_lo[0], occ_inv_h, onx)
-        iy = _cell(y, occ_lo[1], occ_inv_h, ony)
-        iz = _cell(z, occ_lo[2], occ_inv_h, onz)
-        if ix >= 0 and iy >= 0 and iz >= 0:
-            v = (ix * ony + iy) * onz + iz
-            occ_count[v] += 1
-            if r2 > occ_far[v, 3]:
-                occ_far[v, 0] = x
-                occ_far[v, 1] = y
-                occ_far[v, 2] = z
-                occ_far[v, 3] = r2
-        px = _cell(x, proj_lo[0], proj_inv_h, proj_n)
-        py = _cell(y, proj_lo[1], proj_inv_h, proj_n)
-        pz = _cell(z, proj_lo[2], proj_inv_h, proj_n)
-        if px >= 0 and py >= 0:
-            proj_xy[px, py] += 1
-        if px >= 0 and pz >= 0:
-            proj_xz[px, pz] += 1
-        if py >= 0 and pz >= 0:
-            proj_yz[py, pz] += 1
-        jx = _cell(x, ri_lo[0], ri_inv_h, rnx)
-        jy = _cell(y, ri_lo[1], ri_inv_h, rny)
-        jz = _cell(z, ri_lo[2], ri_inv_h, rnz)
-        if jx >= 0 and jy >= 0 and jz >= 0:
-            w = (jx * rny + jy) * rnz + jz
-            d = direction_bin(T[0, 2], T[1, 2], T[2, 2], table)
-            ri_bits[w, d >> 6] |= np.uint64(1) << np.uint64(d & 63)
-            ri_count[w] += 1
-            if want_manipulability:
-                _fill_jacobian(T, Z, P_joint, J)
-                m = _abs_det(J)
+        for rot in range(rot_cos.shape[0]):
+            c, s = rot_cos[rot], rot_sin[rot]
+            x = c * x0 - s * y0
+            y = s * x0 + c * y0
+            stats[0] = min(stats[0], x)
+            stats[1] = max(stats[1], x)
+            stats[2] = min(stats[2], y)
+            stats[3] = max(stats[3], y)
+            ix = _cell(x, occ_lo[0], occ_inv_h, onx)
+            iy = _cell(y, occ_lo[1], occ_inv_h, ony)
+            iz = _cell(z, occ_lo[2], occ_inv_h, onz)
+            if ix >= 0 and iy >= 0 and iz >= 0:
+                v = (ix * ony + iy) * onz + iz
+                occ_count[v] += 1
+                if r2 > occ_far[v, 3]:
+                    occ_far[v, 0] = x
+                    occ_far[v, 1] = y
+                    occ_far[v, 2] = z
+                    occ_far[v, 3] = r2
+            px = _cell(x, proj_lo[0], proj_inv_h, proj_n)
+            py = _cell(y, proj_lo[1], proj_inv_h, proj_n)
+            pz = _cell(z, proj_lo[2], proj_inv_h, proj_n)
+            if px >= 0 and py >= 0:
+                proj_xy[px, py] += 1
+            if px >= 0 and pz >= 0:
+                proj_xz[px, pz] += 1
+            if py >= 0 and pz >= 0:
+                proj_yz[py, pz] += 1
+            jx = _cell(x, ri_lo[0], ri_inv_h, rnx)
+            jy = _cell(y, ri_lo[1], ri_inv_h, rny)
+            jz = _cell(z, ri_lo[2], ri_inv_h, rnz)
+            if jx >= 0 and jy >= 0 and jz >= 0:
+                w = (jx * rny + jy) * rnz + jz
+                d = direction_bin(c * a0 - s * b0, s * a0 + c * b0, az, table)
+                ri_bits[w, d >> 6] |= np.uint64(1) << np.uint64(d & 63)
+                ri_count[w] += 1
                 if m > ri_best[w]:
                     ri_best[w] = m
 

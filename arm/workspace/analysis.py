@@ -28,6 +28,7 @@ from arm.workspace.shape import (
 log = logging.getLogger(__name__)
 
 FRAMES = ("tcp", "flange")
+SYMMETRY_COPIES = 8  # rotations about the joint 1 axis binned per FK sample when allowed
 PROJECTION_PIXELS = (64, 1024)  # fewest / most pixels per side of the projection images
 
 
@@ -45,16 +46,21 @@ class WorkspaceOptions:
         manipulability: compute the best Yoshikawa manipulability per reachability voxel.
         frame: ``tcp`` (the tool centre point) or ``flange``: which point and approach axis
             the workspace describes.
+        symmetry: when joint 1 turns a full turn about the base z axis, bin every FK sample
+            also at 7 more rotations of 45 deg about that axis (the same joint vector with q1
+            advanced; q1 is then stratified, still uniform): 8 binned samples per FK
+            evaluation. ``samples`` counts binned samples.
         progress: show a tqdm bar on stderr (only when stderr is a terminal).
     """
 
-    samples: int = 1_000_000
+    samples: int = 4_000_000
     seed: int = 0
     voxel: float = 0.05
     ri_voxel: float = 0.10
     directions: int = 100
     manipulability: bool = True
     frame: str = "tcp"
+    symmetry: bool = True
     progress: bool = False
 
     def __post_init__(self) -> None:
@@ -98,6 +104,8 @@ class Workspace:
         reach_map: the reachability map.
         projections: point cloud projections for the figures.
         seconds: wall time of the sampling pass [s].
+        samples: samples binned (``options.samples`` rounded up to a multiple of
+            ``copies``); fk_samples: joint vectors evaluated; copies: rotations per FK sample.
         convergence: voxel volume and mean reachability index after 1, 2, 4, ... chunks of
             samples and at the end (``samples``, ``voxel_volume_m3``, ``index_mean``): how far
             the estimates still move as samples are added.
@@ -117,6 +125,9 @@ class Workspace:
     reach_map: ReachabilityMap
     projections: Projections
     seconds: float = 0.0
+    samples: int = 0
+    fk_samples: int = 0
+    copies: int = 1
     convergence: tuple[dict, ...] = ()
     limits_lower: np.ndarray = field(default_factory=lambda: np.zeros(0))
     limits_upper: np.ndarray = field(default_factory=lambda: np.zeros(0))
@@ -130,6 +141,15 @@ class Workspace:
         """Whether points ``p_B`` [m] (N, 3) fall in an occupied voxel, shape (N,) bool."""
         flat = self.occupancy.flat_index(p_B)
         return (flat >= 0) & (self.counts[np.maximum(flat, 0)] > 0)
+
+
+def symmetric_about_base_z(arm: ArmModel) -> bool:
+    """Whether joint 1 turns a full turn about the base z axis through the base origin, so
+    the workspace (positions, approach axes, manipulability) is symmetric about that axis."""
+    C0 = arm.chain.C[0]
+    on_axis = abs(C0[2, 2] - 1.0) < 1e-12 and abs(C0[0, 3]) < 1e-12 and abs(C0[1, 3]) < 1e-12
+    span = float(arm.limits.upper[0] - arm.limits.lower[0])
+    return bool(on_axis and span >= 2 * np.pi - 1e-9)
 
 
 def tool_transform(arm: ArmModel, frame: str = "tcp") -> np.ndarray:
@@ -161,8 +181,8 @@ def analyze_workspace(arm: ArmModel, options: WorkspaceOptions | None = None) ->
 
     Args:
         arm: the arm (shipped name resolved by the caller with ``load_arm``).
-        options: sampling and binning options (defaults: 1 M samples, 5 cm voxels, 10 cm
-            reachability voxels, 100 directions).
+        options: sampling and binning options (defaults: 4 M binned samples, 5 cm voxels,
+            10 cm reachability voxels, 100 directions).
     """
     options = options or WorkspaceOptions()
     bound = reach_bound(arm, options.frame) * 1.001 + 1e-6
@@ -186,12 +206,16 @@ def analyze_workspace(arm: ArmModel, options: WorkspaceOptions | None = None) ->
     hists = [np.zeros((n_pix, n_pix), dtype=np.uint32) for _ in range(3)]
     stats = np.array([np.inf, -np.inf] * 3 + [np.inf, -np.inf])
 
+    copies = SYMMETRY_COPIES if options.symmetry and symmetric_about_base_z(arm) else 1
+    angles = 2 * np.pi * np.arange(copies) / copies
+    rot_cos, rot_sin = np.cos(angles), np.sin(angles)
+    fk_samples = -(-options.samples // copies)
     start = time.perf_counter()
-    chunks = sample_codes(options.samples, arm.dof, seed=options.seed)
+    chunks = sample_codes(fk_samples, arm.dof, seed=options.seed)
     tables = trig_tables(arm.limits)
-    total = -(-options.samples // CHUNK)
+    total = -(-fk_samples // CHUNK)
     bar = tqdm(
-        total=options.samples,
+        total=fk_samples * copies,
         desc=f"workspace {arm.name}",
         unit="sample",
         unit_scale=True,
@@ -201,13 +225,15 @@ def analyze_workspace(arm: ArmModel, options: WorkspaceOptions | None = None) ->
     convergence = []
     done = 0
     for k, codes in enumerate(chunks, start=1):
-        done += codes.shape[0]
-        bar.update(codes.shape[0])
+        done += codes.shape[0] * copies
+        bar.update(codes.shape[0] * copies)
         _kernel.accumulate(
             codes,
             tables,
             C,
             X_FT,
+            rot_cos,
+            rot_sin,
             occ.lo,
             1.0 / occ.h,
             np.array(occ.shape, dtype=np.int64),
@@ -229,13 +255,13 @@ def analyze_workspace(arm: ArmModel, options: WorkspaceOptions | None = None) ->
             hists[2],
             stats,
         )
-        if k & (k - 1) == 0 or done == options.samples:  # after 1, 2, 4, 8, ... chunks
+        if k & (k - 1) == 0 or done == fk_samples * copies:  # after 1, 2, 4, 8, ... chunks
             convergence.append(
                 _milestone(done, occ_count, occ.voxel_volume, ri_count, ri_bits, dirs.count)
             )
     bar.close()
     seconds = time.perf_counter() - start
-    log.info("%s: %d samples binned in %.3f s", arm.name, options.samples, seconds)
+    log.info("%s: %d samples binned in %.3f s", arm.name, fk_samples * copies, seconds)
 
     occupied = occ_count > 0
     centres = occ.centers(np.flatnonzero(occupied))
@@ -264,6 +290,9 @@ def analyze_workspace(arm: ArmModel, options: WorkspaceOptions | None = None) ->
         reach_map=reach_map,
         projections=Projections(lo=-bound, h=proj_h, xy=hists[0], xz=hists[1], yz=hists[2]),
         seconds=seconds,
+        samples=fk_samples * copies,
+        fk_samples=fk_samples,
+        copies=copies,
         convergence=tuple(convergence),
         limits_lower=np.array(arm.limits.lower),
         limits_upper=np.array(arm.limits.upper),

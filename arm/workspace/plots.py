@@ -62,7 +62,7 @@ def point_cloud(ws: Workspace, path: Path) -> Path:
         ax.plot(0, 0, "k+", ms=10)
         ax.set_aspect("equal")
     fig.suptitle(
-        f"{ws.arm}: TCP workspace, {ws.options.samples:,} samples "
+        f"{ws.arm}: TCP workspace, {ws.samples:,} samples "
         f"(colour: log10 samples per pixel; dashed: extents)",
         fontsize=10,
     )
@@ -117,7 +117,7 @@ def reachability_slice(ws: Workspace, path: Path) -> Path:
     rm = ws.reach_map
     title = (
         f"{ws.arm}: reachability index ({rm.directions.count} directions, "
-        f"{rm.grid.h:.3g} m voxels, {ws.options.samples:,} samples)"
+        f"{rm.grid.h:.3g} m voxels, {ws.samples:,} samples)"
     )
     return _slice_figure(ws, rm.index(), title, "reached directions / all", path, 1.0)
 

@@ -232,7 +232,8 @@ def _arm_section(doc: Document, a: dict) -> None:
     point = "TCP" if sm["frame"].startswith("tcp") else "flange"
     doc.heading(f"Arm {a['arm']}" + ("" if point == "TCP" else " (flange)"))
     doc.paragraph(
-        f"{sm['samples']:,} samples (seed {sm['seed']}), {sm['method']}; sampling and binning "
+        f"{sm['samples']:,} samples ({sm['fk_samples']:,} FK evaluations, seed {sm['seed']}), "
+        f"{sm['method']}; sampling and binning "
         f"took {sm['seconds']:.3f} s. Joint limits [deg]: "
         + ", ".join(
             f"[{np.degrees(lo):.0f}, {np.degrees(hi):.0f}]"

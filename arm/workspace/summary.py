@@ -30,9 +30,17 @@ def workspace_summary(ws: Workspace) -> dict:
     return {
         "arm": ws.arm,
         "sampling": {
-            "samples": o.samples,
+            "samples": ws.samples,
+            "fk_samples": ws.fk_samples,
+            "rotations_per_fk_sample": ws.copies,
             "seed": o.seed,
-            "method": "uniform in joint position limits (numpy PCG64)",
+            "method": "uniform in joint position limits (numpy PCG64)"
+            + (
+                f"; each FK sample binned at {ws.copies} rotations about the joint 1 axis "
+                "(q1 stratified)"
+                if ws.copies > 1
+                else ""
+            ),
             "limits_lower_rad": _v(ws.limits_lower),
             "limits_upper_rad": _v(ws.limits_upper),
             "seconds": _f(ws.seconds, 4),

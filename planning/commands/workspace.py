@@ -33,7 +33,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "workspace.json and PNG figures. Several arms give a side-by-side comparison.",
     )
     p.add_argument("arms", nargs="+", metavar="ARM", help="shipped name, spec YAML or URDF")
-    p.add_argument("--samples", default="1M", help="joint samples per arm (e.g. 100000, 1M)")
+    p.add_argument(
+        "--samples",
+        default="4M",
+        help="binned samples per arm (e.g. 100000, 1M; default 4M: 500 k FK evaluations, each "
+        "binned at 8 rotations about joint 1 when it turns a full turn)",
+    )
     p.add_argument("--seed", default="0", help="random seed (default 0)")
     p.add_argument("--voxel", default="0.05", help="occupancy voxel [m] (default 0.05)")
     p.add_argument("--ri-voxel", default="0.1", help="reachability-map voxel [m] (default 0.1)")
