@@ -1,8 +1,9 @@
 """``execute PLAN``: run a plan on the simulated arm or a UR arm; ``bench controller``.
 
 Collision re-verification uses the plan's ``scene`` (``planning.load_scene`` and
-``planning.collision.CollisionChecker``, with the plan's gripper body attached and each
-segment's ``allowed`` names ignored); without a scene it is skipped, and the output says so.
+``planning.collision.CollisionChecker``, with the plan's gripper body attached, its held fruit
+attached on segments that hold one, and each segment's ``allowed`` names ignored); without a
+scene it is skipped, and the output says so.
 """
 
 from __future__ import annotations
@@ -96,28 +97,39 @@ def collision_checks(arm, plan, *, skip: bool = False):
         return None, f"skipped: scene file {plan.scene} not found"
     scene = load_scene(scene_path)
     known = set(scene.names())
-    bodies = []
-    grip = (plan.document.get("gripper") or {}).get("body")
-    if isinstance(grip, dict):
-        if grip.get("type") == "capsule":
-            primitive = capsule(grip["name"], grip["from"], grip["to"], grip["radius"])
+    grip = plan.document.get("gripper") or {}
+
+    def attached(entry):
+        if not isinstance(entry, dict):
+            return None
+        if entry.get("type") == "capsule":
+            primitive = capsule(entry["name"], entry["from"], entry["to"], entry["radius"])
         else:
-            primitive = sphere(grip["name"], grip["center"], grip["radius"])
-        bodies.append(Attached(grip["name"], grip.get("frame", "tcp"), primitive))
+            primitive = sphere(entry["name"], entry["center"], entry["radius"])
+        return Attached(entry["name"], entry.get("frame", "tcp"), primitive)
+
+    body, held = attached(grip.get("body")), attached(grip.get("held"))
     cache: dict[tuple, object] = {}
 
     def factory(segment):
+        holding = bool(segment.attached) and held is not None
         allowed = tuple(sorted(n for n in segment.allowed if n in known))
-        checker = cache.get(allowed)
+        key = (allowed, holding)
+        checker = cache.get(key)
         if checker is None:
-            checker = CollisionChecker(arm, scene, attached=tuple(bodies), allowed=allowed)
-            cache[allowed] = checker
+            bodies = tuple(b for b in (body, held if holding else None) if b is not None)
+            checker = CollisionChecker(arm, scene, attached=bodies, allowed=allowed)
+            cache[key] = checker
         return checker.in_collision_batch
 
     note = f"scene {scene_path}" + (
-        ", gripper body attached" if bodies else ", no gripper geometry in the plan"
+        ", gripper body attached" if body is not None else ", no gripper geometry in the plan"
     )
-    note += "; a held fruit is not attached"
+    note += (
+        ", the held fruit attached while holding"
+        if held is not None
+        else "; no held-fruit geometry in the plan"
+    )
     return factory, note
 
 
