@@ -144,3 +144,36 @@ def test_execute_on_the_loopback_ur_simulator(tmp_path, arm):
         ), result
         if result["status"] == "completed":
             assert np.allclose(sim.actual_q, PICK_WAYPOINTS[2], atol=5e-3)
+
+
+def test_scene_recheck_attaches_the_held_fruit_only_while_holding(tmp_path, arm):
+    segs = segments(arm)[:1]  # transit: the tool moves sideways, not along its axis
+    q = np.array(segs[0]["q"])
+    X = arm.fk(q[len(q) // 2])
+    p = X[:3, :3] @ [0.0, 0.0, 0.19] + X[:3, 3]  # where the held fruit's centre passes
+    scene = tmp_path / "scene.yaml"
+    scene.write_text(
+        f"obstacles:\n  - {{type: sphere, center: [{p[0]}, {p[1]}, {p[2]}], radius: 0.01}}\n"
+    )
+    gripper = {
+        "body": {"name": "gripper", "type": "capsule", "frame": "tcp",
+                 "from": [0, 0, 0.035], "to": [0, 0, 0.115], "radius": 0.035},
+        "held": {"name": "held_fruit", "type": "sphere", "frame": "tcp",
+                 "center": [0, 0, 0.19], "radius": 0.04},
+    }  # fmt: skip
+    for holding, code in ((False, 0), (True, 1)):
+        segs[0]["attached"] = ["a1"] if holding else []
+        plan = {
+            "arm": "ur5e",
+            "scene": str(scene),
+            "gripper": gripper,
+            "fruits": [{"id": "a1", "status": "planned", "order": 0, "segments": segs}],
+        }
+        path = tmp_path / f"plan_{holding}.json"
+        path.write_text(json.dumps(plan))
+        out = run(path, "--mode", "kinematic", "--json")
+        assert out.returncode == code, out.stdout + out.stderr
+        result = json.loads(out.stdout)
+        assert "held fruit attached" in result["collision_check"]
+        if holding:
+            assert result["status"] == "refused" and "collision" in result["reason"]
