@@ -340,6 +340,8 @@ def run_bench(args: argparse.Namespace) -> int:
         sample_wall, sample_cpu = _timed(
             lambda o=opts, h=holder: h.update(ws=analyze_workspace(arm, o)), reps
         )
+        plain = WorkspaceOptions(samples=n, symmetry=False)
+        plain_wall, plain_cpu = _timed(lambda o=plain: analyze_workspace(arm, o), reps)
         place_wall, place_cpu = _timed(
             lambda h=holder: search_base_placement(h["ws"], zone, PlacementOptions()), reps
         )
@@ -351,6 +353,9 @@ def run_bench(args: argparse.Namespace) -> int:
             "sampling_binning_wall_s": sample_wall,
             "sampling_binning_cpu_s": sample_cpu,
             "samples_per_cpu_s": n / sample_cpu,
+            "fk_samples": holder["ws"].fk_samples,
+            "no_rotated_copies_wall_s": plain_wall,
+            "no_rotated_copies_cpu_s": plain_cpu,
             "placement_search_wall_s": place_wall,
             "placement_search_cpu_s": place_cpu,
             "peak_traced_mb": peak / 2**20,
@@ -363,6 +368,7 @@ def run_bench(args: argparse.Namespace) -> int:
                 f"{report_wall:.3f} / {report_cpu:.3f}",
                 f"{sample_wall:.3f} / {sample_cpu:.3f}",
                 f"{entry['samples_per_cpu_s'] / 1e6:.2f} M/s",
+                f"{plain_wall:.3f} / {plain_cpu:.3f}",
                 f"{place_wall:.3f} / {place_cpu:.3f}",
                 f"{entry['peak_traced_mb']:.0f}",
             ]
@@ -378,6 +384,8 @@ def run_bench(args: argparse.Namespace) -> int:
         "goal": "1 M samples with the full report <= 2 s on one core",
         "report": "write_report: sampling, binning, shape, reachability map, IK spot check, "
         "zone coverage, 5 PNGs, report.md/.html/workspace.json (no placement search)",
+        "samples": "binned samples; each FK sample is binned at 8 rotations about joint 1 "
+        "(fk_samples = samples / 8); 'no copies' times the same count with one FK per sample",
         "results": results,
         "process_peak_rss_mb": rss_mb,
         "peer_fk_samples_per_s": peers,
@@ -387,7 +395,8 @@ def run_bench(args: argparse.Namespace) -> int:
         print_json(payload)
         return 0
     headers = ["samples", "reps", "report wall/cpu [s]", "sample+bin wall/cpu [s]",
-               "rate (cpu)", "placement wall/cpu [s]", "peak traced [MB]"]  # fmt: skip
+               "rate (cpu)", "no copies wall/cpu [s]", "placement wall/cpu [s]",
+               "peak traced [MB]"]  # fmt: skip
     print(format_table(headers, rows))
     print(f"process peak RSS {rss_mb:.0f} MB; pinned to core {core}; load average {load}")
     for name, rate in peers.items():
