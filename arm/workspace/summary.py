@@ -80,7 +80,7 @@ def workspace_summary(ws: Workspace) -> dict:
             "voxel_m": o.ri_voxel,
             "directions": rm.directions.count,
             "direction_spacing_deg": _f(np.degrees(rm.directions.spacing), 2),
-            "approach_axis": f"{o.frame} z",
+            "approach_axis": "TCP z" if o.frame == "tcp" else "flange z",
             "occupied_voxels": int(occupied.size),
             "samples_per_voxel_median": _f(np.median(counts) if counts.size else 0, 1),
             "samples_per_voxel_min": int(counts.min()) if counts.size else 0,
