@@ -56,6 +56,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="ur: moveJ to the plan's start first (that move is not collision-checked)",
     )
     p.add_argument("--no-scene", action="store_true", help="skip the collision re-check")
+    p.add_argument(
+        "--rt-priority", type=int, default=0, help="SCHED_FIFO priority of the loop (0: normal)"
+    )
     p.add_argument("--log", default=None, metavar="CSV", help="write the per-cycle log")
     p.add_argument("--plot", default=None, metavar="PNG", help="write tracking plots")
     add_json_flag(p)
@@ -177,6 +180,7 @@ def run_execute(args: argparse.Namespace) -> int:
             options=UROptions(frequency=args.rate, lookahead=args.lookahead, gain=args.gain),
         )
     factory, note = collision_checks(arm, plan, skip=args.no_scene)
+    _set_rt_priority(args.rt_priority)
     try:
         backend.connect()
         if args.backend == "ur" and args.move_to_start:
@@ -214,6 +218,22 @@ def run_execute(args: argparse.Namespace) -> int:
     return 0 if result.ok else 1
 
 
+def _set_rt_priority(priority: int) -> str:
+    """Switch this process to SCHED_FIFO at ``priority``; returns what is in effect."""
+    import os
+
+    if priority <= 0:
+        return "normal scheduling"
+    if not 1 <= priority <= 99:
+        raise InvalidInput("--rt-priority", priority, "1..99, or 0 for normal scheduling")
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except (AttributeError, PermissionError, OSError) as error:
+        log.warning("SCHED_FIFO refused (%s): normal scheduling", error)
+        return "normal scheduling (SCHED_FIFO refused)"
+    return f"SCHED_FIFO priority {priority}"
+
+
 def _compute_per_cycle(arm, motion, period: float, mode: str) -> float:
     """CPU time per control cycle [s] of the executor and the simulated arm, unpaced
     (process time, so that other processes on the core do not count)."""
@@ -248,6 +268,12 @@ def register_bench(topics: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--mode", choices=["dynamic", "kinematic"], default="dynamic")
+    p.add_argument(
+        "--rt-priority",
+        type=int,
+        default=0,
+        help="run under SCHED_FIFO at this priority (1-99; needs the privilege), 0 = normal",
+    )
     p.add_argument("--out", default="bench_controller.json", help="JSON result file")
     p.set_defaults(run=run_bench)
 
@@ -263,6 +289,7 @@ def run_bench(args: argparse.Namespace) -> int:
     if not (args.rate > 0 and args.seconds > 0 and args.repeats >= 1):
         raise InvalidInput("--rate/--seconds/--repeats", [args.rate, args.seconds], "positive")
     core = pin_to_one_core()
+    scheduling = _set_rt_priority(args.rt_priority)
     arm = load_arm(args.arm)
     motion = picking_motion(arm.limits, speed=0.8)
     if args.seconds > motion.duration:  # slower, never faster than the picking motion
@@ -310,7 +337,7 @@ def run_bench(args: argparse.Namespace) -> int:
     sys.stdout.write(
         f"executor vs simulated arm ({args.mode}) in real time at {args.rate:.0f} Hz "
         f"(period {period * 1e3:.3f} ms), {motion.duration:.2f} s x {args.repeats}, "
-        f"core {core}\n"
+        f"core {core}, {scheduling}\n"
         f"{table}\nlate = cycle longer than 1.5 periods\n"
         f"executor + simulated arm CPU time per cycle (simulated time, no pacing): "
         f"{compute * 1e3:.3f} ms of the {period * 1e3:.3f} ms period\n"
@@ -322,6 +349,7 @@ def run_bench(args: argparse.Namespace) -> int:
         "seconds": motion.duration,
         "mode": args.mode,
         "core": core,
+        "scheduling": scheduling,
         "runs": runs,
         "median": med,
     }
