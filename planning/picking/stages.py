@@ -308,7 +308,7 @@ class Approach:
 
     name = "approach"
 
-    def __init__(self, fruit, *, tries: int = 4):
+    def __init__(self, fruit, *, tries: int = 6):
         self.fruit = fruit
         self.tries = tries
 
