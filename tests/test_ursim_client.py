@@ -62,12 +62,19 @@ def arm(sim, clients):
     """Control and receive interfaces with the arm at rest at HOME and the script playing."""
     control, receive = clients
     sim.clear_faults()
-    sim.set_q(HOME)
     if not control.isProgramRunning():
         assert control.reuploadScript()
-        _wait(control.isProgramRunning, 5.0)
-    _wait(lambda: np.allclose(receive.getActualQ(), HOME, atol=1e-9), 2.0)
+        assert _wait(control.isProgramRunning, 5.0)
+    control.servoStop(10.0)  # end a servo or speed stream a failed test may have left
+    control.speedStop(10.0)
+    sim.set_q(HOME)
+    assert _wait(lambda: _close(receive.getActualQ(), HOME, 1e-9), 2.0)
     return control, receive
+
+
+def _close(a, b, atol: float) -> bool:
+    """|a - b| <= atol element-wise (absolute only: np.allclose also adds a relative term)."""
+    return bool(np.all(np.abs(np.asarray(a) - np.asarray(b)) <= atol))
 
 
 def _wait(predicate, timeout: float, period: float = 0.005) -> bool:
@@ -112,11 +119,11 @@ def test_receive_interface_reads_the_simulated_q_and_tcp_pose(sim, arm):
     _, receive = arm
     q = np.array([0.3, -1.2, 1.1, -1.4, -1.6, 0.2])
     sim.set_q(q)
-    assert _wait(lambda: np.allclose(receive.getActualQ(), q, atol=1e-12), 2.0)
-    assert np.allclose(receive.getTargetQ(), q, atol=1e-12)
+    assert _wait(lambda: _close(receive.getActualQ(), q, 1e-12), 2.0)
+    assert _close(receive.getTargetQ(), q, 1e-12)
     pose = np.array(receive.getActualTCPPose())
     expected = _ur5e_tcp_pose(q)
-    assert np.allclose(pose[:3], expected[:3], atol=1e-6)
+    assert _close(pose[:3], expected[:3], 1e-6)
     assert _same_rotation(pose[3:], expected[3:]) < 1e-6
     assert receive.getRobotMode() == 7  # RUNNING
     assert receive.getSafetyMode() == 1  # NORMAL
@@ -140,8 +147,8 @@ def test_movej_ends_at_the_target(arm):
     target = HOME + np.array([0.4, -0.2, 0.3, 0.1, -0.1, 0.5])
     assert control.moveJ(list(target), 1.05, 1.4) is True
     # the receive interface has a stream of its own: allow it a few cycles to catch up
-    assert _wait(lambda: np.allclose(receive.getActualQ(), target, atol=1e-9), 1.0)
-    assert np.allclose(receive.getActualQd(), 0.0, atol=1e-12)
+    assert _wait(lambda: _close(receive.getActualQ(), target, 1e-9), 1.0)
+    assert _close(receive.getActualQd(), 0.0, 1e-12)
 
 
 def test_movej_path_visits_every_waypoint_in_order(sim, arm):
@@ -163,10 +170,10 @@ def test_movej_path_visits_every_waypoint_in_order(sim, arm):
         assert distance.min() < 2e-3, "a waypoint was never reached"
         visit_index.append(int(np.argmin(distance)))
     assert visit_index == sorted(visit_index)
-    assert _wait(lambda: np.allclose(receive.getActualQ(), waypoints[-1], atol=1e-5), 1.0)
+    assert _wait(lambda: _close(receive.getActualQ(), waypoints[-1], 1e-5), 1.0)
     parsed = sim.programs[-1].path
     assert len(parsed) == 3
-    assert np.allclose([w.q for w in parsed], waypoints, atol=1e-5)
+    assert _close([w.q for w in parsed], waypoints, 1e-5)
 
 
 def test_servoj_stream_moves_the_arm_along_the_targets(arm):
@@ -218,12 +225,12 @@ def test_stop_script_ends_the_program(arm):
 
 def test_watchdog_stops_the_program_when_not_kicked(sim, arm):
     control, receive = arm
-    assert control.setWatchdog(20.0) is True  # expects a kick every 50 ms
+    assert control.setWatchdog(4.0) is True  # expects a kick at least every 250 ms
     for _ in range(10):
         control.kickWatchdog()
         time.sleep(0.01)
     assert control.isProgramRunning()
-    assert _wait(lambda: not control.isProgramRunning(), 1.0)
+    assert _wait(lambda: not control.isProgramRunning(), 2.0)  # no more kicks: it stops
     assert sim.status["watchdog_fired"] >= 1
 
 
@@ -247,7 +254,7 @@ def test_protective_stop_is_reported_and_the_move_fails(sim, arm):
     assert control.reuploadScript()
     assert _wait(control.isProgramRunning, 5.0)
     assert control.moveJ(list(HOME), 1.0, 2.0) is True
-    assert _wait(lambda: np.allclose(receive.getActualQ(), HOME, atol=1e-9), 1.0)
+    assert _wait(lambda: _close(receive.getActualQ(), HOME, 1e-9), 1.0)
 
 
 def test_emergency_stop_is_reported(sim, arm):
@@ -285,7 +292,7 @@ def test_disconnect_and_reconnect(sim, arm):
     assert control.isConnected() and receive.isConnected()
     target = HOME + np.array([0.0, 0.2, -0.2, 0.0, 0.0, 0.0])
     assert control.moveJ(list(target), 1.0, 2.0) is True
-    assert _wait(lambda: np.allclose(receive.getActualQ(), target, atol=1e-9), 1.0)
+    assert _wait(lambda: _close(receive.getActualQ(), target, 1e-9), 1.0)
 
 
 def test_stop_leaves_no_threads_sockets_or_process():
@@ -321,7 +328,7 @@ def test_cb3_version_streams_at_125_hz_and_moves():
         control = rtde_control.RTDEControlInterface(host)
         target = HOME + np.array([0.2, 0.0, 0.0, 0.0, 0.0, -0.2])
         assert control.moveJ(list(target), 1.0, 2.0) is True
-        assert _wait(lambda: np.allclose(receive.getActualQ(), target, atol=1e-9), 1.0)
+        assert _wait(lambda: _close(receive.getActualQ(), target, 1e-9), 1.0)
         frequencies = sim.stream_frequencies()
         control.stopScript()
         control.disconnect()

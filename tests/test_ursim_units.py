@@ -97,6 +97,22 @@ def test_stop_decelerates_at_the_given_rate():
     assert arm.q[1] - q_start[1] == pytest.approx(0.5 / 8.0, abs=2e-3)
 
 
+def test_servo_closes_a_large_step_without_oscillating():
+    # a stalled client: the next target arrives 0.5 rad away; the servo must settle on it
+    arm = KinematicArm(np.zeros(6), LIMITS)
+    target = np.array([0.5, -0.3, 0, 0, 0, 0])
+    errors = []
+    for _ in range(1000):  # 2 s at 500 Hz, gain 300, lookahead 0.1 (UR defaults)
+        arm.servo_j(target, 0.002, 0.1, 300.0)
+        arm.step(0.002)
+        errors.append(target[0] - arm.q[0])
+        assert np.all(np.abs(arm.qdd) <= 2 * LIMITS.acceleration + 1e-9)
+    errors = np.array(errors)
+    first_crossing = int(np.flatnonzero(np.diff(np.sign(errors)))[0])
+    assert np.abs(errors[first_crossing + 1 :]).max() < 1e-3  # overshoot under a milliradian
+    assert np.abs(errors[-200:]).max() < 1e-9  # settled: no limit cycle
+
+
 # -- uploaded scripts ---------------------------------------------------------------------
 
 SCRIPT = (

@@ -9,7 +9,9 @@ limits; there are no dynamics (the arm is where its commanded trajectory says it
 - ``servo_j``: tracks a streamed joint target. Each new target is reached by a linear reference
   in ``time`` [s]; the arm follows the reference with velocity feedforward plus a proportional
   correction whose time constant is ``10 * lookahead_time / gain`` [s] (3.3 ms at UR's
-  defaults 0.1 s / 300: a shorter lookahead or a higher gain tracks tighter).
+  defaults 0.1 s / 300: a shorter lookahead or a higher gain tracks tighter), capped so that
+  large errors (targets arriving in bursts) are closed without overshooting into a limit
+  cycle; accelerations stay within twice the arm's limits.
 - ``speed_j``: ramps the joint velocity to a target with acceleration ``a`` and holds it.
 - ``stop``: joint-synchronised deceleration at ``deceleration`` [rad/s^2] to rest.
 
@@ -207,7 +209,11 @@ class KinematicArm:
         else:
             feedforward = np.zeros_like(self.q)
         k = min(self._servo_k, 1.0 / dt)
-        qd = feedforward + k * (self._servo_ref - self.q)
+        error = self._servo_ref - self.q
+        # proportional correction, never faster than what half the acceleration budget can
+        # brake to rest within the error: no limit cycle when the targets come in bursts
+        magnitude = np.minimum(k * np.abs(error), np.sqrt(self._servo_acc * np.abs(error)))
+        qd = feedforward + np.sign(error) * magnitude
         qd = np.clip(qd, -self.limits.velocity, self.limits.velocity)
         dv_max = self._servo_acc * dt
         qd = np.clip(qd, qd_old - dv_max, qd_old + dv_max)
