@@ -230,7 +230,7 @@ def merge_results(results: list[ExecutionResult], names: list[str]) -> Execution
     faults = tuple(f for r in results for f in r.faults)
     status = last.status
     reason = (
-        f"{len(results)} segments ran to the end"
+        f"{len(results)} segment{'s' if len(results) != 1 else ''} ran to the end"
         if status == "completed"
         else f"segment {names[-1]}: {last.reason}"
     )

@@ -48,6 +48,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         default=None,
         help="TCP box 'xmin,ymin,zmin,xmax,ymax,zmax' [m] (default: a cube around the arm)",
     )
+    p.add_argument(
+        "--max-late-cycles",
+        type=int,
+        default=0,
+        help="late cycles (> 1.5 periods) tolerated before the watchdog stops the arm",
+    )
+    p.add_argument(
+        "--stale-cycles",
+        type=int,
+        default=3,
+        help="cycles in a row without a fresh arm state before the arm is stopped",
+    )
     p.add_argument("--lookahead", type=float, default=0.1, help="servoJ lookahead [s] (ur)")
     p.add_argument("--gain", type=float, default=300.0, help="servoJ gain (ur)")
     p.add_argument(
@@ -148,6 +160,10 @@ def run_execute(args: argparse.Namespace) -> int:
 
     plan = load_plan(args.plan)
     arm = load_arm(args.arm or plan.arm or "ur5e")
+    if args.max_late_cycles < 0:
+        raise InvalidInput("--max-late-cycles", args.max_late_cycles, "a count >= 0")
+    if args.stale_cycles < 1:
+        raise InvalidInput("--stale-cycles", args.stale_cycles, "a count >= 1")
     for name in ("deceleration", "tracking_limit_mm", "tracking_limit_rad"):
         value = getattr(args, name)
         if not value > 0:
@@ -157,6 +173,8 @@ def run_execute(args: argparse.Namespace) -> int:
         tracking_limit_tcp=args.tracking_limit_mm * 1e-3,
         tracking_limit_joint=args.tracking_limit_rad,
         workspace=_workspace(args.workspace, arm),
+        max_late_cycles=args.max_late_cycles,
+        stale_cycles=args.stale_cycles,
     )
     if args.backend == "sim":
         rate = 500.0 if args.rate is None else args.rate
