@@ -213,7 +213,9 @@ def plan_motion(
     t_solve = time.perf_counter()
     if opt.direct:
         for k in np.argsort(np.linalg.norm(valid - q_start, axis=1)):
-            if edge(q_start, valid[k]):
+            if _discrete_free(checker, q_start, valid[k], opt.resolution) and edge(
+                q_start, valid[k]
+            ):
                 path, k_goal = np.vstack([q_start, valid[k]]), int(k)
                 break
             if time.perf_counter() - t0 > opt.timeout:
@@ -221,7 +223,7 @@ def plan_motion(
     if path is None:
         from planning.planners import ompl_solve
 
-        edge.lazy = opt.lazy
+        edge.lazy = False
         budget = opt.timeout - (time.perf_counter() - t0)
         if budget <= 0:
             stats["solve"] = time.perf_counter() - t_solve
@@ -245,7 +247,7 @@ def plan_motion(
     edge.lazy = False
     t_simp = time.perf_counter()
     rng = np.random.default_rng(opt.seed)
-    if len(path) > 2:
+    if len(path) > 2 and not opt.lazy:  # the lazy search already shortcut its path
         screened = _Screened(edge, opt.resolution / 2)
         path = shortcut(path, screened, rng, opt.shortcut_rounds, deadline=t0 + opt.timeout * 1.5)
         path = smooth_corners(path, screened, opt.smooth_rounds)
@@ -341,10 +343,18 @@ def smooth_corners(path: np.ndarray, edge, rounds: int) -> np.ndarray:
 
 
 def _discrete_free(checker: CollisionChecker, qa: np.ndarray, qb: np.ndarray, res: float) -> bool:
-    """States every ``res`` rad (largest joint) along qa -> qb are collision-free (exact)."""
+    """States every ``res`` rad (largest joint) along qa -> qb are collision-free (exact):
+    one batched screen, then exact checks of the flagged states, middle first, stopping at
+    the first collision."""
     n = max(1, int(np.ceil(np.abs(qb - qa).max() / res)))
-    Q = qa + np.linspace(0.0, 1.0, n + 1)[:, None] * (qb - qa)
-    return not checker.in_collision_batch(Q[1:-1]).any() if n > 1 else True
+    if n < 2:
+        return True
+    Q = qa + np.linspace(0.0, 1.0, n + 1)[1:-1, None] * (qb - qa)
+    flagged = np.flatnonzero(checker.screen_batch(Q))
+    for i in flagged[np.argsort(np.abs(flagged - len(Q) / 2))]:
+        if checker.in_collision(Q[i]):
+            return False
+    return True
 
 
 def _certify_or_repair(checker, edge, path: np.ndarray, opt, deadline: float, depth: int = 0):
@@ -395,7 +405,7 @@ def _lazy_solve(checker, edge, q_start, goals, opt, t0: float, stats: dict):
         def __call__(self, qa, qb):
             key = (qa.tobytes(), qb.tobytes())
             if key not in self.known:
-                ok = _discrete_free(checker, qa, qb, opt.resolution / 2)
+                ok = _discrete_free(checker, qa, qb, opt.resolution)
                 self.known[key] = self.known[(key[1], key[0])] = ok
             return self.known[key]
 

@@ -151,7 +151,7 @@ class CollisionChecker:
         self.static_hits = self._static_hits()
 
     # ------------------------------------------------------------------ set-up
-    def _pack(self, coarse_cell: float = 0.1) -> None:
+    def _pack(self, coarse_cell: float = 0.05) -> None:
         fine, coarse, bound, f_joint, c_joint = [], [], [], [], []
         c_first, b_first = [0], [0]
         for body in self.bodies:
@@ -214,7 +214,7 @@ class CollisionChecker:
         self._d_body = np.empty(nbody)
         self._o_body = np.empty(nbody, np.int64)
         self._d_pair = np.empty(npair)
-        self._W = np.empty((len(self._local), 4))
+        self._W = np.empty((len(self._local), 5))
         self._P = np.empty((self._C.shape[0], 4, 4))
 
     def _static_hits(self) -> list[tuple[str, str]]:

@@ -73,16 +73,41 @@ def point_distance(px, py, pz, t, oinv, prm):
 
 
 @nb.njit(cache=True)
-def world_spheres(q, C, joint, local, W, P):
-    """Sphere centres in B: W (S, 4) from local (S, 4) in their prefix frames."""
+def _place(W, P, joint, local, s):
+    M = P[joint[s]]
+    x, y, z = local[s, 0], local[s, 1], local[s, 2]
+    W[s, 0] = M[0, 0] * x + M[0, 1] * y + M[0, 2] * z + M[0, 3]
+    W[s, 1] = M[1, 0] * x + M[1, 1] * y + M[1, 2] * z + M[1, 3]
+    W[s, 2] = M[2, 0] * x + M[2, 1] * y + M[2, 2] * z + M[2, 3]
+    W[s, 3] = local[s, 3]
+
+
+@nb.njit(cache=True)
+def world_spheres(q, C, joint, local, W, P, coarse0):
+    """Coarse and bounding sphere centres in B (W rows >= coarse0, from local (S, 4) in their
+    prefix frames); fine spheres are placed on demand by :func:`_fine` (W[:, 4] flags a
+    coarse sphere whose fine spheres are placed)."""
     prefix_frames(q, C, P)
-    for s in range(local.shape[0]):
-        M = P[joint[s]]
-        x, y, z = local[s, 0], local[s, 1], local[s, 2]
-        W[s, 0] = M[0, 0] * x + M[0, 1] * y + M[0, 2] * z + M[0, 3]
-        W[s, 1] = M[1, 0] * x + M[1, 1] * y + M[1, 2] * z + M[1, 3]
-        W[s, 2] = M[2, 0] * x + M[2, 1] * y + M[2, 2] * z + M[2, 3]
-        W[s, 3] = local[s, 3]
+    for s in range(coarse0, local.shape[0]):
+        _place(W, P, joint, local, s)
+        W[s, 4] = 0.0
+
+
+@nb.njit(cache=True)
+def _fine(W, P, joint, local, c_first, coarse0, c):
+    """Place the fine spheres of coarse sphere c (once per configuration)."""
+    if W[coarse0 + c, 4] == 0.0:
+        for f in range(c_first[c], c_first[c + 1]):
+            _place(W, P, joint, local, f)
+        W[coarse0 + c, 4] = 1.0
+
+
+@nb.njit(cache=True)
+def place_all(q, C, joint, local, W, P, coarse0, c_first):
+    """Every sphere placed (for callers that read W directly)."""
+    world_spheres(q, C, joint, local, W, P, coarse0)
+    for c in range(c_first.shape[0] - 1):
+        _fine(W, P, joint, local, c_first, coarse0, c)
 
 
 @nb.njit(cache=True)
@@ -95,7 +120,22 @@ def _ss(W, i, j):
 
 @nb.njit(cache=True)
 def body_obstacle(
-    W, b, o, c_first, b_first, coarse0, bound0, otype, oinv, oparam, ocenter, orad, best
+    W,
+    P,
+    joint,
+    local,
+    b,
+    o,
+    c_first,
+    b_first,
+    coarse0,
+    bound0,
+    otype,
+    oinv,
+    oparam,
+    ocenter,
+    orad,
+    best,
 ):
     """min(best, lower bound of the distance between body b and obstacle o)."""
     k = bound0 + b
@@ -114,6 +154,7 @@ def body_obstacle(
             >= best
         ):
             continue
+        _fine(W, P, joint, local, c_first, coarse0, c)
         for f in range(c_first[c], c_first[c + 1]):
             d = point_distance(W[f, 0], W[f, 1], W[f, 2], otype[o], oinv[o], oparam[o]) - W[f, 3]
             if d < best:
@@ -124,7 +165,7 @@ def body_obstacle(
 
 
 @nb.njit(cache=True)
-def body_pair(W, a, b, c_first, b_first, coarse0, bound0, best):
+def body_pair(W, P, joint, local, a, b, c_first, b_first, coarse0, bound0, best):
     """min(best, lower bound of the distance between bodies a and b); stops at contact."""
     ka = bound0 + a
     kb = bound0 + b
@@ -138,6 +179,8 @@ def body_pair(W, a, b, c_first, b_first, coarse0, bound0, best):
             sb = coarse0 + cb
             if _ss(W, sa, sb) >= best:
                 continue
+            _fine(W, P, joint, local, c_first, coarse0, ca)
+            _fine(W, P, joint, local, c_first, coarse0, cb)
             for fa in range(c_first[ca], c_first[ca + 1]):
                 if _ss(W, fa, sb) >= best:
                     continue
@@ -181,7 +224,7 @@ def body_distances(
     once, exactly). Writes d_body (B,), o_body (B,) nearest obstacle (-1 none), d_pair (P,).
     Returns True when every bound is positive (the state is certainly free).
     """
-    world_spheres(q, C, joint, local, W, P)
+    world_spheres(q, C, joint, local, W, P, coarse0)
     nbody = b_first.shape[0] - 1
     free = True
     for b in range(nbody):
@@ -191,6 +234,9 @@ def body_distances(
             for o in range(otype.shape[0]):
                 d = body_obstacle(
                     W,
+                    P,
+                    joint,
+                    local,
                     b,
                     o,
                     c_first,
@@ -214,7 +260,9 @@ def body_distances(
         if best <= 0.0:
             free = False
     for p in range(pairs.shape[0]):
-        d = body_pair(W, pairs[p, 0], pairs[p, 1], c_first, b_first, coarse0, bound0, cap)
+        d = body_pair(
+            W, P, joint, local, pairs[p, 0], pairs[p, 1], c_first, b_first, coarse0, bound0, cap
+        )
         d_pair[p] = d
         if d <= 0.0:
             free = False
@@ -245,7 +293,7 @@ def screen_batch(
     d_body = np.empty(nbody)
     o_body = np.empty(nbody, np.int64)
     d_pair = np.empty(pairs.shape[0])
-    W = np.empty((local.shape[0], 4))
+    W = np.empty((local.shape[0], 5))
     P = np.empty((C.shape[0], 4, 4))
     for i in range(Q.shape[0]):
         out[i] = not body_distances(
@@ -369,7 +417,7 @@ def walk_point(
 
     out (4,): [step, kind (0 body, 1 pair, -1 none), index, limiting bound [m]].
     """
-    world_spheres(q, C, joint, local, W, P)
+    world_spheres(q, C, joint, local, W, P, coarse0)
     nbody = b_first.shape[0] - 1
     step = max_step
     kind = -1
@@ -389,6 +437,9 @@ def walk_point(
             for o in range(otype.shape[0]):
                 d = body_obstacle(
                     W,
+                    P,
+                    joint,
+                    local,
                     b,
                     o,
                     c_first,
@@ -423,7 +474,9 @@ def walk_point(
         else:
             need = _cap_of(step, vp[p], A[0], S[0])
             cap = min(need, PAIR_CAP)
-            d = body_pair(W, pairs[p, 0], pairs[p, 1], c_first, b_first, coarse0, bound0, cap)
+            d = body_pair(
+                W, P, joint, local, pairs[p, 0], pairs[p, 1], c_first, b_first, coarse0, bound0, cap
+            )
             if d >= need:
                 continue
             d = min(d, cap)  # a search limited to PAIR_CAP still gives a lower bound
@@ -483,7 +536,7 @@ def walk_edge(
     vp = pair_rates @ dq
     over_b = np.full(nbody, np.nan)
     over_p = np.full(npair, np.nan)
-    W = np.empty((local.shape[0], 4))
+    W = np.empty((local.shape[0], 5))
     P = np.empty((C.shape[0], 4, 4))
     out = np.empty(4)
     q = np.empty(qa.shape[0])
@@ -567,17 +620,34 @@ def bound_matrix(
     D,
 ):
     """Full lower-bound tables (capped at 10 m): M (B, O) body-obstacle, D (P,) self pairs."""
-    W = np.empty((local.shape[0], 4))
+    W = np.empty((local.shape[0], 5))
     P = np.empty((C.shape[0], 4, 4))
-    world_spheres(q, C, joint, local, W, P)
+    world_spheres(q, C, joint, local, W, P, coarse0)
     nbody = b_first.shape[0] - 1
     for b in range(nbody):
         for o in range(otype.shape[0]):
             M[b, o] = body_obstacle(
-                W, b, o, c_first, b_first, coarse0, bound0, otype, oinv, oparam, ocenter, orad, 10.0
+                W,
+                P,
+                joint,
+                local,
+                b,
+                o,
+                c_first,
+                b_first,
+                coarse0,
+                bound0,
+                otype,
+                oinv,
+                oparam,
+                ocenter,
+                orad,
+                10.0,
             )
     for p in range(pairs.shape[0]):
-        D[p] = body_pair(W, pairs[p, 0], pairs[p, 1], c_first, b_first, coarse0, bound0, 10.0)
+        D[p] = body_pair(
+            W, P, joint, local, pairs[p, 0], pairs[p, 1], c_first, b_first, coarse0, bound0, 10.0
+        )
 
 
 @nb.njit(cache=True)
@@ -600,10 +670,25 @@ def body_row(
     out,
 ):
     """out (O,): lower bounds of body b's distance to every obstacle (capped at ``cap``)."""
-    W = np.empty((local.shape[0], 4))
+    W = np.empty((local.shape[0], 5))
     P = np.empty((C.shape[0], 4, 4))
-    world_spheres(q, C, joint, local, W, P)
+    world_spheres(q, C, joint, local, W, P, coarse0)
     for o in range(otype.shape[0]):
         out[o] = body_obstacle(
-            W, b, o, c_first, b_first, coarse0, bound0, otype, oinv, oparam, ocenter, orad, cap
+            W,
+            P,
+            joint,
+            local,
+            b,
+            o,
+            c_first,
+            b_first,
+            coarse0,
+            bound0,
+            otype,
+            oinv,
+            oparam,
+            ocenter,
+            orad,
+            cap,
         )
