@@ -26,7 +26,7 @@ import numpy as np
 from planning.picking.context import PickContext, fruit_name
 from planning.picking.options import SequenceOptions
 from planning.picking.pick import PickResult, pick_stages
-from planning.picking.sequence import order_picks
+from planning.picking.sequence import move_time, order_picks
 from planning.picking.stage import PickState, StageResult
 from planning.picking.status import FAILED, IN_COLLISION, PLANNED, REJECTED
 
@@ -168,8 +168,8 @@ def _run_pick(
         screen.state.options,
         key=lambda o: (
             o.cost
-            - float(np.linalg.norm(o.q_pre - screen.state.q_start))
-            + float(np.linalg.norm(o.q_pre - q_start))
+            - float(move_time(screen.state.q_start, o.q_pre, context.arm.limits))
+            + float(move_time(q_start, o.q_pre, context.arm.limits))
         ),
     )
     results = list(screen.results)

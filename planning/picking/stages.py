@@ -33,6 +33,7 @@ from planning.picking.grasps import (
     stem_cut_grasps,
 )
 from planning.picking.motion import line_path, transit_path
+from planning.picking.sequence import move_time
 from planning.picking.stage import PickState, StageResult
 from planning.picking.status import FAILED, IN_COLLISION, PLANNED, REJECTED, UNREACHABLE
 
@@ -131,12 +132,12 @@ class PreGraspIK:
     """Stage 2: IK (all solutions) of pre-grasp and grasp; collision-free ones, ranked.
 
     A pre-grasp solution pairs with the grasp solution nearest to it in joint space (the
-    approach must stay on one IK branch). Options are ranked by joint distance from the start
-    configuration, plus ``approach_weight`` x the largest joint change of the approach (near
-    a wrist singularity a short TCP line needs large, slow joint motions), minus
-    ``clearance_weight`` x clearance [m] (capped at 0.1 m); at most ``enough`` options are kept
-    and candidates are evaluated in order of angle from the nominal direction until that many
-    are found.
+    approach must stay on one IK branch). Options are ranked by the estimated move time [s]
+    from the start configuration (:func:`planning.picking.sequence.move_time`), plus
+    ``approach_weight`` [s/rad] x the largest joint change of the approach (near a wrist
+    singularity a short TCP line needs large, slow joint motions), minus ``clearance_weight``
+    [s/m] x clearance (capped at 0.1 m); at most ``enough`` options are kept and candidates
+    are evaluated in order of angle from the nominal direction until that many are found.
     """
 
     name = "pre_grasp_ik"
@@ -200,7 +201,7 @@ class PreGraspIK:
                         continue
                 clearance = free.clearance(q_pre)
                 cost = (
-                    float(np.linalg.norm(q_pre - state.q_start))
+                    float(move_time(state.q_start, q_pre, context.arm.limits))
                     + self.approach_weight * float(np.max(np.abs(q_grasp - q_pre)))
                     - self.clearance_weight * min(clearance, 0.1)
                 )
