@@ -237,7 +237,7 @@ def test_non_ur_arm_falls_back_to_numeric():
 def test_mbm_ur5_urdf_is_verified_ur_type():
     from pathlib import Path
 
-    path = Path("/work/shared/benchmarks/mbm-ur5/ur5.urdf")
+    path = Path(__file__).resolve().parents[2] / "shared/benchmarks/mbm-ur5/ur5.urdf"
     if not path.exists():
         pytest.skip("MBM UR5 benchmark data absent")
     arm = load_arm(path, tip="tool0")

@@ -16,7 +16,9 @@ from arm.model import load_arm
 from arm.spec import spec_from_dict
 from arm.transforms import rotation_from_rotvec
 
-MBM_UR5 = Path("/work/shared/benchmarks/mbm-ur5/ur5.urdf")
+MBM_UR5 = (
+    Path(__file__).resolve().parents[2] / "shared/benchmarks/mbm-ur5/ur5.urdf"
+)  # ../shared beside the checkout
 
 
 def _spec(convention: str, rows: list[dict], tool: dict | None = None) -> dict:
