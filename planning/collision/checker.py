@@ -109,6 +109,9 @@ class CollisionChecker:
             or ``ur5.srdf``-style file next to a URDF arm when present.
         sphere_size: grid size of the mesh covers [m] (smaller: tighter screen, more spheres).
         self_collision: check pairs of arm bodies.
+        use_coal: decide the states the screen cannot clear with coal's ``computeCollisions``
+            (URDF arms; one C++ call for all pairs); python-fcl otherwise and for naming
+            pairs, distances and certification.
     """
 
     def __init__(
@@ -121,6 +124,7 @@ class CollisionChecker:
         srdf: str | Path | None = None,
         sphere_size: float = 0.015,
         self_collision: bool = True,
+        use_coal: bool = True,
     ):
         self.arm = load_arm(arm)
         self.scene = scene if scene is not None else Scene()
@@ -149,6 +153,16 @@ class CollisionChecker:
         )
         self._pack()
         self.static_hits = self._static_hits()
+        self._coal = None
+        if self.arm.spec is None and self.arm.urdf_path is not None and use_coal:
+            try:
+                from planning.collision.coal_exact import CoalStates
+
+                self._coal = CoalStates(
+                    self.arm, bodies, n_arm, self.obstacles, self.pairs, self._obs_mask
+                )
+            except Exception as error:  # noqa: BLE001 - python-fcl decides then
+                log.info("coal state checks unavailable (%s); using python-fcl", error)
 
     # ------------------------------------------------------------------ set-up
     def _pack(self, coarse_cell: float = 0.05) -> None:
@@ -256,7 +270,7 @@ class CollisionChecker:
             self._P,
         )
 
-    def _matrix(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _matrix(self, q: np.ndarray, cap: float = 10.0) -> tuple[np.ndarray, np.ndarray]:
         M = np.empty((len(self.bodies), len(self.obstacles)))
         D = np.empty(len(self.pairs))
         K.bound_matrix(
@@ -270,6 +284,7 @@ class CollisionChecker:
             self.pairs,
             M,
             D,
+            cap,
         )
         M[~self._obs_mask] = np.inf
         return M, D
@@ -297,7 +312,7 @@ class CollisionChecker:
         hits = list(self.static_hits)
         if hits and first:
             return hits
-        M, D = self._matrix(q)
+        M, D = self._matrix(q, 1e-9)
         P = np.empty_like(self._P)
         K.prefix_frames(q, self._C, P)
         bodies = sorted(
@@ -327,6 +342,8 @@ class CollisionChecker:
         self._bounds(q, 1e-9)
         if (self._d_body > 0).all() and (self._d_pair > 0).all():
             return False
+        if self._coal is not None:
+            return self._coal.in_collision(q)
         return bool(self._exact_hits(q, first=True))
 
     def is_free(self, q: np.ndarray) -> bool:
@@ -339,7 +356,10 @@ class CollisionChecker:
         maybe = self.screen_batch(Q)
         out = np.zeros(len(Q), dtype=bool)
         for i in np.flatnonzero(maybe):
-            out[i] = bool(self._exact_hits(Q[i], first=True))
+            if self._coal is not None:
+                out[i] = self._coal.in_collision(Q[i])
+            else:
+                out[i] = bool(self._exact_hits(Q[i], first=True))
         if self.static_hits:
             out[:] = True
         return out

@@ -618,8 +618,10 @@ def bound_matrix(
     pairs,
     M,
     D,
+    cap,
 ):
-    """Full lower-bound tables (capped at 10 m): M (B, O) body-obstacle, D (P,) self pairs."""
+    """Lower-bound tables capped at ``cap`` [m]: M (B, O) body-obstacle, D (P,) self pairs
+    (with a tiny cap, the entries <= 0 are exactly the pairs the screen cannot clear)."""
     W = np.empty((local.shape[0], 5))
     P = np.empty((C.shape[0], 4, 4))
     world_spheres(q, C, joint, local, W, P, coarse0)
@@ -642,11 +644,11 @@ def bound_matrix(
                 oparam,
                 ocenter,
                 orad,
-                10.0,
+                cap,
             )
     for p in range(pairs.shape[0]):
         D[p] = body_pair(
-            W, P, joint, local, pairs[p, 0], pairs[p, 1], c_first, b_first, coarse0, bound0, 10.0
+            W, P, joint, local, pairs[p, 0], pairs[p, 1], c_first, b_first, coarse0, bound0, cap
         )
 
 
