@@ -56,7 +56,7 @@ class PlannerOptions:
     seed: int = 0
     direct: bool = True
     range: float | None = 1.0
-    shortcut_rounds: int = 30
+    shortcut_rounds: int = 20
     smooth_rounds: int = 1
     max_walk_steps: int = 150
     lazy: bool = True

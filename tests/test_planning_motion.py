@@ -42,9 +42,12 @@ def test_direct_edge_through_the_wall_is_refused(wall):
     assert not wall.in_collision(Q_START) and not wall.in_collision(Q_GOAL)
 
 
-@pytest.mark.parametrize("planner", ["rrtconnect", "prm", "kpiece"])
-def test_planned_paths_pass_the_dense_recheck(wall, planner):
-    plan = plan_motion(wall, Q_START, Q_GOAL, PlannerOptions(planner=planner, timeout=3.0, seed=1))
+@pytest.mark.parametrize(
+    "planner, lazy", [("rrtconnect", True), ("rrtconnect", False), ("prm", True), ("kpiece", True)]
+)
+def test_planned_paths_pass_the_dense_recheck(wall, planner, lazy):
+    opt = PlannerOptions(planner=planner, timeout=3.0, seed=1, lazy=lazy)
+    plan = plan_motion(wall, Q_START, Q_GOAL, opt)
     assert plan.status == "ok", plan.reason
     assert np.allclose(plan.path[0], Q_START) and np.allclose(plan.path[-1], Q_GOAL)
     assert wall.arm.limits.within(plan.path).all()
