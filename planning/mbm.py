@@ -96,6 +96,9 @@ def list_problems(
     return out
 
 
+_JUDGE_BASE: dict[tuple, tuple] = {}
+
+
 class MeshJudge:
     """Independent exact checker: coal on the URDF meshes, SRDF pairs disabled."""
 
@@ -106,13 +109,19 @@ class MeshJudge:
         self.pin = pin
         self.model = arm.model
         self.data = self.model.createData()
-        geom = pin.buildGeomFromUrdf(
-            self.model, str(urdf), pin.GeometryType.COLLISION, package_dirs=[str(urdf.parent)]
-        )
+        key = (id(arm), str(urdf), str(srdf))
+        hit = _JUDGE_BASE.get(key)
+        if hit is None or hit[0] is not arm:
+            base = pin.buildGeomFromUrdf(
+                self.model, str(urdf), pin.GeometryType.COLLISION, package_dirs=[str(urdf.parent)]
+            )
+            base.addAllCollisionPairs()
+            if srdf is not None and srdf.exists():
+                pin.removeCollisionPairs(self.model, base, str(srdf))
+            hit = (arm, base)
+            _JUDGE_BASE[key] = hit
+        geom = hit[1].copy()
         n_robot = len(geom.geometryObjects)
-        geom.addAllCollisionPairs()
-        if srdf is not None and srdf.exists():
-            pin.removeCollisionPairs(self.model, geom, str(srdf))
         for k, p in enumerate(scene.primitives()):
             if p.type == "box":
                 shape = coal.Box(*map(float, p.size))

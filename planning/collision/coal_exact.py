@@ -26,6 +26,26 @@ def _shape(kind: str, size, radius: float, length: float):
     return None
 
 
+_GEOMETRY: dict[int, tuple] = {}
+
+
+def urdf_geometry(arm):
+    """The arm's URDF collision GeometryModel, loaded once per arm object (copy before use)."""
+    import pinocchio as pin
+
+    hit = _GEOMETRY.get(id(arm))
+    if hit is None or hit[0] is not arm:
+        geom = pin.buildGeomFromUrdf(
+            arm.model,
+            str(arm.urdf_path),
+            pin.GeometryType.COLLISION,
+            package_dirs=[str(arm.urdf_path.parent)],
+        )
+        hit = (arm, geom)
+        _GEOMETRY[id(arm)] = hit
+    return hit[1]
+
+
 class CoalStates:
     """Robot bodies (URDF collision geometry, attached primitives), obstacles and the same
     pairs as the CollisionChecker, in one pinocchio GeometryModel."""
@@ -36,12 +56,7 @@ class CoalStates:
         self.pin = pin
         self.model = arm.model
         self.data = self.model.createData()
-        geom = pin.buildGeomFromUrdf(
-            self.model,
-            str(arm.urdf_path),
-            pin.GeometryType.COLLISION,
-            package_dirs=[str(arm.urdf_path.parent)],
-        )
+        geom = urdf_geometry(arm).copy()
         if len(geom.geometryObjects) != n_urdf:
             raise ValueError("URDF geometry does not match the checker's bodies")
         for b in bodies[n_urdf:]:  # attached primitives, placed in their joint frame
