@@ -3,13 +3,17 @@
 Guarantee: every path :func:`plan_motion` returns with status ``ok`` has each straight
 joint-space segment between consecutive waypoints proven collision-free against the exact
 geometry by :meth:`CollisionChecker.certify_edge` (see :mod:`planning.collision.checker`), and
-all waypoints lie within the joint limits. OMPL sees the certified edge check as its motion
-validator, so its tree only grows along certified edges; shortcutting only adds certified edges.
+all waypoints lie within the joint limits. Nothing uncertified is ever returned: a path whose
+edges cannot all be certified in time is reported as ``timeout``.
 
 Pipeline: (1) start and goal checks (failures name the colliding pair); (2) the direct edge to
-each goal, nearest first; (3) OMPL (RRT-Connect by default; BIT*, PRM, KPIECE selectable) with
-joint limits as bounds and the goal set as ``GoalStates``; (4) random shortcuts and corner
-cutting, each new edge certified; (5) a final certification pass.
+each goal, nearest first (discrete pre-check, then certification); (3) OMPL (RRT-Connect by
+default; BIT*, PRM, KPIECE selectable) with joint limits as bounds and the goal set as
+``GoalStates``. In the default lazy mode OMPL checks motions discretely (every
+``resolution`` rad), the path is shortcut with the same discrete checks, and only the few
+remaining edges are certified; an edge that fails is bisected, then re-planned with certified
+checks. With ``lazy=False`` OMPL's motion validator is the certified check itself and the
+path is shortcut and corner-cut with certified edges.
 """
 
 from __future__ import annotations
