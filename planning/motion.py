@@ -40,7 +40,8 @@ class PlannerOptions:
 
     Attributes:
         planner: ``rrtconnect``, ``bitstar``, ``prm`` or ``kpiece``.
-        timeout: wall-time budget of the whole call [s].
+        timeout: wall-time budget of the whole call [s] (checked between edge certifications,
+            so a call may overrun it by one certification).
         seed: seed of OMPL's and the shortcutter's random numbers (same seed, same path).
         direct: try the straight edge to each goal before sampling.
         range: OMPL's extension step [rad] (None: OMPL's default).
@@ -253,7 +254,7 @@ def plan_motion(
     rng = np.random.default_rng(opt.seed)
     if len(path) > 2 and not opt.lazy:  # the lazy search already shortcut its path
         screened = _Screened(edge, opt.resolution / 2)
-        path = shortcut(path, screened, rng, opt.shortcut_rounds, deadline=t0 + opt.timeout * 1.5)
+        path = shortcut(path, screened, rng, opt.shortcut_rounds, deadline=t0 + opt.timeout)
         path = smooth_corners(path, screened, opt.smooth_rounds)
     stats["simplify"] = time.perf_counter() - t_simp
     t_cert = time.perf_counter()
@@ -417,7 +418,7 @@ def _lazy_solve(checker, edge, q_start, goals, opt, t0: float, stats: dict):
     if len(path) > 2:
         path = shortcut(path, discrete, rng, opt.shortcut_rounds, deadline=deadline)
     stats["discrete_simplify"] = time.perf_counter() - t
-    certified = _certify_or_repair(checker, edge, path, opt, t0 + opt.timeout * 1.5)
+    certified = _certify_or_repair(checker, edge, path, opt, t0 + opt.timeout)
     if certified is None:
         return None, -1, "uncertified"
     return certified, k, "ok"
