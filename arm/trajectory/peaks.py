@@ -23,51 +23,65 @@ def _eval_grid(coeffs: np.ndarray, tau: np.ndarray) -> np.ndarray:
     return value
 
 
-def _eval_each(coeffs: np.ndarray, tau: np.ndarray) -> np.ndarray:
-    """Evaluate piece k, joint j at tau (K, dof); returns (K, dof)."""
-    value = coeffs[:, -1, :].copy()
+def _eval_rows(coeffs: np.ndarray, tau: np.ndarray) -> np.ndarray:
+    """Evaluate polynomial rows ``coeffs`` (P, n), ascending, at ``tau`` (P,)."""
+    value = coeffs[:, -1].copy()
     for m in range(coeffs.shape[1] - 2, -1, -1):
         value *= tau
-        value += coeffs[:, m, :]
+        value += coeffs[:, m]
     return value
 
 
 def peak_abs(
-    traj: Trajectory, order: int, samples_per_piece: int = 16, newton_steps: int = 4
+    traj: Trajectory, order: int, samples_per_piece: int = 12, newton_steps: int = 5
 ) -> tuple[np.ndarray, np.ndarray]:
     """Largest |d^order q / dt^order| of each joint and the time it occurs.
+
+    Every piece is sampled at ``samples_per_piece`` times (ends included) and each sample that
+    is a local maximum of the sampled |P| is refined by Newton steps on the next derivative
+    towards its stationary point (a piece of degree <= 5 has at most 4 per derivative, so they
+    are well separated by the samples). Every value reported is an evaluation inside the piece:
+    the peak is never over-reported.
 
     Args:
         traj: the trajectory.
         order: 0 position, 1 velocity, 2 acceleration, 3 jerk.
-        samples_per_piece: samples per piece before refinement (endpoints included).
-        newton_steps: Newton iterations on the next derivative at each piece's best sample.
+        samples_per_piece: samples per piece before refinement.
+        newton_steps: Newton iterations from each refined sample.
 
     Returns:
         (peaks, times): peaks in [rad], [rad/s], ... shape (dof,); times [s] shape (dof,).
     """
     c = _poly.derivative_coeffs(traj.coeffs, order)
-    c1 = _poly.derivative_coeffs(c, 1)
-    c2 = _poly.derivative_coeffs(c, 2)
     h = np.diff(traj.breaks)
     grid = np.linspace(0.0, 1.0, samples_per_piece)
-    tau = h[:, None] * grid[None, :]
+    tau = h[:, None] * grid[None, :]  # (K, S)
     values = np.abs(_eval_grid(c, tau))  # (K, S, dof)
-    best = np.argmax(values, axis=1)  # (K, dof)
-    tau0 = tau[np.arange(h.size)[:, None], best]
-    peak = np.take_along_axis(values, best[:, None, :], axis=1)[:, 0, :]
+    tau_best = np.broadcast_to(tau[:, :, None], values.shape).copy()
     if c.shape[1] > 2:
-        t_now = tau0.copy()
+        # Refine the samples that are local maxima of |P| along each piece (ends included):
+        # every peak of |P| has one next to it, inside the basin of Newton's method on P'.
+        left = np.concatenate([np.full_like(values[:, :1], -1.0), values[:, :-1]], axis=1)
+        right = np.concatenate([values[:, 1:], np.full_like(values[:, :1], -1.0)], axis=1)
+        kk, ss, jj = np.nonzero((values >= left) & (values >= right))
+        c1 = _poly.derivative_coeffs(c, 1)[kk, :, jj]  # (P, n - 1)
+        c2 = _poly.derivative_coeffs(c, 2)[kk, :, jj]
+        c0 = c[kk, :, jj]
+        t_now = tau[kk, ss]
+        upper = h[kk]
         for _ in range(newton_steps):
-            d1 = _eval_each(c1, t_now)
-            d2 = _eval_each(c2, t_now)
+            d1 = _eval_rows(c1, t_now)
+            d2 = _eval_rows(c2, t_now)
             safe = np.abs(d2) > 1e-300
             step = np.where(safe, d1 / np.where(safe, d2, 1.0), 0.0)
-            t_now = np.clip(t_now - step, 0.0, h[:, None])
-        refined = np.abs(_eval_each(c, t_now))
-        better = refined > peak
-        peak = np.where(better, refined, peak)
-        tau0 = np.where(better, t_now, tau0)
-    k = np.argmax(peak, axis=0)
+            t_now = np.clip(t_now - step, 0.0, upper)
+        refined = np.abs(_eval_rows(c0, t_now))
+        better = refined > values[kk, ss, jj]
+        values[kk[better], ss[better], jj[better]] = refined[better]
+        tau_best[kk[better], ss[better], jj[better]] = t_now[better]
+    flat = values.reshape(-1, values.shape[2])  # (K * S, dof)
+    best = np.argmax(flat, axis=0)
     joints = np.arange(traj.dof)
-    return peak[k, joints], traj.breaks[k] + tau0[k, joints]
+    piece = best // samples_per_piece
+    when = tau_best.reshape(-1, values.shape[2])[best, joints]
+    return flat[best, joints], traj.breaks[piece] + when

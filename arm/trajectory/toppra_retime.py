@@ -105,15 +105,38 @@ def _spline_path(waypoints: np.ndarray, v0: np.ndarray, v1: np.ndarray):
     return toppra.SplineInterpolator(ss, waypoints, bc_type=bc), ss, s0, s1
 
 
-def _path_within_limits(waypoints: np.ndarray, v0, v1, limits: JointLimits, rounds: int = 6):
+def _segment_ranges(path) -> tuple[np.ndarray, np.ndarray]:
+    """Exact lowest and highest value of each joint on each spline segment, (K, dof) each.
+
+    Each segment is a cubic in s: its extremes are at the ends or where the derivative (a
+    quadratic) vanishes inside.
+    """
+    c = np.asarray(path.cspl.c)  # (4, K, dof), descending powers in (s - s_k)
+    x = np.asarray(path.cspl.x)
+    h = np.diff(x)[:, None]
+    a3, a2, a1, a0 = c
+    candidates = [a0, a0 + h * (a1 + h * (a2 + h * a3))]
+    # derivative 3 a3 u^2 + 2 a2 u + a1 = 0
+    qa, qb, qc = 3 * a3, 2 * a2, a1
+    disc = qb * qb - 4 * qa * qc
+    root = np.sqrt(np.maximum(disc, 0.0))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for u in ((-qb + root) / (2 * qa), (-qb - root) / (2 * qa), -qc / qb):
+            inside = np.isfinite(u) & (u > 0) & (u < h) & (disc >= 0)
+            u = np.where(inside, u, 0.0)
+            value = a0 + u * (a1 + u * (a2 + u * a3))
+            candidates.append(np.where(inside, value, a0))
+    stack = np.stack(candidates)
+    return stack.min(axis=0), stack.max(axis=0)
+
+
+def _path_within_limits(waypoints: np.ndarray, v0, v1, limits: JointLimits, rounds: int = 8):
     """The spline path, with straight-segment midpoints inserted where it overshoots a
     position limit between waypoints (each insertion pulls the spline towards the segment)."""
     for _ in range(rounds):
         path, ss, s0, s1 = _spline_path(waypoints, v0, v1)
-        fractions = np.linspace(0.0, 1.0, 17)[1:-1]
-        dense = (ss[:-1, None] + np.diff(ss)[:, None] * fractions[None, :]).ravel()
-        q = path(dense).reshape(ss.shape[0] - 1, fractions.shape[0], -1)
-        outside = ((q < limits.lower) | (q > limits.upper)).any(axis=(1, 2))
+        low, high = _segment_ranges(path)
+        outside = ((low < limits.lower) | (high > limits.upper)).any(axis=1)
         if not outside.any():
             break
         bad = np.flatnonzero(outside)
