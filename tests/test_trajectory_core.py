@@ -202,7 +202,7 @@ def test_verifier_finds_a_peak_between_samples():
     assert not coarse.ok
 
 
-@settings(max_examples=20, deadline=None)
+@settings(max_examples=40, deadline=None)
 @given(st.integers(min_value=0, max_value=2**32 - 1))
 def test_verifier_never_under_reports_a_peak(seed):
     """Against dense evaluation of each piece with numpy's own polynomial class."""
