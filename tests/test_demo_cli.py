@@ -25,7 +25,7 @@ pytestmark = pytest.mark.skipif(shutil.which("harvest-arm") is None, reason="no 
 def demo(tmp_path_factory):
     out = tmp_path_factory.mktemp("demo") / "out"
     proc = subprocess.run(
-        ["harvest-arm", "demo", "--out", str(out), "--fruits", "14", "--seed", "2"],
+        ["harvest-arm", "demo", "--out", str(out), "--fruits", "8", "--seed", "2"],
         capture_output=True,
         text=True,
         timeout=300,
@@ -35,49 +35,61 @@ def demo(tmp_path_factory):
     return out, proc
 
 
+def _stops(out):
+    return sorted(p for p in out.iterdir() if p.is_dir() and p.name.startswith("stop"))
+
+
 def test_demo_writes_the_chain(demo):
     out, proc = demo
-    for name in (
-        "summary.json",
-        "plan.json",
-        "targets.json",
-        "scene.yaml",
-        "truth.yaml",
-        "scene.png",
-        "times.png",
-        "execution.png",
-    ):
+    for name in ("summary.json", "truth.yaml", "scene.png", "times.png"):
         assert (out / name).exists(), name
     summary = json.loads((out / "summary.json").read_text())
-    plan = json.loads((out / "plan.json").read_text())
-    targets = json.loads((out / "targets.json").read_text())["fruits"]
     truth = yaml.safe_load((out / "truth.yaml").read_text())["fruits"]
-    # every target appears once in the plan, with a status
-    assert sorted(f["id"] for f in plan["fruits"]) == sorted(t["id"] for t in targets)
-    assert all(f["status"] for f in plan["fruits"])
-    assert summary["plan"]["planned"] >= 1
-    # real detections are located within a centimetre of a true fruit; false ones are rejected
     true_centres = np.array([t["center"] for t in truth])
-    for t in targets:
-        d = np.min(np.linalg.norm(true_centres - np.asarray(t["center"]), axis=1))
-        status = next(f["status"] for f in plan["fruits"] if f["id"] == t["id"])
-        if d > 0.02:
-            assert status == "rejected"  # a false detection (low confidence)
-        else:
-            assert d < 0.015
-    assert summary["execution"]["status"] == "completed"
-    assert "planned" in proc.stdout and "wrote" in proc.stdout
+    stops = _stops(out)
+    assert len(stops) == len(summary["stops"]) >= 1
+    planned, errors = 0, []
+    for k, folder in enumerate(stops):
+        for name in ("plan.json", "targets.json", "scene.yaml", "execution.png"):
+            assert (folder / name).exists(), f"{folder.name}/{name}"
+        plan = json.loads((folder / "plan.json").read_text())
+        targets = json.loads((folder / "targets.json").read_text())["fruits"]
+        # every target appears once in the plan, with a status
+        assert sorted(f["id"] for f in plan["fruits"]) == sorted(t["id"] for t in targets)
+        assert all(f["status"] for f in plan["fruits"])
+        planned += plan["summary"]["planned"]
+        # targets are in the stop's base frame: the world centre is p_WB + p_B
+        p_WB = np.asarray(summary["stops"][k]["p_WB"])
+        for t in targets:
+            d = np.min(np.linalg.norm(true_centres - (p_WB + np.asarray(t["center"])), axis=1))
+            status = next(f["status"] for f in plan["fruits"] if f["id"] == t["id"])
+            if d > 0.03:
+                assert status == "rejected"  # a false detection (low confidence)
+            else:
+                errors.append(d)
+        assert summary["stops"][k]["execution"]["status"] == "completed"
+    # real detections lie near a true fruit: depth noise 4 mm, 1 px at about 0.45 m
+    assert errors and max(errors) < 0.02 and np.median(errors) < 0.008
+    # every true fruit is accounted for once; picked ones were planned at some stop
+    assert sorted(e["fruit"] for e in summary["fruits"]) == sorted(t["id"] for t in truth)
+    assert summary["picked"] == sum(e["outcome"] == "picked" for e in summary["fruits"])
+    assert 1 <= summary["picked"] <= planned
+    # the demo shows the product working: most fruits of the generated tree are picked
+    assert summary["picked"] >= 0.6 * len(truth)
+    assert all(e.get("reason") for e in summary["fruits"] if e["outcome"] != "picked")
+    assert "picked" in proc.stdout and "wrote" in proc.stdout
 
 
 def test_demo_plan_segments_verify(demo):
     out, _ = demo
-    plan = json.loads((out / "plan.json").read_text())
     arm = load_arm("ur5e")
     n = 0
-    for fruit in plan["fruits"]:
-        for seg in fruit["segments"]:
-            traj = Trajectory.from_dict(seg)
-            toppra = seg["name"] in ("transit", "place")
-            assert verify_trajectory(traj, arm.limits, check_jerk=not toppra).ok
-            n += 1
+    for folder in _stops(out):
+        plan = json.loads((folder / "plan.json").read_text())
+        for fruit in plan["fruits"]:
+            for seg in fruit["segments"]:
+                traj = Trajectory.from_dict(seg)
+                toppra = seg["name"] in ("transit", "place")
+                assert verify_trajectory(traj, arm.limits, check_jerk=not toppra).ok
+                n += 1
     assert n >= 4

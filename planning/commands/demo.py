@@ -25,6 +25,9 @@ DEMO_X_TC = np.array(
     [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, -0.06], [0.0, 0.0, 1.0, 0.04], [0.0, 0.0, 0.0, 1.0]]
 )
 DEPTH_RANGE = (0.2, 3.0)  # [m], RealSense D435i working range (DESIGN's papers)
+#: Height [m] of the platform deck the arm stands on above the ground: the generated tree's
+#: fruits hang 1-2 m up, so a deck at 1.2 m puts most of them in a UR5e's reach.
+PLATFORM_HEIGHT = 1.2
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -39,6 +42,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--out", default="harvest-demo", help="output folder (default ./harvest-demo)")
     p.add_argument("--seed", type=int, default=1, help="orchard and noise seed")
     p.add_argument("--fruits", type=int, default=20, help="fruits on the tree")
+    p.add_argument(
+        "--platform-height",
+        type=float,
+        default=PLATFORM_HEIGHT,
+        help=f"arm base height above the ground [m] (default {PLATFORM_HEIGHT})",
+    )
     p.add_argument("--no-execute", action="store_true", help="plan only, do not run the sim arm")
     p.add_argument("--no-plots", action="store_true", help="write no PNG plots")
     add_json_flag(p)
@@ -49,79 +58,203 @@ def run_demo(args: argparse.Namespace) -> int:
     import yaml
 
     from arm.model import load_arm
-    from hand_eye.locate import LocateOptions, locate
-    from planning.picking.camera_sim import simulate_detections
-    from planning.picking.context import PickContext
-    from planning.picking.drop import reference_configuration
-    from planning.picking.gripper import Gripper
-    from planning.picking.orchard import orchard_scene
-    from planning.picking.plan_io import plan_document, write_plan
-    from planning.picking.planner import plan_fruits
-    from planning.picking.view import plan_view
-    from planning.scene import fruits_from_dict, scene_to_dict
+    from planning.orchard import generate_orchard
+    from planning.picking.stops import StopOptions, platform_stops
+    from planning.scene import scene_to_dict
 
     if args.fruits < 1:
         raise InvalidInput("--fruits", args.fruits, "an integer >= 1")
+    if not 0.0 <= args.platform_height <= 3.0:
+        raise InvalidInput("--platform-height", args.platform_height, "a height in [0, 3] m")
+    height = float(args.platform_height)
     t_start = time.perf_counter()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(args.seed)
     arm = load_arm("ur5e")
-    truth = orchard_scene(args.seed, fruits=args.fruits)
-    (out / "truth.yaml").write_text(yaml.safe_dump(scene_to_dict(truth), sort_keys=False))
+    # The world frame W is the generator's: the tree 1.7 m ahead, the ground PLATFORM_HEIGHT
+    # below the platform deck the arm stands on.
+    world = generate_orchard(args.seed, fruits=args.fruits, base_height=height)
+    (out / "truth.yaml").write_text(yaml.safe_dump(scene_to_dict(world), sort_keys=False))
     step = _Steps(quiet=args.json)
-    step(f"orchard {truth.name}: {len(truth.fruits)} fruits, seed {args.seed}")
+    step(
+        f"orchard {world.name}: {len(world.fruits)} fruits, seed {args.seed}; UR5e on a "
+        f"{height:.1f} m platform"
+    )
+    centres_W = np.array([f.center for f in world.fruits])
+    stops = platform_stops(centres_W, world.obstacles, StopOptions(column=(-height, 0.25)))
+    step(
+        f"platform stops: {len(stops)} covering {sum(len(s.covers) for s in stops)} of "
+        f"{len(world.fruits)} fruits within reach ("
+        + ", ".join(f"{np.round(s.p_WB[:2], 1).tolist()}" for s in stops)
+        + ")"
+    )
+    outcome: dict[str, dict] = {
+        f.id: {"fruit": f.id, "outcome": "never seen"} for f in world.fruits
+    }
+    remaining = list(world.fruits)
+    stop_docs, stop_summaries, false_detections = [], [], 0
+    for k, stop in enumerate(stops):
+        folder = out / f"stop{k}"
+        folder.mkdir(exist_ok=True)
+        result = _run_stop(
+            arm, world, remaining, stop, folder, rng=rng, step=step, args=args, label=f"s{k}"
+        )
+        stop_summaries.append(result["summary"])
+        if result["doc"] is None:
+            continue
+        stop_docs.append((k, result["doc"]))
+        false_detections += result["summary"]["false_detections"]
+        executed = result["summary"]["execution"] is not None and (
+            result["summary"]["execution"]["status"] == "completed"
+        )
+        for target_id, truth_id in result["matches"].items():
+            f = next(f for f in result["doc"]["fruits"] if f["id"] == target_id)
+            entry = outcome[truth_id]
+            if f["status"] == "planned" and (executed or args.no_execute):
+                entry.update(outcome="picked", stop=k, target=target_id, reason=f["reason"])
+            elif entry["outcome"] != "picked":
+                entry.update(outcome=f["status"], stop=k, target=target_id, reason=f["reason"])
+        picked = {t for t, e in outcome.items() if e["outcome"] == "picked"}
+        remaining = [f for f in remaining if f.id not in picked]
+    for entry in outcome.values():
+        if entry["outcome"] == "never seen":
+            entry["reason"] = "hidden from every view (leaves, fruit or branches in front)"
+    picked = [e for e in outcome.values() if e["outcome"] == "picked"]
+    arm_time = sum(s["plan"]["motion_time_s"] for s in stop_summaries if s["plan"])
+    planning_time = sum(s["plan"]["planning_time_s"] for s in stop_summaries if s["plan"])
+    counts: dict[str, int] = {}
+    for e in outcome.values():
+        counts[e["outcome"]] = counts.get(e["outcome"], 0) + 1
+    plots = []
+    if not args.no_plots:
+        from planning.picking.demo_plots import plot_demo_scene, plot_demo_times
 
-    # 1. views of the canopy and detections from the simulated camera
+        plot_demo_scene(world, stops, outcome, out / "scene.png")
+        plot_demo_times(stop_docs, out / "times.png")
+        plots = ["scene.png", "times.png"]
+    summary = {
+        "out": str(out),
+        "fruits_in_orchard": len(world.fruits),
+        "platform_height_m": height,
+        "stops": stop_summaries,
+        "picked": len(picked),
+        "executed": not args.no_execute,
+        "outcomes": counts,
+        "false_detections": false_detections,
+        "arm_time_s": arm_time,
+        "arm_time_per_picked_fruit_s": arm_time / len(picked) if picked else None,
+        "planning_time_s": planning_time,
+        "fruits": list(outcome.values()),
+        "total_wall_s": time.perf_counter() - t_start,
+    }
+    (out / "summary.json").write_text(json.dumps(to_jsonable(summary), indent=2) + "\n")
+    if args.json:
+        print_json(summary)
+    else:
+        print(_summary_text(summary, plots))
+    failed = any(
+        s["execution"] is not None and s["execution"]["status"] != "completed"
+        for s in stop_summaries
+    )
+    return 1 if failed else 0
+
+
+def _run_stop(arm, world, remaining: list, stop, folder: Path, *, rng, step, args, label: str):
+    """Views, detections, targets, plan and execution at one platform stop (files in folder)."""
+    import yaml
+
+    from hand_eye.frames import invert
+    from hand_eye.locate import LocateOptions, locate
+    from planning.picking.camera_sim import simulate_detections
+    from planning.picking.context import PickContext
+    from planning.picking.drop import reference_configuration
+    from planning.picking.gripper import Gripper
+    from planning.picking.plan_io import plan_document, write_plan
+    from planning.picking.planner import plan_fruits
+    from planning.picking.view import plan_view
+    from planning.scene import Scene, fruits_from_dict, scene_to_dict
+
+    t_views = time.perf_counter()
+    X_BW = invert(stop.X_WB)
+    # what is still on the tree, in this stop's base frame B
+    truth = Scene(world.obstacles, remaining, None, None, world.name).transformed(X_BW)
+    ids = {f.id for f in remaining}
+    covered = [world.fruits[i] for i in stop.covers if world.fruits[i].id in ids]
+    looks_at = [f for f in truth.fruits if f.id in {c.id for c in covered}] or truth.fruits
     context = PickContext(arm, truth, Gripper())
-    context.q_ref = reference_configuration(context, truth.fruits)
-    centres = np.array([f.center for f in truth.fruits])
-    looks = _clusters(centres, min(6, max(2, int(np.ceil(len(centres) / 3)))), rng)
+    context.q_ref = reference_configuration(context, looks_at)
+    centres = np.array([f.center for f in looks_at])
+    looks = _groups(centres)
     targets: list[dict] = []
     views = []
-    for k, look in enumerate(looks):
-        view = plan_view(context, look, X_TC=DEMO_X_TC, distance=0.5, depth_range=DEPTH_RANGE)
+    for v, look in enumerate(looks):
+        view = plan_view(context, look, X_TC=DEMO_X_TC, distance=0.45, depth_range=DEPTH_RANGE)
         if view is None:
-            step(f"view {k}: no reachable collision-free view of {np.round(look, 2).tolist()}")
+            step(f"{label} view {v}: no reachable collision-free view of {np.round(look, 2)}")
             continue
         doc, seen = simulate_detections(
-            truth, X_BC=view.X_BC, X_TC=DEMO_X_TC, q=view.q, depth_range=DEPTH_RANGE, rng=rng
+            truth,
+            X_BC=view.X_BC,
+            X_TC=DEMO_X_TC,
+            q=view.q,
+            depth_range=DEPTH_RANGE,
+            false_detections=1 if not views else 0,  # one spurious detection per stop
+            rng=rng,
         )
-        (out / f"detections_view{k}.json").write_text(json.dumps(doc, indent=1))
+        (folder / f"detections_view{v}.json").write_text(json.dumps(doc, indent=1))
         located = locate(
             doc,
             tool_pose=arm.fk,
             options=LocateOptions(surface_to_centre=True, depth_range=DEPTH_RANGE),
         )
-        new = _merge(targets, located.fruits, prefix=f"v{k}")
+        new = _merge(targets, located.fruits, prefix=f"{label}v{v}")
         views.append(
             {
-                "view": k,
+                "view": v,
                 "q": view.q.tolist(),
                 "detections": len(doc["detections"]),
                 "seen": len(seen),
                 "new_targets": new,
             }
         )
-        step(
-            f"view {k}: camera {np.round(view.X_BC[:3, 3], 2).tolist()}, "
-            f"{len(doc['detections'])} detections, {new} new targets"
-        )
-    (out / "targets.json").write_text(json.dumps({"frame": "base", "fruits": targets}, indent=1))
-    fruits = fruits_from_dict(targets, "fruits")
+    (folder / "targets.json").write_text(json.dumps({"frame": "base", "fruits": targets}, indent=1))
+    fruits = fruits_from_dict(targets, "fruits") if targets else []
+    t_views = time.perf_counter() - t_views
     errors = _localisation_errors(fruits, truth)
-    if errors:
-        step(
-            f"localisation: {len(fruits)} targets, error median {1000 * np.median(errors):.1f}"
-            f" mm, max {1000 * np.max(errors):.1f} mm"
-        )
+    summary = {
+        "stop": label,
+        "p_WB": stop.p_WB.tolist(),
+        "within_reach": len(covered),
+        "views": views,
+        "targets": len(fruits),
+        "localisation_error_mm": {
+            "median": 1000 * float(np.median(errors)) if errors else None,
+            "max": 1000 * float(np.max(errors)) if errors else None,
+        },
+        "false_detections": 0,
+        "views_wall_s": t_views,
+        "plan": None,
+        "execution": None,
+    }
     if not fruits:
-        raise InvalidInput("targets", [], "at least one located fruit (no fruit seen)")
+        step(f"{label} at {np.round(stop.p_WB[:2], 2).tolist()}: no fruit seen")
+        return {"summary": summary, "doc": None, "matches": {}}
+    planning_scene = Scene(truth.obstacles, fruits, None, None, f"demo-{label}")
+    # The scene file (the executor re-checks against it) holds what the planner treats as
+    # solid: detections below the confidence threshold are no fruit and no obstacle.
+    from planning.picking.options import PickOptions
 
-    # 2. plan against what was seen
-    planning_scene = truth.__class__(truth.obstacles, fruits, None, None, "demo-planning-scene")
-    scene_path = out / "scene.yaml"
-    scene_path.write_text(yaml.safe_dump(scene_to_dict(planning_scene), sort_keys=False))
+    solid = [
+        f for f in fruits if f.confidence is None or f.confidence >= PickOptions().min_confidence
+    ]
+    scene_path = folder / "scene.yaml"
+    scene_path.write_text(
+        yaml.safe_dump(
+            scene_to_dict(Scene(truth.obstacles, solid, None, None, f"demo-{label}")),
+            sort_keys=False,
+        )
+    )
     t0 = time.perf_counter()
     plan, ctx = plan_fruits(arm, planning_scene, strict=False)
     t_plan = time.perf_counter() - t0
@@ -133,56 +266,67 @@ def run_demo(args: argparse.Namespace) -> int:
         fruits_from="detections",
         held_radius=ctx.held_radius,
     )
-    plan_path = write_plan(out / "plan.json", doc)
+    plan_path = write_plan(folder / "plan.json", doc)
+    matches = _match_truth(fruits, truth)
+    summary["false_detections"] = len(fruits) - len(matches)
+    summary["plan"] = doc["summary"]
+    summary["planning_wall_s"] = t_plan
     s = doc["summary"]
-    step(
-        f"plan: {s['planned']} of {len(fruits)} targets planned in {t_plan:.1f} s, "
-        f"arm time {s['motion_time_s']:.1f} s"
+    line = (
+        f"{label} at {np.round(stop.p_WB[:2], 2).tolist()}: {len(views)} views, "
+        f"{len(matches)} fruits seen (+{summary['false_detections']} false detections), "
+        f"{s['planned']} planned in {t_plan:.1f} s, arm time {s['motion_time_s']:.1f} s"
     )
-
-    # 3. execute on the simulated arm
-    execution = None
     if not args.no_execute and s["planned"]:
-        execution = _execute(arm, plan_path, out, plots=not args.no_plots)
-        step(
-            f"execution: {execution['status']} ({execution['reason']}), "
-            f"TCP tracking max {execution['tcp_max_mm']:.2f} mm"
-        )
-    if not args.no_plots:
-        _plot_scene(truth, fruits, doc, out / "scene.png")
-        _plot_times(doc, out / "times.png")
-    summary = {
-        "out": str(out),
-        "fruits_in_orchard": len(truth.fruits),
-        "views": views,
-        "targets": len(fruits),
-        "localisation_error_mm": {
-            "median": 1000 * float(np.median(errors)) if errors else None,
-            "max": 1000 * float(np.max(errors)) if errors else None,
-        },
-        "plan": s,
-        "planning_wall_s": t_plan,
-        "execution": execution,
-        "fruits": [
-            {k: f[k] for k in ("id", "status", "reason", "order", "motion_time_s")}
-            for f in doc["fruits"]
-        ],
-        "total_wall_s": time.perf_counter() - t_start,
-    }
-    (out / "summary.json").write_text(json.dumps(to_jsonable(summary), indent=2) + "\n")
-    if args.json:
-        print_json(summary)
-    else:
-        from planning.commands.pick import plan_table
+        t_exec = time.perf_counter()
+        summary["execution"] = _execute(arm, plan_path, folder, plots=not args.no_plots)
+        summary["execution_wall_s"] = time.perf_counter() - t_exec
+        e = summary["execution"]
+        line += f"; sim arm: {e['status']}, TCP tracking max {e['tcp_max_mm']:.2f} mm"
+    step(line)
+    return {"summary": summary, "doc": doc, "matches": matches}
 
-        print(plan_table(doc))
-        print(
-            f"wrote {out}/ (summary.json, plan.json, targets.json, scene.yaml, truth.yaml"
-            + (", scene.png, times.png" if not args.no_plots else "")
-            + (", execution.png" if execution and not args.no_plots else "")
-            + f") in {summary['total_wall_s']:.1f} s"
+
+def _match_truth(fruits: list, truth, tolerance: float = 0.02) -> dict[str, str]:
+    """Target id -> id of the true fruit within ``tolerance`` [m] (false detections left out)."""
+    matches = {}
+    for f in fruits:
+        d = [np.linalg.norm(np.asarray(f.center) - t.center) for t in truth.fruits]
+        if d and min(d) < tolerance:
+            matches[f.id] = truth.fruits[int(np.argmin(d))].id
+    return matches
+
+
+def _summary_text(summary: dict, plots: list[str]) -> str:
+    """The demo's closing lines: what was picked, and why the other fruits were not."""
+    n = summary["fruits_in_orchard"]
+    verb = "picked (planned and executed on the simulated arm)"
+    if not summary["executed"]:
+        verb = "planned (execution skipped)"
+    lines = [
+        f"{summary['picked']} of {n} fruits {verb} from {len(summary['stops'])} platform stops"
+    ]
+    if summary["arm_time_per_picked_fruit_s"]:
+        lines.append(
+            f"arm time {summary['arm_time_s']:.1f} s ({summary['arm_time_per_picked_fruit_s']:.2f}"
+            f" s per fruit), planning {summary['planning_time_s']:.1f} s"
         )
-    return 0 if execution is None or execution["status"] == "completed" else 1
+    others = [e for e in summary["fruits"] if e["outcome"] != "picked"]
+    if others:
+        lines.append(f"not picked ({len(others)}):")
+        for e in others:
+            where = f" at stop {e['stop']}" if "stop" in e else ""
+            lines.append(f"  {e['fruit']}: {e['outcome']}{where}: {e.get('reason', '')}")
+    if summary["false_detections"]:
+        lines.append(
+            f"{summary['false_detections']} false detections (low confidence) were rejected"
+        )
+    files = "summary.json, truth.yaml, stop*/ (plan.json, targets.json, scene.yaml"
+    files += ", execution.png)" if plots and summary["executed"] else ")"
+    if plots:
+        files += ", " + ", ".join(plots)
+    lines.append(f"wrote {summary['out']}/ ({files}) in {summary['total_wall_s']:.1f} s")
+    return "\n".join(lines)
 
 
 class _Steps:
@@ -196,19 +340,20 @@ class _Steps:
             sys.stderr.write(line + "\n")
 
 
-def _clusters(points: np.ndarray, k: int, rng: np.random.Generator) -> list[np.ndarray]:
-    """``k`` cluster centres of ``points`` (N, 3) by a few rounds of k-means: the view targets."""
-    k = min(k, len(points))
-    centres = points[rng.choice(len(points), size=k, replace=False)]
-    for _ in range(20):
-        label = np.argmin(np.linalg.norm(points[:, None] - centres[None], axis=2), axis=1)
-        centres = np.array(
-            [
-                points[label == j].mean(axis=0) if np.any(label == j) else centres[j]
-                for j in range(k)
-            ]
-        )
-    return list(centres)
+def _groups(points: np.ndarray, radius: float = 0.12) -> list[np.ndarray]:
+    """View targets: centroids of groups of ``points`` (N, 3) within ``radius`` [m] of a seed.
+
+    A D435-like camera 0.45 m away sees about +-0.23 m x +-0.17 m, so every group fits in one
+    image with its fruits whole.
+    """
+    left = list(range(len(points)))
+    centres = []
+    while left:
+        seed = points[left[0]]
+        group = [i for i in left if np.linalg.norm(points[i] - seed) <= radius]
+        centres.append(points[group].mean(axis=0))
+        left = [i for i in left if i not in group]
+    return centres
 
 
 def _merge(targets: list[dict], new: list[dict], *, prefix: str, radius: float = 0.03) -> int:
@@ -261,88 +406,3 @@ def _execute(arm, plan_path: Path, out: Path, *, plots: bool) -> dict:
         "tcp_max_mm": 1000 * result.tracking.max_tcp,
         "collision_check": note,
     }
-
-
-def _plot_scene(truth, fruits: list, doc: dict, path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    colours = {
-        "planned": "tab:green",
-        "unreachable": "tab:gray",
-        "in_collision": "tab:red",
-        "rejected": "tab:orange",
-        "failed": "tab:purple",
-    }
-    status = {f["id"]: f["status"] for f in doc["fruits"]}
-    fig, axes = plt.subplots(1, 2, figsize=(12, 5.5))
-    for ax, (i, j), title in zip(
-        axes, ((0, 1), (0, 2)), ("top view (x, y)", "side view (x, z)"), strict=True
-    ):
-        for o in truth.obstacles:
-            if o.type == "capsule":
-                half = o.X_BO[:3, 2] * o.length / 2
-                a, b = o.center - half, o.center + half
-                ax.plot([a[i], b[i]], [a[j], b[j]], color="saddlebrown", lw=2)
-            elif o.type == "cylinder":
-                if j == 1:
-                    ax.add_patch(plt.Circle((o.center[i], o.center[j]), o.radius, color="sienna"))
-                else:
-                    ax.add_patch(
-                        plt.Rectangle(
-                            (o.center[i] - o.radius, o.center[j] - o.length / 2),
-                            2 * o.radius,
-                            o.length,
-                            color="sienna",
-                        )
-                    )
-        for t in truth.fruits:
-            ax.add_patch(
-                plt.Circle((t.center[i], t.center[j]), t.radius, fill=False, color="k", lw=0.8)
-            )
-        for f in fruits:
-            ax.plot(
-                f.center[i], f.center[j], "o", ms=6, color=colours.get(status.get(f.id, ""), "k")
-            )
-        ax.plot(0, 0 if j == 1 else 0.0, "ks", ms=10)
-        ax.set_title(title)
-        ax.set_aspect("equal")
-        ax.grid(alpha=0.3)
-    handles = [plt.Line2D([], [], marker="o", ls="", color=c, label=s) for s, c in colours.items()]
-    axes[1].legend(handles=handles, loc="upper left", fontsize=8)
-    fig.suptitle("demo orchard: true fruits (circles), targets by status (dots), arm base (square)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-
-
-def _plot_times(doc: dict, path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    planned = sorted(
-        (f for f in doc["fruits"] if f["status"] == "planned"), key=lambda f: f["order"]
-    )
-    names = ["transit", "approach", "detach", "retreat", "place"]
-    fig, ax = plt.subplots(figsize=(10, 4.5))
-    bottom = np.zeros(len(planned))
-    for name in names:
-        values = np.array(
-            [sum(s["t"][-1] for s in f["segments"] if s["name"] == name) for f in planned]
-        )
-        ax.bar([f["id"] for f in planned], values, bottom=bottom, label=name)
-        bottom += values
-    gripper = np.array([f["motion_time_s"] for f in planned]) - bottom
-    ax.bar([f["id"] for f in planned], gripper, bottom=bottom, label="gripper")
-    ax.axhline(4.0, color="k", ls="--", lw=1, label="goal 4 s")
-    ax.set_ylabel("arm time per fruit [s]")
-    ax.set_title("arm time per planned fruit, by stage (picking order)")
-    ax.legend(fontsize=8, ncol=3)
-    plt.setp(ax.get_xticklabels(), rotation=45, ha="right", fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)

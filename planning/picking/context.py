@@ -121,15 +121,17 @@ class PickContext:
     def target_checker(self, fruit_id: str):
         """The checker for motions touching fruit ``fruit_id`` (it and picked fruits ignored).
 
-        Its held-fruit sphere has that fruit's own radius.
+        Its held-fruit sphere is :meth:`radius_of` (the plan's one held-fruit primitive).
         """
         return self._checker(self.target_ignores(fruit_id), self.radius_of(fruit_id))
 
     def radius_of(self, fruit_id: str) -> float:
-        """Radius [m] of the scene's fruit ``fruit_id`` (the held radius when unknown)."""
-        for f in getattr(self.scene, "fruits", []):
-            if f.id == fruit_id:
-                return float(f.radius)
+        """Radius [m] of the held-fruit sphere in motions touching fruit ``fruit_id``.
+
+        The largest fruit's radius (:attr:`held_radius`) for every fruit: the plan file
+        carries one held-fruit primitive, and ``harvest-arm execute`` re-checks every holding
+        segment with it, so a motion certified with a smaller sphere could be refused there.
+        """
         return self.held_radius
 
     def target_ignores(self, fruit_id: str) -> tuple[str, ...]:

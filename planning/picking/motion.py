@@ -43,6 +43,10 @@ def line_path(checker, q_from: np.ndarray, X_BT_goal: np.ndarray, *, step: float
     except ImportError:
         return _stepped_line(checker, q_from, X_BT_goal, step)
     plan = cartesian_path(checker, q_from, X_BT_goal, step=step)
+    if plan.status == "no_solution" and "joint jump" in plan.reason:
+        # near a wrist singularity a TCP step needs a large joint step: finer steps keep the
+        # IK on its branch (the joint-step bound of the line follower holds per waypoint)
+        plan = cartesian_path(checker, q_from, X_BT_goal, step=step / 4)
     return Motion(plan.status, plan.reason, None if plan.path is None else np.asarray(plan.path))
 
 

@@ -309,16 +309,54 @@ class Approach:
 
     name = "approach"
 
-    def __init__(self, fruit, *, tries: int = 6):
+    def __init__(self, fruit, *, tries: int = 6, fallback: int = 12):
         self.fruit = fruit
         self.tries = tries
+        self.fallback = fallback
+
+    def _fallback_options(self, context: PickContext, state: PickState, tried: list):
+        """More options from the wide cone when every kept one failed on its approach line.
+
+        Near a wrist singularity, or beside a neighbouring fruit, the few options nearest the
+        nominal direction can all fail on the line while another direction is free; this is
+        the planner's counterpart of the benchmark's exhaustive pickable search.
+        """
+        o = context.options
+        if o.wide_directions <= 0:
+            return []
+        wide = grasp_candidates(
+            context,
+            self.fruit,
+            half_angle=o.wide_half_angle,
+            n_directions=o.wide_directions,
+            n_rolls=o.wide_rolls,
+        )
+        more, *_ = PreGraspIK(self.fruit, enough=self.fallback)._evaluate(context, state, wide)
+        done = [t.q_pre for t in tried]
+        return [m for m in more if all(np.max(np.abs(m.q_pre - q)) > 1e-6 for q in done)]
 
     def run(self, context: PickContext, state: PickState) -> StageResult:
         start = time.perf_counter()
         checker = context.target_checker(self.fruit.id)
-        o = context.options
         reasons = []
-        for option in state.options[: self.tries]:
+        first = list(state.options[: self.tries])
+        result = self._try(context, state, checker, first, reasons, start)
+        if result is None and self.fallback > 0:
+            more = self._fallback_options(context, state, first)
+            result = self._try(context, state, checker, more, reasons, start)
+            if result is not None:
+                result.info["fallback"] = True
+        if result is not None:
+            return result
+        reason = reasons[0] if reasons else "no option to approach from"
+        return _timed(
+            StageResult(self.name, IN_COLLISION, f"approach line blocked: {reason}"), start
+        )
+
+    def _try(self, context, state, checker, options, reasons, start) -> StageResult | None:
+        """The first of ``options`` with a free, verified approach line (state updated)."""
+        o = context.options
+        for option in options:
             plan = line_path(checker, option.q_pre, option.candidate.X_BT, step=o.cartesian_step)
             if plan.status != "ok":
                 reasons.append(plan.reason)
@@ -345,10 +383,7 @@ class Approach:
                 "option": option,
             }
             return _timed(result, start)
-        reason = reasons[0] if reasons else "no option to approach from"
-        return _timed(
-            StageResult(self.name, IN_COLLISION, f"approach line blocked: {reason}"), start
-        )
+        return None
 
 
 class Transit:

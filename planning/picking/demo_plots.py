@@ -1,0 +1,138 @@
+"""The demo's plots: the orchard with the platform stops and each fruit's outcome, and the arm
+time per picked fruit by stage."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+#: Outcome -> colour (and legend label) of a fruit in the scene plot.
+OUTCOME_COLOURS = {
+    "picked": ("tab:green", "picked"),
+    "unreachable": ("tab:gray", "seen, out of reach"),
+    "in_collision": ("tab:red", "seen, every approach blocked"),
+    "rejected": ("tab:orange", "seen, rejected"),
+    "failed": ("tab:purple", "seen, planning failed"),
+    "never seen": ("black", "never seen (hidden)"),
+}
+STAGES = ("transit", "approach", "detach", "retreat", "place")
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def plot_demo_scene(world, stops: list, outcome: dict, path: Path, reach: float = 0.75) -> Path:
+    """Top (x, y) and side (x, z) views in W: branches, trunk, stops with reach, fruits."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, 2, figsize=(13, 6), gridspec_kw={"width_ratios": [1.25, 1]})
+    for ax, (i, j), title in zip(
+        axes, ((0, 1), (0, 2)), ("top view", "side view (from the row)"), strict=True
+    ):
+        for o in world.obstacles:
+            if o.type == "capsule":
+                half = o.X_BO[:3, 2] * o.length / 2
+                a, b = o.center - half, o.center + half
+                lw = 5 if o.name == "trunk" else 2
+                ax.plot([a[i], b[i]], [a[j], b[j]], color="saddlebrown", lw=lw, alpha=0.8)
+            elif o.type == "box":
+                ax.plot(o.center[i], o.center[j], "s", color="olivedrab", ms=3, alpha=0.35)
+            elif o.type == "plane" and j == 2:
+                ax.axhline(o.X_BO[2, 3], color="peru", lw=2)
+        for f in world.fruits:
+            colour, _ = OUTCOME_COLOURS.get(outcome[f.id]["outcome"], ("k", ""))
+            filled = outcome[f.id]["outcome"] != "never seen"
+            ax.add_patch(
+                plt.Circle(
+                    (f.center[i], f.center[j]),
+                    max(f.radius, 0.03),
+                    facecolor=colour if filled else "none",
+                    edgecolor=colour,
+                    lw=1.2,
+                    zorder=3,
+                )
+            )
+        for k, s in enumerate(stops):
+            shoulder = s.p_WB + np.array([0.0, 0.0, 0.1625])
+            ax.add_patch(
+                plt.Circle(
+                    (shoulder[i], shoulder[j]), reach, fill=False, ls="--", color="tab:blue", lw=1
+                )
+            )
+            ax.plot(s.p_WB[i], s.p_WB[j], "s", color="tab:blue", ms=9, zorder=4)
+            ax.annotate(
+                f"stop {k}",
+                (s.p_WB[i], s.p_WB[j]),
+                textcoords="offset points",
+                xytext=(6, -12),
+                color="tab:blue",
+                fontsize=9,
+            )
+        ax.set_title(title)
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]" if j == 1 else "z [m]")
+        ax.set_aspect("equal")
+        ax.grid(alpha=0.3)
+        ax.autoscale_view()
+    present = {e["outcome"] for e in outcome.values()}
+    handles = [
+        plt.Line2D(
+            [], [], marker="o", ls="", color=c, label=label, mfc=c if s != "never seen" else "none"
+        )
+        for s, (c, label) in OUTCOME_COLOURS.items()
+        if s in present
+    ]
+    handles.append(plt.Line2D([], [], marker="s", ls="--", color="tab:blue", label="stop, reach"))
+    axes[0].legend(handles=handles, loc="upper left", fontsize=8, framealpha=0.9)
+    picked = sum(e["outcome"] == "picked" for e in outcome.values())
+    fig.suptitle(
+        f"demo orchard: {picked} of {len(world.fruits)} fruits picked from {len(stops)} "
+        "platform stops (UR5e; dashed: reach from the shoulder)"
+    )
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_demo_times(stop_docs: list[tuple[int, dict]], path: Path, goal: float = 4.0) -> Path:
+    """Stacked bars: arm time [s] of every planned fruit by stage, in picking order per stop."""
+    plt = _pyplot()
+    planned = [
+        (k, f)
+        for k, doc in stop_docs
+        for f in sorted(
+            (f for f in doc["fruits"] if f["status"] == "planned"), key=lambda f: f["order"]
+        )
+    ]
+    labels = [f"stop {k}\n{f['id'].split('-')[-1]}" for k, f in planned]
+    fig, ax = plt.subplots(figsize=(max(6.0, 0.55 * len(planned) + 2), 4.5))
+    x = np.arange(len(planned))
+    bottom = np.zeros(len(planned))
+    for name in STAGES:
+        values = np.array(
+            [sum(s["t"][-1] for s in f["segments"] if s["name"] == name) for _, f in planned]
+        )
+        ax.bar(x, values, bottom=bottom, label=name)
+        bottom += values
+    gripper = np.array([f["motion_time_s"] for _, f in planned]) - bottom
+    ax.bar(x, gripper, bottom=bottom, label="gripper")
+    ax.axhline(goal, color="k", ls="--", lw=1, label=f"goal {goal:g} s")
+    if planned:
+        mean = float(np.mean([f["motion_time_s"] for _, f in planned]))
+        ax.axhline(mean, color="tab:red", ls=":", lw=1.2, label=f"mean {mean:.2f} s")
+    ax.set_xticks(x, labels, fontsize=7)
+    ax.set_ylabel("arm time per fruit [s]")
+    ax.set_title("arm time per picked fruit by stage (picking order at each stop)")
+    ax.legend(fontsize=8, ncol=4, loc="upper center", bbox_to_anchor=(0.5, -0.18))
+    ax.grid(axis="y", alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
