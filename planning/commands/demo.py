@@ -26,8 +26,10 @@ DEMO_X_TC = np.array(
 )
 DEPTH_RANGE = (0.2, 3.0)  # [m], RealSense D435i working range (DESIGN's papers)
 #: Height [m] of the platform deck the arm stands on above the ground: the generated tree's
-#: fruits hang 1-2 m up, so a deck at 1.2 m puts most of them in a UR5e's reach.
-PLATFORM_HEIGHT = 1.2
+#: fruits hang 1-2 m up, so with the deck at 1.1 m most of them are within a UR5e's reach of
+#: some stop (on seeds 0-3, 17-20 of 20; a higher deck reaches more but puts low fruits below
+#: the base, where the picks need long shoulder swings).
+PLATFORM_HEIGHT = 1.1
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -103,7 +105,7 @@ def run_demo(args: argparse.Namespace) -> int:
         stop_summaries.append(result["summary"])
         if result["doc"] is None:
             continue
-        stop_docs.append((k, result["doc"]))
+        stop_docs.append((k, result["doc"], result["matches"]))
         false_detections += result["summary"]["false_detections"]
         executed = result["summary"]["execution"] is not None and (
             result["summary"]["execution"]["status"] == "completed"
@@ -117,9 +119,15 @@ def run_demo(args: argparse.Namespace) -> int:
                 entry.update(outcome=f["status"], stop=k, target=target_id, reason=f["reason"])
         picked = {t for t, e in outcome.items() if e["outcome"] == "picked"}
         remaining = [f for f in remaining if f.id not in picked]
-    for entry in outcome.values():
-        if entry["outcome"] == "never seen":
+    in_reach = {world.fruits[i].id for s in stops for i in s.covers}
+    for fid, entry in outcome.items():
+        if entry["outcome"] != "never seen":
+            continue
+        if fid in in_reach:
             entry["reason"] = "hidden from every view (leaves, fruit or branches in front)"
+        else:
+            entry["outcome"] = "out of reach"
+            entry["reason"] = "no platform stop has it within the arm's reach"
     picked = [e for e in outcome.values() if e["outcome"] == "picked"]
     arm_time = sum(s["plan"]["motion_time_s"] for s in stop_summaries if s["plan"])
     planning_time = sum(s["plan"]["planning_time_s"] for s in stop_summaries if s["plan"])

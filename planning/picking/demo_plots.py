@@ -15,6 +15,7 @@ OUTCOME_COLOURS = {
     "rejected": ("tab:orange", "seen, rejected"),
     "failed": ("tab:purple", "seen, planning failed"),
     "never seen": ("black", "never seen (hidden)"),
+    "out of reach": ("tab:gray", "out of reach of every stop"),
 }
 STAGES = ("transit", "approach", "detach", "retreat", "place")
 
@@ -45,9 +46,18 @@ def plot_demo_scene(world, stops: list, outcome: dict, path: Path, reach: float 
                 ax.plot(o.center[i], o.center[j], "s", color="olivedrab", ms=3, alpha=0.35)
             elif o.type == "plane" and j == 2:
                 ax.axhline(o.X_BO[2, 3], color="peru", lw=2)
+                ax.annotate(
+                    "ground",
+                    (0.01, o.X_BO[2, 3]),
+                    xycoords=("axes fraction", "data"),
+                    xytext=(0, 3),
+                    textcoords="offset points",
+                    color="peru",
+                    fontsize=8,
+                )
         for f in world.fruits:
             colour, _ = OUTCOME_COLOURS.get(outcome[f.id]["outcome"], ("k", ""))
-            filled = outcome[f.id]["outcome"] != "never seen"
+            filled = outcome[f.id]["outcome"] not in ("never seen", "out of reach")
             ax.add_patch(
                 plt.Circle(
                     (f.center[i], f.center[j]),
@@ -66,6 +76,8 @@ def plot_demo_scene(world, stops: list, outcome: dict, path: Path, reach: float 
                 )
             )
             ax.plot(s.p_WB[i], s.p_WB[j], "s", color="tab:blue", ms=9, zorder=4)
+            if j == 2:
+                continue  # the stops' labels would overlap in the side view
             ax.annotate(
                 f"stop {k}",
                 (s.p_WB[i], s.p_WB[j]),
@@ -83,7 +95,13 @@ def plot_demo_scene(world, stops: list, outcome: dict, path: Path, reach: float 
     present = {e["outcome"] for e in outcome.values()}
     handles = [
         plt.Line2D(
-            [], [], marker="o", ls="", color=c, label=label, mfc=c if s != "never seen" else "none"
+            [],
+            [],
+            marker="o",
+            ls="",
+            color=c,
+            label=label,
+            mfc="none" if s in ("never seen", "out of reach") else c,
         )
         for s, (c, label) in OUTCOME_COLOURS.items()
         if s in present
@@ -101,17 +119,21 @@ def plot_demo_scene(world, stops: list, outcome: dict, path: Path, reach: float 
     return path
 
 
-def plot_demo_times(stop_docs: list[tuple[int, dict]], path: Path, goal: float = 4.0) -> Path:
-    """Stacked bars: arm time [s] of every planned fruit by stage, in picking order per stop."""
+def plot_demo_times(stop_docs: list[tuple], path: Path, goal: float = 4.0) -> Path:
+    """Stacked bars: arm time [s] of every planned fruit by stage, in picking order per stop.
+
+    ``stop_docs``: (stop index, plan document, target id -> true fruit id) per stop.
+    """
     plt = _pyplot()
+    names = {f"{k}/{t}": fid for k, _, m in stop_docs for t, fid in m.items()}
     planned = [
         (k, f)
-        for k, doc in stop_docs
+        for k, doc, _ in stop_docs
         for f in sorted(
             (f for f in doc["fruits"] if f["status"] == "planned"), key=lambda f: f["order"]
         )
     ]
-    labels = [f"stop {k}\n{f['id'].split('-')[-1]}" for k, f in planned]
+    labels = [f"{names.get(f'{k}/' + f['id'], f['id'])}\nstop {k}" for k, f in planned]
     fig, ax = plt.subplots(figsize=(max(6.0, 0.55 * len(planned) + 2), 4.5))
     x = np.arange(len(planned))
     bottom = np.zeros(len(planned))

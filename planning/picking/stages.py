@@ -257,11 +257,11 @@ class PreGraspIK:
         excess = [float(m.group(1)) for why in reasons if (m := _BEYOND.search(why)) is not None]
         if excess:
             e = min(excess)
-            return (
-                f"no IK: {e:.2f} m beyond reach"
-                if e >= 0.01
-                else (f"no IK: {1000 * e:.0f} mm beyond reach")
-            )
+            if e >= 0.01:
+                return f"no IK: {e:.2f} m beyond reach"
+            if e >= 0.001:
+                return f"no IK: {1000 * e:.0f} mm beyond reach"
+            return "no IK: just beyond reach (< 1 mm)"
         if reasons:
             why = reasons.most_common(1)[0][0].replace("no solution: ", "")
             return f"no IK for any of {len(state.candidates)} grasp poses: {why}"
@@ -451,6 +451,10 @@ class Transit:
         return _timed(result, start)
 
 
+#: A transit query that timed out is repeated once with this many times the budget.
+TIMEOUT_RETRY_FACTOR = 3.0
+
+
 @dataclass
 class TransitResult:
     """A planned, timed and checked transit (or why not)."""
@@ -489,6 +493,12 @@ def plan_transit(
         if checker.certify_path(path, max_steps=SPECULATIVE_STEPS).ok:
             return time_path(context, checker, path)
     plan = transit_path(checker, q_from, goal, timeout=context.options.transit_timeout)
+    if plan.status == "timeout":
+        # a narrow passage: one more query with a longer budget (rare, so the median planning
+        # time per fruit is unaffected) before the pick backtracks to another grasp option
+        plan = transit_path(
+            checker, q_from, goal, timeout=TIMEOUT_RETRY_FACTOR * context.options.transit_timeout
+        )
     if plan.status != "ok":
         status = IN_COLLISION if "collision" in plan.status else FAILED
         return TransitResult(False, status, f"{plan.status}: {plan.reason}")
