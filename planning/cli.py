@@ -13,8 +13,6 @@ import logging
 import os
 import sys
 
-from arm.errors import HarvestArmError, InvalidInput
-
 # One entry per topic module; each registers its own subcommands.
 COMMAND_MODULES = [
     "planning.commands.kinematics",
@@ -52,6 +50,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def run(argv: list[str] | None = None) -> int:
     """Parse ``argv`` and run the command; returns the exit code."""
+    from arm.errors import HarvestArmError, InvalidInput
+
     parser = build_parser()
     args = parser.parse_args(argv)
     logging.basicConfig(
@@ -80,6 +80,11 @@ def main() -> None:
     Exits through ``os._exit`` after flushing so that native extensions holding Python
     callbacks (OMPL's nanobind bindings) cannot print leak warnings at interpreter teardown.
     """
+    if sys.argv[1:2] == ["bench"]:
+        # Benchmarks pin to one core: BLAS must not start threads on others, and its thread
+        # count is fixed when numpy loads, so set it before any command module imports numpy.
+        for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+            os.environ.setdefault(var, "1")
     code = run()
     sys.stdout.flush()
     sys.stderr.flush()
