@@ -122,7 +122,8 @@ def segment_checker_factory(doc: dict, scene_path: Path):
     cache: dict = {}
 
     def checker(segment):
-        radius = float(segment.get("held_radius", held["radius"]))
+        # as `harvest-arm execute` re-checks: the plan's one held-fruit sphere on every segment
+        radius = float(held["radius"])
         key = (tuple(sorted(segment["allowed"])), radius)
         if key not in cache:
             shape = capsule(body["name"], body["from"], body["to"], body["radius"])

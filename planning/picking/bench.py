@@ -115,7 +115,8 @@ def recheck_plan(doc: dict, scene, arm) -> tuple[int, int, int]:
             toppra = seg["name"] in ("transit", "place")
             if not verify_trajectory(traj, arm.limits, check_jerk=not toppra).ok:
                 bad_verify += 1
-            radius = float(seg.get("held_radius", held["radius"] if held else 0.0))
+            # the plan's one held-fruit sphere on every segment, as `harvest-arm execute` does
+            radius = float(held["radius"]) if held else 0.0
             key = (tuple(sorted(seg["allowed"])), radius)
             if key not in cache:
                 cache[key] = CollisionChecker(arm, safe, attached=attached(radius), allowed=key[0])
