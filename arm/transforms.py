@@ -1,7 +1,7 @@
 """Elementary homogeneous transforms used to build arms (4x4 numpy arrays, SI units).
 
-Conventions: active rotations, right-handed frames, ``X_AB @ X_BC = X_AC``. RPY is
-roll about x, then pitch about y, then yaw about z in the fixed frame: R = Rz(yaw) Ry(pitch) Rx(roll).
+Conventions: active rotations, right-handed frames, ``X_AB @ X_BC = X_AC``. RPY is roll about
+x, then pitch about y, then yaw about z in the fixed frame: R = Rz(yaw) Ry(pitch) Rx(roll).
 """
 
 from __future__ import annotations
@@ -90,3 +90,21 @@ def invert(X_AB: np.ndarray) -> np.ndarray:
     X_BA[:3, :3] = R.T
     X_BA[:3, 3] = -R.T @ X_AB[:3, 3]
     return X_BA
+
+
+def frame_along(p_from: np.ndarray, p_to: np.ndarray) -> np.ndarray:
+    """A pose (4x4) at the midpoint of a segment whose local z points from ``p_from`` to ``p_to``.
+
+    The x axis is any unit vector perpendicular to z; a zero-length segment gets z = (0, 0, 1).
+    """
+    p_from, p_to = np.asarray(p_from, float), np.asarray(p_to, float)
+    axis = p_to - p_from
+    n = np.linalg.norm(axis)
+    z = axis / n if n > 1e-12 else np.array([0.0, 0.0, 1.0])
+    helper = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    x = np.cross(helper, z)
+    x /= np.linalg.norm(x)
+    X = np.eye(4)
+    X[:3, :3] = np.column_stack([x, np.cross(z, x), z])
+    X[:3, 3] = (p_from + p_to) / 2
+    return X

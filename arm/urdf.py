@@ -17,7 +17,7 @@ from xml.sax.saxutils import escape
 import numpy as np
 
 from arm.spec import ArmSpec, LinkGeometry
-from arm.transforms import rot_z, rpy_from_rotation
+from arm.transforms import frame_along, rot_z, rpy_from_rotation
 
 LINK_NAMES = ("base_link", "link1", "link2", "link3", "link4", "link5", "link6")
 JOINT_NAMES = tuple(f"joint{i}" for i in range(1, 7))
@@ -28,19 +28,6 @@ def _origin(X: np.ndarray) -> str:
     xyz = " ".join(f"{v:.17g}" for v in X[:3, 3])
     rpy = " ".join(f"{v:.17g}" for v in rpy_from_rotation(X[:3, :3]))
     return f'<origin xyz="{xyz}" rpy="{rpy}"/>'
-
-
-def _frame_along(p_from: np.ndarray, p_to: np.ndarray) -> np.ndarray:
-    """A pose at the midpoint of a segment with z along it."""
-    z = p_to - p_from
-    z = z / np.linalg.norm(z)
-    helper = np.array([1.0, 0, 0]) if abs(z[0]) < 0.9 else np.array([0, 1.0, 0])
-    x = np.cross(helper, z)
-    x /= np.linalg.norm(x)
-    X = np.eye(4)
-    X[:3, :3] = np.column_stack([x, np.cross(z, x), z])
-    X[:3, 3] = (p_from + p_to) / 2
-    return X
 
 
 def _shapes(geometry: LinkGeometry) -> list[tuple[np.ndarray, str]]:
@@ -56,7 +43,7 @@ def _shapes(geometry: LinkGeometry) -> list[tuple[np.ndarray, str]]:
         if length < 1e-9:
             return ends[:1]
         body = f'<cylinder radius="{g.radius:.17g}" length="{length:.17g}"/>'
-        return [(_frame_along(g.p_from, g.p_to), body)] + ends
+        return [(frame_along(g.p_from, g.p_to), body)] + ends
     if g.type == "sphere":
         X = np.eye(4)
         X[:3, 3] = g.center

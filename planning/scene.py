@@ -26,7 +26,7 @@ import numpy as np
 import yaml
 
 from arm.errors import FileFormatError, InvalidInput, UnknownName
-from arm.transforms import invert, transform_from_xyz_rpy
+from arm.transforms import frame_along, invert, transform_from_xyz_rpy
 
 PRIMITIVE_TYPES = ("box", "sphere", "cylinder", "capsule", "plane")
 FILE_TYPES = ("box", "sphere", "cylinder", "capsule", "wire", "plane", "points")
@@ -108,21 +108,6 @@ def cylinder(name: str, radius: float, length: float, X_BO: np.ndarray) -> Primi
     return Primitive(
         name, "cylinder", np.asarray(X_BO, float), radius=float(radius), length=float(length)
     )
-
-
-def frame_along(p_from: np.ndarray, p_to: np.ndarray) -> np.ndarray:
-    """A pose at the midpoint of a segment whose local z points from ``p_from`` to ``p_to``."""
-    p_from, p_to = np.asarray(p_from, float), np.asarray(p_to, float)
-    axis = p_to - p_from
-    n = np.linalg.norm(axis)
-    z = axis / n if n > 1e-12 else np.array([0.0, 0.0, 1.0])
-    helper = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    x = np.cross(helper, z)
-    x /= np.linalg.norm(x)
-    X = np.eye(4)
-    X[:3, :3] = np.column_stack([x, np.cross(z, x), z])
-    X[:3, 3] = (p_from + p_to) / 2
-    return X
 
 
 def capsule(name: str, p_from: Any, p_to: Any, radius: float, group: str = "") -> Primitive:
