@@ -506,12 +506,23 @@ def plan_transit(
 
 
 def time_path(context: PickContext, checker, path: np.ndarray) -> TransitResult:
-    """Time a certified joint path with toppra and check the result."""
-    traj = timing.transit_trajectory(path, context.limits)
-    check = check_motion(context, traj, checker, path, check_jerk=False)
-    if not check.ok:
-        return TransitResult(False, FAILED, check.reason)
-    return TransitResult(True, PLANNED, "", path, check.trajectory, check.min_clearance)
+    """Time a certified joint path with toppra and check the result.
+
+    A path with corners is timed along two splines (clamped and not-a-knot ends); the
+    faster one that passes the verifier and the collision certificate is kept.
+    """
+    path = np.asarray(path)
+    best = None
+    for bc_type in ("clamped", "not-a-knot") if path.shape[0] > 2 else ("clamped",):
+        traj = timing.transit_trajectory(path, context.limits, bc_type=bc_type)
+        check = check_motion(context, traj, checker, path, check_jerk=False)
+        if check.ok and (best is None or check.trajectory.duration < best.trajectory.duration):
+            best = check
+        elif best is None:
+            reason = check.reason
+    if best is None:
+        return TransitResult(False, FAILED, reason)
+    return TransitResult(True, PLANNED, "", path, best.trajectory, best.min_clearance)
 
 
 class GripperAction:

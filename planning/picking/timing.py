@@ -81,7 +81,12 @@ def chain_of_quintics(path: np.ndarray, limits: JointLimits) -> Trajectory:
 
 
 def transit_trajectory(
-    path: np.ndarray, limits: JointLimits, *, gridpoints: int = 0, sample_dt: float = 0.01
+    path: np.ndarray,
+    limits: JointLimits,
+    *,
+    gridpoints: int = 0,
+    sample_dt: float = 0.01,
+    bc_type: str = "clamped",
 ) -> Trajectory:
     """Time-optimal (toppra) rest-to-rest trajectory through the waypoints of ``path``.
 
@@ -91,6 +96,9 @@ def transit_trajectory(
         gridpoints: toppra grid size (0: chosen from the path length).
         sample_dt: the toppra solution is sampled at this interval [s] and rebuilt as
             piecewise quintic Hermite.
+        bc_type: end conditions of the path spline through the waypoints: ``clamped`` (zero
+            path tangent at the ends: hugs the straight segments, but toppra's grid can
+            miss acceleration peaks there) or ``not-a-knot`` (faster, wider corners).
 
     Falls back to :func:`chain_of_quintics` if toppra fails.
     """
@@ -107,7 +115,7 @@ def transit_trajectory(
     ss = np.concatenate([[0.0], np.cumsum(lengths)])
     ss /= ss[-1]
     try:
-        spline = ta.SplineInterpolator(ss, path, bc_type="clamped")
+        spline = ta.SplineInterpolator(ss, path, bc_type=bc_type)
         vlim = np.vstack([-limits.velocity, limits.velocity]).T
         alim = np.vstack([-limits.acceleration, limits.acceleration]).T
         constraints = [
@@ -135,7 +143,10 @@ def transit_trajectory(
     q, qd, qdd = result.eval(t), result.evald(t), result.evaldd(t)
     q[0], q[-1] = path[0], path[-1]
     qd[0] = qd[-1] = 0.0
-    qdd[0] = qdd[-1] = 0.0
+    # toppra starts and ends at rest with its (bang-bang) acceleration already on: keeping
+    # that acceleration in the end samples keeps the rebuilt quintics consistent (forcing it
+    # to zero made the first and last 10 ms overshoot the acceleration limit about 2x, and
+    # the transit then fell back to stopping at every waypoint)
     return Trajectory.from_samples(t, q, qd, qdd)
 
 
