@@ -405,7 +405,9 @@ def _execute(arm, plan_path: Path, out: Path, *, plots: bool) -> dict:
     if plots and result.log is not None and len(result.log):
         from arm.controller.plots import plot_execution
 
-        plot_execution(result.log, out / "execution.png", title="demo plan on the simulated arm")
+        plot_execution(
+            result.log, out / "execution.png", title=f"demo {out.name}: plan on the simulated arm"
+        )
     return {
         "status": result.status,
         "reason": result.reason,
