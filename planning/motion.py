@@ -29,7 +29,7 @@ from planning.collision.checker import CollisionChecker
 
 log = logging.getLogger(__name__)
 
-PLANNERS = ("rrtconnect", "bitstar", "prm", "kpiece")
+PLANNERS = ("spheres", "rrtconnect", "bitstar", "prm", "kpiece")
 STATUSES = ("ok", "start_in_collision", "goal_in_collision", "no_solution", "timeout")
 LIMIT_TOLERANCE = 1e-6  # [rad] joint values this close outside a limit are clipped onto it
 
@@ -39,7 +39,10 @@ class PlannerOptions:
     """Options of :func:`plan_motion`.
 
     Attributes:
-        planner: ``rrtconnect``, ``bitstar``, ``prm`` or ``kpiece``.
+        planner: ``spheres`` (RRT-Connect in numba whose states and edges are certified by
+            the cover spheres alone, see :mod:`planning.collision.sphere_rrt`; falls back to
+            OMPL RRT-Connect in lazy mode when the covers block it), ``rrtconnect``,
+            ``bitstar``, ``prm`` or ``kpiece`` (OMPL).
         timeout: wall-time budget of the whole call [s] (checked between edge certifications,
             so a call may overrun it by one certification).
         seed: seed of OMPL's and the shortcutter's random numbers (same seed, same path).
@@ -233,7 +236,11 @@ def plan_motion(
         if budget <= 0:
             stats["solve"] = time.perf_counter() - t_solve
             return done("timeout", f"no path within {opt.timeout:g} s")
-        if opt.lazy:
+        if opt.planner == "spheres":
+            path, k_goal, status = _sphere_solve(checker, edge, q_start, valid, opt, t0, stats)
+        if path is not None:
+            pass
+        elif opt.lazy:
             path, k_goal, status = _lazy_solve(checker, edge, q_start, valid, opt, t0, stats)
         else:
             path, k_goal, status = ompl_solve(checker, edge, q_start, valid, opt, budget)
@@ -252,7 +259,7 @@ def plan_motion(
     edge.lazy = False
     t_simp = time.perf_counter()
     rng = np.random.default_rng(opt.seed)
-    if len(path) > 2 and not opt.lazy:  # the lazy search already shortcut its path
+    if len(path) > 2 and not opt.lazy and stats.get("search") != "spheres":
         screened = _Screened(edge, opt.resolution / 2)
         path = shortcut(path, screened, rng, opt.shortcut_rounds, deadline=t0 + opt.timeout)
         path = smooth_corners(path, screened, opt.smooth_rounds)
@@ -422,3 +429,59 @@ def _lazy_solve(checker, edge, q_start, goals, opt, t0: float, stats: dict):
     if certified is None:
         return None, -1, "uncertified"
     return certified, k, "ok"
+
+
+class _SphereEdges(_EdgeCache):
+    """Edges certified by the cover spheres alone (no exact call), with memory."""
+
+    def __init__(self, checker: CollisionChecker):
+        super().__init__(checker, 0)
+        from planning.collision.sphere_rrt import sphere_edge
+
+        self._edge = sphere_edge(checker)
+
+    def __call__(self, qa: np.ndarray, qb: np.ndarray) -> bool:
+        key = (qa.tobytes(), qb.tobytes())
+        if key not in self.known:
+            self.calls += 1
+            ok = self._edge(qa, qb)
+            self.known[key] = self.known[(key[1], key[0])] = ok
+        return self.known[key]
+
+
+def _sphere_solve(checker, edge, q_start, goals, opt, t0: float, stats: dict):
+    """The ``spheres`` search and shortcut (edges certified by the covers, recorded in
+    ``edge`` so the final check does not walk them again); (None, -1,
+    status) when the covers block the start, every goal, or the search within the budget
+    (the caller then runs the OMPL pipeline with what is left)."""
+    from planning.collision.sphere_rrt import sphere_rrtc_solve
+
+    if checker.static_hits:
+        return None, -1, "covers"
+    blocked = checker.screen_batch(np.vstack([q_start, goals]))
+    if blocked[0] or blocked[1:].all():
+        return None, -1, "covers"
+    idx = np.flatnonzero(~blocked[1:])
+    budget = opt.timeout * 0.5 if not opt.lazy else opt.timeout * 0.6
+    path, k, status = sphere_rrtc_solve(
+        checker,
+        q_start,
+        goals[idx],
+        seed=opt.seed,
+        step=opt.range or 1.0,
+        deadline=t0 + budget,
+    )
+    if path is None:
+        return None, -1, status
+    stats["search"] = "spheres"
+    edges = _SphereEdges(checker)
+    rng = np.random.default_rng(opt.seed)
+    t = time.perf_counter()
+    if len(path) > 2:
+        path = shortcut(path, edges, rng, opt.shortcut_rounds, deadline=t0 + opt.timeout)
+    stats["sphere_simplify"] = time.perf_counter() - t
+    for a, b in zip(path[:-1], path[1:], strict=True):  # the covers' certificates stand
+        key = (a.tobytes(), b.tobytes())
+        if edges.known.get(key):
+            edge.known[key] = edge.known[(key[1], key[0])] = True
+    return path, int(idx[k]), "ok"

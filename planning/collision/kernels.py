@@ -29,8 +29,11 @@ PAIR_CAP = 0.04  # [m] self-pair searches stop here (the bound then is PAIR_CAP)
 def prefix_frames(q, C, out):
     """out[j] = P_j(q) (joint j's prefix frame in B), out[0] = identity. C: (dof+1, 4, 4)."""
     dof = q.shape[0]
+    for r in range(4):
+        for k in range(4):
+            out[0, r, k] = 1.0 if r == k else 0.0
     M = C[0].copy()
-    out[0] = np.eye(4)
+    N = np.empty((4, 4))
     for j in range(dof):
         c = math.cos(q[j])
         s = math.sin(q[j])
@@ -40,7 +43,16 @@ def prefix_frames(q, C, out):
             M[r, 0] = x0 * c + x1 * s
             M[r, 1] = -x0 * s + x1 * c
         out[j + 1] = M
-        M = M @ C[j + 1]
+        if j + 1 < dof:  # M <- M C[j+1] (hand-written: no BLAS call per 4x4 product)
+            for r in range(4):
+                for k in range(4):
+                    N[r, k] = (
+                        M[r, 0] * C[j + 1, 0, k]
+                        + M[r, 1] * C[j + 1, 1, k]
+                        + M[r, 2] * C[j + 1, 2, k]
+                        + M[r, 3] * C[j + 1, 3, k]
+                    )
+            M[:, :] = N
 
 
 @nb.njit(cache=True)
@@ -116,6 +128,26 @@ def _ss(W, i, j):
     dy = W[i, 1] - W[j, 1]
     dz = W[i, 2] - W[j, 2]
     return math.sqrt(dx * dx + dy * dy + dz * dz) - W[i, 3] - W[j, 3]
+
+
+@nb.njit(cache=True, inline="always")
+def _far(W, k, o, ocenter, orad, otype, best):
+    """True when bounding sphere k is certainly at least ``best`` from obstacle o (centre test)."""
+    if otype[o] == 4:
+        return False
+    dx = W[k, 0] - ocenter[o, 0]
+    dy = W[k, 1] - ocenter[o, 1]
+    dz = W[k, 2] - ocenter[o, 2]
+    return math.sqrt(dx * dx + dy * dy + dz * dz) - W[k, 3] - orad[o] >= best
+
+
+@nb.njit(cache=True, inline="always")
+def _far_pair(W, ka, kb, best):
+    """True when spheres ka and kb are certainly at least ``best`` apart."""
+    dx = W[ka, 0] - W[kb, 0]
+    dy = W[ka, 1] - W[kb, 1]
+    dz = W[ka, 2] - W[kb, 2]
+    return math.sqrt(dx * dx + dy * dy + dz * dz) - W[ka, 3] - W[kb, 3] >= best
 
 
 @nb.njit(cache=True)
@@ -232,6 +264,8 @@ def body_distances(
         arg = -1
         if obs_mask[b]:
             for o in range(otype.shape[0]):
+                if _far(W, bound0 + b, o, ocenter, orad, otype, best):
+                    continue
                 d = body_obstacle(
                     W,
                     P,
@@ -260,6 +294,9 @@ def body_distances(
         if best <= 0.0:
             free = False
     for p in range(pairs.shape[0]):
+        if _far_pair(W, bound0 + pairs[p, 0], bound0 + pairs[p, 1], cap):
+            d_pair[p] = cap
+            continue
         d = body_pair(
             W, P, joint, local, pairs[p, 0], pairs[p, 1], c_first, b_first, coarse0, bound0, cap
         )
@@ -435,6 +472,8 @@ def walk_point(
             cap = _cap_of(step, v[b], A[0], S[0])
             d = cap
             for o in range(otype.shape[0]):
+                if _far(W, bound0 + b, o, ocenter, orad, otype, d):
+                    continue
                 d = body_obstacle(
                     W,
                     P,
@@ -474,6 +513,8 @@ def walk_point(
         else:
             need = _cap_of(step, vp[p], A[0], S[0])
             cap = min(need, PAIR_CAP)
+            if _far_pair(W, bound0 + pairs[p, 0], bound0 + pairs[p, 1], need):
+                continue
             d = body_pair(
                 W, P, joint, local, pairs[p, 0], pairs[p, 1], c_first, b_first, coarse0, bound0, cap
             )
