@@ -122,16 +122,16 @@ def segment_checker_factory(doc: dict, scene_path: Path):
     cache: dict = {}
 
     def checker(segment):
-        # as `harvest-arm execute` re-checks: the plan's one held-fruit sphere on every segment
-        radius = float(held["radius"])
+        # as `harvest-arm execute` re-checks: the plan's one held-fruit sphere on the
+        # segments that hold a fruit, none on the others
+        radius = float(held["radius"]) if segment.get("attached") else 0.0
         key = (tuple(sorted(segment["allowed"])), radius)
         if key not in cache:
             shape = capsule(body["name"], body["from"], body["to"], body["radius"])
-            ball = sphere(held["name"], [0.0, 0.0, fingers + radius], radius)
-            attached = (
-                Attached(body["name"], "tcp", shape),
-                Attached(held["name"], "tcp", ball),
-            )
+            attached = (Attached(body["name"], "tcp", shape),)
+            if radius > 0:
+                ball = sphere(held["name"], [0.0, 0.0, fingers + radius], radius)
+                attached += (Attached(held["name"], "tcp", ball),)
             cache[key] = CollisionChecker(arm, scene, attached=attached, allowed=key[0])
         return cache[key]
 

@@ -99,7 +99,7 @@ def recheck_plan(doc: dict, scene, arm) -> tuple[int, int, int]:
     )
 
     def attached(radius: float):
-        if held is None:  # a cutter: nothing held in front of it
+        if held is None or radius <= 0:  # a cutter, or nothing held yet
             return (shape,)
         fingers = held["center"][2] - held["radius"]  # where the held sphere meets the gripper
         ball = sphere(held["name"], [0.0, 0.0, fingers + radius], radius)
@@ -115,8 +115,9 @@ def recheck_plan(doc: dict, scene, arm) -> tuple[int, int, int]:
             toppra = seg["name"] in ("transit", "place")
             if not verify_trajectory(traj, arm.limits, check_jerk=not toppra).ok:
                 bad_verify += 1
-            # the plan's one held-fruit sphere on every segment, as `harvest-arm execute` does
-            radius = float(held["radius"]) if held else 0.0
+            # as `harvest-arm execute` does: the plan's one held-fruit sphere on the segments
+            # that hold a fruit, none on the others
+            radius = float(held["radius"]) if held and seg.get("attached") else 0.0
             key = (tuple(sorted(seg["allowed"])), radius)
             if key not in cache:
                 cache[key] = CollisionChecker(arm, safe, attached=attached(radius), allowed=key[0])

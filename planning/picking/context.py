@@ -118,20 +118,28 @@ class PickContext:
         """
         return self._checker(tuple(sorted(self.forgotten)))
 
-    def target_checker(self, fruit_id: str):
+    def target_checker(self, fruit_id: str, *, holding: bool = True):
         """The checker for motions touching fruit ``fruit_id`` (it and picked fruits ignored).
 
-        Its held-fruit sphere is :meth:`radius_of` (the plan's one held-fruit primitive).
+        Its held-fruit sphere has radius :meth:`radius_of` (``holding``).
         """
-        return self._checker(self.target_ignores(fruit_id), self.radius_of(fruit_id))
+        radius = self.radius_of(fruit_id, holding=holding)
+        return self._checker(self.target_ignores(fruit_id), radius)
 
-    def radius_of(self, fruit_id: str) -> float:
+    def radius_of(self, fruit_id: str, *, holding: bool = True) -> float:
         """Radius [m] of the held-fruit sphere in motions touching fruit ``fruit_id``.
 
-        The largest fruit's radius (:attr:`held_radius`) for every fruit: the plan file
-        carries one held-fruit primitive, and ``harvest-arm execute`` re-checks every holding
-        segment with it, so a motion certified with a smaller sphere could be refused there.
+        Holding (detach, retreat, place): the largest fruit's radius (:attr:`held_radius`)
+        for every fruit, since the plan file carries one held-fruit primitive and
+        ``harvest-arm execute`` re-checks every holding segment with it. Not holding (the
+        approach, which the executor checks without a held fruit): the fruit's own radius,
+        where the sphere stands for the target itself at the grasp.
         """
+        if holding:
+            return self.held_radius
+        for f in getattr(self.scene, "fruits", []):
+            if f.id == fruit_id:
+                return float(f.radius)
         return self.held_radius
 
     def target_ignores(self, fruit_id: str) -> tuple[str, ...]:

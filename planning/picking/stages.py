@@ -337,7 +337,7 @@ class Approach:
 
     def run(self, context: PickContext, state: PickState) -> StageResult:
         start = time.perf_counter()
-        checker = context.target_checker(self.fruit.id)
+        checker = context.target_checker(self.fruit.id, holding=False)
         reasons = []
         first = list(state.options[: self.tries])
         result = self._try(context, state, checker, first, reasons, start)
@@ -375,7 +375,7 @@ class Approach:
                 f"{o.standoff * 100:.0f} cm straight approach",
                 trajectory=check.trajectory,
                 allowed=context.target_ignores(self.fruit.id),
-                held_radius=context.radius_of(self.fruit.id),
+                held_radius=context.radius_of(self.fruit.id, holding=False),
             )
             result.info = {
                 "min_clearance": check.min_clearance,
