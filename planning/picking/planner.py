@@ -10,6 +10,7 @@ import numpy as np
 from arm.errors import InvalidInput
 from planning.picking.context import PickContext
 from planning.picking.drop import (
+    connected_first,
     drop_configurations,
     reference_configuration,
     start_configuration,
@@ -74,8 +75,9 @@ def plan_fruits(
     q_ref = reference_configuration(context, good)
     context.q_ref = q_ref
     drop = drop_configurations(
-        context, good, q_ref=q_ref if q_ref is not None else np.zeros(arm.dof)
+        context, good, q_ref=q_ref if q_ref is not None else np.zeros(arm.dof), keep=8
     )
+    drop = connected_first(context, drop, q_ref)[:2]
     start = (
         np.asarray(q_start, dtype=float)
         if q_start is not None
