@@ -2,7 +2,8 @@
 
 Two joint vectors of one bin pose differ by a full turn of joint 1; the straight joint
 segment from one to the ready posture sweeps the arm through +90 deg about the base, the
-other through -90 deg. A box at +90 deg blocks the first: it must go last.
+other through -90 deg. A box at +90 deg blocks the first: it goes last unless the planner
+joins it; without the box the given (nearest-first) order stays.
 """
 
 from __future__ import annotations
@@ -36,5 +37,10 @@ def test_the_bin_configuration_with_a_free_sweep_comes_first():
     # independent facts: the +pi start sweeps through the box, the -pi start does not
     assert not checker.certify_path(np.vstack([via_plus, q_ref])).ok
     assert checker.certify_path(np.vstack([via_minus, q_ref])).ok
-    ordered = connected_first(context, np.vstack([via_plus, via_minus]), q_ref)
+    # (a planner budget too small to find the way round: only the straight sweep joins)
+    Q = np.vstack([via_plus, via_minus])
+    ordered = connected_first(context, Q, q_ref, timeout=1e-4)
     assert np.allclose(ordered[0], via_minus) and np.allclose(ordered[1], via_plus)
+    # without the box both sweeps are free and the given (nearest-first) order stays
+    free = PickContext(arm, Scene([], [], None, None, "empty"), Gripper())
+    assert np.allclose(connected_first(free, Q, q_ref, timeout=1e-4), Q)

@@ -126,24 +126,24 @@ def drop_configurations(
 def connected_first(
     context: PickContext, Q: np.ndarray, q_ref: np.ndarray | None, *, timeout: float = 0.5
 ) -> np.ndarray:
-    """Bin configurations ``Q`` (M, 6) reordered: those joined to ``q_ref`` first.
+    """Bin configurations ``Q`` (M, 6), nearest ``q_ref`` first: the first joined to ``q_ref``
+    is moved to the front.
 
     Every transit to a fruit starts at the bin; a bin configuration in a pocket of the scene
     (e.g. the upper arm between low fruits) makes all of them narrow passages. Joined means
     a certified straight segment to the ready posture, else a path the planner finds within
-    ``timeout`` [s]; the order is kept among equals.
+    ``timeout`` [s]. The nearest configuration stays first when it is joined (short moves).
     """
     if q_ref is None or len(Q) < 2:
         return Q
     from planning.picking.motion import transit_path
 
     checker = context.free_checker()
-    straight = [checker.certify_path(np.vstack([q, q_ref])).ok for q in Q]
-    if any(straight):
-        order = np.argsort(~np.array(straight), kind="stable")
-        return Q[order]
     for k, q in enumerate(Q):
-        if transit_path(checker, q, q_ref, timeout=timeout).status == "ok":
+        joined = checker.certify_path(np.vstack([q, q_ref])).ok
+        if not joined:
+            joined = transit_path(checker, q, q_ref, timeout=timeout).status == "ok"
+        if joined:
             return Q[[k, *[j for j in range(len(Q)) if j != k]]]
     return Q
 
