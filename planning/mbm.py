@@ -97,6 +97,7 @@ def list_problems(
 
 
 _JUDGE_BASE: dict[tuple, tuple] = {}
+_WARM: list[bool] = []
 
 
 class MeshJudge:
@@ -175,6 +176,11 @@ def run_problem(arm, problem: MbmProblem, options, recheck_step: float, judge_sr
     t = time.perf_counter()
     checker = CollisionChecker(arm, scene)
     rec["setup_s"] = time.perf_counter() - t
+    if getattr(options, "planner", "") == "spheres" and not _WARM:
+        from planning.collision.sphere_rrt import warm_up
+
+        warm_up(checker)  # numba compilation is not planning time
+        _WARM.append(True)
     plan = plan_motion(checker, q_start, q_goal, options)
     rec.update(
         status=plan.status,

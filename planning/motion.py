@@ -434,11 +434,11 @@ def _lazy_solve(checker, edge, q_start, goals, opt, t0: float, stats: dict):
 class _SphereEdges(_EdgeCache):
     """Edges certified by the cover spheres alone (no exact call), with memory."""
 
-    def __init__(self, checker: CollisionChecker):
+    def __init__(self, checker: CollisionChecker, max_walk: int = 0):
         super().__init__(checker, 0)
         from planning.collision.sphere_rrt import sphere_edge
 
-        self._edge = sphere_edge(checker)
+        self._edge = sphere_edge(checker, max_walk)
 
     def __call__(self, qa: np.ndarray, qb: np.ndarray) -> bool:
         key = (qa.tobytes(), qb.tobytes())
@@ -447,6 +447,23 @@ class _SphereEdges(_EdgeCache):
             ok = self._edge(qa, qb)
             self.known[key] = self.known[(key[1], key[0])] = ok
         return self.known[key]
+
+
+def _doubling_shortcut(path: np.ndarray, edge) -> np.ndarray:
+    """From each kept vertex i, jump to the farthest of i+1, i+2, i+4, ... that ``edge``
+    accepts (O(K log K) mostly short edge checks, instead of O(K^2) long ones)."""
+    out = [path[0]]
+    i, n = 0, len(path)
+    while i < n - 1:
+        best, gap = i + 1, 2
+        while i + gap < n and edge(path[i], path[i + gap]):
+            best = i + gap
+            gap *= 2
+        if best < n - 1 and best == i + gap // 2 and edge(path[i], path[n - 1]):
+            best = n - 1
+        out.append(path[best])
+        i = best
+    return np.array(out)
 
 
 def _sphere_solve(checker, edge, q_start, goals, opt, t0: float, stats: dict):
@@ -462,23 +479,28 @@ def _sphere_solve(checker, edge, q_start, goals, opt, t0: float, stats: dict):
     if blocked[0] or blocked[1:].all():
         return None, -1, "covers"
     idx = np.flatnonzero(~blocked[1:])
-    budget = opt.timeout * 0.5 if not opt.lazy else opt.timeout * 0.6
+    budget = opt.timeout * 0.6
     path, k, status = sphere_rrtc_solve(
         checker,
         q_start,
         goals[idx],
         seed=opt.seed,
-        step=opt.range or 1.0,
+        step=min(opt.range or 0.5, 0.5),
         deadline=t0 + budget,
     )
     if path is None:
         return None, -1, status
     stats["search"] = "spheres"
     edges = _SphereEdges(checker)
+    for a, b in zip(path[:-1], path[1:], strict=True):  # tree edges, certified in the search
+        edges.known[(a.tobytes(), b.tobytes())] = edges.known[(b.tobytes(), a.tobytes())] = True
     rng = np.random.default_rng(opt.seed)
     t = time.perf_counter()
     if len(path) > 2:
-        path = shortcut(path, edges, rng, opt.shortcut_rounds, deadline=t0 + opt.timeout)
+        path = _doubling_shortcut(path, edges)
+        spent = t - t0
+        deadline = min(t0 + opt.timeout, time.perf_counter() + max(spent, 0.02))
+        path = shortcut(path, edges, rng, opt.shortcut_rounds, deadline=deadline)
     stats["sphere_simplify"] = time.perf_counter() - t
     for a, b in zip(path[:-1], path[1:], strict=True):  # the covers' certificates stand
         key = (a.tobytes(), b.tobytes())

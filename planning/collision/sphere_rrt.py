@@ -28,10 +28,97 @@ def state_free(q, C, joint, local, c_first, b_first, coarse0, bound0, obs_mask, 
                             d_body, o_body, d_pair, W, P)  # fmt: skip
 
 
+MARGIN = 0.02  # [m] inflation of the fixed-resolution edge check
+
+
 @nb.njit(cache=True)
 def edge_free(qa, qb, rates, pair_rates, C, joint, local, c_first, b_first, coarse0,
               bound0, body_joint, obs_mask, otype, oinv, oparam, ocenter, orad, pairs,
               max_steps, res):  # fmt: skip
+    """True when the covers certify the segment qa -> qb.
+
+    Fast path: n + 1 evenly spaced samples t_i = i / n with n chosen so that no point of any
+    body moves more than ``MARGIN`` within half a spacing (v_b h / 2 <= MARGIN, v_b from the
+    motion rates, likewise for self pairs); a sample whose cover bound of body b exceeds
+    v_b h / 2 (pair p: vp_p h / 2) clears every t within h / 2 of it, so all samples passing
+    certify the whole segment. Samples are visited in bisection order (early exit). A sample
+    that fails only because of the inflation hands the edge to the adaptive walk of
+    :func:`planning.collision.kernels.walk_edge`; a sample whose covers touch rejects it.
+    """
+    dof = qa.shape[0]
+    nbody = b_first.shape[0] - 1
+    dq = np.abs(qb - qa)
+    v = rates @ dq
+    vp = pair_rates @ dq
+    vmax = 1e-12
+    for b in range(nbody):
+        if obs_mask[b] and v[b] > vmax:
+            vmax = v[b]
+    for p in range(vp.shape[0]):
+        if vp[p] > vmax:
+            vmax = vp[p]
+    n = max(1, int(math.ceil(vmax / (2.0 * MARGIN))))
+    h = 1.0 / n
+    d_body = np.empty(nbody)
+    o_body = np.empty(nbody, np.int64)
+    d_pair = np.empty(pairs.shape[0])
+    W = np.empty((local.shape[0], 5))
+    P = np.empty((C.shape[0], 4, 4))
+    q = np.empty(dof)
+    # bisection order over 0..n: ends first, then midpoints of ever finer halves
+    order = np.empty(n + 1, np.int64)
+    order[0] = 0
+    order[1] = n
+    m = 2
+    level = 1
+    while m <= n and level < 64:
+        step = n / (2**level)
+        for k in range(1, 2**level, 2):
+            i = int(k * step + 0.5)
+            if 0 < i < n:
+                order[m] = i
+                m += 1
+                if m > n:
+                    break
+        level += 1
+        if step < 0.5:
+            break
+    seen = np.zeros(n + 1, np.bool_)
+    cap = MARGIN * 1.01
+    walk = False
+    for r in range(m + n + 1):
+        if r < m:
+            i = order[r]
+        else:
+            i = r - m
+            if i > n:
+                break
+        if seen[i]:
+            continue
+        seen[i] = True
+        t = i * h
+        for j in range(dof):
+            q[j] = qa[j] + t * (qb[j] - qa[j])
+        K.body_distances(q, C, joint, local, c_first, b_first, coarse0, bound0, obs_mask,
+                         otype, oinv, oparam, ocenter, orad, pairs, cap, d_body, o_body,
+                         d_pair, W, P)  # fmt: skip
+        for b in range(nbody):
+            if obs_mask[b]:
+                if d_body[b] <= 0.0:
+                    return False
+                if d_body[b] <= 0.5 * h * v[b]:
+                    walk = True
+        for p in range(pairs.shape[0]):
+            if d_pair[p] <= 0.0:
+                return False
+            if d_pair[p] <= 0.5 * h * vp[p]:
+                walk = True
+        if walk:
+            break
+    if not walk:
+        return True
+    if max_steps <= 0:  # no adaptive walk: edges closer than the inflation are rejected
+        return False
     K.walk_edge(qa, qb, rates, pair_rates, C, joint, local, c_first, b_first, coarse0,
                 bound0, body_joint, obs_mask, otype, oinv, oparam, ocenter, orad, pairs,
                 0.0, max_steps, res)  # fmt: skip
@@ -140,7 +227,7 @@ def rrtc_run(T, par, counts, lo, hi, step, iters, seed, max_steps, rates, pair_r
 
 
 def sphere_rrtc_solve(checker, q_start, goals, *, seed: int, step: float, deadline: float,
-                      max_nodes: int = 20000, max_walk: int = 400, chunk: int = 200):  # fmt: skip
+                      max_nodes: int = 20000, max_walk: int = 400, chunk: int = 4):  # fmt: skip
     """RRT-Connect whose states and edges are certified by the cover spheres alone.
 
     Args:
@@ -193,7 +280,8 @@ def sphere_rrtc_solve(checker, q_start, goals, *, seed: int, step: float, deadli
 
 
 def sphere_edge(checker, max_walk: int = 400):
-    """``edge(qa, qb) -> bool``: the covers certify the straight segment (no exact call)."""
+    """``edge(qa, qb) -> bool``: the covers certify the straight segment (no exact call);
+    ``max_walk`` adaptive walk steps where the inflated samples are not enough (0: reject)."""
     ch = checker
     res = np.empty(4)
 
@@ -207,3 +295,10 @@ def sphere_edge(checker, max_walk: int = 400):
         )  # fmt: skip
 
     return edge
+
+
+def warm_up(checker) -> None:
+    """Compile (or load from numba's cache) the search kernels outside any timed call."""
+    q = np.zeros(checker.arm.dof)
+    sphere_edge(checker, 0)(q, q + 1e-3)
+    sphere_rrtc_solve(checker, q, q[None] + 1e-3, seed=0, step=0.5, deadline=0.0, chunk=1)
