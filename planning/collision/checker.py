@@ -230,6 +230,22 @@ class CollisionChecker:
         self._d_pair = np.empty(npair)
         self._W = np.empty((len(self._local), 5))
         self._P = np.empty((self._C.shape[0], 4, 4))
+        self._screen_args = (
+            *self._geo,
+            self._obs_mask,
+            self._otype,
+            self._oinv,
+            self._oparam,
+            self._ocenter,
+            self._orad,
+            self.pairs,
+            1e-9,
+            self._d_body,
+            self._o_body,
+            self._d_pair,
+            self._W,
+            self._P,
+        )
 
     def _static_hits(self) -> list[tuple[str, str]]:
         P = np.empty_like(self._P)
@@ -339,8 +355,7 @@ class CollisionChecker:
         q = np.ascontiguousarray(self.arm.check_q(q))
         if self.static_hits:
             return True
-        self._bounds(q, 1e-9)
-        if (self._d_body > 0).all() and (self._d_pair > 0).all():
+        if K.body_distances(q, *self._screen_args):  # every cover bound positive: free
             return False
         if self._coal is not None:
             return self._coal.in_collision(q)
