@@ -4,32 +4,15 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from planning_cases import Q_GOAL, Q_START, dense_hits, wall_checker
 
-from planning.collision import CollisionChecker
 from planning.collision.sphere_rrt import sphere_edge
 from planning.motion import PlannerOptions, plan_motion
-from planning.scene import Scene, box, plane
-
-Q_START = np.array([1.2, -1.2, 1.5, -1.9, -1.57, 0.0])
-Q_GOAL = np.array([-1.2, -1.2, 1.5, -1.9, -1.57, 0.0])
 
 
 @pytest.fixture(scope="module")
 def wall():
-    """A wall in the way of the straight joint motion from Q_START to Q_GOAL (ur5e)."""
-    X = np.eye(4)
-    X[:3, 3] = (-0.6, -0.1, 0.2)
-    scene = Scene([box("wall", [0.1, 0.6, 0.6], X), plane("ground", [0, 0, 1], -0.1)])
-    return CollisionChecker("ur5e", scene)
-
-
-def dense_hits(checker, path, step=0.002):
-    """Exact state checks every ``step`` rad (largest joint) along the path."""
-    hits = 0
-    for a, b in zip(path[:-1], path[1:], strict=True):
-        n = max(1, int(np.ceil(np.abs(b - a).max() / step)))
-        hits += sum(checker.in_collision(a + t * (b - a)) for t in np.linspace(0, 1, n + 1))
-    return hits
+    return wall_checker()
 
 
 def test_spheres_path_passes_the_dense_exact_recheck(wall):

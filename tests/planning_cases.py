@@ -1,0 +1,28 @@
+"""Shared planning test cases: a wall across a UR5e joint motion, and a dense exact re-check."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from planning.collision import CollisionChecker
+from planning.scene import Scene, box, plane
+
+Q_START = np.array([1.2, -1.2, 1.5, -1.9, -1.57, 0.0])
+Q_GOAL = np.array([-1.2, -1.2, 1.5, -1.9, -1.57, 0.0])
+
+
+def wall_checker() -> CollisionChecker:
+    """A wall in the way of the straight joint motion from Q_START to Q_GOAL (ur5e)."""
+    X = np.eye(4)
+    X[:3, 3] = (-0.6, -0.1, 0.2)
+    scene = Scene([box("wall", [0.1, 0.6, 0.6], X), plane("ground", [0, 0, 1], -0.1)])
+    return CollisionChecker("ur5e", scene)
+
+
+def dense_hits(checker: CollisionChecker, path: np.ndarray, step: float = 0.002) -> int:
+    """Exact state checks every ``step`` rad (largest joint) along the path; returns the hits."""
+    hits = 0
+    for a, b in zip(path[:-1], path[1:], strict=True):
+        n = max(1, int(np.ceil(np.abs(b - a).max() / step)))
+        hits += sum(checker.in_collision(a + t * (b - a)) for t in np.linspace(0, 1, n + 1))
+    return hits
