@@ -70,7 +70,18 @@ def problems_root(path: str | Path | None = None) -> Path:
     if not (out / "problems").is_dir():
         out.mkdir(parents=True, exist_ok=True)
         with tarfile.open(tar) as archive:
-            archive.extractall(out, filter="data")
+            if hasattr(tarfile, "data_filter"):  # Python >= 3.11.4
+                archive.extractall(out, filter="data")
+            else:
+                for member in archive.getmembers():
+                    name = Path(member.name)
+                    if (
+                        name.is_absolute()
+                        or ".." in name.parts
+                        or not (member.isfile() or member.isdir())
+                    ):
+                        raise FileFormatError(str(tar), member.name, "plain files inside it")
+                archive.extractall(out)
     return out / "problems"
 
 

@@ -179,10 +179,17 @@ def plan_motion(
         named, no solution, timeout). Raises InvalidInput for malformed vectors, a start outside
         the joint limits, or an unknown planner.
     """
-    t0 = time.perf_counter()
     opt = options or PlannerOptions()
     if opt.planner not in PLANNERS:
         raise UnknownName("planner", opt.planner, PLANNERS)
+    if opt.planner == "spheres" and not getattr(checker, "_sphere_kernels_warm", False):
+        # The first use compiles (or loads) the numba search kernels: seconds on a fresh
+        # install, which must not eat the planning time limit.
+        from planning.collision.sphere_rrt import warm_up
+
+        warm_up(checker)
+        checker._sphere_kernels_warm = True
+    t0 = time.perf_counter()
     if not opt.timeout > 0:
         raise InvalidInput("timeout", opt.timeout, "a positive time [s]")
     arm = checker.arm
