@@ -105,3 +105,13 @@ def test_grape_is_cut_at_the_stem_with_the_blade_across_it(arm):
 def test_empty_fruit_list_is_bad_input(arm):
     with pytest.raises(InvalidInput, match="fruits"):
         plan_fruits(arm, Scene([], []))
+
+
+def test_low_confidence_fruit_is_rejected_but_stays_an_obstacle(arm):
+    """`harvest-arm execute` re-checks plans against the scene file, which holds every fruit:
+    a fruit rejected for its confidence must stay a collision sphere for the planner too."""
+    unsure = Fruit("unsure", "apple", np.array([0.5, 0.1, 0.65]), 0.05, confidence=0.2)
+    plan, context = plan_fruits(arm, small_scene([unsure]))
+    status = {f.fruit.id: f for f in plan.fruits}
+    assert status["unsure"].status == "rejected" and "confidence 0.20" in status["unsure"].reason
+    assert "unsure" in {f.id for f in context.scene.fruits}

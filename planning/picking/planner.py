@@ -38,7 +38,7 @@ def plan_fruits(
 
     When ``fruits`` is given (targets from vision), they replace the scene's fruits as the
     collision spheres: the planner knows only what was seen. Fruits below the confidence
-    threshold are rejected and are not collision spheres either.
+    threshold are rejected (not picked) but stay collision spheres.
 
     Args:
         arm: the arm model.
@@ -63,10 +63,10 @@ def plan_fruits(
         k, field, expected = problems[0]
         raise InvalidInput(field, np.asarray(fruits[k].center), expected)
     o = options or PickOptions()
-    # Detections below the confidence threshold are likely not fruit at all: they are
-    # rejected and kept out of the collision scene (unripe fruits stay obstacles).
-    unsure = {f.id for f in fruits if f.confidence is not None and f.confidence < o.min_confidence}
-    scene = dataclasses.replace(scene, fruits=[f for f in fruits if f.id not in unsure])
+    # Fruits below the confidence threshold are rejected (not picked) but stay collision
+    # spheres: whatever was seen there may be solid, and `harvest-arm execute` re-checks the
+    # plan against the scene file, which holds them.
+    scene = dataclasses.replace(scene, fruits=fruits)
     if gripper is None:
         gripper = GRAPE_CUTTER if all(f.kind == "grape" for f in fruits) else Gripper()
     context = PickContext(arm, scene, gripper, o)
