@@ -116,6 +116,19 @@ def pick_stages(context: PickContext, fruit, *, drop_goal: np.ndarray | None) ->
     return stages
 
 
+def run_stage(stage, context: PickContext, state: PickState) -> StageResult:
+    """``stage.run(context, state)``, with an unexpected error returned as a ``failed`` result.
+
+    One bad fruit never stops the others: the error is logged and becomes the reason.
+    """
+    try:
+        return stage.run(context, state)
+    except Exception as error:  # noqa: BLE001 - one bad fruit never stops the others
+        log.warning("fruit %s: stage %s raised %r", state.fruit_id, stage.name, error)
+        log.debug("traceback", exc_info=True)
+        return StageResult(stage.name, FAILED, f"{type(error).__name__}: {error}")
+
+
 def plan_pick(
     context: PickContext, fruit, q_start: np.ndarray, *, drop_goal: np.ndarray | None
 ) -> PickResult:
@@ -128,12 +141,7 @@ def plan_pick(
     state = PickState(q_start=np.asarray(q_start, dtype=float), fruit_id=fruit.id)
     results: list[StageResult] = []
     for stage in pick_stages(context, fruit, drop_goal=drop_goal):
-        try:
-            result = stage.run(context, state)
-        except Exception as error:  # noqa: BLE001 - one bad fruit never stops the others
-            log.warning("fruit %s: stage %s raised %r", fruit.id, stage.name, error)
-            log.debug("traceback", exc_info=True)
-            result = StageResult(stage.name, FAILED, f"{type(error).__name__}: {error}")
+        result = run_stage(stage, context, state)
         results.append(result)
         if not result.ok:
             return PickResult(

@@ -25,10 +25,10 @@ import numpy as np
 
 from planning.picking.context import PickContext, fruit_name
 from planning.picking.options import SequenceOptions
-from planning.picking.pick import PickResult, pick_stages
+from planning.picking.pick import PickResult, pick_stages, run_stage
 from planning.picking.sequence import move_time, order_picks
 from planning.picking.stage import PickState, StageResult
-from planning.picking.status import FAILED, IN_COLLISION, PLANNED, REJECTED
+from planning.picking.status import IN_COLLISION, PLANNED, REJECTED
 
 log = logging.getLogger(__name__)
 
@@ -133,12 +133,7 @@ def _screen(context: PickContext, fruit, q_from: np.ndarray) -> _Screen:
     state = PickState(q_start=np.asarray(q_from, dtype=float), fruit_id=fruit.id)
     results = []
     for stage in pick_stages(context, fruit, drop_goal=None)[:2]:
-        try:
-            result = stage.run(context, state)
-        except Exception as error:  # noqa: BLE001 - one bad fruit never stops the others
-            log.warning("fruit %s: stage %s raised %r", fruit.id, stage.name, error)
-            log.debug("traceback", exc_info=True)
-            result = StageResult(stage.name, FAILED, f"{type(error).__name__}: {error}")
+        result = run_stage(stage, context, state)
         results.append(result)
         if not result.ok:
             blockers = set(result.info.get("occluders", ()))
@@ -177,12 +172,7 @@ def _run_pick(
     k, retries = 0, 0
     while k < len(stages):
         stage = stages[k]
-        try:
-            result = stage.run(context, state)
-        except Exception as error:  # noqa: BLE001 - one bad fruit never stops the others
-            log.warning("fruit %s: stage %s raised %r", fruit.id, stage.name, error)
-            log.debug("traceback", exc_info=True)
-            result = StageResult(stage.name, FAILED, f"{type(error).__name__}: {error}")
+        result = run_stage(stage, context, state)
         results.append(result)
         if not result.ok and stage.name == "transit" and retries < MAX_TRANSIT_RETRIES:
             # backtrack: drop the option the transit could not reach, approach the next one
