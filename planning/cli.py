@@ -11,6 +11,7 @@ import argparse
 import importlib
 import logging
 import os
+import re
 import sys
 
 # One entry per topic module; each registers its own subcommands.
@@ -48,12 +49,28 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+# A value such as "-2,0,1" (a comma list whose first number is negative).
+_NEGATIVE_LIST = re.compile(r"^-\.?\d[\d.eE+-]*(,[-+]?\.?\d[\d.eE+-]*)+$")
+
+
+def join_negative_lists(argv: list[str]) -> list[str]:
+    """``--flag -2,0,1`` becomes ``--flag=-2,0,1``: argparse would read the value as a flag."""
+    out: list[str] = []
+    for token in argv:
+        prev = out[-1] if out else ""
+        if _NEGATIVE_LIST.match(token) and prev.startswith("--") and "=" not in prev:
+            out[-1] = f"{prev}={token}"
+        else:
+            out.append(token)
+    return out
+
+
 def run(argv: list[str] | None = None) -> int:
     """Parse ``argv`` and run the command; returns the exit code."""
     from arm.errors import HarvestArmError, InvalidInput
 
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(join_negative_lists(sys.argv[1:] if argv is None else list(argv)))
     logging.basicConfig(
         level=logging.INFO if args.verbose else logging.WARNING,
         format="%(levelname)s %(name)s: %(message)s",

@@ -49,15 +49,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--approach",
         default=None,
-        help="picking direction: trunk, outward or X,Y,Z (default trunk; outward for scenes); "
-        "write --approach=-1,0,0 when the first number is negative",
+        help="picking direction: trunk, outward or X,Y,Z (default trunk; outward for scenes)",
     )
     p.add_argument("--cone", default="30", help="picking cone half-angle [deg] (default 30)")
     p.add_argument(
         "--base",
         default=None,
         help="arm base in the world: X,Y,Z[,YAW_DEG] [m, deg] (default 2.1,0,1,180; "
-        "identity for a scene zone); write --base=-2,0,1 when X is negative",
+        "identity for a scene zone)",
     )
     p.add_argument("--place", action="store_true", help="search the best base position and yaw")
     p.add_argument(
