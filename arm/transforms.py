@@ -58,38 +58,49 @@ def transform_from_xyz_rpy(xyz: np.ndarray, rpy: np.ndarray) -> np.ndarray:
 
 
 def rotation_from_rotvec(rotvec: np.ndarray) -> np.ndarray:
-    """3x3 rotation from a rotation vector (axis * angle [rad]), Rodrigues' formula."""
-    rotvec = np.asarray(rotvec, dtype=float)
-    angle = float(np.linalg.norm(rotvec))
-    if angle < 1e-15:
-        return np.eye(3)
-    k = rotvec / angle
-    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-    return np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * (K @ K)
+    """3x3 rotation from a rotation vector (axis * angle [rad]), Rodrigues' formula.
+
+    Written on the unnormalised vector (sin(a)/a and (1 - cos a)/a^2 factors, their Taylor
+    series below 1e-8 rad) so it is smooth at zero, where optimisers differentiate it.
+    """
+    w = np.asarray(rotvec, dtype=float)
+    angle = float(np.sqrt(w @ w))
+    K = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+    if angle < 1e-8:
+        return np.eye(3) + K + 0.5 * (K @ K)
+    return np.eye(3) + (np.sin(angle) / angle) * K + ((1 - np.cos(angle)) / angle**2) * (K @ K)
 
 
 def rotvec_from_rotation(R: np.ndarray) -> np.ndarray:
     """Rotation vector (axis * angle [rad], angle in [0, pi]) of a 3x3 rotation."""
-    cos_angle = np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0)
-    angle = float(np.arccos(cos_angle))
-    if angle < 1e-12:
-        return np.zeros(3)
-    if np.pi - angle < 1e-6:  # near pi: axis from the symmetric part
-        M = (R + np.eye(3)) / 2.0
-        axis = M[np.argmax(np.diag(M))]
-        axis = axis / np.linalg.norm(axis)
-        return axis * angle
-    w = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    return w / (2.0 * np.sin(angle)) * angle
+    R = np.asarray(R, dtype=float)
+    w = 0.5 * np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    s = float(np.linalg.norm(w))  # sin(angle)
+    c = (np.trace(R) - 1.0) / 2.0  # cos(angle)
+    angle = float(np.arctan2(s, c))
+    if angle < 1e-8:
+        return w * (1.0 + angle**2 / 6.0)
+    if angle < 3.0:
+        return w * (angle / s)
+    # near pi the skew part vanishes: the axis is the dominant column of (R + I) / 2 = a a^T
+    # (up to cos terms), its sign taken from the skew part where that is still measurable
+    M = (R + R.T) / 2.0 - c * np.eye(3)
+    axis = M[:, int(np.argmax(np.diag(M)))]
+    axis = axis / np.linalg.norm(axis)
+    if axis @ w < 0.0:
+        axis = -axis
+    return axis * angle
 
 
 def invert(X_AB: np.ndarray) -> np.ndarray:
-    """X_BA from X_AB for a rigid transform."""
-    X_BA = np.eye(4)
-    R = X_AB[:3, :3]
-    X_BA[:3, :3] = R.T
-    X_BA[:3, 3] = -R.T @ X_AB[:3, 3]
-    return X_BA
+    """``X_BA`` from ``X_AB`` for rigid transforms (R^T, -R^T p), shape (4, 4) or (N, 4, 4)."""
+    X_AB = np.asarray(X_AB, dtype=float)
+    R_BA = np.swapaxes(X_AB[..., :3, :3], -1, -2)
+    out = np.zeros_like(X_AB)
+    out[..., :3, :3] = R_BA
+    out[..., :3, 3] = -np.einsum("...ij,...j->...i", R_BA, X_AB[..., :3, 3])
+    out[..., 3, 3] = 1.0
+    return out
 
 
 def frame_along(p_from: np.ndarray, p_to: np.ndarray) -> np.ndarray:

@@ -22,6 +22,13 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from arm.errors import InvalidInput
+from arm.transforms import (  # one implementation of these conversions, shared with arm/
+    invert,
+    rotation_from_rotvec,
+    rotation_from_rpy,
+    rotvec_from_rotation,
+    rpy_from_rotation,
+)
 
 #: Largest |R^T R - I| (max abs entry) accepted as orthonormal.
 ORTHONORMAL_TOLERANCE = 1e-6
@@ -105,20 +112,6 @@ def compose(*transforms: np.ndarray) -> np.ndarray:
     return result
 
 
-def invert(X_AB: np.ndarray) -> np.ndarray:
-    """``X_BA`` from ``X_AB`` using the rigid-body structure (R^T, -R^T p).
-
-    Works on a single (4, 4) transform or a batch (N, 4, 4).
-    """
-    X_AB = np.asarray(X_AB, dtype=float)
-    R_BA = np.swapaxes(X_AB[..., :3, :3], -1, -2)
-    out = np.zeros_like(X_AB)
-    out[..., :3, :3] = R_BA
-    out[..., :3, 3] = -np.einsum("...ij,...j->...i", R_BA, X_AB[..., :3, 3])
-    out[..., 3, 3] = 1.0
-    return out
-
-
 def apply(X_AB: np.ndarray, p_B: np.ndarray) -> np.ndarray:
     """Points expressed in A from points in B: ``p_A = R_AB p_B + p_AB``.
 
@@ -137,11 +130,6 @@ def skew(w: np.ndarray) -> np.ndarray:
     """The 3x3 cross-product matrix ``[w]x`` with ``[w]x v = w x v``."""
     x, y, z = np.asarray(w, dtype=float)
     return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
-
-
-def rotation_from_rotvec(rotvec: np.ndarray) -> np.ndarray:
-    """Rotation matrix (3, 3) from a rotation vector (axis * angle [rad]), shape (3,)."""
-    return Rotation.from_rotvec(np.asarray(rotvec, dtype=float)).as_matrix()
 
 
 def rotvecs_from_rotations(R: np.ndarray) -> np.ndarray:
@@ -166,21 +154,6 @@ def rotvecs_from_rotations(R: np.ndarray) -> np.ndarray:
     return out
 
 
-def rotation_from_rotvec_fast(rotvec: np.ndarray) -> np.ndarray:
-    """Rodrigues' formula for one rotation vector (3,) -> (3, 3), without scipy overhead."""
-    w = np.asarray(rotvec, dtype=float)
-    angle = float(np.sqrt(w @ w))
-    K = skew(w)
-    if angle < 1e-8:
-        return np.eye(3) + K + 0.5 * K @ K
-    return np.eye(3) + (np.sin(angle) / angle) * K + ((1 - np.cos(angle)) / angle**2) * K @ K
-
-
-def rotvec_from_rotation(R: np.ndarray) -> np.ndarray:
-    """Rotation vector (axis * angle [rad], angle in [0, pi]) of a rotation matrix (3, 3)."""
-    return Rotation.from_matrix(np.asarray(R, dtype=float)).as_rotvec()
-
-
 def rotation_angle(R: np.ndarray) -> float:
     """Angle [rad] in [0, pi] of a rotation matrix (3, 3), accurate near 0 and near pi."""
     return float(np.linalg.norm(rotvec_from_rotation(R)))
@@ -199,16 +172,6 @@ def rotation_from_quat(quat_xyzw: np.ndarray) -> np.ndarray:
     if norm < 1e-12:
         raise InvalidInput("quaternion", q, "a non-zero quaternion (x, y, z, w)")
     return Rotation.from_quat(q / norm).as_matrix()
-
-
-def rotation_from_rpy(rpy: np.ndarray) -> np.ndarray:
-    """``Rz(yaw) Ry(pitch) Rx(roll)`` from (roll, pitch, yaw) [rad] about fixed x, y, z."""
-    return Rotation.from_euler("xyz", np.asarray(rpy, dtype=float)).as_matrix()
-
-
-def rpy_from_rotation(R: np.ndarray) -> np.ndarray:
-    """(roll, pitch, yaw) [rad] with ``R = Rz(yaw) Ry(pitch) Rx(roll)``, pitch in [-pi/2, pi/2]."""
-    return Rotation.from_matrix(np.asarray(R, dtype=float)).as_euler("xyz")
 
 
 def transform_from_pq(p: np.ndarray, quat_xyzw: np.ndarray) -> np.ndarray:

@@ -20,7 +20,6 @@ from hand_eye.frames import (
     invert,
     make_transform,
     rotation_from_rotvec,
-    rotation_from_rotvec_fast,
     rotvecs_from_rotations,
 )
 from hand_eye.handeye_closed_form import project_to_rotation
@@ -127,8 +126,8 @@ def _skew_batch(v: np.ndarray) -> np.ndarray:
 
 
 def unpack(x: np.ndarray, X0: np.ndarray, Z0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    X = make_transform(X0[:3, :3] @ rotation_from_rotvec_fast(x[0:3]), X0[:3, 3] + x[3:6])
-    Z = make_transform(Z0[:3, :3] @ rotation_from_rotvec_fast(x[6:9]), Z0[:3, 3] + x[9:12])
+    X = make_transform(X0[:3, :3] @ rotation_from_rotvec(x[0:3]), X0[:3, 3] + x[3:6])
+    Z = make_transform(Z0[:3, :3] @ rotation_from_rotvec(x[6:9]), Z0[:3, 3] + x[9:12])
     return X, Z
 
 

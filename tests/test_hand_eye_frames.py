@@ -106,3 +106,18 @@ def test_hand_eye_imports_no_arm_model_or_planning():
     )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stdout
+
+
+@pytest.mark.parametrize(
+    "angle", [0.0, 1e-12, 1e-7, 0.3, 2.9, 3.05, math.pi - 1e-5, math.pi - 1e-9]
+)
+def test_rotvec_matches_scipy_near_zero_and_near_pi(angle):
+    # scipy's quaternion route is the independent reference; near pi the axis sign is what a
+    # trace/skew formula gets wrong
+    from scipy.spatial.transform import Rotation
+
+    axis = np.array([0.3, -0.8, 0.52])
+    axis /= np.linalg.norm(axis)
+    R = Rotation.from_rotvec(axis * angle).as_matrix()
+    np.testing.assert_allclose(frames.rotvec_from_rotation(R), axis * angle, atol=1e-9)
+    np.testing.assert_allclose(frames.rotation_from_rotvec(axis * angle), R, atol=1e-14)
