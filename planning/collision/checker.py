@@ -11,6 +11,10 @@ scene's primitives, and attached bodies):
   body b can move farther than ``sum_j R[b, j] |dq_j|`` (see :func:`motion_rates`), so the part
   of the segment over which that stays below d_b is free. The walk covers the whole segment
   or reports the first configuration it could not clear.
+- Mount contacts (:attr:`CollisionChecker.mount_contacts`): a body on the fixed base, or a
+  body on joint 1 whose contact with an obstacle provably cannot change with q1 (a ground
+  plane normal to joint 1's axis, for one), touches it at every configuration; such pairs are
+  not checked (logged once as a warning). Every other pair is checked.
 """
 
 from __future__ import annotations
@@ -22,10 +26,10 @@ from pathlib import Path
 
 import numpy as np
 
-from arm.errors import check_joint_batch
+from arm.errors import InvalidInput, check_joint_batch
 from arm.model import ArmModel, load_arm
 from planning.collision import kernels as K
-from planning.collision.exact import ExactModel
+from planning.collision.exact import ExactModel, obstacle_object
 from planning.collision.robot import (
     Attached,
     RobotBody,
@@ -43,6 +47,9 @@ log = logging.getLogger(__name__)
 EXACT_TOLERANCE = 1e-4  # [m] subtracted from FCL distances before they certify anything
 SCREEN_STUCK = 2e-3  # [m] below this cover bound the walk hands over to exact distances
 EXACT_BELOW = 2e-3  # [m] in the exact walk, cover bounds below this are replaced by FCL's
+STUCK_SAMPLES = 256  # seeded configurations tried before a contact is called permanent
+AXIS_TOL = 1e-9  # [m] and [rad]: on-axis and parallel tests of the mount-contact proofs
+_WARNED: set[tuple] = set()  # mount contacts already logged (once per arm and contact list)
 TYPE_CODES = {
     "box": K.BOX,
     "sphere": K.SPHERE,
@@ -95,6 +102,84 @@ def _allowed(p: Primitive, allowed: set[str]) -> bool:
         or p.group in allowed
         or (p.name.startswith("fruit:") and p.name[6:] in allowed)
     )
+
+
+def _radial_reach(body: RobotBody) -> tuple[float, float, float]:
+    """(largest distance from joint J's axis, lowest and highest axial coordinate) [m] of the
+    body's cover in its prefix frame P_J (z = joint J's axis); the cover contains the body."""
+    sp = body.spheres
+    reach = float(np.max(np.hypot(sp[:, 0], sp[:, 1]) + sp[:, 3]))
+    return reach, float(np.min(sp[:, 2] - sp[:, 3])), float(np.max(sp[:, 2] + sp[:, 3]))
+
+
+def _q1_invariant(body: RobotBody, p: Primitive, X_B1: np.ndarray) -> bool:
+    """True when the contact (and distance) between a joint-1 body and obstacle ``p`` cannot
+    change with q1, by one of these proofs (joint 1 turns the body about the z axis of
+    ``X_B1`` = C0 through its origin):
+
+    - the body is a solid of revolution about that axis (a sphere centred on it, a capsule
+      or cylinder along it): turning it changes no point set;
+    - the obstacle is: a plane whose normal is parallel to the axis (a point's height along
+      the axis, hence its distance to the plane, is kept), a sphere centred on the axis, a
+      capsule or cylinder along it;
+    - the obstacle is a box with an edge parallel to the axis whose cross-section holds the
+      disc the body sweeps about the axis: membership then depends on the height alone.
+    """
+    X = body.X_PG
+    on_axis = math.hypot(X[0, 3], X[1, 3]) <= AXIS_TOL
+    if body.kind == "sphere" and on_axis:
+        return True
+    if (
+        body.kind in ("capsule", "cylinder")
+        and on_axis
+        and math.hypot(X[0, 2], X[1, 2]) <= AXIS_TOL
+    ):
+        return True
+    a, c = X_B1[:3, 2], X_B1[:3, 3]
+    R, t = p.X_BO[:3, :3], p.X_BO[:3, 3]
+
+    def parallel(u: np.ndarray) -> bool:
+        return float(np.linalg.norm(np.cross(u, a))) <= AXIS_TOL
+
+    def centred(x: np.ndarray) -> bool:
+        d = x - c
+        return float(np.linalg.norm(d - (d @ a) * a)) <= AXIS_TOL
+
+    if p.type == "plane":
+        return parallel(R[:, 2])
+    if p.type == "sphere":
+        return centred(t)
+    if p.type in ("capsule", "cylinder"):
+        return parallel(R[:, 2]) and centred(t)
+    if p.type == "box":
+        reach = _radial_reach(body)[0]
+        d = R.T @ (c - t)  # the axis' point c in the box frame
+        for k in range(3):
+            if parallel(R[:, k]):
+                return all(abs(d[j]) + reach <= p.size[j] / 2 for j in range(3) if j != k)
+    return False
+
+
+def _sweep_touches(body: RobotBody, p: Primitive, X_B1: np.ndarray) -> bool:
+    """Whether obstacle ``p`` touches the cylinder about joint 1's axis that contains every
+    pose of the joint-1 body (False proves the body never touches ``p``)."""
+    import fcl
+
+    reach, z_lo, z_hi = _radial_reach(body)
+    X = X_B1 @ np.array([[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, (z_lo + z_hi) / 2], [0, 0, 0, 1]])
+    length = z_hi - z_lo
+    if p.type == "plane":
+        n = p.X_BO[:3, 2]
+        cos = abs(float(n @ X[:3, 2]))
+        sin = math.sqrt(max(0.0, 1 - cos * cos))
+        gap = n @ (X[:3, 3] - p.X_BO[:3, 3]) - length / 2 * cos - reach * sin
+        return bool(gap <= 0)
+    sweep = fcl.CollisionObject(
+        fcl.Cylinder(reach, length),
+        fcl.Transform(np.ascontiguousarray(X[:3, :3]), np.ascontiguousarray(X[:3, 3])),
+    )
+    request, result = fcl.CollisionRequest(), fcl.CollisionResult()
+    return fcl.collide(sweep, obstacle_object(p), request, result) > 0
 
 
 class CollisionChecker:
@@ -152,7 +237,10 @@ class CollisionChecker:
             bodies, self.obstacles, shared=arm_bodies(self.arm, sphere_size), n_shared=n_arm
         )
         self._pack()
-        self.static_hits = self._static_hits()
+        self.mount_contacts: list[tuple[str, str]] = self._mount_contacts()
+        # Kept for callers: contacts that make every state collide. Mount contacts are not
+        # checked and any other permanent contact raises, so it stays empty.
+        self.static_hits: list[tuple[str, str]] = []
         self._coal = None
         if self.arm.spec is None and self.arm.urdf_path is not None and use_coal:
             try:
@@ -247,19 +335,111 @@ class CollisionChecker:
             self._P,
         )
 
-    def _static_hits(self) -> list[tuple[str, str]]:
+    def _mount_contacts(self) -> list[tuple[str, str]]:
+        """Find the mount contacts, stop checking them, and refuse permanent other contacts.
+
+        At q = 0 every (body, obstacle) pair in contact is classified:
+
+        - a body on the fixed base (joint 0): the contact is the same at every q;
+        - a body on joint 1 whose contact with the obstacle cannot change with q1
+          (:func:`_q1_invariant`): the same at every q.
+
+        Those are mount contacts: logged once, listed in :attr:`mount_contacts`, not checked.
+        Joint-0 bodies are never checked against obstacles. A joint-1 body with a mount
+        contact stops being checked against obstacles altogether, which is exact when every
+        other obstacle is q1-invariant for it (then it never touches them) or clear of its
+        sweep about joint 1; otherwise the contact cannot be set aside and InvalidInput is
+        raised. Any other contact found at q = 0 and at every one of ``STUCK_SAMPLES`` seeded
+        configurations within the joint limits raises InvalidInput naming the body and
+        obstacle: the arm could never move.
+        """
+        nb, no = len(self.bodies), len(self.obstacles)
+        if not no:
+            return []
+        q0 = np.zeros(self.arm.dof)
+        M = np.empty((nb, no))
+        D = np.empty(len(self.pairs))
+        K.bound_matrix(
+            q0,
+            *self._geo,
+            self._otype,
+            self._oinv,
+            self._oparam,
+            self._ocenter,
+            self._orad,
+            self.pairs,
+            M,
+            D,
+            1e-9,
+        )
         P = np.empty_like(self._P)
-        K.prefix_frames(np.zeros(self.arm.dof), self._C, P)
-        hits = []
-        base = [i for i, b in enumerate(self.bodies) if b.joint == 0]
-        self.exact.set_pose(P, base)
-        for i in base:
-            for o in range(len(self.obstacles)):
-                if self.exact.collide_obstacle(i, o):
-                    hits.append((self.bodies[i].link, self.obstacles[o].name))
-        if hits:
-            log.warning("the fixed base touches the scene: %s", hits)
-        return hits
+        K.prefix_frames(q0, self._C, P)
+        candidates = sorted(set(np.flatnonzero((M <= 0).any(axis=1)).tolist()))
+        self.exact.set_pose(P, candidates)
+        X_B1 = self._C[0]  # P_1 = C0 Rz(q1): joint 1's axis is C0's z axis through its origin
+        mount, stuck = [], []
+        for b, o in zip(*np.nonzero(M <= 0), strict=True):
+            b, o = int(b), int(o)
+            if not self.exact.collide_obstacle(b, o):
+                continue
+            body, obstacle = self.bodies[b], self.obstacles[o]
+            if body.joint == 0 or (body.joint == 1 and _q1_invariant(body, obstacle, X_B1)):
+                mount.append((b, o))
+            else:
+                stuck.append((b, o))
+        for b, o in stuck:
+            n = self._touches_everywhere(b, o)
+            if n:
+                body, obstacle = self.bodies[b].name, self.obstacles[o].name
+                raise InvalidInput(
+                    f"scene obstacle {obstacle}",
+                    f"touches {body} at every one of {n} sampled configurations",
+                    f"an obstacle {body} can move clear of (else the arm can never move)",
+                )
+        for b in sorted({b for b, _ in mount if self.bodies[b].joint == 1}):
+            touched = [self.obstacles[o].name for k, o in mount if k == b]
+            self._set_aside(b, touched, X_B1)
+        names = [(self.bodies[b].name, self.obstacles[o].name) for b, o in mount]
+        key = (id(self.arm), tuple(names))
+        if names and key not in _WARNED:
+            _WARNED.add(key)
+            log.warning(
+                "mount contacts (the same at every configuration; not checked): %s",
+                ", ".join(f"{a} touches {b}" for a, b in names),
+            )
+        return names
+
+    def _touches_everywhere(self, b: int, o: int) -> int:
+        """The number of configurations tried (q = 0, the scene's home, ``STUCK_SAMPLES``
+        seeded ones within the joint limits) when body b touches obstacle o at all of them,
+        else 0."""
+        lo, hi = self.arm.limits.lower, self.arm.limits.upper
+        rng = np.random.default_rng(0)
+        samples = lo + rng.random((STUCK_SAMPLES, self.arm.dof)) * (hi - lo)
+        if self.scene.home is not None:
+            samples = np.vstack([np.asarray(self.scene.home, float), samples])
+        P = np.empty_like(self._P)
+        for q in samples:
+            K.prefix_frames(np.ascontiguousarray(q), self._C, P)
+            self.exact.set_pose(P, [b])
+            if not self.exact.collide_obstacle(b, o):
+                return 0
+        return len(samples) + 1
+
+    def _set_aside(self, b: int, touched: list[str], X_B1: np.ndarray) -> None:
+        """Stop checking joint-1 body b (in mount contact with ``touched``) against obstacles,
+        or raise when that would miss a contact another obstacle could make."""
+        body = self.bodies[b]
+        for obstacle in self.obstacles:
+            if _q1_invariant(body, obstacle, X_B1) or not _sweep_touches(body, obstacle, X_B1):
+                continue
+            raise InvalidInput(
+                f"scene obstacle {obstacle.name}",
+                f"within {body.name}'s turn about joint 1",
+                f"clear of it: {body.name} touches {', '.join(touched)} at every q (a mount "
+                "contact, not checked), so no other obstacle may come near it",
+            )
+        self._obs_mask[b] = False
 
     @property
     def sphere_count(self) -> int:
@@ -325,9 +505,7 @@ class CollisionChecker:
 
     # ------------------------------------------------------------------ exact
     def _exact_hits(self, q: np.ndarray, first: bool) -> list[tuple[str, str]]:
-        hits = list(self.static_hits)
-        if hits and first:
-            return hits
+        hits: list[tuple[str, str]] = []
         M, D = self._matrix(q, 1e-9)
         P = np.empty_like(self._P)
         K.prefix_frames(q, self._C, P)
@@ -353,8 +531,6 @@ class CollisionChecker:
     def in_collision(self, q: np.ndarray) -> bool:
         """True if the arm at ``q`` [rad] (6,) touches an obstacle or itself (exact)."""
         q = np.ascontiguousarray(self.arm.check_q(q))
-        if self.static_hits:
-            return True
         if K.body_distances(q, *self._screen_args):  # every cover bound positive: free
             return False
         if self._coal is not None:
@@ -375,8 +551,6 @@ class CollisionChecker:
                 out[i] = self._coal.in_collision(Q[i])
             else:
                 out[i] = bool(self._exact_hits(Q[i], first=True))
-        if self.static_hits:
-            out[:] = True
         return out
 
     def colliding_pairs(self, q: np.ndarray) -> list[tuple[str, str]]:
@@ -409,8 +583,6 @@ class CollisionChecker:
         """Exact minimum distance [m] from the arm at ``q`` to the scene and between checked arm
         pairs (0 in contact; inf when there is nothing to hit)."""
         q = np.ascontiguousarray(self.arm.check_q(q))
-        if self.static_hits:
-            return 0.0
         M, D = self._matrix(q)
         lb = np.concatenate([M.min(axis=1) if M.size else np.full(len(self.bodies), np.inf), D])
         best = math.inf
@@ -467,9 +639,6 @@ class CollisionChecker:
         """
         qa = np.ascontiguousarray(qa, dtype=float)
         qb = np.ascontiguousarray(qb, dtype=float)
-        if self.static_hits:
-            a, b = self.static_hits[0]
-            return EdgeResult(False, 0.0, f"{a} touches {b} (fixed base)", 0.0)
         r = self._walk_screen(qa, qb, max_steps)
         if r[0] == 0.0:
             return EdgeResult(True, float(r[3]))
