@@ -1,11 +1,11 @@
 """Running a plan file: every planned fruit's segments in order, the gripper between them.
 
 A plan (DESIGN.md) is ``{arm, scene?, gripper?, fruits: [{id, status, order, segments: [{name,
-t, q, qd, qdd, gripper?, allowed?, attached?}]}]}``; a bare trajectory ``{t, q, qd, qdd}`` is a
-plan with one segment. Fruits run in ``order``; only ``planned`` fruits have motion. A segment
-with ``gripper: close | open`` is followed by that gripper action (the plan's
-``gripper.close_time_s`` / ``open_time_s``, default 0.3 s). Execution stops at the first
-segment that does not complete.
+t, q, qd, qdd, gripper?, allowed?, attached?, held_radius?}]}]}``; a bare trajectory
+``{t, q, qd, qdd}`` is a plan with one segment. Fruits run in ``order``; only ``planned``
+fruits have motion. A segment with ``gripper: close | open`` is followed by that gripper
+action (the plan's ``gripper.close_time_s`` / ``open_time_s``, default 0.3 s). Execution
+stops at the first segment that does not complete.
 """
 
 from __future__ import annotations
@@ -44,6 +44,8 @@ class PlanSegment:
         gripper: ``close`` / ``open`` after the motion, or None.
         allowed: scene names the motion may touch.
         attached: fruit ids held during the motion.
+        held_radius: radius of the held-fruit sphere the motion was checked with [m], or
+            None (the plan's ``gripper.held`` sphere applies).
     """
 
     fruit: str
@@ -52,6 +54,7 @@ class PlanSegment:
     gripper: str | None = None
     allowed: tuple[str, ...] = ()
     attached: tuple[str, ...] = ()
+    held_radius: float | None = None
 
 
 @dataclass(frozen=True)
@@ -126,6 +129,7 @@ def plan_from_dict(doc: Any, *, path: Path | None = None) -> Plan:
                     gripper=gripper,
                     allowed=tuple(seg.get("allowed") or ()),
                     attached=tuple(str(a) for a in seg.get("attached") or ()),
+                    held_radius=_held_radius(f"{at}.held_radius", seg.get("held_radius")),
                 )
             )
     if not segments:
@@ -137,6 +141,16 @@ def plan_from_dict(doc: Any, *, path: Path | None = None) -> Plan:
     }
     scene = doc.get("scene")
     return Plan(doc.get("arm"), scene, tuple(segments), times, doc, path)
+
+
+def _held_radius(where: str, value: Any) -> float | None:
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise FileFormatError(where, value, "a radius [m] > 0 or absent")
+    if not (math.isfinite(value) and value > 0):
+        raise FileFormatError(where, value, "a radius [m] > 0 or absent")
+    return float(value)
 
 
 def _order(fruit: dict) -> float:

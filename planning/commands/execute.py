@@ -3,7 +3,10 @@
 Collision re-verification uses the plan's ``scene`` (``planning.load_scene`` and
 ``planning.collision.CollisionChecker``, with the plan's gripper body attached, its held fruit
 attached on segments that hold one, and each segment's ``allowed`` names ignored); without a
-scene it is skipped, and the output says so.
+scene it is skipped, and the output says so. The held fruit of a segment is a sphere of that
+segment's ``held_radius`` (the radius it was certified with), placed as the plan's
+``gripper.held`` sphere is: on the same ray from the frame origin, touching the same
+innermost point; a segment without ``held_radius`` gets ``gripper.held`` itself.
 """
 
 from __future__ import annotations
@@ -126,13 +129,21 @@ def collision_checks(arm, plan, *, skip: bool = False):
     body, held = attached(grip.get("body")), attached(grip.get("held"))
     cache: dict[tuple, object] = {}
 
+    def held_of(radius):
+        if held is None or radius is None or radius == held.primitive.radius:
+            return held
+        entry = dict(grip["held"], **held_sphere(grip["held"], radius))
+        return attached(entry)
+
     def factory(segment):
         holding = bool(segment.attached) and held is not None
         allowed = tuple(sorted(n for n in segment.allowed if n in known))
-        key = (allowed, holding)
+        radius = segment.held_radius if holding else None
+        key = (allowed, holding, radius)
         checker = cache.get(key)
         if checker is None:
-            bodies = tuple(b for b in (body, held if holding else None) if b is not None)
+            grip_held = held_of(radius) if holding else None
+            bodies = tuple(b for b in (body, grip_held) if b is not None)
             checker = CollisionChecker(arm, scene, attached=bodies, allowed=allowed)
             cache[key] = checker
         return checker.in_collision_batch
@@ -141,11 +152,29 @@ def collision_checks(arm, plan, *, skip: bool = False):
         ", gripper body attached" if body is not None else ", no gripper geometry in the plan"
     )
     note += (
-        ", the held fruit attached while holding"
+        ", the held fruit attached while holding (each segment's held_radius)"
         if held is not None
         else "; no held-fruit geometry in the plan"
     )
     return factory, note
+
+
+def held_sphere(held: dict, radius: float) -> dict:
+    """``{center, radius}`` of the plan's held-fruit sphere ``held`` resized to ``radius`` [m]:
+    the centre moves along the ray from the frame origin through the old centre so that the
+    innermost point (the one that rests against the gripper) stays where it is.
+
+    Args:
+        held: the plan's ``gripper.held`` entry (``center`` (3,) [m] in its frame, ``radius``).
+        radius: the new radius [m].
+    """
+    import numpy as np
+
+    c = np.asarray(held["center"], dtype=float)
+    norm = float(np.linalg.norm(c))
+    if norm == 0.0:
+        return {"center": c.tolist(), "radius": float(radius)}
+    return {"center": (c + (radius - float(held["radius"])) * c / norm).tolist(), "radius": radius}
 
 
 def run_execute(args: argparse.Namespace) -> int:
