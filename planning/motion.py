@@ -32,6 +32,7 @@ log = logging.getLogger(__name__)
 PLANNERS = ("spheres", "rrtconnect", "bitstar", "prm", "kpiece")
 STATUSES = ("ok", "start_in_collision", "goal_in_collision", "no_solution", "timeout")
 LIMIT_TOLERANCE = 1e-6  # [rad] joint values this close outside a limit are clipped onto it
+SPHERE_SHARE = 0.6  # part of the time limit the spheres search may use before OMPL takes over
 
 
 @dataclass(frozen=True)
@@ -226,7 +227,7 @@ def plan_motion(
 
     path, k_goal = None, -1
     t_solve = time.perf_counter()
-    if opt.direct:
+    if opt.direct and opt.planner != "spheres":  # the spheres search tries them itself
         for k in np.argsort(np.linalg.norm(valid - q_start, axis=1)):
             if _discrete_free(checker, q_start, valid[k], opt.resolution) and edge(
                 q_start, valid[k]
@@ -438,79 +439,80 @@ def _lazy_solve(checker, edge, q_start, goals, opt, t0: float, stats: dict):
     return certified, k, "ok"
 
 
-class _SphereEdges(_EdgeCache):
-    """Edges certified by the cover spheres alone (no exact call), with memory."""
-
-    def __init__(self, checker: CollisionChecker, max_walk: int = 0):
-        super().__init__(checker, 0)
-        from planning.collision.sphere_rrt import sphere_edge
-
-        self._edge = sphere_edge(checker, max_walk)
-
-    def __call__(self, qa: np.ndarray, qb: np.ndarray) -> bool:
-        key = (qa.tobytes(), qb.tobytes())
-        if key not in self.known:
-            self.calls += 1
-            ok = self._edge(qa, qb)
-            self.known[key] = self.known[(key[1], key[0])] = ok
-        return self.known[key]
-
-
-def _doubling_shortcut(path: np.ndarray, edge) -> np.ndarray:
-    """From each kept vertex i, jump to the farthest of i+1, i+2, i+4, ... that ``edge``
-    accepts (O(K log K) mostly short edge checks, instead of O(K^2) long ones)."""
-    out = [path[0]]
-    i, n = 0, len(path)
-    while i < n - 1:
-        best, gap = i + 1, 2
-        while i + gap < n and edge(path[i], path[i + gap]):
-            best = i + gap
-            gap *= 2
-        if best < n - 1 and best == i + gap // 2 and edge(path[i], path[n - 1]):
-            best = n - 1
-        out.append(path[best])
-        i = best
-    return np.array(out)
-
-
 def _sphere_solve(checker, edge, q_start, goals, opt, t0: float, stats: dict):
-    """The ``spheres`` search and shortcut (edges certified by the covers, recorded in
-    ``edge`` so the final check does not walk them again); (None, -1,
-    status) when the covers block the start, every goal, or the search within the budget
-    (the caller then runs the OMPL pipeline with what is left)."""
-    from planning.collision.sphere_rrt import sphere_rrtc_solve
+    """The ``spheres`` search and shortcut, in numba, between escaped ends.
+
+    The start and each goal are first moved, where the covers cannot clear them, by an
+    exactly certified escape edge (:func:`planning.collision.escape.escape`); the search and
+    shortcutting between the escaped ends use edges certified by the covers alone
+    (:mod:`planning.collision.sphere_rrt`). Every edge of the returned path is recorded in
+    ``edge`` with its certificate, so the final check does not walk it again. Returns
+    (None, -1, status) when no escape is found for the start or for every goal, or the search
+    fails within its share of the budget (the caller then runs the OMPL pipeline with what
+    is left).
+    """
+    from planning.collision.escape import escape
+    from planning.collision.sphere_rrt import NSTAT, sphere_rrtc_solve, sphere_shortcut
 
     if checker.static_hits:
         return None, -1, "covers"
-    blocked = checker.screen_batch(np.vstack([q_start, goals]))
-    if blocked[0] or blocked[1:].all():
+    deadline = t0 + opt.timeout * SPHERE_SHARE
+    start = escape(checker, q_start, seed=opt.seed)
+    if start is None:
         return None, -1, "covers"
-    idx = np.flatnonzero(~blocked[1:])
-    budget = opt.timeout * 0.6
+    ends, idx = [], []
+    for k, g in enumerate(goals):
+        if time.perf_counter() > deadline:
+            break
+        e = escape(checker, g, seed=opt.seed + 1 + k)
+        if e is not None:
+            ends.append(e)
+            idx.append(k)
+    stats["escapes"] = int(start.moved) + sum(e.moved for e in ends)
+    if not ends:
+        return None, -1, "covers"
+    counters = np.zeros(NSTAT, np.int64)
     path, k, status = sphere_rrtc_solve(
         checker,
-        q_start,
-        goals[idx],
+        start.q,
+        np.array([e.q for e in ends]),
         seed=opt.seed,
         step=min(opt.range or 0.5, 0.5),
-        deadline=t0 + budget,
+        deadline=deadline,
+        stats=counters,
     )
+    stats["search_counts"] = counters.tolist()
     if path is None:
         return None, -1, status
     stats["search"] = "spheres"
-    edges = _SphereEdges(checker)
-    for a, b in zip(path[:-1], path[1:], strict=True):  # tree edges, certified in the search
-        edges.known[(a.tobytes(), b.tobytes())] = edges.known[(b.tobytes(), a.tobytes())] = True
-    rng = np.random.default_rng(opt.seed)
     t = time.perf_counter()
     if len(path) > 2:
-        path = _doubling_shortcut(path, edges)
         spent = t - t0
-        deadline = min(t0 + opt.timeout, time.perf_counter() + max(spent, 0.02))
-        path = shortcut(path, edges, rng, opt.shortcut_rounds, deadline=deadline)
+        path = sphere_shortcut(
+            checker,
+            path,
+            seed=opt.seed,
+            rounds=opt.shortcut_rounds,
+            deadline=min(t0 + opt.timeout, t + max(spent, 0.005)),
+            stats=counters,
+        )
     stats["sphere_simplify"] = time.perf_counter() - t
+    stats["search_counts"] = counters.tolist()
     for a, b in zip(path[:-1], path[1:], strict=True):  # the covers' certificates stand
-        key = (a.tobytes(), b.tobytes())
-        if edges.known.get(key):
-            edge.known[key] = edge.known[(key[1], key[0])] = True
-    return path, int(idx[k]), "ok"
+        edge.known[(a.tobytes(), b.tobytes())] = edge.known[(b.tobytes(), a.tobytes())] = True
+    goal = ends[k]
+    pieces = [path]
+    if start.moved:  # exactly certified escape edges
+        pieces.insert(0, q_start[None])
+        _remember(edge, q_start, start.q, start.clearance)
+    if goal.moved:
+        pieces.append(goals[idx[k]][None])
+        _remember(edge, goal.q, goals[idx[k]], goal.clearance)
+    return np.vstack(pieces), int(idx[k]), "ok"
+
+
+def _remember(edge, qa: np.ndarray, qb: np.ndarray, clearance: float) -> None:
+    """Record an exactly certified edge (both directions) with its clearance bound."""
+    key = (qa.tobytes(), qb.tobytes())
+    edge.known[key] = edge.known[(key[1], key[0])] = True
+    edge.clearance[key] = edge.clearance[(key[1], key[0])] = clearance

@@ -1,12 +1,17 @@
-"""Sphere-certified RRT-Connect in numba (the ``spheres`` planner).
+"""Sphere-certified RRT-Connect and shortcutting in numba (the ``spheres`` planner).
 
-Every state and every edge is decided inside one compiled loop by the cover spheres of
+Every state and every edge is decided inside compiled loops by the cover spheres of
 :mod:`planning.collision.kernels` (which contain the exact geometry): a state is accepted when
-every cover bound is positive, an edge when :func:`~planning.collision.kernels.walk_edge`
-certifies it (each checked configuration clears a parameter interval whose motion bound stays
-below its cover clearance). An accepted edge is therefore collision-free against the exact
-geometry without any FCL call; where the covers are too coarse (a bound of 0) the edge is
-rejected and the caller falls back to the exact pipeline.
+every cover bound is positive, an edge when :func:`edge_free` certifies it (each checked
+configuration clears a parameter interval whose motion bound stays below its cover clearance,
+and the intervals cover the edge). An accepted edge is therefore collision-free against the
+exact geometry without any FCL call; where the covers are too coarse (a bound of 0) the edge
+is rejected. Ends that the covers cannot clear are first moved out by
+:mod:`planning.collision.escape` (exactly certified short edges).
+
+Search and shortcutting run as a few compiled calls (chunks of iterations between deadline
+checks); numba's generator is seeded once per call sequence, so the same seed gives the same
+path.
 """
 
 from __future__ import annotations
@@ -19,6 +24,9 @@ import numpy as np
 
 from planning.collision import kernels as K
 
+MARGIN = 0.02  # [m] inflation of the fixed-resolution edge samples
+NSTAT = 4  # stats slots: states checked, edges checked, edges walked, item checks in walks
+
 
 @nb.njit(cache=True)
 def state_free(q, C, joint, local, c_first, b_first, coarse0, bound0, obs_mask, otype,
@@ -28,25 +36,149 @@ def state_free(q, C, joint, local, c_first, b_first, coarse0, bound0, obs_mask, 
                             d_body, o_body, d_pair, W, P)  # fmt: skip
 
 
-MARGIN = 0.02  # [m] inflation of the fixed-resolution edge check
+@nb.njit(cache=True)
+def state_bounds(Q, cap, C, joint, local, c_first, b_first, coarse0, bound0, obs_mask,
+                 otype, oinv, oparam, ocenter, orad, pairs, out):  # fmt: skip
+    """out[i]: smallest cover bound of state Q[i] over bodies and self pairs, capped at
+    ``cap`` [m] (a lower bound of the exact clearance; <= 0: the covers touch)."""
+    nbody = b_first.shape[0] - 1
+    d_body = np.empty(nbody)
+    o_body = np.empty(nbody, np.int64)
+    d_pair = np.empty(pairs.shape[0])
+    W = np.empty((local.shape[0], 5))
+    P = np.empty((C.shape[0], 4, 4))
+    for i in range(Q.shape[0]):
+        K.body_distances(Q[i], C, joint, local, c_first, b_first, coarse0, bound0, obs_mask,
+                         otype, oinv, oparam, ocenter, orad, pairs, cap, d_body, o_body,
+                         d_pair, W, P)  # fmt: skip
+        m = cap
+        for b in range(nbody):
+            if obs_mask[b] and d_body[b] < m:
+                m = d_body[b]
+        for p in range(pairs.shape[0]):
+            if d_pair[p] < m:
+                m = d_pair[p]
+        out[i] = m
+
+
+@nb.njit(cache=True)
+def bisection_order(n, order):
+    """order[0..n]: 0, n, then the midpoints of ever finer halves (every index once)."""
+    order[0] = 0
+    if n == 0:
+        return
+    order[1] = n
+    m = 2
+    lo = np.empty(2 * n + 2, np.int64)  # interval queue: at most 2 n - 1 intervals
+    hi = np.empty(2 * n + 2, np.int64)
+    lo[0] = 0
+    hi[0] = n
+    head = 0
+    tail = 1
+    while head < tail:
+        a = lo[head]
+        b = hi[head]
+        head += 1
+        if b - a < 2:
+            continue
+        c = (a + b) // 2
+        order[m] = c
+        m += 1
+        lo[tail] = a
+        hi[tail] = c
+        tail += 1
+        lo[tail] = c
+        hi[tail] = b
+        tail += 1
+
+
+@nb.njit(cache=True)
+def place_body(W, P, joint, local, b_first, coarse0, bound0, b):
+    """Place body b's bounding and coarse spheres at the frames P (fine ones on demand)."""
+    K._place(W, P, joint, local, bound0 + b)
+    for c in range(b_first[b], b_first[b + 1]):
+        K._place(W, P, joint, local, coarse0 + c)
+        W[coarse0 + c, 4] = 0.0
+
+
+@nb.njit(cache=True)
+def item_bound(q, x, cap, C, joint, local, c_first, b_first, coarse0, bound0, otype, oinv,
+               oparam, ocenter, orad, pairs, W, P):  # fmt: skip
+    """Cover bound [m] of one item at q, capped at ``cap``: item x < B is body x against every
+    obstacle, item B + p is self pair p. Only that item's spheres are placed."""
+    K.prefix_frames(q, C, P)
+    nbody = b_first.shape[0] - 1
+    if x < nbody:
+        place_body(W, P, joint, local, b_first, coarse0, bound0, x)
+        best = cap
+        for o in range(otype.shape[0]):
+            if K._far(W, bound0 + x, o, ocenter, orad, otype, best):
+                continue
+            best = K.body_obstacle(W, P, joint, local, x, o, c_first, b_first, coarse0,
+                                   bound0, otype, oinv, oparam, ocenter, orad,
+                                   best)  # fmt: skip
+            if best <= 0.0:
+                break
+        return best
+    p = x - nbody
+    a = pairs[p, 0]
+    b = pairs[p, 1]
+    place_body(W, P, joint, local, b_first, coarse0, bound0, a)
+    place_body(W, P, joint, local, b_first, coarse0, bound0, b)
+    return K.body_pair(W, P, joint, local, a, b, c_first, b_first, coarse0, bound0, cap)
+
+
+@nb.njit(cache=True)
+def item_walk(qa, qb, t0, t1, x, v, max_steps, C, joint, local, c_first, b_first, coarse0,
+              bound0, otype, oinv, oparam, ocenter, orad, pairs, W, P, q):  # fmt: skip
+    """Certify item x over the parameter interval [t0, t1] of qa -> qb, walking from both
+    ends: at t with cover bound d > 0 the item is free for |t' - t| <= d / v, v [m] bounding
+    its (relative) displacement per unit t. Returns the number of checks (> 0) when
+    certified, or -1 (contact, or more than ``max_steps`` checks)."""
+    ta = t0
+    tb = t1
+    side = 0
+    vv = max(v, 1e-12)
+    for k in range(max_steps):
+        t = ta if side == 0 else tb
+        for j in range(qa.shape[0]):
+            q[j] = qa[j] + t * (qb[j] - qa[j])
+        need = (tb - ta) * vv * 1.001 + 1e-12  # a bound this large certifies the rest
+        d = item_bound(q, x, need, C, joint, local, c_first, b_first, coarse0, bound0,
+                       otype, oinv, oparam, ocenter, orad, pairs, W, P)  # fmt: skip
+        if d <= 0.0:
+            return -1
+        if side == 0:
+            ta += d / vv
+        else:
+            tb -= d / vv
+        if ta >= tb:
+            return k + 1
+        side = 1 - side
+    return -1
 
 
 @nb.njit(cache=True)
 def edge_free(qa, qb, rates, pair_rates, C, joint, local, c_first, b_first, coarse0,
               bound0, body_joint, obs_mask, otype, oinv, oparam, ocenter, orad, pairs,
-              max_steps, res):  # fmt: skip
+              max_steps, res, stats):  # fmt: skip
     """True when the covers certify the segment qa -> qb.
 
-    Fast path: n + 1 evenly spaced samples t_i = i / n with n chosen so that no point of any
-    body moves more than ``MARGIN`` within half a spacing (v_b h / 2 <= MARGIN, v_b from the
-    motion rates, likewise for self pairs); a sample whose cover bound of body b exceeds
-    v_b h / 2 (pair p: vp_p h / 2) clears every t within h / 2 of it, so all samples passing
-    certify the whole segment. Samples are visited in bisection order (early exit). A sample
-    that fails only because of the inflation hands the edge to the adaptive walk of
-    :func:`planning.collision.kernels.walk_edge`; a sample whose covers touch rejects it.
+    Samples t_i = i / n (n + 1 of them) with n chosen so that no point of any body moves
+    more than ``MARGIN`` within half a spacing h (v_b h / 2 <= MARGIN, v_b from the motion
+    rates, likewise for self pairs). A sample whose cover bound of body b exceeds v_b h / 2
+    (pair p: vp_p h / 2) clears b (p) for every t within h / 2 of it. Pass 1 visits the
+    samples in bisection order and rejects the edge at the first sample whose covers touch
+    (most failing edges stop after a few samples), noting each (sample, item) whose bound is
+    shorter than the half spacing. Pass 2 certifies each item separately over each run of its
+    short samples, [t_i - h/2, t_j + h/2], with :func:`item_walk` (only that item's distance
+    per check, at most ``max_steps`` checks per run; 0 rejects such edges). Bodies and pairs
+    are independent, so the edge is free when every item is free over [0, 1]. stats[0..3]
+    count state checks, edges, edges walked and item checks of the walks.
     """
     dof = qa.shape[0]
     nbody = b_first.shape[0] - 1
+    npair = pairs.shape[0]
     dq = np.abs(qb - qa)
     v = rates @ dq
     vp = pair_rates @ dq
@@ -54,51 +186,29 @@ def edge_free(qa, qb, rates, pair_rates, C, joint, local, c_first, b_first, coar
     for b in range(nbody):
         if obs_mask[b] and v[b] > vmax:
             vmax = v[b]
-    for p in range(vp.shape[0]):
+    for p in range(npair):
         if vp[p] > vmax:
             vmax = vp[p]
     n = max(1, int(math.ceil(vmax / (2.0 * MARGIN))))
     h = 1.0 / n
+    stats[1] += 1
     d_body = np.empty(nbody)
     o_body = np.empty(nbody, np.int64)
-    d_pair = np.empty(pairs.shape[0])
+    d_pair = np.empty(npair)
     W = np.empty((local.shape[0], 5))
     P = np.empty((C.shape[0], 4, 4))
     q = np.empty(dof)
-    # bisection order over 0..n: ends first, then midpoints of ever finer halves
     order = np.empty(n + 1, np.int64)
-    order[0] = 0
-    order[1] = n
-    m = 2
-    level = 1
-    while m <= n and level < 64:
-        step = n / (2**level)
-        for k in range(1, 2**level, 2):
-            i = int(k * step + 0.5)
-            if 0 < i < n:
-                order[m] = i
-                m += 1
-                if m > n:
-                    break
-        level += 1
-        if step < 0.5:
-            break
-    seen = np.zeros(n + 1, np.bool_)
+    bisection_order(n, order)
+    short = np.zeros((n + 1, nbody + npair), np.bool_)
+    any_short = False
     cap = MARGIN * 1.01
-    walk = False
-    for r in range(m + n + 1):
-        if r < m:
-            i = order[r]
-        else:
-            i = r - m
-            if i > n:
-                break
-        if seen[i]:
-            continue
-        seen[i] = True
+    for r in range(n + 1):
+        i = order[r]
         t = i * h
         for j in range(dof):
             q[j] = qa[j] + t * (qb[j] - qa[j])
+        stats[0] += 1
         K.body_distances(q, C, joint, local, c_first, b_first, coarse0, bound0, obs_mask,
                          otype, oinv, oparam, ocenter, orad, pairs, cap, d_body, o_body,
                          d_pair, W, P)  # fmt: skip
@@ -107,22 +217,39 @@ def edge_free(qa, qb, rates, pair_rates, C, joint, local, c_first, b_first, coar
                 if d_body[b] <= 0.0:
                     return False
                 if d_body[b] <= 0.5 * h * v[b]:
-                    walk = True
-        for p in range(pairs.shape[0]):
+                    short[i, b] = True
+                    any_short = True
+        for p in range(npair):
             if d_pair[p] <= 0.0:
                 return False
             if d_pair[p] <= 0.5 * h * vp[p]:
-                walk = True
-        if walk:
-            break
-    if not walk:
+                short[i, nbody + p] = True
+                any_short = True
+    if not any_short:
         return True
-    if max_steps <= 0:  # no adaptive walk: edges closer than the inflation are rejected
+    if max_steps <= 0:
         return False
-    K.walk_edge(qa, qb, rates, pair_rates, C, joint, local, c_first, b_first, coarse0,
-                bound0, body_joint, obs_mask, otype, oinv, oparam, ocenter, orad, pairs,
-                0.0, max_steps, res)  # fmt: skip
-    return res[0] == 0.0
+    stats[2] += 1
+    for x in range(nbody + npair):
+        vx = v[x] if x < nbody else vp[x - nbody]
+        i = 0
+        while i <= n:
+            if not short[i, x]:
+                i += 1
+                continue
+            j = i
+            while j + 1 <= n and short[j + 1, x]:
+                j += 1
+            t0 = max(0.0, (i - 0.5) * h)
+            t1 = min(1.0, (j + 0.5) * h)
+            k = item_walk(qa, qb, t0, t1, x, vx, max_steps, C, joint, local, c_first,
+                          b_first, coarse0, bound0, otype, oinv, oparam, ocenter, orad,
+                          pairs, W, P, q)  # fmt: skip
+            if k < 0:
+                return False
+            stats[3] += k
+            i = j + 1
+    return True
 
 
 @nb.njit(cache=True)
@@ -143,24 +270,33 @@ def nearest(T, n, q):
 @nb.njit(cache=True)
 def rrtc_run(T, par, counts, lo, hi, step, iters, seed, max_steps, rates, pair_rates, C,
              joint, local, c_first, b_first, coarse0, bound0, body_joint, obs_mask, otype,
-             oinv, oparam, ocenter, orad, pairs):  # fmt: skip
+             oinv, oparam, ocenter, orad, pairs, stats):  # fmt: skip
     """Run up to ``iters`` RRT-Connect iterations on trees T[0] (start) and T[1] (goals).
 
     T (2, N, dof) nodes, par (2, N) parent index (-1 roots), counts (4,): node counts of
     both trees, the side to extend next, and the solved flag; on success counts[3] = 1 and
     the meeting nodes are returned as (a, b) (node of T[0], node of T[1]). ``seed`` >= 0
-    reseeds numba's generator (first call only, so chunked runs stay reproducible).
+    reseeds numba's generator and first tries the direct edge from the start root to each
+    goal root (first call only, so chunked runs stay reproducible). stats (NSTAT,) counts.
     """
+    dof = lo.shape[0]
+    res = np.empty(4)
     if seed >= 0:
         np.random.seed(seed)
-    dof = lo.shape[0]
+        for g in range(counts[1]):
+            if par[1, g] == -1 and edge_free(T[0, 0], T[1, g], rates, pair_rates, C, joint,
+                                             local, c_first, b_first, coarse0, bound0,
+                                             body_joint, obs_mask, otype, oinv, oparam,
+                                             ocenter, orad, pairs, max_steps, res,
+                                             stats):  # fmt: skip
+                counts[3] = 1
+                return 0, g
     nbody = b_first.shape[0] - 1
     d_body = np.empty(nbody)
     o_body = np.empty(nbody, np.int64)
     d_pair = np.empty(pairs.shape[0])
     W = np.empty((local.shape[0], 5))
     P = np.empty((C.shape[0], 4, 4))
-    res = np.empty(4)
     qr = np.empty(dof)
     qn = np.empty(dof)
     cap = T.shape[1]
@@ -181,13 +317,14 @@ def rrtc_run(T, par, counts, lo, hi, step, iters, seed, max_steps, rates, pair_r
         for j in range(dof):
             qn[j] = T[a, i, j] + s * (qr[j] - T[a, i, j])
         counts[2] = b
+        stats[0] += 1
         if not state_free(qn, C, joint, local, c_first, b_first, coarse0, bound0, obs_mask,
                           otype, oinv, oparam, ocenter, orad, pairs, d_body, o_body, d_pair,
                           W, P):  # fmt: skip
             continue
         if not edge_free(T[a, i], qn, rates, pair_rates, C, joint, local, c_first, b_first,
                          coarse0, bound0, body_joint, obs_mask, otype, oinv, oparam,
-                         ocenter, orad, pairs, max_steps, res):  # fmt: skip
+                         ocenter, orad, pairs, max_steps, res, stats):  # fmt: skip
             continue
         na = counts[a]
         T[a, na] = qn
@@ -204,14 +341,16 @@ def rrtc_run(T, par, counts, lo, hi, step, iters, seed, max_steps, rates, pair_r
             s = 1.0 if reach else step / d
             for j in range(dof):
                 qr[j] = T[b, k, j] + s * (qn[j] - T[b, k, j])
-            if not reach and not state_free(qr, C, joint, local, c_first, b_first, coarse0,
-                                            bound0, obs_mask, otype, oinv, oparam, ocenter,
-                                            orad, pairs, d_body, o_body, d_pair, W,
-                                            P):  # fmt: skip
-                break
+            if not reach:
+                stats[0] += 1
+                if not state_free(qr, C, joint, local, c_first, b_first, coarse0, bound0,
+                                  obs_mask, otype, oinv, oparam, ocenter, orad, pairs,
+                                  d_body, o_body, d_pair, W, P):  # fmt: skip
+                    break
             if not edge_free(T[b, k], qr, rates, pair_rates, C, joint, local, c_first,
                              b_first, coarse0, bound0, body_joint, obs_mask, otype, oinv,
-                             oparam, ocenter, orad, pairs, max_steps, res):  # fmt: skip
+                             oparam, ocenter, orad, pairs, max_steps, res,
+                             stats):  # fmt: skip
                 break
             if reach:
                 counts[3] = 1
@@ -226,22 +365,141 @@ def rrtc_run(T, par, counts, lo, hi, step, iters, seed, max_steps, rates, pair_r
     return -1, -1
 
 
+@nb.njit(cache=True)
+def greedy_shortcut(path, n, max_steps, rates, pair_rates, C, joint, local, c_first, b_first,
+                    coarse0, bound0, body_joint, obs_mask, otype, oinv, oparam, ocenter,
+                    orad, pairs, stats):  # fmt: skip
+    """From each kept waypoint, skip to the farthest later waypoint whose straight edge the
+    covers certify; rewrites path[:m] in place and returns m. Consecutive waypoints are kept
+    as they are (their edge is already certified)."""
+    res = np.empty(4)
+    m = 1
+    i = 0
+    while i < n - 1:
+        nxt = i + 1
+        for j in range(n - 1, i + 1, -1):
+            if edge_free(path[i], path[j], rates, pair_rates, C, joint, local, c_first,
+                         b_first, coarse0, bound0, body_joint, obs_mask, otype, oinv, oparam,
+                         ocenter, orad, pairs, max_steps, res, stats):  # fmt: skip
+                nxt = j
+                break
+        path[m] = path[nxt]
+        m += 1
+        i = nxt
+    return m
+
+
+@nb.njit(cache=True)
+def random_shortcut(path, n, rounds, seed, max_steps, rates, pair_rates, C, joint, local,
+                    c_first, b_first, coarse0, bound0, body_joint, obs_mask, otype, oinv,
+                    oparam, ocenter, orad, pairs, stats):  # fmt: skip
+    """``rounds`` random shortcuts between two points on the path (by arc length); the
+    stretch between them is replaced by the straight edge when the covers certify it. Points
+    on certified edges split them into certified pieces, so the path stays certified.
+    ``seed`` >= 0 reseeds numba's generator. path has room for n + 2 * rounds rows; returns
+    the new count."""
+    if seed >= 0:
+        np.random.seed(seed)
+    dof = path.shape[1]
+    res = np.empty(4)
+    s = np.empty(path.shape[0])
+    pa = np.empty(dof)
+    pb = np.empty(dof)
+    tmp = np.empty_like(path)
+    for _ in range(rounds):
+        if n < 3:
+            break
+        s[0] = 0.0
+        for k in range(n - 1):
+            d = 0.0
+            for j in range(dof):
+                d += (path[k + 1, j] - path[k, j]) ** 2
+            s[k + 1] = s[k] + math.sqrt(d)
+        if s[n - 1] <= 0.0:
+            break
+        x = np.random.random() * s[n - 1]
+        y = np.random.random() * s[n - 1]
+        if x > y:
+            x, y = y, x
+        ia = 0
+        while ia < n - 2 and s[ia + 1] <= x:
+            ia += 1
+        ib = ia
+        while ib < n - 2 and s[ib + 1] <= y:
+            ib += 1
+        if ia == ib:
+            continue
+        la = s[ia + 1] - s[ia]
+        lb = s[ib + 1] - s[ib]
+        fa = (x - s[ia]) / la if la > 0 else 0.0
+        fb = (y - s[ib]) / lb if lb > 0 else 0.0
+        for j in range(dof):
+            pa[j] = path[ia, j] + fa * (path[ia + 1, j] - path[ia, j])
+            pb[j] = path[ib, j] + fb * (path[ib + 1, j] - path[ib, j])
+        if not edge_free(pa, pb, rates, pair_rates, C, joint, local, c_first, b_first,
+                         coarse0, bound0, body_joint, obs_mask, otype, oinv, oparam,
+                         ocenter, orad, pairs, max_steps, res, stats):  # fmt: skip
+            continue
+        m = 0
+        for k in range(ia + 1):
+            tmp[m] = path[k]
+            m += 1
+        if fa > 1e-9:
+            tmp[m] = pa
+            m += 1
+        if fb < 1.0 - 1e-9:
+            tmp[m] = pb
+            m += 1
+        for k in range(ib + 1, n):
+            tmp[m] = path[k]
+            m += 1
+        # drop repeated points
+        n = 1
+        path[0] = tmp[0]
+        for k in range(1, m):
+            d = 0.0
+            for j in range(dof):
+                d += abs(tmp[k, j] - path[n - 1, j])
+            if d > 1e-12:
+                path[n] = tmp[k]
+                n += 1
+    return n
+
+
+def _kernel_args(ch) -> tuple:
+    """The packed cover model in the argument order of the edge kernels."""
+    return (ch.rates, ch.pair_rates, *ch._geo, ch._body_joint, ch._obs_mask, ch._otype,
+            ch._oinv, ch._oparam, ch._ocenter, ch._orad, ch.pairs)  # fmt: skip
+
+
+def cover_bounds(checker, Q: np.ndarray, cap: float) -> np.ndarray:
+    """(N,) smallest cover bound [m] of each state of Q (N, 6), capped at ``cap``."""
+    ch = checker
+    Q = np.ascontiguousarray(np.atleast_2d(Q), dtype=float)
+    out = np.empty(len(Q))
+    state_bounds(Q, float(cap), *ch._geo, ch._obs_mask, ch._otype, ch._oinv, ch._oparam,
+                 ch._ocenter, ch._orad, ch.pairs, out)  # fmt: skip
+    return out
+
+
 def sphere_rrtc_solve(checker, q_start, goals, *, seed: int, step: float, deadline: float,
-                      max_nodes: int = 20000, max_walk: int = 400, chunk: int = 4):  # fmt: skip
+                      max_nodes: int = 20000, max_walk: int = 400, chunk: int = 16,
+                      stats: np.ndarray | None = None):  # fmt: skip
     """RRT-Connect whose states and edges are certified by the cover spheres alone.
 
     Args:
         checker: CollisionChecker (its packed sphere model is used).
-        q_start: (6,) [rad]; goals: (M, 6) [rad], roots of the second tree.
+        q_start: (6,) [rad]; goals: (M, 6) [rad], roots of the second tree (the direct edge
+            to each is tried first).
         seed: random seed (same seed, same path); step: extension range [rad].
         deadline: ``time.perf_counter()`` value to stop at; checked every ``chunk`` iterations.
+        stats: optional (NSTAT,) int64 counters (states, edges, walked edges, sub-intervals).
 
     Returns:
         (path (K, 6) or None, goal index or -1, status ``ok`` | ``timeout`` | ``full``). Every
-        edge of a returned path passed :func:`planning.collision.kernels.walk_edge` (certified
-        against the covers, hence the exact geometry).
+        edge of a returned path passed :func:`edge_free` (certified against the covers, hence
+        the exact geometry).
     """
-    run = rrtc_run
     ch = checker
     dof = ch.arm.dof
     T = np.zeros((2, max_nodes, dof))
@@ -251,13 +509,12 @@ def sphere_rrtc_solve(checker, q_start, goals, *, seed: int, step: float, deadli
     counts = np.array([1, len(goals), 0, 0], np.int64)
     lo = np.ascontiguousarray(ch.arm.limits.lower, dtype=float)
     hi = np.ascontiguousarray(ch.arm.limits.upper, dtype=float)
+    st = stats if stats is not None else np.zeros(NSTAT, np.int64)
     s = int(seed) & 0x7FFFFFFF
+    args = _kernel_args(ch)
     while True:
-        a, b = run(
-            T, par, counts, lo, hi, float(step), int(chunk), s, int(max_walk), ch.rates,
-            ch.pair_rates, *ch._geo, ch._body_joint, ch._obs_mask, ch._otype, ch._oinv,
-            ch._oparam, ch._ocenter, ch._orad, ch.pairs,
-        )  # fmt: skip
+        a, b = rrtc_run(T, par, counts, lo, hi, float(step), int(chunk), s, int(max_walk),
+                        *args, st)  # fmt: skip
         s = -1
         if a >= 0:
             break
@@ -279,20 +536,38 @@ def sphere_rrtc_solve(checker, q_start, goals, *, seed: int, step: float, deadli
     return path, int(root), "ok"
 
 
+def sphere_shortcut(checker, path: np.ndarray, *, seed: int, rounds: int, deadline: float,
+                    max_walk: int = 400, chunk: int = 8,
+                    stats: np.ndarray | None = None) -> np.ndarray:  # fmt: skip
+    """Shorten a cover-certified path: the greedy farthest-visible pass, then up to
+    ``rounds`` random shortcuts (in chunks between deadline checks), every new edge certified
+    by :func:`edge_free`. Same seed, same result (given the same rounds completed)."""
+    args = _kernel_args(checker)
+    st = stats if stats is not None else np.zeros(NSTAT, np.int64)
+    buf = np.zeros((len(path) + 2 * max(rounds, 0) + 2, path.shape[1]))
+    buf[: len(path)] = path
+    n = greedy_shortcut(buf, len(path), int(max_walk), *args, st)
+    s = int(seed) & 0x7FFFFFFF
+    done = 0
+    while done < rounds and n >= 3 and time.perf_counter() < deadline:
+        k = min(chunk, rounds - done)
+        n = random_shortcut(buf, n, k, s, int(max_walk), *args, st)
+        s = -1
+        done += k
+    return buf[:n].copy()
+
+
 def sphere_edge(checker, max_walk: int = 400):
     """``edge(qa, qb) -> bool``: the covers certify the straight segment (no exact call);
-    ``max_walk`` adaptive walk steps where the inflated samples are not enough (0: reject)."""
-    ch = checker
+    ``max_walk`` adaptive walk steps per tight sub-interval (0: reject such edges)."""
+    args = _kernel_args(checker)
     res = np.empty(4)
+    st = np.zeros(NSTAT, np.int64)
 
     def edge(qa: np.ndarray, qb: np.ndarray) -> bool:
-        return bool(
-            edge_free(
-                np.ascontiguousarray(qa, dtype=float), np.ascontiguousarray(qb, dtype=float),
-                ch.rates, ch.pair_rates, *ch._geo, ch._body_joint, ch._obs_mask, ch._otype,
-                ch._oinv, ch._oparam, ch._ocenter, ch._orad, ch.pairs, int(max_walk), res,
-            )
-        )  # fmt: skip
+        qa = np.ascontiguousarray(qa, dtype=float)
+        qb = np.ascontiguousarray(qb, dtype=float)
+        return bool(edge_free(qa, qb, *args, int(max_walk), res, st))
 
     return edge
 
@@ -301,4 +576,7 @@ def warm_up(checker) -> None:
     """Compile (or load from numba's cache) the search kernels outside any timed call."""
     q = np.zeros(checker.arm.dof)
     sphere_edge(checker, 0)(q, q + 1e-3)
+    cover_bounds(checker, q[None], 0.01)
     sphere_rrtc_solve(checker, q, q[None] + 1e-3, seed=0, step=0.5, deadline=0.0, chunk=1)
+    path = np.array([q, q + 1e-3, q + 2e-3, q + 3e-3])
+    sphere_shortcut(checker, path, seed=0, rounds=1, deadline=time.perf_counter() + 1.0)
