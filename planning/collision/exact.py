@@ -112,7 +112,8 @@ class ExactModel:
             None if h is None else fcl.CollisionObject(h, fcl.Transform()) for _, h in geoms
         ]
         self.obstacles = [obstacle_object(p) for p in obstacles]
-        # half-spaces are handled in closed form (FCL's distance to a Halfspace crashes)
+        # half-spaces are handled in closed form: python-fcl 0.7.0.11's distance to a
+        # Halfspace (or Plane) segfaults for every shape (tests/test_collision_fcl_plane.py)
         self.planes = [
             (p.X_BO[:3, 2].copy(), float(p.X_BO[:3, 2] @ p.X_BO[:3, 3]))
             if p.type == "plane"
