@@ -16,7 +16,7 @@ import pytest
 import yaml
 
 from arm.model import load_arm
-from arm.trajectory import Trajectory, verify_trajectory
+from planning.picking.recheck import verify_segment
 
 pytestmark = pytest.mark.skipif(shutil.which("harvest-arm") is None, reason="no console script")
 
@@ -88,8 +88,6 @@ def test_demo_plan_segments_verify(demo):
         plan = json.loads((folder / "plan.json").read_text())
         for fruit in plan["fruits"]:
             for seg in fruit["segments"]:
-                traj = Trajectory.from_dict(seg)
-                toppra = seg["name"] in ("transit", "place")
-                assert verify_trajectory(traj, arm.limits, check_jerk=not toppra).ok
+                assert not verify_segment(seg, arm.limits), (fruit["id"], seg["name"])
                 n += 1
     assert n >= 4

@@ -21,6 +21,7 @@ import yaml
 
 from arm.model import load_arm
 from arm.trajectory import Trajectory, verify_trajectory
+from planning.picking.recheck import stage_spans
 
 pytestmark = pytest.mark.skipif(shutil.which("harvest-arm") is None, reason="no console script")
 
@@ -172,20 +173,35 @@ def test_every_segment_verified_and_certified(planned):
     for fruit in sorted(
         (f for f in doc["fruits"] if f["status"] == "planned"), key=lambda f: f["order"]
     ):
-        names = [s["name"] for s in fruit["segments"]]
-        assert names[0] == "transit" and "approach" in names and "place" in names
+        stages = [span.name for seg in fruit["segments"] for span in stage_spans(seg)]
+        assert stages[0] == "transit" and "approach" in stages and "place" in stages
         for seg in fruit["segments"]:
             traj = Trajectory.from_dict(seg)
             assert np.allclose(traj.q_start, q_prev, atol=1e-6)  # continuous across segments
             q_prev = traj.q_end
-            toppra = seg["name"] in ("transit", "place")
+            # every segment starts and ends at rest (executors run them one by one)
+            assert np.abs(traj.sample([0.0, traj.duration]).qd).max() < 1e-9, seg["name"]
+            toppra = any(s.name in ("transit", "place") for s in stage_spans(seg))
             report = verify_trajectory(traj, arm.limits, rate_hz=1000, check_jerk=not toppra)
             assert report.ok, (fruit["id"], seg["name"], report.reasons)
-            Q = traj.sample(traj.sample_times(100.0)).q
-            cert = checker(seg).certify_path(Q)
-            assert cert.ok, (fruit["id"], seg["name"], cert.reason)
+            spans = stage_spans(seg)
+            for span, after in zip(spans[:-1], spans[1:], strict=True):
+                # joined stages meet at the same position and velocity, and the velocity is
+                # along the Cartesian stage's line (not at rest: that is the point)
+                a = span.trajectory.sample([span.trajectory.duration])
+                b = after.trajectory.sample([0.0])
+                assert np.allclose(a.q, b.q, atol=1e-9) and np.allclose(a.qd, b.qd, atol=1e-6)
+                assert np.abs(a.qd).max() > 1e-3
+            for span in spans:
+                if span.name not in ("transit", "place"):  # Cartesian stages keep jerk limits
+                    report = verify_trajectory(span.trajectory, arm.limits, rate_hz=1000)
+                    assert report.ok, (fruit["id"], span.name, report.reasons)
+                span_seg = {"allowed": list(span.allowed), "attached": list(span.attached)}
+                Q = span.trajectory.sample(span.trajectory.sample_times(100.0)).q
+                cert = checker(span_seg).certify_path(Q)
+                assert cert.ok, (fruit["id"], span.name, cert.reason)
             n += 1
-    assert n >= 4 * 4
+    assert n >= 4 * 3
 
 
 def test_grasp_puts_tool_z_through_fruit_centre(planned):
@@ -194,8 +210,8 @@ def test_grasp_puts_tool_z_through_fruit_centre(planned):
     for fruit in doc["fruits"]:
         if fruit["status"] != "planned":
             continue
-        approach = next(s for s in fruit["segments"] if s["name"] == "approach")
-        assert approach.get("gripper") == "close"
+        approach = next(s for s in fruit["segments"] if s["name"].endswith("approach"))
+        assert approach.get("gripper") == "close"  # at rest at the grasp: its segment's end
         X = arm.fk(np.asarray(approach["q"][-1]))
         z, p = X[:3, 2], X[:3, 3]
         c = np.asarray(fruit["target"]["center"])

@@ -86,11 +86,23 @@ def pickable(context, fruit, options: BenchOptions) -> bool:
     return False
 
 
+def stage_times(fruit_plan) -> dict[str, float]:
+    """Arm time [s] of each stage of a planned fruit, in execution order.
+
+    Stages joined at speed (:mod:`planning.picking.join`) keep their own motions, so each
+    counts its own time.
+    """
+    out: dict[str, float] = {}
+    for segment in fruit_plan.segments:
+        out[segment.name] = out.get(segment.name, 0.0) + segment.trajectory.duration
+    return out
+
+
 def recheck_plan(doc: dict, scene, arm) -> tuple[int, int, int]:
     """(segments, verifier failures, collision failures) of a plan document, re-checked."""
-    from arm.trajectory import Trajectory, verify_trajectory
     from planning.collision import Attached, CollisionChecker
     from planning.picking.checking import fcl_safe_scene
+    from planning.picking.recheck import stage_spans, verify_segment
     from planning.scene import capsule, sphere
 
     body, held = doc["gripper"]["body"], doc["gripper"]["held"]
@@ -111,19 +123,23 @@ def recheck_plan(doc: dict, scene, arm) -> tuple[int, int, int]:
     for fruit in doc["fruits"]:
         for seg in fruit["segments"]:
             n += 1
-            traj = Trajectory.from_dict(seg)
-            toppra = seg["name"] in ("transit", "place")
-            if not verify_trajectory(traj, arm.limits, check_jerk=not toppra).ok:
+            if verify_segment(seg, arm.limits):
                 bad_verify += 1
-            # as `harvest-arm execute` does: the plan's one held-fruit sphere on the segments
-            # that hold a fruit, none on the others
-            radius = float(held["radius"]) if held and seg.get("attached") else 0.0
-            key = (tuple(sorted(seg["allowed"])), radius)
-            if key not in cache:
-                cache[key] = CollisionChecker(arm, safe, attached=attached(radius), allowed=key[0])
-            Q = traj.sample(traj.sample_times(100.0)).q
-            if not cache[key].certify_path(Q).ok:
-                bad_collision += 1
+            # as `harvest-arm execute` does: the plan's one held-fruit sphere on the stages
+            # that hold a fruit, none on the others; each stage of a joined segment with its
+            # own allowed names
+            free = True
+            for span in stage_spans(seg):
+                radius = float(held["radius"]) if held and span.attached else 0.0
+                key = (tuple(sorted(span.allowed)), radius)
+                if key not in cache:
+                    cache[key] = CollisionChecker(
+                        arm, safe, attached=attached(radius), allowed=key[0]
+                    )
+                traj = span.trajectory
+                Q = traj.sample(traj.sample_times(100.0)).q
+                free = free and cache[key].certify_path(Q).ok
+            bad_collision += not free
     return n, bad_verify, bad_collision
 
 
@@ -143,6 +159,7 @@ def run_orchard_bench(options: BenchOptions) -> dict:
     plan_fruits(arm, orchard_scene(10_000 + options.seed, trees=1, fruits=4), strict=False)
     rows, per_scene = [], []
     all_plan_ms, all_arm_s = [], []
+    by_stage: dict[str, list[float]] = {}
     totals = dict(
         fruits=0,
         pickable=0,
@@ -179,6 +196,10 @@ def run_orchard_bench(options: BenchOptions) -> dict:
         arm_s = [f.motion_time_s for f in plan.fruits if f.status == "planned"]
         all_plan_ms += plan_ms
         all_arm_s += arm_s
+        for f in plan.fruits:
+            if f.status == "planned":
+                for name, duration in stage_times(f).items():
+                    by_stage.setdefault(name, []).append(duration)
         missed = [
             {"id": f.fruit.id, "status": f.status, "reason": f.reason}
             for f in plan.fruits
@@ -261,7 +282,15 @@ def run_orchard_bench(options: BenchOptions) -> dict:
         f"<= 4 s arm time per fruit (got {arm_per_fruit or float('nan'):.2f} s), "
         f"0 verifier/collision failures (got {totals['verify_fail']}/{totals['collision_fail']})"
     )
-    table = format_table(headers, rows) + "\n" + goals
+    n_planned = max(1, totals["planned"])
+    stages = {
+        name: {"mean_per_fruit_s": sum(v) / n_planned, "median_s": median(v), "count": len(v)}
+        for name, v in by_stage.items()
+    }
+    breakdown = "arm time per stage (mean per planned fruit / median when present): " + ", ".join(
+        f"{name} {st['mean_per_fruit_s']:.2f}/{st['median_s']:.2f} s" for name, st in stages.items()
+    )
+    table = format_table(headers, rows) + "\n" + goals + "\n" + breakdown
     payload = {
         "benchmark": "orchard",
         "options": asdict(options),
@@ -272,6 +301,7 @@ def run_orchard_bench(options: BenchOptions) -> dict:
         "planning_ms_p95": percentile(all_plan_ms, 95),
         "arm_s_per_planned_fruit": arm_per_fruit,
         "arm_s_per_fruit_median": median(all_arm_s) if all_arm_s else None,
+        "arm_s_by_stage": stages,
         "totals": totals,
         "scenes": per_scene,
     }

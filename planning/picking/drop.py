@@ -71,6 +71,10 @@ DEFAULT_BIN_PLACES = (
 )
 
 
+#: Rolls about the tool axis tried at a default drop pose.
+DROP_ROLLS = 8
+
+
 def default_drop_poses(context: PickContext, fruits: list) -> list[np.ndarray]:
     """Candidate drop TCP poses X_BD (4, 4), tool down, in :data:`DEFAULT_BIN_PLACES` order."""
     if fruits:
@@ -92,9 +96,20 @@ def default_drop_poses(context: PickContext, fruits: list) -> list[np.ndarray]:
 
 
 def drop_configurations(
-    context: PickContext, fruits: list, *, q_ref: np.ndarray, keep: int = 2
+    context: PickContext,
+    fruits: list,
+    *,
+    q_ref: np.ndarray,
+    keep: int = 2,
+    rolls: int | None = None,
 ) -> np.ndarray:
     """Collision-free bin configurations (M, 6) [rad] with a fruit held, nearest ``q_ref`` first.
+
+    A scene's ``bin`` is used as given (its joint vector, or the IK solutions of its pose).
+    Without one, the first of :func:`default_drop_poses` with a collision-free IK solution is
+    used, turned about the tool axis in ``rolls`` steps (default :data:`DROP_ROLLS`; a fruit
+    falls out of the opened gripper whatever its roll): each transit to the bin ends at the
+    nearest of them.
 
     Raises:
         NoSolution: the bin pose has no collision-free IK solution.
@@ -108,19 +123,30 @@ def drop_configurations(
             raise NoSolution(f"bin.q is in collision ({pairs[:1]})")
         return q[None, :]
     if scene_bin is not None and scene_bin.X_BD is not None:
-        poses, source = [scene_bin.X_BD], "bin pose"
+        poses, source, n_rolls = [scene_bin.X_BD], "bin pose", 1
     else:
         poses, source = default_drop_poses(context, fruits), "every default drop pose"
+        n_rolls = max(1, int(DROP_ROLLS if rolls is None else rolls))
     why = ""
     for X_BD in poses:
-        Q, why = context.ik(X_BD, q_ref)
-        if Q.shape[0] == 0:
-            continue
-        free = Q[~checker.in_collision_batch(Q)]  # sorted by distance to q_ref
+        found = []
+        for k in range(n_rolls):
+            X = X_BD.copy()
+            X[:3, :3] = X_BD[:3, :3] @ _rot_z(2.0 * np.pi * k / n_rolls)
+            Q, why = context.ik(X, q_ref)
+            if Q.shape[0]:
+                found.append(Q[~checker.in_collision_batch(Q)])
+        free = np.vstack(found) if found else np.zeros((0, context.arm.dof))
         if free.shape[0]:
-            return free[:keep]
-        why = "every IK solution is in collision"
+            order = np.argsort(np.linalg.norm(free - q_ref, axis=1), kind="stable")
+            return free[order][:keep]
+        why = why if not found else "every IK solution is in collision"
     raise NoSolution(f"{source}: {why}")
+
+
+def _rot_z(angle: float) -> np.ndarray:
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 def connected_first(

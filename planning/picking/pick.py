@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from planning.picking.context import PickContext, fruit_name
+from planning.picking.join import JoinAtSpeed
 from planning.picking.stage import PickState, StageResult
 from planning.picking.stages import (
     Approach,
@@ -92,6 +93,7 @@ def pick_stages(context: PickContext, fruit, *, drop_goal: np.ndarray | None) ->
         PreGraspIK(fruit),
         Approach(fruit),
         Transit("transit", lambda s: s.chosen.q_pre, from_start=True),
+        JoinAtSpeed("transit", "approach", cartesian="approach"),
         GripperAction("grasp", "close", allowed=(target,)),
         PullBack("detach", fruit, distance=o.detach_distance, speed=o.detach_speed),
         PullBack(
@@ -111,6 +113,8 @@ def pick_stages(context: PickContext, fruit, *, drop_goal: np.ndarray | None) ->
                 held=(fruit.radius,),
                 attached=(fruit.id,),
             ),
+            JoinAtSpeed("detach", "place", cartesian="detach", unless="retreat"),
+            JoinAtSpeed("retreat", "place", cartesian="retreat"),
             GripperAction("release", "open", attached=(fruit.id,)),
         ]
     return stages
@@ -122,11 +126,13 @@ def run_stage(stage, context: PickContext, state: PickState) -> StageResult:
     One bad fruit never stops the others: the error is logged and becomes the reason.
     """
     try:
-        return stage.run(context, state)
+        result = stage.run(context, state)
     except Exception as error:  # noqa: BLE001 - one bad fruit never stops the others
         log.warning("fruit %s: stage %s raised %r", state.fruit_id, stage.name, error)
         log.debug("traceback", exc_info=True)
-        return StageResult(stage.name, FAILED, f"{type(error).__name__}: {error}")
+        result = StageResult(stage.name, FAILED, f"{type(error).__name__}: {error}")
+    state.done[result.name] = result
+    return result
 
 
 def plan_pick(

@@ -54,20 +54,65 @@ def segment_dict(segment) -> dict[str, Any]:
     return out
 
 
+def joined_segment(group: list) -> dict[str, Any]:
+    """Stage results run without stopping between them (``joined``) as one plan segment.
+
+    Executors run a segment from rest to rest, so motions that meet at speed are one segment:
+    named ``transit+approach`` (say), its trajectory the stages' one after the other,
+    ``allowed`` and ``attached`` the union of theirs, and ``stages`` listing each stage's
+    ``name``, time span ``t: [t0, t1]`` [s] in the segment, ``allowed``, ``attached`` and
+    ``held_radius``, so that a re-check can hold each span to its own stage's rules.
+    """
+    from arm.trajectory import concatenate
+
+    if len(group) == 1:
+        return segment_dict(group[0])
+    traj = concatenate([s.trajectory for s in group])
+    out: dict[str, Any] = {"name": "+".join(s.name for s in group), **traj.to_dict()}
+    out["allowed"] = sorted({n for s in group for n in s.allowed})
+    out["attached"] = sorted({n for s in group for n in s.attached})
+    stages, t0 = [], 0.0
+    for s in group:
+        t1 = t0 + s.trajectory.duration
+        entry = {
+            "name": s.name,
+            "t": [t0, t1],
+            "allowed": list(s.allowed),
+            "attached": list(s.attached),
+        }
+        if s.held_radius is not None:
+            entry["held_radius"] = s.held_radius
+        stages.append(entry)
+        t0 = t1
+    out["stages"] = stages
+    return out
+
+
 def plan_segments(segments: list) -> list[dict[str, Any]]:
     """Plan segments of a pick: the motions, each gripper stage folded into the motion before.
 
     The arm holds still while the gripper acts, so a gripper stage (``grasp``, ``release``)
     is written as ``gripper: close | open`` on the motion that precedes it (executors act on
     the gripper after that motion, for the plan's ``gripper.close_time_s`` / ``open_time_s``);
-    its time still counts in ``motion_time_s``.
+    its time still counts in ``motion_time_s``. Motions joined at speed become one segment
+    (:func:`joined_segment`).
     """
-    out: list[dict[str, Any]] = []
+    groups: list[list] = []
+    grippers: dict[int, str] = {}
     for segment in segments:
-        if segment.gripper is not None and out:
-            out[-1]["gripper"] = segment.gripper
+        if segment.gripper is not None and groups:
+            grippers[len(groups) - 1] = segment.gripper
             continue
-        out.append(segment_dict(segment))
+        if groups and groups[-1][-1].joined and len(groups) - 1 not in grippers:
+            groups[-1].append(segment)
+        else:
+            groups.append([segment])
+    out: list[dict[str, Any]] = []
+    for k, group in enumerate(groups):
+        entry = joined_segment(group)
+        if k in grippers:
+            entry["gripper"] = grippers[k]
+        out.append(entry)
     return out
 
 

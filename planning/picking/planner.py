@@ -21,6 +21,9 @@ from planning.picking.session import FruitPlan, PickPlan, plan_picks
 from planning.picking.status import REJECTED
 from planning.picking.validate import fruit_problems
 
+#: Bin configurations every transit to the bin may end at (nearest straight one first).
+DROP_GOALS = 2
+
 
 def plan_fruits(
     arm,
@@ -75,9 +78,9 @@ def plan_fruits(
     q_ref = reference_configuration(context, good)
     context.q_ref = q_ref
     drop = drop_configurations(
-        context, good, q_ref=q_ref if q_ref is not None else np.zeros(arm.dof), keep=8
+        context, good, q_ref=q_ref if q_ref is not None else np.zeros(arm.dof), keep=16
     )
-    drop = connected_first(context, drop, q_ref)[:2]
+    drop = connected_first(context, drop, q_ref)[:DROP_GOALS]
     start = (
         np.asarray(q_start, dtype=float)
         if q_start is not None

@@ -34,6 +34,8 @@ class StageResult:
         attached: id of the fruit held during the motion, or None.
         held_radius: radius [m] of the held-fruit sphere the motion was checked with (None:
             the plan's default, ``gripper.held``).
+        joined: the motion ends moving and the next stage's motion starts with the same joint
+            velocity (:class:`planning.picking.join.JoinAtSpeed`): the plan runs them as one.
     """
 
     name: str
@@ -46,6 +48,7 @@ class StageResult:
     allowed: tuple[str, ...] = ()
     attached: tuple[str, ...] = ()
     held_radius: float | None = None
+    joined: bool = False
 
     @property
     def ok(self) -> bool:
@@ -65,6 +68,7 @@ class PickState:
         q: the configuration at the end of the last motion stage [rad], shape (6,).
         fruit_id: the fruit being picked.
         paths: certified paths a stage hands to a later one (by stage name).
+        done: the latest result of each stage that ran (by stage name).
     """
 
     q_start: np.ndarray
@@ -74,6 +78,7 @@ class PickState:
     chosen: Any = None
     q: np.ndarray | None = None
     paths: dict[str, Any] = field(default_factory=dict)
+    done: dict[str, Any] = field(default_factory=dict)
 
 
 class Stage(Protocol):

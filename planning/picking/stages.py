@@ -32,6 +32,7 @@ from planning.picking.grasps import (
     round_fruit_grasps,
     stem_cut_grasps,
 )
+from planning.picking.line_timing import LinePath, line_trajectory
 from planning.picking.motion import line_path, transit_path
 from planning.picking.sequence import move_time
 from planning.picking.stage import PickState, StageResult
@@ -362,8 +363,7 @@ class Approach:
                 reasons.append(plan.reason)
                 continue
             path = np.asarray(plan.path)
-            traj = timing.cartesian_trajectory(path, o.standoff, o.approach_speed, context.limits)
-            check = check_motion(context, traj, checker, path)
+            check, line = time_line(context, checker, path, o.standoff, o.approach_speed)
             if not check.ok:
                 reasons.append(check.reason)
                 continue
@@ -381,6 +381,9 @@ class Approach:
                 "min_clearance": check.min_clearance,
                 "waypoints": path.shape[0],
                 "option": option,
+                "line": line,
+                "speed": o.approach_speed,
+                "checker": checker,
             }
             return _timed(result, start)
         return None
@@ -443,7 +446,12 @@ class Transit:
             attached=self.attached,
             held_radius=held_radius,
         )
-        result.info = {"min_clearance": motion.min_clearance, "waypoints": motion.path.shape[0]}
+        result.info = {
+            "min_clearance": motion.min_clearance,
+            "waypoints": motion.path.shape[0],
+            "path": motion.path,
+            "checker": checker,
+        }
         if not self.from_start:
             state.q = motion.trajectory.q_end
         else:
@@ -609,8 +617,7 @@ class PullBack:
                 StageResult(self.name, IN_COLLISION, f"{self.name} blocked: {plan.reason}"), start
             )
         path = np.asarray(plan.path)
-        traj = timing.cartesian_trajectory(path, self.distance, self.speed, context.limits)
-        check = check_motion(context, traj, checker, path)
+        check, line = time_line(context, checker, path, self.distance, self.speed)
         if not check.ok:
             return _timed(StageResult(self.name, FAILED, check.reason), start)
         state.q = check.trajectory.q_end
@@ -623,5 +630,32 @@ class PullBack:
             attached=(self.fruit.id,) if self.held else (),
             held_radius=context.radius_of(self.fruit.id),
         )
-        result.info = {"min_clearance": check.min_clearance}
+        result.info = {
+            "min_clearance": check.min_clearance,
+            "line": line,
+            "speed": self.speed,
+            "checker": checker,
+        }
         return _timed(result, start)
+
+
+def time_line(context: PickContext, checker, path: np.ndarray, length: float, speed: float):
+    """Rest-to-rest timing of a Cartesian stage's joint path (K, 6), checked: (check, line).
+
+    Two profiles are timed and checked: the minimum-jerk quintic scaling
+    (:func:`planning.picking.timing.cartesian_trajectory`) and the jerk-limited time-optimal
+    one (:func:`planning.picking.line_timing.line_trajectory`); the shorter that passes
+    :func:`check_motion` is kept. ``line`` is the path's spline (for a later join).
+    """
+    line = LinePath.through(path, length)
+    quintic = timing.cartesian_trajectory(path, length, speed, context.limits)
+    options = [quintic]
+    fast = line_trajectory(line, speed, context.limits, context.arm.limits)
+    if fast is not None and fast.duration < quintic.duration:
+        options.insert(0, fast)
+    check = None
+    for traj in options:
+        check = check_motion(context, traj, checker, path)
+        if check.ok:
+            return check, line
+    return check, line

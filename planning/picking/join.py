@@ -1,0 +1,200 @@
+"""Stage: run two consecutive motions of a pick without stopping between them.
+
+The arm must be at rest while the gripper acts (grasp, release), not at the pre-grasp nor where
+the detach hands over to the transit to the bin. :class:`JoinAtSpeed` re-times a transit and
+the Cartesian stage next to it so that they meet at a common joint velocity along the line:
+
+- ``transit -> approach``: the transit (toppra, :func:`arm.trajectory.toppra_retime`) ends at
+  the pre-grasp moving along the approach line at its top rate; the approach (jerk-limited,
+  :mod:`planning.picking.line_timing`) starts at that rate and stops at the grasp.
+- ``detach -> place``: the detach starts at rest at the grasp and ends at its top rate; the
+  transit to the bin starts with that velocity and stops at the bin.
+
+The transit's spline leaves its certified straight segments near the junction (it turns into
+the line's direction), so each re-timed motion is certified as its own path: sampled every
+``SAMPLE_DT`` s, the straight joint segments between samples certified by the checker the
+stage was planned with, and the certificate's clearance must exceed a bound on how far the
+trajectory strays from those chords (``dt^2 / 8 * peak |qdd|`` per joint, times a lever arm).
+Both motions pass the trajectory verifier (the Cartesian one with its jerk limit). When any
+check fails, or the joined pair is not faster, the two rest-to-rest motions stay as they were.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from arm.trajectory import Trajectory, peak_abs, toppra_retime, verify_trajectory
+from planning.picking.context import PickContext
+from planning.picking.line_timing import LinePath, line_trajectory
+from planning.picking.stage import PickState, StageResult
+from planning.picking.status import PLANNED
+
+log = logging.getLogger(__name__)
+
+#: Sampling interval of the certification of a re-timed motion [s].
+SAMPLE_DT = 0.01
+#: Upper bound of the distance of any arm or gripper point from any joint axis [m] (UR5e reach
+#: plus the gripper), turning joint deviations from a chord into a displacement bound.
+LEVER_ARM = 1.3
+#: Fractions of the line's top rate tried at the junction (the fastest valid pair is kept).
+RATE_FRACTIONS = (1.0, 0.5)
+#: Lead-in lengths [rad] tried: 0 leaves the transit's path as planned; a positive one adds a
+#: waypoint that far from the junction along the line's joint tangent, so the transit's
+#: spline turns into the line before the junction instead of bowing along its last segment.
+LEAD_INS = (0.0, 0.15)
+
+
+@dataclass(frozen=True)
+class SampledCertificate:
+    """Outcome of :func:`certify_sampled`: ok, reason, clearance [m], chord bound [m]."""
+
+    ok: bool
+    reason: str
+    min_clearance: float
+    chord_bound: float
+
+
+def certify_sampled(checker, traj: Trajectory, dt: float = SAMPLE_DT) -> SampledCertificate:
+    """Certify ``traj`` as the polyline of its samples every ``dt`` [s], with a chord bound.
+
+    Between two samples the trajectory is within ``dt^2 / 8 * peak |qdd_j|`` of the chord on
+    joint j; any point of the arm then moves at most ``LEVER_ARM * sum_j`` of that. The polyline
+    must be certified with a clearance above that bound.
+    """
+    Q = traj.sample(traj.sample_times(1.0 / dt)).q
+    cert = checker.certify_path(Q)
+    deviation = dt * dt / 8.0 * peak_abs(traj, 2)[0]
+    bound = float(LEVER_ARM * np.sum(deviation))
+    if not cert.ok:
+        return SampledCertificate(False, cert.reason, 0.0, bound)
+    if cert.min_clearance < bound:
+        return SampledCertificate(
+            False,
+            f"clearance {cert.min_clearance * 1e3:.2f} mm below the chord bound "
+            f"{bound * 1e3:.2f} mm",
+            float(cert.min_clearance),
+            bound,
+        )
+    return SampledCertificate(True, "", float(cert.min_clearance), bound)
+
+
+class JoinAtSpeed:
+    """Stage: re-time the motions ``first`` and ``second`` to meet without stopping.
+
+    Args:
+        first, second: names of consecutive stages; one is a transit (``transit``, ``place``),
+            the other a Cartesian stage (``approach``, ``detach``, ``retreat``).
+        cartesian: name of the Cartesian one (``second`` for transit -> approach, ``first``
+            for detach -> place).
+        unless: a stage whose motion, when present, runs between the two (the retreat between
+            detach and place): then they are not consecutive and stay as they are.
+    """
+
+    def __init__(self, first: str, second: str, *, cartesian: str, unless: str | None = None):
+        self.first = first
+        self.second = second
+        self.cartesian = cartesian
+        self.unless = unless
+        self.name = f"join_{first}_{second}"
+
+    def run(self, context: PickContext, state: PickState) -> StageResult:
+        start = time.perf_counter()
+        a, b = state.done.get(self.first), state.done.get(self.second)
+        result = StageResult(self.name, PLANNED, "not joined: a motion is missing")
+        if a is None or b is None or a.trajectory is None or b.trajectory is None:
+            return _timed(result, start)
+        between = state.done.get(self.unless) if self.unless else None
+        if between is not None and between.ok and between.trajectory is not None:
+            result.reason = f"not joined: {self.unless} runs between them"
+            return _timed(result, start)
+        if "line" not in (a if self.cartesian == self.first else b).info:
+            return _timed(result, start)
+        if "path" not in (b if self.cartesian == self.first else a).info:
+            return _timed(result, start)
+        old = a.trajectory.duration + b.trajectory.duration
+        reason, best = "", None
+        for fraction in RATE_FRACTIONS:
+            for lead in LEAD_INS:
+                pair, why = self._retime(context, a, b, fraction, lead)
+                if pair is None:
+                    reason = reason or why
+                    continue
+                new = pair[0].duration + pair[1].duration
+                if new >= old:
+                    reason = reason or f"joined {new:.2f} s is not faster than {old:.2f} s"
+                elif best is None or new < best[0]:
+                    best = (new, pair, fraction, lead)
+        if best is None:
+            result.reason = f"not joined: {reason}"
+            return _timed(result, start)
+        new, pair, fraction, lead = best
+        a.trajectory, b.trajectory = pair
+        a.joined = True
+        result.reason = f"joined at speed: {old:.2f} -> {new:.2f} s"
+        result.info = {"saved_s": old - new, "rate_fraction": fraction, "lead_in": lead}
+        return _timed(result, start)
+
+    def _retime(self, context, a: StageResult, b: StageResult, fraction: float, lead: float):
+        """(first, second) re-timed trajectories meeting at speed, or (None, reason)."""
+        cart = a if self.cartesian == self.first else b
+        transit = b if cart is a else a
+        line: LinePath = cart.info["line"]
+        speed = cart.info["speed"]
+        rate = fraction * line.max_rate(speed, context.limits)
+        into_line = cart is b  # transit -> approach
+        u = 0.0 if into_line else 1.0
+        qd = rate * line.tangent(u)
+        path = _with_lead_in(np.asarray(transit.info["path"], dtype=float), qd, lead, into_line)
+        if into_line:
+            timed = toppra_retime(path, context.limits, qd_goal=qd)
+            cart_traj = line_trajectory(
+                line, speed, context.limits, context.arm.limits, u_rate_start=rate
+            )
+        else:
+            timed = toppra_retime(path, context.limits, qd_start=qd)
+            cart_traj = line_trajectory(
+                line, speed, context.limits, context.arm.limits, u_rate_end=rate
+            )
+        if not timed.ok or timed.trajectory is None:
+            return None, f"toppra: {timed.reason}"
+        if cart_traj is None:
+            return None, f"no jerk-limited {cart.name} profile at {fraction:.0%} of its top rate"
+        transit_traj = timed.trajectory
+        report = verify_trajectory(transit_traj, context.arm.limits, check_jerk=False)
+        if not report.ok:
+            return None, "trajectory verifier: " + "; ".join(report.reasons[:1])
+        for traj, stage in ((transit_traj, transit), (cart_traj, cart)):
+            cert = certify_sampled(stage.info["checker"], traj)
+            if not cert.ok:
+                return None, f"{stage.name} collision check: {cert.reason}"
+        first, second = (transit_traj, cart_traj) if into_line else (cart_traj, transit_traj)
+        jump = float(np.max(np.abs(first.sample(first.t_end).qd - second.sample(0.0).qd)))
+        if jump > 1e-6 * max(1.0, float(np.max(np.abs(qd)))):
+            return None, f"velocity mismatch {jump:.2g} rad/s at the junction"
+        return (first, second), ""
+
+
+def _with_lead_in(path: np.ndarray, qd: np.ndarray, lead: float, at_end: bool) -> np.ndarray:
+    """``path`` (K, dof) with a waypoint ``lead`` [rad] before its end (or after its start)
+    along the junction velocity ``qd`` (no change for ``lead`` 0 or a too short end piece)."""
+    if lead <= 0:
+        return path
+    direction = qd / np.linalg.norm(qd)
+    end, neighbour = (path[-1], path[-2]) if at_end else (path[0], path[1])
+    if np.linalg.norm(neighbour - end) < 2.0 * lead:
+        return path
+    extra = end - lead * direction if at_end else end + lead * direction
+    return (
+        np.vstack([path[:-1], extra, path[-1:]])
+        if at_end
+        else np.vstack([path[:1], extra, path[1:]])
+    )
+
+
+def _timed(result: StageResult, start: float) -> StageResult:
+    result.planning_time_s = time.perf_counter() - start
+    return result
