@@ -20,7 +20,8 @@ from arm.controller.demo_motion import quintic_duration, quintic_segment
 from arm.controller.plan import plan_from_dict
 from arm.errors import FileFormatError
 from arm.model import load_arm
-from planning.commands.execute import held_sphere
+from arm.trajectory import concatenate
+from planning.commands.execute import held_sphere, span_samples
 from planning.picking.gripper import Gripper
 
 EXE = shutil.which("harvest-arm")
@@ -111,14 +112,32 @@ def test_plan_segments_read_their_held_radius():
             plan_from_dict(doc)
 
 
-@pytest.mark.skipif(EXE is None, reason="harvest-arm console script not installed")
-def test_execute_checks_each_segment_with_its_own_held_fruit(tmp_path):
+def _scene(tmp_path):
     p = _obstacle()
     scene = tmp_path / "scene.yaml"
     scene.write_text(
         f"obstacles:\n  - {{name: twig, type: sphere, center: [{p[0]}, {p[1]}, {p[2]}], "
         f"radius: {OBSTACLE_R}}}\n"
     )
+    return scene
+
+
+def _execute(path):
+    out = subprocess.run(
+        [EXE, "execute", str(path), "--mode", "kinematic", "--json"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    return out, json.loads(out.stdout) if out.stdout.strip() else {}
+
+
+needs_cli = pytest.mark.skipif(EXE is None, reason="harvest-arm console script not installed")
+
+
+@needs_cli
+def test_execute_checks_each_segment_with_its_own_held_fruit(tmp_path):
+    scene = _scene(tmp_path)
     doc, t_big, t_small = _plan(per_segment=True)
     # the premise, from forward kinematics alone
     assert _gap(t_small, SMALL) == pytest.approx(0.01, abs=1e-3)
@@ -129,14 +148,8 @@ def test_execute_checks_each_segment_with_its_own_held_fruit(tmp_path):
         doc["scene"] = str(scene)
         path = tmp_path / f"plan_{per_segment}.json"
         path.write_text(json.dumps(doc))
-        out = subprocess.run(
-            [EXE, "execute", str(path), "--mode", "kinematic", "--json"],
-            capture_output=True,
-            text=True,
-            timeout=120,
-        )
+        out, result = _execute(path)
         assert out.returncode == code, out.stdout + out.stderr
-        result = json.loads(out.stdout)
         status = {s["name"]: s["status"] for s in result["segments"]}
         assert status["big/retreat"] == "completed"
         if per_segment:
@@ -144,3 +157,45 @@ def test_execute_checks_each_segment_with_its_own_held_fruit(tmp_path):
         else:
             assert status["small/retreat"] == "refused"
             assert "collision" in result["segments"][1]["reason"]
+
+
+def test_span_samples_cover_the_span_finely():
+    _, _, traj = _plan(per_segment=True)
+    t0, t1 = 0.2, traj.duration - 0.1
+    Q = span_samples(traj, t0, t1, max_step=0.004)
+    assert np.max(np.abs(np.diff(Q, axis=0))) <= 0.004
+    assert np.allclose(Q[0], traj.sample(t0).q) and np.allclose(Q[-1], traj.sample(t1).q)
+
+
+@needs_cli
+def test_joined_stages_are_checked_each_with_its_own_held_fruit(tmp_path):
+    """One segment of two joined stages (holding the big fruit, then the small one past the
+    obstacle): checked span by span it runs; with the small span given the big radius, or
+    with no spans (the segment's rules: the plan's one held sphere), it is refused, and the
+    refusal points into the small fruit's span."""
+    scene = _scene(tmp_path)
+    doc, t_big, t_small = _plan(per_segment=True)
+    joined = concatenate([t_big, t_small])
+    t1, t2 = t_big.duration, joined.duration
+    seg = {"name": "retreat+retreat", **joined.to_dict(rate_hz=100)}
+    seg.update(allowed=[], attached=["big", "small"])
+    spans = [
+        {"name": "retreat", "t": [0.0, t1], "allowed": [], "attached": ["big"]},
+        {"name": "retreat", "t": [t1, t2], "allowed": [], "attached": ["small"]},
+    ]
+    doc["scene"] = str(scene)
+    doc["fruits"] = [{"id": "both", "status": "planned", "order": 0, "segments": [seg]}]
+    cases = (("own", BIG, SMALL, 0), ("big", BIG, BIG, 1), ("none", None, None, 1))
+    for label, r_a, r_b, code in cases:
+        spans[0]["held_radius"], spans[1]["held_radius"] = r_a, r_b
+        seg["stages"] = spans if r_a is not None else None
+        path = tmp_path / f"joined_{label}.json"
+        path.write_text(json.dumps(doc))
+        out, result = _execute(path)
+        assert out.returncode == code, (label, out.stdout + out.stderr)
+        if code:
+            reason = result["segments"][0]["reason"]
+            assert "collision" in reason
+            first = int(reason.split("first at sample ")[1].split(")")[0])
+            n = int(reason.split(" checked configurations")[0].split(" of ")[-1])
+            assert first / (n - 1) * t2 > t1 - 0.05  # inside the small fruit's span

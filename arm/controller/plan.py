@@ -1,11 +1,14 @@
 """Running a plan file: every planned fruit's segments in order, the gripper between them.
 
 A plan (DESIGN.md) is ``{arm, scene?, gripper?, fruits: [{id, status, order, segments: [{name,
-t, q, qd, qdd, gripper?, allowed?, attached?, held_radius?}]}]}``; a bare trajectory
-``{t, q, qd, qdd}`` is a plan with one segment. Fruits run in ``order``; only ``planned``
-fruits have motion. A segment with ``gripper: close | open`` is followed by that gripper
-action (the plan's ``gripper.close_time_s`` / ``open_time_s``, default 0.3 s). Execution
-stops at the first segment that does not complete.
+t, q, qd, qdd, gripper?, allowed?, attached?, held_radius?, stages?}]}]}``; a bare trajectory
+``{t, q, qd, qdd}`` is a plan with one segment. A segment made of several planning stages
+run without stopping lists them in ``stages: [{name, t: [t0, t1], allowed, attached,
+held_radius?}]`` (each stage's time span in the segment and its own collision rules).
+Fruits run in ``order``; only ``planned`` fruits have motion. A segment with
+``gripper: close | open`` is followed by that gripper action (the plan's
+``gripper.close_time_s`` / ``open_time_s``, default 0.3 s). Execution stops at the first
+segment that does not complete.
 """
 
 from __future__ import annotations
@@ -34,6 +37,26 @@ DEFAULT_GRIPPER_TIME = 0.3  # [s]
 
 
 @dataclass(frozen=True)
+class StageSpan:
+    """The time span of one planning stage inside a segment, with its collision rules.
+
+    Attributes:
+        name: stage name.
+        t0, t1: span [s] from the segment's start.
+        allowed: scene names the stage's motion may touch.
+        attached: fruit ids held during it.
+        held_radius: radius of the held-fruit sphere it was checked with [m], or None.
+    """
+
+    name: str
+    t0: float
+    t1: float
+    allowed: tuple[str, ...] = ()
+    attached: tuple[str, ...] = ()
+    held_radius: float | None = None
+
+
+@dataclass(frozen=True)
 class PlanSegment:
     """One timed motion of a plan.
 
@@ -46,6 +69,8 @@ class PlanSegment:
         attached: fruit ids held during the motion.
         held_radius: radius of the held-fruit sphere the motion was checked with [m], or
             None (the plan's ``gripper.held`` sphere applies).
+        stages: the planning stages joined in this segment, each with its own rules (empty:
+            the segment's rules apply throughout).
     """
 
     fruit: str
@@ -55,6 +80,7 @@ class PlanSegment:
     allowed: tuple[str, ...] = ()
     attached: tuple[str, ...] = ()
     held_radius: float | None = None
+    stages: tuple[StageSpan, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -121,15 +147,17 @@ def plan_from_dict(doc: Any, *, path: Path | None = None) -> Plan:
             gripper = seg.get("gripper")
             if gripper not in (None, "close", "open"):
                 raise FileFormatError(f"{at}.gripper", gripper, "close, open or absent")
+            trajectory = _trajectory(at, seg)
             segments.append(
                 PlanSegment(
                     fruit=str(fruit.get("id", i)),
                     name=str(seg.get("name", f"segment {k}")),
-                    trajectory=_trajectory(at, seg),
+                    trajectory=trajectory,
                     gripper=gripper,
                     allowed=tuple(seg.get("allowed") or ()),
                     attached=tuple(str(a) for a in seg.get("attached") or ()),
                     held_radius=_held_radius(f"{at}.held_radius", seg.get("held_radius")),
+                    stages=_stages(f"{at}.stages", seg.get("stages"), trajectory.duration),
                 )
             )
     if not segments:
@@ -151,6 +179,34 @@ def _held_radius(where: str, value: Any) -> float | None:
     if not (math.isfinite(value) and value > 0):
         raise FileFormatError(where, value, "a radius [m] > 0 or absent")
     return float(value)
+
+
+def _stages(where: str, value: Any, duration: float) -> tuple[StageSpan, ...]:
+    if value is None:
+        return ()
+    if not isinstance(value, list):
+        raise FileFormatError(where, type(value).__name__, "a list of stage spans")
+    out = []
+    for k, entry in enumerate(value):
+        at = f"{where}[{k}]"
+        if not isinstance(entry, dict):
+            raise FileFormatError(at, type(entry).__name__, "{name, t: [t0, t1], allowed, ...}")
+        span = entry.get("t")
+        ok = isinstance(span, list) and len(span) == 2
+        ok = ok and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in span)
+        if not ok or not (-1e-9 <= span[0] <= span[1] <= duration + 1e-6):
+            raise FileFormatError(f"{at}.t", span, f"[t0, t1] with 0 <= t0 <= t1 <= {duration:g}")
+        out.append(
+            StageSpan(
+                name=str(entry.get("name", f"stage {k}")),
+                t0=max(0.0, float(span[0])),
+                t1=min(duration, float(span[1])),
+                allowed=tuple(entry.get("allowed") or ()),
+                attached=tuple(str(a) for a in entry.get("attached") or ()),
+                held_radius=_held_radius(f"{at}.held_radius", entry.get("held_radius")),
+            )
+        )
+    return tuple(out)
 
 
 def _order(fruit: dict) -> float:

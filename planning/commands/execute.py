@@ -6,7 +6,8 @@ attached on segments that hold one, and each segment's ``allowed`` names ignored
 scene it is skipped, and the output says so. The held fruit of a segment is a sphere of that
 segment's ``held_radius`` (the radius it was certified with), placed as the plan's
 ``gripper.held`` sphere is: on the same ray from the frame origin, touching the same
-innermost point; a segment without ``held_radius`` gets ``gripper.held`` itself.
+innermost point; a segment without ``held_radius`` gets ``gripper.held`` itself. A segment
+of joined stages (``stages``) is checked span by span, each with its stage's own rules.
 """
 
 from __future__ import annotations
@@ -135,10 +136,11 @@ def collision_checks(arm, plan, *, skip: bool = False):
         entry = dict(grip["held"], **held_sphere(grip["held"], radius))
         return attached(entry)
 
-    def factory(segment):
-        holding = bool(segment.attached) and held is not None
-        allowed = tuple(sorted(n for n in segment.allowed if n in known))
-        radius = segment.held_radius if holding else None
+    def check_for(rules):
+        """The batch check for a segment's (or a stage span's) allowed, attached, radius."""
+        holding = bool(rules.attached) and held is not None
+        allowed = tuple(sorted(n for n in rules.allowed if n in known))
+        radius = rules.held_radius if holding else None
         key = (allowed, holding, radius)
         checker = cache.get(key)
         if checker is None:
@@ -147,6 +149,11 @@ def collision_checks(arm, plan, *, skip: bool = False):
             checker = CollisionChecker(arm, scene, attached=bodies, allowed=allowed)
             cache[key] = checker
         return checker.in_collision_batch
+
+    def factory(segment):
+        if not segment.stages:
+            return check_for(segment)
+        return stage_check(segment, check_for)
 
     note = f"scene {scene_path}" + (
         ", gripper body attached" if body is not None else ", no gripper geometry in the plan"
@@ -157,6 +164,61 @@ def collision_checks(arm, plan, *, skip: bool = False):
         else "; no held-fruit geometry in the plan"
     )
     return factory, note
+
+
+STAGE_STEP = 0.01  # [rad] largest joint step between the samples of a stage span
+
+
+def span_samples(traj, t0: float, t1: float, max_step: float = STAGE_STEP):
+    """Samples of ``traj`` over [t0, t1] [s], both ends included, no joint moving more than
+    ``max_step`` [rad] between neighbours; shape (N, dof)."""
+    import numpy as np
+
+    n = max(2, int(np.ceil((t1 - t0) * 500.0)) + 1)
+    while True:
+        Q = traj.sample(np.linspace(t0, t1, n)).q
+        step = float(np.max(np.abs(np.diff(Q, axis=0)))) if n > 1 else 0.0
+        if step <= max_step:
+            return Q
+        n = int(np.ceil((n - 1) * step / max_step * 1.05)) + 1
+
+
+def stage_check(segment, check_for):
+    """The collision check of a segment of joined stages: each stage span is sampled (every
+    ``STAGE_STEP`` rad or finer) and checked with its own rules (``check_for(span)``); time
+    not covered by a span is checked with the segment's rules. The returned check marks the
+    executor's samples nearest the configurations found in collision (none when every span
+    is free), so a refusal points at the right place.
+    """
+    import numpy as np
+
+    traj = segment.trajectory
+    spans = sorted(segment.stages, key=lambda s: s.t0)
+    parts, t = [], 0.0
+    for span in spans:
+        if span.t0 > t + 1e-9:
+            parts.append((t, span.t0, segment))
+        parts.append((span.t0, span.t1, span))
+        t = max(t, span.t1)
+    if traj.duration > t + 1e-9:
+        parts.append((t, traj.duration, segment))
+    found: list = []
+
+    def collision_check(Q):
+        if not found:
+            bad = [np.zeros((0, traj.dof))]
+            for t0, t1, rules in parts:
+                S = span_samples(traj, t0, t1)
+                bad.append(S[np.asarray(check_for(rules)(S), dtype=bool)])
+            found.append(np.vstack(bad))
+        Q = np.asarray(Q, dtype=float)
+        out = np.zeros(len(Q), dtype=bool)
+        if len(found[0]) and len(Q):
+            for q in found[0]:
+                out[int(np.argmin(np.max(np.abs(Q - q), axis=1)))] = True
+        return out
+
+    return collision_check
 
 
 def held_sphere(held: dict, radius: float) -> dict:
