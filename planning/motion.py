@@ -32,7 +32,7 @@ log = logging.getLogger(__name__)
 PLANNERS = ("spheres", "rrtconnect", "bitstar", "prm", "kpiece")
 STATUSES = ("ok", "start_in_collision", "goal_in_collision", "no_solution", "timeout")
 LIMIT_TOLERANCE = 1e-6  # [rad] joint values this close outside a limit are clipped onto it
-SPHERE_SHARE = 0.6  # part of the time limit the spheres search may use before OMPL takes over
+SPHERE_SHARE = 0.4  # part of the time limit the spheres search may use before OMPL takes over
 
 
 @dataclass(frozen=True)
@@ -477,7 +477,7 @@ def _sphere_solve(checker, edge, q_start, goals, opt, t0: float, stats: dict):
         start.q,
         np.array([e.q for e in ends]),
         seed=opt.seed,
-        step=min(opt.range or 0.5, 0.5),
+        step=opt.range or 0.5,
         deadline=deadline,
         stats=counters,
     )

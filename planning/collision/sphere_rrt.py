@@ -159,22 +159,33 @@ def item_walk(qa, qb, t0, t1, x, v, max_steps, C, joint, local, c_first, b_first
 
 
 @nb.njit(cache=True)
+def _level(v):
+    """Smallest L with 2**L >= v / (2 MARGIN): item grid 2**-L keeps v h / 2 <= MARGIN."""
+    L = 0
+    while L < 30 and 2.0**L * 2.0 * MARGIN < v:
+        L += 1
+    return L
+
+
+@nb.njit(cache=True)
 def edge_free(qa, qb, rates, pair_rates, C, joint, local, c_first, b_first, coarse0,
               bound0, body_joint, obs_mask, otype, oinv, oparam, ocenter, orad, pairs,
               max_steps, res, stats):  # fmt: skip
     """True when the covers certify the segment qa -> qb.
 
-    Samples t_i = i / n (n + 1 of them) with n chosen so that no point of any body moves
-    more than ``MARGIN`` within half a spacing h (v_b h / 2 <= MARGIN, v_b from the motion
-    rates, likewise for self pairs). A sample whose cover bound of body b exceeds v_b h / 2
-    (pair p: vp_p h / 2) clears b (p) for every t within h / 2 of it. Pass 1 visits the
-    samples in bisection order and rejects the edge at the first sample whose covers touch
-    (most failing edges stop after a few samples), noting each (sample, item) whose bound is
-    shorter than the half spacing. Pass 2 certifies each item separately over each run of its
-    short samples, [t_i - h/2, t_j + h/2], with :func:`item_walk` (only that item's distance
-    per check, at most ``max_steps`` checks per run; 0 rejects such edges). Bodies and pairs
-    are independent, so the edge is free when every item is free over [0, 1]. stats[0..3]
-    count state checks, edges, edges walked and item checks of the walks.
+    Each item (a body against the obstacles, or a self pair) x moves by at most v_x [m] per
+    unit parameter (v from the motion rates) and is sampled on its own dyadic grid
+    t = k / 2**L_x, fine enough that v_x h_x / 2 <= ``MARGIN`` (h_x = 2**-L_x): a sample
+    whose cover bound of x exceeds v_x h_x / 2 clears x for every t within h_x / 2 of it,
+    so all samples passing certify x over [0, 1]. Slow items (a pair moved only by the
+    wrist, the upper arm) need few samples. The grids are nested, so the samples are visited
+    level by level (bisection order: ends, midpoint, quarters, ...) and each is checked for
+    the items whose grid holds it; the edge is rejected at the first sample whose covers
+    touch (most failing edges stop after a few samples). A sample that clears item x by
+    less than its half spacing is kept, and afterwards x alone is certified over
+    [t - h_x/2, t + h_x/2] by :func:`item_walk` (at most ``max_steps`` checks; 0 rejects such
+    edges). Bodies and pairs are independent, so the edge is free when every item is free
+    over [0, 1]. stats[0..3] count sample checks, edges, edges walked and walk checks.
     """
     dof = qa.shape[0]
     nbody = b_first.shape[0] - 1
@@ -182,15 +193,20 @@ def edge_free(qa, qb, rates, pair_rates, C, joint, local, c_first, b_first, coar
     dq = np.abs(qb - qa)
     v = rates @ dq
     vp = pair_rates @ dq
-    vmax = 1e-12
+    Lb = np.zeros(nbody, np.int64)
+    Lmax = 0
     for b in range(nbody):
-        if obs_mask[b] and v[b] > vmax:
-            vmax = v[b]
+        if obs_mask[b]:
+            Lb[b] = _level(v[b])
+            Lmax = max(Lmax, Lb[b])
+    Lp = np.empty(npair, np.int64)
     for p in range(npair):
-        if vp[p] > vmax:
-            vmax = vp[p]
-    n = max(1, int(math.ceil(vmax / (2.0 * MARGIN))))
-    h = 1.0 / n
+        Lp[p] = _level(vp[p])
+        Lmax = max(Lmax, Lp[p])
+    perm = np.argsort(-Lp, kind="mergesort")  # pairs by level, finest first
+    ps = np.empty((npair, 2), np.int64)
+    for k in range(npair):
+        ps[k] = pairs[perm[k]]
     stats[1] += 1
     d_body = np.empty(nbody)
     o_body = np.empty(nbody, np.int64)
@@ -198,57 +214,84 @@ def edge_free(qa, qb, rates, pair_rates, C, joint, local, c_first, b_first, coar
     W = np.empty((local.shape[0], 5))
     P = np.empty((C.shape[0], 4, 4))
     q = np.empty(dof)
-    order = np.empty(n + 1, np.int64)
-    bisection_order(n, order)
-    short = np.zeros((n + 1, nbody + npair), np.bool_)
-    any_short = False
+    mask = np.empty(nbody, np.bool_)
     cap = MARGIN * 1.01
-    for r in range(n + 1):
-        i = order[r]
-        t = i * h
-        for j in range(dof):
-            q[j] = qa[j] + t * (qb[j] - qa[j])
-        stats[0] += 1
-        K.body_distances(q, C, joint, local, c_first, b_first, coarse0, bound0, obs_mask,
-                         otype, oinv, oparam, ocenter, orad, pairs, cap, d_body, o_body,
-                         d_pair, W, P)  # fmt: skip
+    N = 2**Lmax
+    room = 256
+    tight_x = np.empty(room, np.int64)
+    tight_t = np.empty(room)
+    nt = 0
+    walked = False
+    for level in range(Lmax + 1):
         for b in range(nbody):
-            if obs_mask[b]:
-                if d_body[b] <= 0.0:
+            mask[b] = obs_mask[b] and Lb[b] >= level
+        cnt = 0
+        while cnt < npair and Lp[perm[cnt]] >= level:
+            cnt += 1
+        if level == 0:
+            first, stride = 0, N
+        else:
+            first, stride = N >> level, N >> (level - 1)
+        for i in range(first, N + 1, stride):
+            t = i / N
+            for j in range(dof):
+                q[j] = qa[j] + t * (qb[j] - qa[j])
+            stats[0] += 1
+            K.body_distances(q, C, joint, local, c_first, b_first, coarse0, bound0, mask,
+                             otype, oinv, oparam, ocenter, orad, ps[:cnt], cap, d_body,
+                             o_body, d_pair, W, P)  # fmt: skip
+            for x in range(nbody + cnt):
+                if x < nbody:
+                    if not mask[x]:
+                        continue
+                    d = d_body[x]
+                    vx = v[x]
+                    hx = 2.0 ** -Lb[x]
+                    item = x
+                else:
+                    d = d_pair[x - nbody]
+                    item = nbody + perm[x - nbody]
+                    vx = vp[perm[x - nbody]]
+                    hx = 2.0 ** -Lp[perm[x - nbody]]
+                if d <= 0.0:
                     return False
-                if d_body[b] <= 0.5 * h * v[b]:
-                    short[i, b] = True
-                    any_short = True
-        for p in range(npair):
-            if d_pair[p] <= 0.0:
-                return False
-            if d_pair[p] <= 0.5 * h * vp[p]:
-                short[i, nbody + p] = True
-                any_short = True
-    if not any_short:
+                if d > 0.5 * hx * vx:
+                    continue
+                if max_steps <= 0:
+                    return False
+                if nt < room:
+                    tight_x[nt] = item
+                    tight_t[nt] = t
+                    nt += 1
+                    continue
+                walked = True  # no room left: walk it now
+                k = item_walk(qa, qb, max(0.0, t - 0.5 * hx), min(1.0, t + 0.5 * hx), item,
+                              vx, max_steps, C, joint, local, c_first, b_first, coarse0,
+                              bound0, otype, oinv, oparam, ocenter, orad, pairs, W, P,
+                              q)  # fmt: skip
+                if k < 0:
+                    return False
+                stats[3] += k
+                for j in range(dof):  # item_walk used q: restore this sample
+                    q[j] = qa[j] + t * (qb[j] - qa[j])
+    if nt == 0 and not walked:
         return True
-    if max_steps <= 0:
-        return False
     stats[2] += 1
-    for x in range(nbody + npair):
-        vx = v[x] if x < nbody else vp[x - nbody]
-        i = 0
-        while i <= n:
-            if not short[i, x]:
-                i += 1
-                continue
-            j = i
-            while j + 1 <= n and short[j + 1, x]:
-                j += 1
-            t0 = max(0.0, (i - 0.5) * h)
-            t1 = min(1.0, (j + 0.5) * h)
-            k = item_walk(qa, qb, t0, t1, x, vx, max_steps, C, joint, local, c_first,
-                          b_first, coarse0, bound0, otype, oinv, oparam, ocenter, orad,
-                          pairs, W, P, q)  # fmt: skip
-            if k < 0:
-                return False
-            stats[3] += k
-            i = j + 1
+    for k in range(nt):
+        x = tight_x[k]
+        t = tight_t[k]
+        if x < nbody:
+            vx = v[x]
+            hx = 2.0 ** -Lb[x]
+        else:
+            vx = vp[x - nbody]
+            hx = 2.0 ** -Lp[x - nbody]
+        c = item_walk(qa, qb, max(0.0, t - 0.5 * hx), min(1.0, t + 0.5 * hx), x, vx,
+                      max_steps, C, joint, local, c_first, b_first, coarse0, bound0, otype,
+                      oinv, oparam, ocenter, orad, pairs, W, P, q)  # fmt: skip
+        if c < 0:
+            return False
+        stats[3] += c
     return True
 
 
