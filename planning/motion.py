@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import logging
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -244,14 +244,19 @@ def plan_motion(
         if budget <= 0:
             stats["solve"] = time.perf_counter() - t_solve
             return done("timeout", f"no path within {opt.timeout:g} s")
+        fallback = opt
         if opt.planner == "spheres":
             path, k_goal, status = _sphere_solve(checker, edge, q_start, valid, opt, t0, stats)
+            fallback = replace(opt, planner="rrtconnect")  # OMPL RRT-Connect takes over
+            budget = opt.timeout - (time.perf_counter() - t0)
         if path is not None:
             pass
+        elif budget <= 0:
+            status = "timeout"
         elif opt.lazy:
-            path, k_goal, status = _lazy_solve(checker, edge, q_start, valid, opt, t0, stats)
+            path, k_goal, status = _lazy_solve(checker, edge, q_start, valid, fallback, t0, stats)
         else:
-            path, k_goal, status = ompl_solve(checker, edge, q_start, valid, opt, budget)
+            path, k_goal, status = ompl_solve(checker, edge, q_start, valid, fallback, budget)
         if path is None and status == "uncertified":
             stats["solve"] = time.perf_counter() - t_solve
             return done("timeout", f"no certified path within {opt.timeout:g} s")
