@@ -159,7 +159,8 @@ def collision_checks(arm, plan, *, skip: bool = False):
         ", gripper body attached" if body is not None else ", no gripper geometry in the plan"
     )
     note += (
-        ", the held fruit attached while holding (each segment's held_radius)"
+        ", the held fruit attached while holding (each segment or stage span with its own "
+        "held_radius)"
         if held is not None
         else "; no held-fruit geometry in the plan"
     )
