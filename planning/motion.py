@@ -32,6 +32,8 @@ log = logging.getLogger(__name__)
 PLANNERS = ("spheres", "rrtconnect", "bitstar", "prm", "kpiece")
 STATUSES = ("ok", "start_in_collision", "goal_in_collision", "no_solution", "timeout")
 LIMIT_TOLERANCE = 1e-6  # [rad] joint values this close outside a limit are clipped onto it
+POCKET_CLEARANCE = 0.006  # [m] cover bound a pocket escape must reach
+POCKET_MOVES = (0.02, 0.04, 0.08, 0.12, 0.16)  # [m] tool moves tried out of a pocket
 SPHERE_SHARE = 0.4  # part of the time limit the spheres search may use before OMPL takes over
 
 
@@ -448,7 +450,9 @@ def _sphere_solve(checker, edge, q_start, goals, opt, t0: float, stats: dict):
     """The ``spheres`` search and shortcut, in numba, between escaped ends.
 
     The start and each goal are first moved, where the covers cannot clear them, by an
-    exactly certified escape edge (:func:`planning.collision.escape.escape`); the search and
+    exactly certified escape edge (:func:`planning.collision.escape.escape`); an end whose
+    tree has not grown after the first iterations (a pocket the covers close) gets a second,
+    longer escape to where the covers clear ``POCKET_CLEARANCE`` as a child; the search and
     shortcutting between the escaped ends use edges certified by the covers alone
     (:mod:`planning.collision.sphere_rrt`). Every edge of the returned path is recorded in
     ``edge`` with its certificate, so the final check does not walk it again. Returns
@@ -456,26 +460,37 @@ def _sphere_solve(checker, edge, q_start, goals, opt, t0: float, stats: dict):
     fails within its share of the budget (the caller then runs the OMPL pipeline with what
     is left).
     """
-    from planning.collision.escape import escape
+    from planning.collision.escape import EscapeOptions, escape
     from planning.collision.sphere_rrt import NSTAT, sphere_rrtc_solve, sphere_shortcut
 
     if checker.static_hits:
         return None, -1, "covers"
     deadline = t0 + opt.timeout * SPHERE_SHARE
-    start = escape(checker, q_start, seed=opt.seed)
+    start = escape(checker, q_start, seed=opt.seed, deadline=deadline)
     if start is None:
         return None, -1, "covers"
     ends, idx = [], []
     for k, g in enumerate(goals):
         if time.perf_counter() > deadline:
             break
-        e = escape(checker, g, seed=opt.seed + 1 + k)
+        e = escape(checker, g, seed=opt.seed + 1 + k, deadline=deadline)
         if e is not None:
             ends.append(e)
             idx.append(k)
     stats["escapes"] = int(start.moved) + sum(e.moved for e in ends)
     if not ends:
         return None, -1, "covers"
+    pocket = EscapeOptions(clearance=POCKET_CLEARANCE, moves=POCKET_MOVES, force=True)
+
+    def unstick(q: np.ndarray) -> list:
+        """A pocket: an exactly certified move to where the covers clear more."""
+        e = escape(checker, q, pocket, seed=opt.seed, deadline=deadline)
+        if e is None or not e.moved:
+            return []
+        _remember(edge, q, e.q, e.clearance)
+        stats["pockets"] = stats.get("pockets", 0) + 1
+        return [e.q]
+
     counters = np.zeros(NSTAT, np.int64)
     path, k, status = sphere_rrtc_solve(
         checker,
@@ -485,6 +500,7 @@ def _sphere_solve(checker, edge, q_start, goals, opt, t0: float, stats: dict):
         step=opt.range or 0.5,
         deadline=deadline,
         stats=counters,
+        unstick=unstick,
     )
     stats["search_counts"] = counters.tolist()
     if path is None:

@@ -18,6 +18,8 @@ tool position held), and random joint perturbations.
 from __future__ import annotations
 
 import logging
+import math
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -38,6 +40,8 @@ class EscapeOptions:
         radii: random joint perturbation sizes [rad] (Euclidean norm), ``per_radius`` each.
         tries: exact certifications attempted at most.
         max_exact_steps: FCL-backed walk steps per certification.
+        force: look for a move even when the input already reaches ``clearance`` (a pocket
+            the covers close around an end that they clear).
     """
 
     clearance: float = 0.001
@@ -47,6 +51,7 @@ class EscapeOptions:
     per_radius: int = 16
     tries: int = 6
     max_exact_steps: int = 200
+    force: bool = False
 
 
 @dataclass(frozen=True)
@@ -99,16 +104,25 @@ def _candidates(checker, q: np.ndarray, opt: EscapeOptions, rng) -> np.ndarray:
     return Q[np.linalg.norm(Q - q, axis=1) > 1e-9]
 
 
-def escape(checker, q: np.ndarray, options: EscapeOptions | None = None, *, seed: int = 0):
+def escape(
+    checker,
+    q: np.ndarray,
+    options: EscapeOptions | None = None,
+    *,
+    seed: int = 0,
+    deadline: float = math.inf,
+):
     """An :class:`Escape` from ``q`` [rad] (6,), or None when no certified one was found.
 
     ``q`` itself is returned (``moved`` False) when its cover bound already reaches
-    ``options.clearance``. Otherwise candidates whose cover bound reaches it are tried nearest
-    first, and the first whose edge from ``q`` the exact pipeline certifies is returned.
+    ``options.clearance`` (unless ``options.force``). Otherwise candidates whose cover bound
+    reaches it are tried nearest first, and the first whose edge from ``q`` the exact
+    pipeline certifies is returned; no new certification starts after ``deadline``
+    (a ``time.perf_counter()`` value).
     """
     opt = options or EscapeOptions()
     q = np.asarray(q, dtype=float)
-    if cover_bounds(checker, q[None], opt.clearance)[0] >= opt.clearance:
+    if not opt.force and cover_bounds(checker, q[None], opt.clearance)[0] >= opt.clearance:
         return Escape(q, False)
     rng = np.random.default_rng(seed)
     Q = _candidates(checker, q, opt, rng)
@@ -118,6 +132,8 @@ def escape(checker, q: np.ndarray, options: EscapeOptions | None = None, *, seed
     Q = Q[ok]
     order = np.argsort(np.linalg.norm(Q - q, axis=1), kind="stable")
     for c in Q[order[: opt.tries]]:
+        if time.perf_counter() > deadline:
+            break
         r = checker.certify_edge(q, c, exact=True, max_exact_steps=opt.max_exact_steps)
         if r.ok:
             return Escape(np.ascontiguousarray(c), True, float(r.clearance))

@@ -159,6 +159,41 @@ def item_walk(qa, qb, t0, t1, x, v, max_steps, C, joint, local, c_first, b_first
 
 
 @nb.njit(cache=True)
+def item_distances(q, C, joint, local, c_first, b_first, coarse0, bound0, mask, otype, oinv,
+                   oparam, ocenter, orad, pairs, cap_b, cap_p, d_body, d_pair, W, P):  # fmt: skip
+    """Cover bounds of the bodies in ``mask`` (against every obstacle) and of ``pairs``, each
+    capped at its own cap (cap_b (B,), cap_p (len(pairs),) [m]): a search stops at its cap,
+    so items far from everything cost little. Returns False at the first item whose covers
+    touch (the rest is then left unset)."""
+    K.world_spheres(q, C, joint, local, W, P, coarse0)
+    nbody = b_first.shape[0] - 1
+    for b in range(nbody):
+        if not mask[b]:
+            continue
+        best = cap_b[b]
+        for o in range(otype.shape[0]):
+            if K._far(W, bound0 + b, o, ocenter, orad, otype, best):
+                continue
+            best = K.body_obstacle(W, P, joint, local, b, o, c_first, b_first, coarse0,
+                                   bound0, otype, oinv, oparam, ocenter, orad,
+                                   best)  # fmt: skip
+            if best <= 0.0:
+                return False
+        d_body[b] = best
+    for p in range(pairs.shape[0]):
+        cap = cap_p[p]
+        if K._far_pair(W, bound0 + pairs[p, 0], bound0 + pairs[p, 1], cap):
+            d_pair[p] = cap
+            continue
+        d = K.body_pair(W, P, joint, local, pairs[p, 0], pairs[p, 1], c_first, b_first,
+                        coarse0, bound0, cap)  # fmt: skip
+        if d <= 0.0:
+            return False
+        d_pair[p] = d
+    return True
+
+
+@nb.njit(cache=True)
 def _level(v):
     """Smallest L with 2**L >= v / (2 MARGIN): item grid 2**-L keeps v h / 2 <= MARGIN."""
     L = 0
@@ -205,17 +240,20 @@ def edge_free(qa, qb, rates, pair_rates, C, joint, local, c_first, b_first, coar
         Lmax = max(Lmax, Lp[p])
     perm = np.argsort(-Lp, kind="mergesort")  # pairs by level, finest first
     ps = np.empty((npair, 2), np.int64)
+    cap_ps = np.empty(npair)  # a bound above half the item's spacing times v clears it
     for k in range(npair):
         ps[k] = pairs[perm[k]]
+        cap_ps[k] = 0.5 * 2.0 ** -Lp[perm[k]] * vp[perm[k]] * 1.001 + 1e-12
+    cap_b = np.empty(nbody)
+    for b in range(nbody):
+        cap_b[b] = 0.5 * 2.0 ** -Lb[b] * v[b] * 1.001 + 1e-12
     stats[1] += 1
     d_body = np.empty(nbody)
-    o_body = np.empty(nbody, np.int64)
     d_pair = np.empty(npair)
     W = np.empty((local.shape[0], 5))
     P = np.empty((C.shape[0], 4, 4))
     q = np.empty(dof)
     mask = np.empty(nbody, np.bool_)
-    cap = MARGIN * 1.01
     N = 2**Lmax
     room = 256
     tight_x = np.empty(room, np.int64)
@@ -237,9 +275,10 @@ def edge_free(qa, qb, rates, pair_rates, C, joint, local, c_first, b_first, coar
             for j in range(dof):
                 q[j] = qa[j] + t * (qb[j] - qa[j])
             stats[0] += 1
-            K.body_distances(q, C, joint, local, c_first, b_first, coarse0, bound0, mask,
-                             otype, oinv, oparam, ocenter, orad, ps[:cnt], cap, d_body,
-                             o_body, d_pair, W, P)  # fmt: skip
+            if not item_distances(q, C, joint, local, c_first, b_first, coarse0, bound0,
+                                  mask, otype, oinv, oparam, ocenter, orad, ps[:cnt], cap_b,
+                                  cap_ps[:cnt], d_body, d_pair, W, P):  # fmt: skip
+                return False
             for x in range(nbody + cnt):
                 if x < nbody:
                     if not mask[x]:
@@ -527,7 +566,8 @@ def cover_bounds(checker, Q: np.ndarray, cap: float) -> np.ndarray:
 
 def sphere_rrtc_solve(checker, q_start, goals, *, seed: int, step: float, deadline: float,
                       max_nodes: int = 20000, max_walk: int = 400, chunk: int = 16,
-                      stats: np.ndarray | None = None):  # fmt: skip
+                      stats: np.ndarray | None = None, unstick=None,
+                      stuck_after: int = 64):  # fmt: skip
     """RRT-Connect whose states and edges are certified by the cover spheres alone.
 
     Args:
@@ -537,6 +577,10 @@ def sphere_rrtc_solve(checker, q_start, goals, *, seed: int, step: float, deadli
         seed: random seed (same seed, same path); step: extension range [rad].
         deadline: ``time.perf_counter()`` value to stop at; checked every ``chunk`` iterations.
         stats: optional (NSTAT,) int64 counters (states, edges, walked edges, sub-intervals).
+        unstick: optional ``unstick(q) -> list of q'``: called once, after
+            ``stuck_after`` iterations, for each root whose tree has not grown (a pocket the
+            covers close); each returned q' must be joined to q by an edge certified
+            otherwise (the caller's guarantee) and is added as a child of that root.
 
     Returns:
         (path (K, 6) or None, goal index or -1, status ``ok`` | ``timeout`` | ``full``). Every
@@ -555,10 +599,16 @@ def sphere_rrtc_solve(checker, q_start, goals, *, seed: int, step: float, deadli
     st = stats if stats is not None else np.zeros(NSTAT, np.int64)
     s = int(seed) & 0x7FFFFFFF
     args = _kernel_args(ch)
+    done = 0
+    n_goals = len(goals)
     while True:
         a, b = rrtc_run(T, par, counts, lo, hi, float(step), int(chunk), s, int(max_walk),
                         *args, st)  # fmt: skip
         s = -1
+        done += chunk
+        if unstick is not None and a < 0 and done >= stuck_after:
+            _unstick(T, par, counts, n_goals, unstick)
+            unstick = None
         if a >= 0:
             break
         if a == -2:
@@ -577,6 +627,21 @@ def sphere_rrtc_solve(checker, q_start, goals, *, seed: int, step: float, deadli
         i = int(par[1, i])
     path = np.array(left[::-1] + right)
     return path, int(root), "ok"
+
+
+def _unstick(T, par, counts, n_goals, unstick) -> None:
+    """Give each root without children the escapes ``unstick`` finds as children."""
+    for tree, roots in ((0, [0]), (1, range(n_goals))):
+        for r in roots:
+            if (par[tree, : counts[tree]] == r).any():
+                continue
+            for q in unstick(T[tree, r].copy()):
+                n = counts[tree]
+                if n >= T.shape[1] - 1:
+                    return
+                T[tree, n] = q
+                par[tree, n] = r
+                counts[tree] = n + 1
 
 
 def sphere_shortcut(checker, path: np.ndarray, *, seed: int, rounds: int, deadline: float,
