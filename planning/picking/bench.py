@@ -8,7 +8,9 @@ collision-free pre-grasp and a collision-free grasp (only the target touching) o
 branch. The planner then plans the scene; every planned segment is re-checked with the
 trajectory verifier (1 kHz, exact peaks) and certified collision-free (samples every 10 ms,
 straight segments between them certified) with a checker built afresh from the plan file's
-geometry. Timing is pinned to one core after a warm-up run (imports, JIT caches).
+geometry; a segment of stages joined at speed is re-checked span by span, each with its own
+stage's rules (:mod:`planning.picking.recheck`). The arm time is also broken down per stage.
+Timing is pinned to one core after a warm-up run (imports, JIT caches).
 """
 
 from __future__ import annotations

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import logging
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
@@ -40,12 +41,9 @@ SAMPLE_DT = 0.01
 #: Upper bound of the distance of any arm or gripper point from any joint axis [m] (UR5e reach
 #: plus the gripper), turning joint deviations from a chord into a displacement bound.
 LEVER_ARM = 1.3
-#: Fractions of the line's top rate tried at the junction (the fastest valid pair is kept).
+#: Fractions of the line's top rate tried at the junction (the fastest valid pair is kept; a
+#: lead-in waypoint along the line before the junction was tried too and saved nothing).
 RATE_FRACTIONS = (1.0, 0.5)
-#: Lead-in lengths [rad] tried: 0 leaves the transit's path as planned; a positive one adds a
-#: waypoint that far from the junction along the line's joint tangent, so the transit's
-#: spline turns into the line before the junction instead of bowing along its last segment.
-LEAD_INS = (0.0, 0.15)
 
 
 @dataclass(frozen=True)
@@ -118,27 +116,26 @@ class JoinAtSpeed:
         old = a.trajectory.duration + b.trajectory.duration
         reason, best = "", None
         for fraction in RATE_FRACTIONS:
-            for lead in LEAD_INS:
-                pair, why = self._retime(context, a, b, fraction, lead)
-                if pair is None:
-                    reason = reason or why
-                    continue
-                new = pair[0].duration + pair[1].duration
-                if new >= old:
-                    reason = reason or f"joined {new:.2f} s is not faster than {old:.2f} s"
-                elif best is None or new < best[0]:
-                    best = (new, pair, fraction, lead)
+            pair, why = self._retime(context, a, b, fraction)
+            if pair is None:
+                reason = reason or why
+                continue
+            new = pair[0].duration + pair[1].duration
+            if new >= old:
+                reason = reason or f"joined {new:.2f} s is not faster than {old:.2f} s"
+            elif best is None or new < best[0]:
+                best = (new, pair, fraction)
         if best is None:
             result.reason = f"not joined: {reason}"
             return _timed(result, start)
-        new, pair, fraction, lead = best
+        new, pair, fraction = best
         a.trajectory, b.trajectory = pair
         a.joined = True
         result.reason = f"joined at speed: {old:.2f} -> {new:.2f} s"
-        result.info = {"saved_s": old - new, "rate_fraction": fraction, "lead_in": lead}
+        result.info = {"saved_s": old - new, "rate_fraction": fraction}
         return _timed(result, start)
 
-    def _retime(self, context, a: StageResult, b: StageResult, fraction: float, lead: float):
+    def _retime(self, context, a: StageResult, b: StageResult, fraction: float):
         """(first, second) re-timed trajectories meeting at speed, or (None, reason)."""
         cart = a if self.cartesian == self.first else b
         transit = b if cart is a else a
@@ -148,14 +145,17 @@ class JoinAtSpeed:
         into_line = cart is b  # transit -> approach
         u = 0.0 if into_line else 1.0
         qd = rate * line.tangent(u)
-        path = _with_lead_in(np.asarray(transit.info["path"], dtype=float), qd, lead, into_line)
+        path = np.asarray(transit.info["path"], dtype=float)
+        with quiet_toppra():
+            if into_line:
+                timed = toppra_retime(path, context.limits, qd_goal=qd)
+            else:
+                timed = toppra_retime(path, context.limits, qd_start=qd)
         if into_line:
-            timed = toppra_retime(path, context.limits, qd_goal=qd)
             cart_traj = line_trajectory(
                 line, speed, context.limits, context.arm.limits, u_rate_start=rate
             )
         else:
-            timed = toppra_retime(path, context.limits, qd_start=qd)
             cart_traj = line_trajectory(
                 line, speed, context.limits, context.arm.limits, u_rate_end=rate
             )
@@ -178,21 +178,17 @@ class JoinAtSpeed:
         return (first, second), ""
 
 
-def _with_lead_in(path: np.ndarray, qd: np.ndarray, lead: float, at_end: bool) -> np.ndarray:
-    """``path`` (K, dof) with a waypoint ``lead`` [rad] before its end (or after its start)
-    along the junction velocity ``qd`` (no change for ``lead`` 0 or a too short end piece)."""
-    if lead <= 0:
-        return path
-    direction = qd / np.linalg.norm(qd)
-    end, neighbour = (path[-1], path[-2]) if at_end else (path[0], path[1])
-    if np.linalg.norm(neighbour - end) < 2.0 * lead:
-        return path
-    extra = end - lead * direction if at_end else end + lead * direction
-    return (
-        np.vstack([path[:-1], extra, path[-1:]])
-        if at_end
-        else np.vstack([path[:1], extra, path[1:]])
-    )
+@contextmanager
+def quiet_toppra():
+    """toppra's warnings off while it runs: a junction velocity it cannot reach is an expected
+    outcome here (the stages then stay rest to rest), not something users should read."""
+    logger = logging.getLogger("toppra")
+    level = logger.level
+    logger.setLevel(logging.ERROR)
+    try:
+        yield
+    finally:
+        logger.setLevel(level)
 
 
 def _timed(result: StageResult, start: float) -> StageResult:

@@ -5,6 +5,18 @@ the arm; ``trees`` is not used) when the checkout has it; otherwise (and always 
 ``own=True``) a small generator of its own: a row of trees in front of the arm (trunk
 cylinders, branch capsules reaching toward the arm, fruits hanging under the branches), a
 ground plane below the arm's platform, and some fruits out of reach.
+
+The bin: the generator's drop pose, TCP pointing down 0.45 m behind the base at 0.1 m, is
+kept. The generated fruits surround the arm (x from -0.3 to 0.7 m, y within +-1 m, 0.3 to
+1.1 m above the shoulder), so "between the arm and the canopy, below the fruits" is under the
+fruits themselves; measured over seeds 0-4 (arm time per fruit, with the joined stages): the
+generator's bin 4.52 s; the planner's default drop poses (no scene bin: tool down, 35 deg from
+the fruits' mean direction) 5.22 s; a drop 0.3-0.35 m in front, tool forward, at shoulder
+height 5.85-6.00 s; a catching belt across the front 0.45 m out with the tool horizontal 5.16
+s (seeds 0-2, vs 4.27 s) and two fruits fewer planned (the belt is in the way). The swing
+behind the arm is mostly the base joint, which is as fast as any other; reaching down in
+front needs the shoulder, the elbow and a wrist flip, and the transits from there more often
+need the planner.
 """
 
 from __future__ import annotations

@@ -3,7 +3,8 @@
 :func:`pick_stages` builds the stages for one fruit; :func:`plan_pick` runs them in planning
 order, stops at the first failure and returns a :class:`PickResult` whose status and reason
 are the failing stage's (prefixed with the stage name), or ``planned`` with the timed
-segments in execution order.
+segments in execution order. Two join stages re-time the transit and the approach, and the
+detach (or retreat) and the place, to meet at speed where that is faster and passes every check.
 """
 
 from __future__ import annotations

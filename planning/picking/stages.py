@@ -7,7 +7,10 @@ release) whatever the planning order.
 
 Every motion stage time-parameterises its path and checks the result with the trajectory
 verifier and the certified collision check (:func:`planning.picking.checking.check_motion`)
-before it enters the plan.
+before it enters the plan. Cartesian stages take the faster of the minimum-jerk quintic and
+the jerk-limited time-optimal profile (:func:`time_line`); the join stages of
+:mod:`planning.picking.join` then let the arm run on through the pre-grasp and from the detach
+into the transit to the bin.
 """
 
 from __future__ import annotations
