@@ -35,6 +35,7 @@ LIMIT_TOLERANCE = 1e-6  # [rad] joint values this close outside a limit are clip
 POCKET_CLEARANCE = 0.006  # [m] cover bound a pocket escape must reach
 POCKET_MOVES = (0.02, 0.04, 0.08, 0.12, 0.16)  # [m] tool moves tried out of a pocket
 SPHERE_SHARE = 0.4  # part of the time limit the spheres search may use before OMPL takes over
+SIMPLIFY_SHARE = 0.25  # random shortcuts stop after this part of the search time
 
 
 @dataclass(frozen=True)
@@ -514,7 +515,7 @@ def _sphere_solve(checker, edge, q_start, goals, opt, t0: float, stats: dict):
             path,
             seed=opt.seed,
             rounds=opt.shortcut_rounds,
-            deadline=min(t0 + opt.timeout, t + max(spent, 0.005)),
+            deadline=min(t0 + opt.timeout, t + max(SIMPLIFY_SHARE * spent, 0.002)),
             stats=counters,
         )
     stats["sphere_simplify"] = time.perf_counter() - t

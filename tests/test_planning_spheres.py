@@ -1,12 +1,19 @@
-"""The ``spheres`` planner: cover-certified numba RRT-Connect, checked by exact re-checks."""
+"""The ``spheres`` planner: cover-certified numba RRT-Connect, escape moves and shortcuts,
+checked by dense exact re-checks (independent of the covers)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
-from planning_cases import Q_GOAL, Q_START, dense_hits, wall_checker
+from planning_cases import Q_GOAL, Q_START, dense_hits, near_contact, wall_checker
 
-from planning.collision.sphere_rrt import sphere_edge
+from planning.collision.escape import EscapeOptions, escape
+from planning.collision.sphere_rrt import (
+    bisection_order,
+    cover_bounds,
+    sphere_edge,
+    sphere_shortcut,
+)
 from planning.motion import PlannerOptions, plan_motion
 
 
@@ -57,3 +64,62 @@ def test_spheres_failure_is_a_value(wall):
     q_low[2] = 2.0  # forearm folded down through the ground
     plan = plan_motion(wall, q_low, Q_GOAL, PlannerOptions(planner="spheres"))
     assert plan.status == "start_in_collision" and "ground" in plan.reason
+
+
+def test_sphere_edge_rejects_the_edge_through_the_wall(wall):
+    assert dense_hits(wall, np.array([Q_START, Q_GOAL])) > 0  # the exact reference
+    assert not sphere_edge(wall)(Q_START, Q_GOAL)
+
+
+def test_bisection_order_visits_every_sample_once_ends_first():
+    for n in (1, 2, 3, 7, 8, 33):
+        order = np.empty(n + 1, np.int64)
+        bisection_order(n, order)
+        assert sorted(order.tolist()) == list(range(n + 1))
+        assert order[0] == 0 and order[1] == n
+        if n >= 2:
+            assert order[2] == n // 2
+
+
+def test_escape_from_a_near_contact_configuration_is_exactly_free(wall):
+    q = near_contact(wall)
+    assert cover_bounds(wall, q[None], 0.01)[0] <= 0.0  # the covers cannot clear it
+    assert not wall.in_collision(q)  # the exact geometry is free
+    e = escape(wall, q, seed=1)
+    assert e is not None and e.moved
+    assert cover_bounds(wall, e.q[None], 0.01)[0] >= EscapeOptions().clearance
+    assert wall.arm.limits.within(e.q)
+    assert dense_hits(wall, np.array([q, e.q]), 0.0005) == 0  # the escape edge, densely
+
+
+def test_escape_failure_is_a_value(wall):
+    q_low = Q_START.copy()
+    q_low[1] = 0.0
+    q_low[2] = 2.0  # forearm folded down through the ground: no certified way out
+    assert wall.in_collision(q_low)
+    assert escape(wall, q_low, EscapeOptions(tries=3)) is None
+
+
+def test_spheres_plan_from_a_near_contact_start_escapes(wall):
+    q = near_contact(wall)
+    plan = plan_motion(wall, q, Q_GOAL, PlannerOptions(planner="spheres", seed=2))
+    assert plan.status == "ok", plan.reason
+    assert plan.stats.get("search") == "spheres" and plan.stats.get("escapes", 0) >= 1
+    assert np.array_equal(plan.path[0], q) and np.allclose(plan.path[-1], Q_GOAL)
+    assert dense_hits(wall, plan.path) == 0
+
+
+def test_sphere_shortcut_keeps_ends_shortens_and_stays_free(wall):
+    plan = plan_motion(
+        wall, Q_START, Q_GOAL, PlannerOptions(planner="spheres", seed=3, shortcut_rounds=0)
+    )
+    assert plan.ok
+    path = plan.path
+    short = sphere_shortcut(wall, path, seed=0, rounds=30, deadline=np.inf)
+    assert np.array_equal(short[0], path[0]) and np.array_equal(short[-1], path[-1])
+
+    def length(p):
+        return np.linalg.norm(np.diff(p, axis=0), axis=1).sum()
+
+    assert length(short) <= length(path) + 1e-9
+    assert dense_hits(wall, short) == 0
