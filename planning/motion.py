@@ -6,9 +6,12 @@ geometry by :meth:`CollisionChecker.certify_edge` (see :mod:`planning.collision.
 all waypoints lie within the joint limits. Nothing uncertified is ever returned: a path whose
 edges cannot all be certified in time is reported as ``timeout``.
 
-Pipeline: (1) start and goal checks (failures name the colliding pair); (2) the direct edge to
-each goal, nearest first (discrete pre-check, then certification); (3) OMPL (RRT-Connect by
-default; BIT*, PRM, KPIECE selectable) with joint limits as bounds and the goal set as
+Pipeline: (1) start and goal checks (failures name the colliding pair); (2) the default
+``spheres`` planner: escape moves, then RRT-Connect and shortcutting in numba with every edge
+certified by the cover spheres (direct edges first; see :func:`_sphere_solve`), falling back to
+(3) when it finds nothing in its share of the time; (2') for the OMPL planners, the direct edge
+to each goal, nearest first (discrete pre-check, then certification); (3) OMPL (RRT-Connect;
+BIT*, PRM, KPIECE selectable) with joint limits as bounds and the goal set as
 ``GoalStates``. In the default lazy mode OMPL checks motions discretely (every
 ``resolution`` rad), the path is shortcut with the same discrete checks, and only the few
 remaining edges are certified; an edge that fails is bisected, then re-planned with certified
@@ -43,15 +46,19 @@ class PlannerOptions:
     """Options of :func:`plan_motion`.
 
     Attributes:
-        planner: ``spheres`` (RRT-Connect in numba whose states and edges are certified by
-            the cover spheres alone, see :mod:`planning.collision.sphere_rrt`; falls back to
-            OMPL RRT-Connect in lazy mode when the covers block it), ``rrtconnect``,
-            ``bitstar``, ``prm`` or ``kpiece`` (OMPL).
+        planner: ``spheres`` (default: RRT-Connect and shortcutting in numba whose states
+            and edges are certified by the cover spheres alone, between ends moved out of
+            near-contact by exactly certified escape edges, see
+            :mod:`planning.collision.sphere_rrt` and :mod:`planning.collision.escape`; after
+            ``SPHERE_SHARE`` of the time limit, or when the covers block every escape, OMPL
+            RRT-Connect in lazy mode takes the rest), ``rrtconnect``, ``bitstar``, ``prm``
+            or ``kpiece`` (OMPL).
         timeout: wall-time budget of the whole call [s] (checked between edge certifications,
             so a call may overrun it by one certification).
         seed: seed of OMPL's and the shortcutter's random numbers (same seed, same path).
         direct: try the straight edge to each goal before sampling.
-        range: OMPL's extension step [rad] (None: OMPL's default).
+        range: extension step [rad] of OMPL and of the spheres search (None: OMPL's
+            default, 0.5 for spheres).
         shortcut_rounds: random shortcut attempts after a solution (0: none).
         smooth_rounds: corner-cutting passes (replace a corner by the two mid-points of its
             edges when the new edge is certified).
@@ -63,7 +70,7 @@ class PlannerOptions:
         resolution: discrete check spacing of the lazy search [rad].
     """
 
-    planner: str = "rrtconnect"
+    planner: str = "spheres"
     timeout: float = 1.0
     seed: int = 0
     direct: bool = True

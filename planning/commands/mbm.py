@@ -22,7 +22,9 @@ def register_bench(bench_subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--families", nargs="+", default=None, help="families to run (default all)")
     p.add_argument("--limit", type=int, default=None, help="first N problems of each family")
     p.add_argument("--timeout", type=float, default=1.0, help="planning time limit per problem [s]")
-    p.add_argument("--planner", default="rrtconnect", help="rrtconnect | bitstar | prm | kpiece")
+    p.add_argument(
+        "--planner", default="spheres", help="spheres | rrtconnect | bitstar | prm | kpiece"
+    )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument(
         "--recheck-step", type=float, default=0.002, help="dense re-check step [rad] (max joint)"
