@@ -216,7 +216,7 @@ def plan_motion(
     def done(status: str, reason: str = "", path=None, k: int = -1, clear=float("nan")):
         return MotionPlan(status, reason, path, time.perf_counter() - t0, k, clear, stats)
 
-    why = _first_pair(checker, q_start)
+    why = _first_pair(checker, q_start) if checker.in_collision(q_start) else ""
     if why:
         return done("start_in_collision", f"start: {why}")
     if not inside.any():

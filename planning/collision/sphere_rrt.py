@@ -451,20 +451,30 @@ def rrtc_run(T, par, counts, lo, hi, step, iters, seed, max_steps, rates, pair_r
 def greedy_shortcut(path, n, max_steps, rates, pair_rates, C, joint, local, c_first, b_first,
                     coarse0, bound0, body_joint, obs_mask, otype, oinv, oparam, ocenter,
                     orad, pairs, stats):  # fmt: skip
-    """From each kept waypoint, skip to the farthest later waypoint whose straight edge the
-    covers certify; rewrites path[:m] in place and returns m. Consecutive waypoints are kept
-    as they are (their edge is already certified)."""
+    """Skip ahead to far visible waypoints: from each kept waypoint i, jump to the farthest of
+    i + 1, i + 2, i + 4, ... whose straight edge the covers certify (and to the last
+    waypoint when every doubling passed), so mostly short edges are checked (O(K log K)
+    instead of O(K^2) long ones). Rewrites path[:m] in place and returns m; consecutive
+    waypoints keep their already certified edge."""
     res = np.empty(4)
     m = 1
     i = 0
     while i < n - 1:
         nxt = i + 1
-        for j in range(n - 1, i + 1, -1):
-            if edge_free(path[i], path[j], rates, pair_rates, C, joint, local, c_first,
+        gap = 2
+        while i + gap < n:
+            if not edge_free(path[i], path[i + gap], rates, pair_rates, C, joint, local,
+                             c_first, b_first, coarse0, bound0, body_joint, obs_mask, otype,
+                             oinv, oparam, ocenter, orad, pairs, max_steps, res,
+                             stats):  # fmt: skip
+                break
+            nxt = i + gap
+            gap *= 2
+        if i + gap >= n and nxt < n - 1 and nxt > i + 1:
+            if edge_free(path[i], path[n - 1], rates, pair_rates, C, joint, local, c_first,
                          b_first, coarse0, bound0, body_joint, obs_mask, otype, oinv, oparam,
                          ocenter, orad, pairs, max_steps, res, stats):  # fmt: skip
-                nxt = j
-                break
+                nxt = n - 1
         path[m] = path[nxt]
         m += 1
         i = nxt
@@ -647,7 +657,7 @@ def _unstick(T, par, counts, n_goals, unstick) -> None:
 def sphere_shortcut(checker, path: np.ndarray, *, seed: int, rounds: int, deadline: float,
                     max_walk: int = 400, chunk: int = 8,
                     stats: np.ndarray | None = None) -> np.ndarray:  # fmt: skip
-    """Shorten a cover-certified path: the greedy farthest-visible pass, then up to
+    """Shorten a cover-certified path: the greedy skip-ahead pass, then up to
     ``rounds`` random shortcuts (in chunks between deadline checks), every new edge certified
     by :func:`edge_free`. Same seed, same result (given the same rounds completed)."""
     args = _kernel_args(checker)
