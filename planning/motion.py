@@ -38,7 +38,7 @@ LIMIT_TOLERANCE = 1e-6  # [rad] joint values this close outside a limit are clip
 POCKET_CLEARANCE = 0.006  # [m] cover bound a pocket escape must reach
 POCKET_MOVES = (0.02, 0.04, 0.08, 0.12, 0.16)  # [m] tool moves tried out of a pocket
 SPHERE_SHARE = 0.4  # part of the time limit the spheres search may use before OMPL takes over
-SIMPLIFY_SHARE = 0.25  # random shortcuts stop after this part of the search time
+SHORTCUT_PER_EDGE = 0.25  # random shortcut rounds per edge the search checked (deterministic)
 
 
 @dataclass(frozen=True)
@@ -516,13 +516,15 @@ def _sphere_solve(checker, edge, q_start, goals, opt, t0: float, stats: dict):
     stats["search"] = "spheres"
     t = time.perf_counter()
     if len(path) > 2:
-        spent = t - t0
+        # effort in proportion to the search's (a count, so the same seed gives the same
+        # path; only the time limit itself can cut the rounds short)
+        rounds = int(np.clip(SHORTCUT_PER_EDGE * counters[1], 4, max(opt.shortcut_rounds, 4)))
         path = sphere_shortcut(
             checker,
             path,
             seed=opt.seed,
-            rounds=opt.shortcut_rounds,
-            deadline=min(t0 + opt.timeout, t + max(SIMPLIFY_SHARE * spent, 0.002)),
+            rounds=min(rounds, opt.shortcut_rounds),
+            deadline=t0 + opt.timeout,
             stats=counters,
         )
     stats["sphere_simplify"] = time.perf_counter() - t
