@@ -23,6 +23,7 @@ import pinocchio as pin
 from arm.errors import FileFormatError, UnknownName
 from arm.model import ArmModel
 from planning.collision.spheres import (
+    MESH_TOLERANCE,
     cover_box,
     cover_cylinder,
     cover_mesh,
@@ -82,10 +83,23 @@ class RobotBody:
 
 _CACHE: dict[tuple, tuple[ArmModel, tuple[RobotBody, ...]]] = {}
 
+DEFAULT_CELL = 0.015  # [m] the default cover size of :func:`arm_bodies`
 
-def arm_bodies(arm: ArmModel, cell: float = 0.015) -> tuple[RobotBody, ...]:
+
+def mesh_tolerance(cell: float) -> float:
+    """Outward excess [m] of the mesh covers built for cover size ``cell`` [m]: proportional,
+    ``MESH_TOLERANCE`` (2 mm) at the default 15 mm."""
+    return MESH_TOLERANCE * cell / DEFAULT_CELL
+
+
+def arm_bodies(arm: ArmModel, cell: float = DEFAULT_CELL) -> tuple[RobotBody, ...]:
     """The arm's collision bodies (URDF collision elements, or the spec's primitives), cached
-    per arm object and cover size (building mesh covers takes a moment)."""
+    per arm object and cover size.
+
+    ``cell`` [m] is the grid size of box covers; mesh covers are the interior-centred covers of
+    :func:`planning.collision.spheres.cover_mesh` with tolerance ``mesh_tolerance(cell)``
+    (each sphere pokes out of its mesh by at most that), kept on disk between runs.
+    """
     key = (id(arm), cell)
     hit = _CACHE.get(key)
     if hit is not None and hit[0] is arm:
@@ -136,7 +150,7 @@ def _body_from_coal(name, link, joint, X_PG, geometry, cell: float) -> RobotBody
         T = np.array([_tri(geometry.tri_indices(i)) for i in range(geometry.num_tris)], np.int64)
         if not len(T):
             return None
-        cover = cover_mesh(V, T, cell)
+        cover = cover_mesh(V, T, mesh_tolerance(cell), cache=True)
         return RobotBody(name, link, joint, X_PG, "mesh", transform_spheres(X_PG, cover), V, T)
     if kind == "Box":
         size = 2 * np.array(geometry.halfSide)
@@ -177,8 +191,9 @@ def _body_from_coal(name, link, joint, X_PG, geometry, cell: float) -> RobotBody
     return None
 
 
-def bodies_from_urdf(arm: ArmModel, cell: float = 0.03) -> list[RobotBody]:
-    """Collision bodies from the arm's URDF collision elements (meshes resolved next to it)."""
+def bodies_from_urdf(arm: ArmModel, cell: float = DEFAULT_CELL) -> list[RobotBody]:
+    """Collision bodies from the arm's URDF collision elements (meshes resolved next to it;
+    mesh covers with tolerance ``mesh_tolerance(cell)``, see :func:`arm_bodies`)."""
     path = Path(arm.urdf_path)
     try:
         geom = pin.buildGeomFromUrdf(

@@ -4,16 +4,48 @@ Because every cover contains its geometry, the distance between covers (or from 
 obstacle) is a lower bound on the exact distance, and a cover that touches nothing proves the
 exact geometry touches nothing. Covers never under-approximate; they are only as tight as the
 chosen sphere size. Each function returns an array (S, 4): centre x, y, z [m] and radius [m],
-in the geometry's own frame.
+in the geometry's own frame. Mesh covers (:func:`cover_mesh`) place their centres inside the
+body, so each sphere pokes out of the mesh by at most a stated tolerance.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from arm.errors import InvalidInput
+from planning.collision.mesh_cover import cached_medial_cover, medial_cover
 
-def cover_mesh(vertices: np.ndarray, triangles: np.ndarray, cell: float = 0.03) -> np.ndarray:
-    """Spheres containing every triangle of a mesh.
+MESH_TOLERANCE = 0.002  # [m] default outward excess of mesh covers
+
+
+def cover_mesh(
+    vertices: np.ndarray,
+    triangles: np.ndarray,
+    tolerance: float = MESH_TOLERANCE,
+    *,
+    cell: float | None = None,
+    cache: bool = False,
+) -> np.ndarray:
+    """Spheres containing every triangle of a mesh, each poking out of the body by at most
+    ``tolerance`` [m] (centres inside the body; see :mod:`planning.collision.mesh_cover`).
+
+    Args:
+        vertices: (V, 3) [m]. triangles: (T, 3) vertex indices.
+        tolerance: largest outward excess of a sphere over the body [m] (closed, outward
+            oriented meshes; the containment holds for any triangle soup).
+        cell: when given, the surface cover of :func:`cover_surface` with this grid size [m]
+            instead (spheres centred on the surface, excess up to about the cell size).
+        cache: reuse covers stored on disk (``~/.cache/harvest-arm/mesh-covers``).
+    """
+    if cell is not None:
+        return cover_surface(vertices, triangles, cell)
+    if not tolerance > 0:
+        raise InvalidInput("tolerance", tolerance, "a positive distance [m]")
+    return (cached_medial_cover if cache else medial_cover)(vertices, triangles, tolerance)
+
+
+def cover_surface(vertices: np.ndarray, triangles: np.ndarray, cell: float = 0.03) -> np.ndarray:
+    """Spheres containing every triangle of a mesh, centred on the surface.
 
     Triangles are split (edge midpoints) until no edge is longer than ``cell / 2``; each piece
     goes to the grid cell of edge ``cell`` [m] holding its centroid, and each cell gets the
