@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 from planning_cases import Q_GOAL, Q_START, dense_hits, near_contact, wall_checker
 
+from planning.collision.cover_edges import bisection_order
 from planning.collision.escape import EscapeOptions, escape
 from planning.collision.sphere_rrt import (
-    bisection_order,
     cover_bounds,
     sphere_edge,
     sphere_shortcut,

@@ -1,0 +1,291 @@
+"""Edges certified by the cover spheres alone, in numba (the edge check of the spheres planner).
+
+An edge qa -> qb is split into items, each body against the obstacles and each self pair, that
+are certified separately: item x moves by at most v_x [m] per unit of the edge parameter (the
+motion rates of :func:`planning.collision.robot.motion_rates`), so a configuration where its
+cover bound is d > 0 clears x over a parameter interval of half-width d / v_x. Since the
+covers contain the exact geometry, an edge every item of which is cleared over [0, 1] is
+collision-free against the exact geometry, without any exact (FCL) call.
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+from planning.collision import kernels as K
+
+MARGIN = 0.02  # [m] largest displacement of an item within half its sample spacing
+
+
+@nb.njit(cache=True)
+def bisection_order(n, order):
+    """order[0..n]: 0, n, then the midpoints of ever finer halves (every index once)."""
+    order[0] = 0
+    if n == 0:
+        return
+    order[1] = n
+    m = 2
+    lo = np.empty(2 * n + 2, np.int64)  # interval queue: at most 2 n - 1 intervals
+    hi = np.empty(2 * n + 2, np.int64)
+    lo[0] = 0
+    hi[0] = n
+    head = 0
+    tail = 1
+    while head < tail:
+        a = lo[head]
+        b = hi[head]
+        head += 1
+        if b - a < 2:
+            continue
+        c = (a + b) // 2
+        order[m] = c
+        m += 1
+        lo[tail] = a
+        hi[tail] = c
+        tail += 1
+        lo[tail] = c
+        hi[tail] = b
+        tail += 1
+
+
+@nb.njit(cache=True)
+def place_body(W, P, joint, local, b_first, coarse0, bound0, b):
+    """Place body b's bounding and coarse spheres at the frames P (fine ones on demand)."""
+    K._place(W, P, joint, local, bound0 + b)
+    for c in range(b_first[b], b_first[b + 1]):
+        K._place(W, P, joint, local, coarse0 + c)
+        W[coarse0 + c, 4] = 0.0
+
+
+@nb.njit(cache=True)
+def item_bound(q, x, cap, C, joint, local, c_first, b_first, coarse0, bound0, otype, oinv,
+               oparam, ocenter, orad, pairs, W, P):  # fmt: skip
+    """Cover bound [m] of one item at q, capped at ``cap``: item x < B is body x against every
+    obstacle, item B + p is self pair p. Only that item's spheres are placed."""
+    K.prefix_frames(q, C, P)
+    nbody = b_first.shape[0] - 1
+    if x < nbody:
+        place_body(W, P, joint, local, b_first, coarse0, bound0, x)
+        best = cap
+        for o in range(otype.shape[0]):
+            if K._far(W, bound0 + x, o, ocenter, orad, otype, best):
+                continue
+            best = K.body_obstacle(W, P, joint, local, x, o, c_first, b_first, coarse0,
+                                   bound0, otype, oinv, oparam, ocenter, orad,
+                                   best)  # fmt: skip
+            if best <= 0.0:
+                break
+        return best
+    p = x - nbody
+    a = pairs[p, 0]
+    b = pairs[p, 1]
+    place_body(W, P, joint, local, b_first, coarse0, bound0, a)
+    place_body(W, P, joint, local, b_first, coarse0, bound0, b)
+    return K.body_pair(W, P, joint, local, a, b, c_first, b_first, coarse0, bound0, cap)
+
+
+@nb.njit(cache=True)
+def item_walk(qa, qb, t0, t1, x, v, max_steps, C, joint, local, c_first, b_first, coarse0,
+              bound0, otype, oinv, oparam, ocenter, orad, pairs, W, P, q):  # fmt: skip
+    """Certify item x over the parameter interval [t0, t1] of qa -> qb, walking from both
+    ends: at t with cover bound d > 0 the item is free for |t' - t| <= d / v, v [m] bounding
+    its (relative) displacement per unit t. Returns the number of checks (> 0) when
+    certified, or -1 (contact, or more than ``max_steps`` checks)."""
+    ta = t0
+    tb = t1
+    side = 0
+    vv = max(v, 1e-12)
+    for k in range(max_steps):
+        t = ta if side == 0 else tb
+        for j in range(qa.shape[0]):
+            q[j] = qa[j] + t * (qb[j] - qa[j])
+        need = (tb - ta) * vv * 1.001 + 1e-12  # a bound this large certifies the rest
+        d = item_bound(q, x, need, C, joint, local, c_first, b_first, coarse0, bound0,
+                       otype, oinv, oparam, ocenter, orad, pairs, W, P)  # fmt: skip
+        if d <= 0.0:
+            return -1
+        if side == 0:
+            ta += d / vv
+        else:
+            tb -= d / vv
+        if ta >= tb:
+            return k + 1
+        side = 1 - side
+    return -1
+
+
+@nb.njit(cache=True)
+def item_distances(q, C, joint, local, c_first, b_first, coarse0, bound0, mask, otype, oinv,
+                   oparam, ocenter, orad, pairs, cap_b, cap_p, d_body, d_pair, W, P):  # fmt: skip
+    """Cover bounds of the bodies in ``mask`` (against every obstacle) and of ``pairs``, each
+    capped at its own cap (cap_b (B,), cap_p (len(pairs),) [m]): a search stops at its cap,
+    so items far from everything cost little. Returns False at the first item whose covers
+    touch (the rest is then left unset)."""
+    K.world_spheres(q, C, joint, local, W, P, coarse0)
+    nbody = b_first.shape[0] - 1
+    for b in range(nbody):
+        if not mask[b]:
+            continue
+        best = cap_b[b]
+        for o in range(otype.shape[0]):
+            if K._far(W, bound0 + b, o, ocenter, orad, otype, best):
+                continue
+            best = K.body_obstacle(W, P, joint, local, b, o, c_first, b_first, coarse0,
+                                   bound0, otype, oinv, oparam, ocenter, orad,
+                                   best)  # fmt: skip
+            if best <= 0.0:
+                return False
+        d_body[b] = best
+    for p in range(pairs.shape[0]):
+        cap = cap_p[p]
+        if K._far_pair(W, bound0 + pairs[p, 0], bound0 + pairs[p, 1], cap):
+            d_pair[p] = cap
+            continue
+        d = K.body_pair(W, P, joint, local, pairs[p, 0], pairs[p, 1], c_first, b_first,
+                        coarse0, bound0, cap)  # fmt: skip
+        if d <= 0.0:
+            return False
+        d_pair[p] = d
+    return True
+
+
+@nb.njit(cache=True)
+def _level(v):
+    """Smallest L with 2**L >= v / (2 MARGIN): item grid 2**-L keeps v h / 2 <= MARGIN."""
+    L = 0
+    while L < 30 and 2.0**L * 2.0 * MARGIN < v:
+        L += 1
+    return L
+
+
+@nb.njit(cache=True)
+def edge_free(qa, qb, rates, pair_rates, C, joint, local, c_first, b_first, coarse0,
+              bound0, body_joint, obs_mask, otype, oinv, oparam, ocenter, orad, pairs,
+              max_steps, res, stats):  # fmt: skip
+    """True when the covers certify the segment qa -> qb.
+
+    Each item (a body against the obstacles, or a self pair) x moves by at most v_x [m] per
+    unit parameter (v from the motion rates) and is sampled on its own dyadic grid
+    t = k / 2**L_x, fine enough that v_x h_x / 2 <= ``MARGIN`` (h_x = 2**-L_x): a sample
+    whose cover bound of x exceeds v_x h_x / 2 clears x for every t within h_x / 2 of it,
+    so all samples passing certify x over [0, 1]. Slow items (a pair moved only by the
+    wrist, the upper arm) need few samples. The grids are nested, so the samples are visited
+    level by level (bisection order: ends, midpoint, quarters, ...) and each is checked for
+    the items whose grid holds it; the edge is rejected at the first sample whose covers
+    touch (most failing edges stop after a few samples). A sample that clears item x by
+    less than its half spacing is kept, and afterwards x alone is certified over
+    [t - h_x/2, t + h_x/2] by :func:`item_walk` (at most ``max_steps`` checks; 0 rejects such
+    edges). Bodies and pairs are independent, so the edge is free when every item is free
+    over [0, 1]. stats[0..3] count sample checks, edges, edges walked and walk checks.
+    """
+    dof = qa.shape[0]
+    nbody = b_first.shape[0] - 1
+    npair = pairs.shape[0]
+    dq = np.abs(qb - qa)
+    v = rates @ dq
+    vp = pair_rates @ dq
+    Lb = np.zeros(nbody, np.int64)
+    Lmax = 0
+    for b in range(nbody):
+        if obs_mask[b]:
+            Lb[b] = _level(v[b])
+            Lmax = max(Lmax, Lb[b])
+    Lp = np.empty(npair, np.int64)
+    for p in range(npair):
+        Lp[p] = _level(vp[p])
+        Lmax = max(Lmax, Lp[p])
+    perm = np.argsort(-Lp, kind="mergesort")  # pairs by level, finest first
+    ps = np.empty((npair, 2), np.int64)
+    cap_ps = np.empty(npair)  # a bound above half the item's spacing times v clears it
+    for k in range(npair):
+        ps[k] = pairs[perm[k]]
+        cap_ps[k] = 0.5 * 2.0 ** -Lp[perm[k]] * vp[perm[k]] * 1.001 + 1e-12
+    cap_b = np.empty(nbody)
+    for b in range(nbody):
+        cap_b[b] = 0.5 * 2.0 ** -Lb[b] * v[b] * 1.001 + 1e-12
+    stats[1] += 1
+    d_body = np.empty(nbody)
+    d_pair = np.empty(npair)
+    W = np.empty((local.shape[0], 5))
+    P = np.empty((C.shape[0], 4, 4))
+    q = np.empty(dof)
+    mask = np.empty(nbody, np.bool_)
+    N = 2**Lmax
+    room = 256
+    tight_x = np.empty(room, np.int64)
+    tight_t = np.empty(room)
+    nt = 0
+    walked = False
+    for level in range(Lmax + 1):
+        for b in range(nbody):
+            mask[b] = obs_mask[b] and Lb[b] >= level
+        cnt = 0
+        while cnt < npair and Lp[perm[cnt]] >= level:
+            cnt += 1
+        if level == 0:
+            first, stride = 0, N
+        else:
+            first, stride = N >> level, N >> (level - 1)
+        for i in range(first, N + 1, stride):
+            t = i / N
+            for j in range(dof):
+                q[j] = qa[j] + t * (qb[j] - qa[j])
+            stats[0] += 1
+            if not item_distances(q, C, joint, local, c_first, b_first, coarse0, bound0,
+                                  mask, otype, oinv, oparam, ocenter, orad, ps[:cnt], cap_b,
+                                  cap_ps[:cnt], d_body, d_pair, W, P):  # fmt: skip
+                return False
+            for x in range(nbody + cnt):
+                if x < nbody:
+                    if not mask[x]:
+                        continue
+                    d = d_body[x]
+                    vx = v[x]
+                    hx = 2.0 ** -Lb[x]
+                    item = x
+                else:
+                    d = d_pair[x - nbody]
+                    item = nbody + perm[x - nbody]
+                    vx = vp[perm[x - nbody]]
+                    hx = 2.0 ** -Lp[perm[x - nbody]]
+                if d <= 0.0:
+                    return False
+                if d > 0.5 * hx * vx:
+                    continue
+                if max_steps <= 0:
+                    return False
+                if nt < room:
+                    tight_x[nt] = item
+                    tight_t[nt] = t
+                    nt += 1
+                    continue
+                walked = True  # no room left: walk it now
+                k = item_walk(qa, qb, max(0.0, t - 0.5 * hx), min(1.0, t + 0.5 * hx), item,
+                              vx, max_steps, C, joint, local, c_first, b_first, coarse0,
+                              bound0, otype, oinv, oparam, ocenter, orad, pairs, W, P,
+                              q)  # fmt: skip
+                if k < 0:
+                    return False
+                stats[3] += k
+                for j in range(dof):  # item_walk used q: restore this sample
+                    q[j] = qa[j] + t * (qb[j] - qa[j])
+    if nt == 0 and not walked:
+        return True
+    stats[2] += 1
+    for k in range(nt):
+        x = tight_x[k]
+        t = tight_t[k]
+        if x < nbody:
+            vx = v[x]
+            hx = 2.0 ** -Lb[x]
+        else:
+            vx = vp[x - nbody]
+            hx = 2.0 ** -Lp[x - nbody]
+        c = item_walk(qa, qb, max(0.0, t - 0.5 * hx), min(1.0, t + 0.5 * hx), x, vx,
+                      max_steps, C, joint, local, c_first, b_first, coarse0, bound0, otype,
+                      oinv, oparam, ocenter, orad, pairs, W, P, q)  # fmt: skip
+        if c < 0:
+            return False
+        stats[3] += c
+    return True
