@@ -5,9 +5,10 @@ per-piece peaks, continuity) and then certifies the trajectory collision-free: i
 every ``certify_dt`` seconds and the straight joint-space segments between consecutive
 samples are certified by the checker's ``certify_path`` against the exact geometry. A
 trajectory that misses a limit only by its time scaling is slowed down (exactly, by time
-scaling) until it passes; one that fails certification is re-timed through a densified path
-(points every 0.05 rad, so the spline hugs the certified straight segments) and, if that
-fails too, replaced by rest-to-rest quintics along the planner's own straight segments. A
+scaling) until it passes; one that fails certification is re-timed through densified paths
+(points every 0.05 or 0.15 rad, so the spline hugs the certified straight segments) and as
+rest-to-rest quintics along the planner's own straight segments: the fastest that passes is
+kept (taking the first that passed left some transits 40% slower than needed). A
 trajectory that runs exactly along the straight segments of its path (a two-waypoint path,
 or the quintic chain) is certified by certifying those segments.
 """
@@ -138,15 +139,19 @@ def check_motion(
     limits = context.arm.limits
     tries: list = [traj]
     if np.asarray(path).shape[0] > 2:
-        tries.append("dense")  # toppra through the path with points every 0.05 rad
-        tries.append("chain")  # rest-to-rest quintics on the straight segments
+        # toppra through the path densified (points every DENSE_STEPS rad: the spline hugs the
+        # straight segments more the finer), and rest-to-rest quintics on the straight
+        # segments; the fastest of these fallbacks that passes is kept
+        tries += [("dense", step) for step in DENSE_STEPS]
+        tries.append(("chain", 0.0))
     reason = ""
     path = np.asarray(path)
-    for candidate in tries:
+    passed: list[MotionCheck] = []
+    for k, candidate in enumerate(tries):
         on_path = path.shape[0] == 2
-        if isinstance(candidate, str) and candidate == "dense":
-            candidate = timing.transit_trajectory(densify(path, 0.05), context.limits)
-        elif isinstance(candidate, str):
+        if isinstance(candidate, tuple) and candidate[0] == "dense":
+            candidate = timing.transit_trajectory(densify(path, candidate[1]), context.limits)
+        elif isinstance(candidate, tuple):
             candidate = timing.chain_of_quintics(path, context.limits)
             check_jerk, on_path = True, True
         candidate, report = _fit_to_limits(candidate, limits, o.verify_rate_hz, check_jerk)
@@ -163,8 +168,17 @@ def check_motion(
             reason = f"collision check: {cert.reason}"
             log.info("certification failed (%s); trying the next profile", cert.reason)
             continue
-        return MotionCheck(True, "", candidate, float(cert.min_clearance))
+        check = MotionCheck(True, "", candidate, float(cert.min_clearance))
+        if k == 0:
+            return check
+        passed.append(check)
+    if passed:
+        return min(passed, key=lambda c: c.trajectory.duration)
     return MotionCheck(False, reason)
+
+
+#: Densification steps [rad] of the toppra fallbacks of :func:`check_motion`.
+DENSE_STEPS = (0.05, 0.15)
 
 
 def densify(path: np.ndarray, step: float) -> np.ndarray:
