@@ -44,6 +44,7 @@ VERSION = 1  # bump when the construction changes (invalidates cached covers)
 # grid cells, in units of the tolerance, thinning the shrinking-ball sources, the coarse
 # samples of the first depth pass and the candidate centres
 SOURCE_CELL, COARSE_CELL, CANDIDATE_CELL = 1.0, 4.0, 1.0
+PIECE = 1.5  # longest piece edge [tolerance]: a piece fits in a surface sphere of radius tolerance
 DEEP = 4.0  # candidate cells double for every doubling of the depth beyond this [tolerance]
 MIN_DEPTH = 0.25  # medial centres shallower than this [tolerance] are dropped
 SHALLOW = ()  # depths [tolerance] of the extra shallow centres under each source
@@ -403,6 +404,22 @@ def _greedy(
     return np.array(chosen, np.int64)
 
 
+def _drop_redundant(
+    chosen: np.ndarray, indptr: np.ndarray, indices: np.ndarray, n: int
+) -> np.ndarray:
+    """Chosen sets minus those (smallest first) whose every piece another kept set covers."""
+    count = np.zeros(n, np.int64)
+    for s in chosen:
+        count[indices[indptr[s] : indptr[s + 1]]] += 1
+    keep = np.ones(len(chosen), bool)
+    for k in np.argsort(np.diff(indptr)[chosen], kind="stable"):
+        members = indices[indptr[chosen[k]] : indptr[chosen[k] + 1]]
+        if (count[members] >= 2).all():
+            count[members] -= 1
+            keep[k] = False
+    return chosen[keep]
+
+
 def medial_cover(vertices: np.ndarray, triangles: np.ndarray, tolerance: float) -> np.ndarray:
     """Spheres (S, 4) [m] whose union contains every triangle; interior centres are chosen so
     that each sphere pokes out of the body by at most ``tolerance`` [m] (see module doc)."""
@@ -412,7 +429,7 @@ def medial_cover(vertices: np.ndarray, triangles: np.ndarray, tolerance: float) 
     volume = np.einsum("nd,nd->n", tri[:, 0], np.cross(tri[:, 1], tri[:, 2])).sum() / 6
     orient = 1.0 if volume >= 0 else -1.0
     closed = _is_closed(T)
-    pieces = np.ascontiguousarray(split_triangles(tri, 1.5 * tolerance))
+    pieces = np.ascontiguousarray(split_triangles(tri, PIECE * tolerance))
     centroid = pieces.mean(axis=1)
     normal = orient * np.cross(pieces[:, 1] - pieces[:, 0], pieces[:, 2] - pieces[:, 0])
     area2 = np.linalg.norm(normal, axis=1)
@@ -455,8 +472,7 @@ def medial_cover(vertices: np.ndarray, triangles: np.ndarray, tolerance: float) 
     covered = np.zeros(len(pieces), bool)
     # phase 1: interior spheres while each adds more than a surface sphere could
     indptr, indices = _coverage(centre, radius, grid, pieces)
-    chosen = _greedy(indptr, indices, weight, covered, min_gain=np.pi * tolerance**2 / 2)
-    spheres = [np.column_stack([centre[chosen], radius[chosen]])]
+    chosen = [_greedy(indptr, indices, weight, covered, min_gain=np.pi * tolerance**2 / 2)]
     # phase 2: the rest, with surface spheres of radius ``tolerance`` at uncovered centroids
     rest = np.flatnonzero(~covered)
     if len(rest):
@@ -466,8 +482,9 @@ def medial_cover(vertices: np.ndarray, triangles: np.ndarray, tolerance: float) 
         indices = np.concatenate([indices, ind2])
         centre = np.concatenate([centre, extra])
         radius = np.concatenate([radius, np.full(len(rest), tolerance)])
-        chosen = _greedy(indptr, indices, weight, covered)
-        spheres.append(np.column_stack([centre[chosen], radius[chosen]]))
+        chosen.append(_greedy(indptr, indices, weight, covered))
+    chosen = _drop_redundant(np.concatenate(chosen), indptr, indices, len(pieces))
+    spheres = [np.column_stack([centre[chosen], radius[chosen]])]
     if not covered.all():  # guard: a piece's own circumsphere about its centroid
         rest = ~covered
         r = np.linalg.norm(pieces[rest] - centroid[rest, None], axis=2).max(axis=1)
