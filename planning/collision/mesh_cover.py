@@ -8,21 +8,25 @@ spheres (and small surface spheres where the body is too thin) that contains eve
 
 Construction (soundness never depends on steps 2-3, only tightness does):
 
-1. Triangles are split (longest-edge bisection) into pieces with edges <= ``1.5 tolerance``.
-   A sphere *covers* a piece when the piece's three vertices lie inside it; balls are convex,
-   so it then contains the whole piece, and spheres covering every piece contain the mesh.
-2. Candidate centres: for each piece centroid p with outward normal n, the "shrinking ball"
-   centre p - n t, with t the radius of the largest ball tangent at p containing no other
-   surface sample (a point of the body's medial axis); centres are de-duplicated on a grid.
-   A candidate is kept only when the closest surface point sees it on the inner side of the
-   face. Its radius is ``d + tolerance`` with d a rigorous lower bound on its exact distance to
-   the surface (exact point-triangle distances to the nearest pieces).
-3. Every piece centroid is also a candidate with radius ``tolerance`` (a surface sphere).
-4. Greedy set cover weighted by piece area (lazy priority queue) until every piece is covered;
-   a piece no candidate covers (cannot happen with the piece size above, kept as a guard) gets
-   its own circumsphere.
+1. Triangles are split (longest-edge bisection) into pieces with edges <= ``PIECE``
+   tolerances. A sphere *covers* a piece when the piece's three vertices lie inside it; balls
+   are convex, so it then contains the whole piece, and spheres covering every piece contain
+   the mesh, exactly (no sampling).
+2. Candidate centres: from one source piece per grid cell, with centroid p and outward normal
+   n, the medial ("shrinking ball") centre p - n t, t the radius of the largest ball tangent at
+   p holding no piece centroid (computed exactly over the centroids: coarse subset, then the
+   ball). Candidates are thinned to the deepest per grid cell (cells grow with the depth) and
+   kept only when inside: ray parity for closed meshes, and the nearest piece seeing them on
+   its inner side. Radius ``d + tolerance``, d the exact distance to the pieces (every piece
+   whose centroid could be nearer is visited).
+3. Greedy set cover weighted by piece area (lazy priority queue) over the interior spheres
+   while each adds more than half a surface disc of radius tolerance; then, for the rest,
+   surface spheres of radius ``tolerance`` at the uncovered centroids join the candidates (a
+   piece fits its own: edges <= 1.5 tolerance). Spheres whose pieces other chosen spheres
+   cover are dropped. Any piece still uncovered gets its own circumsphere (a guard).
 
-The mesh orientation (outward normals) is taken from the sign of the enclosed volume.
+The mesh orientation (outward normals) is taken from the sign of the enclosed volume. Measured
+on the MBM UR5 (17 meshes, 2 mm): 12,464 spheres, about 20 s to build, cached on disk.
 """
 
 from __future__ import annotations
@@ -515,19 +519,22 @@ def _one_per_cell(points: np.ndarray, cell: float, rank: np.ndarray | None = Non
 
 
 def _cache_dir() -> Path | None:
+    """``$HARVEST_ARM_CACHE`` (empty: no disk cache), else ``$XDG_CACHE_HOME/harvest-arm`` or
+    ``~/.cache/harvest-arm``, plus ``mesh-covers``."""
     root = os.environ.get("HARVEST_ARM_CACHE")
     if root == "":
         return None
-    base = Path(root) if root else Path.home() / ".cache" / "harvest-arm"
-    return base / "mesh-covers"
+    if not root:
+        root = str(Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "harvest-arm")
+    return Path(root) / "mesh-covers"
 
 
 def cached_medial_cover(
     vertices: np.ndarray, triangles: np.ndarray, tolerance: float
 ) -> np.ndarray:
-    """:func:`medial_cover`, stored on disk under ``~/.cache/harvest-arm/mesh-covers`` keyed by
-    the mesh data, the tolerance and this module's source (``HARVEST_ARM_CACHE`` moves the
-    cache; set to an empty string to disable it)."""
+    """:func:`medial_cover`, stored on disk (``~/.cache/harvest-arm/mesh-covers``, see
+    :func:`_cache_dir`) keyed by the mesh data, the tolerance and this module's source, so an
+    edited construction never reuses old covers (``HARVEST_ARM_CACHE=""`` disables it)."""
     V = np.ascontiguousarray(vertices, np.float64)
     T = np.ascontiguousarray(triangles, np.int64)
     folder = _cache_dir()
