@@ -11,6 +11,13 @@ scene's primitives, and attached bodies):
   body b can move farther than ``sum_j R[b, j] |dq_j|`` (see :func:`motion_rates`), so the part
   of the segment over which that stays below d_b is free. The walk covers the whole segment
   or reports the first configuration it could not clear.
+- ``certify_path(Q, margin=m)`` proves more: every point of every body stays at distance >= m
+  from every checked obstacle, and the two bodies of every checked self pair stay >= 2 m
+  apart, at every configuration of every segment. The bodies are inflated by m (each cover
+  sphere's radius grows by m, which contains the body dilated by m) and every exact FCL
+  distance used by the walk is reduced by m (obstacles) or 2 m (self pairs); a reduced bound
+  <= 0 rejects. So any motion whose every body point stays within m [m] of where it is on the
+  certified segments is collision-free.
 - Mount contacts (:attr:`CollisionChecker.mount_contacts`): a body on the fixed base, or a
   body on joint 1 whose contact with an obstacle provably cannot change with q1 (a ground
   plane normal to joint 1's axis, for one), touches it at every configuration; such pairs are
@@ -19,6 +26,7 @@ scene's primitives, and attached bodies):
 
 from __future__ import annotations
 
+import copy
 import logging
 import math
 from dataclasses import dataclass
@@ -44,6 +52,7 @@ from planning.scene import Primitive, Scene
 
 log = logging.getLogger(__name__)
 
+PADDED_CACHE = 8  # padded copies (one per margin) kept by a checker
 EXACT_TOLERANCE = 1e-4  # [m] subtracted from FCL distances before they certify anything
 SCREEN_STUCK = 2e-3  # [m] below this cover bound the walk hands over to exact distances
 EXACT_BELOW = 2e-3  # [m] in the exact walk, cover bounds below this are replaced by FCL's
@@ -64,9 +73,10 @@ class PathCertificate:
     """Result of :meth:`CollisionChecker.certify_path`.
 
     Attributes:
-        ok: True when every segment is proven collision-free.
+        ok: True when every segment is proven collision-free (with the margin asked for).
         min_clearance: smallest clearance bound met at the checked configurations [m] (a lower
-            bound of the exact clearance there); 0 when a collision was found.
+            bound of the exact clearance there; with a margin m, of the clearance beyond m for
+            obstacles and beyond 2 m for self pairs); 0 when a collision was found.
         reason: empty when ok, else what failed and where (colliding pair named).
         bad_segment: index k of the first failing segment Q[k] -> Q[k+1], or -1.
     """
@@ -79,7 +89,8 @@ class PathCertificate:
 
 @dataclass(frozen=True)
 class EdgeResult:
-    """Result of certifying one segment: ok, clearance bound [m], reason, failing t in [0, 1]."""
+    """Result of certifying one segment: ok, clearance bound [m] (beyond the margin, as in
+    :class:`PathCertificate`), reason, failing t in [0, 1]."""
 
     ok: bool
     clearance: float
@@ -236,6 +247,8 @@ class CollisionChecker:
         self.exact = ExactModel(
             bodies, self.obstacles, shared=arm_bodies(self.arm, sphere_size), n_shared=n_arm
         )
+        self._margin = 0.0  # [m] the inflation of a padded copy (see :meth:`_padded`)
+        self._padded_cache: dict[float, CollisionChecker] = {}
         self._pack()
         self.mount_contacts: list[tuple[str, str]] = self._mount_contacts()
         # Kept for callers: contacts that make every state collide. Mount contacts are not
@@ -599,6 +612,45 @@ class CollisionChecker:
         return float(best)
 
     # ------------------------------------------------------------------ certification
+    def _padded(self, margin: float) -> CollisionChecker:
+        """A copy whose bodies are inflated by ``margin`` [m], for certification only.
+
+        Every packed cover sphere (fine, coarse and bounding) grows by ``margin``: a sphere
+        containing a part of the body then contains that part dilated by ``margin``, and a
+        coarse or bounding sphere still contains its inflated members. Cover bounds thus fall
+        by ``margin`` to obstacles and by ``2 margin`` between self pairs; :meth:`_walk_exact`
+        reduces the exact FCL distances the same way. The copy shares the exact models and the
+        mount-contact decisions of this checker; its other queries are not meant to be used.
+        """
+        hit = self._padded_cache.get(margin)
+        if hit is not None:
+            return hit
+        padded = copy.copy(self)
+        padded._padded_cache = {}
+        padded._margin = margin
+        local = self._local.copy()
+        local[:, 3] += margin
+        padded._local = np.ascontiguousarray(local)
+        padded._geo = (self._C, self._joint, padded._local, *self._geo[3:])
+        padded._d_body = np.empty_like(self._d_body)
+        padded._o_body = np.empty_like(self._o_body)
+        padded._d_pair = np.empty_like(self._d_pair)
+        padded._W = np.empty_like(self._W)
+        padded._P = np.empty_like(self._P)
+        padded._screen_args = (
+            *padded._geo,
+            *self._screen_args[len(self._geo) : len(self._geo) + 8],
+            padded._d_body,
+            padded._o_body,
+            padded._d_pair,
+            padded._W,
+            padded._P,
+        )
+        if len(self._padded_cache) >= PADDED_CACHE:
+            self._padded_cache.pop(next(iter(self._padded_cache)))
+        self._padded_cache[margin] = padded
+        return padded
+
     def _walk_screen(self, qa: np.ndarray, qb: np.ndarray, max_steps: int) -> np.ndarray:
         result = np.empty(4)
         K.walk_edge(
@@ -629,6 +681,7 @@ class CollisionChecker:
         exact: bool = True,
         max_steps: int = 2000,
         max_exact_steps: int = 400,
+        margin: float = 0.0,
     ) -> EdgeResult:
         """Prove the straight segment qa -> qb [rad] collision-free (see the module docstring).
 
@@ -636,7 +689,19 @@ class CollisionChecker:
         exact FCL distances (``exact=True``), or gives up (``exact=False``, a fast rejection
         used inside planners). Fails on contact, on a clearance below 0.1 mm, or when the walk
         needs more than ``max_steps`` checks.
+
+        With ``margin`` m > 0 [m] it proves every body point at distance >= m from every checked
+        obstacle and >= 2 m from the other body of every checked self pair, all along the
+        segment (bodies inflated by m; see the module docstring).
         """
+        if not (math.isfinite(margin) and margin >= 0.0):
+            raise InvalidInput("margin", margin, "a finite clearance margin >= 0 [m]")
+        if margin > 0.0 and self._margin == 0.0:
+            return self._padded(float(margin)).certify_edge(
+                qa, qb, exact=exact, max_steps=max_steps, max_exact_steps=max_exact_steps
+            )
+        if margin > 0.0:
+            raise InvalidInput("margin", margin, "0 on a padded copy (it is padded already)")
         qa = np.ascontiguousarray(qa, dtype=float)
         qb = np.ascontiguousarray(qb, dtype=float)
         r = self._walk_screen(qa, qb, max_steps)
@@ -676,9 +741,11 @@ class CollisionChecker:
         """Continue a walk over [ta, tb] with exact FCL distances where covers are too coarse.
 
         At each configuration the limiting bound is replaced by its exact distance (less
-        ``EXACT_TOLERANCE``) while it is below ``EXACT_BELOW``; the step follows from the
-        resulting bounds exactly as in the cover walk.
+        ``EXACT_TOLERANCE``, and less the margin of a padded copy: once for obstacles, twice
+        for self pairs, as its inflated covers) while it is below ``EXACT_BELOW``; the step
+        follows from the resulting bounds exactly as in the cover walk.
         """
+        m = self._margin
         dq = np.abs(qb - qa)
         v = self.rates @ dq
         vp = self.pair_rates @ dq
@@ -720,13 +787,14 @@ class CollisionChecker:
                     break
                 if kind == 0 and np.isnan(over_b[k]):
                     d, o = self._exact_body(q, P, k)
-                    over_b[k] = d - EXACT_TOLERANCE
+                    over_b[k] = d - EXACT_TOLERANCE - m
                     nearest[k] = o
                     continue
                 if kind == 1 and np.isnan(over_p[k]):
                     a, b = self.pairs[k]
                     self.exact.set_pose(P, [int(a), int(b)])
-                    over_p[k] = self.exact.distance_pair(int(a), int(b)) - EXACT_TOLERANCE
+                    d = self.exact.distance_pair(int(a), int(b))
+                    over_p[k] = d - EXACT_TOLERANCE - 2.0 * m
                     continue
                 break
             if kind >= 0:
@@ -739,7 +807,13 @@ class CollisionChecker:
                 else:
                     a, b = self.pairs[k]
                     pair = f"{self.bodies[a].name} and {self.bodies[b].name}"
-                what = "collision" if lim <= -EXACT_TOLERANCE + 1e-12 else "contact"
+                gap = lim + (m if kind == 0 else 2.0 * m)  # the bound before the margin
+                if gap <= -EXACT_TOLERANCE + 1e-12:
+                    what = "collision"
+                elif gap <= 0.0 or m == 0.0:
+                    what = "contact"
+                else:
+                    what = f"clearance below the {(1 if kind == 0 else 2) * m * 1e3:.2f} mm margin"
                 return EdgeResult(False, 0.0, f"{what} between {pair} at t={t:.4f}", t)
             if side == 0:
                 ta += out[0]
@@ -750,13 +824,23 @@ class CollisionChecker:
             side = 1 - side
         return EdgeResult(False, clear, f"could not certify within {max_steps} checks", ta)
 
-    def certify_path(self, Q: np.ndarray, *, max_steps: int = 2000) -> PathCertificate:
+    def certify_path(
+        self, Q: np.ndarray, *, max_steps: int = 2000, margin: float = 0.0
+    ) -> PathCertificate:
         """Prove the straight joint-space segments Q[k] -> Q[k+1] collision-free.
 
         Args:
             Q: waypoints [rad], shape (K, 6); one waypoint is checked as a state.
+            max_steps: checks allowed per segment.
+            margin: clearance margin m [m]: every point of every segment is proven at least m
+                from every checked obstacle and 2 m between the bodies of every checked self
+                pair (the bodies inflated by m; see the module docstring).
         """
         Q = check_joint_batch("Q", Q, self.arm.dof)
+        if not (math.isfinite(margin) and margin >= 0.0):
+            raise InvalidInput("margin", margin, "a finite clearance margin >= 0 [m]")
+        if len(Q) == 1 and margin > 0.0:
+            Q = np.vstack([Q, Q])  # a zero-length segment: the state, padded
         if len(Q) == 1:
             pairs = self.colliding_pairs(Q[0])
             if pairs:
@@ -764,7 +848,7 @@ class CollisionChecker:
             return PathCertificate(True, self.clearance(Q[0]))
         clear = math.inf
         for k in range(len(Q) - 1):
-            r = self.certify_edge(Q[k], Q[k + 1], max_steps=max_steps)
+            r = self.certify_edge(Q[k], Q[k + 1], max_steps=max_steps, margin=margin)
             if not r.ok:
                 return PathCertificate(False, 0.0, f"segment {k}: {r.reason}", k)
             clear = min(clear, r.clearance)

@@ -1,0 +1,111 @@
+"""Certification with a clearance margin (CollisionChecker.certify_edge / certify_path margin=).
+
+Reference: a ball held 0.15 m beyond the TCP of the UR5e spec arm turns about joint 1 past a
+box whose inner face is c beyond the ball's circle. In the (radial u, tangential v, axial a)
+frame the ball's centre is (rho cos t, rho sin t, 0) and the box spans u >= rho + r + c,
+|v| <= w, |a| <= h, so the ball's gap to the box is rho + r + c - rho cos t >= c while
+|rho sin t| <= w (larger otherwise): the smallest gap along the chord is c, at t = 0.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from arm.errors import InvalidInput
+from planning.collision.checker import CollisionChecker
+from planning.collision.robot import Attached
+from planning.scene import Scene, box, sphere
+
+GAP = 0.02  # [m] c: the ball's closest approach to the box
+BALL_R = 0.03  # [m]
+SWING = 0.3  # [rad] joint 1 turns from -SWING to +SWING about q0
+
+
+@pytest.fixture(scope="module")
+def swing():
+    """(checker, qa, qb, q0) with the closed-form smallest gap GAP along qa -> qb."""
+    from arm.model import load_arm
+
+    arm = load_arm("ur5e")
+    q0 = np.array([0.3, -1.2, 1.1, -1.4, -1.57, 0.2])
+    X_B1 = arm.fk(q0, "link1")
+    a, o = X_B1[:3, 2], X_B1[:3, 3]  # joint 1's axis (the z axis of its frame)
+    X_BT = arm.fk(q0, "tcp")
+    r_vec = X_BT[:3, 3] - o
+    r_vec -= (r_vec @ a) * a
+    u = r_vec / np.linalg.norm(r_vec)
+    ball_T = X_BT[:3, :3].T @ (0.15 * u)  # 0.15 m radially outward, in the TCP frame
+    held = Attached("held", "tcp", sphere("held", ball_T, BALL_R), touches=())
+    p = X_BT[:3, 3] + 0.15 * u
+    rho = float(np.linalg.norm((p - o) - ((p - o) @ a) * a))
+    foot = o + ((p - o) @ a) * a
+    X_BO = np.eye(4)
+    X_BO[:3, :3] = np.column_stack([u, np.cross(a, u), a])
+    X_BO[:3, 3] = foot + (rho + BALL_R + GAP + 0.05) * u
+    wall = box("wall", [0.1, 0.04, 0.1], X_BO)
+    checker = CollisionChecker(arm, Scene([wall]), attached=[held], self_collision=False)
+    qa, qb = q0.copy(), q0.copy()
+    qa[0] -= SWING
+    qb[0] += SWING
+    return checker, qa, qb, q0
+
+
+def test_the_reference_scene_has_the_closed_form_gap(swing):
+    # a second method (dense exact FCL clearance) agrees with the closed form: the ball is
+    # the closest body and its smallest gap is GAP, at the middle of the chord
+    checker, qa, qb, q0 = swing
+    assert checker.clearance(q0) == pytest.approx(GAP, abs=2e-4)
+    t = np.linspace(0.0, 1.0, 61)
+    dense = [checker.clearance(qa + s * (qb - qa)) for s in t]
+    assert min(dense) == pytest.approx(GAP, abs=2e-4)
+
+
+@pytest.mark.parametrize("margin", [0.0, 0.005, 0.015, 0.018])
+def test_margin_below_the_gap_certifies(swing, margin):
+    checker, qa, qb, _ = swing
+    edge = checker.certify_edge(qa, qb, margin=margin)
+    assert edge.ok, edge.reason
+    # the bound left beyond the margin, met at the walk's checked configurations (which need
+    # not include the closest one): positive, and below what the margin leaves at the ends
+    end_gap = min(checker.clearance(qa), checker.clearance(qb))
+    assert 0.0 < edge.clearance <= end_gap - margin + 1e-9
+    path = checker.certify_path(np.array([qa, qb]), margin=margin)
+    assert path.ok and 0.0 < path.min_clearance <= end_gap - margin + 1e-9
+
+
+@pytest.mark.parametrize("margin", [0.021, 0.03, 0.2])
+def test_margin_above_the_gap_is_rejected(swing, margin):
+    checker, qa, qb, _ = swing
+    edge = checker.certify_edge(qa, qb, margin=margin)
+    assert not edge.ok
+    assert "margin" in edge.reason or "contact" in edge.reason, edge.reason
+    assert 0.0 <= edge.t <= 1.0
+    path = checker.certify_path(np.array([qa, qb]), margin=margin)
+    assert not path.ok and path.bad_segment == 0
+
+
+def test_margin_zero_is_the_plain_certificate(swing):
+    checker, qa, qb, _ = swing
+    plain, zero = checker.certify_edge(qa, qb), checker.certify_edge(qa, qb, margin=0.0)
+    assert plain == zero
+    # a state alone: the padded state check agrees with the exact clearance GAP at q0
+    _, _, _, q0 = swing
+    assert checker.certify_path(q0[None], margin=0.015).ok
+    assert not checker.certify_path(q0[None], margin=0.025).ok
+
+
+def test_half_the_chord_past_the_box_rejects_only_with_a_margin_above_its_gap(swing):
+    # from qa to q0 the ball ends at the closest approach: same closed-form gap
+    checker, qa, _, q0 = swing
+    assert checker.certify_edge(qa, q0, margin=0.015).ok
+    assert not checker.certify_edge(qa, q0, margin=0.025).ok
+
+
+@pytest.mark.parametrize("bad", [-1e-3, float("nan"), float("inf")])
+def test_bad_margin_is_invalid_input(swing, bad):
+    checker, qa, qb, _ = swing
+    with pytest.raises(InvalidInput):
+        checker.certify_edge(qa, qb, margin=bad)
+    with pytest.raises(InvalidInput):
+        checker.certify_path(np.array([qa, qb]), margin=bad)
