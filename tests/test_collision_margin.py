@@ -22,20 +22,30 @@ BALL_R = 0.03  # [m]
 SWING = 0.3  # [rad] joint 1 turns from -SWING to +SWING about q0
 
 
-@pytest.fixture(scope="module")
-def swing():
-    """(checker, qa, qb, q0) with the closed-form smallest gap GAP along qa -> qb."""
-    from arm.model import load_arm
+Q0 = np.array([0.3, -1.2, 1.1, -1.4, -1.57, 0.2])
 
-    arm = load_arm("ur5e")
-    q0 = np.array([0.3, -1.2, 1.1, -1.4, -1.57, 0.2])
+
+def _ball_offset(arm, q0):
+    """(joint 1's axis a, a point o on it, the TCP's radial direction u, the ball's centre in
+    the TCP frame): the ball sits 0.15 m radially outward of the TCP at q0."""
     X_B1 = arm.fk(q0, "link1")
     a, o = X_B1[:3, 2], X_B1[:3, 3]  # joint 1's axis (the z axis of its frame)
     X_BT = arm.fk(q0, "tcp")
     r_vec = X_BT[:3, 3] - o
     r_vec -= (r_vec @ a) * a
     u = r_vec / np.linalg.norm(r_vec)
-    ball_T = X_BT[:3, :3].T @ (0.15 * u)  # 0.15 m radially outward, in the TCP frame
+    return a, o, u, X_BT[:3, :3].T @ (0.15 * u)
+
+
+@pytest.fixture(scope="module")
+def swing():
+    """(checker, qa, qb, q0) with the closed-form smallest gap GAP along qa -> qb."""
+    from arm.model import load_arm
+
+    arm = load_arm("ur5e")
+    q0 = Q0.copy()
+    a, o, u, ball_T = _ball_offset(arm, q0)
+    X_BT = arm.fk(q0, "tcp")
     held = Attached("held", "tcp", sphere("held", ball_T, BALL_R), touches=())
     p = X_BT[:3, 3] + 0.15 * u
     rho = float(np.linalg.norm((p - o) - ((p - o) @ a) * a))
@@ -109,3 +119,51 @@ def test_bad_margin_is_invalid_input(swing, bad):
         checker.certify_edge(qa, qb, margin=bad)
     with pytest.raises(InvalidInput):
         checker.certify_path(np.array([qa, qb]), margin=bad)
+
+
+def _bent_swing(qa, qb, duration=1.0, bend=1.5):
+    """Joint 1 from qa to qb in ``duration`` [s]; joint 2 leaves and returns to its value with
+    a start velocity ``bend`` [rad/s], so the joint path bends away from its chords."""
+    from arm.trajectory import quintic_point_to_point
+
+    qd0 = np.zeros(6)
+    qd0[1] = bend
+    return quintic_point_to_point(qa, qb, duration=duration, qd_start=qd0)
+
+
+def test_chord_bound_covers_the_measured_workspace_deviation(swing):
+    # second method: the held ball's and every frame's distance between the trajectory and
+    # the chord through its samples, measured densely, stays within the chord bound
+    from planning.picking.join import certify_sampled
+
+    checker, qa, qb, _ = swing
+    arm = checker.arm
+    traj = _bent_swing(qa, qb)
+    dt = 0.05
+    cert = certify_sampled(checker, traj, dt)
+    times = traj.sample_times(1.0 / dt)
+    Q = traj.sample(times).q
+    t = np.linspace(traj.t_start, traj.t_end, 1201)
+    on_traj = traj.sample(t).q
+    chord = np.column_stack([np.interp(t, times, Q[:, j]) for j in range(6)])
+    ball = np.append(_ball_offset(arm, Q0)[3], 1.0)  # the held ball's centre, a body point
+    worst = 0.0
+    for qt, qc in zip(on_traj, chord, strict=True):
+        points = [
+            (arm.fk(qt, "tcp") @ ball)[:3] - (arm.fk(qc, "tcp") @ ball)[:3],
+            arm.fk(qt, "link6")[:3, 3] - arm.fk(qc, "link6")[:3, 3],
+            arm.fk(qt, "link4")[:3, 3] - arm.fk(qc, "link4")[:3, 3],
+        ]
+        worst = max(worst, *(float(np.linalg.norm(d)) for d in points))
+    assert 0.0 < worst <= cert.chord_bound
+
+
+def test_certify_sampled_rejects_when_the_chord_bound_exceeds_the_gap(swing):
+    from planning.picking.join import certify_sampled
+
+    checker, qa, qb, _ = swing
+    traj = _bent_swing(qa, qb, bend=0.0)  # the ball passes the wall at the closed-form GAP
+    fine = certify_sampled(checker, traj, 0.01)
+    assert fine.ok and fine.chord_bound < GAP, fine.reason
+    coarse = certify_sampled(checker, traj, 0.25)
+    assert coarse.chord_bound > GAP and not coarse.ok

@@ -11,10 +11,9 @@ the Cartesian stage next to it so that they meet at a common joint velocity alon
   transit to the bin starts with that velocity and stops at the bin.
 
 The transit's spline leaves its certified straight segments near the junction (it turns into
-the line's direction), so each re-timed motion is certified as its own path: sampled every
-``SAMPLE_DT`` s, the straight joint segments between samples certified by the checker the
-stage was planned with, and the certificate's clearance must exceed a bound on how far the
-trajectory strays from those chords (``dt^2 / 8 * peak |qdd|`` per joint, times a lever arm).
+the line's direction), so each re-timed motion is certified as its own path by
+:func:`certify_sampled`: sampled every ``SAMPLE_DT`` s, the straight joint segments between
+samples certified, with a clearance margin, by the checker the stage was planned with.
 Both motions pass the trajectory verifier (the Cartesian one with its jerk limit). When any
 check fails, or the joined pair is not faster, the two rest-to-rest motions stay as they were.
 """
@@ -38,9 +37,6 @@ log = logging.getLogger(__name__)
 
 #: Sampling interval of the certification of a re-timed motion [s].
 SAMPLE_DT = 0.01
-#: Upper bound of the distance of any arm or gripper point from any joint axis [m] (UR5e reach
-#: plus the gripper), turning joint deviations from a chord into a displacement bound.
-LEVER_ARM = 1.3
 #: Fractions of the line's top rate tried at the junction (the fastest valid pair is kept; a
 #: lead-in waypoint along the line before the junction was tried too and saved nothing).
 RATE_FRACTIONS = (1.0, 0.5)
@@ -48,7 +44,8 @@ RATE_FRACTIONS = (1.0, 0.5)
 
 @dataclass(frozen=True)
 class SampledCertificate:
-    """Outcome of :func:`certify_sampled`: ok, reason, clearance [m], chord bound [m]."""
+    """Outcome of :func:`certify_sampled`: ok, reason, clearance left beyond the margin [m]
+    (as :attr:`PathCertificate.min_clearance`), chord bound = the margin certified [m]."""
 
     ok: bool
     reason: str
@@ -57,26 +54,29 @@ class SampledCertificate:
 
 
 def certify_sampled(checker, traj: Trajectory, dt: float = SAMPLE_DT) -> SampledCertificate:
-    """Certify ``traj`` as the polyline of its samples every ``dt`` [s], with a chord bound.
+    """Prove ``traj`` collision-free: its samples every ``dt`` [s] joined by chords, certified
+    with a clearance margin that covers how far the trajectory strays from the chords.
 
-    Between two samples the trajectory is within ``dt^2 / 8 * peak |qdd_j|`` of the chord on
-    joint j; any point of the arm then moves at most ``LEVER_ARM * sum_j`` of that. The polyline
-    must be certified with a clearance above that bound.
+    Guarantee (for the checker's geometry and its checked pairs; mount contacts excepted):
+    between two samples at most ``dt`` apart, joint j is within ``e_j = dt^2 / 8 * peak |qdd_j|``
+    of the chord (the interpolation error of a C1 curve with bounded second derivative; the
+    peaks are :func:`arm.trajectory.peak_abs`'s exact per-piece maxima). The configuration on
+    the trajectory differs from the one on the chord at the same parameter by a joint vector
+    of components within e_j, and along that straight joint segment no point of body b moves
+    farther than ``sum_j R[b, j] e_j`` (R = ``checker.rates``, :func:`motion_rates`). The
+    margin is the largest of these over the bodies, and ``checker.certify_path(Q, margin=m)``
+    proves every chord point at least m from every checked obstacle and 2 m between checked
+    self pairs; each point of the trajectory is within m of a chord point of the same body, so
+    the trajectory touches nothing.
     """
     Q = traj.sample(traj.sample_times(1.0 / dt)).q
-    cert = checker.certify_path(Q)
     deviation = dt * dt / 8.0 * peak_abs(traj, 2)[0]
-    bound = float(LEVER_ARM * np.sum(deviation))
+    rates = np.asarray(checker.rates, dtype=float)
+    bound = float(np.max(rates @ deviation)) if rates.size else 0.0
+    cert = checker.certify_path(Q, margin=bound)
     if not cert.ok:
-        return SampledCertificate(False, cert.reason, 0.0, bound)
-    if cert.min_clearance < bound:
-        return SampledCertificate(
-            False,
-            f"clearance {cert.min_clearance * 1e3:.2f} mm below the chord bound "
-            f"{bound * 1e3:.2f} mm",
-            float(cert.min_clearance),
-            bound,
-        )
+        reason = f"{cert.reason} (chord bound {bound * 1e3:.2f} mm)"
+        return SampledCertificate(False, reason, 0.0, bound)
     return SampledCertificate(True, "", float(cert.min_clearance), bound)
 
 
