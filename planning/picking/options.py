@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from arm.errors import InvalidInput
+from planning.picking.shorten import ShortenOptions
 
 
 @dataclass(frozen=True)
@@ -39,6 +40,8 @@ class PickOptions:
         verify_rate_hz: rate at which every segment is checked against the joint limits [Hz].
         certify_dt: every segment is sampled at this interval [s] and the straight joint
             segments between samples are certified collision-free.
+        shorten: time-metric shortening of transits with corners
+            (:class:`planning.picking.shorten.ShortenOptions`).
     """
 
     cone_half_angle: float = np.radians(50.0)
@@ -62,6 +65,7 @@ class PickOptions:
     transit_timeout: float = 1.0
     verify_rate_hz: float = 1000.0
     certify_dt: float = 0.02
+    shorten: ShortenOptions = ShortenOptions()
 
     def __post_init__(self) -> None:
         positive = (

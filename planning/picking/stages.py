@@ -38,6 +38,7 @@ from planning.picking.grasps import (
 from planning.picking.line_timing import LinePath, line_trajectory
 from planning.picking.motion import line_path, transit_path
 from planning.picking.sequence import move_time
+from planning.picking.shorten import path_cost, shorten_path
 from planning.picking.stage import PickState, StageResult
 from planning.picking.status import FAILED, IN_COLLISION, PLANNED, REJECTED, UNREACHABLE
 
@@ -488,21 +489,30 @@ def plan_transit(
 ) -> TransitResult:
     """A transit from ``q_from`` to ``goal`` (one q or a goal set), timed and checked.
 
-    Tried in order: the straight joint segment to each goal (nearest first); the two straight
-    segments through the context's reference configuration (the arm's "ready" posture facing
-    the canopy: in an orchard most transits that cannot go straight can go through it); the
-    ``extra`` candidate paths (e.g. the way in, reversed); then the sampling-based planner
-    (plan_motion).
+    Tried in order: the straight joint segment to each goal (the two with the smallest
+    estimated move time first, :func:`planning.picking.sequence.move_time`); the two
+    straight segments through the context's reference configuration (the arm's "ready"
+    posture facing the canopy: in an orchard most transits that cannot go straight can go
+    through it) and the ``extra`` candidate paths (e.g. the way in, reversed), the cheapest in
+    the time metric of :mod:`planning.picking.shorten` that certifies; then the
+    sampling-based planner (plan_motion). A path with corners is shortened in the time metric
+    (:func:`planning.picking.shorten.shorten_path`) and the faster of the two, under the same
+    timing and checks, is kept.
     """
     goals = np.atleast_2d(np.asarray(goal, dtype=float))
-    order = np.argsort(np.linalg.norm(goals - q_from, axis=1))
-    candidates = [np.vstack([q_from, goals[k]]) for k in order[:2]]
-    if context.q_ref is not None:
-        candidates += [np.vstack([q_from, context.q_ref, goals[k]]) for k in order[:2]]
-    candidates += [np.asarray(p) for p in extra]
-    for path in candidates:
+    order = np.argsort(move_time(q_from, goals, context.limits))
+    for k in order[:2]:
+        path = np.vstack([q_from, goals[k]])
         if checker.certify_path(path, max_steps=SPECULATIVE_STEPS).ok:
             return time_path(context, checker, path)
+    vmax = context.limits.velocity
+    vias = []
+    if context.q_ref is not None:
+        vias += [np.vstack([q_from, context.q_ref, goals[k]]) for k in order[:2]]
+    vias += [np.asarray(p) for p in extra]
+    for path in sorted(vias, key=lambda p: path_cost(p, vmax)):
+        if checker.certify_path(path, max_steps=SPECULATIVE_STEPS).ok:
+            return time_shortened(context, checker, path)
     plan = transit_path(checker, q_from, goal, timeout=context.options.transit_timeout)
     if plan.status == "timeout":
         # a narrow passage: one more query with a longer budget (rare, so the median planning
@@ -513,7 +523,27 @@ def plan_transit(
     if plan.status != "ok":
         status = IN_COLLISION if "collision" in plan.status else FAILED
         return TransitResult(False, status, f"{plan.status}: {plan.reason}")
-    return time_path(context, checker, np.asarray(plan.path))
+    return time_shortened(context, checker, np.asarray(plan.path))
+
+
+def time_shortened(context: PickContext, checker, path: np.ndarray) -> TransitResult:
+    """:func:`time_path` of ``path`` and of its time-metric shortening; the faster is kept.
+
+    Both are timed and checked the same way (:func:`time_path`), so the result is never
+    slower than ``path`` timed alone; when the shortened path fails its checks, ``path`` is
+    used.
+    """
+    path = np.asarray(path, dtype=float)
+    short = shorten_path(checker, path, context.limits.velocity, context.options.shorten)
+    if short.shape == path.shape and np.allclose(short, path):
+        return time_path(context, checker, path)
+    fast = time_path(context, checker, short)
+    slow = time_path(context, checker, path)
+    if not fast.ok:
+        return slow
+    if slow.ok and slow.trajectory.duration < fast.trajectory.duration:
+        return slow
+    return fast
 
 
 def time_path(context: PickContext, checker, path: np.ndarray) -> TransitResult:

@@ -1,0 +1,118 @@
+"""Time-metric shortening of transit paths: ends kept, every edge free, never costlier, and on
+the real arm never slower than the original path under the same timing and checks."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from arm.model import load_arm
+from planning.picking.context import PickContext
+from planning.picking.gripper import Gripper
+from planning.picking.shorten import ShortenOptions, path_cost, shorten_path
+from planning.picking.stages import time_path, time_shortened
+from planning.scene import Scene, cylinder, plane
+
+
+class BoxChecker:
+    """Joint-space stand-in: an axis-aligned box of forbidden configurations.
+
+    An edge is free when the segment misses the box (slab test, closed form); every
+    certify_edge call is counted.
+    """
+
+    def __init__(self, lo, hi):
+        self.lo, self.hi = np.asarray(lo, float), np.asarray(hi, float)
+        self.calls = 0
+
+    def hits(self, a, b) -> bool:
+        d = b - a
+        t0, t1 = 0.0, 1.0
+        for j in range(a.shape[0]):
+            if abs(d[j]) < 1e-15:
+                if not self.lo[j] <= a[j] <= self.hi[j]:
+                    return False
+                continue
+            u, v = (self.lo[j] - a[j]) / d[j], (self.hi[j] - a[j]) / d[j]
+            t0, t1 = max(t0, min(u, v)), min(t1, max(u, v))
+            if t0 > t1:
+                return False
+        return True
+
+    def certify_edge(self, a, b, **_):
+        self.calls += 1
+
+        class R:
+            ok = not self.hits(np.asarray(a), np.asarray(b))
+
+        return R()
+
+
+VMAX = np.array([1.0, 2.0])
+
+
+def test_free_space_zigzag_becomes_the_straight_segment():
+    path = np.array([[0.0, 0.0], [0.5, 1.0], [1.0, -1.0], [1.5, 1.0], [2.0, 0.4]])
+    out = shorten_path(BoxChecker([10, 10], [11, 11]), path, VMAX)
+    assert np.array_equal(out, path[[0, -1]])
+    # closed form: the slowest joint decides, 2.0 rad at 1 rad/s
+    assert path_cost(out, VMAX) == pytest.approx(max(2.0 / 1.0, 0.4 / 2.0))
+
+
+def test_detour_around_a_box_keeps_ends_frees_every_edge_and_costs_less():
+    box = BoxChecker([0.8, -0.5], [1.2, 0.5])
+    # a wide, wandering detour around the box (every edge free)
+    path = np.array(
+        [[0.0, 0.0], [0.2, 1.5], [0.6, 2.0], [1.0, 2.2], [1.4, 2.0], [1.8, 1.5], [2.0, 0.0]]
+    )
+    assert not any(box.hits(a, b) for a, b in zip(path[:-1], path[1:], strict=True))
+    assert box.hits(path[0], path[-1])  # the straight segment is blocked
+    out = shorten_path(box, path, VMAX, ShortenOptions(tries=40))
+    assert np.array_equal(out[0], path[0]) and np.array_equal(out[-1], path[-1])
+    assert not any(box.hits(a, b) for a, b in zip(out[:-1], out[1:], strict=True))
+    assert path_cost(out, VMAX) < path_cost(path, VMAX) - 0.1
+    # lower bound: any free path must pass a point with q0 = 0.8 or 1.2 and |q1| >= 0.5 ...
+    # at least the straight cost of 2 rad on joint 0
+    assert path_cost(out, VMAX) >= 2.0 - 1e-9
+
+
+def test_same_seed_same_path_and_two_point_paths_untouched():
+    box = BoxChecker([0.8, -0.5], [1.2, 0.5])
+    path = np.array([[0.0, 0.0], [0.3, 1.2], [1.0, 1.6], [1.7, 1.2], [2.0, 0.0]])
+    a = shorten_path(box, path, VMAX, ShortenOptions(seed=3))
+    b = shorten_path(box, path, VMAX, ShortenOptions(seed=3))
+    assert np.array_equal(a, b)
+    straight = path[[0, -1]]
+    calls = box.calls
+    assert np.array_equal(shorten_path(box, straight, VMAX), straight)
+    assert box.calls == calls  # nothing to certify
+
+
+@pytest.fixture(scope="module")
+def context():
+    arm = load_arm("ur5e")
+    X = np.eye(4)
+    X[:3, 3] = [0.95, -0.35, 0.5]
+    scene = Scene([plane("ground", [0, 0, 1], -0.3), cylinder("trunk", 0.08, 1.6, X)], [])
+    return PickContext(arm, scene, Gripper())
+
+
+def test_shortened_transit_is_certified_and_never_slower(context):
+    checker = context.free_checker()
+    q_a = np.array([0.0, -1.6, 1.4, -1.4, -1.57, 0.0])
+    q_b = np.array([0.8, -1.3, 1.2, -1.5, -1.57, 0.3])
+    # a detour through two needless waypoints (e.g. a planner path before shortcutting)
+    path = np.array(
+        [q_a, q_a + [0.4, -0.3, 0.2, 0.3, 0.2, -0.3], q_b + [0.3, 0.2, -0.3, 0, 0.1, 0], q_b]
+    )
+    assert checker.certify_path(path).ok
+    original = time_path(context, checker, path)
+    short = time_shortened(context, checker, path)
+    assert original.ok and short.ok
+    assert short.trajectory.duration <= original.trajectory.duration + 1e-12
+    assert short.trajectory.duration < 0.9 * original.trajectory.duration  # detour dropped
+    assert checker.certify_path(short.path).ok
+    assert np.allclose(short.trajectory.q_start, q_a) and np.allclose(short.trajectory.q_end, q_b)
+    # the trajectory itself is certified densely (independently of the timing's own check)
+    t = np.linspace(0.0, short.trajectory.duration, 400)
+    assert checker.certify_path(short.trajectory.sample(t).q).ok
