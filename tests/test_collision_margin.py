@@ -9,6 +9,8 @@ frame the ball's centre is (rho cos t, rho sin t, 0) and the box spans u >= rho 
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -167,3 +169,21 @@ def test_certify_sampled_rejects_when_the_chord_bound_exceeds_the_gap(swing):
     assert fine.ok and fine.chord_bound < GAP, fine.reason
     coarse = certify_sampled(checker, traj, 0.25)
     assert coarse.chord_bound > GAP and not coarse.ok
+
+
+def test_self_pairs_keep_twice_the_margin_on_the_ur5_meshes():
+    # UR5 meshes, base turning 2.4 rad with the wrist folded: the closest pair is link4-link6
+    # at a nearly constant gap g (dense exact FCL clearance, the second method); the obstacle
+    # is far. Bodies inflated by m keep pairs 2 m apart: m = 0.45 g certifies, 0.55 g does not.
+    X = np.eye(4)
+    X[:3, 3] = (0.45, 0.0, 0.3)
+    urdf = Path(__file__).resolve().parents[1] / "urdf" / "ur5.urdf"
+    checker = CollisionChecker(urdf, Scene([box("b", [0.1, 0.6, 0.6], X)]))
+    qa = np.array([-1.2, -1.3, 1.2, -1.4, -1.57, 0.0])
+    qb = qa.copy()
+    qb[0] = 1.2
+    gap = min(checker.clearance(qa + s * (qb - qa)) for s in np.linspace(0.0, 1.0, 41))
+    assert 0.003 < gap < 0.02
+    assert checker.certify_edge(qa, qb, margin=0.45 * gap).ok
+    bad = checker.certify_edge(qa, qb, margin=0.55 * gap)
+    assert not bad.ok and "twice" in bad.reason and "link4" in bad.reason

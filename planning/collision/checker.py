@@ -52,7 +52,7 @@ from planning.scene import Primitive, Scene
 
 log = logging.getLogger(__name__)
 
-PADDED_CACHE = 8  # padded copies (one per margin) kept by a checker
+PADDED_CACHE = 2  # padded copies kept per checker (one per margin; ~1 MB each for mesh arms)
 EXACT_TOLERANCE = 1e-4  # [m] subtracted from FCL distances before they certify anything
 SCREEN_STUCK = 2e-3  # [m] below this cover bound the walk hands over to exact distances
 EXACT_BELOW = 2e-3  # [m] in the exact walk, cover bounds below this are replaced by FCL's
@@ -813,7 +813,8 @@ class CollisionChecker:
                 elif gap <= 0.0 or m == 0.0:
                     what = "contact"
                 else:
-                    what = f"clearance below the {(1 if kind == 0 else 2) * m * 1e3:.2f} mm margin"
+                    times = "the" if kind == 0 else "twice the"  # pairs keep 2 m apart
+                    what = f"clearance below {times} {m * 1e3:.2f} mm margin"
                 return EdgeResult(False, 0.0, f"{what} between {pair} at t={t:.4f}", t)
             if side == 0:
                 ta += out[0]
