@@ -37,7 +37,7 @@ STATUSES = ("ok", "start_in_collision", "goal_in_collision", "no_solution", "tim
 LIMIT_TOLERANCE = 1e-6  # [rad] joint values this close outside a limit are clipped onto it
 POCKET_CLEARANCE = 0.006  # [m] cover bound a pocket escape must reach
 POCKET_MOVES = (0.02, 0.04, 0.08, 0.12, 0.16)  # [m] tool moves tried out of a pocket
-SPHERE_SHARE = 0.4  # part of the time limit the spheres search may use before OMPL takes over
+SPHERE_SHARE = 0.2  # part of the time limit the spheres search may use before OMPL takes over
 SHORTCUT_PER_EDGE = 0.25  # random shortcut rounds per edge the search checked (deterministic)
 
 
