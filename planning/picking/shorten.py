@@ -8,13 +8,12 @@ is set by the slowest joint, so this module shortens in the time metric
 
 (the cruise time of a straight segment; a polyline's cost is the sum over its segments). It
 first drops waypoints greedily (from each waypoint the farthest later one reachable by a
-certified edge: the planner's own shortcutting is cut short by its time budget and uses the
-conservative covers alone), then tries random shortcuts between two points anywhere on the
-path (not only waypoints), keeping a shortcut when it costs less
-and its edge is certified. The number of shortcut tries is a count, not a clock (same path,
-same result); each edge gets at most ``max_steps`` cover checks and ``exact_steps`` exact
-distance checks where the covers are too coarse, so a hard edge is abandoned rather than
-ground through.
+certified edge: the planner's own shortcutting is cut short by its time budget), then tries
+random shortcuts between two points anywhere on the path (not only waypoints), keeping a
+shortcut when it costs less and its edge is certified. The number of shortcut tries is a
+count, not a clock (same path, same result); each edge gets at most ``max_steps`` cover
+checks (and ``exact_steps`` exact distance checks where the covers are too coarse), so a
+hard edge is abandoned rather than ground through.
 
 The caller times both paths with the same time parameterisation and keeps the faster
 (:func:`planning.picking.stages.plan_transit`), so shortening never makes a transit slower.
@@ -35,14 +34,16 @@ class ShortenOptions:
         tries: random two-point shortcuts tried after the greedy pass.
         max_steps: most cover-bound certification checks per edge tried [-].
         exact_steps: most exact-distance checks per edge where the covers are too coarse
-            (0: covers alone, a sound but conservative certificate).
+            (0: the covers alone, a sound but conservative certificate; a near-contact edge
+            is then rejected fast, so many more tries fit the same time: on 5 orchard
+            scenes 0 with 200 tries gave shorter transits in less time than 60 with 24).
         min_gain: a shortcut is certified only if it saves at least this much cost [s].
         seed: seed of the random shortcut points (deterministic).
     """
 
-    tries: int = 24
+    tries: int = 100
     max_steps: int = 150
-    exact_steps: int = 60
+    exact_steps: int = 0
     min_gain: float = 0.01
     seed: int = 0
 
