@@ -116,3 +116,40 @@ def test_shortened_transit_is_certified_and_never_slower(context):
     # the trajectory itself is certified densely (independently of the timing's own check)
     t = np.linspace(0.0, short.trajectory.duration, 400)
     assert checker.certify_path(short.trajectory.sample(t).q).ok
+
+
+def _ranked_state(context, fruit):
+    from planning.picking.stage import PickState
+    from planning.picking.stages import GraspCandidates, PreGraspIK
+
+    q0 = np.array([0.0, -1.6, 1.4, -1.4, -1.57, 0.0])
+    state = PickState(q_start=q0, fruit_id=fruit.id)
+    assert GraspCandidates(fruit).run(context, state).ok
+    assert PreGraspIK(fruit).run(context, state).ok
+    assert len(state.options) >= 2
+    return state
+
+
+def test_approach_prefers_an_option_with_a_straight_transit(monkeypatch):
+    import planning.picking.stages as stages
+    from planning.scene import Fruit
+
+    arm = load_arm("ur5e")
+    fruit = Fruit("a", "apple", np.array([0.55, 0.35, 0.55]), 0.04)
+    X = np.eye(4)
+    X[:3, 3] = [0.95, -0.35, 0.5]
+    scene = Scene([plane("ground", [0, 0, 1], -0.3), cylinder("trunk", 0.08, 1.6, X)], [fruit])
+    ctx = PickContext(arm, scene, Gripper())
+    # every straight transit blocked: the first option with a free approach, as before
+    monkeypatch.setattr(stages, "_straight_free", lambda c, a, b: False)
+    state = _ranked_state(ctx, fruit)
+    assert stages.Approach(fruit).run(ctx, state).ok
+    first = state.chosen
+    assert first is state.options[0]
+    # the first option's straight transit blocked, the others free: the next option is used
+    blocked = first.q_pre.copy()
+    monkeypatch.setattr(stages, "_straight_free", lambda c, a, b: not np.allclose(b, blocked))
+    state = _ranked_state(ctx, fruit)
+    assert stages.Approach(fruit).run(ctx, state).ok
+    assert not np.allclose(state.chosen.q_pre, blocked)
+    assert state.chosen.cost - state.options[0].cost <= stages.DIRECT_MARGIN

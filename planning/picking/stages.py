@@ -359,9 +359,20 @@ class Approach:
         )
 
     def _try(self, context, state, checker, options, reasons, start) -> StageResult | None:
-        """The first of ``options`` with a free, verified approach line (state updated)."""
+        """The first of ``options`` with a free, verified approach line (state updated).
+
+        When the straight transit from the start to that option's pre-grasp is blocked, up
+        to ``DIRECT_TRIES`` more options whose cost is within ``DIRECT_MARGIN`` [s] are
+        tried and the first whose approach is free and whose straight transit certifies is
+        used instead (a planned transit with corners costs about 0.5-1 s more arm time).
+        """
         o = context.options
+        first, extra = None, 0
         for option in options:
+            if first is not None:
+                if extra >= DIRECT_TRIES or option.cost - first[0].cost > DIRECT_MARGIN:
+                    break
+                extra += 1
             plan = line_path(checker, option.q_pre, option.candidate.X_BT, step=o.cartesian_step)
             if plan.status != "ok":
                 reasons.append(plan.reason)
@@ -371,26 +382,47 @@ class Approach:
             if not check.ok:
                 reasons.append(check.reason)
                 continue
-            state.chosen = option
-            state.q = check.trajectory.q_end
-            result = StageResult(
-                self.name,
-                PLANNED,
-                f"{o.standoff * 100:.0f} cm straight approach",
-                trajectory=check.trajectory,
-                allowed=context.target_ignores(self.fruit.id),
-                held_radius=context.radius_of(self.fruit.id, holding=False),
-            )
-            result.info = {
-                "min_clearance": check.min_clearance,
-                "waypoints": path.shape[0],
-                "option": option,
-                "line": line,
-                "speed": o.approach_speed,
-                "checker": checker,
-            }
-            return _timed(result, start)
-        return None
+            if first is None:
+                first = (option, path, check, line)
+            if _straight_free(context, state.q_start, option.q_pre):
+                return self._chosen(context, state, checker, option, path, check, line, start)
+        if first is None:
+            return None
+        return self._chosen(context, state, checker, *first, start)
+
+    def _chosen(self, context, state, checker, option, path, check, line, start) -> StageResult:
+        o = context.options
+        state.chosen = option
+        state.q = check.trajectory.q_end
+        result = StageResult(
+            self.name,
+            PLANNED,
+            f"{o.standoff * 100:.0f} cm straight approach",
+            trajectory=check.trajectory,
+            allowed=context.target_ignores(self.fruit.id),
+            held_radius=context.radius_of(self.fruit.id, holding=False),
+        )
+        result.info = {
+            "min_clearance": check.min_clearance,
+            "waypoints": path.shape[0],
+            "option": option,
+            "line": line,
+            "speed": o.approach_speed,
+            "checker": checker,
+        }
+        return _timed(result, start)
+
+
+#: Options tried beyond the first with a free approach, for one with a straight transit.
+DIRECT_TRIES = 2
+#: ... whose ranking cost is at most this much above the first's [s].
+DIRECT_MARGIN = 0.5
+
+
+def _straight_free(context: PickContext, q_from: np.ndarray, q_to: np.ndarray) -> bool:
+    """The straight transit ``q_from -> q_to`` certifies (the test :func:`plan_transit` makes)."""
+    path = np.vstack([q_from, q_to])
+    return bool(context.free_checker().certify_path(path, max_steps=SPECULATIVE_STEPS).ok)
 
 
 class Transit:
