@@ -153,3 +153,40 @@ def test_approach_prefers_an_option_with_a_straight_transit(monkeypatch):
     assert stages.Approach(fruit).run(ctx, state).ok
     assert not np.allclose(state.chosen.q_pre, blocked)
     assert state.chosen.cost - state.options[0].cost <= stages.DIRECT_MARGIN
+
+
+def test_grazing_sampled_transit_falls_back_to_the_straight_segments(context):
+    """A transit certified only through its samples must keep SAMPLED_CLEARANCE; when every
+    sampled profile grazes, the motion runs exactly along the certified straight segments
+    (stopping at each waypoint)."""
+    from planning.picking.stages import SAMPLED_CLEARANCE
+
+    real = context.free_checker()
+
+    class Grazing:
+        """The real certificate, with every clearance reported just under the floor."""
+
+        def __init__(self, checker):
+            self.checker = checker
+
+        def certify_path(self, Q, **kw):
+            import dataclasses
+
+            cert = self.checker.certify_path(Q, **kw)
+            low = min(cert.min_clearance, 0.5 * SAMPLED_CLEARANCE)
+            return dataclasses.replace(cert, min_clearance=low)
+
+    q_a = np.array([0.0, -1.6, 1.4, -1.4, -1.57, 0.0])
+    q_m = np.array([0.4, -1.4, 1.3, -1.5, -1.4, 0.2])
+    q_b = np.array([0.8, -1.3, 1.2, -1.5, -1.57, 0.3])
+    path = np.array([q_a, q_m, q_b])
+    smooth = time_path(context, real, path)
+    grazing = time_path(context, Grazing(real), path)
+    assert smooth.ok and grazing.ok
+    assert grazing.trajectory.duration > smooth.trajectory.duration
+    # at rest exactly at the middle waypoint: the rest-to-rest chain along the segments
+    t = np.linspace(0.0, grazing.trajectory.duration, 2001)
+    s = grazing.trajectory.sample(t)
+    k = int(np.argmin(np.linalg.norm(s.q - q_m, axis=1)))
+    assert np.linalg.norm(s.q[k] - q_m) < 1e-3
+    assert np.max(np.abs(s.qd[k])) < 0.05

@@ -123,7 +123,13 @@ def _fit_to_limits(traj: Trajectory, limits, rate_hz: float, check_jerk: bool):
 
 
 def check_motion(
-    context, traj: Trajectory, checker, path: np.ndarray, *, check_jerk: bool = True
+    context,
+    traj: Trajectory,
+    checker,
+    path: np.ndarray,
+    *,
+    check_jerk: bool = True,
+    min_sampled_clearance: float = 0.0,
 ) -> MotionCheck:
     """Verify ``traj`` against the arm's full limits and certify it collision-free.
 
@@ -134,6 +140,10 @@ def check_motion(
         path: the planner's waypoints (K, 6), whose straight segments are certified; used
             for the fallback.
         check_jerk: fail on jerk (False for toppra transits, which do not limit jerk).
+        min_sampled_clearance: a trajectory certified through its samples (not along the
+            straight segments of ``path``) must keep at least this clearance [m]: between
+            samples it leaves the certified chords, and one that grazes an obstacle at one
+            sampling rate can fail at another (the plan's re-check samples at 100 Hz).
     """
     o = context.options
     limits = context.arm.limits
@@ -167,6 +177,9 @@ def check_motion(
         if not cert.ok:
             reason = f"collision check: {cert.reason}"
             log.info("certification failed (%s); trying the next profile", cert.reason)
+            continue
+        if not on_path and cert.min_clearance < min_sampled_clearance:
+            reason = f"collision check: clearance {1000 * cert.min_clearance:.2f} mm when sampled"
             continue
         check = MotionCheck(True, "", candidate, float(cert.min_clearance))
         if k == 0:

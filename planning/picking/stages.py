@@ -578,6 +578,12 @@ def time_shortened(context: PickContext, checker, path: np.ndarray) -> TransitRe
     return fast
 
 
+#: Least clearance [m] of a transit certified through its samples rather than along its
+#: straight segments (seed 15 of bench orchard: a place grazing at 0.02 mm when sampled every
+#: 20 ms could not be certified when re-checked at 100 Hz).
+SAMPLED_CLEARANCE = 1e-3
+
+
 def time_path(context: PickContext, checker, path: np.ndarray) -> TransitResult:
     """Time a certified joint path with toppra and check the result.
 
@@ -588,7 +594,14 @@ def time_path(context: PickContext, checker, path: np.ndarray) -> TransitResult:
     best = None
     for bc_type in ("clamped", "not-a-knot") if path.shape[0] > 2 else ("clamped",):
         traj = timing.transit_trajectory(path, context.limits, bc_type=bc_type)
-        check = check_motion(context, traj, checker, path, check_jerk=False)
+        check = check_motion(
+            context,
+            traj,
+            checker,
+            path,
+            check_jerk=False,
+            min_sampled_clearance=SAMPLED_CLEARANCE,
+        )
         if check.ok and (best is None or check.trajectory.duration < best.trajectory.duration):
             best = check
         elif best is None:
