@@ -156,7 +156,11 @@ jerk_cases = st.integers(min_value=0, max_value=2**32 - 1).map(np.random.default
 @given(jerk_cases)
 def test_ruckig_passes_the_verifier_with_jerk(rng):
     limits = ur5e_limits(jerk=True)
-    q0, q1 = rng.uniform(-3, 3, (2, 6))
+    # Ends at least 0.64 rad inside the +-pi limits: moving at half speed toward a limit needs
+    # up to v^2 / 2a = 0.18 rad (plus the jerk ramp) to stop, so every case drawn is feasible
+    # (at +-3 rad a start 0.14 rad from the limit cannot stop in time; the verifier rightly
+    # refuses it, hypothesis found rng 215).
+    q0, q1 = rng.uniform(-2.5, 2.5, (2, 6))
     v0 = rng.uniform(-0.5, 0.5, 6) * limits.velocity
     a0 = rng.uniform(-0.3, 0.3, 6) * limits.acceleration
     v1 = rng.uniform(-0.3, 0.3, 6) * limits.velocity
@@ -227,3 +231,15 @@ def test_ruckig_through_random_paths_passes_the_verifier(waypoints):
     traj = result.trajectory
     np.testing.assert_allclose(traj.q_start, waypoints[0], atol=1e-9)
     np.testing.assert_allclose(traj.q_end, waypoints[-1], atol=1e-8)
+
+
+def test_ruckig_refuses_a_start_that_cannot_stop_before_the_limit():
+    # joint 3 at 3.0 rad moving at 1.57 rad/s toward its pi limit needs >= v^2 / 2a = 0.18 rad
+    # to stop (a = 6.98 rad/s^2) but has 0.14 rad: no trajectory can stay inside
+    limits = ur5e_limits(jerk=True)
+    q0 = np.array([0.0, 0.0, 3.0, 0.0, 0.0, 0.0])
+    v0 = np.array([0.0, 0.0, 0.5 * limits.velocity[2], 0.0, 0.0, 0.0])
+    assert v0[2] ** 2 / (2 * limits.acceleration[2]) > limits.upper[2] - q0[2]
+    result = ruckig_point_to_point(q0, np.zeros(6), limits, qd_start=v0)
+    assert not result.ok
+    assert "joint 3 position" in result.reason and "above upper limit" in result.reason
