@@ -168,6 +168,7 @@ def test_grazing_sampled_transit_falls_back_to_the_straight_segments(context):
 
         def __init__(self, checker):
             self.checker = checker
+            self.rates = checker.rates
 
         def certify_path(self, Q, **kw):
             import dataclasses

@@ -3,7 +3,9 @@
 :func:`check_motion` runs the trajectory verifier (joint limits at ``verify_rate_hz``, exact
 per-piece peaks, continuity) and then certifies the trajectory collision-free: it is sampled
 every ``certify_dt`` seconds and the straight joint-space segments between consecutive
-samples are certified by the checker's ``certify_path`` against the exact geometry. A
+samples are certified by the checker's ``certify_path`` against the exact geometry with a
+clearance margin that bounds how far the trajectory strays from them
+(:func:`certify_trajectory`), so the timed curve itself is proven free. A
 trajectory that misses a limit only by its time scaling is slowed down (exactly, by time
 scaling) until it passes; one that fails certification is re-timed through densified paths
 (points every 0.05 or 0.15 rad, so the spline hugs the certified straight segments) and as
@@ -21,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from arm.trajectory import Trajectory, verify_trajectory
+from arm.trajectory import Trajectory, peak_abs, verify_trajectory
 from planning.picking import timing
 
 log = logging.getLogger(__name__)
@@ -95,10 +97,42 @@ def make_checker(arm, scene, *, attached: list[dict], allowed: tuple[str, ...]):
     )
 
 
-def certify_trajectory(checker, traj: Trajectory, dt: float):
-    """Certify ``traj`` sampled every ``dt`` [s] (and at its end) with ``checker.certify_path``."""
-    times = traj.sample_times(1.0 / dt)
-    return checker.certify_path(traj.sample(times).q)
+@dataclass(frozen=True)
+class SampledCertificate:
+    """Outcome of :func:`certify_trajectory`: ok, reason, clearance left beyond the margin [m]
+    (as :attr:`PathCertificate.min_clearance`), chord bound = the margin certified [m]."""
+
+    ok: bool
+    reason: str
+    min_clearance: float
+    chord_bound: float
+
+
+def certify_trajectory(checker, traj: Trajectory, dt: float) -> SampledCertificate:
+    """Prove ``traj`` collision-free: its samples every ``dt`` [s] joined by chords, certified
+    with a clearance margin that covers how far the trajectory strays from the chords.
+
+    Guarantee (for the checker's geometry and its checked pairs; mount contacts excepted):
+    between two samples at most ``dt`` apart, joint j is within ``e_j = dt^2 / 8 * peak |qdd_j|``
+    of the chord (the interpolation error of a C1 curve with bounded second derivative; the
+    peaks are :func:`arm.trajectory.peak_abs`'s exact per-piece maxima). The configuration on
+    the trajectory differs from the one on the chord at the same time by a joint vector of
+    components within e_j, and along that straight joint segment no point of body b moves
+    farther than ``sum_j R[b, j] e_j`` (R = ``checker.rates``, :func:`motion_rates`). The
+    margin is the largest of these over the bodies, and ``checker.certify_path(Q, margin=m)``
+    proves every chord point at least m from every checked obstacle and 2 m between checked
+    self pairs; each point of the trajectory is within m of a chord point of the same body, so
+    the trajectory touches nothing.
+    """
+    Q = traj.sample(traj.sample_times(1.0 / dt)).q
+    deviation = dt * dt / 8.0 * peak_abs(traj, 2)[0]
+    rates = np.asarray(checker.rates, dtype=float)
+    bound = float(np.max(rates @ deviation)) if rates.size else 0.0
+    cert = checker.certify_path(Q, margin=bound)
+    if not cert.ok:
+        reason = f"{cert.reason} (chord bound {bound * 1e3:.2f} mm)"
+        return SampledCertificate(False, reason, 0.0, bound)
+    return SampledCertificate(True, "", float(cert.min_clearance), bound)
 
 
 def _fit_to_limits(traj: Trajectory, limits, rate_hz: float, check_jerk: bool):

@@ -23,11 +23,11 @@ from __future__ import annotations
 import logging
 import time
 from contextlib import contextmanager
-from dataclasses import dataclass
 
 import numpy as np
 
-from arm.trajectory import Trajectory, peak_abs, toppra_retime, verify_trajectory
+from arm.trajectory import Trajectory, toppra_retime, verify_trajectory
+from planning.picking.checking import SampledCertificate, certify_trajectory
 from planning.picking.context import PickContext
 from planning.picking.line_timing import LinePath, line_trajectory
 from planning.picking.stage import PickState, StageResult
@@ -42,42 +42,9 @@ SAMPLE_DT = 0.01
 RATE_FRACTIONS = (1.0, 0.5)
 
 
-@dataclass(frozen=True)
-class SampledCertificate:
-    """Outcome of :func:`certify_sampled`: ok, reason, clearance left beyond the margin [m]
-    (as :attr:`PathCertificate.min_clearance`), chord bound = the margin certified [m]."""
-
-    ok: bool
-    reason: str
-    min_clearance: float
-    chord_bound: float
-
-
 def certify_sampled(checker, traj: Trajectory, dt: float = SAMPLE_DT) -> SampledCertificate:
-    """Prove ``traj`` collision-free: its samples every ``dt`` [s] joined by chords, certified
-    with a clearance margin that covers how far the trajectory strays from the chords.
-
-    Guarantee (for the checker's geometry and its checked pairs; mount contacts excepted):
-    between two samples at most ``dt`` apart, joint j is within ``e_j = dt^2 / 8 * peak |qdd_j|``
-    of the chord (the interpolation error of a C1 curve with bounded second derivative; the
-    peaks are :func:`arm.trajectory.peak_abs`'s exact per-piece maxima). The configuration on
-    the trajectory differs from the one on the chord at the same parameter by a joint vector
-    of components within e_j, and along that straight joint segment no point of body b moves
-    farther than ``sum_j R[b, j] e_j`` (R = ``checker.rates``, :func:`motion_rates`). The
-    margin is the largest of these over the bodies, and ``checker.certify_path(Q, margin=m)``
-    proves every chord point at least m from every checked obstacle and 2 m between checked
-    self pairs; each point of the trajectory is within m of a chord point of the same body, so
-    the trajectory touches nothing.
-    """
-    Q = traj.sample(traj.sample_times(1.0 / dt)).q
-    deviation = dt * dt / 8.0 * peak_abs(traj, 2)[0]
-    rates = np.asarray(checker.rates, dtype=float)
-    bound = float(np.max(rates @ deviation)) if rates.size else 0.0
-    cert = checker.certify_path(Q, margin=bound)
-    if not cert.ok:
-        reason = f"{cert.reason} (chord bound {bound * 1e3:.2f} mm)"
-        return SampledCertificate(False, reason, 0.0, bound)
-    return SampledCertificate(True, "", float(cert.min_clearance), bound)
+    """:func:`planning.picking.checking.certify_trajectory` at the join's sampling interval."""
+    return certify_trajectory(checker, traj, dt)
 
 
 class JoinAtSpeed:
