@@ -7,8 +7,9 @@ other fruits present as obstacles; a fruit is pickable when some candidate has a
 collision-free pre-grasp and a collision-free grasp (only the target touching) on one IK
 branch. The planner then plans the scene; every planned segment is re-checked with the
 trajectory verifier (1 kHz, exact peaks) and certified collision-free (samples every 10 ms,
-straight segments between them certified) with a checker built afresh from the plan file's
-geometry; a segment of stages joined at speed is re-checked span by span, each with its own
+straight segments between them certified with the margin that bounds the curve's deviation
+from them, :func:`planning.picking.checking.certify_trajectory`) with a checker built afresh
+from the plan file's geometry; a segment of stages joined at speed is re-checked span by span, each with its own
 stage's rules (:mod:`planning.picking.recheck`). The arm time is also broken down per stage.
 Timing is pinned to one core after a warm-up run (imports, JIT caches).
 """
@@ -103,7 +104,7 @@ def stage_times(fruit_plan) -> dict[str, float]:
 def recheck_plan(doc: dict, scene, arm) -> tuple[int, int, int]:
     """(segments, verifier failures, collision failures) of a plan document, re-checked."""
     from planning.collision import Attached, CollisionChecker
-    from planning.picking.checking import fcl_safe_scene
+    from planning.picking.checking import certify_trajectory, fcl_safe_scene
     from planning.picking.recheck import stage_spans, verify_segment
     from planning.scene import capsule, sphere
 
@@ -127,9 +128,11 @@ def recheck_plan(doc: dict, scene, arm) -> tuple[int, int, int]:
             n += 1
             if verify_segment(seg, arm.limits):
                 bad_verify += 1
-            # as `harvest-arm execute` does: the plan's one held-fruit sphere on the stages
-            # that hold a fruit, none on the others; each stage of a joined segment with its
-            # own allowed names
+            # the plan's largest held-fruit sphere on the stages that hold a fruit (stricter
+            # than `harvest-arm execute`, which uses each segment's own held_radius), none on
+            # the others; each stage of a joined segment with its own allowed names. Sampled
+            # at 100 Hz (the planner samples at 50 Hz) and proven with the chord margin, so a
+            # pass proves the timed curve free, not only its samples.
             free = True
             for span in stage_spans(seg):
                 radius = float(held["radius"]) if held and span.attached else 0.0
@@ -138,9 +141,7 @@ def recheck_plan(doc: dict, scene, arm) -> tuple[int, int, int]:
                     cache[key] = CollisionChecker(
                         arm, safe, attached=attached(radius), allowed=key[0]
                     )
-                traj = span.trajectory
-                Q = traj.sample(traj.sample_times(100.0)).q
-                free = free and cache[key].certify_path(Q).ok
+                free = free and certify_trajectory(cache[key], span.trajectory, 0.01).ok
             bad_collision += not free
     return n, bad_verify, bad_collision
 
