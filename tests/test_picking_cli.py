@@ -280,7 +280,7 @@ def test_bad_input_one_line_exit_2(tmp_path, case, expect):
 
 
 def test_bench_recheck_passes_the_plan_and_catches_an_obstacle_on_its_path(planned):
-    """The orchard bench's re-check (recheck_plan) proves the planned segments free, and the
+    """The orchard bench's re-check (recheck_plan) finds the planned segments free, and the
     same plan fails it once a ball sits where the tool passes mid-transit."""
     from planning.picking.bench import recheck_plan
     from planning.scene import load_scene, sphere
@@ -288,11 +288,11 @@ def test_bench_recheck_passes_the_plan_and_catches_an_obstacle_on_its_path(plann
     doc, _, scene_path = planned
     arm = load_arm(doc["arm"])
     scene = load_scene(scene_path)
-    n, bad_verify, bad_collision = recheck_plan(doc, scene, arm)
+    n, bad_verify, bad_collision, _ = recheck_plan(doc, scene, arm)
     assert n >= 4 * 2 and bad_verify == 0 and bad_collision == 0
     first = min((f for f in doc["fruits"] if f["status"] == "planned"), key=lambda f: f["order"])
     traj = Trajectory.from_dict(first["segments"][0])
     p_BT = arm.fk(traj.sample([0.5 * traj.duration]).q[0])[:3, 3]
     blocked = dataclasses.replace(scene, obstacles=[*scene.obstacles, sphere("pin", p_BT, 0.02)])
-    _, _, bad_collision = recheck_plan(doc, blocked, arm)
+    _, _, bad_collision, _ = recheck_plan(doc, blocked, arm)
     assert bad_collision >= 1

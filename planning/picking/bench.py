@@ -6,11 +6,12 @@ nominal direction, 4 rotations about each, every IK solution of pre-grasp and gr
 other fruits present as obstacles; a fruit is pickable when some candidate has a
 collision-free pre-grasp and a collision-free grasp (only the target touching) on one IK
 branch. The planner then plans the scene; every planned segment is re-checked with the
-trajectory verifier (1 kHz, exact peaks) and certified collision-free (samples every 10 ms,
-straight segments between them certified with the margin that bounds the curve's deviation
-from them, :func:`planning.picking.checking.certify_trajectory`) with a checker built afresh
-from the plan file's geometry; a segment of stages joined at speed is re-checked span by span, each with its own
-stage's rules (:mod:`planning.picking.recheck`). The arm time is also broken down per stage.
+trajectory verifier (1 kHz, exact peaks) and for collisions with a checker built afresh from
+the plan file's geometry, each stage of a joined segment with its own rules
+(:mod:`planning.picking.recheck`): the straight segments between samples every 10 ms are
+certified (a failure is a collision failure), then certified with the margin that bounds the
+curve's deviation from them (:func:`planning.picking.checking.certify_trajectory`; a segment
+that only fails this is counted as unproven). The arm time is also broken down per stage.
 Timing is pinned to one core after a warm-up run (imports, JIT caches).
 """
 
@@ -101,8 +102,15 @@ def stage_times(fruit_plan) -> dict[str, float]:
     return out
 
 
-def recheck_plan(doc: dict, scene, arm) -> tuple[int, int, int]:
-    """(segments, verifier failures, collision failures) of a plan document, re-checked."""
+def recheck_plan(doc: dict, scene, arm) -> tuple[int, int, int, int]:
+    """(segments, verifier failures, collision failures, unproven) of a plan, re-checked.
+
+    A collision failure: a chord between the 100 Hz samples cannot be certified (the motion
+    is, or comes within 0.1 mm of, touching something). Unproven: the chords certify but not
+    with the margin that bounds the curve's deviation from them (a tight clearance, or a
+    motion that runs along straight joint segments, whose deviation is zero though the bound
+    cannot know it).
+    """
     from planning.collision import Attached, CollisionChecker
     from planning.picking.checking import certify_trajectory, fcl_safe_scene
     from planning.picking.recheck import stage_spans, verify_segment
@@ -122,7 +130,7 @@ def recheck_plan(doc: dict, scene, arm) -> tuple[int, int, int]:
 
     safe = fcl_safe_scene(scene)
     cache: dict = {}
-    n = bad_verify = bad_collision = 0
+    n = bad_verify = bad_collision = unproven = 0
     for fruit in doc["fruits"]:
         for seg in fruit["segments"]:
             n += 1
@@ -131,9 +139,9 @@ def recheck_plan(doc: dict, scene, arm) -> tuple[int, int, int]:
             # the plan's largest held-fruit sphere on the stages that hold a fruit (stricter
             # than `harvest-arm execute`, which uses each segment's own held_radius), none on
             # the others; each stage of a joined segment with its own allowed names. Sampled
-            # at 100 Hz (the planner samples at 50 Hz) and proven with the chord margin, so a
-            # pass proves the timed curve free, not only its samples.
-            free = True
+            # at 100 Hz (the planner samples at 50 Hz): the chords first, then the proof with
+            # the chord margin, whose pass proves the timed curve free, not only its samples.
+            free = proven = True
             for span in stage_spans(seg):
                 radius = float(held["radius"]) if held and span.attached else 0.0
                 key = (tuple(sorted(span.allowed)), radius)
@@ -141,9 +149,13 @@ def recheck_plan(doc: dict, scene, arm) -> tuple[int, int, int]:
                     cache[key] = CollisionChecker(
                         arm, safe, attached=attached(radius), allowed=key[0]
                     )
-                free = free and certify_trajectory(cache[key], span.trajectory, 0.01).ok
+                traj = span.trajectory
+                Q = traj.sample(traj.sample_times(100.0)).q
+                free = free and cache[key].certify_path(Q).ok
+                proven = proven and free and certify_trajectory(cache[key], traj, 0.01).ok
             bad_collision += not free
-    return n, bad_verify, bad_collision
+            unproven += free and not proven
+    return n, bad_verify, bad_collision, unproven
 
 
 def run_orchard_bench(options: BenchOptions) -> dict:
@@ -171,6 +183,7 @@ def run_orchard_bench(options: BenchOptions) -> dict:
         segments=0,
         verify_fail=0,
         collision_fail=0,
+        unproven=0,
         motion_s=0.0,
         planning_s=0.0,
     )
@@ -191,7 +204,7 @@ def run_orchard_bench(options: BenchOptions) -> dict:
             gripper=context.gripper,
             held_radius=context.held_radius,
         )
-        n_seg, bad_v, bad_c = recheck_plan(doc, scene, arm)
+        n_seg, bad_v, bad_c, unproven = recheck_plan(doc, scene, arm)
         planned = {f.fruit.id for f in plan.fruits if f.status == "planned"}
         n_pickable = sum(can.values())
         planned_pickable = sum(1 for i in planned if can[i])
@@ -224,6 +237,7 @@ def run_orchard_bench(options: BenchOptions) -> dict:
                 "segments": n_seg,
                 "verify_failures": bad_v,
                 "collision_failures": bad_c,
+                "unproven_segments": unproven,
                 "statuses": plan.summary()["statuses"],
                 "missed_pickable": missed,
             }
@@ -240,6 +254,7 @@ def run_orchard_bench(options: BenchOptions) -> dict:
                 f"{sum(arm_s) / len(arm_s):.2f}" if arm_s else "-",
                 bad_v,
                 bad_c,
+                unproven,
             ]
         )
         totals["fruits"] += len(scene.fruits)
@@ -249,6 +264,7 @@ def run_orchard_bench(options: BenchOptions) -> dict:
         totals["segments"] += n_seg
         totals["verify_fail"] += bad_v
         totals["collision_fail"] += bad_c
+        totals["unproven"] += unproven
         totals["motion_s"] += sum(arm_s)
         totals["planning_s"] += wall
     fraction = totals["planned_pickable"] / totals["pickable"] if totals["pickable"] else None
@@ -265,6 +281,7 @@ def run_orchard_bench(options: BenchOptions) -> dict:
             f"{arm_per_fruit:.2f}" if arm_per_fruit else "-",
             totals["verify_fail"],
             totals["collision_fail"],
+            totals["unproven"],
         ]
     )
     headers = [
@@ -278,12 +295,14 @@ def run_orchard_bench(options: BenchOptions) -> dict:
         "arm s/fruit",
         "verify fails",
         "collision fails",
+        "unproven",
     ]
     goals = (
         f"goals: >= 99.5% of pickable planned (got {100 * (fraction or 0):.1f}%), "
         f"<= 100 ms planning per fruit (median {median(all_plan_ms):.0f} ms), "
         f"<= 4 s arm time per fruit (got {arm_per_fruit or float('nan'):.2f} s), "
-        f"0 verifier/collision failures (got {totals['verify_fail']}/{totals['collision_fail']})"
+        f"0 verifier/collision failures (got {totals['verify_fail']}/{totals['collision_fail']}; "
+        f"{totals['unproven']} segments free at 100 Hz but not proven with the curve margin)"
     )
     n_planned = max(1, totals["planned"])
     stages = {
