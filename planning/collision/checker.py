@@ -501,9 +501,10 @@ class CollisionChecker:
     def screen_batch(self, Q: np.ndarray) -> np.ndarray:
         """(N,) True where the sphere screen cannot clear the state (it MAY collide)."""
         Q = np.ascontiguousarray(check_joint_batch("Q", Q, self.arm.dof))
-        out = np.empty(len(Q), dtype=np.bool_)
-        K.screen_batch(
+        bounds = np.empty(len(Q))
+        K.state_bounds(
             Q,
+            1e-9,
             *self._geo,
             self._obs_mask,
             self._otype,
@@ -512,9 +513,9 @@ class CollisionChecker:
             self._ocenter,
             self._orad,
             self.pairs,
-            out,
+            bounds,
         )
-        return out
+        return bounds <= 0.0
 
     # ------------------------------------------------------------------ exact
     def _exact_hits(self, q: np.ndarray, first: bool) -> list[tuple[str, str]]:

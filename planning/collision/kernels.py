@@ -307,25 +307,10 @@ def body_distances(
 
 
 @nb.njit(cache=True)
-def screen_batch(
-    Q,
-    C,
-    joint,
-    local,
-    c_first,
-    b_first,
-    coarse0,
-    bound0,
-    obs_mask,
-    otype,
-    oinv,
-    oparam,
-    ocenter,
-    orad,
-    pairs,
-    out,
-):
-    """out[i] = True where state i MAY collide (some cover touches an obstacle or a pair)."""
+def state_bounds(Q, cap, C, joint, local, c_first, b_first, coarse0, bound0, obs_mask,
+                 otype, oinv, oparam, ocenter, orad, pairs, out):  # fmt: skip
+    """out[i]: smallest cover bound of state Q[i] over bodies and self pairs, capped at
+    ``cap`` [m] (a lower bound of the exact clearance; <= 0: the covers touch)."""
     nbody = b_first.shape[0] - 1
     d_body = np.empty(nbody)
     o_body = np.empty(nbody, np.int64)
@@ -333,29 +318,17 @@ def screen_batch(
     W = np.empty((local.shape[0], 5))
     P = np.empty((C.shape[0], 4, 4))
     for i in range(Q.shape[0]):
-        out[i] = not body_distances(
-            Q[i],
-            C,
-            joint,
-            local,
-            c_first,
-            b_first,
-            coarse0,
-            bound0,
-            obs_mask,
-            otype,
-            oinv,
-            oparam,
-            ocenter,
-            orad,
-            pairs,
-            1e-9,
-            d_body,
-            o_body,
-            d_pair,
-            W,
-            P,
-        )
+        body_distances(Q[i], C, joint, local, c_first, b_first, coarse0, bound0, obs_mask,
+                         otype, oinv, oparam, ocenter, orad, pairs, cap, d_body, o_body,
+                         d_pair, W, P)  # fmt: skip
+        m = cap
+        for b in range(nbody):
+            if obs_mask[b] and d_body[b] < m:
+                m = d_body[b]
+        for p in range(pairs.shape[0]):
+            if d_pair[p] < m:
+                m = d_pair[p]
+        out[i] = m
 
 
 @nb.njit(cache=True)

@@ -38,31 +38,6 @@ def state_free(q, C, joint, local, c_first, b_first, coarse0, bound0, obs_mask, 
 
 
 @nb.njit(cache=True)
-def state_bounds(Q, cap, C, joint, local, c_first, b_first, coarse0, bound0, obs_mask,
-                 otype, oinv, oparam, ocenter, orad, pairs, out):  # fmt: skip
-    """out[i]: smallest cover bound of state Q[i] over bodies and self pairs, capped at
-    ``cap`` [m] (a lower bound of the exact clearance; <= 0: the covers touch)."""
-    nbody = b_first.shape[0] - 1
-    d_body = np.empty(nbody)
-    o_body = np.empty(nbody, np.int64)
-    d_pair = np.empty(pairs.shape[0])
-    W = np.empty((local.shape[0], 5))
-    P = np.empty((C.shape[0], 4, 4))
-    for i in range(Q.shape[0]):
-        K.body_distances(Q[i], C, joint, local, c_first, b_first, coarse0, bound0, obs_mask,
-                         otype, oinv, oparam, ocenter, orad, pairs, cap, d_body, o_body,
-                         d_pair, W, P)  # fmt: skip
-        m = cap
-        for b in range(nbody):
-            if obs_mask[b] and d_body[b] < m:
-                m = d_body[b]
-        for p in range(pairs.shape[0]):
-            if d_pair[p] < m:
-                m = d_pair[p]
-        out[i] = m
-
-
-@nb.njit(cache=True)
 def nearest(T, n, q):
     best = 1e300
     arg = 0
@@ -297,7 +272,7 @@ def cover_bounds(checker, Q: np.ndarray, cap: float) -> np.ndarray:
     ch = checker
     Q = np.ascontiguousarray(np.atleast_2d(Q), dtype=float)
     out = np.empty(len(Q))
-    state_bounds(Q, float(cap), *ch._geo, ch._obs_mask, ch._otype, ch._oinv, ch._oparam,
+    K.state_bounds(Q, float(cap), *ch._geo, ch._obs_mask, ch._otype, ch._oinv, ch._oparam,
                  ch._ocenter, ch._orad, ch.pairs, out)  # fmt: skip
     return out
 
