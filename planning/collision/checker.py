@@ -37,6 +37,7 @@ import numpy as np
 from arm.errors import InvalidInput, check_joint_batch
 from arm.model import ArmModel, load_arm
 from planning.collision import kernels as K
+from planning.collision import pair_tables
 from planning.collision.exact import ExactModel, obstacle_object
 from planning.collision.robot import (
     Attached,
@@ -244,6 +245,12 @@ class CollisionChecker:
         )
         self.rates = motion_rates(self.arm, bodies)
         self.pair_rates = pair_motion_rates(bodies, self.pairs, self.rates)
+        # the kernels' pair rows: the pairs plus their clearance tables (arm meshes only)
+        self._pair_rows = (
+            pair_tables.pair_rows(bodies, n_arm, self.pairs, self.pair_rates, self.arm.chain.C)
+            if self.arm.spec is None and self.arm.urdf_path is not None and len(self.pairs)
+            else self.pairs
+        )
         self.exact = ExactModel(
             bodies, self.obstacles, shared=arm_bodies(self.arm, sphere_size), n_shared=n_arm
         )
@@ -339,7 +346,7 @@ class CollisionChecker:
             self._oparam,
             self._ocenter,
             self._orad,
-            self.pairs,
+            self._pair_rows,
             1e-9,
             self._d_body,
             self._o_body,
@@ -470,7 +477,7 @@ class CollisionChecker:
             self._oparam,
             self._ocenter,
             self._orad,
-            self.pairs,
+            self._pair_rows,
             cap,
             self._d_body,
             self._o_body,
@@ -512,7 +519,7 @@ class CollisionChecker:
             self._oparam,
             self._ocenter,
             self._orad,
-            self.pairs,
+            self._pair_rows,
             bounds,
         )
         return bounds <= 0.0
@@ -638,9 +645,14 @@ class CollisionChecker:
         padded._d_pair = np.empty_like(self._d_pair)
         padded._W = np.empty_like(self._W)
         padded._P = np.empty_like(self._P)
+        if self._pair_rows.shape[1] > 2:  # tables keep the pairs 2 margin apart
+            padded._pair_rows = pair_tables.padded_rows(self._pair_rows, 2.0 * margin)
+        n = len(self._geo)
         padded._screen_args = (
             *padded._geo,
-            *self._screen_args[len(self._geo) : len(self._geo) + 8],
+            *self._screen_args[n : n + 6],
+            padded._pair_rows,
+            self._screen_args[n + 7],
             padded._d_body,
             padded._o_body,
             padded._d_pair,
@@ -667,7 +679,7 @@ class CollisionChecker:
             self._oparam,
             self._ocenter,
             self._orad,
-            self.pairs,
+            self._pair_rows,
             SCREEN_STUCK,
             max_steps,
             result,
@@ -776,7 +788,7 @@ class CollisionChecker:
                     self._oparam,
                     self._ocenter,
                     self._orad,
-                    self.pairs,
+                    self._pair_rows,
                     over_b,
                     over_p,
                     W,

@@ -80,9 +80,13 @@ def item_bound(q, x, cap, C, joint, local, c_first, b_first, coarse0, bound0, ot
     p = x - nbody
     a = pairs[p, 0]
     b = pairs[p, 1]
+    lb = K.table_bound(q, pairs[p])
+    if lb >= cap:
+        return cap
     place_body(W, P, joint, local, b_first, coarse0, bound0, a)
     place_body(W, P, joint, local, b_first, coarse0, bound0, b)
-    return K.body_pair(W, P, joint, local, a, b, c_first, b_first, coarse0, bound0, cap)
+    d = K.body_pair(W, P, joint, local, a, b, c_first, b_first, coarse0, bound0, cap)
+    return max(d, lb)
 
 
 @nb.njit(cache=True)
@@ -139,11 +143,13 @@ def item_distances(q, C, joint, local, c_first, b_first, coarse0, bound0, mask, 
         d_body[b] = best
     for p in range(pairs.shape[0]):
         cap = cap_p[p]
-        if K._far_pair(W, bound0 + pairs[p, 0], bound0 + pairs[p, 1], cap):
+        lb = K.table_bound(q, pairs[p])
+        if lb >= cap or K._far_pair(W, bound0 + pairs[p, 0], bound0 + pairs[p, 1], cap):
             d_pair[p] = cap
             continue
         d = K.body_pair(W, P, joint, local, pairs[p, 0], pairs[p, 1], c_first, b_first,
                         coarse0, bound0, cap)  # fmt: skip
+        d = max(d, lb)
         if d <= 0.0:
             return False
         d_pair[p] = d
@@ -177,11 +183,13 @@ def edge_free(qa, qb, rates, pair_rates, C, joint, local, c_first, b_first, coar
     less than its half spacing is kept, and afterwards x alone is certified over
     [t - h_x/2, t + h_x/2] by :func:`item_walk` (at most ``max_steps`` checks; 0 rejects such
     edges). Bodies and pairs are independent, so the edge is free when every item is free
-    over [0, 1]. stats[0..3] count sample checks, edges, edges walked and walk checks.
+    over [0, 1]. A pair whose clearance table (:mod:`planning.collision.pair_tables`) is
+    positive over every cell its joint sweeps is free along the whole edge and is not
+    sampled; elsewhere a positive table bound raises the pair's cover bound.
+    stats[0..3] count sample checks, edges, edges walked and walk checks.
     """
     dof = qa.shape[0]
     nbody = b_first.shape[0] - 1
-    npair = pairs.shape[0]
     dq = np.abs(qb - qa)
     v = rates @ dq
     vp = pair_rates @ dq
@@ -191,12 +199,18 @@ def edge_free(qa, qb, rates, pair_rates, C, joint, local, c_first, b_first, coar
         if obs_mask[b]:
             Lb[b] = _level(v[b])
             Lmax = max(Lmax, Lb[b])
-    Lp = np.empty(npair, np.int64)
-    for p in range(npair):
+    Lp = np.empty(pairs.shape[0], np.int64)
+    keep = np.empty(pairs.shape[0], np.int64)  # pairs their tables do not clear edge-wide
+    npair = 0
+    for p in range(pairs.shape[0]):
         Lp[p] = _level(vp[p])
+        if K.table_interval(qa, qb, pairs[p]) > 0.0:
+            continue
+        keep[npair] = p
+        npair += 1
         Lmax = max(Lmax, Lp[p])
-    perm = np.argsort(-Lp, kind="mergesort")  # pairs by level, finest first
-    ps = np.empty((npair, 2), np.int64)
+    perm = keep[:npair][np.argsort(-Lp[keep[:npair]], kind="mergesort")]  # finest first
+    ps = np.empty((npair, pairs.shape[1]), np.int64)
     cap_ps = np.empty(npair)  # a bound above half the item's spacing times v clears it
     for k in range(npair):
         ps[k] = pairs[perm[k]]

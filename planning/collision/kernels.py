@@ -12,6 +12,10 @@ first bounding sphere; ``coarse0``.
 Obstacle types: 0 box (half extents p0..p2), 1 sphere (radius p0), 2 cylinder (radius p0,
 half length p1), 3 capsule (radius p0, half length p1), 4 half-space (local z <= 0).
 ``oinv`` holds X_OB (base -> obstacle frame) per obstacle.
+``pairs`` rows (P, >= 2): bodies a, b, and optionally the pair's clearance table (column 2 its
+joint's index in q, -1 none; column 3 its cell count n; then n lower bounds [nm], see
+:mod:`planning.collision.pair_tables`); a table bound, when positive, replaces or raises the
+cover bound of the pair.
 """
 
 from __future__ import annotations
@@ -23,6 +27,44 @@ import numpy as np
 
 BOX, SPHERE, CYLINDER, CAPSULE, HALFSPACE = 0, 1, 2, 3, 4
 PAIR_CAP = 0.04  # [m] self-pair searches stop here (the bound then is PAIR_CAP)
+
+
+@nb.njit(cache=True)
+def table_bound(q, row):
+    """The clearance table's lower bound [m] of a pair at q (-1 without a table)."""
+    if row.shape[0] < 4 or row[2] < 0:
+        return -1.0
+    n = row[3]
+    x = (q[row[2]] + math.pi) / (2.0 * math.pi)
+    x -= math.floor(x)
+    k = min(int(x * n), n - 1)
+    return row[4 + k] * 1e-9
+
+
+@nb.njit(cache=True)
+def table_interval(qa, qb, row):
+    """The table's smallest bound [m] over the cells its joint sweeps along qa -> qb (-1
+    without a table): a positive value proves the pair that far apart along the whole edge."""
+    if row.shape[0] < 4 or row[2] < 0:
+        return -1.0
+    j = row[2]
+    n = row[3]
+    lo = min(qa[j], qb[j])
+    hi = max(qa[j], qb[j])
+    if hi - lo >= 2.0 * math.pi:
+        cells = n
+    else:
+        w = 2.0 * math.pi / n
+        cells = min(n, int((hi - lo) / w) + 2)  # cells met, plus one for rounding
+    x = (lo + math.pi) / (2.0 * math.pi)
+    x -= math.floor(x)
+    k0 = min(int(x * n), n - 1)
+    best = row[4 + k0]
+    for i in range(1, cells):
+        v = row[4 + (k0 + i) % n]
+        if v < best:
+            best = v
+    return best * 1e-9
 
 
 @nb.njit(cache=True)
@@ -294,12 +336,14 @@ def body_distances(
         if best <= 0.0:
             free = False
     for p in range(pairs.shape[0]):
-        if _far_pair(W, bound0 + pairs[p, 0], bound0 + pairs[p, 1], cap):
+        lb = table_bound(q, pairs[p])
+        if lb >= cap or _far_pair(W, bound0 + pairs[p, 0], bound0 + pairs[p, 1], cap):
             d_pair[p] = cap
             continue
         d = body_pair(
             W, P, joint, local, pairs[p, 0], pairs[p, 1], c_first, b_first, coarse0, bound0, cap
         )
+        d = max(d, lb)
         d_pair[p] = d
         if d <= 0.0:
             free = False
@@ -486,14 +530,15 @@ def walk_point(
         else:
             need = _cap_of(step, vp[p], A[0], S[0])
             cap = min(need, PAIR_CAP)
-            if _far_pair(W, bound0 + pairs[p, 0], bound0 + pairs[p, 1], need):
+            lb = table_bound(q, pairs[p])
+            if lb >= need or _far_pair(W, bound0 + pairs[p, 0], bound0 + pairs[p, 1], need):
                 continue
             d = body_pair(
                 W, P, joint, local, pairs[p, 0], pairs[p, 1], c_first, b_first, coarse0, bound0, cap
             )
             if d >= need:
                 continue
-            d = min(d, cap)  # a search limited to PAIR_CAP still gives a lower bound
+            d = max(min(d, cap), lb)  # a search limited to PAIR_CAP still gives a lower bound
         sp = _step_of(d, vp[p], A[0], S[0])
         if sp < step:
             step = sp
@@ -550,6 +595,9 @@ def walk_edge(
     vp = pair_rates @ dq
     over_b = np.full(nbody, np.nan)
     over_p = np.full(npair, np.nan)
+    for p in range(npair):  # pairs their tables keep apart along the whole edge
+        if table_interval(qa, qb, pairs[p]) > 0.0:
+            over_p[p] = 1e9
     W = np.empty((local.shape[0], 5))
     P = np.empty((C.shape[0], 4, 4))
     out = np.empty(4)

@@ -264,7 +264,7 @@ def random_shortcut(path, n, rounds, seed, max_steps, rates, pair_rates, C, join
 def _kernel_args(ch) -> tuple:
     """The packed cover model in the argument order of the edge kernels."""
     return (ch.rates, ch.pair_rates, *ch._geo, ch._body_joint, ch._obs_mask, ch._otype,
-            ch._oinv, ch._oparam, ch._ocenter, ch._orad, ch.pairs)  # fmt: skip
+            ch._oinv, ch._oparam, ch._ocenter, ch._orad, ch._pair_rows)  # fmt: skip
 
 
 def cover_bounds(checker, Q: np.ndarray, cap: float) -> np.ndarray:
@@ -273,7 +273,7 @@ def cover_bounds(checker, Q: np.ndarray, cap: float) -> np.ndarray:
     Q = np.ascontiguousarray(np.atleast_2d(Q), dtype=float)
     out = np.empty(len(Q))
     K.state_bounds(Q, float(cap), *ch._geo, ch._obs_mask, ch._otype, ch._oinv, ch._oparam,
-                 ch._ocenter, ch._orad, ch.pairs, out)  # fmt: skip
+                 ch._ocenter, ch._orad, ch._pair_rows, out)  # fmt: skip
     return out
 
 
