@@ -46,6 +46,14 @@ class MotionCheck:
     min_clearance: float = float("nan")
 
 
+#: Least clearance [m] of the configurations a pick's motions start or stop at (pre-grasp,
+#: grasp, bin): fruit positions come from vision with localisation noise of about a millimetre,
+#: so a pose closer than this to a neighbouring fruit, a branch or the arm itself is not
+#: trusted; and a motion that comes to rest closer than its certification margin
+#: (:func:`certify_trajectory`) cannot be proven free (bench orchard seeds 8 and 15: a grasp
+#: 0.1-0.2 mm from a neighbouring fruit, a drop with the held fruit < 1 mm from link 3).
+MIN_CLEARANCE = 1e-3
+
 #: Half-spaces are handed to the checker as boxes this large [m] (see :func:`fcl_safe_scene`).
 PLANE_BOX_SIZE = 40.0
 
@@ -125,14 +133,25 @@ def certify_trajectory(checker, traj: Trajectory, dt: float) -> SampledCertifica
     the trajectory touches nothing.
     """
     Q = traj.sample(traj.sample_times(1.0 / dt)).q
-    deviation = dt * dt / 8.0 * peak_abs(traj, 2)[0]
-    rates = np.asarray(checker.rates, dtype=float)
-    bound = float(np.max(rates @ deviation)) if rates.size else 0.0
+    bound = chord_margin(checker, traj, dt)
     cert = checker.certify_path(Q, margin=bound)
     if not cert.ok:
         reason = f"{cert.reason} (chord bound {bound * 1e3:.2f} mm)"
         return SampledCertificate(False, reason, 0.0, bound)
     return SampledCertificate(True, "", float(cert.min_clearance), bound)
+
+
+def chord_margin(checker, traj: Trajectory, dt: float) -> float:
+    """The margin [m] of :func:`certify_trajectory` at sampling interval ``dt`` [s]: how far
+    [m] a point of the arm on ``traj`` can be from the same point on the chord between two
+    samples (``max_b sum_j R[b, j] dt^2 / 8 peak |qdd_j|``)."""
+    deviation = dt * dt / 8.0 * peak_abs(traj, 2)[0]
+    rates = np.asarray(checker.rates, dtype=float)
+    return float(np.max(rates @ deviation)) if rates.size else 0.0
+
+
+#: Sampling interval [s] of the independent re-check of a plan (bench orchard: 100 Hz).
+RECHECK_DT = 0.01
 
 
 def _fit_to_limits(traj: Trajectory, limits, rate_hz: float, check_jerk: bool):
@@ -174,10 +193,10 @@ def check_motion(
         path: the planner's waypoints (K, 6), whose straight segments are certified; used
             for the fallback.
         check_jerk: fail on jerk (False for toppra transits, which do not limit jerk).
-        min_sampled_clearance: a trajectory certified through its samples (not along the
-            straight segments of ``path``) must keep at least this clearance [m]: between
-            samples it leaves the certified chords, and one that grazes an obstacle at one
-            sampling rate can fail at another (the plan's re-check samples at 100 Hz).
+        min_sampled_clearance: least clearance [m] of the motion. A trajectory certified
+            through its samples must keep it beyond the certified margin: between samples it
+            leaves the certified chords, and one that grazes an obstacle at one sampling rate
+            can fail at another (the plan's re-check samples at 100 Hz).
     """
     o = context.options
     limits = context.arm.limits
@@ -204,8 +223,12 @@ def check_motion(
             continue
         if on_path:
             # The motion runs exactly along the straight segments of ``path``: certifying
-            # them certifies every configuration the trajectory passes through.
-            cert = checker.certify_path(path)
+            # them certifies every configuration the trajectory passes through. A re-check
+            # through samples every RECHECK_DT s cannot see that zero deviation and proves
+            # the chords with the margin of the accelerations (e): the segments are certified
+            # with 2 e, so that every such chord (within e of the curve) keeps e.
+            margin = 2.0 * chord_margin(checker, candidate, RECHECK_DT)
+            cert = checker.certify_path(path, margin=margin)
         else:
             cert = certify_trajectory(checker, candidate, o.certify_dt)
         if not cert.ok:

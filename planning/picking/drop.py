@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from arm.errors import NoSolution
+from planning.picking.checking import MIN_CLEARANCE
 from planning.picking.context import PickContext
 
 
@@ -105,11 +106,13 @@ def drop_configurations(
 ) -> np.ndarray:
     """Collision-free bin configurations (M, 6) [rad] with a fruit held, nearest ``q_ref`` first.
 
-    A scene's ``bin`` is used as given (its joint vector, or the IK solutions of its pose).
-    Without one, the first of :func:`default_drop_poses` with a collision-free IK solution is
-    used, turned about the tool axis in ``rolls`` steps (default :data:`DROP_ROLLS`; a fruit
-    falls out of the opened gripper whatever its roll): each transit to the bin ends at the
-    nearest of them.
+    A scene's ``bin`` joint vector is used as given. A bin pose (the scene's, else the first
+    of :func:`default_drop_poses` with a collision-free IK solution) is turned about the tool
+    axis in ``rolls`` steps (default :data:`DROP_ROLLS`): a fruit falls out of the opened
+    gripper whatever its roll, and its centre is on the tool axis, so every roll releases it
+    at the same point. Each transit to the bin ends at the nearest of them. A drop
+    configuration keeps at least :data:`planning.picking.checking.MIN_CLEARANCE` from
+    everything (held fruit included).
 
     Raises:
         NoSolution: the bin pose has no collision-free IK solution.
@@ -123,10 +126,10 @@ def drop_configurations(
             raise NoSolution(f"bin.q is in collision ({pairs[:1]})")
         return q[None, :]
     if scene_bin is not None and scene_bin.X_BD is not None:
-        poses, source, n_rolls = [scene_bin.X_BD], "bin pose", 1
+        poses, source = [scene_bin.X_BD], "bin pose"
     else:
         poses, source = default_drop_poses(context, fruits), "every default drop pose"
-        n_rolls = max(1, int(DROP_ROLLS if rolls is None else rolls))
+    n_rolls = max(1, int(DROP_ROLLS if rolls is None else rolls))
     why = ""
     for X_BD in poses:
         found = []
@@ -135,13 +138,48 @@ def drop_configurations(
             X[:3, :3] = X_BD[:3, :3] @ _rot_z(2.0 * np.pi * k / n_rolls)
             Q, why = context.ik(X, q_ref)
             if Q.shape[0]:
-                found.append(Q[~checker.in_collision_batch(Q)])
+                Q = Q[~checker.in_collision_batch(Q)]
+                found.append(Q[[checker.clearance(q) >= MIN_CLEARANCE for q in Q]])
         free = np.vstack(found) if found else np.zeros((0, context.arm.dof))
         if free.shape[0]:
             order = np.argsort(np.linalg.norm(free - q_ref, axis=1), kind="stable")
             return free[order][:keep]
-        why = why if not found else "every IK solution is in collision"
+        if found:
+            why = f"every IK solution is in collision or within {MIN_CLEARANCE * 1e3:g} mm of it"
     raise NoSolution(f"{source}: {why}")
+
+
+def roll_variants(context: PickContext, Q: np.ndarray, *, rolls: int = DROP_ROLLS) -> np.ndarray:
+    """Bin configurations ``Q`` (M, 6) [rad] and, after them, each turned about the tool axis.
+
+    For each q in ``Q`` and each of ``rolls - 1`` turns of its TCP pose about the tool z axis
+    (steps of 2 pi / rolls), the IK solution nearest q is added when it is on q's branch
+    (every joint within 1 rad of q, the roll aside: on a UR-type arm only the last joint moves)
+    and keeps :data:`planning.picking.checking.MIN_CLEARANCE` from everything. The fruit is
+    released at the same point whatever the roll (its centre is on the tool axis), so a
+    transit to the bin may end at whichever of them it reaches first.
+    """
+    Q = np.atleast_2d(np.asarray(Q, dtype=float))
+    checker = context.free_checker()
+    out = [q for q in Q]
+    for q in Q:
+        X_BD = context.arm.fk(q)
+        for k in range(1, max(1, int(rolls))):
+            X = X_BD.copy()
+            angle = 2.0 * np.pi * k / rolls
+            X[:3, :3] = X_BD[:3, :3] @ _rot_z(angle)
+            S, _ = context.ik(X, q)
+            if S.shape[0] == 0:
+                continue
+            v = S[0]
+            d = np.abs(v - q)
+            d[-1] = 0.0  # the last joint carries the roll on a UR-type wrist
+            if np.max(d) > 1.0 or any(np.max(np.abs(v - w)) < 1e-6 for w in out):
+                continue
+            if checker.in_collision(v) or checker.clearance(v) < MIN_CLEARANCE:
+                continue
+            out.append(v)
+    return np.array(out)
 
 
 def _rot_z(angle: float) -> np.ndarray:

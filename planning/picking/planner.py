@@ -13,6 +13,7 @@ from planning.picking.drop import (
     connected_first,
     drop_configurations,
     reference_configuration,
+    roll_variants,
     start_configuration,
 )
 from planning.picking.gripper import GRAPE_CUTTER, Gripper
@@ -78,9 +79,11 @@ def plan_fruits(
     q_ref = reference_configuration(context, good)
     context.q_ref = q_ref
     drop = drop_configurations(
-        context, good, q_ref=q_ref if q_ref is not None else np.zeros(arm.dof), keep=16
+        context, good, q_ref=q_ref if q_ref is not None else np.zeros(arm.dof), keep=16, rolls=1
     )
     drop = connected_first(context, drop, q_ref)[:DROP_GOALS]
+    if getattr(scene.bin, "q", None) is None:
+        drop = roll_variants(context, drop)
     start = (
         np.asarray(q_start, dtype=float)
         if q_start is not None

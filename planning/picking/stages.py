@@ -25,7 +25,7 @@ import numpy as np
 
 from arm.trajectory import Trajectory
 from planning.picking import timing
-from planning.picking.checking import check_motion, describe_blockers
+from planning.picking.checking import MIN_CLEARANCE, check_motion, describe_blockers
 from planning.picking.context import PickContext, fruit_name
 from planning.picking.grasps import (
     ROUND_KINDS,
@@ -47,6 +47,8 @@ log = logging.getLogger(__name__)
 #: Most certification steps per edge spent on a speculative shortcut (a direct or via path
 #: tried before the planner); an edge that needs more is left to the planner.
 SPECULATIVE_STEPS = 150
+#: Blocker name of options whose pre-grasp or grasp is closer than MIN_CLEARANCE to something.
+TIGHT = f"clearances under {MIN_CLEARANCE * 1e3:g} mm"
 #: Blocked candidates whose colliding pairs are looked up (for the reason and occluders).
 MAX_BLOCKER_LOOKUPS = 8
 
@@ -136,6 +138,10 @@ def grasp_candidates(
 class PreGraspIK:
     """Stage 2: IK (all solutions) of pre-grasp and grasp; collision-free ones, ranked.
 
+    Collision-free means at least :data:`planning.picking.checking.MIN_CLEARANCE` from
+    everything: the pre-grasp with the shared checker, the grasp with the target ignored and
+    the held-fruit sphere of the detach attached.
+
     A pre-grasp solution pairs with the grasp solution nearest to it in joint space (the
     approach must stay on one IK branch). Options are ranked by the estimated move time [s]
     from the start configuration (:func:`planning.picking.sequence.move_time`), plus
@@ -164,6 +170,9 @@ class PreGraspIK:
         """(options, candidates with IK, blocker counts, occluders, IK failure reasons)."""
         target = fruit_name(self.fruit.id)
         free = context.free_checker()
+        # the grasp against everything but the target, with the held-fruit sphere of the
+        # detach (it contains the smaller sphere the approach ends with)
+        held = context.target_checker(self.fruit.id, holding=True)
         n_ik = n_free = 0
         blockers: Counter = Counter()
         options: list[GraspOption] = []
@@ -205,6 +214,9 @@ class PreGraspIK:
                             occluders.update(others)
                         continue
                 clearance = free.clearance(q_pre)
+                if clearance < MIN_CLEARANCE or held.clearance(q_grasp) < MIN_CLEARANCE:
+                    blockers[TIGHT] += 1
+                    continue
                 cost = (
                     float(move_time(state.q_start, q_pre, context.arm.limits))
                     + self.approach_weight * float(np.max(np.abs(q_grasp - q_pre)))
@@ -495,6 +507,10 @@ class Transit:
         return _timed(result, start)
 
 
+#: Bin configurations (nearest in estimated move time first) a retreat tries to skip to.
+DIRECT_GOALS = 4
+#: Goals (nearest in estimated move time first) handed to the sampling-based planner.
+PLANNER_GOALS = 4
 #: A transit query that timed out is repeated once with this many times the budget.
 TIMEOUT_RETRY_FACTOR = 3.0
 
@@ -545,6 +561,7 @@ def plan_transit(
     for path in sorted(vias, key=lambda p: path_cost(p, vmax)):
         if checker.certify_path(path, max_steps=SPECULATIVE_STEPS).ok:
             return time_shortened(context, checker, path)
+    goal = goals[order[:PLANNER_GOALS]]
     plan = transit_path(checker, q_from, goal, timeout=context.options.transit_timeout)
     if plan.status == "timeout":
         # a narrow passage: one more query with a longer budget (rare, so the median planning
@@ -674,7 +691,7 @@ class PullBack:
         if self.direct_to is not None:
             checker = context.target_checker(self.fruit.id)
             goals = np.atleast_2d(self.direct_to(state))
-            for k in np.argsort(np.linalg.norm(goals - state.q, axis=1)):
+            for k in np.argsort(np.linalg.norm(goals - state.q, axis=1))[:DIRECT_GOALS]:
                 path = np.vstack([state.q, goals[k]])
                 if checker.certify_path(path, max_steps=SPECULATIVE_STEPS).ok:
                     state.paths[self.then] = path
