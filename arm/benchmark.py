@@ -11,6 +11,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from arm.errors import InvalidInput
+
 log = logging.getLogger(__name__)
 
 
@@ -19,11 +21,18 @@ def pin_to_one_core(core: int | None = None) -> int | None:
 
     Returns:
         the core used, or None where affinity cannot be set (non-Linux).
+
+    Raises:
+        InvalidInput: ``core`` is not one this process may run on.
     """
     if not hasattr(os, "sched_setaffinity"):
         return None
     allowed = sorted(os.sched_getaffinity(0))
     chosen = allowed[-1] if core is None else core
+    if chosen not in allowed:
+        raise InvalidInput(
+            "core", chosen, "one of the allowed cores " + ", ".join(map(str, allowed))
+        )
     os.sched_setaffinity(0, {chosen})
     for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
         os.environ.setdefault(var, "1")

@@ -18,7 +18,13 @@ class HarvestArmError(Exception):
 
 
 def _short(value: Any, limit: int = 80) -> str:
-    """A one-line rendering of ``value`` for error messages."""
+    """A one-line rendering of ``value`` for error messages.
+
+    Long arrays and lists are cut to ``limit`` characters; a string (a path, a flag's text) is
+    kept whole up to 400 characters, since its end (the file name) is what the user needs.
+    """
+    if isinstance(value, str):
+        limit = max(limit, 400)
     if isinstance(value, np.ndarray):
         text = np.array2string(value, precision=6, separator=", ", max_line_width=10_000)
     else:

@@ -2,7 +2,9 @@
 
 Each topic module in :mod:`planning.commands` exposes ``register(subparsers)``, adding its
 subcommands with ``set_defaults(run=function)``; ``run(args)`` returns the exit code.
-Errors become one line on stderr: exit 2 for bad input, 1 for other failures, never a traceback.
+Errors become one line on stderr: exit 2 for bad input (an :class:`arm.errors.InvalidInput`, or
+an ``OSError`` on a path the user gave), 1 for other failures, never a traceback (``-v`` logs
+the traceback of an unexpected error).
 """
 
 from __future__ import annotations
@@ -89,6 +91,22 @@ def run(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         sys.stderr.write("interrupted\n")
         return 130
+    except OSError as error:
+        if args.verbose:
+            logging.exception("%s failed", args.command)
+        if error.filename is not None:  # a path the user gave that cannot be read or written
+            sys.stderr.write(f"error: {error.filename}: {error.strerror or error}\n")
+            return 2
+        sys.stderr.write(f"error: {error}\n")
+        return 1
+    except Exception as error:  # a bug: one line, the traceback only with -v
+        if args.verbose:
+            logging.exception("%s failed", args.command)
+        detail = " ".join(str(error).split()) or "no message"
+        hint = "" if args.verbose else " (run with -v for the traceback)"
+        sys.stderr.write(f"error: internal error in {args.command}: {type(error).__name__}: ")
+        sys.stderr.write(f"{detail}{hint}\n")
+        return 1
 
 
 def main() -> None:

@@ -177,3 +177,32 @@ def test_scene_recheck_attaches_the_held_fruit_only_while_holding(tmp_path, arm)
         assert "held fruit attached" in result["collision_check"]
         if holding:
             assert result["status"] == "refused" and "collision" in result["reason"]
+
+
+@pytest.mark.parametrize(("value", "shown"), [("nan", "nan"), ("-2", "-2.0"), ("-1", "-1.0")])
+def test_a_mass_error_that_is_no_plant_exits_2(tmp_path, arm, value, shown):
+    # -1 would make every link massless, below it negative: Pinocchio refused with a traceback
+    plan = write_plan(tmp_path / "plan.json", arm)
+    done = run(plan, "--mass-error", value, "--mode", "dynamic")
+    assert done.returncode == 2
+    assert done.stderr == (
+        f"error: --mass-error: got {shown}, expected a finite fraction > -1 (0.1: heavier)\n"
+    )
+
+
+def test_sim_arm_refuses_a_massless_plant():
+    from arm.controller import SimOptions, SimulatedArm
+    from arm.errors import InvalidInput
+
+    with pytest.raises(InvalidInput, match=r"^sim\.mass_error: got -1\.5, expected a finite"):
+        SimulatedArm("ur5e", options=SimOptions(mass_error=-1.5))
+
+
+def test_bench_controller_names_every_value_it_refuses():
+    done = subprocess.run(
+        [EXE, "bench", "controller", "--repeats", "0"], capture_output=True, text=True, timeout=60
+    )
+    assert done.returncode == 2
+    assert done.stderr == (
+        "error: --rate/--seconds/--repeats: got [500.0, 3.0, 0], expected positive (repeats >= 1)\n"
+    )

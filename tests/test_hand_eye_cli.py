@@ -174,3 +174,21 @@ def test_bench_handeye_runs_and_writes_json(tmp_path):
     assert payload["results"][0]["failures"] == 0
     for case in payload["degenerate_cases"].values():
         assert case["ours joint (AX=ZB, whitened LSQ)"] == "refused: degenerate"
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (
+            ["--distance", "0.6,0.3"],
+            "--distance: got '0.6,0.3', expected LO,HI [m] with 0 < LO < HI",
+        ),
+        (["--distance", "0,0.3"], "--distance: got '0,0.3', expected LO,HI [m] with 0 < LO < HI"),
+    ],
+)
+def test_bench_handeye_refuses_an_empty_distance_range(tmp_path, args, message):
+    # numpy's uniform(lo, hi) raised "high - low < 0" with a traceback
+    proc = run("bench", "handeye", "--trials", "1", *args, "--out", str(tmp_path / "b.json"))
+    assert proc.returncode == 2
+    assert proc.stderr == f"error: {message}\n"
+    assert not (tmp_path / "b.json").exists()

@@ -114,3 +114,59 @@ def test_bench_kinematics_quick_writes_json(tmp_path):
     assert 0.0 <= result["numeric_ik"]["success_rate"] <= 1.0
     assert result["analytic_ik"]["batched_poses_per_s"] > 0
     assert "FK pose, numba batch" in run.stdout
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        # the README's fk example without --deg: -90 rad is outside every UR joint's limits
+        (
+            ("fk", "ur5e", "0", "-90", "90", "-90", "-90", "0"),
+            "error: Q[2]: got -90.0, expected within joint 2's limits [-6.28319, 6.28319] rad "
+            "(these look like degrees: add --deg)",
+        ),
+        (
+            ("ik", "ur5e", "0.5", "0", "0.3", "0", "0", "0", "--ref", "0,-90,90,-90,-90,0"),
+            "error: --ref[2]: got -90.0, expected within joint 2's limits [-6.28319, 6.28319] "
+            "rad (these look like degrees: add --deg)",
+        ),
+        (
+            ("ik", "ur5e", "0.5", "0", "0.3", "180", "0", "0"),
+            "error: RX RY RZ: got '180 0 0', expected a rotation vector [rad] of norm <= 2 pi "
+            "(norm 180: degrees? add --deg)",
+        ),
+        (
+            ("ik", "ur5e", "0.5", "0", "0.3", "0", "0", "0", "--solver", "numeric", "--seed", "-1"),
+            "error: --seed: got -1, expected an integer >= 0",
+        ),
+        (
+            ("urdf", str(URDF_DIR / "ur5e.urdf"), "-o", "x.urdf"),
+            f"error: arm: got '{URDF_DIR / 'ur5e.urdf'}', expected a shipped name or spec YAML "
+            "(this is already a URDF)",
+        ),
+    ],
+)
+def test_degrees_and_other_slips_are_named(args, message):
+    run = cli(*args)
+    assert run.returncode == 2
+    assert run.stderr == message + "\n"
+
+
+def test_the_same_values_with_deg_are_accepted():
+    # 180 deg about x equals pi rad about x: the same solutions either way
+    deg = cli("ik", "ur5e", "0.5", "0", "0.3", "180", "0", "0", "--deg", "--json")
+    rad = cli("ik", "ur5e", "0.5", "0", "0.3", repr(np.pi), "0", "0", "--json")
+    assert deg.returncode == 0 and rad.returncode == 0, deg.stderr + rad.stderr
+    X = load_arm("ur5e").fk(np.array(json.loads(deg.stdout)["solutions"][0]))
+    np.testing.assert_allclose(X[:3, 3], [0.5, 0, 0.3], atol=1e-9)
+    np.testing.assert_allclose(X[:3, :3], np.diag([1.0, -1.0, -1.0]), atol=1e-9)
+    np.testing.assert_allclose(
+        json.loads(deg.stdout)["solutions"], json.loads(rad.stdout)["solutions"], atol=1e-9
+    )
+
+
+def test_urdf_creates_missing_folders(tmp_path):
+    out = tmp_path / "new" / "dir" / "ur5e.urdf"
+    run = cli("urdf", "ur5e", "-o", str(out))
+    assert run.returncode == 0, run.stderr
+    assert out.read_text() == (URDF_DIR / "ur5e.urdf").read_text()

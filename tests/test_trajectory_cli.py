@@ -87,3 +87,30 @@ def test_bad_input_is_one_line(tmp_path, args, code, message):
     assert done.stderr.startswith(message)
     assert len(done.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "t.json").exists()
+
+
+def test_bench_on_a_core_this_process_may_not_use_exits_2(tmp_path):
+    import os
+
+    allowed = sorted(os.sched_getaffinity(0))
+    core = max(allowed) + 64
+    out = tmp_path / "b.json"
+    done = run("bench", "trajectory", "--repeats", "1", "--paths", "1", "--core", str(core),
+               "--out", str(out))  # fmt: skip
+    assert done.returncode == 2
+    assert done.stderr == (
+        f"error: core: got {core}, expected one of the allowed cores "
+        + ", ".join(map(str, allowed))
+        + "\n"
+    )
+    assert not out.exists()
+
+
+def test_degrees_without_deg_are_named(tmp_path):
+    done = run("trajectory", "ur5e", "--from", "0,-90,90,-90,-90,0", "--to", "0,0,0,0,0,0",
+               "--profile", "quintic", "--out", str(tmp_path / "t.json"))  # fmt: skip
+    assert done.returncode == 2
+    assert done.stderr == (
+        "error: --from[2]: got -90.0, expected within joint 2's limits [-6.28319, 6.28319] rad "
+        "(these look like degrees: add --deg)\n"
+    )

@@ -177,6 +177,10 @@ class SimulatedArm(ArmBackend):
         self._kd = 2 * o.damping_ratio * o.natural_frequency
         self._model = self.arm.model
         self._data = self._model.createData()
+        if not (np.isfinite(o.mass_error) and o.mass_error > -1.0):
+            raise InvalidInput(
+                "sim.mass_error", o.mass_error, "a finite fraction > -1 (0.1: 10% heavier)"
+            )
         self._plant = self._scaled_model(o.mass_error)
         self._plant_data = self._plant.createData()
         self._q0 = np.zeros(dof) if q0 is None else self.arm.check_q(q0, "q0")

@@ -14,11 +14,12 @@ from __future__ import annotations
 
 import argparse
 import logging
+import math
 import sys
 from pathlib import Path
 
 from arm.errors import InvalidInput
-from planning.commands._common import add_json_flag, print_json
+from planning.commands._common import add_json_flag, check_output_path, print_json
 
 log = logging.getLogger(__name__)
 
@@ -250,6 +251,11 @@ def run_execute(args: argparse.Namespace) -> int:
     from arm.controller.plan import load_plan, run_plan
     from arm.model import load_arm
 
+    for flag, path in (("--log", args.log), ("--plot", args.plot)):
+        if path:
+            check_output_path(flag, path)
+    if not (math.isfinite(args.mass_error) and args.mass_error > -1.0):
+        raise InvalidInput("--mass-error", args.mass_error, "a finite fraction > -1 (0.1: heavier)")
     plan = load_plan(args.plan)
     arm = load_arm(args.arm or plan.arm or "ur5e")
     if args.max_late_cycles < 0:
@@ -396,8 +402,10 @@ def run_bench(args: argparse.Namespace) -> int:
     from arm.controller.demo_motion import picking_motion
     from arm.model import load_arm
 
+    values = [args.rate, args.seconds, args.repeats]
     if not (args.rate > 0 and args.seconds > 0 and args.repeats >= 1):
-        raise InvalidInput("--rate/--seconds/--repeats", [args.rate, args.seconds], "positive")
+        raise InvalidInput("--rate/--seconds/--repeats", values, "positive (repeats >= 1)")
+    check_output_path("--out", args.out)
     core = pin_to_one_core()
     scheduling = _set_rt_priority(args.rt_priority)
     arm = load_arm(args.arm)

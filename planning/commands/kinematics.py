@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 import numpy as np
 
@@ -12,7 +13,13 @@ from arm.model import URDF_DIR, load_arm, shipped_arms
 from arm.spec import load_spec
 from arm.transforms import rotation_from_rotvec, rotvec_from_rotation
 from arm.urdf import write_urdf
-from planning.commands._common import add_json_flag, parse_joint_vector, print_json
+from planning.commands._common import (
+    add_json_flag,
+    check_joint_limits,
+    check_output_path,
+    parse_joint_vector,
+    print_json,
+)
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -78,6 +85,9 @@ def run_bench(args: argparse.Namespace) -> int:
     for name in ("fk_samples", "numeric_poses", "repeats"):
         if getattr(args, name) < 1:
             raise InvalidInput(f"--{name.replace('_', '-')}", getattr(args, name), ">= 1")
+    if args.seed < 0:
+        raise InvalidInput("--seed", args.seed, "an integer >= 0")
+    check_output_path("--out", args.out)
     core = pin_to_one_core()
     arm = load_arm(args.arm)
     if args.quick:
@@ -137,6 +147,7 @@ def run_arms(args: argparse.Namespace) -> int:
 def run_fk(args: argparse.Namespace) -> int:
     arm = load_arm(args.arm)
     q = parse_joint_vector("Q", args.q, arm.dof, args.deg)
+    check_joint_limits("Q", q, arm.limits.lower, arm.limits.upper, args.deg)
     frame = args.frame
     if frame == "tcp" and np.allclose(arm.X_FT, np.eye(4)):
         frame_name = "flange"
@@ -161,6 +172,13 @@ def _parse_pose(values: list[str], degrees: bool) -> np.ndarray:
         raise InvalidInput("pose", " ".join(values), "6 numbers X Y Z RX RY RZ") from None
     if not np.all(np.isfinite(numbers)):
         raise InvalidInput("pose", " ".join(values), "6 finite numbers X Y Z RX RY RZ")
+    angle = float(np.linalg.norm(numbers[3:]))
+    if not degrees and angle > 2 * np.pi + 1e-9:
+        raise InvalidInput(
+            "RX RY RZ",
+            " ".join(values[3:]),
+            f"a rotation vector [rad] of norm <= 2 pi (norm {angle:.4g}: degrees? add --deg)",
+        )
     rotvec = np.radians(numbers[3:]) if degrees else numbers[3:]
     X = np.eye(4)
     X[:3, :3] = rotation_from_rotvec(rotvec)
@@ -171,9 +189,14 @@ def _parse_pose(values: list[str], degrees: bool) -> np.ndarray:
 def run_ik(args: argparse.Namespace) -> int:
     from arm.ik import ik  # compiled kernels: import only when needed
 
+    if args.seed < 0:
+        raise InvalidInput("--seed", args.seed, "an integer >= 0")
     arm = load_arm(args.arm)
     X_BT = _parse_pose([args.x, args.y, args.z, args.rx, args.ry, args.rz], args.deg)
-    q_ref = None if args.ref is None else parse_joint_vector("--ref", args.ref, arm.dof, args.deg)
+    q_ref = None
+    if args.ref is not None:
+        q_ref = parse_joint_vector("--ref", args.ref, arm.dof, args.deg)
+        check_joint_limits("--ref", q_ref, arm.limits.lower, arm.limits.upper, args.deg)
     result = ik(arm, X_BT, q_ref, seed=args.seed, solver=args.solver, frame=args.frame)
     if not result.ok:
         print(f"error: {result.reason}", file=sys.stderr)
@@ -192,10 +215,11 @@ def run_ik(args: argparse.Namespace) -> int:
 
 
 def run_urdf(args: argparse.Namespace) -> int:
+    check_output_path("--out", args.out)
     arm = load_arm(args.arm)
     if arm.spec is None:
-        print(f"{args.arm} is already a URDF", file=sys.stderr)
-        return 2
+        raise InvalidInput("arm", args.arm, "a shipped name or spec YAML (this is already a URDF)")
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     path = write_urdf(arm.spec, args.out)
     print(f"wrote {path}")
     return 0

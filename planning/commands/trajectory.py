@@ -13,7 +13,13 @@ from pathlib import Path
 import numpy as np
 
 from arm.errors import InvalidInput, NoSolution
-from planning.commands._common import add_json_flag, parse_joint_vector, print_json
+from planning.commands._common import (
+    add_json_flag,
+    check_joint_limits,
+    check_output_path,
+    parse_joint_vector,
+    print_json,
+)
 
 log = logging.getLogger(__name__)
 
@@ -70,6 +76,9 @@ def run_trajectory(args: argparse.Namespace) -> int:
         raise InvalidInput("--out", args.out, "a .json or .csv file name")
     if args.plot is not None and Path(args.plot).suffix.lower() != ".png":
         raise InvalidInput("--plot", args.plot, "a .png file name")
+    check_output_path("--out", args.out)
+    if args.plot is not None:
+        check_output_path("--plot", args.plot)
     if args.rate is not None and not (math.isfinite(args.rate) and args.rate > 0):
         raise InvalidInput("--rate", args.rate, "a positive rate [Hz]")
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
@@ -81,14 +90,7 @@ def run_trajectory(args: argparse.Namespace) -> int:
     points.append(parse_joint_vector("--to", args.q_to, arm.dof, args.deg))
     flags = ["--from"] + ["--via"] * len(args.via) + ["--to"]
     for flag, q in zip(flags, points, strict=True):
-        outside = np.flatnonzero((q < limits.lower) | (q > limits.upper))
-        if outside.size:
-            j = int(outside[0])
-            raise InvalidInput(
-                f"{flag}[{j + 1}]",
-                float(np.degrees(q[j]) if args.deg else q[j]),
-                f"within joint {j + 1}'s limits [{limits.lower[j]:.6g}, {limits.upper[j]:.6g}] rad",
-            )
+        check_joint_limits(flag, q, limits.lower, limits.upper, args.deg)
     result = plan_profile(args.profile, np.array(points), limits, duration=args.duration)
     if result.trajectory is None or not result.ok:
         raise NoSolution(f"{args.profile} trajectory rejected: {result.reason}")
@@ -152,6 +154,7 @@ def run_bench(args: argparse.Namespace) -> int:
 
     if args.repeats < 1 or args.paths < 1:
         raise InvalidInput("--repeats/--paths", [args.repeats, args.paths], "at least 1")
+    check_output_path("--out", args.out)
     script = sys.argv[0] if sys.argv else ""
     if (
         os.environ.get("OPENBLAS_NUM_THREADS") != "1"

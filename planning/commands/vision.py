@@ -18,7 +18,7 @@ from arm.errors import FileFormatError, HarvestArmError, InvalidInput
 from hand_eye.calibration import CalibrationOptions, NoiseModel, calibrate, calibrate_document
 from hand_eye.frames import quat_from_rotation, rotation_angle, rpy_from_rotation
 from hand_eye.locate import DEPTH_RANGES, LocateOptions, locate
-from planning.commands._common import add_json_flag, print_json, to_jsonable
+from planning.commands._common import add_json_flag, check_output_path, print_json, to_jsonable
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -171,6 +171,7 @@ def _apply_calibration(document: Any, path: str) -> None:
 
 
 def run_locate(args: argparse.Namespace) -> int:
+    check_output_path("--out", args.out)
     document = _read_json(args.detections)
     if args.calibration:
         _apply_calibration(document, args.calibration)
@@ -242,6 +243,7 @@ def _noise(board: str, robot: str, depth_factor: float = 1.0) -> NoiseModel:
 
 
 def run_calibrate(args: argparse.Namespace) -> int:
+    check_output_path("--out", args.out)
     document = _read_json(args.samples)
     options = CalibrationOptions(
         method=args.method,
@@ -340,9 +342,12 @@ def run_bench_handeye(args: argparse.Namespace) -> int:
     from hand_eye.handeye_closed_form import dual_quaternion, park_martin, tsai_lenz
     from hand_eye.synthetic import random_eye_in_hand
 
-    core = pin_to_one_core()
+    check_output_path("--out", args.out)
     noise = _noise(args.board_sigma, args.robot_sigma, args.board_depth_factor)
     lo, hi = _pair("--distance", args.distance)
+    if not 0 < lo < hi:
+        raise InvalidInput("--distance", args.distance, "LO,HI [m] with 0 < LO < HI")
+    core = pin_to_one_core()
     if args.trials < 1 or args.poses < 3 or not 0 <= args.outliers < args.poses:
         raise InvalidInput(
             "--trials/--poses/--outliers",

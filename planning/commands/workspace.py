@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from arm.errors import InvalidInput
-from planning.commands._common import add_json_flag, print_json
+from planning.commands._common import add_json_flag, check_output_path, print_json
 
 log = logging.getLogger(__name__)
 
@@ -315,6 +315,7 @@ def run_bench(args: argparse.Namespace) -> int:
     from arm.workspace.report import ReportOptions, write_report  # noqa: PLC0415
     from arm.workspace.zone import cylinder_shell_zone  # noqa: PLC0415
 
+    check_output_path("--out", args.out)
     core = pin_to_one_core()
     arm = load_arm(args.arm)
     sizes = [parse_count("--sizes", s) for s in str(args.sizes).split(",") if s]
