@@ -48,6 +48,18 @@ class InvalidInput(HarvestArmError, ValueError):
         self.expected = expected
         super().__init__(f"{field}: got {_short(value)}, expected {expected}")
 
+    def renamed(self, old: str, new: str) -> InvalidInput:
+        """The same error with the field's leading ``old`` replaced by ``new``.
+
+        A callee that only knows its argument as ``q`` reports ``q[2]``; the caller that read it
+        from ``samples[3].q`` re-raises ``error.renamed("q", "samples[3].q")``. Fields that do
+        not start with ``old`` (followed by nothing, ``[`` or ``.``) are kept.
+        """
+        field = self.field
+        if field == old or field.startswith((old + "[", old + ".")):
+            field = new + field[len(old) :]
+        return InvalidInput(field, self.value, self.expected)
+
 
 class UnknownName(InvalidInput):
     """A name that is not one of the known ones; lists the valid names."""

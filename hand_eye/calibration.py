@@ -440,6 +440,23 @@ def _residual_level(chi2: float) -> int:
 # ---------------------------------------------------------------------------------------------
 
 
+#: Farther than this [m] a tool from its base or a board from its camera is a unit slip.
+MAX_PLAUSIBLE_DISTANCE = 10.0
+
+
+def _check_metres(X_BT: list[np.ndarray], X_CM: list[np.ndarray]) -> None:
+    """Refuse translations that only make sense in millimetres (a 450 m board distance)."""
+    for name, poses in (("X_BT", X_BT), ("X_CM", X_CM)):
+        for i, X in enumerate(poses):
+            distance = float(np.linalg.norm(X[:3, 3]))
+            if distance > MAX_PLAUSIBLE_DISTANCE:
+                raise InvalidInput(
+                    f"samples[{i}].{name}",
+                    f"translation {distance:.4g} m",
+                    f"metres, within {MAX_PLAUSIBLE_DISTANCE:g} m (millimetres? divide by 1000)",
+                )
+
+
 def calibrate_document(
     document: dict[str, Any],
     tool_pose: Callable[[np.ndarray], np.ndarray] | None = None,
@@ -478,11 +495,16 @@ def calibrate_document(
                 q = np.asarray(sample["q"], dtype=float)
             except (TypeError, ValueError):
                 raise InvalidInput(f"samples[{i}].q", sample["q"], "a joint vector") from None
-            X_BT.append(check_transform(f"samples[{i}].X_BT (fk of q)", tool_pose(q)))
+            try:
+                X_fk = tool_pose(q)
+            except InvalidInput as error:
+                raise error.renamed("q", f"samples[{i}].q") from None
+            X_BT.append(check_transform(f"samples[{i}].X_BT (fk of q)", X_fk))
         else:
             raise InvalidInput(f"samples[{i}]", sorted(sample), "X_BT (4x4) or q (joint vector)")
     if len(X_BT) < (options or CalibrationOptions()).min_samples:
         raise InvalidInput(
             "samples", len(X_BT), "at least 3 samples with the tool rotated about two axes"
         )
+    _check_metres(X_BT, X_CM)
     return calibrate(np.array(X_BT), np.array(X_CM), mount, options)

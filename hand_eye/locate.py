@@ -191,6 +191,8 @@ def locate(
         raise InvalidInput(
             "arm", None, "an arm (--arm) or X_BT to place an eye-in-hand camera at its capture q"
         )
+    if isinstance(mount, EyeInHand) and mount.q is not None and tool_pose is not None:
+        mount.tool_pose(tool_pose)  # a capture q every detection shares: unusable is fatal
     known = options.known_classes
     if known is None and isinstance(document.get("classes"), list):
         known = tuple(str(c) for c in document["classes"])

@@ -71,7 +71,11 @@ class EyeInHand:
             raise InvalidInput(
                 "arm", None, "an arm (--arm) to compute X_BT from the capture joint vector q"
             )
-        return check_transform(f"{field}.X_BT (fk of q)", tool_pose(np.asarray(q, dtype=float)))
+        try:
+            X_BT = tool_pose(np.asarray(q, dtype=float))
+        except InvalidInput as error:  # the callee knows its argument as q
+            raise error.renamed("q", f"{field}.q") from None
+        return check_transform(f"{field}.X_BT (fk of q)", X_BT)
 
     def camera_pose(
         self,

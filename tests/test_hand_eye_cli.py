@@ -192,3 +192,104 @@ def test_bench_handeye_refuses_an_empty_distance_range(tmp_path, args, message):
     assert proc.returncode == 2
     assert proc.stderr == f"error: {message}\n"
     assert not (tmp_path / "b.json").exists()
+
+
+LIMITS = "limits [-6.28319, 6.28319] rad (these look like degrees: convert to rad)"
+
+
+def _detections(**mount):
+    good = {"id": "a", "class": "apple", "confidence": 0.9, "bbox": [300, 200, 340, 240]}
+    return {
+        "camera": CAMERA,
+        "mount": {"type": "eye_in_hand", "X_TC": X_TC.tolist(), **mount},
+        "detections": [dict(good, depth=0.8), dict(good, id="b", depth=0.9)],
+    }
+
+
+@pytest.mark.parametrize(
+    ("q", "message"),
+    [
+        (Q[:5], "mount.q: got [ 0.2 , -1.3 , 1.6 , -1.9 , -1.57], expected a vector of 6 numbers"),
+        ([10, -80, 90, -100, -90, 20], f"mount.q[1]: got 10.0, expected within joint 1's {LIMITS}"),
+    ],
+)
+def test_locate_a_capture_q_no_detection_can_use_exits_2(tmp_path, q, message):
+    # before: every detection was dropped (wrong length) or placed with fk of q in degrees read
+    # as radians (kept at a wrong point), exit 0
+    path = tmp_path / "det.json"
+    path.write_text(json.dumps(_detections(q=q)))
+    proc = run("locate", str(path), "--arm", "ur5e", "--out", str(tmp_path / "t.json"))
+    assert proc.returncode == 2
+    assert proc.stderr == f"error: {message}\n"
+    assert not (tmp_path / "t.json").exists()
+
+
+def test_locate_drops_only_the_detection_whose_own_q_is_in_degrees(tmp_path):
+    doc = _detections()
+    doc["detections"][0]["q"] = Q
+    doc["detections"][1]["q"] = np.degrees(Q).round(3).tolist()
+    path, out = tmp_path / "det.json", tmp_path / "t.json"
+    path.write_text(json.dumps(doc))
+    proc = run("locate", str(path), "--arm", "ur5e", "--out", str(out))
+    assert proc.returncode == 0, proc.stderr
+    kept, dropped = proc.stdout.splitlines()[:2]
+    assert kept.startswith("kept     a ")
+    assert dropped == (
+        f"dropped  b            detections[1].q[1]: got 11.459, expected within joint 1's {LIMITS}"
+    )
+    assert [f["source"] for f in json.loads(out.read_text())["fruits"]] == ["a"]
+
+
+@pytest.mark.parametrize(
+    ("flags", "message"),
+    [
+        (["--min-confidence", "50"], "--min-confidence: got 50.0, expected a confidence in [0, 1]"),
+        (["--depth-range", "2,1"], "--depth-range: got '2,1', expected LO,HI [m] with LO < HI"),
+        (
+            ["--classes", ","],
+            "--classes: got ',', expected one or more comma-separated class names",
+        ),
+    ],
+)
+def test_locate_filters_that_drop_everything_are_refused(tmp_path, flags, message):
+    # before: each was accepted and every detection was dropped, exit 0
+    path = tmp_path / "det.json"
+    path.write_text(json.dumps(_detections(q=Q)))
+    proc = run("locate", str(path), "--arm", "ur5e", "--out", str(tmp_path / "t.json"), *flags)
+    assert proc.returncode == 2
+    assert proc.stderr == f"error: {message}\n"
+
+
+def test_calibrate_names_the_sample_whose_q_is_wrong(tmp_path):
+    doc = _samples()
+    doc["samples"][2]["q"] = np.degrees(doc["samples"][2]["q"]).tolist()
+    doc["samples"][4]["q"] = [0.0, 1.0, 2.0]
+    path = tmp_path / "samples.json"
+    path.write_text(json.dumps(doc))
+    proc = run("calibrate", str(path), "--arm", "ur5e", "--out", str(tmp_path / "cal.json"))
+    # before: the degrees sample was silently rejected as an outlier and X_TC written
+    assert proc.returncode == 2
+    value = round(float(np.degrees(_samples()["samples"][2]["q"][0])), 6)
+    assert proc.stderr.startswith(f"error: samples[2].q[1]: got {value}, expected within")
+    doc["samples"][2]["q"] = _samples()["samples"][2]["q"]
+    path.write_text(json.dumps(doc))
+    proc = run("calibrate", str(path), "--arm", "ur5e", "--out", str(tmp_path / "cal.json"))
+    assert proc.stderr == "error: samples[4].q: got [0., 1., 2.], expected a vector of 6 numbers\n"
+
+
+def test_calibrate_refuses_board_poses_in_millimetres(tmp_path):
+    doc = _samples()
+    X_CM = np.array(doc["samples"][3]["X_CM"])
+    X_CM[:3, 3] *= 1000.0
+    doc["samples"][3]["X_CM"] = X_CM.tolist()
+    path = tmp_path / "samples.json"
+    path.write_text(json.dumps(doc))
+    proc = run("calibrate", str(path), "--arm", "ur5e", "--out", str(tmp_path / "cal.json"))
+    # before: rejected as an outlier (or, all in mm, X_TC written with a 290 m translation)
+    assert proc.returncode == 2
+    distance = np.linalg.norm(X_CM[:3, 3])
+    assert proc.stderr == (
+        f"error: samples[3].X_CM: got 'translation {distance:.4g} m', expected metres, within "
+        "10 m (millimetres? divide by 1000)\n"
+    )
+    assert not (tmp_path / "cal.json").exists()

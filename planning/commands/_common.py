@@ -60,7 +60,12 @@ def parse_joint_vector(field: str, text: str | list[str], dof: int, degrees: boo
 
 
 def check_joint_limits(
-    field: str, q: np.ndarray, lower: np.ndarray, upper: np.ndarray, degrees: bool
+    field: str,
+    q: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    degrees: bool,
+    fix: str = "add --deg",
 ) -> np.ndarray:
     """Return ``q`` [rad] when it lies within [lower, upper], else InvalidInput naming the joint.
 
@@ -73,6 +78,8 @@ def check_joint_limits(
         q: joint positions [rad], shape (dof,).
         lower, upper: joint position limits [rad], shape (dof,).
         degrees: the user gave degrees (only changes how the value is shown).
+        fix: what the message tells the user to do about degrees (a file field: "convert to
+            rad").
     """
     outside = np.flatnonzero((q < lower) | (q > upper))
     if outside.size == 0:
@@ -82,7 +89,7 @@ def check_joint_limits(
     expected = f"within joint {j + 1}'s limits [{lower[j]:.6g}, {upper[j]:.6g}] rad"
     as_degrees = np.radians(q)
     if not degrees and np.all((as_degrees >= lower) & (as_degrees <= upper)):
-        expected += " (these look like degrees: add --deg)"
+        expected += f" (these look like degrees: {fix})"
     raise InvalidInput(f"{field}[{j + 1}]", round(shown, 6), expected)
 
 

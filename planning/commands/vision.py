@@ -18,7 +18,13 @@ from arm.errors import FileFormatError, HarvestArmError, InvalidInput
 from hand_eye.calibration import CalibrationOptions, NoiseModel, calibrate, calibrate_document
 from hand_eye.frames import quat_from_rotation, rotation_angle, rpy_from_rotation
 from hand_eye.locate import DEPTH_RANGES, LocateOptions, locate
-from planning.commands._common import add_json_flag, check_output_path, print_json, to_jsonable
+from planning.commands._common import (
+    add_json_flag,
+    check_joint_limits,
+    check_output_path,
+    print_json,
+    to_jsonable,
+)
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -140,10 +146,13 @@ def _pair(flag: str, text: str) -> tuple[float, float]:
     return lo, hi
 
 
-def _names(text: str | None) -> tuple[str, ...] | None:
+def _names(text: str | None, flag: str = "--classes") -> tuple[str, ...] | None:
     if text is None:
         return None
-    return tuple(s.strip() for s in text.split(",") if s.strip())
+    names = tuple(s.strip() for s in text.split(",") if s.strip())
+    if not names:
+        raise InvalidInput(flag, text, "one or more comma-separated class names")
+    return names
 
 
 def _tool_pose(arm_name: str | None):
@@ -152,7 +161,14 @@ def _tool_pose(arm_name: str | None):
     from arm.model import load_arm
 
     arm = load_arm(arm_name)
-    return lambda q: arm.fk(q)
+
+    def tool_pose(q: np.ndarray) -> np.ndarray:
+        """X_BT at the capture joint vector ``q`` [rad]; InvalidInput ``q`` outside the limits."""
+        q = arm.check_q(q)
+        check_joint_limits("q", q, arm.limits.lower, arm.limits.upper, False, "convert to rad")
+        return arm.fk(q)
+
+    return tool_pose
 
 
 def _apply_calibration(document: Any, path: str) -> None:
@@ -180,6 +196,10 @@ def run_locate(args: argparse.Namespace) -> int:
         depth_range = DEPTH_RANGES[args.camera_model]
     if args.depth_range:
         depth_range = _pair("--depth-range", args.depth_range)
+        if not depth_range[0] < depth_range[1]:
+            raise InvalidInput("--depth-range", args.depth_range, "LO,HI [m] with LO < HI")
+    if not 0 <= args.min_confidence <= 1:
+        raise InvalidInput("--min-confidence", args.min_confidence, "a confidence in [0, 1]")
     for flag, value in (
         ("--min-confidence", args.min_confidence),
         ("--dedup-mm", args.dedup_mm),
@@ -192,7 +212,7 @@ def run_locate(args: argparse.Namespace) -> int:
     options = LocateOptions(
         min_confidence=args.min_confidence,
         classes=_names(args.classes),
-        known_classes=_names(args.known_classes),
+        known_classes=_names(args.known_classes, "--known-classes"),
         depth_range=depth_range,
         dedup_radius=args.dedup_mm / 1000.0,
         pixel_sigma=args.pixel_sigma,
