@@ -351,6 +351,36 @@ def body_distances(
 
 
 @nb.njit(cache=True)
+def state_free(q, C, joint, local, c_first, b_first, coarse0, bound0, obs_mask, otype, oinv,
+               oparam, ocenter, orad, pairs, W, P):  # fmt: skip
+    """True when the covers (and the pairs' clearance tables) prove q collision-free: the
+    verdict of :func:`body_distances` with a zero cap, returned at the first contact (the
+    planners' state check; most sampled states collide)."""
+    world_spheres(q, C, joint, local, W, P, coarse0)
+    nbody = b_first.shape[0] - 1
+    for b in range(nbody - 1, -1, -1):  # distal bodies first: they meet obstacles most
+        if not obs_mask[b]:
+            continue
+        for o in range(otype.shape[0]):
+            if _far(W, bound0 + b, o, ocenter, orad, otype, 1e-9):
+                continue
+            d = body_obstacle(W, P, joint, local, b, o, c_first, b_first, coarse0, bound0,
+                              otype, oinv, oparam, ocenter, orad, 1e-9)  # fmt: skip
+            if d <= 0.0:
+                return False
+    for p in range(pairs.shape[0]):
+        if table_bound(q, pairs[p]) > 0.0:
+            continue
+        if _far_pair(W, bound0 + pairs[p, 0], bound0 + pairs[p, 1], 1e-9):
+            continue
+        d = body_pair(W, P, joint, local, pairs[p, 0], pairs[p, 1], c_first, b_first, coarse0,
+                      bound0, 1e-9)  # fmt: skip
+        if d <= 0.0:
+            return False
+    return True
+
+
+@nb.njit(cache=True)
 def state_bounds(Q, cap, C, joint, local, c_first, b_first, coarse0, bound0, obs_mask,
                  otype, oinv, oparam, ocenter, orad, pairs, out):  # fmt: skip
     """out[i]: smallest cover bound of state Q[i] over bodies and self pairs, capped at

@@ -32,9 +32,8 @@ NSTAT = 4  # stats slots: states checked, edges checked, edges walked, item chec
 @nb.njit(cache=True)
 def state_free(q, C, joint, local, c_first, b_first, coarse0, bound0, obs_mask, otype,
                oinv, oparam, ocenter, orad, pairs, d_body, o_body, d_pair, W, P):  # fmt: skip
-    return K.body_distances(q, C, joint, local, c_first, b_first, coarse0, bound0,
-                            obs_mask, otype, oinv, oparam, ocenter, orad, pairs, 1e-9,
-                            d_body, o_body, d_pair, W, P)  # fmt: skip
+    return K.state_free(q, C, joint, local, c_first, b_first, coarse0, bound0, obs_mask,
+                        otype, oinv, oparam, ocenter, orad, pairs, W, P)  # fmt: skip
 
 
 @nb.njit(cache=True)
