@@ -262,6 +262,12 @@ def _vec(field_name: str, value: Any, size: int) -> np.ndarray:
 def _pose(field_name: str, entry: dict) -> np.ndarray:
     xyz = _vec(f"{field_name}.xyz", entry.get("xyz", [0, 0, 0]), 3)
     rpy = _vec(f"{field_name}.rpy", entry.get("rpy", [0, 0, 0]), 3)
+    big = np.flatnonzero(np.abs(rpy) > 2 * math.pi + 1e-9)
+    if big.size:
+        j = int(big[0])
+        raise InvalidInput(
+            f"{field_name}.rpy[{j}]", entry["rpy"][j], "an angle [rad], |a| <= 2 pi (degrees?)"
+        )
     return transform_from_xyz_rpy(xyz, rpy)
 
 
@@ -289,6 +295,35 @@ def _read_points(field_name: str, entry: dict, base_dir: Path | None) -> np.ndar
     return pts[:, :3]
 
 
+#: The keys each obstacle type reads (besides ``type`` and ``name``); any other key is refused,
+#: so a box given ``center`` instead of ``xyz`` is not silently placed at the origin.
+OBSTACLE_KEYS = {
+    "box": ("size", "xyz", "rpy"),
+    "sphere": ("center", "radius"),
+    "cylinder": ("radius", "length", "xyz", "rpy"),
+    "capsule": ("from", "to", "radius"),
+    "wire": ("from", "to", "radius"),
+    "plane": ("normal", "offset"),
+    "points": ("file", "points", "voxel"),
+}
+
+#: A fruit radius [m] above this is a unit slip (millimetres), not a fruit.
+MAX_FRUIT_RADIUS = 0.5
+
+
+def _joint_angles(field_name: str, value: Any) -> np.ndarray:
+    """A joint vector [rad] from a scene (``home``, ``bin.q``); |q| > 2 pi reads as degrees."""
+    size = len(value) if isinstance(value, list) and value else 6
+    q = _vec(field_name, value, size)
+    big = np.flatnonzero(np.abs(q) > 2 * math.pi + 1e-9)
+    if big.size:
+        j = int(big[0])
+        raise InvalidInput(
+            f"{field_name}[{j}]", value[j], "joint angles [rad], |q| <= 2 pi (degrees? convert)"
+        )
+    return q
+
+
 def obstacles_from_list(entries: Any, base_dir: Path | None = None) -> list[Primitive]:
     """Parse a scene's ``obstacles:`` list (DESIGN.md) into primitives."""
     if entries is None:
@@ -303,6 +338,10 @@ def obstacles_from_list(entries: Any, base_dir: Path | None = None) -> list[Prim
         kind = e.get("type")
         if kind not in FILE_TYPES:
             raise UnknownName(f"{f}.type", kind, FILE_TYPES)
+        known = ("type", "name", *OBSTACLE_KEYS[kind])
+        unknown = sorted(str(key) for key in e if key not in known)
+        if unknown:
+            raise UnknownName(f"{f}.{unknown[0]}", unknown[0], known)
         name = str(e.get("name", f"{kind}{k}"))
         if kind == "box":
             size = _vec(f"{f}.size", e.get("size"), 3)
@@ -377,6 +416,14 @@ def fruits_from_dict(entries: Any, field_name: str = "fruits") -> list[Fruit]:
             cov = np.asarray(e["covariance"], dtype=float)
             if cov.shape != (3, 3) or not np.all(np.isfinite(cov)):
                 raise InvalidInput(f"{f}.covariance", e["covariance"], "a 3x3 matrix [m^2]")
+        kind = e.get("kind", "apple")
+        if not isinstance(kind, str) or not kind:
+            raise InvalidInput(f"{f}.kind", kind, "a fruit kind name (apple, citrus, grape, ...)")
+        radius = _num(f"{f}.radius", e.get("radius", 0.04), True)
+        if radius > MAX_FRUIT_RADIUS:
+            raise InvalidInput(
+                f"{f}.radius", e.get("radius"), f"metres, <= {MAX_FRUIT_RADIUS} (millimetres?)"
+            )
         opt = {}
         for key in ("maturity", "confidence"):
             if e.get(key) is not None:
@@ -384,9 +431,9 @@ def fruits_from_dict(entries: Any, field_name: str = "fruits") -> list[Fruit]:
         fruits.append(
             Fruit(
                 id=str(e.get("id", k)),
-                kind=str(e.get("kind", "apple")),
+                kind=kind,
                 center=_vec(f"{f}.center", e.get("center"), 3),
-                radius=_num(f"{f}.radius", e.get("radius", 0.04), True),
+                radius=radius,
                 stem=stem,
                 covariance=cov,
                 source=None if e.get("source") is None else str(e["source"]),
@@ -414,19 +461,13 @@ def scene_from_dict(d: Any, *, base_dir: Path | None = None, name: str = "scene"
         raise UnknownName(f"scene.{unknown[0]}", unknown[0], sorted(known))
     home = None
     if d.get("home") is not None:
-        home = np.asarray(
-            _vec("home", d["home"], len(d["home"]) if isinstance(d["home"], list) else 6)
-        )
+        home = _joint_angles("home", d["home"])
     drop = None
     if d.get("bin") is not None:
         b = d["bin"]
         if not isinstance(b, dict):
             raise InvalidInput("bin", b, "a mapping with xyz/rpy and/or q")
-        q = (
-            None
-            if b.get("q") is None
-            else _vec("bin.q", b["q"], len(b["q"]) if isinstance(b["q"], list) else 6)
-        )
+        q = None if b.get("q") is None else _joint_angles("bin.q", b["q"])
         X = _pose("bin", b) if ("xyz" in b or "rpy" in b) else None
         drop = DropPose(X, q)
     scene = Scene(
@@ -455,6 +496,8 @@ def load_scene(path: str | Path) -> Scene:
         raise FileFormatError(str(path), error.strerror, "a readable scene file") from None
     except yaml.YAMLError:
         raise FileFormatError(str(path), "invalid YAML", "a YAML scene") from None
+    if data is None:
+        raise FileFormatError(str(path), "an empty file", "a YAML scene mapping")
     return scene_from_dict(data, base_dir=path.parent, name=path.stem)
 
 

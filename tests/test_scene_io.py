@@ -157,3 +157,72 @@ def test_orchard_is_seeded_and_follows_the_fruit_distribution():
     assert all(g.stem is not None and g.stem.point[2] < top for g in grapes.fruits)
     with pytest.raises(InvalidInput, match="kind"):
         generate_orchard(kind="banana")
+
+
+GOOD_FRUIT = {"id": "a", "kind": "apple", "center": [0.5, 0.2, 0.5], "radius": 0.04}
+
+
+@pytest.mark.parametrize(
+    ("scene", "message"),
+    [
+        # a box given a sphere's "center" was silently placed at the origin
+        (
+            {"obstacles": [{"type": "box", "size": [0.2, 0.2, 0.2], "center": [1, 0, 0]}]},
+            "obstacles[0].center: got 'center', expected one of type, name, size, xyz, rpy",
+        ),
+        # an rpy in degrees was read as 90 rad
+        (
+            {"obstacles": [{"type": "box", "size": [0.2] * 3, "rpy": [0, 0, 90]}]},
+            "obstacles[0].rpy[2]: got 90, expected an angle [rad], |a| <= 2 pi (degrees?)",
+        ),
+        # a fruit in millimetres (radius 40) was kept as a 40 m ball
+        (
+            {"fruits": [GOOD_FRUIT, {"id": "mm", "center": [400, 0, 500], "radius": 40}]},
+            "fruits[1].radius: got 40, expected metres, <= 0.5 (millimetres?)",
+        ),
+        (
+            {"fruits": [dict(GOOD_FRUIT, kind=7)]},
+            "fruits[0].kind: got 7, expected a fruit kind name (apple, citrus, grape, ...)",
+        ),
+        # a home in degrees was accepted and planned from
+        (
+            {"home": [0, -90, 90, -90, -90, 0]},
+            "home[1]: got -90, expected joint angles [rad], |q| <= 2 pi (degrees? convert)",
+        ),
+        (
+            {"bin": {"q": [3.0, -1.57, 1.57, -1.57, -95, 0]}},
+            "bin.q[4]: got -95, expected joint angles [rad], |q| <= 2 pi (degrees? convert)",
+        ),
+    ],
+)
+def test_unit_slips_and_ignored_keys_are_refused(scene, message):
+    with pytest.raises(InvalidInput) as caught:
+        scene_from_dict(scene)
+    assert str(caught.value) == message
+
+
+def test_the_same_entries_in_si_units_load(tmp_path):
+    scene = scene_from_dict(
+        {
+            "obstacles": [{"type": "box", "size": [0.2] * 3, "xyz": [1, 0, 0], "rpy": [0, 0, 1.5]}],
+            "fruits": [GOOD_FRUIT, {"id": "b", "center": [0.4, 0, 0.5], "radius": 0.04}],
+            "home": [0, -1.57, 1.57, -1.57, -1.57, 0],
+            "bin": {"q": [3.0, -1.57, 1.57, -1.57, -1.57, 0]},
+        }
+    )
+    np.testing.assert_allclose(scene.obstacles[0].X_BO[:3, 3], [1, 0, 0])
+    np.testing.assert_allclose(scene.obstacles[0].X_BO[:2, 0], [np.cos(1.5), np.sin(1.5)])
+    assert [f.kind for f in scene.fruits] == ["apple", "apple"]
+    # a generated orchard round-trips through the stricter reader
+    orchard = generate_orchard(seed=3)
+    again = scene_from_dict(scene_to_dict(orchard))
+    assert [f.id for f in again.fruits] == [f.id for f in orchard.fruits]
+    assert len(again.obstacles) == len(orchard.obstacles)
+
+
+def test_an_empty_scene_file_says_so(tmp_path):
+    path = tmp_path / "scene.yaml"
+    path.write_text("")
+    with pytest.raises(InvalidInput) as caught:
+        load_scene(path)
+    assert str(caught.value) == f"{path}: got 'an empty file', expected a YAML scene mapping"
