@@ -7,10 +7,11 @@ samples are certified by the checker's ``certify_path`` against the exact geomet
 clearance margin that bounds how far the trajectory strays from them
 (:func:`certify_trajectory`), so the timed curve itself is proven free. A
 trajectory that misses a limit only by its time scaling is slowed down (exactly, by time
-scaling) until it passes; one that fails certification is re-timed through densified paths
-(points every 0.05 or 0.15 rad, so the spline hugs the certified straight segments) and as
-rest-to-rest quintics along the planner's own straight segments: the fastest that passes is
-kept (taking the first that passed left some transits 40% slower than needed). A
+scaling) until it passes; one that fails certification is re-timed through its corners
+blended (:mod:`planning.picking.blend`), through densified paths (points every 0.05 or 0.15
+rad, so the spline hugs the certified straight segments) and as rest-to-rest quintics along
+the planner's own straight segments: the fastest that passes is kept (taking the first that
+passed left some transits 40% slower than needed), checked in order of duration. A
 trajectory that runs exactly along the straight segments of its path (a two-waypoint path,
 or the quintic chain) is certified by certifying those segments.
 """
@@ -25,6 +26,7 @@ import numpy as np
 
 from arm.trajectory import Trajectory, peak_abs, verify_trajectory
 from planning.picking import timing
+from planning.picking.blend import BLEND_FRACTIONS, blended_path
 
 log = logging.getLogger(__name__)
 
@@ -183,8 +185,15 @@ def check_motion(
     *,
     check_jerk: bool = True,
     min_sampled_clearance: float = 0.0,
+    alternatives: tuple[Trajectory, ...] = (),
 ) -> MotionCheck:
     """Verify ``traj`` against the arm's full limits and certify it collision-free.
+
+    When the fastest of ``traj`` and ``alternatives`` fails, the others and the fallbacks
+    (for a path with corners: toppra through the corners blended, :mod:`.blend`, and through
+    the path densified, and the rest-to-rest quintics on its straight segments) are checked in
+    order of duration, and the first that passes is kept: the fastest that passes, checking
+    only those faster than it (slowing a trajectory down to its limits only makes it slower).
 
     Args:
         context: the pick context (arm, options).
@@ -197,54 +206,65 @@ def check_motion(
             through its samples must keep it beyond the certified margin: between samples it
             leaves the certified chords, and one that grazes an obstacle at one sampling rate
             can fail at another (the plan's re-check samples at 100 Hz).
+        alternatives: other timings of ``path`` (e.g. another spline end condition).
     """
-    o = context.options
-    limits = context.arm.limits
-    tries: list = [traj]
-    if np.asarray(path).shape[0] > 2:
-        # toppra through the path densified (points every DENSE_STEPS rad: the spline hugs the
-        # straight segments more the finer), and rest-to-rest quintics on the straight
-        # segments; the fastest of these fallbacks that passes is kept
-        tries += [("dense", step) for step in DENSE_STEPS]
-        tries.append(("chain", 0.0))
-    reason = ""
     path = np.asarray(path)
-    passed: list[MotionCheck] = []
-    for k, candidate in enumerate(tries):
-        on_path = path.shape[0] == 2
-        if isinstance(candidate, tuple) and candidate[0] == "dense":
-            candidate = timing.transit_trajectory(densify(path, candidate[1]), context.limits)
-        elif isinstance(candidate, tuple):
-            candidate = timing.chain_of_quintics(path, context.limits)
-            check_jerk, on_path = True, True
-        candidate, report = _fit_to_limits(candidate, limits, o.verify_rate_hz, check_jerk)
-        if not report.ok:
-            reason = "trajectory verifier: " + "; ".join(report.reasons[:2])
-            continue
-        if on_path:
-            # The motion runs exactly along the straight segments of ``path``: certifying
-            # them certifies every configuration the trajectory passes through. A re-check
-            # through samples every RECHECK_DT s cannot see that zero deviation and proves
-            # the chords with the margin of the accelerations (e): the segments are certified
-            # with 2 e, so that every such chord (within e of the curve) keeps e.
-            margin = 2.0 * chord_margin(checker, candidate, RECHECK_DT)
-            cert = checker.certify_path(path, margin=margin)
-        else:
-            cert = certify_trajectory(checker, candidate, o.certify_dt)
-        if not cert.ok:
-            reason = f"collision check: {cert.reason}"
-            log.info("certification failed (%s); trying the next profile", cert.reason)
-            continue
-        if not on_path and cert.min_clearance < min_sampled_clearance:
-            reason = f"collision check: clearance {1000 * cert.min_clearance:.2f} mm when sampled"
-            continue
-        check = MotionCheck(True, "", candidate, float(cert.min_clearance))
-        if k == 0:
-            return check
-        passed.append(check)
-    if passed:
-        return min(passed, key=lambda c: c.trajectory.duration)
-    return MotionCheck(False, reason)
+    pool = [(t, check_jerk, path.shape[0] == 2) for t in (traj, *alternatives)]
+    pool.sort(key=lambda c: c[0].duration)
+    first = _check_one(context, checker, path, *pool[0], min_sampled_clearance)
+    if first.ok:
+        return first
+    reason = first.reason
+    if path.shape[0] > 2:
+        pool += [(t, check_jerk, False) for t in fallback_timings(context, path, check_jerk)]
+        pool.append((timing.chain_of_quintics(path, context.limits), True, True))
+    best = None
+    for candidate in sorted(pool[1:], key=lambda c: c[0].duration):
+        if best is not None and candidate[0].duration >= best.trajectory.duration:
+            break
+        check = _check_one(context, checker, path, *candidate, min_sampled_clearance)
+        if check.ok and (best is None or check.trajectory.duration < best.trajectory.duration):
+            best = check
+        elif not check.ok:
+            reason = check.reason
+    return best if best is not None else MotionCheck(False, reason)
+
+
+def fallback_timings(context, path: np.ndarray, check_jerk: bool) -> list[Trajectory]:
+    """Toppra timings of ``path`` (K > 2, 6) that stay nearer its straight segments than a
+    spline through its waypoints: corners blended (:data:`BLEND_FRACTIONS`, only for motions
+    without a jerk limit) and the path densified every :data:`DENSE_STEPS` rad."""
+    paths = [] if check_jerk else [blended_path(path, f) for f in BLEND_FRACTIONS]
+    paths += [densify(path, step) for step in DENSE_STEPS]
+    return [timing.transit_trajectory(p, context.limits) for p in paths]
+
+
+def _check_one(
+    context, checker, path, traj, check_jerk, on_path, min_sampled_clearance
+) -> MotionCheck:
+    """Verify one timing (slowed down to the limits when only its time scaling misses them)
+    and certify it: along ``path``'s segments when it runs on them, else as a timed curve."""
+    o = context.options
+    traj, report = _fit_to_limits(traj, context.arm.limits, o.verify_rate_hz, check_jerk)
+    if not report.ok:
+        return MotionCheck(False, "trajectory verifier: " + "; ".join(report.reasons[:2]))
+    if on_path:
+        # The motion runs exactly along the straight segments of ``path``: certifying them
+        # certifies every configuration the trajectory passes through. A re-check through
+        # samples every RECHECK_DT s cannot see that zero deviation and proves the chords
+        # with the margin of the accelerations (e): the segments are certified with 2 e, so
+        # that every such chord (within e of the curve) keeps e.
+        margin = 2.0 * chord_margin(checker, traj, RECHECK_DT)
+        cert = checker.certify_path(path, margin=margin)
+    else:
+        cert = certify_trajectory(checker, traj, o.certify_dt)
+    if not cert.ok:
+        log.info("certification failed (%s); trying the next profile", cert.reason)
+        return MotionCheck(False, f"collision check: {cert.reason}")
+    if not on_path and cert.min_clearance < min_sampled_clearance:
+        why = f"collision check: clearance {1000 * cert.min_clearance:.2f} mm when sampled"
+        return MotionCheck(False, why)
+    return MotionCheck(True, "", traj, float(cert.min_clearance))
 
 
 #: Densification steps [rad] of the toppra fallbacks of :func:`check_motion`.

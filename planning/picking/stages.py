@@ -605,27 +605,24 @@ def time_path(context: PickContext, checker, path: np.ndarray) -> TransitResult:
     """Time a certified joint path with toppra and check the result.
 
     A path with corners is timed along two splines (clamped and not-a-knot ends); the
-    faster one that passes the verifier and the collision certificate is kept.
+    faster one that passes the verifier and the collision certificate is kept, else the
+    fastest fallback that passes (:func:`planning.picking.checking.check_motion`).
     """
     path = np.asarray(path)
-    best = None
-    for bc_type in ("clamped", "not-a-knot") if path.shape[0] > 2 else ("clamped",):
-        traj = timing.transit_trajectory(path, context.limits, bc_type=bc_type)
-        check = check_motion(
-            context,
-            traj,
-            checker,
-            path,
-            check_jerk=False,
-            min_sampled_clearance=SAMPLED_CLEARANCE,
-        )
-        if check.ok and (best is None or check.trajectory.duration < best.trajectory.duration):
-            best = check
-        elif best is None:
-            reason = check.reason
-    if best is None:
-        return TransitResult(False, FAILED, reason)
-    return TransitResult(True, PLANNED, "", path, best.trajectory, best.min_clearance)
+    bc_types = ("clamped", "not-a-knot") if path.shape[0] > 2 else ("clamped",)
+    trajs = [timing.transit_trajectory(path, context.limits, bc_type=bc) for bc in bc_types]
+    check = check_motion(
+        context,
+        trajs[0],
+        checker,
+        path,
+        check_jerk=False,
+        min_sampled_clearance=SAMPLED_CLEARANCE,
+        alternatives=tuple(trajs[1:]),
+    )
+    if not check.ok:
+        return TransitResult(False, FAILED, check.reason)
+    return TransitResult(True, PLANNED, "", path, check.trajectory, check.min_clearance)
 
 
 class GripperAction:
