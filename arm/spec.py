@@ -222,6 +222,58 @@ def default_collision(spec: ArmSpec) -> tuple[LinkGeometry, ...]:
     return tuple(geometry)
 
 
+#: The keys a spec and each of its joints may hold; others are refused (a joint's ``offset``
+#: instead of ``theta_offset`` would otherwise be ignored).
+SPEC_KEYS = ("name", "convention", "units", "joints", "tool", "base", "collision")
+JOINT_KEYS = (
+    "d", "a", "alpha", "theta_offset", "limits", "max_velocity", "max_acceleration", "max_jerk",
+    "mass",
+)  # fmt: skip
+
+#: DH angles (alpha, theta_offset) beyond this many radians are degrees under a wrong unit, and
+#: joint limits beyond 2 turns as well; a 6-DOF arm's summed DH lengths outside this range [m]
+#: are metres read as millimetres or the reverse.
+MAX_DH_ANGLE = 2 * np.pi + 1e-9
+MAX_LIMIT = 4 * np.pi + 1e-9
+ARM_SIZE_RANGE = (0.05, 20.0)
+
+
+def _unknown_key(prefix: str, mapping: dict, known: tuple[str, ...]) -> None:
+    """UnknownName for the first key of ``mapping`` not in ``known``, named ``prefix + key``."""
+    unknown = sorted(str(k) for k in mapping if k not in known)
+    if unknown:
+        raise UnknownName(f"{prefix}{unknown[0]}", unknown[0], known)
+
+
+def _check_units(where: str, rows: list[dict], joints: list[DHJoint], upper, lower, units) -> None:
+    """Refuse values that only make sense in the other unit (DESIGN.md: units named in the file)."""
+    if units.get("angle", "rad") == "rad":
+        for i, row in enumerate(rows):
+            for key in ("alpha", "theta_offset"):
+                if abs(float(row.get(key, 0.0))) > MAX_DH_ANGLE:
+                    raise InvalidInput(
+                        f"{where}joints[{i}].{key}",
+                        row[key],
+                        "an angle [rad] within 2 pi (degrees? set units: {angle: deg})",
+                    )
+            if max(abs(lower[i]), abs(upper[i])) > MAX_LIMIT:
+                raise InvalidInput(
+                    f"{where}joints[{i}].limits",
+                    row["limits"],
+                    "limits [rad] within 2 turns (degrees? set units: {angle: deg})",
+                )
+    size = sum(abs(j.a) + abs(j.d) for j in joints)
+    lo, hi = ARM_SIZE_RANGE
+    if not lo <= size <= hi:
+        unit = units.get("length", "m")
+        other = "mm" if unit == "m" else "m"
+        raise InvalidInput(
+            f"{where}joints[*].a, d",
+            f"{size:.4g} m summed",
+            f"an arm {lo:g} to {hi:g} m long (lengths in {other}? set units: {{length: {other}}})",
+        )
+
+
 def spec_from_dict(data: Any, source: str = "") -> ArmSpec:
     """Validate a parsed arm spec (DESIGN.md's YAML contract) and convert it to SI units.
 
@@ -231,6 +283,7 @@ def spec_from_dict(data: Any, source: str = "") -> ArmSpec:
     where = f"{source}: " if source else ""
     if not isinstance(data, dict):
         raise FileFormatError(f"{where}spec", type(data).__name__, "a mapping")
+    _unknown_key(where, data, SPEC_KEYS)
     name = data.get("name")
     if not isinstance(name, str) or not name:
         raise InvalidInput(f"{where}name", name, "a non-empty string")
@@ -256,6 +309,7 @@ def spec_from_dict(data: Any, source: str = "") -> ArmSpec:
         f = f"{where}joints[{i}]"
         if not isinstance(row, dict):
             raise InvalidInput(f, row, "a mapping with d, a, alpha, theta_offset, limits")
+        _unknown_key(f"{f}.", row, JOINT_KEYS)
         for key in ("d", "a", "alpha", "limits", "max_velocity", "max_acceleration"):
             if key not in row:
                 raise InvalidInput(f"{f}.{key}", None, "a value (the field is required)")
@@ -280,6 +334,7 @@ def spec_from_dict(data: Any, source: str = "") -> ArmSpec:
             if value <= 0:
                 raise InvalidInput(f"{f}.{key}", row[key], "a positive limit")
             out.append(value)
+    _check_units(where, rows, joints, upper, lower, units)
     if jerk and len(jerk) != 6:
         raise InvalidInput(f"{where}joints[*].max_jerk", len(jerk), "on all 6 joints or none")
     limits = JointLimits(
@@ -324,4 +379,6 @@ def load_spec(path: str | Path) -> ArmSpec:
         line = getattr(getattr(error, "problem_mark", None), "line", None)
         where = f"{path}:{line + 1}" if line is not None else str(path)
         raise FileFormatError(where, "invalid YAML", "a YAML arm spec") from None
+    if data is None:
+        raise FileFormatError(str(path), "an empty file (or only comments)", "a YAML arm spec")
     return spec_from_dict(data, source=str(path))

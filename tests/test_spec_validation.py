@@ -116,3 +116,70 @@ def test_unit_of_the_wrong_type_is_invalid_input_not_a_crash(ur5e_dict):
     ur5e_dict["units"]["length"] = ["m"]
     with pytest.raises(InvalidInput, match=r"units\.length"):
         spec_from_dict(ur5e_dict)
+
+
+def _as(ur5e_dict, change):
+    spec = copy.deepcopy(ur5e_dict)
+    change(spec)
+    return spec
+
+
+def test_keys_the_spec_would_ignore_are_refused(ur5e_dict):
+    # before: a joint's "offset" (meant as theta_offset) and a top-level "joint" were ignored
+    spec = _as(ur5e_dict, lambda d: d["joints"][2].update(offset=90))
+    with pytest.raises(InvalidInput) as caught:
+        spec_from_dict(spec)
+    assert str(caught.value) == (
+        "joints[2].offset: got 'offset', expected one of d, a, alpha, theta_offset, limits, "
+        "max_velocity, max_acceleration, max_jerk, mass"
+    )
+    spec = _as(ur5e_dict, lambda d: d.update(joint=[]))
+    with pytest.raises(InvalidInput, match=r"^joint: got 'joint', expected one of name, conv"):
+        spec_from_dict(spec)
+
+
+def test_degrees_declared_as_radians_are_refused(ur5e_dict):
+    # before: alpha 90 and limits +-360 were read as radians: a different, wrong arm
+    spec = _as(ur5e_dict, lambda d: d.update(units={"length": "m", "angle": "rad"}))
+    with pytest.raises(InvalidInput) as caught:
+        spec_from_dict(spec)
+    assert str(caught.value) == (
+        "joints[0].alpha: got 90, expected an angle [rad] within 2 pi "
+        "(degrees? set units: {angle: deg})"
+    )
+    for row in spec["joints"]:  # the alphas in radians, the limits still in degrees
+        row["alpha"] = math.radians(row["alpha"])
+    with pytest.raises(InvalidInput, match=r"^joints\[0\]\.limits: got \[-360, 360\], expected"):
+        spec_from_dict(spec)
+
+
+@pytest.mark.parametrize(
+    ("unit", "scale", "summed", "other"), [("mm", 1.0, 1.312, "m"), ("m", 1000.0, 1312.0, "mm")]
+)
+def test_lengths_in_the_other_unit_are_refused(ur5e_dict, unit, scale, summed, other):
+    def change(d):
+        d["units"] = {"length": unit, "angle": "deg"}
+        for row in d["joints"]:
+            row["a"], row["d"] = row["a"] * scale, row["d"] * scale
+
+    with pytest.raises(InvalidInput) as caught:
+        spec_from_dict(_as(ur5e_dict, change))
+    size = summed / 1000.0 if unit == "mm" else summed
+    assert str(caught.value) == (
+        f"joints[*].a, d: got '{size:.4g} m summed', expected an arm 0.05 to 20 m long "
+        f"(lengths in {other}? set units: {{length: {other}}})"
+    )
+    # the same numbers under the right unit: the UR5e (0.425 + 0.3922 + d's = 1.312 m)
+    right = _as(ur5e_dict, change)
+    right["units"]["length"] = other
+    assert sum(abs(j.a) + abs(j.d) for j in spec_from_dict(right).joints) == pytest.approx(1.3123)
+
+
+def test_an_empty_or_comment_only_spec_says_so(tmp_path):
+    path = tmp_path / "arm.yaml"
+    path.write_text("# my arm\n# TODO\n")
+    with pytest.raises(InvalidInput) as caught:
+        load_spec(path)
+    assert str(caught.value) == (
+        f"{path}: got 'an empty file (or only comments)', expected a YAML arm spec"
+    )
