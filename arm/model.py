@@ -8,6 +8,12 @@ the frame's origin (Pinocchio's LOCAL_WORLD_ALIGNED), rows [v (m/s); w (rad/s)].
 from __future__ import annotations
 
 import logging
+import os
+import re
+import sys
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
@@ -204,6 +210,31 @@ def arm_from_spec(spec: ArmSpec) -> ArmModel:
     )
 
 
+@contextmanager
+def _native_stderr() -> Iterator[list[str]]:
+    """Capture what native code writes to file descriptor 2 (urdfdom's multi-line errors).
+
+    Yields a list that holds the captured text once the block exits.
+    """
+    sys.stderr.flush()
+    saved = os.dup(2)
+    captured: list[str] = []
+    with tempfile.TemporaryFile() as sink:
+        os.dup2(sink.fileno(), 2)
+        try:
+            yield captured
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            sink.seek(0)
+            captured.append(sink.read().decode("utf-8", "replace"))
+
+
+def _parser_errors(text: str) -> list[str]:
+    """urdfdom's ``Error:   ...`` lines (without the ``at line N in file.cpp`` lines)."""
+    return [m.strip() for m in re.findall(r"Error:\s*(.+)", text)]
+
+
 def arm_from_urdf(
     path: str | Path,
     *,
@@ -223,11 +254,22 @@ def arm_from_urdf(
         acceleration: acceleration limit for every joint [rad/s^2].
     """
     path = Path(path)
+    if path.is_dir():
+        raise FileFormatError(str(path), "a folder", "a URDF file")
     try:
-        full = pin.buildModelFromUrdf(str(path))
+        with _native_stderr() as native:
+            full = pin.buildModelFromUrdf(str(path))
     except (RuntimeError, ValueError, OSError) as error:
+        # urdfdom explains on stderr (several lines per error); Pinocchio's exception only says
+        # the file is invalid: report urdfdom's first reason on one line instead
+        reasons = _parser_errors(native[0] if native else "")
         first = str(error).strip().splitlines()[0] if str(error).strip() else "unreadable"
-        raise FileFormatError(str(path), first, "a valid URDF file") from None
+        raise FileFormatError(
+            str(path), reasons[0] if reasons else first, "a valid URDF file"
+        ) from None
+    for line in native[0].splitlines():  # warnings of a file that parsed: logged, not printed
+        if line.strip() and not line.strip().startswith("at line"):
+            log.warning("%s: %s", path, line.strip())
     names = [f.name for f in full.frames]
     if tip is None:
         tip = "tool0" if "tool0" in names else _deepest_body(full)

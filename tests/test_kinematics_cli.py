@@ -170,3 +170,22 @@ def test_urdf_creates_missing_folders(tmp_path):
     run = cli("urdf", "ur5e", "-o", str(out))
     assert run.returncode == 0, run.stderr
     assert out.read_text() == (URDF_DIR / "ur5e.urdf").read_text()
+
+
+@pytest.mark.parametrize(
+    ("edit", "reason"),
+    [
+        (lambda t: t.replace('type="revolute"', 'type="weird"', 1),
+         "Joint [joint1] has no known type [weird]"),
+        (lambda t: t.replace('<joint name="joint3"', '<joint name="joint2"', 1),
+         "joint 'joint2' is not unique."),
+        (lambda t: "", "Error=XML_ERROR_EMPTY_DOCUMENT ErrorID=13 (0xd) Line number=0"),
+    ],
+)  # fmt: skip
+def test_a_malformed_urdf_is_one_line_with_the_parser_reason(tmp_path, edit, reason):
+    # before: urdfdom printed 4-6 lines of C++ errors above a line that only said "invalid"
+    path = tmp_path / "arm.urdf"
+    path.write_text(edit((URDF_DIR / "ur5e.urdf").read_text()))
+    run = cli("fk", str(path), "0", "0", "0", "0", "0", "0")
+    assert run.returncode == 2
+    assert run.stderr == f"error: {path}: got {reason!r}, expected a valid URDF file\n"
