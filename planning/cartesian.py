@@ -65,6 +65,10 @@ def follow(
     )
 
 
+#: Joint-limit slack [rad] for the start of a line (numerical noise of IK solutions).
+LIMIT_SLACK = 1e-6
+
+
 def cartesian_path(
     checker: CollisionChecker,
     q_start: np.ndarray,
@@ -89,6 +93,15 @@ def cartesian_path(
     opt = options or CartesianOptions()
     arm = checker.arm
     q_start = arm.check_q(q_start, "q_start")
+    lo, hi = arm.limits.lower, arm.limits.upper
+    outside = np.flatnonzero((q_start < lo - LIMIT_SLACK) | (q_start > hi + LIMIT_SLACK))
+    if outside.size:  # degrees passed as radians, usually: no line can start there
+        j = int(outside[0])
+        raise InvalidInput(
+            f"q_start[{j}]",
+            float(q_start[j]),
+            f"within the joint limits [{lo[j]:.6g}, {hi[j]:.6g}] rad",
+        )
     X_goal = np.asarray(X_BT_goal, dtype=float)
     if X_goal.shape != (4, 4) or not np.all(np.isfinite(X_goal)):
         raise InvalidInput("X_BT_goal", X_goal, "a finite 4x4 pose")

@@ -194,8 +194,33 @@ def generate_orchard(seed: int = 0, options: OrchardOptions | None = None, **ove
         opt = OrchardOptions(**{**opt.__dict__, **overrides})
     if opt.kind not in KINDS:
         raise UnknownName("kind", opt.kind, KINDS)
-    if opt.fruits < 0 or opt.base_height < 0 or opt.distance <= 0:
-        raise InvalidInput("orchard options", opt, "fruits >= 0, base_height >= 0, distance > 0")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise InvalidInput("seed", seed, "an integer >= 0")
+    for name, ok, expected in (
+        (
+            "fruits",
+            isinstance(opt.fruits, (int, np.integer)) and opt.fruits >= 0,
+            "an integer >= 0",
+        ),
+        (
+            "branches",
+            isinstance(opt.branches, (int, np.integer)) and opt.branches >= 0,
+            "an integer >= 0",
+        ),
+        (
+            "leaves",
+            isinstance(opt.leaves, (int, np.integer)) and opt.leaves >= 0,
+            "an integer >= 0",
+        ),
+        ("base_height", np.isfinite(opt.base_height) and opt.base_height >= 0, "a height >= 0 [m]"),
+        ("distance", np.isfinite(opt.distance) and opt.distance > 0, "a distance > 0 [m]"),
+    ):
+        if not ok:
+            raise InvalidInput(name, getattr(opt, name), expected)
+    for name in ("fruit_height", "fruit_radius"):
+        lo, hi = getattr(opt, name)
+        if not (np.isfinite(lo) and np.isfinite(hi) and 0 < lo <= hi):
+            raise InvalidInput(name, getattr(opt, name), "(lo, hi) [m] with 0 < lo <= hi")
     rng = np.random.default_rng(seed)
     obstacles, fruits = _apple_tree(opt, rng) if opt.kind == "apple" else _grape_row(opt, rng)
     X_BD = np.eye(4)

@@ -226,3 +226,48 @@ def test_an_empty_scene_file_says_so(tmp_path):
     with pytest.raises(InvalidInput) as caught:
         load_scene(path)
     assert str(caught.value) == f"{path}: got 'an empty file', expected a YAML scene mapping"
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        # before: numpy's "expected non-negative integer" / a TypeError about SeedSequence
+        ({"seed": -1}, "seed: got -1, expected an integer >= 0"),
+        ({"seed": "3"}, "seed: got '3', expected an integer >= 0"),
+        # before: one message printing the whole OrchardOptions for any bad field
+        ({"fruits": -1}, "fruits: got -1, expected an integer >= 0"),
+        ({"fruits": 2.5}, "fruits: got 2.5, expected an integer >= 0"),
+        ({"distance": 0.0}, "distance: got 0.0, expected a distance > 0 [m]"),
+        (
+            {"fruit_radius": (0.05, 0.01)},
+            "fruit_radius: got (0.05, 0.01), expected (lo, hi) [m] with 0 < lo <= hi",
+        ),
+    ],
+)
+def test_generate_orchard_names_the_bad_option(kwargs, message):
+    with pytest.raises(InvalidInput) as caught:
+        generate_orchard(**kwargs)
+    assert str(caught.value) == message
+
+
+def test_a_cartesian_line_from_a_start_in_degrees_is_refused():
+    from arm.model import load_arm
+    from planning.cartesian import cartesian_path
+    from planning.collision import CollisionChecker
+    from planning.scene import Scene
+
+    arm = load_arm("ur5e")
+    checker = CollisionChecker(arm, Scene([], []))
+    q = np.array([0.0, -1.57, 1.57, -1.57, -1.57, 0.0])
+    X_goal = arm.fk(q)
+    X_goal[2, 3] -= 0.05
+    # before: "start_in_collision" (the arm folded into itself at -90 rad), a wrong diagnosis
+    with pytest.raises(InvalidInput) as caught:
+        cartesian_path(checker, np.degrees(q), X_goal)
+    assert str(caught.value) == (
+        f"q_start[1]: got {float(np.degrees(-1.57))!r}, expected within the joint limits "
+        "[-6.28319, 6.28319] rad"
+    )
+    line = cartesian_path(checker, q, X_goal)  # the same start in radians: a 5 cm line down
+    assert line.ok
+    np.testing.assert_allclose(arm.fk(line.path[-1])[:3, 3], X_goal[:3, 3], atol=1e-6)
