@@ -112,7 +112,7 @@ def recheck_plan(doc: dict, scene, arm) -> tuple[int, int, int, int]:
     cannot know it).
     """
     from planning.collision import Attached, CollisionChecker
-    from planning.picking.checking import certify_trajectory, fcl_safe_scene
+    from planning.picking.checking import certify_trajectory
     from planning.picking.recheck import stage_spans, verify_segment
     from planning.scene import capsule, sphere
 
@@ -128,7 +128,6 @@ def recheck_plan(doc: dict, scene, arm) -> tuple[int, int, int, int]:
         ball = sphere(held["name"], [0.0, 0.0, fingers + radius], radius)
         return (shape, Attached(held["name"], "tcp", ball))
 
-    safe = fcl_safe_scene(scene)
     cache: dict = {}
     n = bad_verify = bad_collision = unproven = 0
     for fruit in doc["fruits"]:
@@ -147,7 +146,7 @@ def recheck_plan(doc: dict, scene, arm) -> tuple[int, int, int, int]:
                 key = (tuple(sorted(span.allowed)), radius)
                 if key not in cache:
                     cache[key] = CollisionChecker(
-                        arm, safe, attached=attached(radius), allowed=key[0]
+                        arm, scene, attached=attached(radius), allowed=key[0]
                     )
                 traj = span.trajectory
                 Q = traj.sample(traj.sample_times(100.0)).q

@@ -56,35 +56,6 @@ class MotionCheck:
 #: 0.1-0.2 mm from a neighbouring fruit, a drop with the held fruit < 1 mm from link 3).
 MIN_CLEARANCE = 1e-3
 
-#: Half-spaces are handed to the checker as boxes this large [m] (see :func:`fcl_safe_scene`).
-PLANE_BOX_SIZE = 40.0
-
-
-def fcl_safe_scene(scene):
-    """``scene`` with every plane (half-space) obstacle replaced by a large box below it.
-
-    Work-around: python-fcl's distance query between a capsule and a half-space crashes the
-    process (segmentation fault) with the installed FCL, and the checker asks for such
-    distances for clearances and certified edges near the ground. A box of
-    ``PLANE_BOX_SIZE`` m whose top face is the plane is the same solid within 20 m of the
-    base, and box distances are supported.
-    """
-    import dataclasses
-
-    from planning.scene import box
-
-    if not any(o.type == "plane" for o in scene.obstacles):
-        return scene
-    obstacles = []
-    for o in scene.obstacles:
-        if o.type != "plane":
-            obstacles.append(o)
-            continue
-        X = o.X_BO.copy()  # local z = outward normal, origin on the plane
-        X[:3, 3] = X[:3, 3] - X[:3, 2] * (PLANE_BOX_SIZE / 2)
-        obstacles.append(box(o.name, [PLANE_BOX_SIZE] * 3, X, group=o.group))
-    return dataclasses.replace(scene, obstacles=obstacles)
-
 
 def make_checker(arm, scene, *, attached: list[dict], allowed: tuple[str, ...]):
     """A :class:`planning.CollisionChecker` with gripper primitives (dicts in the TCP frame)."""
@@ -101,7 +72,7 @@ def make_checker(arm, scene, *, attached: list[dict], allowed: tuple[str, ...]):
     known = set(scene.names())
     return CollisionChecker(
         arm,
-        fcl_safe_scene(scene),
+        scene,
         attached=tuple(bodies),
         allowed=tuple(n for n in allowed if n in known),
     )

@@ -40,6 +40,8 @@ class PickContext:
         forgotten: picked fruits the shared checker ignores (see :meth:`forget_picked`).
         q_ref: the arm's ready posture facing the fruits [rad] (6,): IK branch reference and
             via point of transits that cannot go straight.
+        next_q: where the arm goes after the bin [rad] (6,): the next fruit's best pre-grasp,
+            or None; the transit to the bin picks among the bin configurations with it.
 
     Collision geometry: the gripper body and, in front of it, a sphere where a held fruit sits
     (radius: the largest fruit's) are always attached. During the approach that sphere sweeps
@@ -55,6 +57,7 @@ class PickContext:
     removed: set[str] = field(default_factory=set)
     forgotten: set[str] = field(default_factory=set)
     q_ref: np.ndarray | None = None
+    next_q: np.ndarray | None = None
     _checkers: dict = field(default_factory=dict, repr=False)
 
     def __post_init__(self) -> None:

@@ -277,6 +277,8 @@ def plan_picks(
             else None
         )
         pick_start = time.perf_counter()
+        after = screens.get(queue[0]) if queue else None
+        context.next_q = after.state.options[0].q_pre if after is not None else None
         pick = _run_pick(context, fruit, screens[k], q_now, drop)
         spent[k] += time.perf_counter() - pick_start
         pending_names.discard(fruit_name(fruit.id))

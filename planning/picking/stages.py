@@ -482,7 +482,8 @@ class Transit:
                 if np.max(np.abs(goals[k] - back[-1])) > 1e-9:
                     back = np.vstack([back, goals[k]])
                 extra.append(back)
-            motion = plan_transit(context, checker, q_from, goal, extra=extra)
+            onward = None if self.from_start else context.next_q
+            motion = plan_transit(context, checker, q_from, goal, extra=extra, onward=onward)
         if not motion.ok:
             return _timed(StageResult(self.name, motion.status, motion.reason), start)
         result = StageResult(
@@ -534,6 +535,7 @@ def plan_transit(
     goal: np.ndarray,
     *,
     extra: list[np.ndarray] = (),
+    onward: np.ndarray | None = None,
 ) -> TransitResult:
     """A transit from ``q_from`` to ``goal`` (one q or a goal set), timed and checked.
 
@@ -543,12 +545,18 @@ def plan_transit(
     posture facing the canopy: in an orchard most transits that cannot go straight can go
     through it) and the ``extra`` candidate paths (e.g. the way in, reversed), the cheapest in
     the time metric of :mod:`planning.picking.shorten` that certifies; then the
-    sampling-based planner (plan_motion). A path with corners is shortened in the time metric
+    sampling-based planner (plan_motion). With ``onward`` (where the arm goes next [rad],
+    (6,)), goals are ranked by the estimated time of both moves, to the goal and on from it
+    (a bin configuration nearest the fruit just picked can be far from the next one). A path
+    with corners is shortened in the time metric
     (:func:`planning.picking.shorten.shorten_path`) and the faster of the two, under the same
     timing and checks, is kept.
     """
     goals = np.atleast_2d(np.asarray(goal, dtype=float))
-    order = np.argsort(move_time(q_from, goals, context.limits))
+    cost = move_time(q_from, goals, context.limits)
+    if onward is not None:
+        cost = cost + move_time(goals, np.asarray(onward, dtype=float), context.limits)
+    order = np.argsort(cost, kind="stable")
     for k in order[:2]:
         path = np.vstack([q_from, goals[k]])
         if checker.certify_path(path, max_steps=SPECULATIVE_STEPS).ok:
@@ -688,7 +696,8 @@ class PullBack:
         if self.direct_to is not None:
             checker = context.target_checker(self.fruit.id)
             goals = np.atleast_2d(self.direct_to(state))
-            for k in np.argsort(np.linalg.norm(goals - state.q, axis=1))[:DIRECT_GOALS]:
+            cost = np.linalg.norm(goals - state.q, axis=1)
+            for k in np.argsort(cost, kind="stable")[:DIRECT_GOALS]:
                 path = np.vstack([state.q, goals[k]])
                 if checker.certify_path(path, max_steps=SPECULATIVE_STEPS).ok:
                     state.paths[self.then] = path
