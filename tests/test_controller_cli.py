@@ -206,3 +206,48 @@ def test_bench_controller_names_every_value_it_refuses():
     assert done.stderr == (
         "error: --rate/--seconds/--repeats: got [500.0, 3.0, 0], expected positive (repeats >= 1)\n"
     )
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("", "got 'an empty file', expected a plan or trajectory JSON"),
+        ('{"t": [0, 1', "got \"line 1 column 12: Expecting ',' delimiter\", expected valid JSON"),
+    ],
+)
+def test_an_empty_or_truncated_plan_says_where(tmp_path, text, message):
+    # before: a truncated file said only "got 'line 1'"
+    path = tmp_path / "plan.json"
+    path.write_text(text)
+    done = run(path)
+    assert done.returncode == 2
+    assert done.stderr == f"error: {path}: {message}\n"
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        # before: the simulator started at -90 rad (degrees read as radians)
+        (["--q0", "0,-90,90,-90,-90,0"],
+         "--q0[2]: got -90.0, expected within joint 2's limits [-6.28319, 6.28319] rad "
+         "(these look like degrees: add --deg)"),
+        # before: a negative priority was silently normal scheduling
+        (["--realtime-priority", "-3"],
+         "--realtime-priority: got -3, expected 1..99, or 0 for normal scheduling"),
+    ],
+)  # fmt: skip
+def test_sim_ur_refuses_bad_start_options(args, message):
+    done = subprocess.run(
+        [EXE, "sim-ur", "--host", "127.0.0.41", *args], capture_output=True, text=True, timeout=60
+    )
+    assert done.returncode == 2
+    assert done.stderr == f"error: {message}\n"
+
+
+def test_execute_refuses_a_negative_rt_priority(tmp_path, arm):
+    plan = write_plan(tmp_path / "plan.json", arm)
+    done = run(plan, "--rt-priority", "-1")
+    assert done.returncode == 2
+    assert (
+        done.stderr == "error: --rt-priority: got -1, expected 1..99, or 0 for normal scheduling\n"
+    )

@@ -293,3 +293,17 @@ def test_calibrate_refuses_board_poses_in_millimetres(tmp_path):
         "10 m (millimetres? divide by 1000)\n"
     )
     assert not (tmp_path / "cal.json").exists()
+
+
+def test_an_empty_or_truncated_detections_file_says_where(tmp_path):
+    path = tmp_path / "det.json"
+    path.write_text("")
+    proc = run("locate", str(path), "--out", str(tmp_path / "t.json"))
+    assert proc.returncode == 2
+    assert proc.stderr == f"error: {path}: got 'an empty file', expected a JSON document\n"
+    path.write_text('{"camera": {')
+    proc = run("calibrate", str(path), "--out", str(tmp_path / "c.json"))
+    assert proc.stderr == (
+        f"error: {path}: got 'line 1 column 13: Expecting property name enclosed in double "
+        "quotes', expected valid JSON\n"
+    )

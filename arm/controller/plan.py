@@ -224,7 +224,10 @@ def load_plan(path: str | Path) -> Plan:
             str(path), "unreadable", f"a readable file ({error.strerror})"
         ) from None
     except json.JSONDecodeError as error:
-        raise FileFormatError(str(path), f"line {error.lineno}", "valid JSON") from None
+        if not error.doc.strip():
+            raise FileFormatError(str(path), "an empty file", "a plan or trajectory JSON") from None
+        where = f"line {error.lineno} column {error.colno}: {error.msg}"
+        raise FileFormatError(str(path), where, "valid JSON") from None
     return plan_from_dict(doc, path=path)
 
 

@@ -338,10 +338,10 @@ def _set_rt_priority(priority: int) -> str:
     """Switch this process to SCHED_FIFO at ``priority``; returns what is in effect."""
     import os
 
-    if priority <= 0:
-        return "normal scheduling"
-    if not 1 <= priority <= 99:
+    if not 0 <= priority <= 99:
         raise InvalidInput("--rt-priority", priority, "1..99, or 0 for normal scheduling")
+    if priority == 0:
+        return "normal scheduling"
     try:
         os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
     except (AttributeError, PermissionError, OSError) as error:

@@ -7,7 +7,7 @@ import signal
 import sys
 import threading
 
-from planning.commands._common import parse_joint_vector
+from planning.commands._common import check_joint_limits, parse_joint_vector
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -40,10 +40,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Serve until interrupted; returns the exit code."""
     from arm.controller.ursim import SimOptions, SimServer
+    from arm.errors import InvalidInput
+    from arm.model import load_arm
 
+    if not 0 <= args.realtime_priority <= 99:
+        raise InvalidInput(
+            "--realtime-priority", args.realtime_priority, "1..99, or 0 for normal scheduling"
+        )
     q0 = None
     if args.q0 is not None:
-        q0 = tuple(parse_joint_vector("--q0", args.q0, 6, args.deg))
+        arm = load_arm(args.arm)
+        q = parse_joint_vector("--q0", args.q0, arm.dof, args.deg)
+        q0 = tuple(check_joint_limits("--q0", q, arm.limits.lower, arm.limits.upper, args.deg))
     options = SimOptions(
         version=args.version, arm=args.arm, q0=q0, realtime_priority=args.realtime_priority
     )

@@ -133,7 +133,10 @@ def _read_json(path: str) -> Any:
     try:
         return json.loads(text)
     except json.JSONDecodeError as error:
-        raise FileFormatError(path, f"line {error.lineno}: {error.msg}", "valid JSON") from None
+        if not text.strip():
+            raise FileFormatError(path, "an empty file", "a JSON document") from None
+        where = f"line {error.lineno} column {error.colno}: {error.msg}"
+        raise FileFormatError(path, where, "valid JSON") from None
 
 
 def _pair(flag: str, text: str) -> tuple[float, float]:
