@@ -121,3 +121,23 @@ def test_sample_counts_accept_suffixes():
     assert parse_count("--samples", "100k") == 100_000
     assert parse_count("--samples", "1M") == 1_000_000
     assert parse_count("--samples", "2e6") == 2_000_000
+
+
+def test_a_missing_zone_scene_is_named_as_missing(tmp_path):
+    # before: "expected cylinder[...], box:... or a scene", as if the syntax were wrong
+    missing = tmp_path / "orchard.yaml"
+    done = run("workspace", "ur5e", "--zone", str(missing), "--out", str(tmp_path / "x"))
+    assert done.returncode == 2
+    assert done.stderr == (
+        f"error: --zone: got {str(missing)!r}, expected an existing scene file (no such file)\n"
+    )
+
+
+def test_an_output_folder_that_is_a_file_is_refused_before_sampling(tmp_path):
+    out = tmp_path / "report"
+    out.write_text("not a folder\n")
+    done = run("workspace", "ur5e", "--samples", "1000", "--out", str(out))
+    assert done.returncode == 2
+    assert (
+        done.stderr == f"error: --out: got {str(out)!r}, expected a folder (not an existing file)\n"
+    )

@@ -152,7 +152,9 @@ def build_zone(args: argparse.Namespace):
             v[:3], v[3:], spacing=spacing, approach=_approach(args.approach, "trunk")
         ), False
     path = Path(text[6:] if text.startswith("scene:") else text)
-    if path.suffix.lower() in (".yaml", ".yml") and path.exists():
+    if path.suffix.lower() in (".yaml", ".yml"):
+        if not path.exists():
+            raise InvalidInput("--zone", text, "an existing scene file (no such file)")
         return points_zone(
             _scene_points(path), approach=_approach(args.approach, "outward"), source=str(path)
         ), True
