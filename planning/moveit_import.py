@@ -34,21 +34,47 @@ def rotation_from_quaternion(xyzw: Any) -> np.ndarray:
     )
 
 
+def _numbers(field: str, value: Any, size: int | None = None) -> np.ndarray:
+    """``value`` as finite floats (``size`` of them when given), else InvalidInput."""
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        array = np.full(1, np.nan)
+    if array.ndim != 1 or (size is not None and array.shape != (size,)):
+        raise InvalidInput(field, value, f"{size} numbers" if size else "a list of numbers")
+    if not np.all(np.isfinite(array)):
+        raise InvalidInput(field, value, "finite numbers")
+    return array
+
+
 def _pose(field: str, p: Any) -> np.ndarray:
     if p is None:
         return np.eye(4)
     if not isinstance(p, dict):
         raise InvalidInput(field, p, "a pose with position and orientation")
     X = np.eye(4)
-    try:
-        X[:3, 3] = np.asarray(p.get("position", [0, 0, 0]), dtype=float)
-        q = np.asarray(p.get("orientation", [0, 0, 0, 1]), dtype=float)
-        if q.shape != (4,) or np.linalg.norm(q) < 1e-9:
-            raise ValueError
-        X[:3, :3] = rotation_from_quaternion(q)
-    except (TypeError, ValueError):
-        raise InvalidInput(field, p, "position [x, y, z] and orientation [x, y, z, w]") from None
+    X[:3, 3] = _numbers(f"{field}.position", p.get("position", [0, 0, 0]), 3)
+    q = _numbers(f"{field}.orientation", p.get("orientation", [0, 0, 0, 1]), 4)
+    if np.linalg.norm(q) < 1e-9:
+        raise InvalidInput(f"{field}.orientation", p.get("orientation"), "a non-zero quaternion")
+    X[:3, :3] = rotation_from_quaternion(q)
     return X
+
+
+def _mapping(field: str, value: Any) -> dict:
+    if value is None:
+        return {}
+    if not isinstance(value, dict):
+        raise InvalidInput(field, value, "a mapping")
+    return value
+
+
+def _list(field: str, value: Any) -> list:
+    if value is None:
+        return []
+    if not isinstance(value, list):
+        raise InvalidInput(field, value, "a list")
+    return value
 
 
 def scene_from_moveit(d: dict, *, name: str = "moveit") -> Scene:
@@ -56,10 +82,8 @@ def scene_from_moveit(d: dict, *, name: str = "moveit") -> Scene:
 
     Objects with one primitive keep the object id as name; with several, ``id/k``.
     """
-    world = d.get("world") or {}
-    objects = world.get("collision_objects") or []
-    if not isinstance(objects, list):
-        raise InvalidInput("world.collision_objects", objects, "a list of collision objects")
+    world = _mapping("world", d.get("world"))
+    objects = _list("world.collision_objects", world.get("collision_objects"))
     out: list[Primitive] = []
     for i, obj in enumerate(objects):
         f = f"world.collision_objects[{i}]"
@@ -67,8 +91,8 @@ def scene_from_moveit(d: dict, *, name: str = "moveit") -> Scene:
             raise InvalidInput(f, obj, "a collision object mapping")
         oid = str(obj.get("id", f"object{i}"))
         X_WO = _pose(f"{f}.pose", obj.get("pose"))
-        prims = obj.get("primitives") or []
-        poses = obj.get("primitive_poses") or []
+        prims = _list(f"{f}.primitives", obj.get("primitives"))
+        poses = _list(f"{f}.primitive_poses", obj.get("primitive_poses"))
         if len(prims) != len(poses):
             raise InvalidInput(
                 f"{f}.primitive_poses", len(poses), f"{len(prims)} poses (one per primitive)"
@@ -78,11 +102,11 @@ def scene_from_moveit(d: dict, *, name: str = "moveit") -> Scene:
             kind = prim.get("type") if isinstance(prim, dict) else None
             if kind not in MOVEIT_TYPES:
                 raise UnknownName(f"{pf}.type", kind, MOVEIT_TYPES)
-            dims = np.asarray(prim.get("dimensions", []), dtype=float)
+            need = {"box": 3, "sphere": 1, "cylinder": 2}[kind]
+            dims = _numbers(f"{pf}.dimensions", prim.get("dimensions", []), need)
             X = X_WO @ _pose(f"{f}.primitive_poses[{k}]", pose)
             label = oid if len(prims) == 1 else f"{oid}/{k}"
-            need = {"box": 3, "sphere": 1, "cylinder": 2}[kind]
-            if dims.shape != (need,) or np.any(dims <= 0):
+            if np.any(dims <= 0):
                 raise InvalidInput(
                     f"{pf}.dimensions", prim.get("dimensions"), f"{need} positive numbers [m]"
                 )
@@ -100,8 +124,10 @@ def load_moveit_scene(path: str | Path) -> Scene:
     path = Path(path)
     try:
         data = yaml.safe_load(path.read_text())
-    except (OSError, yaml.YAMLError) as error:
-        raise FileFormatError(str(path), type(error).__name__, "a MoveIt scene YAML") from None
+    except OSError as error:
+        raise FileFormatError(str(path), error.strerror, "a readable MoveIt scene YAML") from None
+    except yaml.YAMLError:
+        raise FileFormatError(str(path), "invalid YAML", "a MoveIt scene YAML") from None
     if not isinstance(data, dict):
         raise FileFormatError(str(path), type(data).__name__, "a mapping")
     return scene_from_moveit(data, name=path.stem)
@@ -112,13 +138,38 @@ def request_from_moveit(d: dict, joint_names: list[str]) -> tuple[np.ndarray, np
 
     Joints absent from the start state are 0; every planned joint needs a goal constraint.
     """
-    js = (d.get("start_state") or {}).get("joint_state") or {}
-    start = dict(zip(js.get("name", []), js.get("position", []), strict=False))
+    if not isinstance(d, dict):
+        raise InvalidInput("request", type(d).__name__, "a mapping (a MoveIt motion-plan request)")
+    js = _mapping(
+        "start_state.joint_state", _mapping("start_state", d.get("start_state")).get("joint_state")
+    )
+    names = _list("start_state.joint_state.name", js.get("name"))
+    positions = _numbers("start_state.joint_state.position", js.get("position", []))
+    if len(positions) < len(names):
+        raise InvalidInput(
+            "start_state.joint_state.position",
+            len(positions),
+            f"{len(names)} positions (one per name)",
+        )
+    start = dict(zip(names, positions, strict=False))
     q_start = np.array([float(start.get(n, 0.0)) for n in joint_names])
-    goals = d.get("goal_constraints") or []
+    goals = _list("goal_constraints", d.get("goal_constraints"))
     if not goals:
         raise InvalidInput("goal_constraints", goals, "at least one goal constraint")
-    goal = {c["joint_name"]: float(c["position"]) for c in goals[0].get("joint_constraints", [])}
+    goal = {}
+    first = _mapping("goal_constraints[0]", goals[0])
+    for k, c in enumerate(
+        _list("goal_constraints[0].joint_constraints", first.get("joint_constraints"))
+    ):
+        f = f"goal_constraints[0].joint_constraints[{k}]"
+        if not isinstance(c, dict) or "joint_name" not in c:
+            raise InvalidInput(f, c, "a mapping with joint_name and position")
+        position = c.get("position")
+        if isinstance(position, bool) or not isinstance(position, (int, float)):
+            raise InvalidInput(f"{f}.position", position, "a finite joint position [rad]")
+        if not np.isfinite(position):
+            raise InvalidInput(f"{f}.position", position, "a finite joint position [rad]")
+        goal[c["joint_name"]] = float(position)
     missing = [n for n in joint_names if n not in goal]
     if missing:
         raise InvalidInput(
@@ -132,6 +183,8 @@ def load_moveit_request(path: str | Path, joint_names: list[str]) -> tuple[np.nd
     path = Path(path)
     try:
         data = yaml.safe_load(path.read_text())
-    except (OSError, yaml.YAMLError) as error:
-        raise FileFormatError(str(path), type(error).__name__, "a MoveIt request YAML") from None
+    except OSError as error:
+        raise FileFormatError(str(path), error.strerror, "a readable MoveIt request YAML") from None
+    except yaml.YAMLError:
+        raise FileFormatError(str(path), "invalid YAML", "a MoveIt request YAML") from None
     return request_from_moveit(data, joint_names)

@@ -271,3 +271,90 @@ def test_a_cartesian_line_from_a_start_in_degrees_is_refused():
     line = cartesian_path(checker, q, X_goal)  # the same start in radians: a 5 cm line down
     assert line.ok
     np.testing.assert_allclose(arm.fk(line.path[-1])[:3, 3], X_goal[:3, 3], atol=1e-6)
+
+
+def _moveit(position=(0.5, 0.0, 0.2), dims=(0.1, 0.2, 0.3), **obj):
+    return {
+        "world": {
+            "collision_objects": [
+                {
+                    "id": "shelf",
+                    "primitives": [{"type": "box", "dimensions": list(dims)}],
+                    "primitive_poses": [{"position": list(position), "orientation": [0, 0, 0, 1]}],
+                    **obj,
+                }
+            ]
+        }
+    }
+
+
+@pytest.mark.parametrize(
+    ("doc", "message"),
+    [
+        # before: a NaN size or position made a NaN box that every check then trusted
+        (
+            _moveit(dims=(0.1, float("nan"), 0.3)),
+            "world.collision_objects[0].primitives[0].dimensions: got [0.1, nan, 0.3], "
+            "expected finite numbers",
+        ),
+        (
+            _moveit(position=(0.5, float("nan"), 0.2)),
+            "world.collision_objects[0].primitive_poses[0].position: got [0.5, nan, 0.2], "
+            "expected finite numbers",
+        ),
+        # before: ValueError / AttributeError tracebacks
+        (
+            _moveit(dims=("wide", 1, 1)),
+            "world.collision_objects[0].primitives[0].dimensions: got ['wide', 1, 1], "
+            "expected 3 numbers",
+        ),
+        ({"world": [1, 2]}, "world: got [1, 2], expected a mapping"),
+        (
+            _moveit(primitives={"type": "box"}),
+            "world.collision_objects[0].primitives: got {'type': 'box'}, expected a list",
+        ),
+    ],
+)
+def test_bad_moveit_scenes_name_the_field(doc, message):
+    with pytest.raises(InvalidInput) as caught:
+        scene_from_dict(doc)
+    assert str(caught.value) == message
+
+
+def test_a_good_moveit_box_lands_where_its_pose_says():
+    (shelf,) = scene_from_dict(_moveit()).obstacles
+    np.testing.assert_allclose(shelf.X_BO[:3, 3], [0.5, 0.0, 0.2])
+    np.testing.assert_allclose(shelf.size, [0.1, 0.2, 0.3])
+
+
+@pytest.mark.parametrize(
+    ("doc", "message"),
+    [
+        (
+            {"goal_constraints": [{"joint_constraints": [{"joint_name": "a", "position": "up"}]}]},
+            "goal_constraints[0].joint_constraints[0].position: got 'up', expected a finite "
+            "joint position [rad]",
+        ),
+        (
+            {"goal_constraints": [{"joint_constraints": [{"position": 1.0}]}]},
+            "goal_constraints[0].joint_constraints[0]: got {'position': 1.0}, expected a mapping "
+            "with joint_name and position",
+        ),
+        (
+            {
+                "start_state": {"joint_state": {"name": ["a"], "position": [float("nan")]}},
+                "goal_constraints": [{"joint_constraints": [{"joint_name": "a", "position": 1}]}],
+            },
+            "start_state.joint_state.position: got [nan], expected finite numbers",
+        ),
+    ],
+)
+def test_bad_moveit_requests_name_the_field(doc, message):
+    from planning.moveit_import import request_from_moveit
+
+    with pytest.raises(InvalidInput) as caught:
+        request_from_moveit(doc, ["a"])
+    assert str(caught.value) == message
+    good = {"goal_constraints": [{"joint_constraints": [{"joint_name": "a", "position": 1.5}]}]}
+    q0, q1 = request_from_moveit(good, ["a"])
+    assert q0.tolist() == [0.0] and q1.tolist() == [1.5]
