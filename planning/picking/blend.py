@@ -7,11 +7,12 @@ but must nearly stop at each corner. :func:`blended_path` keeps the straight seg
 replaces the corner at each interior waypoint P_i by a quadratic Bezier curve from A_i (on the
 segment before, ``fraction`` of the shorter neighbouring segment's length from P_i) to B_i (as
 far on the segment after), with control point P_i: tangent to both segments where it joins
-them, inside the triangle A_i P_i B_i, and at most ``|A_i + B_i - 2 P_i| / 4`` from P_i
-(:func:`corner_deviation`). The blend sizes are a trade: larger corners are faster, smaller
-ones stay nearer the certified segments. The timed result is proven free like every other
-transit (:func:`planning.picking.checking.certify_trajectory`), so the blend needs no proof of
-its own.
+them, inside the triangle A_i P_i B_i; its midpoint, the curve's point nearest P_i, cuts the
+corner by ``|A_i + B_i - 2 P_i| / 4`` (:func:`corner_deviation`), and no point of the curve
+is farther than that from the polyline. The blend sizes are a trade: larger corners are
+faster, smaller ones stay nearer the certified segments. The timed result is proven free
+like every other transit (:func:`planning.picking.checking.certify_trajectory`), so the blend
+needs no proof of its own.
 """
 
 from __future__ import annotations
@@ -35,8 +36,9 @@ def _corner(p_prev: np.ndarray, p: np.ndarray, p_next: np.ndarray, fraction: flo
 
 
 def corner_deviation(path: np.ndarray, fraction: float) -> np.ndarray:
-    """Largest distance [rad] (Euclidean) of each interior corner's blend from its waypoint,
-    ``|A + B - 2 P| / 4`` at the curve's midpoint, shape (K - 2,)."""
+    """How far [rad] (Euclidean) each interior corner's blend cuts it: the distance from the
+    waypoint P to the curve's midpoint ``(A + 2 P + B) / 4``, i.e. ``|A + B - 2 P| / 4``,
+    shape (K - 2,)."""
     path = np.asarray(path, dtype=float)
     out = []
     for k in range(1, path.shape[0] - 1):
@@ -76,6 +78,7 @@ def blended_path(path: np.ndarray, fraction: float) -> np.ndarray:
         out.extend(curve[1:])
         start = b
     out.extend(_line(start, path[-1])[1:])
+    out[-1] = path[-1]
     return np.array(out)
 
 
