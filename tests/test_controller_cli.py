@@ -251,3 +251,16 @@ def test_execute_refuses_a_negative_rt_priority(tmp_path, arm):
     assert (
         done.stderr == "error: --rt-priority: got -1, expected 1..99, or 0 for normal scheduling\n"
     )
+
+
+def test_a_trajectory_for_another_joint_count_is_named(tmp_path):
+    # before: "q0: got [0., 0., 0., 0., 0.], expected a vector of 6 numbers" (which q0?)
+    path = tmp_path / "five.json"
+    rows = [[0.0] * 5, [0.1] * 5]
+    path.write_text(json.dumps({"t": [0, 1], "q": rows, "qd": [[0.0] * 5] * 2, "qdd": rows}))
+    done = run(path)
+    assert done.returncode == 2
+    assert done.stderr == (
+        f"error: {path}: segment 0 (trajectory) q: got '5 joints', expected 6 joints, one per "
+        "joint of ur5e\n"
+    )

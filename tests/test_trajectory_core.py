@@ -226,3 +226,18 @@ def test_verifier_never_under_reports_a_peak(seed):
     assert np.all(report.jerk_ratio >= dense[2] * (1 - 1e-9))
     # ... and is tight: no more than the dense maximum plus the dense grid's resolution.
     assert np.all(report.velocity_ratio <= dense[0] * (1 + 1e-4) + 1e-9)
+
+
+def test_an_empty_or_truncated_trajectory_file_says_where(tmp_path):
+    # before: both said only "got 'line 1', expected valid JSON"
+    path = tmp_path / "move.json"
+    path.write_text("")
+    with pytest.raises(FileFormatError) as caught:
+        Trajectory.load(path)
+    assert str(caught.value) == f"{path}: got 'an empty file', expected a trajectory JSON"
+    path.write_text('{"t": [0, 1')
+    with pytest.raises(FileFormatError) as caught:
+        Trajectory.load(path)
+    assert str(caught.value) == (
+        f"{path}: got \"line 1 column 12: Expecting ',' delimiter\", expected valid JSON"
+    )

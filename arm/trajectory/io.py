@@ -72,7 +72,10 @@ def load_trajectory(path: str | Path) -> Trajectory:
         try:
             data = json.loads(text)
         except json.JSONDecodeError as error:
-            raise FileFormatError(str(path), f"line {error.lineno}", "valid JSON") from None
+            if not error.doc.strip():
+                raise FileFormatError(str(path), "an empty file", "a trajectory JSON") from None
+            where = f"line {error.lineno} column {error.colno}: {error.msg}"
+            raise FileFormatError(str(path), where, "valid JSON") from None
         try:
             return Trajectory.from_dict(data)
         except InvalidInput as error:

@@ -258,6 +258,14 @@ def run_execute(args: argparse.Namespace) -> int:
         raise InvalidInput("--mass-error", args.mass_error, "a finite fraction > -1 (0.1: heavier)")
     plan = load_plan(args.plan)
     arm = load_arm(args.arm or plan.arm or "ur5e")
+    for k, segment in enumerate(plan.segments):
+        if segment.trajectory.dof != arm.dof:
+            where = f"{segment.fruit}/{segment.name}" if segment.fruit else segment.name
+            raise InvalidInput(
+                f"{args.plan}: segment {k} ({where}) q",
+                f"{segment.trajectory.dof} joints",
+                f"{arm.dof} joints, one per joint of {arm.name}",
+            )
     if args.max_late_cycles < 0:
         raise InvalidInput("--max-late-cycles", args.max_late_cycles, "a count >= 0")
     if args.stale_cycles < 1:
