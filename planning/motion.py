@@ -37,7 +37,10 @@ STATUSES = ("ok", "start_in_collision", "goal_in_collision", "no_solution", "tim
 LIMIT_TOLERANCE = 1e-6  # [rad] joint values this close outside a limit are clipped onto it
 POCKET_CLEARANCE = 0.006  # [m] cover bound a pocket escape must reach
 POCKET_MOVES = (0.02, 0.04, 0.08, 0.12, 0.16)  # [m] tool moves tried out of a pocket
-SPHERE_SHARE = 0.2  # part of the time limit the spheres search may use before OMPL takes over
+# part of the time limit the spheres search may use before OMPL takes over: all of it since the
+# pair tables (MBM problems 11-25 of each family, 1 s: 89/105 solved at 1.0, 84/105 at 0.2);
+# OMPL still runs when the covers block every escape or the search tree fills up
+SPHERE_SHARE = 1.0
 SHORTCUT_PER_EDGE = 0.25  # random shortcut rounds per edge the search checked (deterministic)
 
 
@@ -49,9 +52,10 @@ class PlannerOptions:
         planner: ``spheres`` (default: RRT-Connect and shortcutting in numba whose states
             and edges are certified by the cover spheres alone, between ends moved out of
             near-contact by exactly certified escape edges, see
-            :mod:`planning.collision.sphere_rrt` and :mod:`planning.collision.escape`; after
-            ``SPHERE_SHARE`` of the time limit, or when the covers block every escape, OMPL
-            RRT-Connect in lazy mode takes the rest), ``rrtconnect``, ``bitstar``, ``prm``
+            :mod:`planning.collision.sphere_rrt` and :mod:`planning.collision.escape`; when the
+            covers block every escape, the search tree fills up, or after ``SPHERE_SHARE``
+            of the time limit (all of it by default), OMPL RRT-Connect in lazy mode takes
+            the rest), ``rrtconnect``, ``bitstar``, ``prm``
             or ``kpiece`` (OMPL).
         timeout: wall-time budget of the whole call [s] (checked between edge certifications,
             so a call may overrun it by one certification).
