@@ -141,3 +141,13 @@ def test_an_output_folder_that_is_a_file_is_refused_before_sampling(tmp_path):
     assert (
         done.stderr == f"error: --out: got {str(out)!r}, expected a folder (not an existing file)\n"
     )
+
+
+def test_bench_workspace_shows_progress_per_size(tmp_path):
+    # before: nothing on the terminal for the ~20 s of the default run until the table
+    out = tmp_path / "bench.json"
+    done = run("bench", "workspace", "--sizes", "1500", "--repeats", "1", "--out", str(out))
+    assert done.returncode == 0, done.stderr
+    progress = [line for line in done.stderr.splitlines() if line.startswith("bench workspace:")]
+    assert progress == ["bench workspace: [1/1] 1,500 samples x 1"]
+    assert json.loads(out.read_text())["results"][0]["samples"] == 1500

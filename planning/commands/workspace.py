@@ -327,8 +327,9 @@ def run_bench(args: argparse.Namespace) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         write_report([arm], tmp, ReportOptions(workspace=WorkspaceOptions(samples=10_000)))
     rows, results = [], []
-    for n in sizes:
+    for k, n in enumerate(sizes):
         reps = 1 if n >= 5_000_000 else repeats
+        print(f"bench workspace: [{k + 1}/{len(sizes)}] {n:,} samples x {reps}", file=sys.stderr)
         opts = WorkspaceOptions(samples=n)
         with tempfile.TemporaryDirectory() as tmp:
             report_wall, report_cpu = _timed(
