@@ -67,6 +67,12 @@ def perturb_pose(X: np.ndarray, delta: np.ndarray) -> np.ndarray:
 
 
 def to_model(mount: str, X_BT: np.ndarray) -> np.ndarray:
+    """The model's A_i from the tool poses: X_BT (eye-in-hand) or X_TB (eye-to-hand).
+
+    Args:
+        mount: ``eye_in_hand`` or ``eye_to_hand``.
+        X_BT: tool poses in the base [m], shape (N, 4, 4).
+    """
     return X_BT if mount == "eye_in_hand" else invert(X_BT)
 
 
@@ -126,12 +132,24 @@ def _skew_batch(v: np.ndarray) -> np.ndarray:
 
 
 def unpack(x: np.ndarray, X0: np.ndarray, Z0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """X and Z from the refinement's parameters about the start (X0, Z0), each (4, 4).
+
+    Args:
+        x: (dtheta_X [rad], dp_X [m], dtheta_Z [rad], dp_Z [m]), shape (12,); rotations
+            applied on the right (in the transform's own frame), translations added.
+    """
     X = make_transform(X0[:3, :3] @ rotation_from_rotvec(x[0:3]), X0[:3, 3] + x[3:6])
     Z = make_transform(Z0[:3, :3] @ rotation_from_rotvec(x[6:9]), Z0[:3, 3] + x[9:12])
     return X, Z
 
 
 def z_from_x(A: np.ndarray, B: np.ndarray, X: np.ndarray) -> np.ndarray:
+    """The Z that best fits ``A_i X B_i = Z`` for a given X: the chordal mean of the
+    rotations of ``A_i X B_i`` and the mean of their translations [m].
+
+    Args:
+        A, B: (N, 4, 4) sample poses; X: (4, 4).
+    """
     Zs = A @ X @ B
     return make_transform(project_to_rotation(Zs[:, :3, :3].sum(axis=0)), Zs[:, :3, 3].mean(0))
 
