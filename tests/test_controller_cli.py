@@ -264,3 +264,18 @@ def test_a_trajectory_for_another_joint_count_is_named(tmp_path):
         f"error: {path}: segment 0 (trajectory) q: got '5 joints', expected 6 joints, one per "
         "joint of ur5e\n"
     )
+
+
+def test_bench_controller_json_prints_what_it_writes(tmp_path):
+    # before: bench controller had no --json (DESIGN: every printing command takes --json)
+    out = tmp_path / "b.json"
+    done = subprocess.run(
+        [EXE, "bench", "controller", "--repeats", "1", "--mode", "kinematic", "--json",
+         "--out", str(out)],
+        capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    printed = json.loads(done.stdout)
+    assert printed == json.loads(out.read_text())
+    assert printed["benchmark"] == "controller" and len(printed["runs"]) == 1
+    assert printed["runs"][0]["status"] == "completed" and printed["period_ms"] == 2.0

@@ -114,3 +114,13 @@ def test_degrees_without_deg_are_named(tmp_path):
         "error: --from[2]: got -90.0, expected within joint 2's limits [-6.28319, 6.28319] rad "
         "(these look like degrees: add --deg)\n"
     )
+
+
+def test_bench_trajectory_json_prints_what_it_writes(tmp_path):
+    # before: bench trajectory had no --json (DESIGN: every printing command takes --json)
+    out = tmp_path / "b.json"
+    done = run("bench", "trajectory", "--repeats", "1", "--paths", "1", "--json", "--out", str(out))
+    assert done.returncode == 0, done.stderr
+    printed = json.loads(done.stdout)
+    assert printed == json.loads(out.read_text())
+    assert {"toppra", "ruckig", "durations"} <= set(printed)

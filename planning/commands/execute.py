@@ -399,6 +399,7 @@ def register_bench(topics: argparse._SubParsersAction) -> None:
         help="run under SCHED_FIFO at this priority (1-99; needs the privilege), 0 = normal",
     )
     p.add_argument("--out", default="bench_controller.json", help="JSON result file")
+    add_json_flag(p)
     p.set_defaults(run=run_bench)
 
 
@@ -460,14 +461,6 @@ def run_bench(args: argparse.Namespace) -> int:
     med["cpu_per_cycle_ms"] = compute * 1e3
     rows.append(["median", "", med["p50_ms"], med["p99_ms"], med["max_ms"], med["late"]])
     table = format_table(["run", "cycles", "p50 [ms]", "p99 [ms]", "max [ms]", "late"], rows)
-    sys.stdout.write(
-        f"executor vs simulated arm ({args.mode}) in real time at {args.rate:.0f} Hz "
-        f"(period {period * 1e3:.3f} ms), {motion.duration:.2f} s x {args.repeats}, "
-        f"core {core}, {scheduling}\n"
-        f"{table}\nlate = cycle longer than 1.5 periods\n"
-        f"executor + simulated arm CPU time per cycle (simulated time, no pacing): "
-        f"{compute * 1e3:.3f} ms of the {period * 1e3:.3f} ms period\n"
-    )
     payload = {
         "benchmark": "controller",
         "rate_hz": args.rate,
@@ -480,5 +473,16 @@ def run_bench(args: argparse.Namespace) -> int:
         "median": med,
     }
     write_json(args.out, payload)
+    if args.json:
+        print_json(payload)
+        return 0
+    sys.stdout.write(
+        f"executor vs simulated arm ({args.mode}) in real time at {args.rate:.0f} Hz "
+        f"(period {period * 1e3:.3f} ms), {motion.duration:.2f} s x {args.repeats}, "
+        f"core {core}, {scheduling}\n"
+        f"{table}\nlate = cycle longer than 1.5 periods\n"
+        f"executor + simulated arm CPU time per cycle (simulated time, no pacing): "
+        f"{compute * 1e3:.3f} ms of the {period * 1e3:.3f} ms period\n"
+    )
     sys.stdout.write(f"wrote {args.out}\n")
     return 0

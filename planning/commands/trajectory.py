@@ -145,6 +145,7 @@ def register_bench(topics: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--core", type=int, default=None, help="CPU core to pin to (default: last)")
     p.add_argument("--out", default="bench_trajectory.json", help="JSON result file")
+    add_json_flag(p)
     p.set_defaults(run=run_bench)
 
 
@@ -176,6 +177,10 @@ def run_bench(args: argparse.Namespace) -> int:
     core = pin_to_one_core(args.core)
     result = run_benchmark(BenchOptions(repeats=args.repeats, paths=args.paths, seed=args.seed))
     result["core"] = core
+    if args.json:
+        write_json(args.out, result)
+        print_json(result)
+        return 0
 
     def fmt(value, spec=".3f"):
         return "-" if value is None else format(value, spec)
