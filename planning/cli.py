@@ -34,7 +34,7 @@ class _Parser(argparse.ArgumentParser):
     """An argparse parser whose usage errors exit with code 2 and one line."""
 
     def error(self, message: str) -> None:  # noqa: D401 - argparse API
-        sys.stderr.write(f"harvest-arm {self.prog.split(' ', 1)[-1]}: {message}\n")
+        sys.stderr.write(f"{self.prog}: {message}\n")  # "harvest-arm fk: ..."
         raise SystemExit(2)
 
 

@@ -112,3 +112,15 @@ def test_unwritable_outputs_are_refused_before_any_work(tmp_path):
             done = cli(*[str(tmp_path) if a == "@" else a for a in args])
             assert done.stderr == f"error: {flag}: got {str(tmp_path)!r}, expected {folder}\n"
     assert not (tmp_path / "t.json").exists()  # refused before the trajectory was written
+
+
+def test_usage_errors_name_the_command_once():
+    # before: "harvest-arm harvest-arm: argument COMMAND: invalid choice: 'bogus' ..."
+    done = cli("bogus")
+    assert done.returncode == 2
+    assert done.stderr.startswith("harvest-arm: argument COMMAND: invalid choice: 'bogus'")
+    done = cli("bench", "trajectory", "--repeats", "x")
+    assert done.returncode == 2
+    assert (
+        done.stderr == "harvest-arm bench trajectory: argument --repeats: invalid int value: 'x'\n"
+    )
