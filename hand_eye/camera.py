@@ -243,9 +243,17 @@ class Intrinsics:
 
         Returns:
             p_C, shape (3,) or (N, 3); NaN where the pixel cannot be undistorted.
+
+        Raises:
+            InvalidInput: a depth that is not a finite z > 0 (zero is the optical centre,
+                negative is behind the camera: no pixel sees either).
         """
         xy, _ = self.normalized(uv)
         z = np.asarray(depth, dtype=float)
+        bad = ~(np.isfinite(z) & (z > 0))
+        if np.any(bad):
+            shown = float(z) if z.ndim == 0 else z
+            raise InvalidInput("depth", shown, "z > 0 [m] in front of the camera")
         return np.concatenate([xy * z[..., None], np.broadcast_to(z, xy.shape[:-1])[..., None]], -1)
 
     def deproject_jacobian(self, uv: np.ndarray, depth: float) -> np.ndarray:

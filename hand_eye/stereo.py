@@ -177,5 +177,13 @@ def stereo_jacobian(
 def depth_sigma_from_disparity(
     depth: np.ndarray | float, fx: float, baseline: float, disparity_sigma: float
 ) -> np.ndarray | float:
-    """sigma_Z = Z^2 / (fx b) * sigma_d [m] for depth Z [m], fx [px], b [m], sigma_d [px]."""
+    """sigma_Z = Z^2 / (fx b) * sigma_d [m] for depth Z [m], fx [px], b [m], sigma_d [px].
+
+    Raises:
+        InvalidInput: fx or the baseline not positive (the depth would have no finite sigma).
+    """
+    if not fx > 0:
+        raise InvalidInput("fx", fx, "a positive focal length [px]")
+    if not baseline > 0:
+        raise InvalidInput("baseline", baseline, "a positive baseline [m]")
     return np.asarray(depth, dtype=float) ** 2 / (fx * baseline) * disparity_sigma

@@ -147,3 +147,29 @@ def test_depth_patch_is_robust_to_holes_and_background():
     assert empty.depth is None and "valid" in empty.reason
     low = depth_from_patch(patch, DepthPatchOptions(statistic="percentile", percentile=10))
     assert low.depth < estimate.depth
+
+
+@pytest.mark.parametrize("depth", [0.0, -0.8, float("nan"), float("inf")])
+def test_deproject_refuses_depths_no_pixel_can_see(depth):
+    # before: -0.8 gave a point behind the camera, 0 the optical centre, NaN a NaN point
+    camera = Intrinsics(fx=600.0, fy=600.0, cx=320.0, cy=240.0)
+    with pytest.raises(InvalidInput) as caught:
+        camera.deproject(np.array([330.0, 250.0]), depth)
+    assert str(caught.value) == f"depth: got {depth!r}, expected z > 0 [m] in front of the camera"
+    with pytest.raises(
+        InvalidInput, match=r"^depth: got \[ ?0\.8, +(-?0\.8?|nan|inf) ?\], expected z > 0"
+    ):
+        camera.deproject(np.array([[330.0, 250.0], [300.0, 200.0]]), np.array([0.8, depth]))
+    # a valid depth: the pinhole closed form
+    p = camera.deproject(np.array([330.0, 250.0]), 0.8)
+    np.testing.assert_allclose(p, [0.8 * 10 / 600, 0.8 * 10 / 600, 0.8], atol=1e-15)
+
+
+def test_depth_sigma_from_disparity_refuses_a_zero_baseline():
+    from hand_eye.stereo import depth_sigma_from_disparity
+
+    # before: inf with a divide-by-zero RuntimeWarning
+    with pytest.raises(InvalidInput, match=r"^baseline: got 0\.0, expected a positive baseline"):
+        depth_sigma_from_disparity(1.0, 600.0, 0.0, 0.5)
+    # sigma_Z = Z^2 / (fx b) sigma_d: 1 m at fx 600 px, b 0.06 m, 0.5 px -> 13.9 mm
+    assert depth_sigma_from_disparity(1.0, 600.0, 0.06, 0.5) == pytest.approx(1 / 72)
