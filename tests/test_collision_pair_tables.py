@@ -31,6 +31,15 @@ def _tabled(ch):
     return [p for p in range(len(rows)) if rows.shape[1] > 2 and rows[p, 2] >= 0]
 
 
+def _bound(ch, q, row):
+    """The kernels' table bound of a pair row at q (table and residual sphere)."""
+    q = np.ascontiguousarray(q, float)
+    W = np.empty((len(ch._local), 5))
+    P = np.empty_like(ch._P)
+    K.place_all(q, ch._C, ch._joint, ch._local, W, P, ch._coarse0, ch._c_first)
+    return K.pair_bound(q, row, W, P, *ch._geo[1:])
+
+
 def _exact(ch, q, a, b):
     """(mesh distance [m], colliding) of bodies a and b at q, from python-fcl."""
     P = np.empty_like(ch._P)
@@ -52,6 +61,7 @@ def test_the_near_pairs_get_tables(checker):
     assert len(names) >= 3
     rows = checker._pair_rows[_tabled(checker)]
     assert (rows[:, 3] == PT.CELLS).all()
+    assert (rows[:, PT.HEAD :] > 0).mean() > 0.8  # most cells clear their pair
 
 
 def test_table_bound_below_exact_distance_at_random_configurations(checker):
@@ -61,7 +71,7 @@ def test_table_bound_below_exact_distance_at_random_configurations(checker):
     for p in _tabled(checker):
         a, b = map(int, checker._pair_rows[p, :2])
         for q in rng.uniform(lo, hi, (60, 6)):
-            lb = K.table_bound(q, checker._pair_rows[p])
+            lb = _bound(checker, q, checker._pair_rows[p])
             d, hit = _exact(checker, q, a, b)
             assert lb <= d
             if hit:
@@ -97,7 +107,7 @@ def test_table_bound_below_exact_distance_near_contact(checker):
             for s in (s1, s0, s0 - 1e-3, s0 - 1e-2, s0 - 3e-2):
                 q = q_free + max(s, 0.0) * (q_hit - q_free)
                 d, hit = _exact(checker, q, a, b)
-                lb = K.table_bound(q, row)
+                lb = _bound(checker, q, row)
                 assert lb <= d
                 if hit:
                     assert lb <= 0.0
@@ -160,3 +170,17 @@ def test_padded_rows_keep_twice_the_margin(checker):
     q = np.zeros(6)
     assert K.table_bound(q, padded[p]) == pytest.approx(K.table_bound(q, rows[p]) - 0.008, abs=2e-9)
     assert (padded[:, :4] == rows[:, :4]).all()
+    res = rows[:, 8] >= 0
+    assert (padded[res, 8] == rows[res, 8] + 4_000_000).all()  # residual spheres grow by m
+
+
+def test_residual_sphere_holds_the_outlying_triangles(checker):
+    # every vertex of the triangles a split table set apart lies in its residual sphere
+    rows = checker._pair_rows
+    split = [p for p in _tabled(checker) if rows[p, 8] >= 0]
+    for p in split:
+        holder = checker.bodies[int(rows[p, 4])]
+        V = holder.vertices @ holder.X_PG[:3, :3].T + holder.X_PG[:3, 3]  # prefix frame
+        c, r = rows[p, 5:8] * 1e-9, rows[p, 8] * 1e-9
+        inside = np.linalg.norm(V - c, axis=1) <= r
+        assert inside.sum() >= 3

@@ -80,11 +80,11 @@ def item_bound(q, x, cap, C, joint, local, c_first, b_first, coarse0, bound0, ot
     p = x - nbody
     a = pairs[p, 0]
     b = pairs[p, 1]
-    lb = K.table_bound(q, pairs[p])
-    if lb >= cap:
-        return cap
     place_body(W, P, joint, local, b_first, coarse0, bound0, a)
     place_body(W, P, joint, local, b_first, coarse0, bound0, b)
+    lb = K.pair_bound(q, pairs[p], W, P, joint, local, c_first, b_first, coarse0, bound0)
+    if lb >= cap:
+        return cap
     d = K.body_pair(W, P, joint, local, a, b, c_first, b_first, coarse0, bound0, cap)
     return max(d, lb)
 
@@ -143,7 +143,7 @@ def item_distances(q, C, joint, local, c_first, b_first, coarse0, bound0, mask, 
         d_body[b] = best
     for p in range(pairs.shape[0]):
         cap = cap_p[p]
-        lb = K.table_bound(q, pairs[p])
+        lb = K.pair_bound(q, pairs[p], W, P, joint, local, c_first, b_first, coarse0, bound0)
         if lb >= cap or K._far_pair(W, bound0 + pairs[p, 0], bound0 + pairs[p, 1], cap):
             d_pair[p] = cap
             continue

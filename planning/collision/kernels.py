@@ -13,9 +13,10 @@ Obstacle types: 0 box (half extents p0..p2), 1 sphere (radius p0), 2 cylinder (r
 half length p1), 3 capsule (radius p0, half length p1), 4 half-space (local z <= 0).
 ``oinv`` holds X_OB (base -> obstacle frame) per obstacle.
 ``pairs`` rows (P, >= 2): bodies a, b, and optionally the pair's clearance table (column 2 its
-joint's index in q, -1 none; column 3 its cell count n; then n lower bounds [nm], see
-:mod:`planning.collision.pair_tables`); a table bound, when positive, replaces or raises the
-cover bound of the pair.
+joint's index in q, -1 none; column 3 its cell count n; columns 4-8 a residual sphere's holder
+body, centre and radius [nm], radius -1 none; then n lower bounds [nm], see
+:mod:`planning.collision.pair_tables`); a positive :func:`pair_bound` replaces or raises
+the cover bound of the pair.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ import numba as nb
 import numpy as np
 
 BOX, SPHERE, CYLINDER, CAPSULE, HALFSPACE = 0, 1, 2, 3, 4
+TABLE0 = 9  # first bound column of a pair row (planning.collision.pair_tables.HEAD)
 PAIR_CAP = 0.04  # [m] self-pair searches stop here (the bound then is PAIR_CAP)
 
 
@@ -38,15 +40,15 @@ def table_bound(q, row):
     x = (q[row[2]] + math.pi) / (2.0 * math.pi)
     x -= math.floor(x)
     k = min(int(x * n), n - 1)
-    return row[4 + k] * 1e-9
+    return row[TABLE0 + k] * 1e-9
 
 
 @nb.njit(cache=True)
 def table_interval(qa, qb, row):
     """The table's smallest bound [m] over the cells its joint sweeps along qa -> qb (-1
     without a table): a positive value proves the pair that far apart along the whole edge."""
-    if row.shape[0] < 4 or row[2] < 0:
-        return -1.0
+    if row.shape[0] < 4 or row[2] < 0 or row[8] >= 0:
+        return -1.0  # no table, or one with a residual sphere (it moves along the edge)
     j = row[2]
     n = row[3]
     lo = min(qa[j], qb[j])
@@ -59,12 +61,58 @@ def table_interval(qa, qb, row):
     x = (lo + math.pi) / (2.0 * math.pi)
     x -= math.floor(x)
     k0 = min(int(x * n), n - 1)
-    best = row[4 + k0]
+    best = row[TABLE0 + k0]
     for i in range(1, cells):
-        v = row[4 + (k0 + i) % n]
+        v = row[TABLE0 + (k0 + i) % n]
         if v < best:
             best = v
     return best * 1e-9
+
+
+@nb.njit(cache=True)
+def residual_bound(row, W, P, joint, local, c_first, b_first, coarse0, bound0, best):
+    """min(best, cover bound of the distance between a pair row's residual sphere and the
+    other body of the pair); needs that body's coarse and bounding spheres placed in W."""
+    h = row[4]
+    other = row[1] if h == row[0] else row[0]
+    M = P[joint[bound0 + h]]
+    x, y, z = row[5] * 1e-9, row[6] * 1e-9, row[7] * 1e-9
+    cx = M[0, 0] * x + M[0, 1] * y + M[0, 2] * z + M[0, 3]
+    cy = M[1, 0] * x + M[1, 1] * y + M[1, 2] * z + M[1, 3]
+    cz = M[2, 0] * x + M[2, 1] * y + M[2, 2] * z + M[2, 3]
+    r = row[8] * 1e-9
+    k = bound0 + other
+    if (
+        math.sqrt((W[k, 0] - cx) ** 2 + (W[k, 1] - cy) ** 2 + (W[k, 2] - cz) ** 2) - r - W[k, 3]
+        >= best
+    ):
+        return best
+    for c in range(b_first[other], b_first[other + 1]):
+        s = coarse0 + c
+        if (
+            math.sqrt((W[s, 0] - cx) ** 2 + (W[s, 1] - cy) ** 2 + (W[s, 2] - cz) ** 2) - r - W[s, 3]
+            >= best
+        ):
+            continue
+        _fine(W, P, joint, local, c_first, coarse0, c)
+        for f in range(c_first[c], c_first[c + 1]):
+            d = math.sqrt((W[f, 0] - cx) ** 2 + (W[f, 1] - cy) ** 2 + (W[f, 2] - cz) ** 2)
+            d = d - r - W[f, 3]
+            if d < best:
+                best = d
+                if best <= 0.0:
+                    return best
+    return best
+
+
+@nb.njit(cache=True)
+def pair_bound(q, row, W, P, joint, local, c_first, b_first, coarse0, bound0):
+    """A lower bound [m] of a pair's distance at q from its table (and residual sphere);
+    -1 without a table. Needs the pair's coarse and bounding spheres placed in W."""
+    lb = table_bound(q, row)
+    if lb > 0.0 and row.shape[0] > 8 and row[8] >= 0:
+        lb = residual_bound(row, W, P, joint, local, c_first, b_first, coarse0, bound0, lb)
+    return lb
 
 
 @nb.njit(cache=True)
@@ -336,7 +384,7 @@ def body_distances(
         if best <= 0.0:
             free = False
     for p in range(pairs.shape[0]):
-        lb = table_bound(q, pairs[p])
+        lb = pair_bound(q, pairs[p], W, P, joint, local, c_first, b_first, coarse0, bound0)
         if lb >= cap or _far_pair(W, bound0 + pairs[p, 0], bound0 + pairs[p, 1], cap):
             d_pair[p] = cap
             continue
@@ -369,7 +417,7 @@ def state_free(q, C, joint, local, c_first, b_first, coarse0, bound0, obs_mask, 
             if d <= 0.0:
                 return False
     for p in range(pairs.shape[0]):
-        if table_bound(q, pairs[p]) > 0.0:
+        if pair_bound(q, pairs[p], W, P, joint, local, c_first, b_first, coarse0, bound0) > 0.0:
             continue
         if _far_pair(W, bound0 + pairs[p, 0], bound0 + pairs[p, 1], 1e-9):
             continue
@@ -560,7 +608,7 @@ def walk_point(
         else:
             need = _cap_of(step, vp[p], A[0], S[0])
             cap = min(need, PAIR_CAP)
-            lb = table_bound(q, pairs[p])
+            lb = pair_bound(q, pairs[p], W, P, joint, local, c_first, b_first, coarse0, bound0)
             if lb >= need or _far_pair(W, bound0 + pairs[p, 0], bound0 + pairs[p, 1], need):
                 continue
             d = body_pair(

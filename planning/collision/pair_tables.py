@@ -25,8 +25,15 @@ distance from the axis over the triangles that reach into the slab (a solid's cr
 at height z lies within the largest radius of its boundary at z), and its regular polygon
 (``SIDES`` sides) circumscribes that circle.
 
-Packed form (the ``pairs`` argument of the kernels): int64 rows (P, 4 + N): a, b, the table
-joint's index in q (-1: no table), the cell count n, then n bounds in nanometres (floored).
+A revolved body with a few outlying triangles (a connector on a round housing, whose
+revolution would block many cells) may instead be revolved without them when that clears more
+cells; the outlying triangles are then held by a residual sphere fixed to that body, and the
+pair's bound at q is the smaller of the table's and the residual sphere's cover distance to
+the other body (computed by the kernels at q).
+
+Packed form (the ``pairs`` argument of the kernels): int64 rows (P, HEAD + N): a, b, the table
+joint's index in q (-1: no table), the cell count n, the residual sphere's holder body, centre
+in its prefix frame and radius [nm] (radius -1: none), then n bounds in nanometres (floored).
 Tables are cached on disk next to the mesh covers, keyed by the meshes, frames, rates and this
 module's source.
 """
@@ -53,6 +60,10 @@ SLAB = 0.002  # [m] slab height of the revolved solids
 SIDES = 48  # polygon sides of the revolved solids
 EXACT_TOLERANCE = 1e-4  # [m] subtracted from FCL distances (as in the checker)
 NM = 1e9  # table units per metre
+HEAD = 9  # row columns before the bounds (see the module docstring)
+SPLIT_WHEN = 0.1  # a revolved body is split when more than this share of cells is blocked
+SPLIT_BEYOND = 0.005  # [m] smallest radial gap that sets outlying triangles apart
+SPLIT_RADIUS = 0.03  # [m] largest residual sphere
 _MEMO: dict[str, np.ndarray] = {}
 
 
@@ -135,24 +146,63 @@ def _mesh_in(body: RobotBody, X: np.ndarray) -> np.ndarray:
     return body.vertices @ X_FG[:3, :3].T + X_FG[:3, 3]
 
 
-class _Table:
-    """The FCL objects of one candidate table (pair a, b; one of them possibly revolved)."""
+def _split(V: np.ndarray, T: np.ndarray):
+    """(core triangles, residual sphere (centre (3,), radius) or None) of a mesh with vertices
+    V in the axis frame: where the largest gap between the outer tenth of the vertices' axis
+    distances exceeds ``SPLIT_BEYOND``, the triangles reaching past it (a connector on a
+    round housing) are set apart when they are few and fit in a sphere of radius <=
+    ``SPLIT_RADIUS``; the sphere holds their vertices,
+    hence (by convexity) the triangles."""
+    r = np.hypot(V[:, 0], V[:, 1])
+    rs = np.sort(r)
+    top = int(0.9 * len(rs))
+    gaps = np.diff(rs[top:])
+    if not len(gaps) or gaps.max() <= SPLIT_BEYOND:
+        return T, None
+    k = top + int(np.argmax(gaps))
+    far = (r[T] > rs[k] + gaps.max() / 2).any(axis=1)
+    if not far.any() or far.mean() > 0.05:
+        return T, None
+    pts = V[np.unique(T[far])]
+    centre = (pts.min(0) + pts.max(0)) / 2
+    radius = float(np.linalg.norm(pts - centre, axis=1).max())
+    if radius > SPLIT_RADIUS:
+        return T, None
+    return T[~far], (centre, radius)
 
-    def __init__(self, bodies, C, a: int, b: int, revolve: str, dof: int):
+
+class _Table:
+    """The FCL objects of one candidate table (pair a, b; one of them possibly revolved,
+    with ``split`` its outlying triangles set apart as a residual sphere)."""
+
+    def __init__(self, bodies, C, a: int, b: int, revolve: str, dof: int, split: bool = False):
         A, B = bodies[a], bodies[b]
         self.a, self.b, self.dof = a, b, dof
         ja, jb = A.joint, B.joint
         self._joints = (ja, jb)
+        self.revolve = revolve
+        self.residual = None  # (holder body index, centre in its prefix frame, radius)
         eye = np.eye(4)
+
+        def revolved(body: RobotBody, X_PF: np.ndarray, index: int) -> fcl.CollisionObject:
+            V = _mesh_in(body, X_PF)
+            T = body.triangles
+            if split:
+                T, res = _split(V, T)
+                if res is not None:
+                    c = X_PF[:3, :3] @ res[0] + X_PF[:3, 3]
+                    self.residual = (index, c, res[1])
+            return _bvh(*revolved_mesh(V, T))
+
         if revolve == "a":  # about joint ja+1: z of C[ja] in a's prefix frame
-            self.oa = _bvh(*revolved_mesh(_mesh_in(A, C[ja]), A.triangles))
+            self.oa = revolved(A, C[ja], a)
             self.Xa = C[ja]
             self.joint = jb - 1
         else:
             self.oa = _bvh(A.vertices, A.triangles)
             self.Xa = A.X_PG
         if revolve == "b":  # about its own joint: z of its prefix frame
-            self.ob = _bvh(*revolved_mesh(_mesh_in(B, eye), B.triangles))
+            self.ob = revolved(B, eye, b)
             self.Xb = eye
             self.joint = ja  # q index of joint ja+1
         else:
@@ -205,12 +255,13 @@ def build_rows(
     C: np.ndarray,
     n: int = CELLS,
 ) -> np.ndarray:
-    """Packed rows (P, 4 + n) of the pairs' tables (see the module docstring); pairs with a
+    """Packed rows (P, HEAD + n) of the pairs' tables (see the module docstring); pairs with a
     body beyond ``n_arm`` (attached geometry) or over more than two joints get none."""
     dof = pair_rates.shape[1]
-    rows = np.zeros((len(pairs), 4 + n), np.int64)
+    rows = np.zeros((len(pairs), HEAD + n), np.int64)
     rows[:, :2] = pairs
     rows[:, 2] = -1
+    rows[:, 8] = -1
     probes = np.linspace(0, n - 1, PROBES).round().astype(int)
     for p, (a, b) in enumerate(pairs.tolist()):
         if a >= n_arm or b >= n_arm:
@@ -228,18 +279,33 @@ def build_rows(
             continue
         _, tab, rate = best
         lb = tab.bounds(np.arange(n), n, rate)
+        if tab.revolve and (lb <= 0).mean() > SPLIT_WHEN:
+            # many blocked cells: try the revolved body without its outlying triangles
+            alt = _Table(bodies, C, a, b, tab.revolve, dof, split=True)
+            if alt.residual is not None:
+                lb_alt = alt.bounds(np.arange(n), n, rate)
+                if (lb_alt > 0).mean() > (lb > 0).mean() + SPLIT_WHEN:
+                    tab, lb = alt, lb_alt
         if not (lb > 0).any():
             continue
         rows[p, 2] = tab.joint
         rows[p, 3] = n
-        rows[p, 4:] = np.floor(lb * NM).astype(np.int64)
+        if tab.residual is not None:
+            holder, c, radius = tab.residual
+            rows[p, 4] = holder
+            rows[p, 5:8] = np.round(c * NM).astype(np.int64)
+            rows[p, 8] = math.ceil(radius * NM) + 2  # + rounding of the centre
+        rows[p, HEAD:] = np.floor(lb * NM).astype(np.int64)
     return rows
 
 
 def padded_rows(rows: np.ndarray, gap: float) -> np.ndarray:
-    """Rows whose bounds are reduced by ``gap`` [m] (a padded copy's 2 m for self pairs)."""
+    """Rows for bodies inflated by gap / 2 [m] (a padded copy's margin m, gap = 2 m): the
+    bounds fall by ``gap`` and residual spheres grow by gap / 2."""
     out = rows.copy()
-    out[:, 4:] -= math.ceil(gap * NM)
+    out[:, HEAD:] -= math.ceil(gap * NM)
+    has = out[:, 8] >= 0
+    out[has, 8] += math.ceil(gap / 2 * NM)
     return out
 
 
@@ -291,7 +357,7 @@ def pair_rows(
     if path is not None and path.exists():
         try:
             rows = np.load(path)
-            if rows.shape != (len(pairs), 4 + n) or rows.dtype != np.int64:
+            if rows.shape != (len(pairs), HEAD + n) or rows.dtype != np.int64:
                 rows = None
         except (OSError, ValueError):
             rows = None
