@@ -303,11 +303,18 @@ def _depth_sigma(z: float, options: LocateOptions) -> float:
     return options.depth_sigma + options.depth_sigma_quadratic * z * z
 
 
+#: A depth beyond this [m] is a unit slip (millimetres): no fruit camera sees that far.
+MAX_PLAUSIBLE_DEPTH = 20.0
+
+
 def _check_depth(z: float, options: LocateOptions, what: str = "depth") -> None:
     if not math.isfinite(z):
         raise _Drop(f"{what} is {z} (not finite)")
     if z <= 0:
         raise _Drop(f"{what} {z:g} m <= 0")
+    if z > MAX_PLAUSIBLE_DEPTH:
+        hint = "a disparity of a pixel or less" if what == "stereo depth" else "millimetres?"
+        raise _Drop(f"{what} {z:g} m beyond {MAX_PLAUSIBLE_DEPTH:g} m ({hint})")
     lo, hi = options.depth_range
     if not lo <= z <= hi:
         raise _Drop(f"{what} {z:.3f} m outside range [{lo:g}, {hi:g}] m")

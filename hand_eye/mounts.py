@@ -172,6 +172,21 @@ def _point_covariance(
     return rot_sigma**2 * J_rot @ J_rot.T + trans_sigma**2 * R_BF @ R_BF.T
 
 
+#: Farther than this [m] from the TCP (eye-in-hand) or the base (eye-to-hand) a camera pose is
+#: a unit slip (millimetres), not a mount.
+MAX_TOOL_CAMERA_DISTANCE = 1.0
+MAX_BASE_CAMERA_DISTANCE = 10.0
+
+
+def _near(field: str, X: np.ndarray, limit: float, what: str) -> np.ndarray:
+    distance = float(np.linalg.norm(X[:3, 3]))
+    if distance > limit:
+        raise InvalidInput(
+            field, f"translation {distance:.4g} m", f"{what} within {limit:g} m (millimetres?)"
+        )
+    return X
+
+
 def mount_from_dict(doc: Any, field: str = "mount") -> Mount:
     """Parse the detections file's ``mount`` mapping.
 
@@ -194,8 +209,9 @@ def mount_from_dict(doc: Any, field: str = "mount") -> Mount:
     if kind == "eye_in_hand":
         if "X_TC" not in doc:
             raise InvalidInput(f"{field}.X_TC", None, "the camera pose in the tool frame (4x4)")
+        X_TC = check_transform(f"{field}.X_TC", doc["X_TC"])
         return EyeInHand(
-            X_TC=check_transform(f"{field}.X_TC", doc["X_TC"]),
+            X_TC=_near(f"{field}.X_TC", X_TC, MAX_TOOL_CAMERA_DISTANCE, "a camera on the tool"),
             q=None if doc.get("q") is None else check_finite_vector(f"{field}.q", doc["q"]),
             X_BT=None if doc.get("X_BT") is None else check_transform(f"{field}.X_BT", doc["X_BT"]),
             rotation_sigma=rot,
@@ -204,8 +220,9 @@ def mount_from_dict(doc: Any, field: str = "mount") -> Mount:
     if kind == "eye_to_hand":
         if "X_BC" not in doc:
             raise InvalidInput(f"{field}.X_BC", None, "the camera pose in the base frame (4x4)")
+        X_BC = check_transform(f"{field}.X_BC", doc["X_BC"])
         return EyeToHand(
-            X_BC=check_transform(f"{field}.X_BC", doc["X_BC"]),
+            X_BC=_near(f"{field}.X_BC", X_BC, MAX_BASE_CAMERA_DISTANCE, "a camera near the arm"),
             rotation_sigma=rot,
             translation_sigma=trans,
         )

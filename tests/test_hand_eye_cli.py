@@ -307,3 +307,42 @@ def test_an_empty_or_truncated_detections_file_says_where(tmp_path):
         f"error: {path}: got 'line 1 column 13: Expecting property name enclosed in double "
         "quotes', expected valid JSON\n"
     )
+
+
+def test_locate_drops_a_depth_in_millimetres_and_keeps_the_others(tmp_path):
+    # before: depth 800 (mm) was kept as a fruit 800 m in front of the camera
+    doc = _detections(q=Q)
+    doc["detections"][1]["depth"] = 800
+    path, out = tmp_path / "det.json", tmp_path / "t.json"
+    path.write_text(json.dumps(doc))
+    proc = run("locate", str(path), "--arm", "ur5e", "--out", str(out))
+    assert proc.returncode == 0, proc.stderr
+    kept, dropped = proc.stdout.splitlines()[:2]
+    assert kept.startswith("kept     a ")
+    assert dropped == "dropped  b            depth 800 m beyond 20 m (millimetres?)"
+    assert [f["source"] for f in json.loads(out.read_text())["fruits"]] == ["a"]
+
+
+@pytest.mark.parametrize(
+    ("mount", "message"),
+    [
+        (
+            {"type": "eye_in_hand", "q": Q, "X_TC": make_transform(np.eye(3), [0, 50, 40])},
+            "mount.X_TC: got 'translation 64.03 m', expected a camera on the tool within 1 m "
+            "(millimetres?)",
+        ),
+        (
+            {"type": "eye_to_hand", "X_BC": make_transform(np.eye(3), [1500, 0, 1200])},
+            "mount.X_BC: got 'translation 1921 m', expected a camera near the arm within 10 m "
+            "(millimetres?)",
+        ),
+    ],
+)
+def test_locate_refuses_a_camera_mount_in_millimetres(tmp_path, mount, message):
+    doc = _detections()
+    doc["mount"] = {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in mount.items()}
+    path = tmp_path / "det.json"
+    path.write_text(json.dumps(doc))
+    proc = run("locate", str(path), "--arm", "ur5e", "--out", str(tmp_path / "t.json"))
+    assert proc.returncode == 2
+    assert proc.stderr == f"error: {message}\n"
