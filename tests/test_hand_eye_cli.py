@@ -346,3 +346,18 @@ def test_locate_refuses_a_camera_mount_in_millimetres(tmp_path, mount, message):
     proc = run("locate", str(path), "--arm", "ur5e", "--out", str(tmp_path / "t.json"))
     assert proc.returncode == 2
     assert proc.stderr == f"error: {message}\n"
+
+
+def test_locate_with_the_other_mounts_calibration_says_so(tmp_path):
+    # before: "X_TC: got None, expected X_TC for a eye_in_hand mount"
+    cal = tmp_path / "cal.json"
+    cal.write_text(json.dumps({"mount": "eye_to_hand", "X_BC": np.eye(4).tolist()}))
+    det = tmp_path / "det.json"
+    det.write_text(json.dumps(_detections(q=Q)))
+    proc = run("locate", str(det), "--arm", "ur5e", "--out", str(tmp_path / "t.json"),
+               "--calibration", str(cal))  # fmt: skip
+    assert proc.returncode == 2
+    assert proc.stderr == (
+        f"error: {cal}: X_TC: got 'an eye_to_hand calibration (X_BC)', expected X_TC: the "
+        "detections' mount is eye_in_hand\n"
+    )

@@ -183,7 +183,15 @@ def _apply_calibration(document: Any, path: str) -> None:
         raise InvalidInput("mount", mount, "a mapping with type eye_in_hand or eye_to_hand")
     key = "X_TC" if mount.get("type") == "eye_in_hand" else "X_BC"
     if calibration.get(key) is None:
-        raise FileFormatError(f"{path}: {key}", None, f"{key} for a {mount.get('type')} mount")
+        other = {"X_TC": "X_BC", "X_BC": "X_TC"}[key]
+        found = (
+            f"an {calibration.get('mount', '?')} calibration ({other})"
+            if other in calibration
+            else None
+        )
+        raise FileFormatError(
+            f"{path}: {key}", found, f"{key}: the detections' mount is {mount.get('type')}"
+        )
     mount[key] = calibration[key]
     if isinstance(calibration.get("sigma"), dict):
         mount["sigma"] = calibration["sigma"]
