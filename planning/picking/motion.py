@@ -26,13 +26,21 @@ class Motion:
     path: np.ndarray | None = None
 
 
-def transit_path(checker, q_from: np.ndarray, goal: np.ndarray, *, timeout: float) -> Motion:
-    """A collision-free joint path from ``q_from`` to ``goal`` (6,) or a goal set (M, 6)."""
+def transit_path(
+    checker, q_from: np.ndarray, goal: np.ndarray, *, timeout: float, planner: str | None = None
+) -> Motion:
+    """A collision-free joint path from ``q_from`` to ``goal`` (6,) or a goal set (M, 6).
+
+    ``planner``: a :class:`planning.motion.PlannerOptions` planner name (None: its default).
+    """
     try:
         from planning.motion import PlannerOptions, plan_motion
     except ImportError:
         return _straight_transit(checker, q_from, goal)
-    plan = plan_motion(checker, q_from, goal, options=PlannerOptions(timeout=timeout))
+    options = PlannerOptions(timeout=timeout)
+    if planner is not None:
+        options = PlannerOptions(timeout=timeout, planner=planner)
+    plan = plan_motion(checker, q_from, goal, options=options)
     return Motion(plan.status, plan.reason, None if plan.path is None else np.asarray(plan.path))
 
 

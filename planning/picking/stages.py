@@ -512,8 +512,12 @@ class Transit:
 DIRECT_GOALS = 4
 #: Goals (nearest in estimated move time first) handed to the sampling-based planner.
 PLANNER_GOALS = 4
-#: A transit query that timed out is repeated once with this many times the budget.
+#: A transit query that timed out is repeated once with this many times the budget, with
+#: this planner (OMPL's RRT-Connect: the default sphere-cover search can time out where the
+#: covers' conservatism closes a narrow passage; bench orchard seeds 1, 15 and 19 each lost a
+#: fruit to "timeout: no path within 3 s" once it had the whole budget).
 TIMEOUT_RETRY_FACTOR = 3.0
+RETRY_PLANNER = "rrtconnect"
 
 
 @dataclass
@@ -572,10 +576,15 @@ def plan_transit(
     goal = goals[order[:PLANNER_GOALS]]
     plan = transit_path(checker, q_from, goal, timeout=context.options.transit_timeout)
     if plan.status == "timeout":
-        # a narrow passage: one more query with a longer budget (rare, so the median planning
-        # time per fruit is unaffected) before the pick backtracks to another grasp option
+        # a narrow passage: one more query with a longer budget and the other planner (rare,
+        # so the median planning time per fruit is unaffected) before the pick backtracks to
+        # another grasp option
         plan = transit_path(
-            checker, q_from, goal, timeout=TIMEOUT_RETRY_FACTOR * context.options.transit_timeout
+            checker,
+            q_from,
+            goal,
+            timeout=TIMEOUT_RETRY_FACTOR * context.options.transit_timeout,
+            planner=RETRY_PLANNER,
         )
     if plan.status != "ok":
         status = IN_COLLISION if "collision" in plan.status else FAILED
