@@ -184,3 +184,29 @@ def test_residual_sphere_holds_the_outlying_triangles(checker):
         c, r = rows[p, 5:8] * 1e-9, rows[p, 8] * 1e-9
         inside = np.linalg.norm(V - c, axis=1) <= r
         assert inside.sum() >= 3
+
+
+def test_edges_the_planner_accepts_are_free_near_the_split_pair(checker):
+    # edges whose base/upper-arm core the table clears but whose residual sphere (the base's
+    # connector) comes near the upper arm: every accepted edge must pass a dense exact check
+    from planning.collision.sphere_rrt import sphere_edge
+
+    edge = sphere_edge(checker)
+    rows = checker._pair_rows
+    split = [p for p in _tabled(checker) if rows[p, 8] >= 0]
+    assert split
+    rng = np.random.default_rng(13)
+    accepted = rejected = 0
+    for _ in range(60):
+        qa = rng.uniform(-np.pi, np.pi, 6)
+        qa[1] = rng.uniform(0.7, 2.5)  # the upper arm swung down past the base
+        qb = qa + rng.normal(0.0, 0.3, 6)
+        if checker.in_collision(qa) or checker.in_collision(qb):
+            continue
+        if not edge(qa, qb):
+            rejected += 1
+            continue
+        accepted += 1
+        for s in np.linspace(0.0, 1.0, 101):
+            assert not checker.in_collision(qa + s * (qb - qa))
+    assert accepted >= 10

@@ -59,8 +59,18 @@ def place_body(W, P, joint, local, b_first, coarse0, bound0, b):
 
 
 @nb.njit(cache=True)
+def pair_lb(q, row, core, cap, W, P, joint, local, c_first, b_first, coarse0, bound0):
+    """Table bound of a pair at q for an edge; ``core``: the table proves the pair's core
+    (all but its residual sphere) apart along the whole edge, so the pair is free wherever
+    the residual sphere is, and the residual sphere's bound (capped at ``cap``) is used."""
+    if core:
+        return K.residual_bound(row, W, P, joint, local, c_first, b_first, coarse0, bound0, cap)
+    return K.pair_bound(q, row, W, P, joint, local, c_first, b_first, coarse0, bound0)
+
+
+@nb.njit(cache=True)
 def item_bound(q, x, cap, C, joint, local, c_first, b_first, coarse0, bound0, otype, oinv,
-               oparam, ocenter, orad, pairs, W, P):  # fmt: skip
+               oparam, ocenter, orad, pairs, core, W, P):  # fmt: skip
     """Cover bound [m] of one item at q, capped at ``cap``: item x < B is body x against every
     obstacle, item B + p is self pair p. Only that item's spheres are placed."""
     K.prefix_frames(q, C, P)
@@ -82,7 +92,7 @@ def item_bound(q, x, cap, C, joint, local, c_first, b_first, coarse0, bound0, ot
     b = pairs[p, 1]
     place_body(W, P, joint, local, b_first, coarse0, bound0, a)
     place_body(W, P, joint, local, b_first, coarse0, bound0, b)
-    lb = K.pair_bound(q, pairs[p], W, P, joint, local, c_first, b_first, coarse0, bound0)
+    lb = pair_lb(q, pairs[p], core[p], cap, W, P, joint, local, c_first, b_first, coarse0, bound0)
     if lb >= cap:
         return cap
     d = K.body_pair(W, P, joint, local, a, b, c_first, b_first, coarse0, bound0, cap)
@@ -91,7 +101,7 @@ def item_bound(q, x, cap, C, joint, local, c_first, b_first, coarse0, bound0, ot
 
 @nb.njit(cache=True)
 def item_walk(qa, qb, t0, t1, x, v, max_steps, C, joint, local, c_first, b_first, coarse0,
-              bound0, otype, oinv, oparam, ocenter, orad, pairs, W, P, q):  # fmt: skip
+              bound0, otype, oinv, oparam, ocenter, orad, pairs, core, W, P, q):  # fmt: skip
     """Certify item x over the parameter interval [t0, t1] of qa -> qb, walking from both
     ends: at t with cover bound d > 0 the item is free for |t' - t| <= d / v, v [m] bounding
     its (relative) displacement per unit t. Returns the number of checks (> 0) when
@@ -106,7 +116,7 @@ def item_walk(qa, qb, t0, t1, x, v, max_steps, C, joint, local, c_first, b_first
             q[j] = qa[j] + t * (qb[j] - qa[j])
         need = (tb - ta) * vv * 1.001 + 1e-12  # a bound this large certifies the rest
         d = item_bound(q, x, need, C, joint, local, c_first, b_first, coarse0, bound0,
-                       otype, oinv, oparam, ocenter, orad, pairs, W, P)  # fmt: skip
+                       otype, oinv, oparam, ocenter, orad, pairs, core, W, P)  # fmt: skip
         if d <= 0.0:
             return -1
         if side == 0:
@@ -121,9 +131,11 @@ def item_walk(qa, qb, t0, t1, x, v, max_steps, C, joint, local, c_first, b_first
 
 @nb.njit(cache=True)
 def item_distances(q, C, joint, local, c_first, b_first, coarse0, bound0, mask, otype, oinv,
-                   oparam, ocenter, orad, pairs, cap_b, cap_p, d_body, d_pair, W, P):  # fmt: skip
-    """Cover bounds of the bodies in ``mask`` (against every obstacle) and of ``pairs``, each
-    capped at its own cap (cap_b (B,), cap_p (len(pairs),) [m]): a search stops at its cap,
+                   oparam, ocenter, orad, pairs, idx, cnt, core, cap_b, cap_p, d_body, d_pair,
+                   W, P):  # fmt: skip
+    """Cover bounds of the bodies in ``mask`` (against every obstacle) and of the pairs
+    ``pairs[idx[:cnt]]``, each capped at its own cap (cap_b (B,), cap_p (cnt,) [m]; d_pair
+    (cnt,) in the order of idx; ``core`` see :func:`pair_lb`): a search stops at its cap,
     so items far from everything cost little. Returns False at the first item whose covers
     touch (the rest is then left unset)."""
     K.world_spheres(q, C, joint, local, W, P, coarse0)
@@ -141,18 +153,20 @@ def item_distances(q, C, joint, local, c_first, b_first, coarse0, bound0, mask, 
             if best <= 0.0:
                 return False
         d_body[b] = best
-    for p in range(pairs.shape[0]):
-        cap = cap_p[p]
-        lb = K.pair_bound(q, pairs[p], W, P, joint, local, c_first, b_first, coarse0, bound0)
+    for k in range(cnt):
+        p = idx[k]
+        cap = cap_p[k]
+        lb = pair_lb(q, pairs[p], core[p], cap, W, P, joint, local, c_first, b_first, coarse0,
+                     bound0)  # fmt: skip
         if lb >= cap or K._far_pair(W, bound0 + pairs[p, 0], bound0 + pairs[p, 1], cap):
-            d_pair[p] = cap
+            d_pair[k] = cap
             continue
         d = K.body_pair(W, P, joint, local, pairs[p, 0], pairs[p, 1], c_first, b_first,
                         coarse0, bound0, cap)  # fmt: skip
         d = max(d, lb)
         if d <= 0.0:
             return False
-        d_pair[p] = d
+        d_pair[k] = d
     return True
 
 
@@ -201,19 +215,21 @@ def edge_free(qa, qb, rates, pair_rates, C, joint, local, c_first, b_first, coar
             Lmax = max(Lmax, Lb[b])
     Lp = np.empty(pairs.shape[0], np.int64)
     keep = np.empty(pairs.shape[0], np.int64)  # pairs their tables do not clear edge-wide
+    core = np.zeros(pairs.shape[0], np.bool_)  # ... of which only the residual sphere can meet
     npair = 0
     for p in range(pairs.shape[0]):
         Lp[p] = _level(vp[p])
-        if K.table_interval(qa, qb, pairs[p]) > 0.0:
-            continue
+        m = K.table_min(qa, qb, pairs[p])
+        if m > 0.0:
+            if pairs.shape[1] <= 8 or pairs[p, 8] < 0:
+                continue
+            core[p] = True
         keep[npair] = p
         npair += 1
         Lmax = max(Lmax, Lp[p])
     perm = keep[:npair][np.argsort(-Lp[keep[:npair]], kind="mergesort")]  # finest first
-    ps = np.empty((npair, pairs.shape[1]), np.int64)
     cap_ps = np.empty(npair)  # a bound above half the item's spacing times v clears it
     for k in range(npair):
-        ps[k] = pairs[perm[k]]
         cap_ps[k] = 0.5 * 2.0 ** -Lp[perm[k]] * vp[perm[k]] * 1.001 + 1e-12
     cap_b = np.empty(nbody)
     for b in range(nbody):
@@ -247,8 +263,8 @@ def edge_free(qa, qb, rates, pair_rates, C, joint, local, c_first, b_first, coar
                 q[j] = qa[j] + t * (qb[j] - qa[j])
             stats[0] += 1
             if not item_distances(q, C, joint, local, c_first, b_first, coarse0, bound0,
-                                  mask, otype, oinv, oparam, ocenter, orad, ps[:cnt], cap_b,
-                                  cap_ps[:cnt], d_body, d_pair, W, P):  # fmt: skip
+                                  mask, otype, oinv, oparam, ocenter, orad, pairs, perm, cnt,
+                                  core, cap_b, cap_ps, d_body, d_pair, W, P):  # fmt: skip
                 return False
             for x in range(nbody + cnt):
                 if x < nbody:
@@ -277,8 +293,8 @@ def edge_free(qa, qb, rates, pair_rates, C, joint, local, c_first, b_first, coar
                 walked = True  # no room left: walk it now
                 k = item_walk(qa, qb, max(0.0, t - 0.5 * hx), min(1.0, t + 0.5 * hx), item,
                               vx, max_steps, C, joint, local, c_first, b_first, coarse0,
-                              bound0, otype, oinv, oparam, ocenter, orad, pairs, W, P,
-                              q)  # fmt: skip
+                              bound0, otype, oinv, oparam, ocenter, orad, pairs, core, W,
+                              P, q)  # fmt: skip
                 if k < 0:
                     return False
                 stats[3] += k
@@ -298,7 +314,7 @@ def edge_free(qa, qb, rates, pair_rates, C, joint, local, c_first, b_first, coar
             hx = 2.0 ** -Lp[x - nbody]
         c = item_walk(qa, qb, max(0.0, t - 0.5 * hx), min(1.0, t + 0.5 * hx), x, vx,
                       max_steps, C, joint, local, c_first, b_first, coarse0, bound0, otype,
-                      oinv, oparam, ocenter, orad, pairs, W, P, q)  # fmt: skip
+                      oinv, oparam, ocenter, orad, pairs, core, W, P, q)  # fmt: skip
         if c < 0:
             return False
         stats[3] += c

@@ -49,6 +49,16 @@ def table_interval(qa, qb, row):
     without a table): a positive value proves the pair that far apart along the whole edge."""
     if row.shape[0] < 4 or row[2] < 0 or row[8] >= 0:
         return -1.0  # no table, or one with a residual sphere (it moves along the edge)
+    return table_min(qa, qb, row)
+
+
+@nb.njit(cache=True)
+def table_min(qa, qb, row):
+    """The table's smallest bound [m] over the cells its joint sweeps along qa -> qb (-1
+    without a table), ignoring a residual sphere (for a row with one: the pair less its
+    residual sphere is that far apart along the whole edge)."""
+    if row.shape[0] < 4 or row[2] < 0:
+        return -1.0
     j = row[2]
     n = row[3]
     lo = min(qa[j], qb[j])
