@@ -15,7 +15,7 @@ import numpy as np
 
 from planning.collision import kernels as K
 
-MARGIN = 0.02  # [m] largest displacement of an item within half its sample spacing
+MARGIN = 0.04  # [m] largest displacement of an item within half its sample spacing
 
 
 @nb.njit(cache=True)
