@@ -43,7 +43,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--rate", type=float, default=None, help="control rate [Hz] (sim default 500; ur: ask)"
     )
-    p.add_argument("--mass-error", type=float, default=0.0, help="sim plant mass error (0.1)")
+    p.add_argument(
+        "--mass-error",
+        type=float,
+        default=0.0,
+        help="sim plant mass error, a fraction (0.1: 10%% heavier than the model)",
+    )
     p.add_argument("--realtime", action="store_true", help="pace the sim to wall time")
     p.add_argument("--deceleration", type=float, default=4.0, help="stop [rad/s^2]")
     p.add_argument("--tracking-limit-mm", type=float, default=10.0, help="TCP error stop [mm]")

@@ -48,7 +48,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     for name in ("rx", "ry", "rz"):
         p.add_argument(name, metavar=name.upper(), help="rotation vector [rad, deg with --deg]")
     p.add_argument("--deg", action="store_true", help="rotation vector and --ref in degrees")
-    p.add_argument("--ref", default=None, help="reference joint vector 'q1,...,q6'")
+    p.add_argument(
+        "--ref", default=None, help="reference joint vector 'q1,...,q6' [rad, deg with --deg]"
+    )
     p.add_argument("--frame", default="tcp", choices=["tcp", "flange"], help="target frame")
     p.add_argument("--solver", default="auto", choices=["auto", "analytic", "numeric"])
     p.add_argument("--seed", type=int, default=0, help="seed of the numeric solver")

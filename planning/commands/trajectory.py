@@ -40,10 +40,26 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     # negative numbers for values, so widen its test to comma-separated ones.
     p._negative_number_matcher = re.compile(r"^-\.?\d[\d.,eE+-]*$")
     p.add_argument("arm", help="shipped name, spec YAML or URDF")
-    p.add_argument("--from", dest="q_from", required=True, metavar="Q", help="start 'q1,...,q6'")
-    p.add_argument("--to", dest="q_to", required=True, metavar="Q", help="goal 'q1,...,q6'")
     p.add_argument(
-        "--via", action="append", default=[], metavar="Q", help="via point (repeatable, in order)"
+        "--from",
+        dest="q_from",
+        required=True,
+        metavar="Q",
+        help="start 'q1,...,q6' [rad, deg with --deg]",
+    )
+    p.add_argument(
+        "--to",
+        dest="q_to",
+        required=True,
+        metavar="Q",
+        help="goal 'q1,...,q6' [rad, deg with --deg]",
+    )
+    p.add_argument(
+        "--via",
+        action="append",
+        default=[],
+        metavar="Q",
+        help="via point 'q1,...,q6' (repeatable, in order)",
     )
     p.add_argument("--profile", required=True, choices=PROFILES, help="interpolation profile")
     p.add_argument(
