@@ -400,3 +400,6 @@ def warm_up(checker) -> None:
     sphere_rrtc_solve(checker, q, q[None] + 1e-3, seed=0, step=0.5, deadline=0.0, chunk=1)
     path = np.array([q, q + 1e-3, q + 2e-3, q + 3e-3])
     sphere_shortcut(checker, path, seed=0, rounds=1, deadline=time.perf_counter() + 1.0)
+    bent = np.zeros((5, checker.arm.dof))  # a corner greedy_shortcut keeps, for random_shortcut
+    bent[1, 0] = bent[2, 0] = bent[2, 1] = 1e-3
+    random_shortcut(bent, 3, 1, 0, 0, *_kernel_args(checker), np.zeros(NSTAT, np.int64))
