@@ -279,3 +279,37 @@ def test_bench_controller_json_prints_what_it_writes(tmp_path):
     assert printed == json.loads(out.read_text())
     assert printed["benchmark"] == "controller" and len(printed["runs"]) == 1
     assert printed["runs"][0]["status"] == "completed" and printed["period_ms"] == 2.0
+
+
+def test_a_plan_whose_scene_is_missing_is_refused_unless_no_scene(tmp_path, arm):
+    # before: "collision re-check: skipped: scene file ... not found" and the arm moved, exit 0
+    plan = write_plan(tmp_path / "plan.json", arm, scene=str(tmp_path / "gone.yaml"))
+    done = run(plan, "--mode", "kinematic")
+    assert done.returncode == 2
+    assert done.stderr == (
+        f"error: scene: got '{tmp_path / 'gone.yaml'}', expected an existing scene file for the "
+        "collision re-check (or --no-scene)\n"
+    )
+    done = run(plan, "--mode", "kinematic", "--no-scene")
+    assert done.returncode == 0, done.stderr
+    assert "collision re-check: skipped (--no-scene)" in done.stdout
+
+
+@pytest.mark.parametrize(
+    ("extra", "segment", "message"),
+    [
+        # each was an AttributeError or TypeError traceback
+        ({"gripper": "big"}, {}, "gripper: got 'big', expected a mapping (close_time_s, "),
+        ({"scene": 5}, {}, "scene: got 5, expected the scene file path (a string) or absent"),
+        ({"gripper": {"close_time_s": -1}}, {}, "gripper.close_time_s: got -1, expected a time"),
+        ({}, {"allowed": 5}, "fruits[0].segments[0].allowed: got 5, expected a list of names"),
+    ],
+)
+def test_malformed_plan_fields_are_named(tmp_path, arm, extra, segment, message):
+    path = write_plan(tmp_path / "plan.json", arm, **extra)
+    doc = json.loads(path.read_text())
+    doc["fruits"][0]["segments"][0].update(segment)
+    path.write_text(json.dumps(doc))
+    done = run(path, "--mode", "kinematic")
+    assert done.returncode == 2
+    assert done.stderr.startswith(f"error: {path}:{message}")

@@ -154,8 +154,8 @@ def plan_from_dict(doc: Any, *, path: Path | None = None) -> Plan:
                     name=str(seg.get("name", f"segment {k}")),
                     trajectory=trajectory,
                     gripper=gripper,
-                    allowed=tuple(seg.get("allowed") or ()),
-                    attached=tuple(str(a) for a in seg.get("attached") or ()),
+                    allowed=_names(f"{at}.allowed", seg.get("allowed")),
+                    attached=_names(f"{at}.attached", seg.get("attached")),
                     held_radius=_held_radius(f"{at}.held_radius", seg.get("held_radius")),
                     stages=_stages(f"{at}.stages", seg.get("stages"), trajectory.duration),
                 )
@@ -163,12 +163,30 @@ def plan_from_dict(doc: Any, *, path: Path | None = None) -> Plan:
     if not segments:
         raise FileFormatError(where, "no planned fruit with segments", "at least one motion")
     grip = doc.get("gripper") or {}
-    times = {
-        "close": float(grip.get("close_time_s", DEFAULT_GRIPPER_TIME)),
-        "open": float(grip.get("open_time_s", DEFAULT_GRIPPER_TIME)),
-    }
+    if not isinstance(grip, dict):
+        raise FileFormatError(
+            f"{where}:gripper", grip, "a mapping (close_time_s, open_time_s, ...)"
+        )
+    times = {}
+    for action in ("close", "open"):
+        value = grip.get(f"{action}_time_s", DEFAULT_GRIPPER_TIME)
+        ok = isinstance(value, (int, float)) and not isinstance(value, bool)
+        if not (ok and math.isfinite(value) and value >= 0):
+            raise FileFormatError(f"{where}:gripper.{action}_time_s", value, "a time >= 0 [s]")
+        times[action] = float(value)
     scene = doc.get("scene")
+    if scene is not None and not isinstance(scene, str):
+        raise FileFormatError(f"{where}:scene", scene, "the scene file path (a string) or absent")
     return Plan(doc.get("arm"), scene, tuple(segments), times, doc, path)
+
+
+def _names(where: str, value: Any) -> tuple[str, ...]:
+    """A list of scene or fruit names (``allowed``, ``attached``); absent is empty."""
+    if value is None:
+        return ()
+    if not isinstance(value, list) or not all(isinstance(v, (str, int)) for v in value):
+        raise FileFormatError(where, value, "a list of names or absent")
+    return tuple(str(v) for v in value)
 
 
 def _held_radius(where: str, value: Any) -> float | None:
@@ -201,8 +219,8 @@ def _stages(where: str, value: Any, duration: float) -> tuple[StageSpan, ...]:
                 name=str(entry.get("name", f"stage {k}")),
                 t0=max(0.0, float(span[0])),
                 t1=min(duration, float(span[1])),
-                allowed=tuple(entry.get("allowed") or ()),
-                attached=tuple(str(a) for a in entry.get("attached") or ()),
+                allowed=_names(f"{at}.allowed", entry.get("allowed")),
+                attached=_names(f"{at}.attached", entry.get("attached")),
                 held_radius=_held_radius(f"{at}.held_radius", entry.get("held_radius")),
             )
         )

@@ -118,8 +118,10 @@ def collision_checks(arm, plan, *, skip: bool = False):
     if not scene_path.is_absolute() and plan.path is not None:
         candidate = plan.path.parent / scene_path
         scene_path = candidate if candidate.exists() else scene_path
-    if not scene_path.exists():
-        return None, f"skipped: scene file {plan.scene} not found"
+    if not scene_path.exists():  # refusing beats moving unchecked: --no-scene says so
+        raise InvalidInput(
+            "scene", plan.scene, "an existing scene file for the collision re-check (or --no-scene)"
+        )
     scene = load_scene(scene_path)
     known = set(scene.names())
     grip = plan.document.get("gripper") or {}
