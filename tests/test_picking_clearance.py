@@ -109,13 +109,16 @@ def test_rolled_bin_configurations_release_at_the_same_point():
 TARGET = Fruit("t", "apple", np.array([0.55, 0.15, 0.45]), HELD)
 
 
-def _options(neighbour: Fruit | None):
+def _options(neighbour: Fruit | None, *, approach: bool = False):
+    """Scene and pick state after the candidate and IK stages (and the approach)."""
     fruits = [TARGET] + ([neighbour] if neighbour is not None else [])
     scene = Scene([], fruits, None, None, "grasp-gap")
     context = PickContext(ARM, scene, GRIPPER)
     state = PickState(q_start=Q0, fruit_id=TARGET.id)
     assert stages.GraspCandidates(TARGET).run(context, state).ok
-    stages.PreGraspIK(TARGET).run(context, state)
+    assert stages.PreGraspIK(TARGET).run(context, state).ok
+    if approach:
+        assert stages.Approach(TARGET).run(context, state).ok
     return scene, state
 
 
@@ -134,21 +137,21 @@ def _neighbour_at(gap: float, option) -> Fruit:
     return Fruit("n", "apple", p_tcp + hi * X[:3, 0], 0.03)
 
 
-def test_grasp_options_keep_the_minimum_clearance(monkeypatch):
-    _, state = _options(None)
-    first = state.options[0]
+def test_the_chosen_grasp_keeps_the_minimum_clearance(monkeypatch):
+    _, state = _options(None, approach=True)
+    first = state.chosen
     neighbour = _neighbour_at(0.5 * MIN_CLEARANCE, first)
-    # without the minimum the 0.5 mm option is still offered (so the rule is what removes it)
+    # without the minimum the 0.5 mm grasp is still chosen (so the rule is what removes it)
     monkeypatch.setattr(stages, "MIN_CLEARANCE", 0.0)
-    _, loose = _options(neighbour)
-    assert any(np.allclose(o.q_grasp, first.q_grasp, atol=1e-9) for o in loose.options)
+    _, loose = _options(neighbour, approach=True)
+    assert np.allclose(loose.chosen.q_grasp, first.q_grasp, atol=1e-9)
     monkeypatch.undo()
-    scene, state = _options(neighbour)
-    assert state.options, "other directions and rolls stay"
-    assert not any(np.allclose(o.q_grasp, first.q_grasp, atol=1e-9) for o in state.options)
+    scene, state = _options(neighbour, approach=True)
+    assert not np.allclose(state.chosen.q_grasp, first.q_grasp, atol=1e-6)
     target = fruit_name(TARGET.id)
-    pre = _checker(scene, held=HELD)
     grasp = _checker(scene, held=HELD, allowed=(target,))
-    for o in state.options:
+    assert grasp.clearance(first.q_grasp) < MIN_CLEARANCE  # the premise, measured by ours
+    assert grasp.clearance(state.chosen.q_grasp) >= MIN_CLEARANCE
+    pre = _checker(scene, held=HELD)
+    for o in state.options:  # every ranked option's pre-grasp
         assert pre.clearance(o.q_pre) >= MIN_CLEARANCE
-        assert grasp.clearance(o.q_grasp) >= MIN_CLEARANCE
