@@ -118,3 +118,44 @@ def test_mass_error_changes_the_plant_not_the_model(arm):
     run_cycles(sim, 50)
     # gravity is compensated with the nominal model: the 50% heavier arm sags a little
     assert 1e-4 < np.max(np.abs(sim.q - HOME)) < 0.05
+
+
+def test_sim_arm_refuses_a_start_outside_the_limits():
+    from arm.errors import InvalidInput
+
+    # before: a start in degrees (-89.95 "rad" at joint 1) was accepted
+    with pytest.raises(InvalidInput) as caught:
+        SimulatedArm("ur5e", q0=np.degrees([0.0, -1.57, 1.57, 0.0, 0.0, 0.0]))
+    assert str(caught.value) == (
+        f"q0[1]: got {float(np.degrees(-1.57))!r}, expected a start within the joint limits [rad]"
+    )
+
+
+@pytest.mark.parametrize(
+    ("name", "value"), [("natural_frequency", -1.0), ("damping_ratio", float("nan"))]
+)
+def test_sim_arm_refuses_a_controller_that_cannot_track(name, value):
+    from arm.errors import InvalidInput
+
+    # before: accepted (a negative bandwidth gives an unstable plant, NaN gains NaN torques)
+    with pytest.raises(InvalidInput) as caught:
+        SimulatedArm("ur5e", options=SimOptions(**{name: value}))
+    assert str(caught.value) == f"sim.{name}: got {value!r}, expected a positive number"
+
+
+@pytest.mark.parametrize(
+    ("options", "message"),
+    [
+        ({"max_late_cycles": -1}, "executor.max_late_cycles: got -1, expected an integer >= 0"),
+        ({"stale_cycles": 0}, "executor.stale_cycles: got 0, expected an integer >= 1"),
+        ({"workspace": [[-1, -1, -1], [1, 1, 1]]}, "executor.workspace: got [[-1, -1, -1], [1, 1,"),
+    ],
+)
+def test_executor_options_name_the_bad_field(options, message):
+    from arm.controller import ExecutorOptions
+    from arm.errors import InvalidInput
+
+    # before: all three were accepted (the CLI checked its flags, the library did not)
+    with pytest.raises(InvalidInput) as caught:
+        ExecutorOptions(**options)
+    assert str(caught.value).startswith(message)

@@ -100,6 +100,14 @@ class ExecutorOptions:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise InvalidInput(f"executor.{name}", value, "a positive number")
+        for name, least in (("max_late_cycles", 0), ("stale_cycles", 1), ("settle_cycles", 0)):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < least:
+                raise InvalidInput(f"executor.{name}", value, f"an integer >= {least}")
+        if self.workspace is not None and not isinstance(self.workspace, Workspace):
+            raise InvalidInput(
+                "executor.workspace", self.workspace, "a Workspace(lower, upper) box [m] or None"
+            )
 
 
 class Executor:

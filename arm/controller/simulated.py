@@ -173,6 +173,10 @@ class SimulatedArm(ArmBackend):
         self._tau_max = None if o.torque_limits is None else np.asarray(o.torque_limits, float)
         if self._tau_max is not None and self._tau_max.shape != (dof,):
             raise InvalidInput("sim.torque_limits", o.torque_limits, f"{dof} limits [N m]")
+        for name in ("natural_frequency", "damping_ratio"):
+            value = getattr(o, name)
+            if not (np.isfinite(value) and value > 0):
+                raise InvalidInput(f"sim.{name}", value, "a positive number")
         self._kp = o.natural_frequency**2
         self._kd = 2 * o.damping_ratio * o.natural_frequency
         self._model = self.arm.model
@@ -184,6 +188,13 @@ class SimulatedArm(ArmBackend):
         self._plant = self._scaled_model(o.mass_error)
         self._plant_data = self._plant.createData()
         self._q0 = np.zeros(dof) if q0 is None else self.arm.check_q(q0, "q0")
+        lo, hi = self.arm.limits.lower - 1e-9, self.arm.limits.upper + 1e-9
+        outside = np.flatnonzero((self._q0 < lo) | (self._q0 > hi))
+        if outside.size:  # degrees given as radians, usually
+            j = int(outside[0])
+            raise InvalidInput(
+                f"q0[{j}]", float(self._q0[j]), "a start within the joint limits [rad]"
+            )
         self.injections: list[FaultInjection] = []
         self.events = _Events()
         self._connected = False
