@@ -96,6 +96,24 @@ class CalibrationOptions:
     good: tuple[float, float] = (math.radians(0.1), 0.001)
     fair: tuple[float, float] = (math.radians(0.3), 0.003)
 
+    def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            raise UnknownName("method", self.method, METHODS)
+        if isinstance(self.min_samples, bool) or not isinstance(self.min_samples, int):
+            raise InvalidInput("min_samples", self.min_samples, "an integer >= 3")
+        if self.min_samples < 3:  # two relative motions are the least that fix X
+            raise InvalidInput("min_samples", self.min_samples, "an integer >= 3")
+        if not (math.isfinite(self.outlier_chi2) and self.outlier_chi2 > 0):
+            raise InvalidInput("outlier_chi2", self.outlier_chi2, "a positive bound")
+        if not 0.0 <= self.max_outlier_fraction < 1.0:
+            raise InvalidInput(
+                "max_outlier_fraction", self.max_outlier_fraction, "a fraction in [0, 1)"
+            )
+        for name in ("min_rotation", "min_axis_spread"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise InvalidInput(name, value, "a positive angle [rad]")
+
 
 @dataclass(frozen=True)
 class SampleResidual:

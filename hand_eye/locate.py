@@ -97,6 +97,25 @@ class LocateOptions:
     kinds: dict[str, str] = field(default_factory=dict)
     surface_to_centre: bool = False
 
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.min_confidence <= 1.0:  # False for NaN too
+            raise InvalidInput("min_confidence", self.min_confidence, "a confidence in [0, 1]")
+        for name in ("classes", "known_classes"):
+            value = getattr(self, name)
+            if value is not None and len(value) == 0:
+                raise InvalidInput(name, value, "one or more class names, or None for all")
+        lo, hi = self.depth_range
+        if not 0.0 <= lo < hi:
+            raise InvalidInput("depth_range", self.depth_range, "(lo, hi) [m] with 0 <= lo < hi")
+        for name in (
+            "dedup_radius", "pixel_sigma", "depth_sigma", "depth_sigma_quadratic",
+            "disparity_sigma", "calibration_rotation_sigma", "calibration_translation_sigma",
+            "box_tolerance",
+        ):  # fmt: skip
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise InvalidInput(name, value, "a finite number >= 0")
+
 
 @dataclass
 class DetectionRecord:

@@ -229,3 +229,21 @@ def test_whitened_residuals_follow_the_noise_model(board_translation):
         total += sum(r.normalized**2 for r in result.residuals)
         dof += 6 * 15 - 12
     assert 0.85 < total / dof < 1.15
+
+
+@pytest.mark.parametrize(
+    ("options", "message"),
+    [
+        ({"method": "magic"}, "method: got 'magic', expected one of joint, park_martin, "),
+        ({"min_samples": 2}, "min_samples: got 2, expected an integer >= 3"),
+        ({"max_outlier_fraction": 1.0}, "max_outlier_fraction: got 1.0, expected a fraction"),
+        ({"min_rotation": 0.0}, "min_rotation: got 0.0, expected a positive angle [rad]"),
+    ],
+)
+def test_calibration_options_are_checked_when_made(options, message):
+    from arm.errors import InvalidInput
+
+    # before: accepted until calibrate() ran (method) or never checked (the others)
+    with pytest.raises(InvalidInput) as caught:
+        CalibrationOptions(**options)
+    assert str(caught.value).startswith(message)

@@ -263,3 +263,24 @@ def test_eye_in_hand_without_an_arm_is_rejected_naming_the_arm():
         locate(eye_in_hand_doc([_det(0)]))
     with pytest.raises(UnknownName):
         locate({"camera": CAMERA, "mount": {"type": "x"}, "detections": []})
+
+
+@pytest.mark.parametrize(
+    ("options", "message"),
+    [
+        ({"min_confidence": 2.0}, "min_confidence: got 2.0, expected a confidence in [0, 1]"),
+        ({"min_confidence": float("nan")}, "min_confidence: got nan, expected a confidence in"),
+        ({"depth_range": (2.0, 1.0)}, "depth_range: got (2.0, 1.0), expected (lo, hi) [m] with"),
+        ({"classes": ()}, "classes: got (), expected one or more class names, or None for all"),
+        ({"dedup_radius": -0.01}, "dedup_radius: got -0.01, expected a finite number >= 0"),
+        ({"pixel_sigma": float("inf")}, "pixel_sigma: got inf, expected a finite number >= 0"),
+    ],
+)
+def test_locate_options_that_drop_everything_or_break_the_noise_model_are_refused(options, message):
+    from arm.errors import InvalidInput
+    from hand_eye.locate import LocateOptions
+
+    # before: accepted; every detection was then dropped, or the covariances were NaN/negative
+    with pytest.raises(InvalidInput) as caught:
+        LocateOptions(**options)
+    assert str(caught.value).startswith(message)
