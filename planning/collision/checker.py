@@ -18,6 +18,11 @@ scene's primitives, and attached bodies):
   distance used by the walk is reduced by m (obstacles) or 2 m (self pairs); a reduced bound
   <= 0 rejects. So any motion whose every body point stays within m [m] of where it is on the
   certified segments is collision-free.
+- Self pairs of URDF mesh bodies whose relative pose depends on one or two joints also have
+  clearance tables (:mod:`planning.collision.pair_tables`): lower bounds of the exact mesh
+  distance per cell of one joint, which the screen, the walks and the spheres planner use
+  wherever they are positive (the cover spheres decide elsewhere); a padded copy lowers them
+  by twice its margin.
 - Mount contacts (:attr:`CollisionChecker.mount_contacts`): a body on the fixed base, or a
   body on joint 1 whose contact with an obstacle provably cannot change with q1 (a ground
   plane normal to joint 1's axis, for one), touches it at every configuration; such pairs are
