@@ -78,11 +78,21 @@ def plan_fruits(
     good = [f for k, f in enumerate(fruits) if k not in bad]
     q_ref = reference_configuration(context, good)
     context.q_ref = q_ref
+    # The bin's IK branches: the scene's pose at its own roll (chosen over 8 rolls: 4.66 vs
+    # 4.44 s per fruit, bench orchard seeds 0-4), the default poses over DROP_ROLLS rolls as
+    # before (seeds 0-3 without the scene bin: 4.69 s; at one roll 4.73 s); then each kept
+    # branch at every roll, so each transit to the bin ends where it arrives first (a fruit
+    # falls out at any roll).
+    own_pose = scene.bin is not None and scene.bin.X_BD is not None
     drop = drop_configurations(
-        context, good, q_ref=q_ref if q_ref is not None else np.zeros(arm.dof), keep=16, rolls=1
+        context,
+        good,
+        q_ref=q_ref if q_ref is not None else np.zeros(arm.dof),
+        keep=16,
+        rolls=1 if own_pose else None,
     )
     drop = connected_first(context, drop, q_ref)[:DROP_GOALS]
-    if getattr(scene.bin, "q", None) is None:
+    if scene.bin is None or scene.bin.q is None:
         drop = roll_variants(context, drop)
     start = (
         np.asarray(q_start, dtype=float)
