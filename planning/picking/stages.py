@@ -593,23 +593,19 @@ def plan_transit(
 
 
 def time_shortened(context: PickContext, checker, path: np.ndarray) -> TransitResult:
-    """:func:`time_path` of ``path`` and of its time-metric shortening; the faster is kept.
+    """:func:`time_path` of the time-metric shortening of ``path``, else of ``path``.
 
-    Both are timed and checked the same way (:func:`time_path`), so the result is never
-    slower than ``path`` timed alone; when the shortened path fails its checks, ``path`` is
-    used.
+    ``path`` itself is timed only when its shortening fails its checks: timing both and
+    keeping the faster (as before) saved 0.05 s of arm time in 13 shortened transits of bench
+    orchard seeds 0-4 (2 were faster unshortened, by 0.015 and 0.036 s) and cost up to 0.4 s
+    of planning each (the planning p95).
     """
     path = np.asarray(path, dtype=float)
     short = shorten_path(checker, path, context.limits.velocity, context.options.shorten)
     if short.shape == path.shape and np.allclose(short, path):
         return time_path(context, checker, path)
     fast = time_path(context, checker, short)
-    slow = time_path(context, checker, path)
-    if not fast.ok:
-        return slow
-    if slow.ok and slow.trajectory.duration < fast.trajectory.duration:
-        return slow
-    return fast
+    return fast if fast.ok else time_path(context, checker, path)
 
 
 #: Least clearance [m] of a transit certified through its samples rather than along its
