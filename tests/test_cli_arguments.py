@@ -108,7 +108,7 @@ def test_unwritable_outputs_are_refused_before_any_work(tmp_path):
         done = cli(*[bad if a == "@" else a for a in args])
         assert done.returncode == 2, (args, done.stderr)
         assert done.stderr == f"error: {flag}: got {bad!r}, expected {under_file}\n"
-        if flag != "--plot" and args[0] != "trajectory":  # a folder is no file name either
+        if args[0] in ("urdf", "locate", "execute") and flag != "--plot":  # nor is a folder
             done = cli(*[str(tmp_path) if a == "@" else a for a in args])
             assert done.stderr == f"error: {flag}: got {str(tmp_path)!r}, expected {folder}\n"
     assert not (tmp_path / "t.json").exists()  # refused before the trajectory was written
