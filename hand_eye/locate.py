@@ -324,6 +324,8 @@ def _depth_sigma(z: float, options: LocateOptions) -> float:
 
 #: A depth beyond this [m] is a unit slip (millimetres): no fruit camera sees that far.
 MAX_PLAUSIBLE_DEPTH = 20.0
+#: A stereo baseline beyond this [m] is a unit slip (a 60 mm baseline written as 60).
+MAX_STEREO_BASELINE = 2.0
 
 
 def _check_depth(z: float, options: LocateOptions, what: str = "depth") -> None:
@@ -391,6 +393,8 @@ def _measure_stereo(
         raise _Drop(f"camera.baseline {baseline!r} is not a number") from None
     if not (math.isfinite(b) and b > 0):
         raise _Drop(f"camera.baseline {baseline!r} is not a positive length [m]")
+    if b > MAX_STEREO_BASELINE:
+        raise _Drop(f"camera.baseline {b:g} m beyond {MAX_STEREO_BASELINE:g} m (millimetres?)")
     left = _bbox(det.get("left"), "left", camera, options.box_tolerance)
     right = _bbox(det.get("right"), "right", camera, options.box_tolerance)
     right_class = det.get("right_class", det.get("class"))

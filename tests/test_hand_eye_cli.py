@@ -361,3 +361,27 @@ def test_locate_with_the_other_mounts_calibration_says_so(tmp_path):
         f"error: {cal}: X_TC: got 'an eye_to_hand calibration (X_BC)', expected X_TC: the "
         "detections' mount is eye_in_hand\n"
     )
+
+
+@pytest.mark.parametrize(
+    ("baseline", "right", "reason"),
+    [
+        # before: 60 (mm) gave a fruit 3.7 km away, blamed on a tiny disparity
+        (60, [290, 200, 330, 240], "camera.baseline 60 m beyond 2 m (millimetres?)"),
+        # a real sub-pixel disparity is still named as such: 615.3 px * 0.06 m / 0.5 px
+        (0.06, [299.5, 200, 339.5, 240],
+         "stereo depth 73.836 m beyond 20 m (a disparity of a pixel or less)"),
+    ],
+)  # fmt: skip
+def test_locate_stereo_unit_slips_drop_only_that_pair(tmp_path, baseline, right, reason):
+    doc = _detections(q=Q)
+    doc["camera"] = dict(CAMERA, baseline=baseline)
+    pair = {"id": "s", "class": "apple", "confidence": 0.9, "left": [300, 200, 340, 240]}
+    doc["detections"][1] = dict(pair, right=right)
+    path = tmp_path / "det.json"
+    path.write_text(json.dumps(doc))
+    proc = run("locate", str(path), "--arm", "ur5e", "--out", str(tmp_path / "t.json"))
+    assert proc.returncode == 0, proc.stderr
+    kept, dropped = proc.stdout.splitlines()[:2]
+    assert kept.startswith("kept     a ")
+    assert dropped == f"dropped  s            {reason}"
