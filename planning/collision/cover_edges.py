@@ -14,6 +14,9 @@ import numba as nb
 import numpy as np
 
 from planning.collision import kernels as K
+from planning.collision._numba_cache import refresh
+
+refresh(__file__, [K.__file__])  # recompile when the kernels change (see _numba_cache)
 
 MARGIN = 0.04  # [m] largest displacement of an item within half its sample spacing
 
@@ -101,11 +104,26 @@ def item_bound(q, x, cap, C, joint, local, c_first, b_first, coarse0, bound0, ot
 
 @nb.njit(cache=True)
 def item_walk(qa, qb, t0, t1, x, v, max_steps, C, joint, local, c_first, b_first, coarse0,
-              bound0, otype, oinv, oparam, ocenter, orad, pairs, core, W, P, q):  # fmt: skip
+              bound0, body_joint, otype, oinv, oparam, ocenter, orad, pairs, core, W, P,
+              q):  # fmt: skip
     """Certify item x over the parameter interval [t0, t1] of qa -> qb, walking from both
-    ends: at t with cover bound d > 0 the item is free for |t' - t| <= d / v, v [m] bounding
-    its (relative) displacement per unit t. Returns the number of checks (> 0) when
-    certified, or -1 (contact, or more than ``max_steps`` checks)."""
+    ends: at t with cover bound d > 0 the item is free over the step of
+    :func:`planning.collision.kernels._step_of`, the better of d / v (v [m] bounding its
+    (relative) displacement per unit t) and the local bound of
+    :func:`planning.collision.kernels.local_rates` at t. Returns the number of checks (> 0)
+    when certified, or -1 (contact, or more than ``max_steps`` checks)."""
+    nbody = b_first.shape[0] - 1
+    if x < nbody:
+        body, lo = x, 0
+    else:
+        a = pairs[x - nbody, 0]
+        body = pairs[x - nbody, 1]
+        if body_joint[a] > body_joint[body]:
+            a, body = body, a
+        lo = body_joint[a]
+    dq = np.abs(qb - qa)
+    A = np.empty(1)
+    S = np.empty(1)
     ta = t0
     tb = t1
     side = 0
@@ -119,10 +137,12 @@ def item_walk(qa, qb, t0, t1, x, v, max_steps, C, joint, local, c_first, b_first
                        otype, oinv, oparam, ocenter, orad, pairs, core, W, P)  # fmt: skip
         if d <= 0.0:
             return -1
+        K.local_rates(W, P, bound0, body_joint, dq, lo, A, S, body)  # item_bound placed it
+        step = K._step_of(d, vv, A[0], S[0])
         if side == 0:
-            ta += d / vv
+            ta += step
         else:
-            tb -= d / vv
+            tb -= step
         if ta >= tb:
             return k + 1
         side = 1 - side
@@ -293,8 +313,8 @@ def edge_free(qa, qb, rates, pair_rates, C, joint, local, c_first, b_first, coar
                 walked = True  # no room left: walk it now
                 k = item_walk(qa, qb, max(0.0, t - 0.5 * hx), min(1.0, t + 0.5 * hx), item,
                               vx, max_steps, C, joint, local, c_first, b_first, coarse0,
-                              bound0, otype, oinv, oparam, ocenter, orad, pairs, core, W,
-                              P, q)  # fmt: skip
+                              bound0, body_joint, otype, oinv, oparam, ocenter, orad,
+                              pairs, core, W, P, q)  # fmt: skip
                 if k < 0:
                     return False
                 stats[3] += k
@@ -313,8 +333,9 @@ def edge_free(qa, qb, rates, pair_rates, C, joint, local, c_first, b_first, coar
             vx = vp[x - nbody]
             hx = 2.0 ** -Lp[x - nbody]
         c = item_walk(qa, qb, max(0.0, t - 0.5 * hx), min(1.0, t + 0.5 * hx), x, vx,
-                      max_steps, C, joint, local, c_first, b_first, coarse0, bound0, otype,
-                      oinv, oparam, ocenter, orad, pairs, core, W, P, q)  # fmt: skip
+                      max_steps, C, joint, local, c_first, b_first, coarse0, bound0,
+                      body_joint, otype, oinv, oparam, ocenter, orad, pairs, core, W, P,
+                      q)  # fmt: skip
         if c < 0:
             return False
         stats[3] += c
