@@ -138,9 +138,11 @@ def grasp_candidates(
 class PreGraspIK:
     """Stage 2: IK (all solutions) of pre-grasp and grasp; collision-free ones, ranked.
 
-    Collision-free means at least :data:`planning.picking.checking.MIN_CLEARANCE` from
-    everything: the pre-grasp with the shared checker, the grasp with the target ignored and
-    the held-fruit sphere of the detach attached.
+    A pre-grasp keeps at least :data:`planning.picking.checking.MIN_CLEARANCE` from
+    everything (the shared checker); the grasp's clearance (with the target ignored) is
+    checked by the approach stage, which has that checker: building one per screened fruit
+    here cost 5 ms each (bench orchard --scenes 20: median planning per fruit 20 ms with the
+    check here, 12 ms with it in the approach).
 
     A pre-grasp solution pairs with the grasp solution nearest to it in joint space (the
     approach must stay on one IK branch). Options are ranked by the estimated move time [s]
@@ -166,13 +168,14 @@ class PreGraspIK:
         self.clearance_weight = clearance_weight
         self.approach_weight = approach_weight
 
-    def _evaluate(self, context: PickContext, state: PickState, candidates: list):
-        """(options, candidates with IK, blocker counts, occluders, IK failure reasons)."""
+    def _evaluate(self, context: PickContext, state: PickState, candidates: list, held=None):
+        """(options, candidates with IK, blocker counts, occluders, IK failure reasons).
+
+        ``held``: when given, the checker the grasp's clearance is measured with (see
+        :meth:`Approach.run`); options whose grasp is nearer than MIN_CLEARANCE are left out.
+        """
         target = fruit_name(self.fruit.id)
         free = context.free_checker()
-        # the grasp against everything but the target, with the held-fruit sphere of the
-        # detach (it contains the smaller sphere the approach ends with)
-        held = context.target_checker(self.fruit.id, holding=True)
         n_ik = n_free = 0
         blockers: Counter = Counter()
         options: list[GraspOption] = []
@@ -214,7 +217,9 @@ class PreGraspIK:
                             occluders.update(others)
                         continue
                 clearance = free.clearance(q_pre)
-                if clearance < MIN_CLEARANCE or held.clearance(q_grasp) < MIN_CLEARANCE:
+                if clearance < MIN_CLEARANCE or (
+                    held is not None and held.clearance(q_grasp) < MIN_CLEARANCE
+                ):
                     blockers[TIGHT] += 1
                     continue
                 cost = (
@@ -320,8 +325,10 @@ def _is_robot_part(name: str) -> bool:
 class Approach:
     """Stage: straight TCP line from pre-grasp to grasp, slow, the target fruit may touch.
 
-    Tries the ranked options in order and keeps the first whose approach line is
-    collision-free; that option is the one the pick uses (``state.chosen``).
+    Tries the ranked options in order and keeps the first whose grasp keeps
+    :data:`planning.picking.checking.MIN_CLEARANCE` from everything but the target (with the
+    held-fruit sphere of the detach) and whose approach line is collision-free; that option
+    is the one the pick uses (``state.chosen``).
     """
 
     name = "approach"
@@ -331,7 +338,7 @@ class Approach:
         self.tries = tries
         self.fallback = fallback
 
-    def _fallback_options(self, context: PickContext, state: PickState, tried: list):
+    def _fallback_options(self, context: PickContext, state: PickState, tried: list, held):
         """More options from the wide cone when every kept one failed on its approach line.
 
         Near a wrist singularity, or beside a neighbouring fruit, the few options nearest the
@@ -348,19 +355,24 @@ class Approach:
             n_directions=o.wide_directions,
             n_rolls=o.wide_rolls,
         )
-        more, *_ = PreGraspIK(self.fruit, enough=self.fallback)._evaluate(context, state, wide)
+        ik = PreGraspIK(self.fruit, enough=self.fallback)
+        more, *_ = ik._evaluate(context, state, wide, held=held)
         done = [t.q_pre for t in tried]
         return [m for m in more if all(np.max(np.abs(m.q_pre - q)) > 1e-6 for q in done)]
 
     def run(self, context: PickContext, state: PickState) -> StageResult:
         start = time.perf_counter()
         checker = context.target_checker(self.fruit.id, holding=False)
+        # the grasp against everything but the target, with the held-fruit sphere of the
+        # detach (it contains the smaller sphere the approach ends with)
+        held = context.target_checker(self.fruit.id, holding=True)
         reasons = []
         first = list(state.options[: self.tries])
-        result = self._try(context, state, checker, first, reasons, start)
+        result = self._try(context, state, checker, first, reasons, start, held)
         if result is None and self.fallback > 0:
-            more = self._fallback_options(context, state, first)
-            result = self._try(context, state, checker, more, reasons, start)
+            # (the kept options can all be one direction's IK branches, all too near)
+            more = self._fallback_options(context, state, first, held)
+            result = self._try(context, state, checker, more, reasons, start, held)
             if result is not None:
                 result.info["fallback"] = True
         if result is not None:
@@ -370,7 +382,7 @@ class Approach:
             StageResult(self.name, IN_COLLISION, f"approach line blocked: {reason}"), start
         )
 
-    def _try(self, context, state, checker, options, reasons, start) -> StageResult | None:
+    def _try(self, context, state, checker, options, reasons, start, held) -> StageResult | None:
         """The first of ``options`` with a free, verified approach line (state updated).
 
         When the straight transit from the start to that option's pre-grasp is blocked, up
@@ -385,6 +397,9 @@ class Approach:
                 if extra >= DIRECT_TRIES or option.cost - first[0].cost > DIRECT_MARGIN:
                     break
                 extra += 1
+            if held.clearance(option.q_grasp) < MIN_CLEARANCE:
+                reasons.append(f"the grasp is within {MIN_CLEARANCE * 1e3:g} mm of an obstacle")
+                continue
             plan = line_path(checker, option.q_pre, option.candidate.X_BT, step=o.cartesian_step)
             if plan.status != "ok":
                 reasons.append(plan.reason)
