@@ -111,6 +111,14 @@ def locate_detections(path: str, arm) -> tuple[list, list[dict]]:
     return fruits_from_dict(result.fruits, "fruits"), dropped
 
 
+def _flag_error(error: InvalidInput) -> InvalidInput:
+    """``options.min_confidence: ...`` from the options classes, as ``--min-confidence: ...``."""
+    if not error.field.startswith("options."):
+        return error
+    name = error.field.removeprefix("options.")
+    return error.renamed(error.field, "--" + name.replace("_", "-"))
+
+
 def run_plan(args: argparse.Namespace) -> int:
     from arm.model import load_arm
     from planning.picking.options import PickOptions, SequenceOptions
@@ -118,6 +126,15 @@ def run_plan(args: argparse.Namespace) -> int:
     from planning.picking.planner import plan_fruits
     from planning.scene import load_scene
 
+    try:
+        options = PickOptions(
+            min_confidence=args.min_confidence,
+            min_maturity=args.min_maturity,
+            standoff=args.standoff,
+        )
+        sequence = SequenceOptions(drop_every=args.drop_every)
+    except InvalidInput as error:
+        raise _flag_error(error) from None
     arm = load_arm(args.arm)
     scene = load_scene(args.scene)
     dropped: list[dict] = []
@@ -128,12 +145,6 @@ def run_plan(args: argparse.Namespace) -> int:
         (fruits, dropped), fruits_from = locate_detections(args.detections, arm), "detections"
     else:
         fruits = list(scene.fruits)
-    options = PickOptions(
-        min_confidence=args.min_confidence,
-        min_maturity=args.min_maturity,
-        standoff=args.standoff,
-    )
-    sequence = SequenceOptions(drop_every=args.drop_every)
     bar = None
     if not args.no_progress:
         from tqdm import tqdm

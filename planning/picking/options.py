@@ -99,6 +99,12 @@ class PickOptions:
             value = getattr(self, name)
             if not 0 < value <= 1:
                 raise InvalidInput(f"options.{name}", value, "a fraction in (0, 1]")
+        if not 0.0 <= self.min_confidence <= 1.0:  # False for NaN too
+            raise InvalidInput("options.min_confidence", self.min_confidence, "a value in [0, 1]")
+        if self.min_maturity is not None and not 0.0 <= self.min_maturity <= 1.0:
+            raise InvalidInput(
+                "options.min_maturity", self.min_maturity, "a value in [0, 1] (or no filter)"
+            )
 
 
 @dataclass(frozen=True)

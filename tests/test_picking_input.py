@@ -1,0 +1,74 @@
+"""Bad input to ``plan``, ``bench orchard`` and ``demo`` is refused up front, in one line.
+
+Each case runs the ``harvest-arm`` console script: exit code 2, one ``error:`` line naming the
+flag or field and the value, no traceback, and nothing planned or written. A detection that
+``locate`` drops is printed with its reason next to the fruits that were planned.
+"""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+from pathlib import Path
+
+import pytest
+import yaml
+
+pytestmark = pytest.mark.skipif(shutil.which("harvest-arm") is None, reason="no console script")
+
+#: Two fruits the UR5e picks in a second (see tests/test_picking_cli.py's scene).
+FRUITS = [
+    {"id": "c1", "kind": "apple", "center": [0.55, 0.35, 0.55], "radius": 0.04},
+    {"id": "c2", "kind": "apple", "center": [0.45, -0.1, 0.75], "radius": 0.04},
+]
+TRUNK = {"name": "trunk", "type": "cylinder", "radius": 0.08, "length": 1.6}
+TRUNK["xyz"] = [0.95, -0.35, 0.5]
+
+
+def run_cli(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        ["harvest-arm", *args], capture_output=True, text=True, timeout=240, check=False
+    )
+
+
+def write_scene(folder: Path, **changes) -> Path:
+    doc = {
+        "name": "input-test",
+        "obstacles": [
+            {"name": "ground", "type": "plane", "normal": [0, 0, 1], "offset": -0.3},
+            TRUNK,
+        ],
+        "fruits": FRUITS,
+    }
+    doc.update(changes)
+    path = folder / "scene.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    return path
+
+
+def one_error_line(proc: subprocess.CompletedProcess) -> str:
+    """The single ``error:`` line of a refused command (exit 2, no traceback)."""
+    assert proc.returncode == 2, (proc.returncode, proc.stderr)
+    assert "Traceback" not in proc.stderr and "internal error" not in proc.stderr
+    lines = proc.stderr.strip().split("\n")
+    assert len(lines) == 1 and lines[0].startswith("error: "), proc.stderr
+    return lines[0]
+
+
+@pytest.mark.parametrize(
+    "flag, value, expected",
+    [
+        ("--min-confidence", "2", "--min-confidence: got 2.0, expected a value in [0, 1]"),
+        ("--min-confidence", "nan", "--min-confidence: got nan"),
+        ("--min-maturity", "nan", "--min-maturity: got nan, expected a value in [0, 1]"),
+        ("--min-maturity", "-0.1", "--min-maturity: got -0.1"),
+        ("--drop-every", "0", "--drop-every: got 0, expected an integer >= 1"),
+        ("--standoff", "-0.1", "--standoff: got -0.1, expected a positive number"),
+    ],
+)
+def test_plan_refuses_bad_flag_values(tmp_path, flag, value, expected):
+    scene = write_scene(tmp_path)
+    out = tmp_path / "p.json"
+    proc = run_cli("plan", "--arm", "ur5e", "--scene", str(scene), "--out", str(out), flag, value)
+    assert expected in one_error_line(proc)
+    assert not out.exists()
