@@ -72,3 +72,17 @@ def test_plan_refuses_bad_flag_values(tmp_path, flag, value, expected):
     proc = run_cli("plan", "--arm", "ur5e", "--scene", str(scene), "--out", str(out), flag, value)
     assert expected in one_error_line(proc)
     assert not out.exists()
+
+
+@pytest.mark.parametrize("case", ["under_a_file", "a_folder"])
+def test_plan_checks_the_output_path_before_planning(tmp_path, case):
+    scene = write_scene(tmp_path)
+    blocker = tmp_path / "blocker"
+    blocker.write_text("a regular file\n")
+    out = str(blocker / "p.json") if case == "under_a_file" else str(tmp_path)
+    # with the progress bar on: a refusal before planning prints no bar, only the error
+    proc = run_cli("plan", "--arm", "ur5e", "--scene", str(scene), "--out", out)
+    line = one_error_line(proc)
+    assert line.startswith(f"error: --out: got {out!r}, expected ")
+    assert ("parent" in line) if case == "under_a_file" else ("folder" in line)
+    assert "planning" not in proc.stderr

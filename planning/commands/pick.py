@@ -13,7 +13,7 @@ from typing import Any
 
 from arm.benchmark import format_table
 from arm.errors import FileFormatError, InvalidInput
-from planning.commands._common import add_json_flag, print_json
+from planning.commands._common import add_json_flag, check_output_path, print_json
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -135,6 +135,7 @@ def run_plan(args: argparse.Namespace) -> int:
         sequence = SequenceOptions(drop_every=args.drop_every)
     except InvalidInput as error:
         raise _flag_error(error) from None
+    check_output_path("--out", args.out)
     arm = load_arm(args.arm)
     scene = load_scene(args.scene)
     dropped: list[dict] = []
