@@ -7,12 +7,19 @@ flag or field and the value, no traceback, and nothing planned or written. A det
 
 from __future__ import annotations
 
+import math
 import shutil
 import subprocess
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
+
+from arm.errors import InvalidInput
+from arm.model import load_arm
+from planning.picking.validate import check_scene_joints
+from planning.scene import DropPose, Fruit, Scene
 
 pytestmark = pytest.mark.skipif(shutil.which("harvest-arm") is None, reason="no console script")
 
@@ -86,3 +93,31 @@ def test_plan_checks_the_output_path_before_planning(tmp_path, case):
     assert line.startswith(f"error: --out: got {out!r}, expected ")
     assert ("parent" in line) if case == "under_a_file" else ("folder" in line)
     assert "planning" not in proc.stderr
+
+
+@pytest.mark.parametrize(
+    "changes, expected",
+    [
+        ({"home": [0, 1]}, "home: got [0.0, 1.0], expected 6 joint values"),
+        ({"home": [0.0] * 7}, "home: got [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0], expected 6 joint"),
+        ({"bin": {"q": [0, 1]}}, "bin.q: got [0.0, 1.0], expected 6 joint values"),
+        # the UR5e's elbow turns within +-pi (its datasheet): 3.5 rad is beyond it
+        ({"home": [0, -1.5, 3.5, 0, 0, 0]}, "home[2]: got 3.5, expected within joint 3's limits"),
+    ],
+)
+def test_plan_checks_scene_joint_vectors_against_the_arm(tmp_path, changes, expected):
+    scene = write_scene(tmp_path, **changes)
+    out = tmp_path / "p.json"
+    args = ("plan", "--arm", "ur5e", "--scene", str(scene), "--out", str(out), "--no-progress")
+    assert expected in one_error_line(run_cli(*args))
+    assert not out.exists()
+
+
+def test_check_scene_joints_without_the_cli():
+    arm = load_arm("ur5e")
+    fruit = Fruit("a", "apple", np.array([0.5, 0.0, 0.5]), 0.04)
+    check_scene_joints(Scene([], [fruit], np.zeros(6), DropPose(None, np.zeros(6))), arm)
+    with pytest.raises(InvalidInput, match=r"^bin\.q: .*expected 6 joint values"):
+        check_scene_joints(Scene([], [fruit], None, DropPose(None, np.zeros(5))), arm)
+    with pytest.raises(InvalidInput, match=r"^home\[1\]: got nan"):
+        check_scene_joints(Scene([], [fruit], np.array([0, math.nan, 0, 0, 0, 0])), arm)

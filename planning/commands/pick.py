@@ -124,6 +124,7 @@ def run_plan(args: argparse.Namespace) -> int:
     from planning.picking.options import PickOptions, SequenceOptions
     from planning.picking.plan_io import plan_document, write_plan
     from planning.picking.planner import plan_fruits
+    from planning.picking.validate import check_scene_joints
     from planning.scene import load_scene
 
     try:
@@ -138,6 +139,7 @@ def run_plan(args: argparse.Namespace) -> int:
     check_output_path("--out", args.out)
     arm = load_arm(args.arm)
     scene = load_scene(args.scene)
+    check_scene_joints(scene, arm)
     dropped: list[dict] = []
     fruits_from = "scene"
     if args.targets:

@@ -1,12 +1,16 @@
 """Input checks on fruit targets before planning: where a fruit cannot be.
 
 A fruit whose centre lies inside a solid obstacle (the trunk, a post, below the ground) is a
-localisation error, not a fruit to pick; :func:`fruit_problems` names each such fruit.
+localisation error, not a fruit to pick; :func:`fruit_problems` names each such fruit. A scene
+is read without knowing the arm, so its joint vectors (``home``, ``bin.q``) are checked
+against the arm by :func:`check_scene_joints` once the arm is known.
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+from arm.errors import InvalidInput
 
 
 def inside(primitive, p_B: np.ndarray) -> bool:
@@ -41,3 +45,30 @@ def fruit_problems(
                 )
                 break
     return problems
+
+
+def check_scene_joints(scene, arm) -> None:
+    """InvalidInput when the scene's ``home`` or ``bin.q`` does not fit ``arm``.
+
+    Each must have one value per joint (``arm.dof``) within the joint position limits [rad].
+    """
+    joints = [("home", scene.home)]
+    if scene.bin is not None:
+        joints.append(("bin.q", scene.bin.q))
+    lower, upper = arm.limits.lower, arm.limits.upper
+    for field, q in joints:
+        if q is None:
+            continue
+        q = np.asarray(q, dtype=float)
+        if q.shape != (arm.dof,):
+            raise InvalidInput(
+                field, q.tolist(), f"{arm.dof} joint values (one per joint of {arm.name})"
+            )
+        outside = np.flatnonzero(~((q >= lower) & (q <= upper)))  # NaN is outside too
+        if outside.size:
+            j = int(outside[0])
+            raise InvalidInput(
+                f"{field}[{j}]",
+                float(q[j]),
+                f"within joint {j + 1}'s limits [{lower[j]:.6g}, {upper[j]:.6g}] rad",
+            )
