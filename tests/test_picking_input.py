@@ -121,3 +121,17 @@ def test_check_scene_joints_without_the_cli():
         check_scene_joints(Scene([], [fruit], None, DropPose(None, np.zeros(5))), arm)
     with pytest.raises(InvalidInput, match=r"^home\[1\]: got nan"):
         check_scene_joints(Scene([], [fruit], np.array([0, math.nan, 0, 0, 0, 0])), arm)
+
+
+def test_plan_error_after_the_progress_bar_starts_on_its_own_line(tmp_path):
+    """A fruit inside the trunk is found once planning has started (the bar is up): the
+    error still comes out as a line of its own, not after the bar's text."""
+    ghost = {"id": "ghost", "kind": "apple", "center": [0.95, -0.35, 0.6], "radius": 0.04}
+    scene = write_scene(tmp_path, fruits=[*FRUITS, ghost])
+    proc = run_cli("plan", "--arm", "ur5e", "--scene", str(scene), "--out", str(tmp_path / "p"))
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.split("\n")
+    assert [k for k, line in enumerate(lines) if "error" in line] == [len(lines) - 2]
+    assert lines[-2].startswith("error: fruits[2].center: ") and "inside trunk" in lines[-2]
+    assert lines[-1] == ""
+    assert "planning" in proc.stderr  # the bar was there (stderr is a pipe: its text stays)

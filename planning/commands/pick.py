@@ -119,6 +119,16 @@ def _flag_error(error: InvalidInput) -> InvalidInput:
     return error.renamed(error.field, "--" + name.replace("_", "-"))
 
 
+def _close_bar(bar, failed: bool) -> None:
+    """Close the progress bar; after a failure, end its line so the error gets its own."""
+    if bar is None:
+        return
+    bar.close()
+    if failed and not sys.stderr.isatty():  # a log file keeps the bar's text: end that line
+        sys.stderr.write("\n")
+        sys.stderr.flush()
+
+
 def run_plan(args: argparse.Namespace) -> int:
     from arm.model import load_arm
     from planning.picking.options import PickOptions, SequenceOptions
@@ -149,7 +159,7 @@ def run_plan(args: argparse.Namespace) -> int:
     else:
         fruits = list(scene.fruits)
     bar = None
-    if not args.no_progress:
+    if not args.no_progress and fruits:
         from tqdm import tqdm
 
         bar = tqdm(total=len(fruits), desc="planning", unit="fruit", file=sys.stderr, leave=False)
@@ -169,9 +179,10 @@ def run_plan(args: argparse.Namespace) -> int:
             strict=not args.lenient,
             progress=progress,
         )
-    finally:
-        if bar is not None:
-            bar.close()
+    except BaseException:
+        _close_bar(bar, failed=True)
+        raise
+    _close_bar(bar, failed=False)
     doc = plan_document(
         plan,
         arm=args.arm,
