@@ -7,6 +7,7 @@ flag or field and the value, no traceback, and nothing planned or written. A det
 
 from __future__ import annotations
 
+import json
 import math
 import shutil
 import subprocess
@@ -135,3 +136,32 @@ def test_plan_error_after_the_progress_bar_starts_on_its_own_line(tmp_path):
     assert lines[-2].startswith("error: fruits[2].center: ") and "inside trunk" in lines[-2]
     assert lines[-1] == ""
     assert "planning" in proc.stderr  # the bar was there (stderr is a pipe: its text stays)
+
+
+def test_plan_prints_the_detections_locate_dropped(tmp_path):
+    # a camera 0.6 m above the base looking along the base x axis (optical z = base x)
+    X_BC = [[0, 0, 1, 0], [-1, 0, 0, 0], [0, -1, 0, 0.6], [0, 0, 0, 1]]
+    camera = {"fx": 615.3, "fy": 615.9, "cx": 320, "cy": 240, "width": 640, "height": 480}
+
+    def detection(i: int, **changes) -> dict:
+        d = {"id": f"d{i}", "class": "apple", "confidence": 0.9, "bbox": [300, 220, 340, 260]}
+        return {**d, "depth": 0.55, **changes}
+
+    detections = [detection(0), detection(1, depth=math.nan), detection(2, bbox=[1, 2, 3])]
+    path = tmp_path / "detections.json"
+    doc = {"camera": camera, "mount": {"type": "eye_to_hand", "X_BC": X_BC}}
+    path.write_text(json.dumps({**doc, "detections": detections}))
+    scene = write_scene(tmp_path, fruits=[])
+    out = tmp_path / "p.json"
+    proc = run_cli(
+        "plan", "--arm", "ur5e", "--scene", str(scene), "--detections", str(path), "--out", str(out)
+    )
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stdout.splitlines()
+    planned = [line.split() for line in lines if line.startswith("d0 ")]
+    assert len(planned) == 1 and planned[0][2] == "planned"  # the good detection is picked
+    assert "2 detections dropped by locate (not planned):" in lines
+    assert "  d1 (detections[1]): depth is nan (not finite)" in lines
+    assert any(line.startswith("  d2 (detections[2]): ") and "4 numbers" in line for line in lines)
+    plan = json.loads(out.read_text())
+    assert [d["id"] for d in plan["dropped_detections"]] == ["d1", "d2"]

@@ -213,6 +213,7 @@ def run_plan(args: argparse.Namespace) -> int:
                     for f in doc["fruits"]
                 ],
                 "summary": doc["summary"],
+                **({"dropped_detections": dropped} if dropped else {}),
             }
         )
         return 0
@@ -221,7 +222,11 @@ def run_plan(args: argparse.Namespace) -> int:
 
 
 def plan_table(doc: dict) -> str:
-    """The per-fruit table and the summary lines of a plan document."""
+    """The per-fruit table and the summary lines of a plan document.
+
+    Detections that ``locate`` dropped (``dropped_detections``, with ``--detections``) follow,
+    one line each with the reason, so every input appears once in the output.
+    """
     rows = [
         [
             f["id"],
@@ -246,6 +251,12 @@ def plan_table(doc: dict) -> str:
             else ""
         ),
     ]
+    dropped = doc.get("dropped_detections") or []
+    if dropped:
+        n = len(dropped)
+        lines.append(f"{n} detection{'s' * (n != 1)} dropped by locate (not planned):")
+        for d in dropped:
+            lines.append(f"  {d['id']} (detections[{d['index']}]): {d['reason']}")
     return "\n".join(lines)
 
 
