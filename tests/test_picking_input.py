@@ -165,3 +165,36 @@ def test_plan_prints_the_detections_locate_dropped(tmp_path):
     assert any(line.startswith("  d2 (detections[2]): ") and "4 numbers" in line for line in lines)
     plan = json.loads(out.read_text())
     assert [d["id"] for d in plan["dropped_detections"]] == ["d1", "d2"]
+
+
+@pytest.mark.parametrize(
+    "flag, value, expected",
+    [
+        ("--scenes", "0", "--scenes: got 0, expected an integer >= 1"),
+        ("--fruits", "-1", "--fruits: got -1, expected an integer >= 1"),
+        ("--trees", "0", "--trees: got 0, expected an integer >= 1"),
+        ("--seed", "-1", "--seed: got -1, expected an integer >= 0"),
+        ("--out", "FOLDER", "--out: got"),
+    ],
+)
+def test_bench_orchard_refuses_bad_counts(tmp_path, flag, value, expected):
+    value = str(tmp_path) if value == "FOLDER" else value
+    out = ["--out", str(tmp_path / "b.json")] if flag != "--out" else []
+    proc = run_cli("bench", "orchard", *out, flag, value)
+    assert expected in one_error_line(proc)  # no WARNING line from a fallback generator
+    assert not (tmp_path / "b.json").exists()
+
+
+def test_orchard_scene_does_not_hide_generator_errors(monkeypatch):
+    import planning
+    from planning.picking.orchard import orchard_scene
+
+    with pytest.raises(InvalidInput, match="fruits: got -1"):
+        orchard_scene(0, fruits=-1)
+
+    def broken(seed, **kw):
+        raise RuntimeError("generator bug")
+
+    monkeypatch.setattr(planning, "generate_orchard", broken, raising=False)
+    with pytest.raises(RuntimeError, match="generator bug"):
+        orchard_scene(0, fruits=4)

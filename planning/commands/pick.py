@@ -263,8 +263,8 @@ def plan_table(doc: dict) -> str:
 def run_bench(args: argparse.Namespace) -> int:
     from planning.picking.bench import BenchOptions, run_orchard_bench
 
-    result = run_orchard_bench(
-        BenchOptions(
+    try:
+        options = BenchOptions(
             arm=args.arm,
             scenes=args.scenes,
             seed=args.seed,
@@ -272,7 +272,10 @@ def run_bench(args: argparse.Namespace) -> int:
             fruits=args.fruits,
             drop_every=args.drop_every,
         )
-    )
+    except InvalidInput as error:
+        raise _flag_error(error) from None
+    check_output_path("--out", args.out)
+    result = run_orchard_bench(options)
     from arm.benchmark import write_json
 
     write_json(args.out, result["json"])

@@ -43,6 +43,29 @@ class BenchOptions:
     exhaustive_rolls: int = 4
     exhaustive_half_angle_deg: float = 85.0
 
+    def __post_init__(self) -> None:
+        from arm.errors import InvalidInput
+
+        if not (isinstance(self.seed, (int, np.integer)) and self.seed >= 0):
+            raise InvalidInput("options.seed", self.seed, "an integer >= 0")
+        for name in (
+            "scenes",
+            "trees",
+            "fruits",
+            "drop_every",
+            "exhaustive_directions",
+            "exhaustive_rolls",
+        ):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, np.integer)) and value >= 1):
+                raise InvalidInput(f"options.{name}", value, "an integer >= 1")
+        if not 0.0 < self.exhaustive_half_angle_deg < 90.0:
+            raise InvalidInput(
+                "options.exhaustive_half_angle_deg",
+                self.exhaustive_half_angle_deg,
+                "an angle in (0, 90) deg",
+            )
+
 
 def pickable(context, fruit, options: BenchOptions) -> bool:
     """Exhaustive grasp search for ``fruit`` (see the module docstring)."""

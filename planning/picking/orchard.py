@@ -36,17 +36,25 @@ def orchard_scene(seed: int, *, trees: int = 3, fruits: int = 24, own: bool = Fa
         trees: number of trees in the row.
         fruits: number of fruits in total.
         own: use this module's generator even when ``planning.generate_orchard`` exists.
+
+    Raises:
+        InvalidInput: a negative seed, or fewer than one tree or fruit.
     """
+    from arm.errors import InvalidInput
+
+    if not (isinstance(seed, (int, np.integer)) and seed >= 0):
+        raise InvalidInput("seed", seed, "an integer >= 0")
+    for name, value in (("trees", trees), ("fruits", fruits)):
+        if not (isinstance(value, (int, np.integer)) and value >= 1):
+            raise InvalidInput(name, value, "an integer >= 1")
     if not own:
         try:
             from planning import generate_orchard
         except (ImportError, AttributeError):
             generate_orchard = None
-        if generate_orchard is not None:
-            try:
-                return generate_orchard(seed, fruits=fruits)
-            except Exception as error:  # noqa: BLE001 - fall back to the own generator
-                log.warning("generate_orchard failed (%s); using the built-in generator", error)
+        if generate_orchard is not None:  # its bad-input errors (InvalidInput) propagate
+            return generate_orchard(seed, fruits=fruits)
+        log.info("planning.generate_orchard is absent; using the built-in generator")
     return _own_orchard(seed, trees, fruits)
 
 
