@@ -198,3 +198,15 @@ def test_orchard_scene_does_not_hide_generator_errors(monkeypatch):
     monkeypatch.setattr(planning, "generate_orchard", broken, raising=False)
     with pytest.raises(RuntimeError, match="generator bug"):
         orchard_scene(0, fruits=4)
+
+
+@pytest.mark.parametrize("case", ["negative_seed", "out_is_a_file"])
+def test_demo_refuses_bad_seed_and_output(tmp_path, case):
+    blocker = tmp_path / "blocker"
+    blocker.write_text("a regular file\n")
+    if case == "negative_seed":
+        args, expected = ["--out", str(tmp_path / "d"), "--seed", "-1"], "--seed: got -1"
+    else:
+        args, expected = ["--out", str(blocker)], f"--out: got {str(blocker)!r}, expected a folder"
+    assert expected in one_error_line(run_cli("demo", "--no-plots", *args))
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["blocker"]

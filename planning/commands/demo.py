@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from arm.errors import InvalidInput
-from planning.commands._common import add_json_flag, print_json, to_jsonable
+from planning.commands._common import add_json_flag, check_output_path, print_json, to_jsonable
 
 #: Camera on the tool, 6 cm beside the approach axis, looking along it (tool z).
 DEMO_X_TC = np.array(
@@ -64,10 +64,13 @@ def run_demo(args: argparse.Namespace) -> int:
     from planning.picking.stops import StopOptions, platform_stops
     from planning.scene import scene_to_dict
 
+    if args.seed < 0:
+        raise InvalidInput("--seed", args.seed, "an integer >= 0")
     if args.fruits < 1:
         raise InvalidInput("--fruits", args.fruits, "an integer >= 1")
     if not 0.0 <= args.platform_height <= 3.0:
         raise InvalidInput("--platform-height", args.platform_height, "a height in [0, 3] m")
+    check_output_path("--out", args.out, folder=True)
     height = float(args.platform_height)
     t_start = time.perf_counter()
     out = Path(args.out)
