@@ -124,6 +124,16 @@ def test_check_scene_joints_without_the_cli():
         check_scene_joints(Scene([], [fruit], np.array([0, math.nan, 0, 0, 0, 0])), arm)
 
 
+def test_plan_fruits_checks_the_scenes_joint_vectors():
+    """The library call refuses a 2-value home by name (it was a numpy broadcast error)."""
+    from planning.picking.planner import plan_fruits
+
+    arm = load_arm("ur5e")
+    fruit = Fruit("a", "apple", np.array([0.5, 0.0, 0.5]), 0.04)
+    with pytest.raises(InvalidInput, match=r"^home: got \[0\.0, 1\.0\], expected 6 joint values"):
+        plan_fruits(arm, Scene([], [fruit], np.array([0.0, 1.0])))
+
+
 def test_plan_error_after_the_progress_bar_starts_on_its_own_line(tmp_path):
     """A fruit inside the trunk is found once planning has started (the bar is up): the
     error still comes out as a line of its own, not after the bar's text."""

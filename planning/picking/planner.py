@@ -20,7 +20,7 @@ from planning.picking.gripper import GRAPE_CUTTER, Gripper
 from planning.picking.options import PickOptions, SequenceOptions
 from planning.picking.session import FruitPlan, PickPlan, plan_picks
 from planning.picking.status import REJECTED
-from planning.picking.validate import fruit_problems
+from planning.picking.validate import check_scene_joints, fruit_problems
 
 #: Bin configurations every transit to the bin may end at (nearest straight one first).
 DROP_GOALS = 2
@@ -56,12 +56,14 @@ def plan_fruits(
         progress: called with each fruit's outcome.
 
     Raises:
-        InvalidInput: no fruits, or (strict) a fruit inside an obstacle.
+        InvalidInput: no fruits, a scene ``home`` / ``bin.q`` that does not fit ``arm``, or
+            (strict) a fruit inside an obstacle.
         NoSolution: the bin has no collision-free configuration.
     """
     fruits = list(scene.fruits if fruits is None else fruits)
     if not fruits:
         raise InvalidInput("fruits", [], "at least one fruit to plan")
+    check_scene_joints(scene, arm)
     problems = fruit_problems(fruits, scene.obstacles)
     if problems and strict:
         k, field, expected = problems[0]
