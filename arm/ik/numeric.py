@@ -18,7 +18,11 @@ import numpy as np
 from numba import njit
 
 from arm.errors import InvalidInput
+from arm.ik import analytic as _analytic
 from arm.ik.analytic import _wrap
+from arm.numba_cache import refresh
+
+refresh(__file__, [_analytic])  # _solve_restarts compiles analytic._wrap in (see arm.numba_cache)
 
 
 @dataclass(frozen=True)

@@ -13,8 +13,8 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from arm.numba_cache import refresh
 from planning.collision import kernels as K
-from planning.collision._numba_cache import refresh
 
 refresh(__file__, [K.__file__])  # recompile when the kernels change (see _numba_cache)
 

@@ -23,9 +23,9 @@ import time
 import numba as nb
 import numpy as np
 
+from arm.numba_cache import refresh
 from planning.collision import cover_edges as _cover_edges
 from planning.collision import kernels as K
-from planning.collision._numba_cache import refresh
 from planning.collision.cover_edges import edge_free
 
 refresh(__file__, [K.__file__, _cover_edges.__file__])  # see _numba_cache
