@@ -58,9 +58,11 @@ print(json.dumps(out))
 """
 
 
-def _run(tmp_path: Path) -> dict:
+def _run(tmp_path: Path, cache_dir: bool) -> dict:
     env = dict(os.environ)
-    env["NUMBA_CACHE_DIR"] = str(tmp_path / "cache")
+    env.pop("NUMBA_CACHE_DIR", None)  # without it: numba's __pycache__ next to the sources
+    if cache_dir:
+        env["NUMBA_CACHE_DIR"] = str(tmp_path / "cache")
     env["PYTHONPATH"] = os.pathsep.join([str(tmp_path / "src"), str(REPO)])
     env["PYTHONDONTWRITEBYTECODE"] = "1"
     env.pop("NUMBA_CACHE_LOCATOR_CLASSES", None)
@@ -77,7 +79,8 @@ def _write_b(src: Path, k: int, mtime: float) -> None:
     os.utime(path, (mtime, mtime))
 
 
-def test_a_declared_kernel_follows_the_changed_kernel_it_calls(tmp_path):
+@pytest.mark.parametrize("cache_dir", [True, False], ids=["NUMBA_CACHE_DIR", "in-tree"])
+def test_a_declared_kernel_follows_the_changed_kernel_it_calls(tmp_path, cache_dir):
     src = tmp_path / "src"
     src.mkdir()
     declare = "from arm.numba_cache import refresh\n\nrefresh(__file__, [b.__file__])"
@@ -89,23 +92,25 @@ def test_a_declared_kernel_follows_the_changed_kernel_it_calls(tmp_path):
     (src / "a_touched.py").write_text(A_SOURCE.format(declare=touch))  # the earlier mechanism
     _write_b(src, 1, 1_000_000.0)
 
-    first = _run(tmp_path)  # g(1) = (1 + 1) * 10, compiled and saved
+    first = _run(tmp_path, cache_dir)  # g(1) = (1 + 1) * 10, compiled and saved
     assert first["a_declared"] == [20, 0, 1]
     assert first["a_plain"] == [20, 0, 1]
+    where = tmp_path / "cache" if cache_dir else src / "__pycache__"
+    assert list(where.rglob("a_declared.g-*.nbi"))  # saved where numba would have put it
 
-    again = _run(tmp_path)  # nothing changed: both load from the cache, no compile
+    again = _run(tmp_path, cache_dir)  # nothing changed: both load from the cache, no compile
     assert again["a_declared"] == [20, 1, 0]
     assert again["a_plain"] == [20, 1, 0]
 
     _write_b(src, 2, 2_000_000.0)  # b now adds 2: g(1) = 30
-    changed = _run(tmp_path)
+    changed = _run(tmp_path, cache_dir)
     assert changed["a_declared"] == [30, 0, 1]  # recompiled with the new b
     assert changed["a_plain"] == [20, 1, 0]  # the hazard: old b's code from a's cache
     if hasattr(numba.core.caching, "_hash_source_file"):  # numba stamps by content, not time
         assert changed["a_touched"] == [20, 1, 0]  # so raising a's file time does not help
 
     _write_b(src, 1, 3_000_000.0)  # back to the first b: the first cached code is right again
-    back = _run(tmp_path)
+    back = _run(tmp_path, cache_dir)
     assert back["a_declared"][0] == 20
 
 
