@@ -10,6 +10,7 @@ module's kernels declares that module.
 
 from __future__ import annotations
 
+import ast
 import importlib
 import json
 import os
@@ -171,8 +172,29 @@ def _codes(code: types.CodeType):
             yield from _codes(const)
 
 
-def _foreign_kernels(module: types.ModuleType) -> dict[str, set[str]]:
-    """{kernel name: files of other modules whose kernels its code names} (K.f or f)."""
+FIRST_PARTY = ("arm", "hand_eye", "planning")
+
+
+def _first_party(name: str) -> bool:
+    return name.split(".")[0] in FIRST_PARTY
+
+
+def _imported_names(module: types.ModuleType) -> dict[str, str]:
+    """{name: module it is imported from} for the ``from X import name`` lines of a module."""
+    tree = ast.parse(Path(module.__file__).read_text())
+    names = {}
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            for alias in node.names:
+                names[alias.asname or alias.name] = node.module
+    return names
+
+
+def _foreign_sources(module: types.ModuleType) -> dict[str, set[str]]:
+    """{kernel name: files of other first-party modules its code names}: kernels (``K.f``,
+    ``f``) and constants (``K.C``, ``C``), which numba compiles into the kernel's code."""
+    own = os.path.realpath(module.__file__)
+    imported = _imported_names(module)
     found: dict[str, set[str]] = {}
     for name, obj in vars(module).items():
         if not isinstance(obj, numba.core.dispatcher.Dispatcher):
@@ -180,17 +202,21 @@ def _foreign_kernels(module: types.ModuleType) -> dict[str, set[str]]:
         if obj.py_func.__module__ != module.__name__:
             continue
         glob = obj.py_func.__globals__
+        files = set()
         for code in _codes(obj.py_func.__code__):
             for ref in code.co_names:
                 value = glob.get(ref)
-                targets = [value]
                 if isinstance(value, types.ModuleType):
-                    targets = [getattr(value, a, None) for a in code.co_names]
-                for t in targets:
-                    if isinstance(t, numba.core.dispatcher.Dispatcher):
-                        file = t.py_func.__code__.co_filename
-                        if os.path.realpath(file) != os.path.realpath(module.__file__):
-                            found.setdefault(name, set()).add(os.path.realpath(file))
+                    if _first_party(value.__name__):
+                        if any(hasattr(value, a) for a in code.co_names if a != ref):
+                            files.add(value.__file__)
+                elif isinstance(value, numba.core.dispatcher.Dispatcher):
+                    files.add(value.py_func.__code__.co_filename)
+                elif ref in imported and _first_party(imported[ref]):
+                    files.add(importlib.import_module(imported[ref]).__file__)
+        files = {os.path.realpath(f) for f in files} - {own}
+        if files:
+            found[name] = files
     return found
 
 
@@ -200,10 +226,12 @@ def test_every_cross_module_kernel_call_is_declared():
     callers = {}
     for name in modules:
         module = importlib.import_module(name)
-        for kernel, files in _foreign_kernels(module).items():
+        for kernel, files in _foreign_sources(module).items():
             callers[f"{name}.{kernel}"] = files
             missing = files - set(dependencies(module.__file__))
-            assert not missing, f"{name}.{kernel} compiles in {missing}: declare with refresh()"
+            assert not missing, (
+                f"{name}.{kernel} compiles in {missing}: declare them with refresh()"
+            )
     # the calls known when this test was written are among those found (the scan works)
     assert {"arm.ik.numeric._solve_restarts", "planning.collision.sphere_rrt.rrtc_run"} <= set(
         callers
