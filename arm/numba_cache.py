@@ -106,17 +106,23 @@ def _install_locator() -> bool:
     from numba.core import caching, config
 
     if getattr(config, "CACHE_LOCATOR_CLASSES", ""):
+        log.warning(
+            "numba cache: NUMBA_CACHE_LOCATOR_CLASSES is set, so cached kernels are not keyed on "
+            "their dependencies (they may be stale after an upgrade; clear the numba cache)"
+        )
         return False
-    classes = getattr(getattr(caching, "CacheImpl", None), "_locator_classes", None)
+    impl = getattr(caching, "CacheImpl", None) or getattr(caching, "_CacheImpl", None)
+    classes = getattr(impl, "_locator_classes", None)
     if not isinstance(classes, list):
+        log.debug("numba cache: no locator list in this numba; raising file times instead")
         return False
     if not _INSTALLED:
-        classes.insert(0, _locator_class(caching))
+        classes.insert(0, _locator_class(caching, classes))
         _INSTALLED.append(True)
     return True
 
 
-def _locator_class(caching: ModuleType) -> type:
+def _locator_class(caching: ModuleType, classes: list) -> type:
     """Build the locator class (numba is imported only when a module declares dependencies)."""
 
     class _DependencyLocator(caching._CacheLocator):
@@ -143,7 +149,7 @@ def _locator_class(caching: ModuleType) -> type:
             digest = _DIGESTS.get(_real(py_file)) if py_file else None
             if digest is None:
                 return None
-            for other in caching.CacheImpl._locator_classes:
+            for other in classes:
                 if other is cls:
                     continue
                 inner = other.from_function(py_func, py_file)

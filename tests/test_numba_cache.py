@@ -115,6 +115,19 @@ def test_a_declared_kernel_follows_the_changed_kernel_it_calls(tmp_path, cache_d
     assert back["a_declared"][0] == 20
 
 
+def test_an_overridden_locator_list_falls_back_without_error(tmp_path):
+    env = dict(os.environ)
+    env["NUMBA_CACHE_LOCATOR_CLASSES"] = "UserProvidedCacheLocator"
+    env["NUMBA_CACHE_DIR"] = str(tmp_path / "cache")
+    code = "from arm.ik import analytic, numeric; print(numeric._wrap is analytic._wrap)"
+    done = subprocess.run(
+        [sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120
+    )
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "True"
+    assert "NUMBA_CACHE_LOCATOR_CLASSES is set" in done.stderr  # the user is told
+
+
 def test_dependencies_are_transitive_and_the_digest_follows_their_sources(tmp_path):
     c, b, a = tmp_path / "c.py", tmp_path / "b.py", tmp_path / "a.py"
     for p in (c, b, a):
