@@ -30,6 +30,11 @@ from planning.collision.cover_edges import edge_free
 
 refresh(__file__, [K.__file__, _cover_edges.__file__])  # see _numba_cache
 
+# a tree this many times larger than the other gives it its turns (0: strict turns). A goal
+# deep in a cage grows a tree of ~20 nodes against the start's ~800 in 1 s with strict turns;
+# MBM cage problems 0-14 / 15-29, 1 s: 11/15, 7/15 at 0; 15/15, 15/15 at 2 (30-49: 20/20)
+# (medians 116-129 ms); bookshelf_thin 0-14 median 65 -> 40 ms, table_under_pick 21 -> 20 ms
+BALANCE = 2.0
 NSTAT = 4  # stats slots: states checked, edges checked, edges walked, item checks in walks
 
 
@@ -56,16 +61,18 @@ def nearest(T, n, q):
 
 
 @nb.njit(cache=True)
-def rrtc_run(T, par, counts, lo, hi, step, iters, seed, max_steps, rates, pair_rates, C,
-             joint, local, c_first, b_first, coarse0, bound0, body_joint, obs_mask, otype,
-             oinv, oparam, ocenter, orad, pairs, stats):  # fmt: skip
+def rrtc_run(T, par, counts, lo, hi, step, iters, seed, balance, max_steps, rates,
+             pair_rates, C, joint, local, c_first, b_first, coarse0, bound0, body_joint,
+             obs_mask, otype, oinv, oparam, ocenter, orad, pairs, stats):  # fmt: skip
     """Run up to ``iters`` RRT-Connect iterations on trees T[0] (start) and T[1] (goals).
 
     T (2, N, dof) nodes, par (2, N) parent index (-1 roots), counts (4,): node counts of
     both trees, the side to extend next, and the solved flag; on success counts[3] = 1 and
     the meeting nodes are returned as (a, b) (node of T[0], node of T[1]). ``seed`` >= 0
     reseeds numba's generator and first tries the direct edge from the start root to each
-    goal root (first call only, so chunked runs stay reproducible). stats (NSTAT,) counts.
+    goal root (first call only, so chunked runs stay reproducible). The trees take turns,
+    except that a tree with more than ``balance`` times the other's nodes gives its turn to
+    the other (0: strict turns). stats (NSTAT,) counts.
     """
     dof = lo.shape[0]
     res = np.empty(4)
@@ -90,6 +97,8 @@ def rrtc_run(T, par, counts, lo, hi, step, iters, seed, max_steps, rates, pair_r
     cap = T.shape[1]
     for _ in range(iters):
         a = counts[2]
+        if balance > 0.0 and counts[a] > balance * counts[1 - a]:
+            a = 1 - a
         b = 1 - a
         if counts[0] >= cap - 1 or counts[1] >= cap - 1:
             return -2, -2
@@ -283,7 +292,7 @@ def cover_bounds(checker, Q: np.ndarray, cap: float) -> np.ndarray:
 def sphere_rrtc_solve(checker, q_start, goals, *, seed: int, step: float, deadline: float,
                       max_nodes: int = 20000, max_walk: int = 400, chunk: int = 16,
                       stats: np.ndarray | None = None, unstick=None,
-                      stuck_after: int = 64):  # fmt: skip
+                      stuck_after: int = 64, balance: float | None = None):  # fmt: skip
     """RRT-Connect whose states and edges are certified by the cover spheres alone.
 
     Args:
@@ -297,6 +306,8 @@ def sphere_rrtc_solve(checker, q_start, goals, *, seed: int, step: float, deadli
             ``stuck_after`` iterations, for each root whose tree has not grown (a pocket the
             covers close); each returned q' must be joined to q by an edge certified
             otherwise (the caller's guarantee) and is added as a child of that root.
+        balance: a tree with more than ``balance`` times the other's nodes gives the other
+            its turns (None: ``BALANCE``; 0: strict turns).
 
     Returns:
         (path (K, 6) or None, goal index or -1, status ``ok`` | ``timeout`` | ``full``). Every
@@ -304,6 +315,7 @@ def sphere_rrtc_solve(checker, q_start, goals, *, seed: int, step: float, deadli
         the exact geometry).
     """
     ch = checker
+    balance = BALANCE if balance is None else balance
     dof = ch.arm.dof
     T = np.zeros((2, max_nodes, dof))
     par = np.full((2, max_nodes), -1, np.int64)
@@ -318,8 +330,8 @@ def sphere_rrtc_solve(checker, q_start, goals, *, seed: int, step: float, deadli
     done = 0
     n_goals = len(goals)
     while True:
-        a, b = rrtc_run(T, par, counts, lo, hi, float(step), int(chunk), s, int(max_walk),
-                        *args, st)  # fmt: skip
+        a, b = rrtc_run(T, par, counts, lo, hi, float(step), int(chunk), s, float(balance),
+                        int(max_walk), *args, st)  # fmt: skip
         s = -1
         done += chunk
         if unstick is not None and a < 0 and done >= stuck_after:
