@@ -148,6 +148,27 @@ def _screen(context: PickContext, fruit, q_from: np.ndarray) -> _Screen:
     return _Screen(state, results, PLANNED, "", set(), time.perf_counter() - start)
 
 
+#: Weight of the way out (:func:`return_time`) in the ranking of a fruit's grasp options
+#: when the pick ends at the bin: the place runs from about the pre-grasp (where the retreat
+#: ends) to the bin, so an option near the start but far from the bin only moves time from
+#: the transit to the place.
+RETURN_WEIGHT = 1.0
+
+
+def return_time(context: PickContext, q_pre: np.ndarray, drop_goal) -> float:
+    """Estimated time [s] of the way out after the pre-grasp ``q_pre`` (6,): the fastest
+    straight move (:func:`planning.picking.sequence.move_time`, each joint's rest-to-rest
+    floor) to one of the bin configurations ``drop_goal`` (M, 6), plus on from it to
+    ``context.next_q`` when known; 0 without a bin."""
+    if drop_goal is None:
+        return 0.0
+    goals = np.atleast_2d(np.asarray(drop_goal, dtype=float))
+    cost = move_time(q_pre, goals, context.arm.limits)
+    if context.next_q is not None:
+        cost = cost + move_time(goals, context.next_q, context.arm.limits)
+    return float(np.min(cost))
+
+
 #: Other grasp options tried when the transit to the chosen one fails.
 MAX_TRANSIT_RETRIES = 2
 
@@ -165,6 +186,7 @@ def _run_pick(
             o.cost
             - float(move_time(screen.state.q_start, o.q_pre, context.arm.limits))
             + float(move_time(q_start, o.q_pre, context.arm.limits))
+            + RETURN_WEIGHT * return_time(context, o.q_pre, drop_goal)
         ),
     )
     results = list(screen.results)

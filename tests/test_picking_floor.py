@@ -1,0 +1,89 @@
+"""Time floors of picking motions (planning.picking.floor) and the way-out term of the ranking."""
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+import ruckig
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from arm.limits import JointLimits
+from planning.picking import timing
+from planning.picking.floor import motion_floor, rest_to_rest_time
+from planning.picking.session import return_time
+
+
+def _ruckig_time(d, v, a, j):
+    """Time-optimal rest-to-rest duration from ruckig (the independent reference)."""
+    otg, inp, traj = ruckig.Ruckig(1), ruckig.InputParameter(1), ruckig.Trajectory(1)
+    inp.current_position, inp.target_position = [0.0], [d]
+    inp.max_velocity, inp.max_acceleration, inp.max_jerk = [v], [a], [j]
+    otg.calculate(inp, traj)
+    return traj.duration
+
+
+def test_hand_worked_cases():
+    # trapezoid: 1 rad at 1 rad/s, 1 rad/s^2: 1 s of ramps + 1 s at speed
+    assert rest_to_rest_time(1.0, 1.0, 1.0) == pytest.approx(2.0)
+    # triangle: 0.25 rad: 2 sqrt(d / a)
+    assert rest_to_rest_time(-0.25, 1.0, 1.0) == pytest.approx(1.0)
+    # jerk-limited, neither v nor a reached: (32 d / j)^(1/3)
+    assert rest_to_rest_time(0.01, 10.0, 10.0, 1.0) == pytest.approx((32 * 0.01) ** (1 / 3))
+    # a reached, v not: peak p with p (p / a + a / j) = d, T = 2 (p / a + a / j)
+    p = 0.5 * (np.sqrt(0.01 + 4.0) - 0.1)
+    assert rest_to_rest_time(1.0, 1.0, 1.0, 10.0) == pytest.approx(2 * (p + 0.1))
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    d=st.floats(1e-3, 6.0),
+    v=st.floats(0.2, 4.0),
+    a=st.floats(0.5, 15.0),
+    j=st.floats(2.0, 200.0),
+)
+def test_jerk_floor_matches_ruckig(d, v, a, j):
+    assert rest_to_rest_time(d, v, a, j) == pytest.approx(_ruckig_time(d, v, a, j), rel=1e-6)
+
+
+def test_large_jerk_tends_to_the_trapezoid():
+    for d in (0.05, 0.4, 2.0):
+        assert rest_to_rest_time(d, 1.5, 5.0, 1e7) == pytest.approx(
+            rest_to_rest_time(d, 1.5, 5.0), rel=1e-4
+        )
+
+
+def _limits(v=3.0, a=7.0, j=70.0, dof=3):
+    return JointLimits(
+        lower=[-6.0] * dof,
+        upper=[6.0] * dof,
+        velocity=[v] * dof,
+        acceleration=[a] * dof,
+        jerk=[j] * dof,
+    )
+
+
+def test_straight_transit_timing_is_at_its_floor():
+    """Equal limits on every joint: the straight transit's synchronised trapezoid is as fast
+    as the slowest joint alone, i.e. the floor (the bench's straight transits had no slack)."""
+    limits = _limits()
+    rng = np.random.default_rng(3)
+    for _ in range(10):
+        q0, q1 = rng.uniform(-2, 2, 3), rng.uniform(-2, 2, 3)
+        traj = timing.transit_trajectory(np.vstack([q0, q1]), limits)
+        assert traj.duration == pytest.approx(motion_floor(q0, q1, limits, jerk=False), rel=1e-9)
+        assert motion_floor(q0, q1, limits, jerk=True) >= traj.duration
+
+
+def test_return_time_is_the_fastest_way_out():
+    limits = _limits(v=1.0, a=1.0)
+    context = SimpleNamespace(arm=SimpleNamespace(limits=limits), next_q=None)
+    q_pre = np.zeros(3)
+    bins = np.array([[3.0, 0.0, 0.0], [0.0, -2.0, 0.5]])
+    # trapezoids: 3 rad -> 3 + 1 = 4 s; 2 rad -> 2 + 1 = 3 s
+    assert return_time(context, q_pre, bins) == pytest.approx(3.0)
+    assert return_time(context, q_pre, None) == 0.0
+    # with the next fruit's pre-grasp at the first bin configuration, that one wins: 4 + 0 s
+    # vs 3 s + (3 rad on joint 0: 4 s)
+    context.next_q = bins[0]
+    assert return_time(context, q_pre, bins) == pytest.approx(4.0)
