@@ -41,6 +41,12 @@ POCKET_MOVES = (0.02, 0.04, 0.08, 0.12, 0.16)  # [m] tool moves tried out of a p
 # pair tables (MBM problems 11-25 of each family, 1 s: 89/105 solved at 1.0, 84/105 at 0.2);
 # OMPL still runs when the covers block every escape or the search tree fills up
 SPHERE_SHARE = 1.0
+# iterations before a root whose tree has not grown gets a pocket escape (an exact
+# certification, ~15 ms): with balanced turns (sphere_rrt.BALANCE) such a root gets most
+# turns and usually grows later; MBM 1 s, bookshelf_small/thin/cage 0-19 and bookshelf_tall/
+# table_under_pick 20-44: all solved at 64, 512 and never, mean 48.6 -> 40.7 ms (tall) and
+# 35 -> 29 ms (small, never) with fewer pocket escapes
+POCKET_AFTER = 512
 SHORTCUT_PER_EDGE = 0.25  # random shortcut rounds per edge the search checked (deterministic)
 
 
@@ -513,6 +519,7 @@ def _sphere_solve(checker, edge, q_start, goals, opt, t0: float, stats: dict):
         deadline=deadline,
         stats=counters,
         unstick=unstick,
+        stuck_after=POCKET_AFTER,
     )
     stats["search_counts"] = counters.tolist()
     if path is None:
