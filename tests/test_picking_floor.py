@@ -87,3 +87,27 @@ def test_return_time_is_the_fastest_way_out():
     # vs 3 s + (3 rad on joint 0: 4 s)
     context.next_q = bins[0]
     assert return_time(context, q_pre, bins) == pytest.approx(4.0)
+
+
+def test_chain_of_trapezoids_runs_on_the_segments_at_their_floors():
+    """Stopping at each waypoint: the duration is the sum of each segment's floor (closed
+    form), every sample lies on the polyline, and it beats the quintic chain (jerk-bound)."""
+    from arm.trajectory import verify_trajectory
+
+    limits = _limits()
+    path = np.array([[0.0, 0.0, 0.0], [0.6, -0.2, 0.1], [0.6, 0.5, 0.3], [-0.4, 0.5, 0.0]])
+    traj = timing.chain_of_trapezoids(path, limits)
+    floors = [
+        motion_floor(a, b, limits, jerk=False) for a, b in zip(path[:-1], path[1:], strict=True)
+    ]
+    assert traj.duration == pytest.approx(sum(floors), rel=1e-9)
+    assert traj.duration < timing.chain_of_quintics(path, limits).duration
+    assert verify_trajectory(traj, limits, check_jerk=False).ok
+    q = traj.sample(np.linspace(0.0, traj.duration, 400)).q
+    # distance of each sample to the nearest segment of the polyline
+    a, b = path[:-1], path[1:]
+    ab = b - a
+    s = np.clip(np.einsum("nkd,kd->nk", q[:, None] - a, ab) / np.sum(ab * ab, axis=1), 0, 1)
+    gap = np.linalg.norm(q[:, None] - (a + s[..., None] * ab), axis=2).min(axis=1)
+    assert gap.max() < 1e-9
+    np.testing.assert_allclose(traj.sample(traj.duration).q, path[-1], atol=1e-12)

@@ -9,11 +9,12 @@ clearance margin that bounds how far the trajectory strays from them
 trajectory that misses a limit only by its time scaling is slowed down (exactly, by time
 scaling) until it passes; one that fails certification is re-timed through its corners
 blended (:mod:`planning.picking.blend`), through densified paths (points every 0.05 or 0.15
-rad, so the spline hugs the certified straight segments) and as rest-to-rest quintics along
-the planner's own straight segments: the fastest that passes is kept (taking the first that
-passed left some transits 40% slower than needed), checked in order of duration. A
-trajectory that runs exactly along the straight segments of its path (a two-waypoint path,
-or the quintic chain) is certified by certifying those segments.
+rad, so the spline hugs the certified straight segments) and as rest-to-rest quintics
+(without a jerk limit also trapezoids) along the planner's own straight segments: the
+fastest that passes is kept (taking the first that passed left some transits 40% slower than
+needed), checked in order of duration. A trajectory that runs exactly along the straight
+segments of its path (a two-waypoint path, or the quintic or trapezoid chain) is certified by
+certifying those segments.
 """
 
 from __future__ import annotations
@@ -189,6 +190,11 @@ def check_motion(
     if path.shape[0] > 2:
         pool += [(t, check_jerk, False) for t in fallback_timings(context, path, check_jerk)]
         pool.append((timing.chain_of_quintics(path, context.limits), True, True))
+        if not check_jerk:
+            # without a jerk limit the trapezoids along the segments stop at each waypoint
+            # faster than the quintics (bench orchard: places near a held-fruit contact that
+            # only the on-segment proof certifies took 6.7 s as quintics)
+            pool.append((timing.chain_of_trapezoids(path, context.limits), False, True))
     best = None
     for candidate in sorted(pool[1:], key=lambda c: c[0].duration):
         if best is not None and candidate[0].duration >= best.trajectory.duration:

@@ -86,6 +86,23 @@ def chain_of_quintics(path: np.ndarray, limits: JointLimits) -> Trajectory:
     return concatenate(pieces)
 
 
+def chain_of_trapezoids(path: np.ndarray, limits: JointLimits) -> Trajectory:
+    """Rest-to-rest time-optimal trapezoids (:func:`_toppra_straight`) along every segment of
+    ``path`` (K, dof) [rad], for motions without a jerk limit (transits).
+
+    Exactly on the straight segments like :func:`chain_of_quintics`, and faster: a quintic's
+    duration meets the jerk limit too (UR5e: 0.76 s for 0.5 rad against the trapezoid's
+    0.55 s).
+    """
+    from arm.trajectory import concatenate
+
+    path = _dedupe(np.asarray(path, dtype=float))
+    if path.shape[0] < 2:
+        return Trajectory.hold(path[0], _MIN_DURATION)
+    pieces = [_toppra_straight(a, b, limits) for a, b in zip(path[:-1], path[1:], strict=True)]
+    return concatenate(pieces)
+
+
 def transit_trajectory(
     path: np.ndarray,
     limits: JointLimits,
