@@ -111,3 +111,33 @@ def test_chain_of_trapezoids_runs_on_the_segments_at_their_floors():
     gap = np.linalg.norm(q[:, None] - (a + s[..., None] * ab), axis=2).min(axis=1)
     assert gap.max() < 1e-9
     np.testing.assert_allclose(traj.sample(traj.duration).q, path[-1], atol=1e-12)
+
+
+def test_direct_profile_of_a_joined_transit():
+    """One joint moving, ending at speed: near the closed-form acceleration-limited time
+    (accelerate to v, cruise, slow to the end velocity; the finite jerk bound adds ~1/JERK_RATE
+    per corner), at the asked end velocity, and faster than toppra on the same ends."""
+    from arm.trajectory import toppra_retime, verify_trajectory
+    from planning.picking.join import JERK_RATE, direct_profile
+
+    v, a, d, v_end = 3.0, 7.0, 2.5, 1.2
+    limits = _limits(v=v, a=a)
+    path = np.array([[0.0, 0.3, -0.2], [d, 0.3, -0.2]])
+    qd = np.array([v_end, 0.0, 0.0])
+    traj = direct_profile(path, limits, qd_goal=qd)
+    closed = v / (2 * a) + (v - v_end) ** 2 / (2 * a * v) + d / v
+    assert closed <= traj.duration <= closed + 4.0 / JERK_RATE
+    end = traj.sample(traj.duration)
+    np.testing.assert_allclose(end.q, path[1], atol=1e-9)
+    np.testing.assert_allclose(end.qd, qd, atol=1e-6)
+    assert verify_trajectory(traj, limits, check_jerk=False).ok
+    # a diagonal move ending along another direction: no slower than toppra's spline
+    path = np.array([[0.0, 0.0, 0.0], [1.2, -0.8, 0.4]])
+    qd = np.array([0.5, 0.6, 0.0])
+    old = toppra_retime(path, limits, qd_goal=qd).trajectory
+    new = direct_profile(path, limits, qd_goal=qd)
+    assert new.duration <= old.duration
+    np.testing.assert_allclose(new.sample(new.duration).qd, qd, atol=1e-6)
+    start = direct_profile(path, limits, qd_start=qd)
+    np.testing.assert_allclose(start.sample(0.0).qd, qd, atol=1e-6)
+    np.testing.assert_allclose(start.sample(start.duration).qd, 0.0, atol=1e-6)

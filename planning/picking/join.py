@@ -4,9 +4,11 @@ The arm must be at rest while the gripper acts (grasp, release), not at the pre-
 the detach hands over to the transit to the bin. :class:`JoinAtSpeed` re-times a transit and
 the Cartesian stage next to it so that they meet at a common joint velocity along the line:
 
-- ``transit -> approach``: the transit (toppra, :func:`arm.trajectory.toppra_retime`) ends at
-  the pre-grasp moving along the approach line at its top rate; the approach (jerk-limited,
-  :mod:`planning.picking.line_timing`) starts at that rate and stops at the grasp.
+- ``transit -> approach``: the transit (toppra, :func:`arm.trajectory.toppra_retime`, or for
+  a straight transit the faster of that and ruckig's synchronised profile,
+  :func:`direct_profile`) ends at the pre-grasp moving along the approach line at its top
+  rate; the approach (jerk-limited, :mod:`planning.picking.line_timing`) starts at that rate
+  and stops at the grasp.
 - ``detach -> place``: the detach starts at rest at the grasp and ends at its top rate; the
   transit to the bin starts with that velocity and stops at the bin.
 
@@ -23,10 +25,17 @@ from __future__ import annotations
 import logging
 import time
 from contextlib import contextmanager
+from dataclasses import replace
 
 import numpy as np
 
-from arm.trajectory import Trajectory, toppra_retime, verify_trajectory
+from arm.trajectory import (
+    TimingResult,
+    Trajectory,
+    ruckig_point_to_point,
+    toppra_retime,
+    verify_trajectory,
+)
 from planning.picking.checking import SampledCertificate, certify_trajectory
 from planning.picking.context import PickContext
 from planning.picking.line_timing import LinePath, line_trajectory
@@ -118,6 +127,16 @@ class JoinAtSpeed:
                 timed = toppra_retime(path, context.limits, qd_goal=qd)
             else:
                 timed = toppra_retime(path, context.limits, qd_start=qd)
+        fast = direct_profile(
+            path,
+            context.limits,
+            qd_start=None if into_line else qd,
+            qd_goal=qd if into_line else None,
+        )
+        if fast is not None and (
+            not timed.ok or timed.trajectory is None or fast.duration < timed.trajectory.duration
+        ):
+            timed = TimingResult(True, fast, "")
         if into_line:
             cart_traj = line_trajectory(
                 line, speed, context.limits, context.arm.limits, u_rate_start=rate
@@ -143,6 +162,29 @@ class JoinAtSpeed:
         if jump > 1e-6 * max(1.0, float(np.max(np.abs(qd)))):
             return None, f"velocity mismatch {jump:.2g} rad/s at the junction"
         return (first, second), ""
+
+
+#: Jerk bound of :func:`direct_profile`, as a multiple of the acceleration bound [1/s]: a
+#: transit is timed without a jerk limit (toppra), so this only keeps ruckig's profile finite
+#: (the acceleration limit is reached in 1/JERK_RATE s).
+JERK_RATE = 100.0
+
+
+def direct_profile(path: np.ndarray, limits, *, qd_start=None, qd_goal=None) -> Trajectory | None:
+    """Time-optimal synchronised profile of a straight transit ``path`` (2, dof) with moving
+    ends (ruckig, every joint reaching its boundary velocity at once), or None.
+
+    toppra must keep to a spline through the two waypoints that turns into the boundary
+    velocity's direction; ruckig moves each joint on its own profile (the joints arrive
+    together), which leaves the straight segment too and is often faster. Like the toppra
+    timing it is checked by the caller (the verifier without jerk, the sampled collision
+    certificate).
+    """
+    if path.shape[0] != 2:
+        return None
+    bounded = replace(limits, jerk=JERK_RATE * np.asarray(limits.acceleration))
+    result = ruckig_point_to_point(path[0], path[1], bounded, qd_start=qd_start, qd_goal=qd_goal)
+    return result.trajectory if result.ok else None
 
 
 @contextmanager
