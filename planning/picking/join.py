@@ -47,8 +47,10 @@ log = logging.getLogger(__name__)
 #: Sampling interval of the certification of a re-timed motion [s].
 SAMPLE_DT = 0.01
 #: Fractions of the line's top rate tried at the junction (the fastest valid pair is kept; a
-#: lead-in waypoint along the line before the junction was tried too and saved nothing).
-RATE_FRACTIONS = (1.0, 0.5)
+#: lead-in waypoint along the line before the junction was tried too and saved nothing; 0.75
+#: saved nothing with toppra's timing alone, and 0.02 s per fruit on bench orchard seeds 0-4
+#: once straight transits are also timed by ruckig).
+RATE_FRACTIONS = (1.0, 0.75, 0.5)
 
 
 def certify_sampled(checker, traj: Trajectory, dt: float = SAMPLE_DT) -> SampledCertificate:
