@@ -27,8 +27,11 @@ from arm.trajectory import Trajectory, verify_trajectory
 
 log = logging.getLogger(__name__)
 
-#: Fraction of each bound handed to ruckig on the first try (the rest absorbs curvature).
-FIRST_MARGIN = 0.9
+#: Fraction of each bound handed to ruckig on the first try (the rest absorbs curvature; the
+#: bounds come from the planning limits, already 0.95 of the arm's, and a profile that still
+#: misses a limit of the arm is recomputed with tighter bounds: 0.9 cost bench orchard seeds
+#: 0-4 0.02 s per fruit against 1.0).
+FIRST_MARGIN = 1.0
 #: Tries with tighter bounds before giving up.
 TRIES = 4
 
