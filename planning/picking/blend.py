@@ -20,8 +20,9 @@ from __future__ import annotations
 import numpy as np
 
 #: Blend sizes tried (fraction of the shorter neighbouring segment, at most 0.5 so that the
-#: blends of two consecutive corners never overlap), largest first.
-BLEND_FRACTIONS = (0.4, 0.15)
+#: blends of two consecutive corners never overlap), largest first (0.5 added: on bench orchard
+#: it was the fastest that passes for several places whose splines failed).
+BLEND_FRACTIONS = (0.5, 0.4, 0.15)
 #: Points per blend curve, and the most spacing [rad] (max-norm) of points on straight parts.
 BLEND_POINTS = 9
 LINE_STEP = 0.1

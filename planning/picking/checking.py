@@ -210,10 +210,17 @@ def check_motion(
 def fallback_timings(context, path: np.ndarray, check_jerk: bool) -> list[Trajectory]:
     """Toppra timings of ``path`` (K > 2, 6) that stay nearer its straight segments than a
     spline through its waypoints: corners blended (:data:`BLEND_FRACTIONS`, only for motions
-    without a jerk limit) and the path densified every :data:`DENSE_STEPS` rad."""
+    without a jerk limit) and the path densified every :data:`DENSE_STEPS` rad, each along
+    the spline with :data:`FALLBACK_ENDS` end conditions (bench orchard --scenes 20: with
+    clamped ends only and no 0.5 blend (:mod:`.blend`) or step, 17 transits whose splines
+    failed took ~4 s more in all than the fastest of these that passes)."""
     paths = [] if check_jerk else [blended_path(path, f) for f in BLEND_FRACTIONS]
     paths += [densify(path, step) for step in DENSE_STEPS]
-    return [timing.transit_trajectory(p, context.limits) for p in paths]
+    return [
+        timing.transit_trajectory(p, context.limits, bc_type=bc)
+        for p in paths
+        for bc in FALLBACK_ENDS
+    ]
 
 
 def _check_one(
@@ -245,7 +252,9 @@ def _check_one(
 
 
 #: Densification steps [rad] of the toppra fallbacks of :func:`check_motion`.
-DENSE_STEPS = (0.05, 0.15)
+DENSE_STEPS = (0.05, 0.15, 0.5)
+#: End conditions of the splines of the toppra fallbacks.
+FALLBACK_ENDS = ("clamped", "not-a-knot")
 
 
 def densify(path: np.ndarray, step: float) -> np.ndarray:
