@@ -48,6 +48,13 @@ SPHERE_SHARE = 1.0
 # 35 -> 29 ms (small, never) with fewer pocket escapes
 POCKET_AFTER = 512
 SHORTCUT_PER_EDGE = 0.25  # random shortcut rounds per edge the search checked (deterministic)
+# [rad] shortcut candidates gaining less length than this are not checked (the edge check is
+# the cost): greedy skip-ahead jumps, random shortcuts. MBM 1 s, bookshelf_small/tall/thin and
+# table_under_pick 0-14 (60 problems, interleaved): 0/0: median 26.1 ms (shortcutting 8.8 ms),
+# path length median/mean 7.458/7.752 rad; 0.05/0.1: 22.3 ms (6.0), 7.453/7.785;
+# 0.05/0.2: 20.8 ms (5.8), 7.478/7.839; 0.05/0.3: 20.7 ms (5.2), 7.478/7.889
+GREEDY_MIN_GAIN = 0.05
+SHORTCUT_MIN_GAIN = 0.2
 
 
 @dataclass(frozen=True)
@@ -537,6 +544,8 @@ def _sphere_solve(checker, edge, q_start, goals, opt, t0: float, stats: dict):
             rounds=min(rounds, opt.shortcut_rounds),
             deadline=t0 + opt.timeout,
             stats=counters,
+            min_gain=SHORTCUT_MIN_GAIN,
+            greedy_gain=GREEDY_MIN_GAIN,
         )
     stats["sphere_simplify"] = time.perf_counter() - t
     stats["search_counts"] = counters.tolist()

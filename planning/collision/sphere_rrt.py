@@ -163,14 +163,30 @@ def rrtc_run(T, par, counts, lo, hi, step, iters, seed, balance, max_steps, rate
 
 
 @nb.njit(cache=True)
+def _gain(path, i, k):
+    """Length [rad] saved by the straight edge path[i] -> path[k] over the waypoints between."""
+    arc = 0.0
+    for m in range(i, k):
+        d = 0.0
+        for j in range(path.shape[1]):
+            d += (path[m + 1, j] - path[m, j]) ** 2
+        arc += math.sqrt(d)
+    d = 0.0
+    for j in range(path.shape[1]):
+        d += (path[k, j] - path[i, j]) ** 2
+    return arc - math.sqrt(d)
+
+
+@nb.njit(cache=True)
 def greedy_shortcut(path, n, max_steps, rates, pair_rates, C, joint, local, c_first, b_first,
                     coarse0, bound0, body_joint, obs_mask, otype, oinv, oparam, ocenter,
-                    orad, pairs, stats):  # fmt: skip
+                    orad, pairs, stats, min_gain=0.0):  # fmt: skip
     """Skip ahead to far visible waypoints: from each kept waypoint i, jump to the farthest of
     i + 1, i + 2, i + 4, ... whose straight edge the covers certify (and to the last
     waypoint when every doubling passed), so mostly short edges are checked (O(K log K)
-    instead of O(K^2) long ones). Rewrites path[:m] in place and returns m; consecutive
-    waypoints keep their already certified edge."""
+    instead of O(K^2) long ones). A jump gaining less than ``min_gain`` [rad] of length is
+    not checked (not taken; the doubling goes on). Rewrites path[:m] in place and returns m;
+    consecutive waypoints keep their already certified edge."""
     res = np.empty(4)
     m = 1
     i = 0
@@ -178,6 +194,9 @@ def greedy_shortcut(path, n, max_steps, rates, pair_rates, C, joint, local, c_fi
         nxt = i + 1
         gap = 2
         while i + gap < n:
+            if min_gain > 0.0 and _gain(path, i, i + gap) < min_gain:
+                gap *= 2
+                continue
             if not edge_free(path[i], path[i + gap], rates, pair_rates, C, joint, local,
                              c_first, b_first, coarse0, bound0, body_joint, obs_mask, otype,
                              oinv, oparam, ocenter, orad, pairs, max_steps, res,
@@ -185,7 +204,12 @@ def greedy_shortcut(path, n, max_steps, rates, pair_rates, C, joint, local, c_fi
                 break
             nxt = i + gap
             gap *= 2
-        if i + gap >= n and nxt < n - 1 and nxt > i + 1:
+        if (
+            i + gap >= n
+            and nxt < n - 1
+            and nxt > i + 1
+            and not (min_gain > 0.0 and _gain(path, i, n - 1) < min_gain)
+        ):
             if edge_free(path[i], path[n - 1], rates, pair_rates, C, joint, local, c_first,
                          b_first, coarse0, bound0, body_joint, obs_mask, otype, oinv, oparam,
                          ocenter, orad, pairs, max_steps, res, stats):  # fmt: skip
@@ -199,10 +223,12 @@ def greedy_shortcut(path, n, max_steps, rates, pair_rates, C, joint, local, c_fi
 @nb.njit(cache=True)
 def random_shortcut(path, n, rounds, seed, max_steps, rates, pair_rates, C, joint, local,
                     c_first, b_first, coarse0, bound0, body_joint, obs_mask, otype, oinv,
-                    oparam, ocenter, orad, pairs, stats):  # fmt: skip
+                    oparam, ocenter, orad, pairs, stats, min_gain=0.0):  # fmt: skip
     """``rounds`` random shortcuts between two points on the path (by arc length); the
     stretch between them is replaced by the straight edge when the covers certify it. Points
     on certified edges split them into certified pieces, so the path stays certified.
+    A candidate whose length gain (stretch minus chord) [rad] is below ``min_gain`` is
+    skipped without checking its edge (the check is the cost; its draws still happen).
     ``seed`` >= 0 reseeds numba's generator. path has room for n + 2 * rounds rows; returns
     the new count."""
     if seed >= 0:
@@ -243,6 +269,12 @@ def random_shortcut(path, n, rounds, seed, max_steps, rates, pair_rates, C, join
         for j in range(dof):
             pa[j] = path[ia, j] + fa * (path[ia + 1, j] - path[ia, j])
             pb[j] = path[ib, j] + fb * (path[ib + 1, j] - path[ib, j])
+        if min_gain > 0.0:
+            chord = 0.0
+            for j in range(dof):
+                chord += (pb[j] - pa[j]) ** 2
+            if (y - x) - math.sqrt(chord) < min_gain:
+                continue
         if not edge_free(pa, pb, rates, pair_rates, C, joint, local, c_first, b_first,
                          coarse0, bound0, body_joint, obs_mask, otype, oinv, oparam,
                          ocenter, orad, pairs, max_steps, res, stats):  # fmt: skip
@@ -374,20 +406,23 @@ def _unstick(T, par, counts, n_goals, unstick) -> None:
 
 def sphere_shortcut(checker, path: np.ndarray, *, seed: int, rounds: int, deadline: float,
                     max_walk: int = 400, chunk: int = 8,
-                    stats: np.ndarray | None = None) -> np.ndarray:  # fmt: skip
+                    stats: np.ndarray | None = None,
+                    min_gain: float = 0.0, greedy_gain: float = 0.0) -> np.ndarray:  # fmt: skip
     """Shorten a cover-certified path: the greedy skip-ahead pass, then up to
     ``rounds`` random shortcuts (in chunks between deadline checks), every new edge certified
-    by :func:`edge_free`. Same seed, same result (given the same rounds completed)."""
+    by :func:`edge_free` (random candidates gaining less than ``min_gain`` [rad] of length, and
+    greedy jumps gaining less than ``greedy_gain``, are not checked). Same seed, same result
+    (given the same rounds completed)."""
     args = _kernel_args(checker)
     st = stats if stats is not None else np.zeros(NSTAT, np.int64)
     buf = np.zeros((len(path) + 2 * max(rounds, 0) + 2, path.shape[1]))
     buf[: len(path)] = path
-    n = greedy_shortcut(buf, len(path), int(max_walk), *args, st)
+    n = greedy_shortcut(buf, len(path), int(max_walk), *args, st, float(greedy_gain))
     s = int(seed) & 0x7FFFFFFF
     done = 0
     while done < rounds and n >= 3 and time.perf_counter() < deadline:
         k = min(chunk, rounds - done)
-        n = random_shortcut(buf, n, k, s, int(max_walk), *args, st)
+        n = random_shortcut(buf, n, k, s, int(max_walk), *args, st, float(min_gain))
         s = -1
         done += k
     return buf[:n].copy()
