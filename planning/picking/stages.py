@@ -27,6 +27,7 @@ from arm.trajectory import Trajectory
 from planning.picking import timing
 from planning.picking.checking import MIN_CLEARANCE, check_motion, describe_blockers
 from planning.picking.context import PickContext, fruit_name
+from planning.picking.detour import detour_candidates
 from planning.picking.grasps import (
     ROUND_KINDS,
     STEM_KINDS,
@@ -533,6 +534,11 @@ PLANNER_GOALS = 4
 #: fruit to "timeout: no path within 3 s" once it had the whole budget).
 TIMEOUT_RETRY_FACTOR = 3.0
 RETRY_PLANNER = "rrtconnect"
+#: A blocked straight transit also tries one-waypoint detours around its blocked point
+#: (:mod:`planning.picking.detour`; bench orchard seeds 0-4: 4.17 -> 4.09 s arm time per
+#: fruit, the 11 blocked transits that went to the planner or through the ready posture
+#: became 9-10 detours, 2-3 via the ready posture).
+DETOURS = True
 
 
 @dataclass
@@ -576,12 +582,20 @@ def plan_transit(
     if onward is not None:
         cost = cost + move_time(goals, np.asarray(onward, dtype=float), context.limits)
     order = np.argsort(cost, kind="stable")
+    blocked = []
     for k in order[:2]:
-        path = np.vstack([q_from, goals[k]])
-        if checker.certify_path(path, max_steps=SPECULATIVE_STEPS).ok:
-            return time_path(context, checker, path)
+        edge = checker.certify_edge(q_from, goals[k], max_steps=SPECULATIVE_STEPS)
+        if edge.ok:
+            return time_path(context, checker, np.vstack([q_from, goals[k]]))
+        blocked.append((k, edge.t))
     vmax = context.limits.velocity
     vias = []
+    if DETOURS:
+        lim = context.limits
+        for k, t in blocked:
+            vias += detour_candidates(
+                checker, q_from, goals[k], t, vmax, lower=lim.lower, upper=lim.upper
+            )
     if context.q_ref is not None:
         vias += [np.vstack([q_from, context.q_ref, goals[k]]) for k in order[:2]]
     vias += [np.asarray(p) for p in extra]
