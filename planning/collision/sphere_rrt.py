@@ -453,4 +453,5 @@ def warm_up(checker) -> None:
     sphere_shortcut(checker, path, seed=0, rounds=1, deadline=time.perf_counter() + 1.0)
     bent = np.zeros((5, checker.arm.dof))  # a corner greedy_shortcut keeps, for random_shortcut
     bent[1, 0] = bent[2, 0] = bent[2, 1] = 1e-3
-    random_shortcut(bent, 3, 1, 0, 0, *_kernel_args(checker), np.zeros(NSTAT, np.int64))
+    # min_gain passed as sphere_shortcut passes it (an omitted default is another signature)
+    random_shortcut(bent, 3, 1, 0, 0, *_kernel_args(checker), np.zeros(NSTAT, np.int64), 0.0)
