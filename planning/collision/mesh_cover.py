@@ -518,26 +518,26 @@ def _one_per_cell(points: np.ndarray, cell: float, rank: np.ndarray | None = Non
     return np.sort(order[first])
 
 
-def _cache_dir() -> Path | None:
-    """``$HARVEST_ARM_CACHE`` (empty: no disk cache), else ``$XDG_CACHE_HOME/harvest-arm`` or
-    ``~/.cache/harvest-arm``, plus ``mesh-covers``."""
+def disk_cache_dir(kind: str = "mesh-covers") -> Path | None:
+    """The folder for cached ``kind`` files: ``$HARVEST_ARM_CACHE/kind`` (empty: no disk
+    cache, None), else ``$XDG_CACHE_HOME/harvest-arm/kind`` or ``~/.cache/harvest-arm/kind``."""
     root = os.environ.get("HARVEST_ARM_CACHE")
     if root == "":
         return None
     if not root:
         root = str(Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "harvest-arm")
-    return Path(root) / "mesh-covers"
+    return Path(root) / kind
 
 
 def cached_medial_cover(
     vertices: np.ndarray, triangles: np.ndarray, tolerance: float
 ) -> np.ndarray:
     """:func:`medial_cover`, stored on disk (``~/.cache/harvest-arm/mesh-covers``, see
-    :func:`_cache_dir`) keyed by the mesh data, the tolerance and this module's source, so an
+    :func:`disk_cache_dir`) keyed by the mesh data, the tolerance and this module's source, so an
     edited construction never reuses old covers (``HARVEST_ARM_CACHE=""`` disables it)."""
     V = np.ascontiguousarray(vertices, np.float64)
     T = np.ascontiguousarray(triangles, np.int64)
-    folder = _cache_dir()
+    folder = disk_cache_dir()
     if folder is None:
         return medial_cover(V, T, tolerance)
     h = hashlib.sha256()

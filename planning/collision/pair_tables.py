@@ -49,6 +49,7 @@ from pathlib import Path
 import fcl
 import numpy as np
 
+from planning.collision.mesh_cover import disk_cache_dir
 from planning.collision.robot import RobotBody
 
 log = logging.getLogger(__name__)
@@ -309,17 +310,6 @@ def padded_rows(rows: np.ndarray, gap: float) -> np.ndarray:
     return out
 
 
-def _cache_dir() -> Path | None:
-    """``$HARVEST_ARM_CACHE`` (empty: no disk cache), else ``$XDG_CACHE_HOME/harvest-arm`` or
-    ``~/.cache/harvest-arm``, plus ``pair-tables``."""
-    root = os.environ.get("HARVEST_ARM_CACHE")
-    if root == "":
-        return None
-    if not root:
-        root = str(Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "harvest-arm")
-    return Path(root) / "pair-tables"
-
-
 def _key(bodies, n_arm, pairs, pair_rates, C, n) -> str:
     h = hashlib.sha256()
     h.update(Path(__file__).read_bytes())
@@ -345,13 +335,14 @@ def pair_rows(
     C: np.ndarray,
     n: int = CELLS,
 ) -> np.ndarray:
-    """:func:`build_rows`, memoised in the process and cached on disk (see :func:`_cache_dir`)."""
+    """:func:`build_rows`, memoised in the process and cached on disk (``pair-tables`` in
+    :func:`planning.collision.mesh_cover.disk_cache_dir`)."""
     pairs = np.ascontiguousarray(pairs, np.int64).reshape(-1, 2)
     key = _key(bodies, n_arm, pairs, pair_rates, C, n)
     hit = _MEMO.get(key)
     if hit is not None:
         return hit
-    folder = _cache_dir()
+    folder = disk_cache_dir("pair-tables")
     path = folder / f"{key}.npy" if folder is not None else None
     rows = None
     if path is not None and path.exists():
