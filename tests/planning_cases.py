@@ -1,4 +1,5 @@
-"""Shared planning test cases: a wall across a UR5e joint motion, and a dense exact re-check."""
+"""Shared planning test cases: a wall across a UR5e joint motion, a dense exact re-check, and a
+closed-form segment-box test for joint-space stand-ins."""
 
 from __future__ import annotations
 
@@ -38,3 +39,19 @@ def near_contact(checker: CollisionChecker, qa=Q_START, qb=Q_GOAL, n: int = 400)
         if b <= 0.0 and checker.clearance(q) >= 1e-3:
             return q
     raise AssertionError("no near-contact configuration on the segment")
+
+
+def segment_meets_box(a: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> bool:
+    """Slab test (closed form): does the segment a -> b meet the axis-aligned box [lo, hi]."""
+    d = b - a
+    t0, t1 = 0.0, 1.0
+    for j in range(a.shape[0]):
+        if abs(d[j]) < 1e-15:
+            if not lo[j] <= a[j] <= hi[j]:
+                return False
+            continue
+        u, v = (lo[j] - a[j]) / d[j], (hi[j] - a[j]) / d[j]
+        t0, t1 = max(t0, min(u, v)), min(t1, max(u, v))
+        if t0 > t1:
+            return False
+    return True

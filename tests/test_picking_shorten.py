@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from planning_cases import segment_meets_box
 
 from arm.model import load_arm
 from planning.picking.context import PickContext
@@ -26,18 +27,7 @@ class BoxChecker:
         self.calls = 0
 
     def hits(self, a, b) -> bool:
-        d = b - a
-        t0, t1 = 0.0, 1.0
-        for j in range(a.shape[0]):
-            if abs(d[j]) < 1e-15:
-                if not self.lo[j] <= a[j] <= self.hi[j]:
-                    return False
-                continue
-            u, v = (self.lo[j] - a[j]) / d[j], (self.hi[j] - a[j]) / d[j]
-            t0, t1 = max(t0, min(u, v)), min(t1, max(u, v))
-            if t0 > t1:
-                return False
-        return True
+        return segment_meets_box(a, b, self.lo, self.hi)
 
     def certify_edge(self, a, b, **_):
         self.calls += 1
