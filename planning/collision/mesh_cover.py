@@ -554,11 +554,18 @@ def cached_medial_cover(
         except (OSError, ValueError):
             pass
     spheres = medial_cover(V, T, tolerance)
+    save_cached(path, spheres, "mesh cover")
+    return spheres
+
+
+def save_cached(path: Path, array: np.ndarray, what: str) -> None:
+    """Write ``array`` to the cache file ``path`` (.npy) whole or not at all (a temporary file
+    renamed over it, so a parallel reader never sees half a file); a cache that cannot be
+    written is logged, never an error."""
     try:
-        folder.mkdir(parents=True, exist_ok=True)
+        path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_suffix(f".{os.getpid()}.tmp.npy")
-        np.save(tmp, spheres)
+        np.save(tmp, array)
         tmp.replace(path)
     except OSError as error:
-        log.info("mesh cover cache not written (%s)", error)
-    return spheres
+        log.info("%s cache not written (%s)", what, error)

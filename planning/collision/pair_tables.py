@@ -43,13 +43,12 @@ from __future__ import annotations
 import hashlib
 import logging
 import math
-import os
 from pathlib import Path
 
 import fcl
 import numpy as np
 
-from planning.collision.mesh_cover import disk_cache_dir
+from planning.collision.mesh_cover import disk_cache_dir, save_cached
 from planning.collision.robot import RobotBody
 
 log = logging.getLogger(__name__)
@@ -355,12 +354,6 @@ def pair_rows(
     if rows is None:
         rows = build_rows(bodies, n_arm, pairs, pair_rates, C, n)
         if path is not None:
-            try:
-                folder.mkdir(parents=True, exist_ok=True)
-                tmp = path.with_suffix(f".{os.getpid()}.tmp.npy")
-                np.save(tmp, rows)
-                tmp.replace(path)
-            except OSError as error:
-                log.info("pair table cache not written (%s)", error)
+            save_cached(path, rows, "pair table")
     _MEMO[key] = rows
     return rows
