@@ -77,3 +77,39 @@ class JointLimits:
             acceleration=self.acceleration * acceleration,
             jerk=None if self.jerk is None else self.jerk * acceleration,
         )
+
+
+def check_joint_limits(
+    field: str,
+    q: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    degrees: bool,
+    fix: str = "add --deg",
+) -> np.ndarray:
+    """Return ``q`` [rad] when it lies within [lower, upper], else InvalidInput naming the joint.
+
+    The message shows the value as the user typed it (degrees with ``--deg``) and, when the
+    numbers would fit the limits read as degrees, says so: ``fk ur5e 0 -90 90 ...`` without
+    ``--deg`` is the usual slip.
+
+    Args:
+        field: flag or file field for the message (``--ref``, ``mount.q``).
+        q: joint positions [rad], shape (dof,).
+        lower, upper: joint position limits [rad], shape (dof,).
+        degrees: the user gave degrees (only changes how the value is shown).
+        fix: what the message tells the user to do about degrees (a file field: "convert to
+            rad").
+
+    The field's index counts joints from 1, as the message does.
+    """
+    outside = np.flatnonzero(~((q >= lower) & (q <= upper)))  # NaN is outside too
+    if outside.size == 0:
+        return q
+    j = int(outside[0])
+    shown = float(np.degrees(q[j])) if degrees else float(q[j])
+    expected = f"within joint {j + 1}'s limits [{lower[j]:.6g}, {upper[j]:.6g}] rad"
+    as_degrees = np.radians(q)
+    if not degrees and np.all((as_degrees >= lower) & (as_degrees <= upper)):
+        expected += f" (these look like degrees: {fix})"
+    raise InvalidInput(f"{field}[{j + 1}]", round(shown, 6), expected)

@@ -103,7 +103,7 @@ def test_plan_checks_the_output_path_before_planning(tmp_path, case):
         ({"home": [0.0] * 7}, "home: got [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0], expected 6 joint"),
         ({"bin": {"q": [0, 1]}}, "bin.q: got [0.0, 1.0], expected 6 joint values"),
         # the UR5e's elbow turns within +-pi (its datasheet): 3.5 rad is beyond it
-        ({"home": [0, -1.5, 3.5, 0, 0, 0]}, "home[2]: got 3.5, expected within joint 3's limits"),
+        ({"home": [0, -1.5, 3.5, 0, 0, 0]}, "home[3]: got 3.5, expected within joint 3's limits"),
     ],
 )
 def test_plan_checks_scene_joint_vectors_against_the_arm(tmp_path, changes, expected):
@@ -120,7 +120,7 @@ def test_check_scene_joints_without_the_cli():
     check_scene_joints(Scene([], [fruit], np.zeros(6), DropPose(None, np.zeros(6))), arm)
     with pytest.raises(InvalidInput, match=r"^bin\.q: .*expected 6 joint values"):
         check_scene_joints(Scene([], [fruit], None, DropPose(None, np.zeros(5))), arm)
-    with pytest.raises(InvalidInput, match=r"^home\[1\]: got nan"):
+    with pytest.raises(InvalidInput, match=r"^home\[2\]: got nan"):
         check_scene_joints(Scene([], [fruit], np.array([0, math.nan, 0, 0, 0, 0])), arm)
 
 

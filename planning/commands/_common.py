@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from arm.errors import InvalidInput
+from arm.limits import check_joint_limits  # noqa: F401  (re-exported for the commands)
 
 
 def add_json_flag(parser: argparse.ArgumentParser) -> None:
@@ -57,40 +58,6 @@ def parse_joint_vector(field: str, text: str | list[str], dof: int, degrees: boo
     if values.shape != (dof,) or not np.all(np.isfinite(values)):
         raise InvalidInput(field, text, f"{dof} finite numbers")
     return np.radians(values) if degrees else values
-
-
-def check_joint_limits(
-    field: str,
-    q: np.ndarray,
-    lower: np.ndarray,
-    upper: np.ndarray,
-    degrees: bool,
-    fix: str = "add --deg",
-) -> np.ndarray:
-    """Return ``q`` [rad] when it lies within [lower, upper], else InvalidInput naming the joint.
-
-    The message shows the value as the user typed it (degrees with ``--deg``) and, when the
-    numbers would fit the limits read as degrees, says so: ``fk ur5e 0 -90 90 ...`` without
-    ``--deg`` is the usual slip.
-
-    Args:
-        field: flag or file field for the message (``--ref``, ``mount.q``).
-        q: joint positions [rad], shape (dof,).
-        lower, upper: joint position limits [rad], shape (dof,).
-        degrees: the user gave degrees (only changes how the value is shown).
-        fix: what the message tells the user to do about degrees (a file field: "convert to
-            rad").
-    """
-    outside = np.flatnonzero((q < lower) | (q > upper))
-    if outside.size == 0:
-        return q
-    j = int(outside[0])
-    shown = float(np.degrees(q[j])) if degrees else float(q[j])
-    expected = f"within joint {j + 1}'s limits [{lower[j]:.6g}, {upper[j]:.6g}] rad"
-    as_degrees = np.radians(q)
-    if not degrees and np.all((as_degrees >= lower) & (as_degrees <= upper)):
-        expected += f" (these look like degrees: {fix})"
-    raise InvalidInput(f"{field}[{j + 1}]", round(shown, 6), expected)
 
 
 def check_output_path(field: str, path: str, *, folder: bool = False) -> Path:

@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from arm.errors import InvalidInput
+from arm.limits import check_joint_limits
 
 
 def inside(primitive, p_B: np.ndarray) -> bool:
@@ -64,11 +65,4 @@ def check_scene_joints(scene, arm) -> None:
             raise InvalidInput(
                 field, q.tolist(), f"{arm.dof} joint values (one per joint of {arm.name})"
             )
-        outside = np.flatnonzero(~((q >= lower) & (q <= upper)))  # NaN is outside too
-        if outside.size:
-            j = int(outside[0])
-            raise InvalidInput(
-                f"{field}[{j}]",
-                float(q[j]),
-                f"within joint {j + 1}'s limits [{lower[j]:.6g}, {upper[j]:.6g}] rad",
-            )
+        check_joint_limits(field, q, lower, upper, degrees=False, fix="convert to rad")
