@@ -4,11 +4,11 @@ The arm must be at rest while the gripper acts (grasp, release), not at the pre-
 the detach hands over to the transit to the bin. :class:`JoinAtSpeed` re-times a transit and
 the Cartesian stage next to it so that they meet at a common joint velocity along the line:
 
-- ``transit -> approach``: the transit (toppra, :func:`arm.trajectory.toppra_retime`, or for
-  a straight transit the faster of that and ruckig's synchronised profile,
-  :func:`direct_profile`) ends at the pre-grasp moving along the approach line at its top
-  rate; the approach (jerk-limited, :mod:`planning.picking.line_timing`) starts at that rate
-  and stops at the grasp.
+- ``transit -> approach``: the transit (a straight one by ruckig's synchronised profile,
+  :func:`direct_profile`, one with corners by toppra, :func:`arm.trajectory.toppra_retime`)
+  ends at the pre-grasp moving along the approach line at a fraction of its top rate; the
+  approach (jerk-limited, :mod:`planning.picking.line_timing`) starts at that rate and stops
+  at the grasp.
 - ``detach -> place``: the detach starts at rest at the grasp and ends at its top rate; the
   transit to the bin starts with that velocity and stops at the bin.
 
@@ -18,6 +18,8 @@ the line's direction), so each re-timed motion is certified as its own path by
 samples certified, with a clearance margin, by the checker the stage was planned with.
 Both motions pass the trajectory verifier (the Cartesian one with its jerk limit). When any
 check fails, or the joined pair is not faster, the two rest-to-rest motions stay as they were.
+The pairs of the tried rates are timed first and checked in order of duration, so only the
+fastest pair that passes is checked in full (checking every pair cost 30% more planning).
 """
 
 from __future__ import annotations
@@ -30,7 +32,6 @@ from dataclasses import replace
 import numpy as np
 
 from arm.trajectory import (
-    TimingResult,
     Trajectory,
     ruckig_point_to_point,
     toppra_retime,
@@ -92,17 +93,25 @@ class JoinAtSpeed:
         if "path" not in (b if self.cartesian == self.first else a).info:
             return _timed(result, start)
         old = a.trajectory.duration + b.trajectory.duration
-        reason, best = "", None
+        reason, pairs = "", []
         for fraction in RATE_FRACTIONS:
-            pair, why = self._retime(context, a, b, fraction)
+            pair, why = self._timings(context, a, b, fraction)
             if pair is None:
                 reason = reason or why
                 continue
             new = pair[0].duration + pair[1].duration
             if new >= old:
                 reason = reason or f"joined {new:.2f} s is not faster than {old:.2f} s"
-            elif best is None or new < best[0]:
+            else:
+                pairs.append((new, fraction, pair))
+        # the checks in order of duration: the first pair that passes is the fastest valid one
+        best = None
+        for new, fraction, pair in sorted(pairs, key=lambda p: p[0]):
+            why = self._check(context, a, b, pair)
+            if not why:
                 best = (new, pair, fraction)
+                break
+            reason = reason or why
         if best is None:
             result.reason = f"not joined: {reason}"
             return _timed(result, start)
@@ -113,10 +122,20 @@ class JoinAtSpeed:
         result.info = {"saved_s": old - new, "rate_fraction": fraction}
         return _timed(result, start)
 
-    def _retime(self, context, a: StageResult, b: StageResult, fraction: float):
-        """(first, second) re-timed trajectories meeting at speed, or (None, reason)."""
+    def _stages(self, a: StageResult, b: StageResult) -> tuple[StageResult, StageResult]:
+        """(the Cartesian stage, the transit) of the pair."""
         cart = a if self.cartesian == self.first else b
-        transit = b if cart is a else a
+        return cart, (b if cart is a else a)
+
+    def _timings(self, context, a: StageResult, b: StageResult, fraction: float):
+        """(first, second) trajectories meeting at ``fraction`` of the line's top rate, not
+        yet checked, or (None, reason).
+
+        A straight transit is timed by :func:`direct_profile` (faster than toppra's spline in
+        303 of 306 joins of bench orchard seeds 0-4, by 0.01-0.1 s; the 3 others by under
+        1 ms), toppra only where ruckig finds no profile; a transit with corners by toppra.
+        """
+        cart, transit = self._stages(a, b)
         line: LinePath = cart.info["line"]
         speed = cart.info["speed"]
         rate = fraction * line.max_rate(speed, context.limits)
@@ -124,21 +143,6 @@ class JoinAtSpeed:
         u = 0.0 if into_line else 1.0
         qd = rate * line.tangent(u)
         path = np.asarray(transit.info["path"], dtype=float)
-        with quiet_toppra():
-            if into_line:
-                timed = toppra_retime(path, context.limits, qd_goal=qd)
-            else:
-                timed = toppra_retime(path, context.limits, qd_start=qd)
-        fast = direct_profile(
-            path,
-            context.limits,
-            qd_start=None if into_line else qd,
-            qd_goal=qd if into_line else None,
-        )
-        if fast is not None and (
-            not timed.ok or timed.trajectory is None or fast.duration < timed.trajectory.duration
-        ):
-            timed = TimingResult(True, fast, "")
         if into_line:
             cart_traj = line_trajectory(
                 line, speed, context.limits, context.arm.limits, u_rate_start=rate
@@ -147,23 +151,47 @@ class JoinAtSpeed:
             cart_traj = line_trajectory(
                 line, speed, context.limits, context.arm.limits, u_rate_end=rate
             )
-        if not timed.ok or timed.trajectory is None:
-            return None, f"toppra: {timed.reason}"
         if cart_traj is None:
             return None, f"no jerk-limited {cart.name} profile at {fraction:.0%} of its top rate"
-        transit_traj = timed.trajectory
+        transit_traj = direct_profile(
+            path,
+            context.limits,
+            qd_start=None if into_line else qd,
+            qd_goal=qd if into_line else None,
+        )
+        if transit_traj is None:
+            with quiet_toppra():
+                if into_line:
+                    timed = toppra_retime(path, context.limits, qd_goal=qd)
+                else:
+                    timed = toppra_retime(path, context.limits, qd_start=qd)
+            if not timed.ok or timed.trajectory is None:
+                return None, f"toppra: {timed.reason}"
+            transit_traj = timed.trajectory
+        if into_line:
+            return (transit_traj, cart_traj), ""
+        return (cart_traj, transit_traj), ""
+
+    def _check(self, context, a: StageResult, b: StageResult, pair) -> str:
+        """Why the re-timed ``pair`` cannot be used ('' when it passes every check): the
+        transit's verifier (the Cartesian one was verified with its jerk limit when timed),
+        each motion's sampled collision certificate, the velocity match at the junction."""
+        cart, transit = self._stages(a, b)
+        into_line = cart is b
+        transit_traj, cart_traj = (pair[0], pair[1]) if into_line else (pair[1], pair[0])
         report = verify_trajectory(transit_traj, context.arm.limits, check_jerk=False)
         if not report.ok:
-            return None, "trajectory verifier: " + "; ".join(report.reasons[:1])
+            return "trajectory verifier: " + "; ".join(report.reasons[:1])
         for traj, stage in ((transit_traj, transit), (cart_traj, cart)):
             cert = certify_sampled(stage.info["checker"], traj)
             if not cert.ok:
-                return None, f"{stage.name} collision check: {cert.reason}"
-        first, second = (transit_traj, cart_traj) if into_line else (cart_traj, transit_traj)
-        jump = float(np.max(np.abs(first.sample(first.t_end).qd - second.sample(0.0).qd)))
+                return f"{stage.name} collision check: {cert.reason}"
+        first, second = pair
+        qd = second.sample(0.0).qd
+        jump = float(np.max(np.abs(first.sample(first.t_end).qd - qd)))
         if jump > 1e-6 * max(1.0, float(np.max(np.abs(qd)))):
-            return None, f"velocity mismatch {jump:.2g} rad/s at the junction"
-        return (first, second), ""
+            return f"velocity mismatch {jump:.2g} rad/s at the junction"
+        return ""
 
 
 #: Jerk bound of :func:`direct_profile`, as a multiple of the acceleration bound [1/s]: a
