@@ -34,6 +34,10 @@ log = logging.getLogger(__name__)
 FIRST_MARGIN = 1.0
 #: Tries with tighter bounds before giving up.
 TRIES = 4
+#: Points of the slope profile |dP/du| kept per line (u evenly spaced).
+SLOPE_GRID = 201
+#: Rounds of phase-local bounds (:func:`phase_bounds`) tried after the whole-line ones.
+PHASE_ROUNDS = 3
 
 
 @dataclass
@@ -44,11 +48,14 @@ class LinePath:
         spline: the cubic spline through the waypoints (evenly spaced in u).
         tcp_length: length of the TCP line [m].
         slope: largest |dP/du| of each joint along the path [rad], shape (dof,).
+        profile: |dP/du| of each joint at the ``SLOPE_GRID`` points u = k / (SLOPE_GRID - 1)
+            [rad], shape (SLOPE_GRID, dof) (None: only ``slope`` is known).
     """
 
     spline: CubicSpline
     tcp_length: float
     slope: np.ndarray
+    profile: np.ndarray | None = None
 
     @classmethod
     def through(cls, path: np.ndarray, tcp_length: float) -> LinePath:
@@ -57,9 +64,19 @@ class LinePath:
         u = np.linspace(0.0, 1.0, path.shape[0])
         bc = "not-a-knot" if path.shape[0] > 3 else "natural"
         spline = CubicSpline(u, path, bc_type=bc)
-        grid = np.linspace(0.0, 1.0, 201)
-        slope = np.max(np.abs(spline(grid, 1)), axis=0)
-        return cls(spline, float(tcp_length), slope)
+        grid = np.linspace(0.0, 1.0, SLOPE_GRID)
+        profile = np.abs(spline(grid, 1))
+        return cls(spline, float(tcp_length), np.max(profile, axis=0), profile)
+
+    def slope_within(self, lo: float, hi: float) -> np.ndarray:
+        """Largest |dP/du| of each joint over u in [lo, hi] [rad], shape (dof,): the grid
+        points inside and one beyond each end (the whole-line ``slope`` without a profile)."""
+        if self.profile is None:
+            return self.slope
+        n = self.profile.shape[0] - 1
+        k0 = max(0, int(np.floor(lo * n)) - 1)
+        k1 = min(n, int(np.ceil(hi * n)) + 1)
+        return np.max(self.profile[k0 : k1 + 1], axis=0)
 
     def tangent(self, u: float) -> np.ndarray:
         """dP/du at ``u`` [rad], shape (dof,)."""
@@ -72,8 +89,11 @@ class LinePath:
         return min(speed / self.tcp_length, joint)
 
 
-def _profile_u(rate0, rate1, v_max, a_max, j_max):
-    """1-D ruckig profile u: 0 -> 1 with rates rate0 -> rate1 (a 1-dof Trajectory) or None."""
+def _profile_u(rate0, rate1, v_max, a_max, j_max, a_min=None):
+    """1-D ruckig profile u: 0 -> 1 with rates rate0 -> rate1 (a 1-dof Trajectory) or None.
+
+    ``a_max`` bounds d2u/dt2 while speeding up, ``a_min`` (default ``a_max``) while slowing
+    down [1/s^2]."""
     import ruckig
 
     from arm.trajectory.ruckig_motion import ruckig_to_trajectory
@@ -89,6 +109,7 @@ def _profile_u(rate0, rate1, v_max, a_max, j_max):
     inp.max_velocity = [float(v_max)]
     inp.min_velocity = [0.0]
     inp.max_acceleration = [float(a_max)]
+    inp.min_acceleration = [-float(a_max if a_min is None else a_min)]
     inp.max_jerk = [float(j_max)]
     raw = ruckig.Trajectory(1)
     try:
@@ -101,6 +122,88 @@ def _profile_u(rate0, rate1, v_max, a_max, j_max):
     return ruckig_to_trajectory(raw)
 
 
+@dataclass(frozen=True)
+class RateBounds:
+    """Bounds of a 1-D profile u(t) [1/s, 1/s^2, 1/s^3].
+
+    Attributes:
+        v: du/dt. a_up: d2u/dt2 while speeding up. a_down: -d2u/dt2 while slowing down.
+        j: |d3u/dt3|.
+    """
+
+    v: float
+    a_up: float
+    a_down: float
+    j: float
+
+    def scaled(self, margin: float) -> RateBounds:
+        """Acceleration and jerk bounds times ``margin`` (the velocity bound kept)."""
+        return RateBounds(self.v, margin * self.a_up, margin * self.a_down, margin * self.j)
+
+    def within(self, other: RateBounds) -> bool:
+        """Every bound at most ``other``'s (up to rounding)."""
+        tol = 1 + 1e-9
+        return (
+            self.a_up <= other.a_up * tol
+            and self.a_down <= other.a_down * tol
+            and self.j <= other.j * tol
+        )
+
+
+def _joint_bound(limit: np.ndarray, slope: np.ndarray) -> float:
+    """min_j limit_j / slope_j over the joints that move (1e9 when none does)."""
+    moving = slope > 1e-12
+    return float(np.min(limit[moving] / slope[moving])) if moving.any() else 1e9
+
+
+#: Samples of a profile in which its speeding-up and slowing-down phases are located.
+PHASE_SAMPLES = 400
+
+
+def phase_bounds(line: LinePath, prof: Trajectory, limits: JointLimits, v: float) -> RateBounds:
+    """Bounds from the joint limits divided by the largest |dP/du| where each bound acts.
+
+    d2u/dt2 > 0 only where ``prof`` speeds up and < 0 where it slows down (jerk only in
+    those phases): each acceleration bound uses the slope over the u-range of its phase
+    (:meth:`LinePath.slope_within`, widened by a sample each side), the jerk bound the
+    slope over both phases; a phase the profile does not have gets the whole-line bound.
+    The joint terms ``dP/du d2u/dt2`` and ``dP/du d3u/dt3`` then keep within the limits where
+    they act; the curvature terms are left to the verifier (:func:`line_trajectory`).
+    """
+    t = np.linspace(prof.t_start, prof.t_end, PHASE_SAMPLES)
+    smp = prof.sample(t)
+    u, udd = smp.q[:, 0], smp.qdd[:, 0]
+    scale = max(float(np.max(np.abs(udd))), 1e-12)
+    j_lim = limits.jerk if limits.jerk is not None else 1e3 * limits.acceleration
+
+    def hull(mask: np.ndarray) -> tuple[float, float] | None:
+        idx = np.flatnonzero(mask)
+        if idx.size == 0:
+            return None
+        lo, hi = max(0, idx[0] - 1), min(u.size - 1, idx[-1] + 1)
+        return float(np.min(u[lo : hi + 1])), float(np.max(u[lo : hi + 1]))
+
+    up = hull(udd > 1e-9 * scale)
+    down = hull(udd < -1e-9 * scale)
+
+    def slope(*spans) -> np.ndarray:
+        spans = [sp for sp in spans if sp is not None]
+        if not spans:
+            return line.slope
+        return np.max([line.slope_within(*sp) for sp in spans], axis=0)
+
+    return RateBounds(
+        v,
+        _joint_bound(limits.acceleration, slope(up) if up else line.slope),
+        _joint_bound(limits.acceleration, slope(down) if down else line.slope),
+        _joint_bound(j_lim, slope(up, down)),
+    )
+
+
+def _profile(rate0: float, rate1: float, b: RateBounds):
+    return _profile_u(rate0, rate1, b.v, b.a_up, b.j, a_min=b.a_down)
+
+
 def line_trajectory(
     line: LinePath,
     speed: float,
@@ -111,8 +214,15 @@ def line_trajectory(
     u_rate_end: float = 0.0,
     sample_dt: float = 0.01,
     rate_hz: float = 1000.0,
+    phase_local: bool = True,
 ) -> Trajectory | None:
     """Jerk-limited time-optimal trajectory along ``line`` (see the module docstring).
+
+    The first profile's bounds come from the largest slope |dP/du| anywhere on the line;
+    with ``phase_local``, up to :data:`PHASE_ROUNDS` more profiles use the slopes only where
+    each bound acts (:func:`phase_bounds`), and the fastest one whose own phases lie where
+    its bounds hold is kept (the whole-line profile when none is faster, or when the faster
+    one misses a limit of the arm after its retries).
 
     Args:
         line: the stage's joint path.
@@ -123,23 +233,72 @@ def line_trajectory(
         sample_dt: the joint trajectory is rebuilt as piecewise quintic from samples this far
             apart [s] (plus every switching time of the profile).
         rate_hz: verification rate [Hz].
+        phase_local: try the phase-local bounds.
 
     Returns:
         the trajectory, which starts at P(0) with joint velocity ``u_rate_start`` dP/du(0) and
         ends at P(1) with ``u_rate_end`` dP/du(1), or None when no profile passes.
     """
-    moving = line.slope > 1e-12
-    if not moving.any():
+    if not (line.slope > 1e-12).any():
         return None
     v_max = line.max_rate(speed, limits)
     if max(u_rate_start, u_rate_end) > v_max * (1 + 1e-9):
         return None
-    a_max = float(np.min(limits.acceleration[moving] / line.slope[moving]))
     j_lim = limits.jerk if limits.jerk is not None else 1e3 * limits.acceleration
-    j_max = float(np.min(j_lim[moving] / line.slope[moving]))
+    a_all = _joint_bound(limits.acceleration, line.slope)
+    whole = RateBounds(v_max, a_all, a_all, _joint_bound(j_lim, line.slope))
+    prof = _profile(u_rate_start, u_rate_end, whole)
+    if prof is None:
+        return None
+    tries = [whole]
+    if phase_local:
+        best = _phase_local(line, prof, limits, v_max, u_rate_start, u_rate_end)
+        if best is not None:
+            tries.insert(0, best)
+    for bounds in tries:
+        traj = _fit(line, bounds, u_rate_start, u_rate_end, verify_limits, sample_dt, rate_hz)
+        if traj is not None:
+            return traj
+    return None
+
+
+def _phase_local(line, prof, limits, v_max, rate0, rate1) -> RateBounds | None:
+    """Bounds of the fastest self-consistent phase-local profile faster than ``prof`` (the
+    whole-line one), or None: each round re-derives the bounds from the last profile's
+    phases (:func:`phase_bounds`); a profile whose phases reach slopes steeper than its
+    bounds assumed is not kept, and the next round takes the tighter of both."""
+    best, best_time = None, prof.duration - 1e-9
+    used = None
+    bounds = phase_bounds(line, prof, limits, v_max)
+    for _ in range(PHASE_ROUNDS):
+        if used is not None and used.within(bounds) and bounds.within(used):
+            break
+        nxt = _profile(rate0, rate1, bounds)
+        if nxt is None:
+            break
+        own = phase_bounds(line, nxt, limits, v_max)
+        if bounds.within(own):
+            if nxt.duration < best_time:
+                best, best_time = bounds, nxt.duration
+            following = own
+        else:
+            following = RateBounds(
+                v_max,
+                min(bounds.a_up, own.a_up),
+                min(bounds.a_down, own.a_down),
+                min(bounds.j, own.j),
+            )
+        used, bounds = bounds, following
+    return best
+
+
+def _fit(line, bounds, rate0, rate1, verify_limits, sample_dt, rate_hz) -> Trajectory | None:
+    """The profile under ``bounds`` composed with ``line``, verified against the arm's limits;
+    recomputed with tighter acceleration and jerk bounds (up to :data:`TRIES` times) while it
+    misses one (the curvature terms), or None."""
     margin = FIRST_MARGIN
     for _ in range(TRIES):
-        prof = _profile_u(u_rate_start, u_rate_end, v_max, margin * a_max, margin * j_max)
+        prof = _profile(rate0, rate1, bounds.scaled(margin))
         if prof is None:
             return None
         traj = _compose(line, prof, sample_dt)
