@@ -201,7 +201,7 @@ def test_every_segment_verified_and_certified(planned):
                 cert = checker(span_seg).certify_path(Q)
                 assert cert.ok, (fruit["id"], span.name, cert.reason)
             n += 1
-    assert n >= 4 * 3
+    assert n >= 4 * 2  # per planned fruit: transit(+approach) and (detach+)place at least
 
 
 def test_grasp_puts_tool_z_through_fruit_centre(planned):

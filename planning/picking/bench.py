@@ -321,7 +321,8 @@ def run_orchard_bench(options: BenchOptions) -> dict:
     ]
     goals = (
         f"goals: >= 99.5% of pickable planned (got {100 * (fraction or 0):.1f}%), "
-        f"<= 100 ms planning per fruit (median {median(all_plan_ms):.0f} ms), "
+        f"<= 100 ms planning per fruit (median {median(all_plan_ms):.0f} ms, "
+        f"mean {float(np.mean(all_plan_ms)) if all_plan_ms else float('nan'):.0f} ms), "
         f"<= 4 s arm time per fruit (got {arm_per_fruit or float('nan'):.2f} s), "
         f"0 verifier/collision failures (got {totals['verify_fail']}/{totals['collision_fail']}; "
         f"{totals['unproven']} segments free at 100 Hz but not proven with the curve margin)"
@@ -343,6 +344,7 @@ def run_orchard_bench(options: BenchOptions) -> dict:
         "planned_fraction_of_pickable": fraction,
         "planning_ms_median": median(all_plan_ms),
         "planning_ms_p95": percentile(all_plan_ms, 95),
+        "planning_ms_mean": float(np.mean(all_plan_ms)) if all_plan_ms else None,
         "arm_s_per_planned_fruit": arm_per_fruit,
         "arm_s_per_fruit_median": median(all_arm_s) if all_arm_s else None,
         "arm_s_by_stage": stages,

@@ -194,6 +194,9 @@ def _run_pick(
     k, retries = 0, 0
     while k < len(stages):
         stage = stages[k]
+        # a transit that times out tries the other options before a longer query (seed 1 of
+        # bench orchard: two options at 1 + 3 s each before the third went straight)
+        state.long_retry = retries >= MAX_TRANSIT_RETRIES or len(state.options) <= 1
         result = run_stage(stage, context, state)
         results.append(result)
         if not result.ok and stage.name == "transit" and retries < MAX_TRANSIT_RETRIES:

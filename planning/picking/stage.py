@@ -69,6 +69,8 @@ class PickState:
         fruit_id: the fruit being picked.
         paths: certified paths a stage hands to a later one (by stage name).
         done: the latest result of each stage that ran (by stage name).
+        long_retry: a transit from the start whose planner query times out is repeated with
+            a longer budget (False while other grasp options remain to be tried first).
     """
 
     q_start: np.ndarray
@@ -79,6 +81,7 @@ class PickState:
     q: np.ndarray | None = None
     paths: dict[str, Any] = field(default_factory=dict)
     done: dict[str, Any] = field(default_factory=dict)
+    long_retry: bool = True
 
 
 class Stage(Protocol):

@@ -50,6 +50,8 @@ log = logging.getLogger(__name__)
 SPECULATIVE_STEPS = 150
 #: Blocker name of options whose pre-grasp or grasp is closer than MIN_CLEARANCE to something.
 TIGHT = f"clearances under {MIN_CLEARANCE * 1e3:g} mm"
+#: Clearance [m] beyond which a grasp option's ranking gains nothing more.
+CLEARANCE_CAP = 0.1
 #: Blocked candidates whose colliding pairs are looked up (for the reason and occluders).
 MAX_BLOCKER_LOOKUPS = 8
 
@@ -150,8 +152,12 @@ class PreGraspIK:
     from the start configuration (:func:`planning.picking.sequence.move_time`), plus
     ``approach_weight`` [s/rad] x the largest joint change of the approach (near a wrist
     singularity a short TCP line needs large, slow joint motions), minus ``clearance_weight``
-    [s/m] x clearance (capped at 0.1 m); at most ``enough`` options are kept and candidates
-    are evaluated in order of angle from the nominal direction until that many are found.
+    [s/m] x clearance (capped at ``CLEARANCE_CAP``). Candidates are evaluated in order of
+    angle from the nominal direction until ``enough`` collision-free pairs are found (IK and
+    collision tests); their clearances, the costly part, are then measured in order of the
+    cost they could at best reach, until the ``keep`` cheapest options are known exactly
+    (bench orchard seeds 0-4: keeping the first 6 pairs found, as before, 4.08 s arm time per
+    fruit; ranking up to 40, 3.85 s).
     """
 
     name = "pre_grasp_ik"
@@ -160,12 +166,14 @@ class PreGraspIK:
         self,
         fruit,
         *,
-        enough: int = 6,
+        enough: int = 40,
+        keep: int = 12,
         clearance_weight: float = 2.0,
         approach_weight: float = 2.0,
     ):
         self.fruit = fruit
         self.enough = enough
+        self.keep = keep
         self.clearance_weight = clearance_weight
         self.approach_weight = approach_weight
 
@@ -177,9 +185,9 @@ class PreGraspIK:
         """
         target = fruit_name(self.fruit.id)
         free = context.free_checker()
-        n_ik = n_free = 0
+        n_ik = 0
         blockers: Counter = Counter()
-        options: list[GraspOption] = []
+        feasible: list[tuple] = []  # (cost before the clearance bonus, candidate, q_pre, q_grasp)
         ik_reasons: Counter = Counter()
         occluders: set[str] = set()  # fruits that alone block some candidate
         lookups = 0
@@ -217,24 +225,35 @@ class PreGraspIK:
                         if all(n.startswith("fruit:") for n in others):
                             occluders.update(others)
                         continue
-                clearance = free.clearance(q_pre)
-                if clearance < MIN_CLEARANCE or (
-                    held is not None and held.clearance(q_grasp) < MIN_CLEARANCE
-                ):
-                    blockers[TIGHT] += 1
-                    continue
-                cost = (
-                    float(move_time(state.q_start, q_pre, context.arm.limits))
-                    + self.approach_weight * float(np.max(np.abs(q_grasp - q_pre)))
-                    - self.clearance_weight * min(clearance, 0.1)
-                )
-                options.append(GraspOption(cand, q_pre, q_grasp, clearance, cost))
-                n_free += 1
+                cost = float(
+                    move_time(state.q_start, q_pre, context.arm.limits)
+                ) + self.approach_weight * float(np.max(np.abs(q_grasp - q_pre)))
+                feasible.append((cost, cand, q_pre, q_grasp))
             n_ik += any_grasp
-            if len(options) >= self.enough:
+            if len(feasible) >= self.enough:
                 break
-        options.sort(key=lambda o: o.cost)
+        options = self._ranked(feasible, free, held, blockers)
         return options, n_ik, blockers, occluders, ik_reasons
+
+    def _ranked(self, feasible: list, free, held, blockers: Counter) -> list[GraspOption]:
+        """The ``keep`` cheapest options of ``feasible``, sorted, their clearances measured
+        best-first (a pair's cost is at least its cost before the bonus, less the largest
+        bonus); pairs nearer than MIN_CLEARANCE are counted as :data:`TIGHT` blockers."""
+        bonus = self.clearance_weight * CLEARANCE_CAP
+        options: list[GraspOption] = []
+        for base, cand, q_pre, q_grasp in sorted(feasible, key=lambda f: f[0]):
+            if len(options) >= self.keep and options[self.keep - 1].cost <= base - bonus:
+                break
+            clearance = free.clearance(q_pre)
+            if clearance < MIN_CLEARANCE or (
+                held is not None and held.clearance(q_grasp) < MIN_CLEARANCE
+            ):
+                blockers[TIGHT] += 1
+                continue
+            cost = base - self.clearance_weight * min(clearance, CLEARANCE_CAP)
+            options.append(GraspOption(cand, q_pre, q_grasp, clearance, cost))
+            options.sort(key=lambda o: o.cost)
+        return options[: self.keep]
 
     def run(self, context: PickContext, state: PickState) -> StageResult:
         start = time.perf_counter()
@@ -356,7 +375,7 @@ class Approach:
             n_directions=o.wide_directions,
             n_rolls=o.wide_rolls,
         )
-        ik = PreGraspIK(self.fruit, enough=self.fallback)
+        ik = PreGraspIK(self.fruit, enough=self.fallback, keep=self.fallback)
         more, *_ = ik._evaluate(context, state, wide, held=held)
         done = [t.q_pre for t in tried]
         return [m for m in more if all(np.max(np.abs(m.q_pre - q)) > 1e-6 for q in done)]
@@ -401,6 +420,9 @@ class Approach:
             if held.clearance(option.q_grasp) < MIN_CLEARANCE:
                 reasons.append(f"the grasp is within {MIN_CLEARANCE * 1e3:g} mm of an obstacle")
                 continue
+            straight = _straight_free(context, state.q_start, option.q_pre)
+            if first is not None and not straight:
+                continue  # the first option stays the choice unless this one goes straight
             plan = line_path(checker, option.q_pre, option.candidate.X_BT, step=o.cartesian_step)
             if plan.status != "ok":
                 reasons.append(plan.reason)
@@ -410,10 +432,10 @@ class Approach:
             if not check.ok:
                 reasons.append(check.reason)
                 continue
+            if straight:
+                return self._chosen(context, state, checker, option, path, check, line, start)
             if first is None:
                 first = (option, path, check, line)
-            if _straight_free(context, state.q_start, option.q_pre):
-                return self._chosen(context, state, checker, option, path, check, line, start)
         if first is None:
             return None
         return self._chosen(context, state, checker, *first, start)
@@ -441,8 +463,10 @@ class Approach:
         return _timed(result, start)
 
 
-#: Options tried beyond the first with a free approach, for one with a straight transit.
-DIRECT_TRIES = 2
+#: Options tried beyond the first with a free approach, for one with a straight transit
+#: (bench orchard seeds 0-4, with up to 40 options ranked: 2 tries 3.89 s arm time per fruit,
+#: 6 tries 3.85 s).
+DIRECT_TRIES = 6
 #: ... whose ranking cost is at most this much above the first's [s].
 DIRECT_MARGIN = 0.5
 
@@ -499,7 +523,15 @@ class Transit:
                     back = np.vstack([back, goals[k]])
                 extra.append(back)
             onward = None if self.from_start else context.next_q
-            motion = plan_transit(context, checker, q_from, goal, extra=extra, onward=onward)
+            motion = plan_transit(
+                context,
+                checker,
+                q_from,
+                goal,
+                extra=extra,
+                onward=onward,
+                long_retry=state.long_retry or not self.from_start,
+            )
         if not motion.ok:
             return _timed(StageResult(self.name, motion.status, motion.reason), start)
         result = StageResult(
@@ -561,6 +593,7 @@ def plan_transit(
     *,
     extra: list[np.ndarray] = (),
     onward: np.ndarray | None = None,
+    long_retry: bool = True,
 ) -> TransitResult:
     """A transit from ``q_from`` to ``goal`` (one q or a goal set), timed and checked.
 
@@ -572,10 +605,11 @@ def plan_transit(
     the time metric of :mod:`planning.picking.shorten` that certifies; then the
     sampling-based planner (plan_motion). With ``onward`` (where the arm goes next [rad],
     (6,)), goals are ranked by the estimated time of both moves, to the goal and on from it
-    (a bin configuration nearest the fruit just picked can be far from the next one). A path
-    with corners is shortened in the time metric
-    (:func:`planning.picking.shorten.shorten_path`) and the faster of the two, under the same
-    timing and checks, is kept.
+    (a bin configuration nearest the fruit just picked can be far from the next one). A
+    planner query that times out is repeated once with a longer budget when ``long_retry``
+    (else the caller tries another grasp option first). A path with corners is shortened in
+    the time metric (:func:`planning.picking.shorten.shorten_path`) and the faster of the two,
+    under the same timing and checks, is kept.
     """
     goals = np.atleast_2d(np.asarray(goal, dtype=float))
     cost = move_time(q_from, goals, context.limits)
@@ -604,7 +638,7 @@ def plan_transit(
             return time_shortened(context, checker, path)
     goal = goals[order[:PLANNER_GOALS]]
     plan = transit_path(checker, q_from, goal, timeout=context.options.transit_timeout)
-    if plan.status == "timeout":
+    if plan.status == "timeout" and long_retry:
         # a narrow passage: one more query with a longer budget and the other planner (rare,
         # so the median planning time per fruit is unaffected) before the pick backtracks to
         # another grasp option
