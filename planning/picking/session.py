@@ -169,8 +169,12 @@ def return_time(context: PickContext, q_pre: np.ndarray, drop_goal) -> float:
     return float(np.min(cost))
 
 
-#: Other grasp options tried when the transit to the chosen one fails.
+#: Other grasp options tried when a motion of the chosen one fails.
 MAX_TRANSIT_RETRIES = 2
+#: Stages whose failure makes the pick backtrack to the next grasp option: the transit, and
+#: the motions after the grasp (bench orchard seed 17: a pre-grasp 1 mm from the arm's own
+#: link 6 let the transit in but no timed place out; the next option was fine).
+BACKTRACK_STAGES = ("transit", "detach", "retreat", "place")
 
 
 def _run_pick(
@@ -191,7 +195,7 @@ def _run_pick(
     )
     results = list(screen.results)
     stages = pick_stages(context, fruit, drop_goal=drop_goal)[2:]
-    k, retries = 0, 0
+    k, retries, attempt = 0, 0, len(results)
     while k < len(stages):
         stage = stages[k]
         # a transit that times out tries the other options before a longer query (seed 1 of
@@ -199,12 +203,16 @@ def _run_pick(
         state.long_retry = retries >= MAX_TRANSIT_RETRIES or len(state.options) <= 1
         result = run_stage(stage, context, state)
         results.append(result)
-        if not result.ok and stage.name == "transit" and retries < MAX_TRANSIT_RETRIES:
-            # backtrack: drop the option the transit could not reach, approach the next one
+        if not result.ok and stage.name in BACKTRACK_STAGES and retries < MAX_TRANSIT_RETRIES:
+            # backtrack: drop the option whose motions failed, approach the next one; the
+            # failed attempt leaves only its failing result (no motion of it may reach the plan)
             state.options = [o for o in state.options if o is not state.chosen]
             if state.options:
                 retries += 1
                 k = 0
+                del results[attempt:-1]
+                attempt = len(results)
+                state.paths.clear()
                 continue
         if not result.ok:
             return PickResult(

@@ -1,0 +1,69 @@
+"""A pick whose motion after the grasp fails backtracks to its next grasp option."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from arm.model import load_arm
+from planning.picking import stages
+from planning.picking.orchard import orchard_scene
+from planning.picking.planner import plan_fruits
+from planning.picking.stage import StageResult
+from planning.picking.status import FAILED
+
+
+def test_failed_place_retries_the_next_option_and_keeps_no_stale_motion(monkeypatch):
+    arm = load_arm("ur5e")
+    scene = orchard_scene(0, trees=1, fruits=4)
+    original = stages.Transit.run
+    failed: list[np.ndarray] = []
+
+    def run(self, context, state):
+        if self.name == "place" and not failed:
+            failed.append(state.chosen.q_pre)  # the first place of the run fails once
+            return StageResult("place", FAILED, "made to fail")
+        return original(self, context, state)
+
+    monkeypatch.setattr(stages.Transit, "run", run)
+    plan, _ = plan_fruits(arm, scene, strict=False)
+    assert failed, "no place was planned"
+    picked = [f for f in plan.fruits if f.pick is not None and f.pick.stage("place") is not None]
+    fruit = next(f for f in picked if any(s.reason == "made to fail" for s in f.pick.stages))
+    assert fruit.status == "planned", fruit.reason
+    chosen = fruit.pick.stage("approach").info["option"]
+    assert np.max(np.abs(chosen.q_pre - failed[0])) > 1e-6  # another option
+    # the segments are one continuous motion of the last attempt
+    segs = fruit.segments
+    for a, b in zip(segs[:-1], segs[1:], strict=True):
+        assert np.allclose(a.trajectory.q_end, b.trajectory.q_start, atol=1e-9), (a.name, b.name)
+    assert [s.name for s in segs][0] == "transit"
+    assert np.allclose(segs[1].trajectory.q_start, chosen.q_pre, atol=1e-6)
+
+
+class _Counting:
+    """A stand-in checker that counts edge certifications."""
+
+    def __init__(self):
+        self.calls = 0
+
+    def certify_edge(self, a, b, *, max_steps):
+        from planning.collision.checker import EdgeResult
+
+        self.calls += 1
+        return EdgeResult(bool(a[0] < b[0]), 0.01)
+
+
+def test_straight_segments_are_certified_once_per_checker():
+    from planning.picking.context import PickContext
+    from planning.picking.gripper import Gripper
+
+    context = PickContext(load_arm("ur5e"), orchard_scene(0, trees=1, fruits=2), Gripper())
+    one, other = _Counting(), _Counting()
+    a, b = np.zeros(6), np.full(6, 0.5)
+    assert context.certify_straight(one, a, b, 150).ok
+    assert context.certify_straight(one, a, b, 150).ok
+    assert not context.certify_straight(one, b, a, 150).ok  # a different segment
+    assert one.calls == 2
+    assert context.certify_straight(other, a, b, 150).ok and other.calls == 1
+    assert context.certify_polyline(one, np.array([a, b, a]), 150) is False
+    assert one.calls == 2
