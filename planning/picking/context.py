@@ -59,6 +59,7 @@ class PickContext:
     q_ref: np.ndarray | None = None
     next_q: np.ndarray | None = None
     _checkers: dict = field(default_factory=dict, repr=False)
+    _edges: dict = field(default_factory=dict, repr=False)
 
     def __post_init__(self) -> None:
         if self.approach_from is None:
@@ -163,6 +164,32 @@ class PickContext:
     def forget_picked(self) -> None:
         """Let the shared checker drop the fruits picked so far (rebuilt on next use)."""
         self.forgotten = set(self.removed)
+
+    def certify_straight(self, checker, q_from: np.ndarray, q_to: np.ndarray, max_steps: int):
+        """``checker.certify_edge(q_from, q_to, max_steps=max_steps)`` [rad] (6,), remembered:
+        the stages test the same straight segments more than once (an option's straight
+        transit in the approach stage, then in the transit stage; the via points' shared
+        first segment)."""
+        a = np.asarray(q_from, dtype=float)
+        b = np.asarray(q_to, dtype=float)
+        key = (id(checker), a.tobytes(), b.tobytes(), int(max_steps))
+        hit = self._edges.get(key)
+        if hit is not None and hit[0] is checker:
+            return hit[1]
+        edge = checker.certify_edge(a, b, max_steps=max_steps)
+        if len(self._edges) > 4096:
+            self._edges.clear()
+        self._edges[key] = (checker, edge)  # the checker is kept alive: its id stays its own
+        return edge
+
+    def certify_polyline(self, checker, path: np.ndarray, max_steps: int) -> bool:
+        """Every straight segment of ``path`` (K, 6) [rad] certifies
+        (:meth:`certify_straight`)."""
+        path = np.asarray(path, dtype=float)
+        return all(
+            self.certify_straight(checker, a, b, max_steps).ok
+            for a, b in zip(path[:-1], path[1:], strict=True)
+        )
 
     def _checker(self, ignore: tuple[str, ...], held_radius: float | None = None):
         from planning.picking.checking import make_checker

@@ -473,8 +473,8 @@ DIRECT_MARGIN = 0.5
 
 def _straight_free(context: PickContext, q_from: np.ndarray, q_to: np.ndarray) -> bool:
     """The straight transit ``q_from -> q_to`` certifies (the test :func:`plan_transit` makes)."""
-    path = np.vstack([q_from, q_to])
-    return bool(context.free_checker().certify_path(path, max_steps=SPECULATIVE_STEPS).ok)
+    checker = context.free_checker()
+    return bool(context.certify_straight(checker, q_from, q_to, SPECULATIVE_STEPS).ok)
 
 
 class Transit:
@@ -618,7 +618,7 @@ def plan_transit(
     order = np.argsort(cost, kind="stable")
     blocked = []
     for k in order[:2]:
-        edge = checker.certify_edge(q_from, goals[k], max_steps=SPECULATIVE_STEPS)
+        edge = context.certify_straight(checker, q_from, goals[k], SPECULATIVE_STEPS)
         if edge.ok:
             return time_path(context, checker, np.vstack([q_from, goals[k]]))
         blocked.append((k, edge.t))
@@ -634,7 +634,7 @@ def plan_transit(
         vias += [np.vstack([q_from, context.q_ref, goals[k]]) for k in order[:2]]
     vias += [np.asarray(p) for p in extra]
     for path in sorted(vias, key=lambda p: path_cost(p, vmax)):
-        if checker.certify_path(path, max_steps=SPECULATIVE_STEPS).ok:
+        if context.certify_polyline(checker, path, SPECULATIVE_STEPS):
             return time_shortened(context, checker, path)
     goal = goals[order[:PLANNER_GOALS]]
     plan = transit_path(checker, q_from, goal, timeout=context.options.transit_timeout)
@@ -767,7 +767,7 @@ class PullBack:
             cost = np.linalg.norm(goals - state.q, axis=1)
             for k in np.argsort(cost, kind="stable")[:DIRECT_GOALS]:
                 path = np.vstack([state.q, goals[k]])
-                if checker.certify_path(path, max_steps=SPECULATIVE_STEPS).ok:
+                if context.certify_straight(checker, state.q, goals[k], SPECULATIVE_STEPS).ok:
                     state.paths[self.then] = path
                     return _timed(
                         StageResult(
