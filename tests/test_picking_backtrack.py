@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from arm.model import load_arm
 from planning.picking import stages
@@ -41,10 +42,15 @@ def test_failed_place_retries_the_next_option_and_keeps_no_stale_motion(monkeypa
 
 
 class _Counting:
-    """A stand-in checker that counts edge certifications."""
+    """A stand-in checker that counts edge certifications; configurations whose joint 1 is
+    above ``wall`` collide."""
 
-    def __init__(self):
+    def __init__(self, wall: float = np.inf):
         self.calls = 0
+        self.wall = wall
+
+    def in_collision_batch(self, Q):
+        return np.asarray(Q)[:, 1] > self.wall
 
     def certify_edge(self, a, b, *, max_steps):
         from planning.collision.checker import EdgeResult
@@ -67,3 +73,17 @@ def test_straight_segments_are_certified_once_per_checker():
     assert context.certify_straight(other, a, b, 150).ok and other.calls == 1
     assert context.certify_polyline(one, np.array([a, b, a]), 150) is False
     assert one.calls == 2
+
+
+def test_a_segment_with_a_colliding_point_is_blocked_there_without_a_certificate():
+    from planning.picking.context import PickContext
+    from planning.picking.gripper import Gripper
+
+    context = PickContext(load_arm("ur5e"), orchard_scene(0, trees=1, fruits=2), Gripper())
+    checker = _Counting(wall=0.3)
+    a, b = np.zeros(6), np.full(6, 0.5)
+    edge = context.certify_straight(checker, a, b, 150)
+    assert not edge.ok and checker.calls == 0
+    # the first probe point past the wall: u > 0.6 on a 16-point grid inside (0, 1)
+    u = np.linspace(0.0, 1.0, 18)[1:-1]
+    assert edge.t == pytest.approx(u[u * 0.5 > 0.3][0])

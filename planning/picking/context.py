@@ -20,6 +20,23 @@ from planning.picking.options import PickOptions
 log = logging.getLogger(__name__)
 
 
+#: Points of a straight segment tested (one batch) before it is certified.
+PROBES = 16
+
+
+def _probed(checker, a: np.ndarray, b: np.ndarray):
+    """A failed edge result when one of ``PROBES`` points inside ``a -> b`` collides, else
+    None (the segment may be free: only its certificate can say)."""
+    from planning.collision.checker import EdgeResult
+
+    u = np.linspace(0.0, 1.0, PROBES + 2)[1:-1]
+    hit = np.asarray(checker.in_collision_batch(a + u[:, None] * (b - a)), dtype=bool)
+    if not hit.any():
+        return None
+    t = float(u[int(np.argmax(hit))])
+    return EdgeResult(False, 0.0, f"a point at t={t:.2f} collides", t)
+
+
 def fruit_name(fruit_id: str) -> str:
     """The scene name of a fruit's collision sphere."""
     return f"fruit:{fruit_id}"
@@ -169,14 +186,17 @@ class PickContext:
         """``checker.certify_edge(q_from, q_to, max_steps=max_steps)`` [rad] (6,), remembered:
         the stages test the same straight segments more than once (an option's straight
         transit in the approach stage, then in the transit stage; the via points' shared
-        first segment)."""
+        first segment). A segment with a colliding point among :data:`PROBES` evenly spaced
+        ones is blocked without its certificate (failing ``t``: the first such point)."""
         a = np.asarray(q_from, dtype=float)
         b = np.asarray(q_to, dtype=float)
         key = (id(checker), a.tobytes(), b.tobytes(), int(max_steps))
         hit = self._edges.get(key)
         if hit is not None and hit[0] is checker:
             return hit[1]
-        edge = checker.certify_edge(a, b, max_steps=max_steps)
+        edge = _probed(checker, a, b)
+        if edge is None:
+            edge = checker.certify_edge(a, b, max_steps=max_steps)
         if len(self._edges) > 4096:
             self._edges.clear()
         self._edges[key] = (checker, edge)  # the checker is kept alive: its id stays its own
