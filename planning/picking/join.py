@@ -18,8 +18,9 @@ the line's direction), so each re-timed motion is certified as its own path by
 samples certified, with a clearance margin, by the checker the stage was planned with.
 Both motions pass the trajectory verifier (the Cartesian one with its jerk limit). When any
 check fails, or the joined pair is not faster, the two rest-to-rest motions stay as they were.
-The pairs of the tried rates are timed first and checked in order of duration, so only the
-fastest pair that passes is checked in full (checking every pair cost 30% more planning).
+The tried rates are ranked by the duration their pair can at best reach (the transit timed,
+the line's profile without its verification); lines are timed and pairs checked in that order
+until no later rate can beat the fastest pair that passed.
 """
 
 from __future__ import annotations
@@ -39,7 +40,7 @@ from arm.trajectory import (
 )
 from planning.picking.checking import SampledCertificate, certify_trajectory
 from planning.picking.context import PickContext
-from planning.picking.line_timing import LinePath, line_trajectory
+from planning.picking.line_timing import LinePath, line_bounds, line_trajectory
 from planning.picking.stage import PickState, StageResult
 from planning.picking.status import PLANNED
 
@@ -93,25 +94,42 @@ class JoinAtSpeed:
         if "path" not in (b if self.cartesian == self.first else a).info:
             return _timed(result, start)
         old = a.trajectory.duration + b.trajectory.duration
-        reason, pairs = "", []
+        reason, ranked = "", []
         for fraction in RATE_FRACTIONS:
-            pair, why = self._timings(context, a, b, fraction)
-            if pair is None:
+            timed, why = self._transit_timing(context, a, b, fraction)
+            if timed is None:
                 reason = reason or why
                 continue
-            new = pair[0].duration + pair[1].duration
+            ranked.append((timed[0].duration + timed[1], fraction, timed[0]))
+        # in order of the duration the pair can at best reach (the transit's plus the line
+        # profile's, :func:`line_bounds`): the line is timed and verified, then the pair
+        # checked, until no later rate can beat the fastest pair that passed
+        best = None
+        for floor, fraction, transit_traj in sorted(ranked, key=lambda r: r[0]):
+            if best is not None and best[0] <= floor:
+                break
+            if floor >= old:
+                reason = reason or f"joined {floor:.2f} s is not faster than {old:.2f} s"
+                break
+            cart_traj = self._line_timing(context, a, b, fraction)
+            if cart_traj is None:
+                reason = reason or (
+                    f"no jerk-limited {self.cartesian} profile at {fraction:.0%} of its top rate"
+                )
+                continue
+            new = transit_traj.duration + cart_traj.duration
             if new >= old:
                 reason = reason or f"joined {new:.2f} s is not faster than {old:.2f} s"
-            else:
-                pairs.append((new, fraction, pair))
-        # the checks in order of duration: the first pair that passes is the fastest valid one
-        best = None
-        for new, fraction, pair in sorted(pairs, key=lambda p: p[0]):
+                continue
+            if best is not None and new >= best[0]:
+                continue
+            into_line = self.cartesian == self.second
+            pair = (transit_traj, cart_traj) if into_line else (cart_traj, transit_traj)
             why = self._check(context, a, b, pair)
-            if not why:
-                best = (new, pair, fraction)
-                break
-            reason = reason or why
+            if why:
+                reason = reason or why
+                continue
+            best = (new, pair, fraction)
         if best is None:
             result.reason = f"not joined: {reason}"
             return _timed(result, start)
@@ -127,32 +145,28 @@ class JoinAtSpeed:
         cart = a if self.cartesian == self.first else b
         return cart, (b if cart is a else a)
 
-    def _timings(self, context, a: StageResult, b: StageResult, fraction: float):
-        """(first, second) trajectories meeting at ``fraction`` of the line's top rate, not
-        yet checked, or (None, reason).
+    def _rate(self, context, cart: StageResult, fraction: float) -> float:
+        """du/dt [1/s] at the junction: ``fraction`` of the line's top rate."""
+        return fraction * cart.info["line"].max_rate(cart.info["speed"], context.limits)
+
+    def _transit_timing(self, context, a: StageResult, b: StageResult, fraction: float):
+        """((the transit's trajectory meeting the line at ``fraction`` of its top rate, the
+        duration [s] below which the line's timing cannot go), '') or (None, reason).
 
         A straight transit is timed by :func:`direct_profile` (faster than toppra's spline in
-        303 of 306 joins of bench orchard seeds 0-4, by 0.01-0.1 s; the 3 others by under
-        1 ms), toppra only where ruckig finds no profile; a transit with corners by toppra.
+        303 of 306 joins of bench orchard seeds 0-4), toppra only where ruckig finds no
+        profile; a transit with corners by toppra.
         """
         cart, transit = self._stages(a, b)
         line: LinePath = cart.info["line"]
-        speed = cart.info["speed"]
-        rate = fraction * line.max_rate(speed, context.limits)
+        rate = self._rate(context, cart, fraction)
         into_line = cart is b  # transit -> approach
-        u = 0.0 if into_line else 1.0
-        qd = rate * line.tangent(u)
-        path = np.asarray(transit.info["path"], dtype=float)
-        if into_line:
-            cart_traj = line_trajectory(
-                line, speed, context.limits, context.arm.limits, u_rate_start=rate
-            )
-        else:
-            cart_traj = line_trajectory(
-                line, speed, context.limits, context.arm.limits, u_rate_end=rate
-            )
-        if cart_traj is None:
+        start, end = (rate, 0.0) if into_line else (0.0, rate)
+        bounds = line_bounds(line, cart.info["speed"], context.limits, start, end)
+        if bounds is None:
             return None, f"no jerk-limited {cart.name} profile at {fraction:.0%} of its top rate"
+        qd = rate * line.tangent(0.0 if into_line else 1.0)
+        path = np.asarray(transit.info["path"], dtype=float)
         transit_traj = direct_profile(
             path,
             context.limits,
@@ -168,9 +182,22 @@ class JoinAtSpeed:
             if not timed.ok or timed.trajectory is None:
                 return None, f"toppra: {timed.reason}"
             transit_traj = timed.trajectory
-        if into_line:
-            return (transit_traj, cart_traj), ""
-        return (cart_traj, transit_traj), ""
+        return (transit_traj, bounds[1]), ""
+
+    def _line_timing(self, context, a: StageResult, b: StageResult, fraction: float):
+        """The Cartesian stage's jerk-limited trajectory from or to ``fraction`` of its top
+        rate, verified (:func:`planning.picking.line_timing.line_trajectory`), or None."""
+        cart, _ = self._stages(a, b)
+        rate = self._rate(context, cart, fraction)
+        start, end = (rate, 0.0) if cart is b else (0.0, rate)
+        return line_trajectory(
+            cart.info["line"],
+            cart.info["speed"],
+            context.limits,
+            context.arm.limits,
+            u_rate_start=start,
+            u_rate_end=end,
+        )
 
     def _check(self, context, a: StageResult, b: StageResult, pair) -> str:
         """Why the re-timed ``pair`` cannot be used ('' when it passes every check): the

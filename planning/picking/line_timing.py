@@ -239,6 +239,29 @@ def line_trajectory(
         the trajectory, which starts at P(0) with joint velocity ``u_rate_start`` dP/du(0) and
         ends at P(1) with ``u_rate_end`` dP/du(1), or None when no profile passes.
     """
+    plan = line_bounds(line, speed, limits, u_rate_start, u_rate_end, phase_local=phase_local)
+    if plan is None:
+        return None
+    for bounds in plan[0]:
+        traj = _fit(line, bounds, u_rate_start, u_rate_end, verify_limits, sample_dt, rate_hz)
+        if traj is not None:
+            return traj
+    return None
+
+
+def line_bounds(
+    line: LinePath,
+    speed: float,
+    limits: JointLimits,
+    u_rate_start: float = 0.0,
+    u_rate_end: float = 0.0,
+    *,
+    phase_local: bool = True,
+) -> tuple[list[RateBounds], float] | None:
+    """The bounds :func:`line_trajectory` tries, in order, and the duration [s] of the first
+    one's profile: no trajectory it returns is shorter (its retries only tighten bounds,
+    and the later bounds' profiles are longer), so callers can rank by it. None when no
+    profile exists."""
     if not (line.slope > 1e-12).any():
         return None
     v_max = line.max_rate(speed, limits)
@@ -250,21 +273,16 @@ def line_trajectory(
     prof = _profile(u_rate_start, u_rate_end, whole)
     if prof is None:
         return None
-    tries = [whole]
     if phase_local:
         best = _phase_local(line, prof, limits, v_max, u_rate_start, u_rate_end)
         if best is not None:
-            tries.insert(0, best)
-    for bounds in tries:
-        traj = _fit(line, bounds, u_rate_start, u_rate_end, verify_limits, sample_dt, rate_hz)
-        if traj is not None:
-            return traj
-    return None
+            return [best[0], whole], best[1]
+    return [whole], prof.duration
 
 
-def _phase_local(line, prof, limits, v_max, rate0, rate1) -> RateBounds | None:
-    """Bounds of the fastest self-consistent phase-local profile faster than ``prof`` (the
-    whole-line one), or None: each round re-derives the bounds from the last profile's
+def _phase_local(line, prof, limits, v_max, rate0, rate1) -> tuple[RateBounds, float] | None:
+    """(bounds, duration [s]) of the fastest self-consistent phase-local profile faster than
+    ``prof`` (the whole-line one), or None: each round re-derives the bounds from the last profile's
     phases (:func:`phase_bounds`); a profile whose phases reach slopes steeper than its
     bounds assumed is not kept, and the next round takes the tighter of both."""
     best, best_time = None, prof.duration - 1e-9
@@ -279,7 +297,7 @@ def _phase_local(line, prof, limits, v_max, rate0, rate1) -> RateBounds | None:
         own = phase_bounds(line, nxt, limits, v_max)
         if bounds.within(own):
             if nxt.duration < best_time:
-                best, best_time = bounds, nxt.duration
+                best, best_time = (bounds, nxt.duration), nxt.duration
             following = own
         else:
             following = RateBounds(
