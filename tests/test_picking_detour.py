@@ -112,3 +112,25 @@ def test_blocked_swing_takes_a_certified_detour_faster_than_the_old_corner_path(
     assert fresh.certify_path(fast.path).ok
     assert certify_trajectory(fresh, traj, 0.005).ok
     assert verify_trajectory(traj, pole.arm.limits, rate_hz=1000.0, check_jerk=False).ok
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_probing_in_rounds_matches_probing_every_point_at_once(seed):
+    from planning.picking.detour import PROBES, _coarse_to_fine, _samples_free
+
+    assert sorted(_coarse_to_fine(PROBES)) == list(range(PROBES))
+    rng = np.random.default_rng(seed)
+    box = Box([0.8, -0.3], [1.2, 0.3])
+    paths = [
+        np.array([[0.0, 0.0], rng.uniform([0.0, -1.0], [2.0, 1.0]), [2.0, 0.0]]) for _ in range(40)
+    ]
+    u = np.linspace(0.0, 1.0, PROBES + 2)[1:-1, None]
+    every = [
+        not any(
+            box.in_collision_batch(a + u * (b - a)).any()
+            for a, b in zip(p[:-1], p[1:], strict=True)
+        )
+        for p in paths
+    ]
+    assert list(_samples_free(box, paths)) == every
+    assert 0 < sum(every) < len(paths)  # both outcomes occur

@@ -83,9 +83,48 @@ def detour_candidates(
 
 
 def _samples_free(checker, paths: list[np.ndarray]) -> np.ndarray:
-    """(len(paths),) bool: every one of ``PROBES`` points per segment is collision-free."""
-    u = np.linspace(0.0, 1.0, PROBES + 2)[1:-1, None]
-    Q = np.vstack([a + u * (b - a) for p in paths for a, b in zip(p[:-1], p[1:], strict=True)])
-    hit = np.asarray(checker.in_collision_batch(Q), dtype=bool)
-    per = PROBES * (paths[0].shape[0] - 1)
-    return ~hit.reshape(len(paths), per).any(axis=1)
+    """(len(paths),) bool: every one of ``PROBES`` points per segment is collision-free.
+
+    The points are tested in rounds, coarse to fine (:data:`PROBE_ROUNDS`), each round only
+    on the paths with no colliding point yet: the same answer as testing them all at once, in
+    about a third of the checks (most blocked detours are blocked at a coarse point)."""
+    u_all = np.linspace(0.0, 1.0, PROBES + 2)[1:-1]
+    order = _coarse_to_fine(PROBES)
+    free = np.ones(len(paths), dtype=bool)
+    start = 0
+    for size in PROBE_ROUNDS:
+        pick = order[start : start + size]
+        start += size
+        alive = np.flatnonzero(free)
+        if alive.size == 0 or pick.size == 0:
+            break
+        u = u_all[pick][:, None]
+        Q = np.vstack(
+            [
+                a + u * (b - a)
+                for k in alive
+                for a, b in zip(paths[k][:-1], paths[k][1:], strict=True)
+            ]
+        )
+        hit = np.asarray(checker.in_collision_batch(Q), dtype=bool)
+        free[alive[hit.reshape(alive.size, -1).any(axis=1)]] = False
+    return free
+
+
+#: Probe points per round of :func:`_samples_free` (their sum is at least PROBES).
+PROBE_ROUNDS = (3, 3, PROBES)
+
+
+def _coarse_to_fine(n: int) -> np.ndarray:
+    """Indices 0..n-1 in bisection order (middle first, then the middles of the halves...)."""
+    order, spans = [], [(0, n - 1)]
+    while spans:
+        nxt = []
+        for lo, hi in spans:
+            if lo > hi:
+                continue
+            mid = (lo + hi) // 2
+            order.append(mid)
+            nxt += [(lo, mid - 1), (mid + 1, hi)]
+        spans = nxt
+    return np.array(order, dtype=int)
