@@ -7,8 +7,12 @@ waypoints evenly spaced along the TCP line (a not-a-knot cubic spline, as in
 bounds on du/dt, d2u/dt2 and d3u/dt3 (ruckig, one degree of freedom): constant jerk between
 switching times, instead of the minimum-jerk quintic whose peak jerk is 60 / T^3. The bounds
 come from the TCP speed cap and from the joint limits divided by the largest |dP/du| on the
-path; a profile that still misses a joint limit (the curvature terms) is recomputed with
-tighter bounds, never time-scaled, so the boundary rates stay what the caller asked for.
+path, then (:func:`phase_bounds`) by the largest |dP/du| only where each bound acts: the
+acceleration bound of the speeding-up phase over that phase's stretch of the line, the
+slowing-down one over its own (a line whose joints move fastest per metre at the grasp end
+may speed up harder at the other); a profile that still misses a joint limit (the curvature
+terms) is recomputed with tighter bounds, never time-scaled, so the boundary rates stay what
+the caller asked for. The TCP speed cap is the option's top speed, applied on the whole line.
 
 ``u_rate_start > 0`` lets a transit enter the approach line without stopping at the
 pre-grasp; ``u_rate_end > 0`` lets the detach run on into the transit to the bin.
