@@ -18,6 +18,7 @@ from planning.picking.checking import MIN_CLEARANCE
 from planning.picking.context import PickContext, fruit_name
 from planning.picking.drop import drop_configurations, roll_variants
 from planning.picking.gripper import Gripper
+from planning.picking.options import PickOptions
 from planning.picking.stage import PickState
 from planning.scene import DropPose, Fruit, Scene, box, capsule, sphere
 
@@ -113,7 +114,9 @@ def _options(neighbour: Fruit | None, *, approach: bool = False):
     """Scene and pick state after the candidate and IK stages (and the approach)."""
     fruits = [TARGET] + ([neighbour] if neighbour is not None else [])
     scene = Scene([], fruits, None, None, "grasp-gap")
-    context = PickContext(ARM, scene, GRIPPER)
+    # 13 directions: the scenario below (a neighbour beside the first choice's grasp, which
+    # stays the first choice without the minimum clearance) was built on that candidate set
+    context = PickContext(ARM, scene, GRIPPER, PickOptions(n_directions=13))
     state = PickState(q_start=Q0, fruit_id=TARGET.id)
     assert stages.GraspCandidates(TARGET).run(context, state).ok
     assert stages.PreGraspIK(TARGET).run(context, state).ok

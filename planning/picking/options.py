@@ -17,7 +17,9 @@ class PickOptions:
     Attributes:
         cone_half_angle: approach directions are sampled in a cone of this half angle [rad]
             around the nominal direction (from the arm toward the fruit).
-        n_directions: approach directions sampled in the cone (the nominal one first).
+        n_directions: approach directions sampled in the cone (the nominal one first; bench
+            orchard, 13 -> 19: arm time per fruit 3.716 -> 3.683 s on seeds 0-19 and 3.850 ->
+            3.730 s on seeds 20-29, planning mean per fruit +1 and +3.5 ms).
         n_rolls: rotations about the approach axis tried per direction (the rotation is free).
         wide_half_angle: when no candidate in the cone is feasible, a wider cone of this half
             angle [rad] is searched with ``wide_directions`` x ``wide_rolls`` candidates
@@ -45,7 +47,7 @@ class PickOptions:
     """
 
     cone_half_angle: float = np.radians(50.0)
-    n_directions: int = 13
+    n_directions: int = 19
     n_rolls: int = 2
     wide_half_angle: float = np.radians(85.0)
     wide_directions: int = 48
