@@ -95,7 +95,10 @@ def item_bound(q, x, cap, C, joint, local, c_first, b_first, coarse0, bound0, ot
     b = pairs[p, 1]
     place_body(W, P, joint, local, b_first, coarse0, bound0, a)
     place_body(W, P, joint, local, b_first, coarse0, bound0, b)
-    lb = pair_lb(q, pairs[p], core[p], cap, W, P, joint, local, c_first, b_first, coarse0, bound0)
+    lb = -1.0
+    if K.has_table(pairs, p):
+        lb = pair_lb(q, pairs[p], core[p], cap, W, P, joint, local, c_first, b_first, coarse0,
+                     bound0)  # fmt: skip
     if lb >= cap:
         return cap
     d = K.body_pair(W, P, joint, local, a, b, c_first, b_first, coarse0, bound0, cap)
@@ -176,8 +179,10 @@ def item_distances(q, C, joint, local, c_first, b_first, coarse0, bound0, mask, 
     for k in range(cnt):
         p = idx[k]
         cap = cap_p[k]
-        lb = pair_lb(q, pairs[p], core[p], cap, W, P, joint, local, c_first, b_first, coarse0,
-                     bound0)  # fmt: skip
+        lb = -1.0
+        if K.has_table(pairs, p):
+            lb = pair_lb(q, pairs[p], core[p], cap, W, P, joint, local, c_first, b_first,
+                         coarse0, bound0)  # fmt: skip
         if lb >= cap or K._far_pair(W, bound0 + pairs[p, 0], bound0 + pairs[p, 1], cap):
             d_pair[k] = cap
             continue

@@ -115,6 +115,13 @@ def residual_bound(row, W, P, joint, local, c_first, b_first, coarse0, bound0, b
     return best
 
 
+@nb.njit(cache=True, inline="always")
+def has_table(pairs, p):
+    """Pair row p has a clearance table (checked before calling :func:`pair_bound`, whose
+    call costs more than the look-up: most pairs have none)."""
+    return pairs.shape[1] > 3 and pairs[p, 2] >= 0
+
+
 @nb.njit(cache=True)
 def pair_bound(q, row, W, P, joint, local, c_first, b_first, coarse0, bound0):
     """A lower bound [m] of a pair's distance at q from its table (and residual sphere);
@@ -394,7 +401,9 @@ def body_distances(
         if best <= 0.0:
             free = False
     for p in range(pairs.shape[0]):
-        lb = pair_bound(q, pairs[p], W, P, joint, local, c_first, b_first, coarse0, bound0)
+        lb = -1.0
+        if has_table(pairs, p):
+            lb = pair_bound(q, pairs[p], W, P, joint, local, c_first, b_first, coarse0, bound0)
         if lb >= cap or _far_pair(W, bound0 + pairs[p, 0], bound0 + pairs[p, 1], cap):
             d_pair[p] = cap
             continue
@@ -427,7 +436,10 @@ def state_free(q, C, joint, local, c_first, b_first, coarse0, bound0, obs_mask, 
             if d <= 0.0:
                 return False
     for p in range(pairs.shape[0]):
-        if pair_bound(q, pairs[p], W, P, joint, local, c_first, b_first, coarse0, bound0) > 0.0:
+        if (
+            has_table(pairs, p)
+            and pair_bound(q, pairs[p], W, P, joint, local, c_first, b_first, coarse0, bound0) > 0.0
+        ):
             continue
         if _far_pair(W, bound0 + pairs[p, 0], bound0 + pairs[p, 1], 1e-9):
             continue
@@ -618,7 +630,9 @@ def walk_point(
         else:
             need = _cap_of(step, vp[p], A[0], S[0])
             cap = min(need, PAIR_CAP)
-            lb = pair_bound(q, pairs[p], W, P, joint, local, c_first, b_first, coarse0, bound0)
+            lb = -1.0
+            if has_table(pairs, p):
+                lb = pair_bound(q, pairs[p], W, P, joint, local, c_first, b_first, coarse0, bound0)
             if lb >= need or _far_pair(W, bound0 + pairs[p, 0], bound0 + pairs[p, 1], need):
                 continue
             d = body_pair(
