@@ -153,28 +153,99 @@ def item_walk(qa, qb, t0, t1, x, v, max_steps, C, joint, local, c_first, b_first
 
 
 @nb.njit(cache=True)
+def body_tight(W, P, joint, local, b, c_first, b_first, coarse0, bound0, otype, oinv, oparam,
+               ocenter, orad, cap, tight):  # fmt: skip
+    """Body b against every obstacle, for a sample of :func:`edge_free`: ``cap`` when it
+    clears them all by ``cap`` [m], else the bound of :func:`planning.collision.kernels.
+    body_obstacle` while it stays above ``tight``; once a sphere is found within ``tight``
+    (the item will be walked, so only contact still matters) the search prunes at contact
+    and the value returned is some value <= ``tight``: > 0 when free, <= 0 at contact."""
+    best = cap
+    thr = cap
+    k = bound0 + b
+    for o in range(otype.shape[0]):
+        if K._far(W, k, o, ocenter, orad, otype, thr):
+            continue
+        if (
+            K.point_distance(W[k, 0], W[k, 1], W[k, 2], otype[o], oinv[o], oparam[o]) - W[k, 3]
+            >= thr
+        ):
+            continue
+        for c in range(b_first[b], b_first[b + 1]):
+            s = coarse0 + c
+            if (
+                K.point_distance(W[s, 0], W[s, 1], W[s, 2], otype[o], oinv[o], oparam[o]) - W[s, 3]
+                >= thr
+            ):
+                continue
+            K._fine(W, P, joint, local, c_first, coarse0, c)
+            for f in range(c_first[c], c_first[c + 1]):
+                d = (
+                    K.point_distance(W[f, 0], W[f, 1], W[f, 2], otype[o], oinv[o], oparam[o])
+                    - W[f, 3]
+                )
+                if d < best:
+                    best = d
+                    if best <= 0.0:
+                        return best
+                    thr = 1e-9 if best <= tight else best
+    return best
+
+
+@nb.njit(cache=True)
+def pair_tight(W, P, joint, local, a, b, c_first, b_first, coarse0, bound0, cap, tight):
+    """Bodies a and b, as :func:`body_tight` for a pair (the search of
+    :func:`planning.collision.kernels.body_pair`, pruned at contact once within ``tight``)."""
+    best = cap
+    thr = cap
+    ka = bound0 + a
+    kb = bound0 + b
+    if K._ss(W, ka, kb) >= thr:
+        return best
+    for ca in range(b_first[a], b_first[a + 1]):
+        sa = coarse0 + ca
+        if K._ss(W, sa, kb) >= thr:
+            continue
+        for cb in range(b_first[b], b_first[b + 1]):
+            sb = coarse0 + cb
+            if K._ss(W, sa, sb) >= thr:
+                continue
+            K._fine(W, P, joint, local, c_first, coarse0, ca)
+            K._fine(W, P, joint, local, c_first, coarse0, cb)
+            for fa in range(c_first[ca], c_first[ca + 1]):
+                if K._ss(W, fa, sb) >= thr:
+                    continue
+                for fb in range(c_first[cb], c_first[cb + 1]):
+                    d = K._ss(W, fa, fb)
+                    if d < best:
+                        best = d
+                        if best <= 0.0:
+                            return best
+                        thr = 1e-9 if best <= tight else best
+    return best
+
+
+@nb.njit(cache=True)
 def item_distances(q, C, joint, local, c_first, b_first, coarse0, bound0, mask, otype, oinv,
-                   oparam, ocenter, orad, pairs, idx, cnt, core, cap_b, cap_p, d_body, d_pair,
-                   W, P):  # fmt: skip
+                   oparam, ocenter, orad, pairs, idx, cnt, core, cap_b, cap_p, tight_b,
+                   tight_p, d_body, d_pair, W, P):  # fmt: skip
     """Cover bounds of the bodies in ``mask`` (against every obstacle) and of the pairs
     ``pairs[idx[:cnt]]``, each capped at its own cap (cap_b (B,), cap_p (cnt,) [m]; d_pair
     (cnt,) in the order of idx; ``core`` see :func:`pair_lb`): a search stops at its cap,
-    so items far from everything cost little. Returns False at the first item whose covers
-    touch (the rest is then left unset)."""
+    so items far from everything cost little. An item found within its ``tight_b`` /
+    ``tight_p`` [m] (half its sample spacing times its rate: it will be walked) is only
+    searched for contact further, and its value is then not a bound but some value in
+    (0, tight] (see :func:`body_tight`). Returns False at the first item whose covers touch
+    (the rest is then left unset)."""
     K.world_spheres(q, C, joint, local, W, P, coarse0)
     nbody = b_first.shape[0] - 1
     for b in range(nbody):
         if not mask[b]:
             continue
-        best = cap_b[b]
-        for o in range(otype.shape[0]):
-            if K._far(W, bound0 + b, o, ocenter, orad, otype, best):
-                continue
-            best = K.body_obstacle(W, P, joint, local, b, o, c_first, b_first, coarse0,
-                                   bound0, otype, oinv, oparam, ocenter, orad,
-                                   best)  # fmt: skip
-            if best <= 0.0:
-                return False
+        best = body_tight(W, P, joint, local, b, c_first, b_first, coarse0, bound0, otype,
+                          oinv, oparam, ocenter, orad, cap_b[b], tight_b[b])  # fmt: skip
+        if best <= 0.0:
+            return False
         d_body[b] = best
     for k in range(cnt):
         p = idx[k]
@@ -186,8 +257,8 @@ def item_distances(q, C, joint, local, c_first, b_first, coarse0, bound0, mask, 
         if lb >= cap or K._far_pair(W, bound0 + pairs[p, 0], bound0 + pairs[p, 1], cap):
             d_pair[k] = cap
             continue
-        d = K.body_pair(W, P, joint, local, pairs[p, 0], pairs[p, 1], c_first, b_first,
-                        coarse0, bound0, cap)  # fmt: skip
+        d = pair_tight(W, P, joint, local, pairs[p, 0], pairs[p, 1], c_first, b_first,
+                       coarse0, bound0, cap, tight_p[k])  # fmt: skip
         d = max(d, lb)
         if d <= 0.0:
             return False
@@ -259,6 +330,14 @@ def edge_free(qa, qb, rates, pair_rates, C, joint, local, c_first, b_first, coar
     cap_b = np.empty(nbody)
     for b in range(nbody):
         cap_b[b] = 0.5 * 2.0 ** -Lb[b] * v[b] * 1.001 + 1e-12
+    # an item within half its spacing times its rate is walked (the tests below, same
+    # expressions): its samples need only look for contact beyond that
+    tight_p = np.empty(npair)
+    for k in range(npair):
+        tight_p[k] = 0.5 * 2.0 ** -Lp[perm[k]] * vp[perm[k]]
+    tight_b = np.empty(nbody)
+    for b in range(nbody):
+        tight_b[b] = 0.5 * 2.0 ** -Lb[b] * v[b]
     stats[1] += 1
     d_body = np.empty(nbody)
     d_pair = np.empty(npair)
@@ -289,7 +368,8 @@ def edge_free(qa, qb, rates, pair_rates, C, joint, local, c_first, b_first, coar
             stats[0] += 1
             if not item_distances(q, C, joint, local, c_first, b_first, coarse0, bound0,
                                   mask, otype, oinv, oparam, ocenter, orad, pairs, perm, cnt,
-                                  core, cap_b, cap_ps, d_body, d_pair, W, P):  # fmt: skip
+                                  core, cap_b, cap_ps, tight_b, tight_p, d_body, d_pair,
+                                  W, P):  # fmt: skip
                 return False
             for x in range(nbody + cnt):
                 if x < nbody:
@@ -299,14 +379,16 @@ def edge_free(qa, qb, rates, pair_rates, C, joint, local, c_first, b_first, coar
                     vx = v[x]
                     hx = 2.0 ** -Lb[x]
                     item = x
+                    tight = tight_b[x]
                 else:
                     d = d_pair[x - nbody]
                     item = nbody + perm[x - nbody]
                     vx = vp[perm[x - nbody]]
                     hx = 2.0 ** -Lp[perm[x - nbody]]
+                    tight = tight_p[x - nbody]
                 if d <= 0.0:
                     return False
-                if d > 0.5 * hx * vx:
+                if d > tight:  # clear over its half spacing; else walked below
                     continue
                 if max_steps <= 0:
                     return False
