@@ -3,6 +3,8 @@ checked by dense exact re-checks (independent of the covers)."""
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import pytest
 from planning_cases import Q_GOAL, Q_START, dense_hits, near_contact, wall_checker
@@ -90,6 +92,14 @@ def test_escape_from_a_near_contact_configuration_is_exactly_free(wall):
     assert cover_bounds(wall, e.q[None], 0.01)[0] >= EscapeOptions().clearance
     assert wall.arm.limits.within(e.q)
     assert dense_hits(wall, np.array([q, e.q]), 0.0005) == 0  # the escape edge, densely
+
+
+def test_exact_certification_stops_at_its_deadline(wall):
+    q = near_contact(wall)  # the covers touch here: only the exact walk can certify
+    e = escape(wall, q, seed=1)
+    assert e is not None and wall.certify_edge(q, e.q, exact=True).ok  # without a limit
+    late = wall.certify_edge(q, e.q, exact=True, deadline=time.perf_counter() - 1.0)
+    assert not late.ok and "time limit" in late.reason
 
 
 def test_escape_failure_is_a_value(wall):

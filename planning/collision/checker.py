@@ -34,6 +34,7 @@ from __future__ import annotations
 import copy
 import logging
 import math
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -700,6 +701,7 @@ class CollisionChecker:
         max_steps: int = 2000,
         max_exact_steps: int = 400,
         margin: float = 0.0,
+        deadline: float = math.inf,
     ) -> EdgeResult:
         """Prove the straight segment qa -> qb [rad] collision-free (see the module docstring).
 
@@ -711,12 +713,20 @@ class CollisionChecker:
         With ``margin`` m > 0 [m] it proves every body point at distance >= m from every checked
         obstacle and >= 2 m from the other body of every checked self pair, all along the
         segment (bodies inflated by m; see the module docstring).
+
+        ``deadline`` (a ``time.perf_counter()`` value): the exact walk gives up (not
+        certified) once it has passed, so a call overruns it by one exact check at most.
         """
         if not (math.isfinite(margin) and margin >= 0.0):
             raise InvalidInput("margin", margin, "a finite clearance margin >= 0 [m]")
         if margin > 0.0 and self._margin == 0.0:
             return self._padded(float(margin)).certify_edge(
-                qa, qb, exact=exact, max_steps=max_steps, max_exact_steps=max_exact_steps
+                qa,
+                qb,
+                exact=exact,
+                max_steps=max_steps,
+                max_exact_steps=max_exact_steps,
+                deadline=deadline,
             )
         if margin > 0.0:
             raise InvalidInput("margin", margin, "0 on a padded copy (it is padded already)")
@@ -728,7 +738,7 @@ class CollisionChecker:
         if not exact:
             return EdgeResult(False, float(r[3]), "cover bound too small", float(r[1]))
         clear = float(r[3]) if r[3] >= SCREEN_STUCK else math.inf  # stuck bounds are not kept
-        return self._walk_exact(qa, qb, float(r[1]), float(r[2]), clear, max_exact_steps)
+        return self._walk_exact(qa, qb, float(r[1]), float(r[2]), clear, max_exact_steps, deadline)
 
     def _exact_body(self, q: np.ndarray, P: np.ndarray, b: int) -> tuple[float, int]:
         """Exact distance of body b to its nearest obstacle (pruned by cover bounds)."""
@@ -755,7 +765,7 @@ class CollisionChecker:
                 best, arg = d, int(o)
         return best, arg
 
-    def _walk_exact(self, qa, qb, ta, tb, clear, max_steps) -> EdgeResult:
+    def _walk_exact(self, qa, qb, ta, tb, clear, max_steps, deadline=math.inf) -> EdgeResult:
         """Continue a walk over [ta, tb] with exact FCL distances where covers are too coarse.
 
         At each configuration the limiting bound is replaced by its exact distance (less
@@ -772,6 +782,8 @@ class CollisionChecker:
         out = np.empty(4)
         side = 0
         for _ in range(max_steps):
+            if deadline < math.inf and time.perf_counter() > deadline:
+                return EdgeResult(False, clear, "time limit reached", ta)
             t = ta if side == 0 else tb
             q = np.ascontiguousarray(qa + t * (qb - qa))
             over_b = np.full(len(self.bodies), np.nan)

@@ -117,7 +117,7 @@ def escape(
     ``q`` itself is returned (``moved`` False) when its cover bound already reaches
     ``options.clearance`` (unless ``options.force``). Otherwise candidates whose cover bound
     reaches it are tried nearest first, and the first whose edge from ``q`` the exact
-    pipeline certifies is returned; no new certification starts after ``deadline``
+    pipeline certifies is returned; no certification goes on after ``deadline``
     (a ``time.perf_counter()`` value).
     """
     opt = options or EscapeOptions()
@@ -134,7 +134,9 @@ def escape(
     for c in Q[order[: opt.tries]]:
         if time.perf_counter() > deadline:
             break
-        r = checker.certify_edge(q, c, exact=True, max_exact_steps=opt.max_exact_steps)
+        r = checker.certify_edge(
+            q, c, exact=True, max_exact_steps=opt.max_exact_steps, deadline=deadline
+        )
         if r.ok:
             return Escape(np.ascontiguousarray(c), True, float(r.clearance))
     return None
