@@ -204,18 +204,20 @@ def pair_tight(W, P, joint, local, a, b, c_first, b_first, coarse0, bound0, cap,
         return best
     for ca in range(b_first[a], b_first[a + 1]):
         sa = coarse0 + ca
-        if K._ss(W, sa, kb) >= thr:
+        if K._apart(W, sa, kb, thr) or K._ss(W, sa, kb) >= thr:
             continue
         for cb in range(b_first[b], b_first[b + 1]):
             sb = coarse0 + cb
-            if K._ss(W, sa, sb) >= thr:
+            if K._apart(W, sa, sb, thr) or K._ss(W, sa, sb) >= thr:
                 continue
             K._fine(W, P, joint, local, c_first, coarse0, ca)
             K._fine(W, P, joint, local, c_first, coarse0, cb)
             for fa in range(c_first[ca], c_first[ca + 1]):
-                if K._ss(W, fa, sb) >= thr:
+                if K._apart(W, fa, sb, thr) or K._ss(W, fa, sb) >= thr:
                     continue
                 for fb in range(c_first[cb], c_first[cb + 1]):
+                    if K._apart(W, fa, fb, thr):
+                        continue
                     d = K._ss(W, fa, fb)
                     if d < best:
                         best = d

@@ -238,6 +238,18 @@ def _ss(W, i, j):
 
 
 @nb.njit(cache=True, inline="always")
+def _apart(W, i, j, best):
+    """True when spheres i and j are certainly at least ``best`` > 0 apart, decided on
+    squared distances (no square root) with a relative margin far above rounding, so it
+    is True only where ``_ss(W, i, j) >= best`` holds too (callers test that next)."""
+    dx = W[i, 0] - W[j, 0]
+    dy = W[i, 1] - W[j, 1]
+    dz = W[i, 2] - W[j, 2]
+    r = W[i, 3] + W[j, 3] + best
+    return dx * dx + dy * dy + dz * dz > r * r * (1.0 + 1e-9) + 1e-18
+
+
+@nb.njit(cache=True, inline="always")
 def _far(W, k, o, ocenter, orad, otype, best):
     """True when bounding sphere k is certainly at least ``best`` from obstacle o (centre test)."""
     if otype[o] == 4:
@@ -312,18 +324,20 @@ def body_pair(W, P, joint, local, a, b, c_first, b_first, coarse0, bound0, best)
         return best
     for ca in range(b_first[a], b_first[a + 1]):
         sa = coarse0 + ca
-        if _ss(W, sa, kb) >= best:
+        if _apart(W, sa, kb, best) or _ss(W, sa, kb) >= best:
             continue
         for cb in range(b_first[b], b_first[b + 1]):
             sb = coarse0 + cb
-            if _ss(W, sa, sb) >= best:
+            if _apart(W, sa, sb, best) or _ss(W, sa, sb) >= best:
                 continue
             _fine(W, P, joint, local, c_first, coarse0, ca)
             _fine(W, P, joint, local, c_first, coarse0, cb)
             for fa in range(c_first[ca], c_first[ca + 1]):
-                if _ss(W, fa, sb) >= best:
+                if _apart(W, fa, sb, best) or _ss(W, fa, sb) >= best:
                     continue
                 for fb in range(c_first[cb], c_first[cb + 1]):
+                    if _apart(W, fa, fb, best):
+                        continue
                     d = _ss(W, fa, fb)
                     if d < best:
                         best = d
