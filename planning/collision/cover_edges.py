@@ -19,6 +19,11 @@ from planning.collision import kernels as K
 refresh(__file__, [K.__file__])  # recompile when the kernels change (see _numba_cache)
 
 MARGIN = 0.04  # [m] largest displacement of an item within half its sample spacing
+# [m] the searches of a walk stop at this bound: a walk then takes more steps (each clears at
+# most WALK_CAP / v) but each costs far less than one searching to the whole remaining
+# interval's need (up to 2 MARGIN); 600 random 1 rad edges of a bookshelf scene, same
+# verdicts: 515 us per edge uncapped, 492 at 0.02, 344-380 at 0.01, 327-339 at 0.005-0.0035
+WALK_CAP = 0.01
 
 
 @nb.njit(cache=True)
@@ -110,8 +115,8 @@ def item_walk(qa, qb, t0, t1, x, v, max_steps, C, joint, local, c_first, b_first
               bound0, body_joint, otype, oinv, oparam, ocenter, orad, pairs, core, W, P,
               q):  # fmt: skip
     """Certify item x over the parameter interval [t0, t1] of qa -> qb, walking from both
-    ends: at t with cover bound d > 0 the item is free over the step of
-    :func:`planning.collision.kernels._step_of`, the better of d / v (v [m] bounding its
+    ends: at t with cover bound d > 0 (searched up to ``WALK_CAP``) the item is free over
+    the step of :func:`planning.collision.kernels._step_of`, the better of d / v (v [m] bounding its
     (relative) displacement per unit t) and the local bound of
     :func:`planning.collision.kernels.local_rates` at t. Returns the number of checks (> 0)
     when certified, or -1 (contact, or more than ``max_steps`` checks)."""
@@ -135,7 +140,9 @@ def item_walk(qa, qb, t0, t1, x, v, max_steps, C, joint, local, c_first, b_first
         t = ta if side == 0 else tb
         for j in range(qa.shape[0]):
             q[j] = qa[j] + t * (qb[j] - qa[j])
-        need = (tb - ta) * vv * 1.001 + 1e-12  # a bound this large certifies the rest
+        # a bound this large certifies the rest; searches stop at WALK_CAP (smaller steps,
+        # far cheaper checks)
+        need = min((tb - ta) * vv * 1.001 + 1e-12, WALK_CAP)
         d = item_bound(q, x, need, C, joint, local, c_first, b_first, coarse0, bound0,
                        otype, oinv, oparam, ocenter, orad, pairs, core, W, P)  # fmt: skip
         if d <= 0.0:
