@@ -28,6 +28,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from arm.errors import InvalidInput, UnknownName, check_finite_vector, check_joint_batch
+from arm.limits import check_joint_limits
 from planning.collision.checker import CollisionChecker
 
 log = logging.getLogger(__name__)
@@ -35,6 +36,8 @@ log = logging.getLogger(__name__)
 PLANNERS = ("spheres", "rrtconnect", "bitstar", "prm", "kpiece")
 STATUSES = ("ok", "start_in_collision", "goal_in_collision", "no_solution", "timeout")
 LIMIT_TOLERANCE = 1e-6  # [rad] joint values this close outside a limit are clipped onto it
+DEGREES_ABOVE = 4 * np.pi  # [rad] a goal set outside the limits with a value beyond this, that
+# fits them read as degrees, is refused as a unit slip (a goal 0.2 rad past a limit is not)
 POCKET_CLEARANCE = 0.006  # [m] cover bound a pocket escape must reach
 POCKET_MOVES = (0.02, 0.04, 0.08, 0.12, 0.16)  # [m] tool moves tried out of a pocket
 # part of the time limit the spheres search may use before OMPL takes over: all of it since the
@@ -205,7 +208,8 @@ def plan_motion(
     Returns:
         a :class:`MotionPlan`; failures are values (start or goal in collision with the pair
         named, no solution, timeout). Raises InvalidInput for malformed vectors, a start outside
-        the joint limits, or an unknown planner.
+        the joint limits, goals that fit the limits only when read as degrees (the message says
+        so), or an unknown planner.
     """
     opt = options or PlannerOptions()
     if opt.planner not in PLANNERS:
@@ -223,11 +227,19 @@ def plan_motion(
     arm = checker.arm
     lo, hi = arm.limits.lower, arm.limits.upper
     q_start = check_finite_vector("q_start", q_start, arm.dof)
-    if not arm.limits.within(q_start, LIMIT_TOLERANCE):
-        raise InvalidInput("q_start", q_start, "joint values within the arm's limits [rad]")
+    lo_tol, hi_tol = lo - LIMIT_TOLERANCE, hi + LIMIT_TOLERANCE
+    check_joint_limits("q_start", q_start, lo_tol, hi_tol, degrees=False, fix="convert to rad")
     q_start = np.clip(q_start, lo, hi)
     goals = check_joint_batch("goal", goal, arm.dof)
     inside = arm.limits.within(goals, LIMIT_TOLERANCE)
+    if (
+        not inside.any()
+        and np.abs(goals).max() > DEGREES_ABOVE
+        and np.all(arm.limits.within(np.radians(goals), LIMIT_TOLERANCE))
+    ):
+        # every goal fits the limits only when read as degrees: a unit slip, not a planning
+        # failure (it would otherwise come back as goal_in_collision)
+        check_joint_limits("goal", goals[0], lo_tol, hi_tol, degrees=False, fix="convert to rad")
     stats: dict = {"solve": 0.0, "simplify": 0.0, "certify": 0.0}
 
     def done(status: str, reason: str = "", path=None, k: int = -1, clear=float("nan")):

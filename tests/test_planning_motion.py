@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from planning_cases import Q_GOAL, Q_START, dense_hits, wall_checker
 
-from arm.errors import UnknownName
+from arm.errors import InvalidInput, UnknownName
 from planning.cartesian import cartesian_path
 from planning.collision import CollisionChecker
 from planning.mbm import DEFAULT_DIR, MeshJudge, list_problems, problems_root
@@ -60,6 +60,22 @@ def test_failures_are_values_naming_the_pair(wall):
     assert plan.ok and plan.goal_index == 1
     with pytest.raises(UnknownName, match="planner"):
         plan_motion(wall, Q_START, Q_GOAL, PlannerOptions(planner="astar"))
+
+
+def test_goals_in_degrees_are_refused_naming_the_slip(wall):
+    lo, hi = wall.arm.limits.lower, wall.arm.limits.upper
+    in_degrees = np.degrees(Q_GOAL)  # joint 2 at -68.8 "rad", far outside its limits
+    assert not wall.arm.limits.within(in_degrees) and wall.arm.limits.within(Q_GOAL)
+    with pytest.raises(InvalidInput, match=r"goal\[1\].*look like degrees"):
+        plan_motion(wall, Q_START, in_degrees)
+    with pytest.raises(InvalidInput, match=r"q_start\[1\].*look like degrees"):
+        plan_motion(wall, np.degrees(Q_START), Q_GOAL)
+    # a goal merely past a limit stays a returned failure, though it would fit read as degrees
+    beyond = Q_GOAL.copy()
+    beyond[2] = hi[2] + 0.2
+    assert np.all((np.radians(beyond) >= lo) & (np.radians(beyond) <= hi))
+    plan = plan_motion(wall, Q_START, beyond)
+    assert plan.status == "goal_in_collision" and "outside the joint limits" in plan.reason
 
 
 def test_cartesian_line_stays_on_the_line(wall):
