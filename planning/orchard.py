@@ -1,5 +1,5 @@
-"""A seeded orchard scene generator: an apple tree (trunk, branches, leaves, fruit) or a grape
-trellis row (posts, wires, hanging bunches), in the arm base frame B.
+"""A seeded orchard scene generator: apple trees (trunk, branches, leaves, fruit) in a row, or a
+grape trellis row (posts, wires, hanging bunches), in the arm base frame B.
 
 Fruit placement follows the apple-harvesting paper's distribution: most fruits 1-2 m above the
 ground and 1-2 m from the trunk axis, here on the side facing the arm. Grape bunches hang below
@@ -28,8 +28,13 @@ class OrchardOptions:
         base_height: height of the arm base above the ground (the ground is z = -base_height).
         distance: horizontal distance from the arm base to the trunk axis (apple) or to the
             trellis row (grape), along +x.
-        branches: number of branches (apple).
-        leaves: number of leaf boxes (apple canopy).
+        branches: number of branches (apple, per tree).
+        trees: number of apple trees in the row (along y): the first in front of the arm, the
+            others alternately at +-``tree_spacing``, +-2 ``tree_spacing``...; ``fruits`` are
+            shared out evenly (the first trees get one more). With 1 tree the scene is the one
+            earlier versions generated for the same seed.
+        tree_spacing: distance between neighbouring trunks in the row [m].
+        leaves: number of leaf boxes (apple canopy, per tree).
         fruit_height: range of fruit heights above the ground.
         fruit_radius: range of fruit radii (grape: bunch radius).
     """
@@ -40,6 +45,8 @@ class OrchardOptions:
     distance: float = 1.7
     branches: int = 8
     leaves: int = 60
+    trees: int = 1
+    tree_spacing: float = 1.5
     fruit_height: tuple[float, float] = (1.0, 2.0)
     fruit_radius: tuple[float, float] = (0.035, 0.045)
 
@@ -67,24 +74,45 @@ def _clear_of(p: np.ndarray, r: float, obstacles: list[Primitive], margin: float
 
 def _apple_tree(opt: OrchardOptions, rng: np.random.Generator):
     ground = -opt.base_height
-    trunk_xy = np.array([opt.distance, 0.0])
-    top = ground + 2.6
-    obstacles: list[Primitive] = [
-        capsule("trunk", [*trunk_xy, ground], [*trunk_xy, top], 0.08),
-    ]
-    for k in range(opt.branches):
-        h = ground + rng.uniform(0.8, 2.3)
-        yaw = rng.uniform(0, 2 * np.pi)
-        length = rng.uniform(1.2, 2.0)
-        rise = rng.uniform(0.1, 0.5)
-        start = np.array([*trunk_xy, h])
-        end = start + np.array([np.cos(yaw) * length, np.sin(yaw) * length, rise])
-        obstacles.append(
-            capsule(f"branch{k}", start, end, rng.uniform(0.015, 0.035), group="branches")
-        )
+    counts = np.full(opt.trees, opt.fruits // opt.trees)
+    counts[: opt.fruits % opt.trees] += 1
+    obstacles: list[Primitive] = []
     fruits: list[Fruit] = []
+    leaves: list[Primitive] = []
+    for k in range(opt.trees):
+        side = (k + 1) // 2 * (1 if k % 2 else -1)  # 0, +1, -1, +2, -2 ...
+        trunk_xy = np.array([opt.distance, side * opt.tree_spacing])
+        prefix = f"tree{k}_" if k else ""  # the first tree keeps the one-tree names
+        _one_tree(opt, rng, trunk_xy, prefix, int(counts[k]), obstacles, fruits, leaves)
+    return [plane("ground", [0, 0, 1], ground), *obstacles, *leaves], fruits
+
+
+def _one_tree(opt, rng, trunk_xy, prefix, n_fruits, obstacles, fruits, leaves) -> None:
+    """Add one tree's trunk and branches to ``obstacles``, its fruits to ``fruits`` and its leaf
+    boxes to ``leaves``; a branch of a later tree through an earlier tree's fruit is drawn
+    again (up to 20 times, then left out)."""
+    ground = -opt.base_height
+    top = ground + 2.6
+    first = len(obstacles)
+    obstacles.append(capsule(f"{prefix}trunk", [*trunk_xy, ground], [*trunk_xy, top], 0.08))
+    for k in range(opt.branches):
+        for _ in range(20):
+            h = ground + rng.uniform(0.8, 2.3)
+            yaw = rng.uniform(0, 2 * np.pi)
+            length = rng.uniform(1.2, 2.0)
+            rise = rng.uniform(0.1, 0.5)
+            start = np.array([*trunk_xy, h])
+            end = start + np.array([np.cos(yaw) * length, np.sin(yaw) * length, rise])
+            branch = capsule(
+                f"{prefix}branch{k}", start, end, rng.uniform(0.015, 0.035), group="branches"
+            )
+            if all(_clear_of(f.center, f.radius, [branch], 0.03) for f in fruits):
+                obstacles.append(branch)
+                break
+    own_branches = obstacles[first + 1 :]
+    placed = 0
     tries = 0
-    while len(fruits) < opt.fruits and tries < 5000:
+    while placed < n_fruits and tries < 5000:
         tries += 1
         r = rng.uniform(*opt.fruit_radius)
         # facing the arm: yaw within +-60 deg of the direction trunk -> arm (-x)
@@ -96,7 +124,7 @@ def _apple_tree(opt: OrchardOptions, rng: np.random.Generator):
                 ground + rng.uniform(*opt.fruit_height),
             ]
         )
-        if not _clear_of(p, r, obstacles, 0.03):
+        if not _clear_of(p, r, obstacles, 0.03) or not _clear_of(p, r, leaves, 0.03):
             continue
         if any(np.linalg.norm(p - f.center) < r + f.radius + 0.03 for f in fruits):
             continue
@@ -111,11 +139,13 @@ def _apple_tree(opt: OrchardOptions, rng: np.random.Generator):
                 stem=Stem(p + np.array([0, 0, r]), np.array([0.0, 0.0, 1.0])),
             )
         )
-    leaves = []
+        placed += 1
     for k in range(opt.leaves):
         for _ in range(50):
             branch = (
-                obstacles[1 + int(rng.integers(opt.branches))] if opt.branches else obstacles[0]
+                own_branches[int(rng.integers(len(own_branches)))]
+                if own_branches
+                else (obstacles[first])
             )
             z = branch.X_BO[:3, 2]
             t = rng.uniform(-0.5, 0.5) * branch.length
@@ -124,9 +154,8 @@ def _apple_tree(opt: OrchardOptions, rng: np.random.Generator):
             X = np.eye(4)
             X[:3, 3] = p
             if all(np.linalg.norm(p - f.center) > f.radius + 0.08 for f in fruits):
-                leaves.append(box(f"leaf{k}", size, X, group="canopy"))
+                leaves.append(box(f"{prefix}leaf{k}", size, X, group="canopy"))
                 break
-    return [plane("ground", [0, 0, 1], ground), *obstacles, *leaves], fruits
 
 
 def _grape_row(opt: OrchardOptions, rng: np.random.Generator):
@@ -206,6 +235,12 @@ def generate_orchard(seed: int = 0, options: OrchardOptions | None = None, **ove
             "branches",
             isinstance(opt.branches, (int, np.integer)) and opt.branches >= 0,
             "an integer >= 0",
+        ),
+        ("trees", isinstance(opt.trees, (int, np.integer)) and opt.trees >= 1, "an integer >= 1"),
+        (
+            "tree_spacing",
+            np.isfinite(opt.tree_spacing) and opt.tree_spacing > 0,
+            "a distance > 0 [m]",
         ),
         (
             "leaves",

@@ -159,6 +159,40 @@ def test_orchard_is_seeded_and_follows_the_fruit_distribution():
         generate_orchard(kind="banana")
 
 
+def _capsule_gap(p: np.ndarray, o) -> float:
+    """Distance [m] from point p to capsule o's surface (closed form)."""
+    z = o.X_BO[:3, 2]
+    t = np.clip((p - o.center) @ z, -o.length / 2, o.length / 2)
+    return float(np.linalg.norm(p - o.center - t * z) - o.radius)
+
+
+def test_a_row_of_trees_shares_the_fruits_and_keeps_each_clear():
+    row = generate_orchard(seed=5, trees=3, fruits=25, tree_spacing=1.4)
+    trunks = sorted(
+        (o for o in row.obstacles if o.name.endswith("trunk")), key=lambda o: o.center[1]
+    )
+    assert [t.name for t in trunks] == ["tree2_trunk", "trunk", "tree1_trunk"]
+    np.testing.assert_allclose([t.center[1] for t in trunks], [-1.4, 0.0, 1.4])
+    assert len(row.fruits) == 25 and len({f.id for f in row.fruits}) == 25
+    # each fruit hangs 1-2 m from one of the trunks, inside no branch or trunk of any tree
+    for f in row.fruits:
+        radial = [np.linalg.norm(f.center[:2] - t.center[:2]) for t in trunks]
+        assert any(1.0 <= r <= 2.0 + 1e-9 for r in radial)
+        for o in row.obstacles:
+            if o.type == "capsule":
+                assert _capsule_gap(f.center, o) > f.radius
+    for i, f in enumerate(row.fruits):  # no two fruits overlap
+        for g in row.fruits[i + 1 :]:
+            assert np.linalg.norm(f.center - g.center) > f.radius + g.radius
+    assert scene_to_dict(row) == scene_to_dict(
+        generate_orchard(seed=5, trees=3, fruits=25, tree_spacing=1.4)
+    )
+    with pytest.raises(InvalidInput, match="trees"):
+        generate_orchard(trees=0)
+    with pytest.raises(InvalidInput, match="tree_spacing"):
+        generate_orchard(trees=2, tree_spacing=float("nan"))
+
+
 GOOD_FRUIT = {"id": "a", "kind": "apple", "center": [0.5, 0.2, 0.5], "radius": 0.04}
 
 

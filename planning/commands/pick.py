@@ -55,7 +55,8 @@ def register_bench(topics: argparse._SubParsersAction) -> None:
     p = topics.add_parser(
         "orchard",
         help="picking on generated orchards: fraction of pickable fruit planned, times",
-        description="Generated scenes (several trees, 20+ fruits each). A fruit is pickable "
+        description="Generated scenes: a row of apple trees 1.5 m apart, the first in front "
+        "of the arm (default 3 trees, 72 fruits: 24 per tree). A fruit is pickable "
         "when an exhaustive search over sampled approach directions and IK solutions finds "
         "a collision-free grasp and pre-grasp. Reports the fraction of pickable fruits "
         "planned, median/p95 planning time per fruit, arm time per fruit, and verifier / "
@@ -64,8 +65,10 @@ def register_bench(topics: argparse._SubParsersAction) -> None:
     p.add_argument("--arm", default="ur5e", help="arm (default ur5e)")
     p.add_argument("--scenes", type=int, default=3, help="number of generated scenes")
     p.add_argument("--seed", type=int, default=0, help="seed of the first scene")
-    p.add_argument("--trees", type=int, default=3, help="trees per scene")
-    p.add_argument("--fruits", type=int, default=24, help="fruits per scene")
+    p.add_argument("--trees", type=int, default=3, help="trees per scene, in a row")
+    p.add_argument(
+        "--fruits", type=int, default=72, help="fruits per scene, shared out among the trees"
+    )
     p.add_argument("--drop-every", type=int, default=1, help="fruits per bin trip")
     p.add_argument("--out", default="bench-orchard.json", help="result JSON")
     add_json_flag(p)

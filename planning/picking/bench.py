@@ -37,7 +37,7 @@ class BenchOptions:
     scenes: int = 3
     seed: int = 0
     trees: int = 3
-    fruits: int = 24
+    fruits: int = 72
     drop_every: int = 1
     exhaustive_directions: int = 120
     exhaustive_rolls: int = 4

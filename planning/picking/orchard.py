@@ -1,7 +1,8 @@
 """Generated orchard scenes for the picking benchmark, tests and demo.
 
-Uses :func:`planning.generate_orchard` (one apple tree with ``fruits`` fruits, its bin behind
-the arm; ``trees`` is not used) when the checkout has it; otherwise (and always when
+Uses :func:`planning.generate_orchard` (a row of ``trees`` apple trees 1.5 m apart, the first in
+front of the arm, ``fruits`` fruits shared out among them, the bin behind the arm) when the
+checkout has it; otherwise (and always when
 ``own=True``) a small generator of its own: a row of trees in front of the arm (trunk
 cylinders, branch capsules reaching toward the arm, fruits hanging under the branches), a
 ground plane below the arm's platform, and some fruits out of reach.
@@ -53,7 +54,7 @@ def orchard_scene(seed: int, *, trees: int = 3, fruits: int = 24, own: bool = Fa
         except (ImportError, AttributeError):
             generate_orchard = None
         if generate_orchard is not None:  # its bad-input errors (InvalidInput) propagate
-            return generate_orchard(seed, fruits=fruits)
+            return generate_orchard(seed, fruits=fruits, trees=trees)
         log.info("planning.generate_orchard is absent; using the built-in generator")
     return _own_orchard(seed, trees, fruits)
 
