@@ -24,6 +24,11 @@ class PickOptions:
         wide_half_angle: when no candidate in the cone is feasible, a wider cone of this half
             angle [rad] is searched with ``wide_directions`` x ``wide_rolls`` candidates
             (``wide_directions = 0`` disables it).
+        blocked_directions, blocked_rolls: when the wide cone has candidates with IK but every
+            one is blocked, it is searched again, densely, with ``blocked_directions`` x
+            ``blocked_rolls`` candidates (0 disables it; fruits out of reach skip it). Bench
+            orchard seeds 20-29: 158 -> 159 of 159 pickable planned (the exhaustive search that
+            defines "pickable" uses 120 x 4 in the same cone).
         standoff: pre-grasp distance from the grasp pose along the approach axis [m].
         detach_distance: slow pull back along the approach axis with the fruit held [m].
         retreat_distance: further pull back after detaching, at normal speed [m]; None: back
@@ -52,6 +57,8 @@ class PickOptions:
     wide_half_angle: float = np.radians(85.0)
     wide_directions: int = 48
     wide_rolls: int = 2
+    blocked_directions: int = 120
+    blocked_rolls: int = 4
     standoff: float = 0.10
     detach_distance: float = 0.04
     retreat_distance: float | None = None
@@ -97,6 +104,9 @@ class PickOptions:
         for name in ("n_directions", "n_rolls", "max_ik_goals"):
             if int(getattr(self, name)) < 1:
                 raise InvalidInput(f"options.{name}", getattr(self, name), "an integer >= 1")
+        for name in ("wide_directions", "wide_rolls", "blocked_directions", "blocked_rolls"):
+            if int(getattr(self, name)) < 0:
+                raise InvalidInput(f"options.{name}", getattr(self, name), "an integer >= 0")
         for name in ("velocity_scale", "acceleration_scale"):
             value = getattr(self, name)
             if not 0 < value <= 1:

@@ -270,6 +270,17 @@ class PreGraspIK:
                 n_rolls=o.wide_rolls,
             )
             found = self._evaluate(context, state, state.candidates)
+        if not found[0] and found[1] > 0 and o.blocked_directions > 0 and o.blocked_rolls > 0:
+            # reachable but every candidate blocked: a gap between branches may lie between
+            # the wide cone's samples
+            state.candidates = grasp_candidates(
+                context,
+                self.fruit,
+                half_angle=o.wide_half_angle,
+                n_directions=o.blocked_directions,
+                n_rolls=o.blocked_rolls,
+            )
+            found = self._evaluate(context, state, state.candidates)
         options, n_ik, blockers, occluders, ik_reasons = found
 
         state.options = options
