@@ -255,6 +255,18 @@ class PreGraspIK:
             options.sort(key=lambda o: o.cost)
         return options[: self.keep]
 
+    def _wide(self, context: PickContext, state: PickState, n_directions: int, n_rolls: int):
+        """Evaluate ``n_directions`` x ``n_rolls`` candidates of the wide cone (they replace
+        ``state.candidates``)."""
+        state.candidates = grasp_candidates(
+            context,
+            self.fruit,
+            half_angle=context.options.wide_half_angle,
+            n_directions=n_directions,
+            n_rolls=n_rolls,
+        )
+        return self._evaluate(context, state, state.candidates)
+
     def run(self, context: PickContext, state: PickState) -> StageResult:
         start = time.perf_counter()
         target = fruit_name(self.fruit.id)
@@ -262,25 +274,11 @@ class PreGraspIK:
         o = context.options
         if not found[0] and o.wide_directions > 0:
             # nothing in the cone: search the wide cone before giving up
-            state.candidates = grasp_candidates(
-                context,
-                self.fruit,
-                half_angle=o.wide_half_angle,
-                n_directions=o.wide_directions,
-                n_rolls=o.wide_rolls,
-            )
-            found = self._evaluate(context, state, state.candidates)
+            found = self._wide(context, state, o.wide_directions, o.wide_rolls)
         if not found[0] and found[1] > 0 and o.blocked_directions > 0 and o.blocked_rolls > 0:
             # reachable but every candidate blocked: a gap between branches may lie between
             # the wide cone's samples
-            state.candidates = grasp_candidates(
-                context,
-                self.fruit,
-                half_angle=o.wide_half_angle,
-                n_directions=o.blocked_directions,
-                n_rolls=o.blocked_rolls,
-            )
-            found = self._evaluate(context, state, state.candidates)
+            found = self._wide(context, state, o.blocked_directions, o.blocked_rolls)
         options, n_ik, blockers, occluders, ik_reasons = found
 
         state.options = options
