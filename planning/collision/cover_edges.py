@@ -106,7 +106,7 @@ def item_bound(q, x, cap, C, joint, local, c_first, b_first, coarse0, bound0, ot
                      bound0)  # fmt: skip
     if lb >= cap:
         return cap
-    d = K.body_pair(W, P, joint, local, a, b, c_first, b_first, coarse0, bound0, cap)
+    d = K.body_pair(W, P, joint, local, a, b, c_first, b_first, coarse0, bound0, cap, 0.0)
     return max(d, lb)
 
 
@@ -200,41 +200,6 @@ def body_tight(W, P, joint, local, b, c_first, b_first, coarse0, bound0, otype, 
 
 
 @nb.njit(cache=True)
-def pair_tight(W, P, joint, local, a, b, c_first, b_first, coarse0, bound0, cap, tight):
-    """Bodies a and b, as :func:`body_tight` for a pair (the search of
-    :func:`planning.collision.kernels.body_pair`, pruned at contact once within ``tight``)."""
-    best = cap
-    thr = cap
-    ka = bound0 + a
-    kb = bound0 + b
-    if K._ss(W, ka, kb) >= thr:
-        return best
-    for ca in range(b_first[a], b_first[a + 1]):
-        sa = coarse0 + ca
-        if K._apart(W, sa, kb, thr) or K._ss(W, sa, kb) >= thr:
-            continue
-        for cb in range(b_first[b], b_first[b + 1]):
-            sb = coarse0 + cb
-            if K._apart(W, sa, sb, thr) or K._ss(W, sa, sb) >= thr:
-                continue
-            K._fine(W, P, joint, local, c_first, coarse0, ca)
-            K._fine(W, P, joint, local, c_first, coarse0, cb)
-            for fa in range(c_first[ca], c_first[ca + 1]):
-                if K._apart(W, fa, sb, thr) or K._ss(W, fa, sb) >= thr:
-                    continue
-                for fb in range(c_first[cb], c_first[cb + 1]):
-                    if K._apart(W, fa, fb, thr):
-                        continue
-                    d = K._ss(W, fa, fb)
-                    if d < best:
-                        best = d
-                        if best <= 0.0:
-                            return best
-                        thr = 1e-9 if best <= tight else best
-    return best
-
-
-@nb.njit(cache=True)
 def item_distances(q, C, joint, local, c_first, b_first, coarse0, bound0, mask, otype, oinv,
                    oparam, ocenter, orad, pairs, idx, cnt, core, cap_b, cap_p, tight_b,
                    tight_p, d_body, d_pair, W, P):  # fmt: skip
@@ -244,8 +209,8 @@ def item_distances(q, C, joint, local, c_first, b_first, coarse0, bound0, mask, 
     so items far from everything cost little. An item found within its ``tight_b`` /
     ``tight_p`` [m] (half its sample spacing times its rate: it will be walked) is only
     searched for contact further, and its value is then not a bound but some value in
-    (0, tight] (see :func:`body_tight`). Returns False at the first item whose covers touch
-    (the rest is then left unset)."""
+    (0, tight] (see :func:`body_tight` and :func:`planning.collision.kernels.body_pair`).
+    Returns False at the first item whose covers touch (the rest is then left unset)."""
     K.world_spheres(q, C, joint, local, W, P, coarse0)
     nbody = b_first.shape[0] - 1
     for b in range(nbody):
@@ -266,8 +231,8 @@ def item_distances(q, C, joint, local, c_first, b_first, coarse0, bound0, mask, 
         if lb >= cap or K._far_pair(W, bound0 + pairs[p, 0], bound0 + pairs[p, 1], cap):
             d_pair[k] = cap
             continue
-        d = pair_tight(W, P, joint, local, pairs[p, 0], pairs[p, 1], c_first, b_first,
-                       coarse0, bound0, cap, tight_p[k])  # fmt: skip
+        d = K.body_pair(W, P, joint, local, pairs[p, 0], pairs[p, 1], c_first, b_first,
+                        coarse0, bound0, cap, tight_p[k])  # fmt: skip
         d = max(d, lb)
         if d <= 0.0:
             return False

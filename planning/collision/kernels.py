@@ -316,33 +316,40 @@ def body_obstacle(
 
 
 @nb.njit(cache=True)
-def body_pair(W, P, joint, local, a, b, c_first, b_first, coarse0, bound0, best):
-    """min(best, lower bound of the distance between bodies a and b); stops at contact."""
+def body_pair(W, P, joint, local, a, b, c_first, b_first, coarse0, bound0, best, tight):
+    """min(best, lower bound of the distance between bodies a and b); stops at contact.
+
+    With ``tight`` > 0 [m], once a sphere pair within ``tight`` is found (the caller only
+    needs to know contact from no contact there) the search prunes at contact, and the value
+    returned is then some value <= ``tight``: > 0 when free, <= 0 at contact. ``tight`` = 0:
+    the plain bound."""
+    thr = best
     ka = bound0 + a
     kb = bound0 + b
-    if _ss(W, ka, kb) >= best:
+    if _ss(W, ka, kb) >= thr:
         return best
     for ca in range(b_first[a], b_first[a + 1]):
         sa = coarse0 + ca
-        if _apart(W, sa, kb, best) or _ss(W, sa, kb) >= best:
+        if _apart(W, sa, kb, thr) or _ss(W, sa, kb) >= thr:
             continue
         for cb in range(b_first[b], b_first[b + 1]):
             sb = coarse0 + cb
-            if _apart(W, sa, sb, best) or _ss(W, sa, sb) >= best:
+            if _apart(W, sa, sb, thr) or _ss(W, sa, sb) >= thr:
                 continue
             _fine(W, P, joint, local, c_first, coarse0, ca)
             _fine(W, P, joint, local, c_first, coarse0, cb)
             for fa in range(c_first[ca], c_first[ca + 1]):
-                if _apart(W, fa, sb, best) or _ss(W, fa, sb) >= best:
+                if _apart(W, fa, sb, thr) or _ss(W, fa, sb) >= thr:
                     continue
                 for fb in range(c_first[cb], c_first[cb + 1]):
-                    if _apart(W, fa, fb, best):
+                    if _apart(W, fa, fb, thr):
                         continue
                     d = _ss(W, fa, fb)
                     if d < best:
                         best = d
                         if best <= 0.0:
                             return best
+                        thr = 1e-9 if best <= tight else best
     return best
 
 
@@ -422,7 +429,18 @@ def body_distances(
             d_pair[p] = cap
             continue
         d = body_pair(
-            W, P, joint, local, pairs[p, 0], pairs[p, 1], c_first, b_first, coarse0, bound0, cap
+            W,
+            P,
+            joint,
+            local,
+            pairs[p, 0],
+            pairs[p, 1],
+            c_first,
+            b_first,
+            coarse0,
+            bound0,
+            cap,
+            0.0,
         )
         d = max(d, lb)
         d_pair[p] = d
@@ -458,7 +476,7 @@ def state_free(q, C, joint, local, c_first, b_first, coarse0, bound0, obs_mask, 
         if _far_pair(W, bound0 + pairs[p, 0], bound0 + pairs[p, 1], 1e-9):
             continue
         d = body_pair(W, P, joint, local, pairs[p, 0], pairs[p, 1], c_first, b_first, coarse0,
-                      bound0, 1e-9)  # fmt: skip
+                      bound0, 1e-9, 0.0)  # fmt: skip
         if d <= 0.0:
             return False
     return True
@@ -650,7 +668,18 @@ def walk_point(
             if lb >= need or _far_pair(W, bound0 + pairs[p, 0], bound0 + pairs[p, 1], need):
                 continue
             d = body_pair(
-                W, P, joint, local, pairs[p, 0], pairs[p, 1], c_first, b_first, coarse0, bound0, cap
+                W,
+                P,
+                joint,
+                local,
+                pairs[p, 0],
+                pairs[p, 1],
+                c_first,
+                b_first,
+                coarse0,
+                bound0,
+                cap,
+                0.0,
             )
             if d >= need:
                 continue
@@ -826,7 +855,18 @@ def bound_matrix(
             )
     for p in range(pairs.shape[0]):
         D[p] = body_pair(
-            W, P, joint, local, pairs[p, 0], pairs[p, 1], c_first, b_first, coarse0, bound0, cap
+            W,
+            P,
+            joint,
+            local,
+            pairs[p, 0],
+            pairs[p, 1],
+            c_first,
+            b_first,
+            coarse0,
+            bound0,
+            cap,
+            0.0,
         )
 
 
