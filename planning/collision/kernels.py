@@ -428,20 +428,8 @@ def body_distances(
         if lb >= cap or _far_pair(W, bound0 + pairs[p, 0], bound0 + pairs[p, 1], cap):
             d_pair[p] = cap
             continue
-        d = body_pair(
-            W,
-            P,
-            joint,
-            local,
-            pairs[p, 0],
-            pairs[p, 1],
-            c_first,
-            b_first,
-            coarse0,
-            bound0,
-            cap,
-            0.0,
-        )
+        d = body_pair(W, P, joint, local, pairs[p, 0], pairs[p, 1], c_first, b_first, coarse0,
+                      bound0, cap, 0.0)  # fmt: skip
         d = max(d, lb)
         d_pair[p] = d
         if d <= 0.0:
@@ -667,20 +655,8 @@ def walk_point(
                 lb = pair_bound(q, pairs[p], W, P, joint, local, c_first, b_first, coarse0, bound0)
             if lb >= need or _far_pair(W, bound0 + pairs[p, 0], bound0 + pairs[p, 1], need):
                 continue
-            d = body_pair(
-                W,
-                P,
-                joint,
-                local,
-                pairs[p, 0],
-                pairs[p, 1],
-                c_first,
-                b_first,
-                coarse0,
-                bound0,
-                cap,
-                0.0,
-            )
+            d = body_pair(W, P, joint, local, pairs[p, 0], pairs[p, 1], c_first, b_first, coarse0,
+                          bound0, cap, 0.0)  # fmt: skip
             if d >= need:
                 continue
             d = max(min(d, cap), lb)  # a search limited to PAIR_CAP still gives a lower bound
@@ -854,20 +830,8 @@ def bound_matrix(
                 cap,
             )
     for p in range(pairs.shape[0]):
-        D[p] = body_pair(
-            W,
-            P,
-            joint,
-            local,
-            pairs[p, 0],
-            pairs[p, 1],
-            c_first,
-            b_first,
-            coarse0,
-            bound0,
-            cap,
-            0.0,
-        )
+        D[p] = body_pair(W, P, joint, local, pairs[p, 0], pairs[p, 1], c_first, b_first, coarse0,
+                         bound0, cap, 0.0)  # fmt: skip
 
 
 @nb.njit(cache=True)
