@@ -14,6 +14,7 @@ from arm.model import load_arm
 from planning.picking.context import PickContext
 from planning.picking.drop import connected_first
 from planning.picking.gripper import Gripper
+from planning.picking.motion import Motion
 from planning.scene import Scene, box
 
 
@@ -21,7 +22,7 @@ def _arm_q(j1: float) -> np.ndarray:
     return np.array([j1, -1.2, 1.2, -1.57, -1.57, 0.0])
 
 
-def test_the_bin_configuration_with_a_free_sweep_comes_first():
+def test_the_bin_configuration_with_a_free_sweep_comes_first(monkeypatch):
     arm = load_arm("ur5e")
     p_side = arm.fk(_arm_q(np.pi / 2))[:3, 3]  # where the TCP passes at +90 deg
     X = np.eye(4)
@@ -37,7 +38,12 @@ def test_the_bin_configuration_with_a_free_sweep_comes_first():
     # independent facts: the +pi start sweeps through the box, the -pi start does not
     assert not checker.certify_path(np.vstack([via_plus, q_ref])).ok
     assert checker.certify_path(np.vstack([via_minus, q_ref])).ok
-    # (a planner budget too small to find the way round: only the straight sweep joins)
+    # only the straight sweep joins: the planner is made to find no way round (a tiny time
+    # budget is not enough: the planner checks its deadline between steps and a loaded
+    # machine's timing let it find one)
+    import planning.picking.motion as motion
+
+    monkeypatch.setattr(motion, "transit_path", lambda *a, **k: Motion("timeout", "test"))
     Q = np.vstack([via_plus, via_minus])
     ordered = connected_first(context, Q, q_ref, timeout=1e-4)
     assert np.allclose(ordered[0], via_minus) and np.allclose(ordered[1], via_plus)
