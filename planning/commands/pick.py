@@ -14,6 +14,10 @@ from typing import Any
 from arm.benchmark import format_table
 from arm.errors import FileFormatError, InvalidInput
 from planning.commands._common import add_json_flag, check_output_path, print_json
+from planning.picking.grasps import ROUND_KINDS, STEM_KINDS
+
+#: Detection classes ``plan --detections`` keeps without ``--classes``: the fruit kinds.
+FRUIT_CLASSES = ROUND_KINDS + STEM_KINDS
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -34,6 +38,26 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     src.add_argument("--detections", help="detections JSON (located with --arm's FK first)")
     p.add_argument("--out", required=True, help="plan JSON to write")
+    p.add_argument(
+        "--gripper",
+        help="gripper YAML (kind, length, radius, times; see planning/picking/gripper_file.py); "
+        "default: 16 cm soft fingers, or the grape cutter for grapes",
+    )
+    p.add_argument(
+        "--classes",
+        help="with --detections: comma-separated classes to plan (default: the fruit kinds "
+        "the planner grasps, " + ", ".join(FRUIT_CLASSES) + "); others are dropped as locate "
+        "drops them",
+    )
+    p.add_argument(
+        "--known-classes", help="with --detections: the detector's label set; others unknown"
+    )
+    p.add_argument(
+        "--surface-to-centre",
+        action="store_true",
+        help="with --detections: the measured point is the fruit's front surface: move it "
+        "one radius deeper (as locate does)",
+    )
     p.add_argument(
         "--drop-every", type=int, default=1, help="fruits picked per bin trip (default 1)"
     )
@@ -103,15 +127,47 @@ def load_targets(path: str) -> list:
     return fruits_from_dict(doc["fruits"], "fruits")
 
 
-def locate_detections(path: str, arm) -> tuple[list, list[dict]]:
-    """Fruits located from a detections JSON, and the dropped detections' records."""
-    from hand_eye.locate import locate
+def locate_detections(path: str, arm, options=None) -> tuple[list, list[dict]]:
+    """Fruits located from a detections JSON, and the dropped detections' records.
+
+    Args:
+        path: the detections JSON.
+        arm: the arm model (``fk`` gives X_BT at capture for eye-in-hand mounts).
+        options: :class:`hand_eye.locate.LocateOptions` (class filter, depth convention);
+            default: keep the classes in :data:`FRUIT_CLASSES`.
+    """
+    from hand_eye.locate import LocateOptions, locate
     from planning.scene import fruits_from_dict
 
     doc = _read_json(path, "detections")
-    result = locate(doc, tool_pose=arm.fk)
+    if options is None:
+        options = LocateOptions(classes=FRUIT_CLASSES)
+    result = locate(doc, tool_pose=arm.fk, options=options)
     dropped = [r.to_dict() for r in result.records if r.status != "kept"]
     return fruits_from_dict(result.fruits, "fruits"), dropped
+
+
+def _locate_options(args: argparse.Namespace):
+    """``LocateOptions`` from ``--classes``, ``--known-classes``, ``--surface-to-centre``;
+    those flags without ``--detections`` are bad input (they would be ignored)."""
+    from hand_eye.locate import LocateOptions
+    from planning.commands.vision import _names
+
+    if not args.detections:
+        for flag, given in (
+            ("--classes", args.classes is not None),
+            ("--known-classes", args.known_classes is not None),
+            ("--surface-to-centre", args.surface_to_centre),
+        ):
+            if given:
+                raise InvalidInput(flag, "given", "--detections (it applies to detections)")
+        return None
+    classes = _names(args.classes) if args.classes is not None else FRUIT_CLASSES
+    return LocateOptions(
+        classes=classes,
+        known_classes=_names(args.known_classes, "--known-classes"),
+        surface_to_centre=args.surface_to_centre,
+    )
 
 
 def _flag_error(error: InvalidInput) -> InvalidInput:
@@ -149,8 +205,14 @@ def run_plan(args: argparse.Namespace) -> int:
         sequence = SequenceOptions(drop_every=args.drop_every)
     except InvalidInput as error:
         raise _flag_error(error) from None
+    locate_options = _locate_options(args)
     check_output_path("--out", args.out)
     arm = load_arm(args.arm)
+    gripper = None
+    if args.gripper:
+        from planning.picking.gripper_file import load_gripper
+
+        gripper = load_gripper(args.gripper, X_FT=arm.X_FT)
     scene = load_scene(args.scene)
     check_scene_joints(scene, arm)
     dropped: list[dict] = []
@@ -158,7 +220,8 @@ def run_plan(args: argparse.Namespace) -> int:
     if args.targets:
         fruits, fruits_from = load_targets(args.targets), "targets"
     elif args.detections:
-        (fruits, dropped), fruits_from = locate_detections(args.detections, arm), "detections"
+        located = locate_detections(args.detections, arm, locate_options)
+        (fruits, dropped), fruits_from = located, "detections"
     else:
         fruits = list(scene.fruits)
     bar = None
@@ -177,6 +240,7 @@ def run_plan(args: argparse.Namespace) -> int:
             arm,
             scene,
             fruits,
+            gripper=gripper,
             options=options,
             sequence=sequence,
             strict=not args.lenient,

@@ -2,7 +2,7 @@
 
 Apple / citrus (and any round fruit): the tool z axis (the approach axis ``a``) points at the
 fruit centre c; the grasp point G stops at the fruit surface plus the gripper's surface offset,
-``p_BG = c - (r + offset) a``, and the TCP is ``gripper.length`` behind it. The rotation about
+``p_BG = c - (r + offset) a``, and the TCP is ``gripper.reach`` behind it. The rotation about
 the approach axis is free: ``n_rolls`` values are tried. Approach directions fill a cone around
 the nominal direction (from the arm's shoulder, or a given point, toward the fruit).
 
@@ -132,7 +132,7 @@ def round_fruit_grasps(
     for a in cone_directions(nominal, half_angle, n_directions):
         angle = float(np.arccos(np.clip(a @ unit(nominal), -1.0, 1.0)))
         p_BG = center - (radius + gripper.surface_offset) * a
-        p_BT = p_BG - gripper.length * a
+        p_BT = p_BG - gripper.reach * a
         x0 = perpendicular(a)
         y0 = cross(a, x0)
         for k in range(n_rolls):
@@ -178,7 +178,7 @@ def stem_cut_grasps(
     candidates = []
     for angle in angles:
         a = np.cos(angle) * n0 + np.sin(angle) * side
-        p_BT = point - gripper.length * a
+        p_BT = point - gripper.reach * a
         for flip in (1.0, -1.0):
             x = flip * cross(s, a)  # blade across the stem: tool y parallel to the stem
             X_BT = frame_from_axes(a, x, p_BT)

@@ -170,6 +170,8 @@ def plan_document(
     if gripper is not None:
         doc["gripper"] = {
             "name": gripper.name,
+            "kind": gripper.kind,
+            "in_tool": gripper.in_tool,
             "X_TG": gripper.X_TG.tolist(),
             "body": gripper.body(),
             "held": gripper.held_fruit(held_radius) if gripper.holds_sphere else None,

@@ -48,7 +48,9 @@ def plan_fruits(
         arm: the arm model.
         scene: obstacles (and fruits).
         fruits: fruit targets, or None for the scene's fruits.
-        gripper: default: a soft-finger gripper, or the grape cutter when every fruit is a grape.
+        gripper: default: a soft-finger gripper, or the grape cutter when every fruit is a grape;
+            either is taken as the arm's own tool when the arm spec's ``tool:`` already ends
+            at its grasp point (:func:`planning.picking.gripper_file.resolve_in_tool`).
         options: per-fruit options. sequence: ordering options.
         q_start: start configuration [rad] (6,); default the scene's home, else the bin.
         strict: a fruit inside an obstacle is bad input (InvalidInput naming it); when False it
@@ -74,7 +76,10 @@ def plan_fruits(
     # plan against the scene file, which holds them.
     scene = dataclasses.replace(scene, fruits=fruits)
     if gripper is None:
+        from planning.picking.gripper_file import resolve_in_tool
+
         gripper = GRAPE_CUTTER if all(f.kind == "grape" for f in fruits) else Gripper()
+        gripper = resolve_in_tool(gripper, getattr(arm, "X_FT", None))
     context = PickContext(arm, scene, gripper, o)
     bad = {k: why for k, _, why in problems}
     good = [f for k, f in enumerate(fruits) if k not in bad]
