@@ -13,6 +13,12 @@ converted to B on load. Obstacle primitives:
 
 A point cloud (``{type: points, file | points, voxel}``) becomes one axis-aligned box per
 occupied voxel, all sharing the obstacle's ``group`` name.
+
+Every obstacle and fruit has a contact class, ``hard`` or ``soft``, and a ``max_depth`` [m]
+(:mod:`planning.contact`: defaults from name, group and type; a scene entry may set
+``contact`` and ``max_depth``, and a top-level ``groups: {<group or name>: {contact,
+max_depth}}`` sets them for a group; the group ``fruits`` applies to every fruit). A fruit may
+carry a ``category`` (``isolated``, ``cluster``, ``against_branch``, ``interior``).
 """
 
 from __future__ import annotations
@@ -27,6 +33,14 @@ import yaml
 
 from arm.errors import FileFormatError, InvalidInput, UnknownName
 from arm.transforms import frame_along, invert, transform_from_xyz_rpy
+from planning.contact import (
+    FRUIT_DEPTH,
+    SOFT,
+    check_category,
+    check_contact,
+    default_contact,
+    parse_contact,
+)
 
 PRIMITIVE_TYPES = ("box", "sphere", "cylinder", "capsule", "plane")
 FILE_TYPES = ("box", "sphere", "cylinder", "capsule", "wire", "plane", "points")
@@ -44,6 +58,9 @@ class Primitive:
         radius: sphere/cylinder/capsule radius [m].
         length: cylinder length or capsule segment length along local z [m].
         group: group name (a point cloud's voxels share one); defaults to ``name``.
+        contact: ``hard`` or ``soft`` (default from name, group and type:
+            :func:`planning.contact.default_contact`).
+        max_depth: how far [m] the gripper and held fruit may push into it (0 when hard).
     """
 
     name: str
@@ -53,12 +70,26 @@ class Primitive:
     radius: float = 0.0
     length: float = 0.0
     group: str = ""
+    contact: str = ""
+    max_depth: float | None = None
 
     def __post_init__(self) -> None:
         if self.type not in PRIMITIVE_TYPES:
             raise UnknownName("type", self.type, PRIMITIVE_TYPES)
         if not self.group:
             object.__setattr__(self, "group", self.name)
+        contact, depth = self.contact, self.max_depth
+        if not contact:
+            default = default_contact(self.name, self.group, self.type, self.radius)
+            contact, depth = default if depth is None else (SOFT if depth else default[0], depth)
+        contact, depth = check_contact(self.name, contact, 0.0 if depth is None else depth)
+        object.__setattr__(self, "contact", contact)
+        object.__setattr__(self, "max_depth", depth)
+
+    @property
+    def soft(self) -> bool:
+        """True for a soft body (the gripper may push into it by :attr:`max_depth`)."""
+        return self.contact == SOFT and self.max_depth > 0
 
     @property
     def center(self) -> np.ndarray:
@@ -85,22 +116,26 @@ class Primitive:
         return Primitive(**{**self.__dict__, "X_BO": X_AB @ self.X_BO})
 
 
-def box(name: str, size: Any, X_BO: np.ndarray | None = None, group: str = "") -> Primitive:
-    """A box of edge lengths ``size`` [m] at pose ``X_BO`` (default identity)."""
+def box(
+    name: str, size: Any, X_BO: np.ndarray | None = None, group: str = "", **contact: Any
+) -> Primitive:
+    """A box of edge lengths ``size`` [m] at pose ``X_BO`` (default identity); ``contact``:
+    optional ``contact`` and ``max_depth`` (as :class:`Primitive`)."""
     return Primitive(
         name,
         "box",
         np.eye(4) if X_BO is None else np.asarray(X_BO, float),
         np.asarray(size, float),
         group=group,
+        **contact,
     )
 
 
-def sphere(name: str, center: Any, radius: float) -> Primitive:
+def sphere(name: str, center: Any, radius: float, **contact: Any) -> Primitive:
     """A sphere of ``radius`` [m] at ``center`` (3,) [m]."""
     X = np.eye(4)
     X[:3, 3] = center
-    return Primitive(name, "sphere", X, radius=float(radius))
+    return Primitive(name, "sphere", X, radius=float(radius), **contact)
 
 
 def cylinder(name: str, radius: float, length: float, X_BO: np.ndarray) -> Primitive:
@@ -110,11 +145,19 @@ def cylinder(name: str, radius: float, length: float, X_BO: np.ndarray) -> Primi
     )
 
 
-def capsule(name: str, p_from: Any, p_to: Any, radius: float, group: str = "") -> Primitive:
+def capsule(
+    name: str, p_from: Any, p_to: Any, radius: float, group: str = "", **contact: Any
+) -> Primitive:
     """A capsule (swept sphere) of ``radius`` [m] around the segment p_from -> p_to [m]."""
     length = float(np.linalg.norm(np.asarray(p_to, float) - np.asarray(p_from, float)))
     return Primitive(
-        name, "capsule", frame_along(p_from, p_to), radius=float(radius), length=length, group=group
+        name,
+        "capsule",
+        frame_along(p_from, p_to),
+        radius=float(radius),
+        length=length,
+        group=group,
+        **contact,
     )
 
 
@@ -160,6 +203,10 @@ class Fruit:
         stem: the stem (grapes are picked at it), or None.
         covariance: uncertainty of ``center`` [m^2], shape (3, 3), or None.
         source: the detection id it came from, or None.
+        category: ``isolated``, ``cluster``, ``against_branch`` or ``interior``, or None.
+        contact: ``soft`` (default) or ``hard``: how the fruit counts when it is not the one
+            being picked.
+        max_depth: how far [m] the gripper and held fruit may push into it then.
     """
 
     id: str
@@ -171,10 +218,19 @@ class Fruit:
     stem: Stem | None = None
     covariance: np.ndarray | None = None
     source: str | None = None
+    category: str | None = None
+    contact: str = SOFT
+    max_depth: float = FRUIT_DEPTH
 
     def primitive(self) -> Primitive:
-        """The fruit as a sphere obstacle named ``fruit:<id>``."""
-        return sphere(f"fruit:{self.id}", self.center, self.radius)
+        """The fruit as a sphere obstacle named ``fruit:<id>`` (with its contact class)."""
+        return sphere(
+            f"fruit:{self.id}",
+            self.center,
+            self.radius,
+            contact=self.contact,
+            max_depth=self.max_depth,
+        )
 
 
 @dataclass(frozen=True)
@@ -324,12 +380,48 @@ def _joint_angles(field_name: str, value: Any) -> np.ndarray:
     return q
 
 
-def obstacles_from_list(entries: Any, base_dir: Path | None = None) -> list[Primitive]:
-    """Parse a scene's ``obstacles:`` list (DESIGN.md) into primitives."""
+#: Keys every obstacle entry may carry besides its type's (contact class, group).
+COMMON_KEYS = ("type", "name", "group", "contact", "max_depth")
+
+
+def groups_from_dict(entries: Any) -> dict[str, dict]:
+    """Parse a scene's ``groups:`` mapping ``{group or name: {contact, max_depth}}``."""
+    if entries is None:
+        return {}
+    if not isinstance(entries, dict):
+        raise InvalidInput("groups", entries, "a mapping {group: {contact, max_depth}}")
+    out = {}
+    for name, g in entries.items():
+        f = f"groups.{name}"
+        if not isinstance(g, dict):
+            raise InvalidInput(f, g, "a mapping with contact and/or max_depth")
+        unknown = sorted(str(key) for key in g if key not in ("contact", "max_depth"))
+        if unknown:
+            raise UnknownName(f"{f}.{unknown[0]}", unknown[0], ("contact", "max_depth"))
+        parse_contact(f, g, ("soft", FRUIT_DEPTH))  # validated here, applied per entry
+        out[str(name)] = g
+    return out
+
+
+def _with_contact(p: Primitive, f: str, entry: dict, groups: dict[str, dict]) -> Primitive:
+    """``p`` with the contact class of its scene entry, its group's or its default."""
+    group = groups.get(p.group, groups.get(p.name)) if groups else None
+    if "contact" not in entry and "max_depth" not in entry and group is None:
+        return p
+    contact, depth = parse_contact(f, entry, (p.contact, p.max_depth), group)
+    return Primitive(**{**p.__dict__, "contact": contact, "max_depth": depth})
+
+
+def obstacles_from_list(
+    entries: Any, base_dir: Path | None = None, groups: dict[str, dict] | None = None
+) -> list[Primitive]:
+    """Parse a scene's ``obstacles:`` list (DESIGN.md) into primitives; ``groups``: the
+    scene's parsed ``groups:`` contact classes (:func:`groups_from_dict`)."""
     if entries is None:
         return []
     if not isinstance(entries, list):
         raise InvalidInput("obstacles", entries, "a list of obstacles")
+    groups = groups or {}
     out: list[Primitive] = []
     for k, e in enumerate(entries):
         f = f"obstacles[{k}]"
@@ -338,11 +430,16 @@ def obstacles_from_list(entries: Any, base_dir: Path | None = None) -> list[Prim
         kind = e.get("type")
         if kind not in FILE_TYPES:
             raise UnknownName(f"{f}.type", kind, FILE_TYPES)
-        known = ("type", "name", *OBSTACLE_KEYS[kind])
+        known = (*COMMON_KEYS, *OBSTACLE_KEYS[kind])
         unknown = sorted(str(key) for key in e if key not in known)
         if unknown:
             raise UnknownName(f"{f}.{unknown[0]}", unknown[0], known)
+        parse_contact(f, e, ("hard", 0.0))  # bad classes and depths fail before the geometry
+        first = len(out)
         name = str(e.get("name", f"{kind}{k}"))
+        group = e.get("group")
+        if group is not None and (not isinstance(group, str) or not group):
+            raise InvalidInput(f"{f}.group", group, "a group name")
         if kind == "box":
             size = _vec(f"{f}.size", e.get("size"), 3)
             if np.any(size <= 0):
@@ -384,6 +481,11 @@ def obstacles_from_list(entries: Any, base_dir: Path | None = None) -> list[Prim
         else:
             voxel = _num(f"{f}.voxel", e.get("voxel", 0.05), True)
             out.extend(voxel_boxes(name, _read_points(f, e, base_dir), voxel))
+        for i in range(first, len(out)):
+            p = out[i]
+            if group is not None and kind != "points":
+                p = Primitive(**{**p.__dict__, "group": group, "contact": "", "max_depth": None})
+            out[i] = _with_contact(p, f, e, groups)
     names = [o.name for o in out]
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:
@@ -391,8 +493,11 @@ def obstacles_from_list(entries: Any, base_dir: Path | None = None) -> list[Prim
     return out
 
 
-def fruits_from_dict(entries: Any, field_name: str = "fruits") -> list[Fruit]:
-    """Parse a list of fruit entries (scene ``fruits:`` or a targets JSON ``fruits``)."""
+def fruits_from_dict(
+    entries: Any, field_name: str = "fruits", group: dict | None = None
+) -> list[Fruit]:
+    """Parse a list of fruit entries (scene ``fruits:`` or a targets JSON ``fruits``);
+    ``group``: the scene's ``groups.fruits`` contact class, applied to fruits without one."""
     if entries is None:
         return []
     if not isinstance(entries, list):
@@ -428,6 +533,8 @@ def fruits_from_dict(entries: Any, field_name: str = "fruits") -> list[Fruit]:
         for key in ("maturity", "confidence"):
             if e.get(key) is not None:
                 opt[key] = _num(f"{f}.{key}", e[key])
+        opt["category"] = check_category(f"{f}.category", e.get("category"))
+        opt["contact"], opt["max_depth"] = parse_contact(f, e, (SOFT, FRUIT_DEPTH), group)
         fruits.append(
             Fruit(
                 id=str(e.get("id", k)),
@@ -455,7 +562,7 @@ def scene_from_dict(d: Any, *, base_dir: Path | None = None, name: str = "scene"
         from planning.moveit_import import scene_from_moveit
 
         return scene_from_moveit(d, name=name)
-    known = {"obstacles", "fruits", "home", "bin", "frame", "robot_base", "name"}
+    known = {"obstacles", "fruits", "home", "bin", "frame", "robot_base", "name", "groups"}
     unknown = sorted(set(d) - known)
     if unknown:
         raise UnknownName(f"scene.{unknown[0]}", unknown[0], sorted(known))
@@ -470,9 +577,10 @@ def scene_from_dict(d: Any, *, base_dir: Path | None = None, name: str = "scene"
         q = None if b.get("q") is None else _joint_angles("bin.q", b["q"])
         X = _pose("bin", b) if ("xyz" in b or "rpy" in b) else None
         drop = DropPose(X, q)
+    groups = groups_from_dict(d.get("groups"))
     scene = Scene(
-        obstacles_from_list(d.get("obstacles"), base_dir),
-        fruits_from_dict(d.get("fruits")),
+        obstacles_from_list(d.get("obstacles"), base_dir, groups),
+        fruits_from_dict(d.get("fruits"), group=groups.get("fruits")),
         home,
         drop,
         str(d.get("name", name)),
@@ -549,6 +657,9 @@ def scene_to_dict(scene: Scene) -> dict:
                     "offset": float(n @ o.center),
                 }
             )
+        if o.group != o.name:
+            obstacles[-1]["group"] = o.group
+        obstacles[-1].update(contact=o.contact, max_depth=o.max_depth)
     fruits = []
     for f in scene.fruits:
         entry: dict[str, Any] = {
@@ -557,13 +668,14 @@ def scene_to_dict(scene: Scene) -> dict:
             "center": f.center.tolist(),
             "radius": f.radius,
         }
-        for key in ("maturity", "confidence", "source"):
+        for key in ("maturity", "confidence", "source", "category"):
             if getattr(f, key) is not None:
                 entry[key] = getattr(f, key)
         if f.stem is not None:
             entry["stem"] = {"point": f.stem.point.tolist(), "axis": f.stem.axis.tolist()}
         if f.covariance is not None:
             entry["covariance"] = f.covariance.tolist()
+        entry.update(contact=f.contact, max_depth=f.max_depth)
         fruits.append(entry)
     out: dict[str, Any] = {"name": scene.name, "obstacles": obstacles, "fruits": fruits}
     if scene.home is not None:

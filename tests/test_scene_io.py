@@ -202,7 +202,8 @@ GOOD_FRUIT = {"id": "a", "kind": "apple", "center": [0.5, 0.2, 0.5], "radius": 0
         # a box given a sphere's "center" was silently placed at the origin
         (
             {"obstacles": [{"type": "box", "size": [0.2, 0.2, 0.2], "center": [1, 0, 0]}]},
-            "obstacles[0].center: got 'center', expected one of type, name, size, xyz, rpy",
+            "obstacles[0].center: got 'center', expected one of type, name, group, contact, "
+            "max_depth, size, xyz, rpy",
         ),
         # an rpy in degrees was read as 90 rad
         (

@@ -2,7 +2,8 @@
 
 ``{arm, scene, fruits: [{id, status, reason, order, target, segments: [{name, t, q, qd, qdd}]}],
 summary: {planned, not_planned, planning_time_s, motion_time_s}}``; times in s from each
-segment's start, joints in rad. Extra fields: per fruit ``kind``, ``planning_time_s``,
+segment's start, joints in rad. Extra fields: per fruit ``kind``, ``category`` (the scene
+fruit's, or null), ``planning_time_s``,
 ``motion_time_s``, ``grasp`` (TCP pose, approach axis); per segment ``gripper`` (close /
 open, acted on after the motion), ``allowed`` (scene names the motion may touch),
 ``attached`` (fruit ids held) and ``held_radius`` (the radius of the held-fruit sphere the
@@ -29,7 +30,7 @@ def fruit_target(fruit) -> dict[str, Any]:
         "center": np.asarray(fruit.center).tolist(),
         "radius": float(fruit.radius),
     }
-    for key in ("maturity", "confidence", "source"):
+    for key in ("maturity", "confidence", "source", "category"):
         if getattr(fruit, key, None) is not None:
             entry[key] = getattr(fruit, key)
     if fruit.stem is not None:
@@ -140,6 +141,7 @@ def plan_document(
         entry: dict[str, Any] = {
             "id": f.fruit.id,
             "kind": f.fruit.kind,
+            "category": getattr(f.fruit, "category", None),
             "status": f.status,
             "reason": f.reason,
             "order": f.order,
