@@ -8,6 +8,7 @@ the top trellis wire (about 2 m up) with their stems on it. The same seed gives 
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -15,7 +16,11 @@ import numpy as np
 from arm.errors import InvalidInput, UnknownName
 from planning.scene import DropPose, Fruit, Primitive, Scene, Stem, box, capsule, cylinder, plane
 
-KINDS = ("apple", "grape")
+KINDS = ("apple", "grape", "citrus")
+#: ``sparse``: the generator of earlier versions (apple, grape; the default, the same scenes
+#: for the same seed); ``orchard``: :mod:`planning.canopy` (clusters, fruit against branches
+#: and behind leaves; apple, citrus, grape).
+CANOPIES = ("sparse", "orchard")
 
 
 @dataclass(frozen=True)
@@ -27,7 +32,8 @@ class OrchardOptions:
         fruits: number of fruits (bunches for grapes).
         base_height: height of the arm base above the ground (the ground is z = -base_height).
         distance: horizontal distance from the arm base to the trunk axis (apple) or to the
-            trellis row (grape), along +x.
+            trellis row (grape), along +x; None: 1.7 m for the sparse canopy, and for the
+            orchard canopy :data:`planning.canopy.DISTANCES` (its trees are smaller).
         branches: number of branches (apple, per tree).
         trees: number of apple trees in the row (along y): the first in front of the arm, the
             others alternately at +-``tree_spacing``, +-2 ``tree_spacing``...; ``fruits`` are
@@ -37,18 +43,23 @@ class OrchardOptions:
         leaves: number of leaf boxes (apple canopy, per tree).
         fruit_height: range of fruit heights above the ground.
         fruit_radius: range of fruit radii (grape: bunch radius).
+        canopy: one of :data:`CANOPIES`.
+        form: the orchard canopy's tree form: apple ``spindle`` (default) or ``planar``
+            (a trellis wall), citrus ``round``; empty: the kind's default.
     """
 
     kind: str = "apple"
     fruits: int = 12
     base_height: float = 0.6
-    distance: float = 1.7
+    distance: float | None = None
     branches: int = 8
     leaves: int = 60
     trees: int = 1
     tree_spacing: float = 1.5
     fruit_height: tuple[float, float] = (1.0, 2.0)
     fruit_radius: tuple[float, float] = (0.035, 0.045)
+    canopy: str = "sparse"
+    form: str = ""
 
 
 def _clear_of(p: np.ndarray, r: float, obstacles: list[Primitive], margin: float) -> bool:
@@ -221,8 +232,21 @@ def generate_orchard(seed: int = 0, options: OrchardOptions | None = None, **ove
                 "orchard option", unknown[0], sorted(OrchardOptions.__dataclass_fields__)
             )
         opt = OrchardOptions(**{**opt.__dict__, **overrides})
-    if opt.kind not in KINDS:
-        raise UnknownName("kind", opt.kind, KINDS)
+    if opt.canopy not in CANOPIES:
+        raise UnknownName("canopy", opt.canopy, CANOPIES)
+    if opt.distance is None:
+        from planning.canopy import DISTANCES
+
+        far = DISTANCES.get(opt.form or opt.kind, 1.7) if opt.canopy == "orchard" else 1.7
+        opt = dataclasses.replace(opt, distance=far)
+    kinds = KINDS if opt.canopy == "orchard" else KINDS[:2]
+    if opt.kind not in kinds:
+        raise UnknownName("kind", opt.kind, kinds)
+    from planning.canopy import FORMS
+
+    forms = FORMS.get(opt.kind, ())
+    if opt.canopy == "orchard" and opt.form and opt.form not in forms:
+        raise UnknownName("form", opt.form, forms)
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise InvalidInput("seed", seed, "an integer >= 0")
     for name, ok, expected in (
@@ -257,8 +281,20 @@ def generate_orchard(seed: int = 0, options: OrchardOptions | None = None, **ove
         if not (np.isfinite(lo) and np.isfinite(hi) and 0 < lo <= hi):
             raise InvalidInput(name, getattr(opt, name), "(lo, hi) [m] with 0 < lo <= hi")
     rng = np.random.default_rng(seed)
-    obstacles, fruits = _apple_tree(opt, rng) if opt.kind == "apple" else _grape_row(opt, rng)
+    if opt.canopy == "orchard" and opt.kind != "grape":
+        from planning.canopy import orchard_canopy
+
+        obstacles, fruits = orchard_canopy(opt, rng, opt.form or forms[0])
+    elif opt.kind == "apple":
+        obstacles, fruits = _apple_tree(opt, rng)
+    else:
+        obstacles, fruits = _grape_row(opt, rng)
+        if opt.canopy == "orchard":  # bunches hang alone under the top wire
+            fruits = [dataclasses.replace(f, category="isolated") for f in fruits]
     X_BD = np.eye(4)
     X_BD[:3, :3] = np.diag([1.0, -1.0, -1.0])  # tool pointing down
     X_BD[:3, 3] = (-0.45, 0.0, 0.1)
-    return Scene(obstacles, fruits, None, DropPose(X_BD=X_BD), f"orchard-{opt.kind}-{seed}")
+    label = f"orchard-{opt.kind}-{seed}"
+    if opt.canopy == "orchard":
+        label = f"orchard-{opt.kind}-{opt.form or (forms or ('trellis',))[0]}-{seed}"
+    return Scene(obstacles, fruits, None, DropPose(X_BD=X_BD), label)

@@ -29,14 +29,26 @@ import numpy as np
 log = logging.getLogger(__name__)
 
 
-def orchard_scene(seed: int, *, trees: int = 3, fruits: int = 24, own: bool = False):
+def orchard_scene(
+    seed: int,
+    *,
+    trees: int = 3,
+    fruits: int = 24,
+    own: bool = False,
+    canopy: str = "sparse",
+    kind: str = "apple",
+    form: str = "",
+):
     """A generated orchard scene with about ``fruits`` fruits on ``trees`` trees.
 
     Args:
         seed: random seed (same seed, same scene).
         trees: number of trees in the row.
-        fruits: number of fruits in total.
+        fruits: number of fruits in total (the orchard canopy places fruit only near the arm:
+            :data:`planning.canopy.FRUIT_RANGE`, so it may place fewer).
         own: use this module's generator even when ``planning.generate_orchard`` exists.
+        canopy: ``sparse`` (the scenes of earlier versions) or ``orchard``
+            (:mod:`planning.canopy`); kind, form: its fruit kind and tree form.
 
     Raises:
         InvalidInput: a negative seed, or fewer than one tree or fruit.
@@ -54,7 +66,11 @@ def orchard_scene(seed: int, *, trees: int = 3, fruits: int = 24, own: bool = Fa
         except (ImportError, AttributeError):
             generate_orchard = None
         if generate_orchard is not None:  # its bad-input errors (InvalidInput) propagate
-            return generate_orchard(seed, fruits=fruits, trees=trees)
+            if canopy == "sparse" and kind == "apple" and not form:
+                return generate_orchard(seed, fruits=fruits, trees=trees)
+            return generate_orchard(
+                seed, fruits=fruits, trees=trees, canopy=canopy, kind=kind, form=form
+            )
         log.info("planning.generate_orchard is absent; using the built-in generator")
     return _own_orchard(seed, trees, fruits)
 
