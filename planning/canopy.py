@@ -172,8 +172,7 @@ class _Tree:
         if not _clear_of(c, r, others, CLEARANCE) or not _clear_of(c, r, self.leaves, CLEARANCE):
             return False
         return all(
-            np.linalg.norm(c - f.center)
-            >= r + f.radius + (0.0 if 0 <= cluster <= k else CLEARANCE)
+            np.linalg.norm(c - f.center) >= r + f.radius + (0.0 if 0 <= cluster <= k else CLEARANCE)
             for k, f in enumerate(self.fruits)
         )
 

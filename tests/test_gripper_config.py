@@ -164,3 +164,19 @@ def test_plan_uses_the_gripper_file(tmp_path):
     X_BT = np.array(fruit["grasp"]["X_BT"])
     p_BG = X_BT[:3, 3] + 0.22 * X_BT[:3, 2]
     assert np.linalg.norm(p_BG - SCENE["fruits"][0]["center"]) == pytest.approx(0.04, abs=1e-9)
+
+
+@needs_cli
+def test_bench_orchard_bad_gripper_exits_2_nothing_written(tmp_path):
+    g = tmp_path / "g.yaml"
+    g.write_text(yaml.safe_dump({**FINGERS, "radius": 0}))
+    out = tmp_path / "b.json"
+    proc = subprocess.run(
+        ["harvest-arm", "bench", "orchard", "--scenes", "1", "--gripper", str(g), "--out",
+         str(out)],
+        capture_output=True, text=True, timeout=240,
+    )  # fmt: skip
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "gripper.radius: got 0" in lines[0]
+    assert not out.exists() and not out.with_suffix(".png").exists()

@@ -38,9 +38,7 @@ def _fingerprint(scene) -> str:
         parts.append((o.name, o.type, o.group, r(o.X_BO), r(o.size), r(o.radius), r(o.length)))
     for f in scene.fruits:
         stem = None if f.stem is None else (r(f.stem.point), r(f.stem.axis))
-        parts.append(
-            (f.id, f.kind, r(f.center), r(f.radius), r(f.maturity), r(f.confidence), stem)
-        )
+        parts.append((f.id, f.kind, r(f.center), r(f.radius), r(f.maturity), r(f.confidence), stem))
     if scene.bin is not None:
         parts.append(r(scene.bin.X_BD))
     return hashlib.sha256(repr(parts).encode()).hexdigest()[:16]

@@ -184,11 +184,15 @@ def test_plan_prints_the_detections_locate_dropped(tmp_path):
         ("--fruits", "-1", "--fruits: got -1, expected an integer >= 1"),
         ("--trees", "0", "--trees: got 0, expected an integer >= 1"),
         ("--seed", "-1", "--seed: got -1, expected an integer >= 0"),
-        ("--out", "FOLDER", "--out: got"),
+        ("--out", "UNDER_A_FILE", "--out: got"),
+        ("--canopy", "dense", "--canopy: got 'dense', expected one of sparse, orchard"),
+        ("--form", "round", "--form: got 'round', expected one of spindle, planar"),
     ],
 )
 def test_bench_orchard_refuses_bad_counts(tmp_path, flag, value, expected):
-    value = str(tmp_path) if value == "FOLDER" else value
+    if value == "UNDER_A_FILE":  # a folder --out is fine (bench-orchard.json in it)
+        (tmp_path / "blocker").write_text("")
+        value = str(tmp_path / "blocker" / "b.json")
     out = ["--out", str(tmp_path / "b.json")] if flag != "--out" else []
     proc = run_cli("bench", "orchard", *out, flag, value)
     assert expected in one_error_line(proc)  # no WARNING line from a fallback generator

@@ -79,12 +79,15 @@ def register_bench(topics: argparse._SubParsersAction) -> None:
     p = topics.add_parser(
         "orchard",
         help="picking on generated orchards: fraction of pickable fruit planned, times",
-        description="Generated scenes: a row of apple trees 1.5 m apart, the first in front "
-        "of the arm (default 3 trees, 72 fruits: 24 per tree). A fruit is pickable "
-        "when an exhaustive search over sampled approach directions and IK solutions finds "
-        "a collision-free grasp and pre-grasp. Reports the fraction of pickable fruits "
-        "planned, median/p95 planning time per fruit, arm time per fruit, and verifier / "
-        "collision failures of the planned segments (re-checked independently).",
+        description="Generated scenes: a row of trees 1.5 m apart, the first in front of the "
+        "arm (default 3 trees, up to 72 fruits). The default orchard canopy grows fruit in "
+        "clusters, against branches and behind leaves (soft), each with its category; "
+        "--canopy sparse gives the scenes of earlier versions. A fruit is reachable when an "
+        "exhaustive search over approach directions and IK solutions finds a grasp and "
+        "pre-grasp clear of the hard bodies (sparse: pickable, clear of everything). Reports "
+        "per scene and per category the fraction planned, planning and arm time per fruit, "
+        "hard contacts (must be 0) and soft contacts of the planned segments (re-checked "
+        "independently), and writes a PNG of success by category next to the JSON.",
     )
     p.add_argument("--arm", default="ur5e", help="arm (default ur5e)")
     p.add_argument("--scenes", type=int, default=3, help="number of generated scenes")
@@ -94,7 +97,19 @@ def register_bench(topics: argparse._SubParsersAction) -> None:
         "--fruits", type=int, default=72, help="fruits per scene, shared out among the trees"
     )
     p.add_argument("--drop-every", type=int, default=1, help="fruits per bin trip")
-    p.add_argument("--out", default="bench-orchard.json", help="result JSON")
+    p.add_argument(
+        "--canopy", default="orchard", help="orchard (default) or sparse (earlier versions')"
+    )
+    p.add_argument("--kind", default="apple", help="apple (default), citrus or grape")
+    p.add_argument(
+        "--form", default="", help="orchard canopy tree form: apple spindle|planar, citrus round"
+    )
+    p.add_argument("--gripper", help="gripper YAML (as plan --gripper)")
+    p.add_argument(
+        "--out",
+        default="bench-orchard.json",
+        help="result JSON, or a folder for bench-orchard.json; the PNG goes next to the JSON",
+    )
     add_json_flag(p)
     p.set_defaults(run=run_bench)
 
@@ -338,17 +353,35 @@ def run_bench(args: argparse.Namespace) -> int:
             trees=args.trees,
             fruits=args.fruits,
             drop_every=args.drop_every,
+            canopy=args.canopy,
+            kind=args.kind,
+            form=args.form,
+            gripper=args.gripper,
         )
+        _check_canopy(options)
     except InvalidInput as error:
         raise _flag_error(error) from None
-    check_output_path("--out", args.out)
-    result = run_orchard_bench(options)
+    out = Path(args.out)
+    if out.is_dir() or args.out.endswith(("/", "\\")):
+        out = out / "bench-orchard.json"
+    check_output_path("--out", str(out))
+    result = run_orchard_bench(options, png=str(out.with_suffix(".png")))
     from arm.benchmark import write_json
 
-    write_json(args.out, result["json"])
+    write_json(out, result["json"])
     if args.json:
         print_json(result["json"])
     else:
         print(result["table"])
-        print(f"wrote {args.out}")
+        print(f"wrote {out} and {result['json']['png']}")
     return 0
+
+
+def _check_canopy(options) -> None:
+    """The canopy, kind and form flags name a scene the generator makes (before any work)."""
+    from planning.orchard import generate_orchard
+
+    try:
+        generate_orchard(0, canopy=options.canopy, kind=options.kind, form=options.form, fruits=0)
+    except InvalidInput as error:
+        raise error.renamed(error.field, "--" + error.field) from None

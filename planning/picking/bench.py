@@ -1,5 +1,15 @@
 """``harvest-arm bench orchard``: picking on generated orchards, measured honestly.
 
+Canopies: ``orchard`` (the default: :mod:`planning.canopy`, fruit in clusters, against
+branches, behind leaves) and ``sparse`` (the scenes of earlier versions). Per fruit category
+(:mod:`planning.picking.bench_categories`): reachable, planned, hard contacts on the re-check
+(must be 0), soft contacts (:mod:`planning.picking.bench_contacts`), arm and planning time.
+
+*Reachable* (the orchard canopy): the exhaustive search below finds a grasp with every other
+fruit removed and every soft body allowed (so it is an upper bound of what any planner that
+keeps the hard rules can pick). The sparse canopy keeps its figures' *pickable*: the same
+search with the other fruits present as obstacles.
+
 Per scene: every fruit is classified *pickable* by an exhaustive search, independent of the
 planner's own (narrower) candidate set: 120 approach directions in an 85 deg cone around the
 nominal direction, 4 rotations about each, every IK solution of pre-grasp and grasp, with the
@@ -9,9 +19,11 @@ branch. The planner then plans the scene; every planned segment is re-checked wi
 trajectory verifier (1 kHz, exact peaks) and for collisions with a checker built afresh from
 the plan file's geometry, each stage of a joined segment with its own rules
 (:mod:`planning.picking.recheck`): the straight segments between samples every 10 ms are
-certified (a failure is a collision failure), then certified with the margin that bounds the
-curve's deviation from them (:func:`planning.picking.checking.certify_trajectory`; a segment
-that only fails this is counted as unproven). The arm time is also broken down per stage.
+certified (a failure is a collision failure: a hard contact), then certified with the margin
+that bounds the curve's deviation from them (:func:`planning.picking.checking.certify_trajectory`;
+a segment that only fails this is counted as unproven). Soft bodies (and fruits other than the
+stage's own) are allowed to the gripper and the held fruit only: the arm's links are checked
+alone against every body as well. The arm time is also broken down per stage.
 Timing is pinned to one core after a warm-up run (imports, JIT caches).
 """
 
@@ -42,9 +54,17 @@ class BenchOptions:
     exhaustive_directions: int = 120
     exhaustive_rolls: int = 4
     exhaustive_half_angle_deg: float = 85.0
+    canopy: str = "orchard"
+    kind: str = "apple"
+    form: str = ""
+    gripper: str | None = None
 
     def __post_init__(self) -> None:
-        from arm.errors import InvalidInput
+        from arm.errors import InvalidInput, UnknownName
+        from planning.orchard import CANOPIES
+
+        if self.canopy not in CANOPIES:
+            raise UnknownName("options.canopy", self.canopy, CANOPIES)
 
         if not (isinstance(self.seed, (int, np.integer)) and self.seed >= 0):
             raise InvalidInput("options.seed", self.seed, "an integer >= 0")
@@ -67,13 +87,14 @@ class BenchOptions:
             )
 
 
-def pickable(context, fruit, options: BenchOptions) -> bool:
-    """Exhaustive grasp search for ``fruit`` (see the module docstring)."""
+def pickable(context, fruit, options: BenchOptions, checker=None) -> bool:
+    """Exhaustive grasp search for ``fruit`` (see the module docstring); ``checker``: the
+    collision checker to search with (default: the context's, every fruit an obstacle)."""
     from planning.picking.context import fruit_name
     from planning.picking.grasps import nominal_direction, round_fruit_grasps, stem_cut_grasps
 
     target = fruit_name(fruit.id)
-    free = context.free_checker()
+    free = context.free_checker() if checker is None else checker
     nominal = nominal_direction(fruit.center, context.approach_from)
     half = np.radians(options.exhaustive_half_angle_deg)
     if fruit.kind == "grape" and fruit.stem is not None:
@@ -125,14 +146,30 @@ def stage_times(fruit_plan) -> dict[str, float]:
     return out
 
 
-def recheck_plan(doc: dict, scene, arm) -> tuple[int, int, int, int]:
+def reach_checker(context):
+    """The checker of *reachable*: gripper and held-fruit sphere attached, every fruit and
+    every soft body allowed."""
+    from planning.picking.checking import make_checker
+
+    scene = context.scene
+    allowed = sorted(
+        {o.name for o in scene.obstacles if o.soft} | {f"fruit:{f.id}" for f in scene.fruits}
+    )
+    return make_checker(
+        context.arm, scene, attached=context.attached_geometry(), allowed=tuple(allowed)
+    )
+
+
+def recheck_plan(doc: dict, scene, arm, *, per_fruit: dict | None = None):
     """(segments, verifier failures, collision failures, unproven) of a plan, re-checked.
 
-    A collision failure: a chord between the 100 Hz samples cannot be certified (the motion
-    is, or comes within 0.1 mm of, touching something). Unproven: the chords certify but not
-    with the margin that bounds the curve's deviation from them (a tight clearance, or a
-    motion that runs along straight joint segments, whose deviation is zero though the bound
-    cannot know it).
+    A collision failure (a hard contact): a chord between the 100 Hz samples cannot be
+    certified (the motion is, or comes within 0.1 mm of, touching a hard body, or the arm's
+    links touch any body). Unproven: the chords certify but not with the margin that bounds
+    the curve's deviation from them (a tight clearance, or a motion that runs along straight
+    joint segments, whose deviation is zero though the bound cannot know it). Soft bodies and
+    the fruits are allowed to the gripper and held fruit (each stage's own allowed names to the
+    links). ``per_fruit``: filled with fruit id -> collision failures.
     """
     from planning.collision import Attached, CollisionChecker
     from planning.picking.checking import certify_trajectory
@@ -151,9 +188,20 @@ def recheck_plan(doc: dict, scene, arm) -> tuple[int, int, int, int]:
         ball = sphere(held["name"], [0.0, 0.0, fingers + radius], radius)
         return (shape, Attached(held["name"], "tcp", ball))
 
+    soft = {o.name for o in scene.obstacles if o.soft} | {f"fruit:{f.id}" for f in scene.fruits}
     cache: dict = {}
+
+    def checker(allowed: tuple[str, ...], radius: float, links_only: bool):
+        key = (allowed, radius, links_only)
+        if key not in cache:
+            cache[key] = CollisionChecker(
+                arm, scene, attached=() if links_only else attached(radius), allowed=allowed
+            )
+        return cache[key]
+
     n = bad_verify = bad_collision = unproven = 0
     for fruit in doc["fruits"]:
+        before = bad_collision
         for seg in fruit["segments"]:
             n += 1
             if verify_segment(seg, arm.limits):
@@ -166,35 +214,64 @@ def recheck_plan(doc: dict, scene, arm) -> tuple[int, int, int, int]:
             free = proven = True
             for span in stage_spans(seg):
                 radius = float(held["radius"]) if held and span.attached else 0.0
-                key = (tuple(sorted(span.allowed)), radius)
-                if key not in cache:
-                    cache[key] = CollisionChecker(
-                        arm, scene, attached=attached(radius), allowed=key[0]
-                    )
+                own = tuple(sorted(span.allowed))
+                checks = (
+                    checker(tuple(sorted(set(own) | soft)), radius, False),
+                    checker(own, 0.0, True),
+                )
                 traj = span.trajectory
                 Q = traj.sample(traj.sample_times(100.0)).q
-                free = free and cache[key].certify_path(Q).ok
-                proven = proven and free and certify_trajectory(cache[key], traj, 0.01).ok
+                for c in checks:
+                    free = free and c.certify_path(Q).ok
+                    proven = proven and free and certify_trajectory(c, traj, 0.01).ok
             bad_collision += not free
             unproven += free and not proven
+        if per_fruit is not None:
+            per_fruit[fruit["id"]] = bad_collision - before
     return n, bad_verify, bad_collision, unproven
 
 
-def run_orchard_bench(options: BenchOptions) -> dict:
-    """Run the benchmark; returns ``{"table": str, "json": dict}``."""
+def bench_gripper(arm, options: BenchOptions):
+    """The gripper of the run: ``options.gripper``'s file, else the planner's default."""
+    from planning.picking.gripper import GRAPE_CUTTER, Gripper
+    from planning.picking.gripper_file import load_gripper, resolve_in_tool
+
+    if options.gripper:
+        return load_gripper(options.gripper, X_FT=arm.X_FT)
+    default = GRAPE_CUTTER if options.kind == "grape" else Gripper()
+    return resolve_in_tool(default, arm.X_FT)
+
+
+def run_orchard_bench(options: BenchOptions, png: str | None = None) -> dict:
+    """Run the benchmark; returns ``{"table": str, "json": dict}``; ``png``: where to write
+    the success-by-category plot (None: none)."""
     from arm.model import load_arm
+    from planning.picking.bench_categories import (
+        by_category,
+        category_table,
+        fruit_record,
+        plot_categories,
+    )
+    from planning.picking.bench_contacts import soft_contacts
     from planning.picking.context import PickContext
-    from planning.picking.gripper import Gripper
     from planning.picking.options import PickOptions, SequenceOptions
     from planning.picking.orchard import orchard_scene
     from planning.picking.plan_io import plan_document
     from planning.picking.planner import plan_fruits
 
-    core = pin_to_one_core()
     arm = load_arm(options.arm)
+    gripper = bench_gripper(arm, options)  # a bad gripper file fails before any work
+    core = pin_to_one_core()
+    canopy = dict(canopy=options.canopy, kind=options.kind, form=options.form)
+    sparse = options.canopy == "sparse"
     sequence = SequenceOptions(drop_every=options.drop_every)
-    plan_fruits(arm, orchard_scene(10_000 + options.seed, trees=1, fruits=4), strict=False)
-    rows, per_scene = [], []
+    plan_fruits(
+        arm,
+        orchard_scene(10_000 + options.seed, trees=1, fruits=4, **canopy),
+        gripper=gripper,
+        strict=False,
+    )
+    rows, per_scene, records = [], [], []
     all_plan_ms, all_arm_s = [], []
     by_stage: dict[str, list[float]] = {}
     totals = dict(
@@ -211,13 +288,14 @@ def run_orchard_bench(options: BenchOptions) -> dict:
     )
     for k in range(options.scenes):
         seed = options.seed + k
-        scene = orchard_scene(seed, trees=options.trees, fruits=options.fruits)
-        probe = PickContext(arm, scene, Gripper(), PickOptions())
+        scene = orchard_scene(seed, trees=options.trees, fruits=options.fruits, **canopy)
+        probe = PickContext(arm, scene, gripper, PickOptions())
         t0 = time.perf_counter()
-        can = {f.id: pickable(probe, f, options) for f in scene.fruits}
+        search = None if sparse else reach_checker(probe)
+        can = {f.id: pickable(probe, f, options, search) for f in scene.fruits}
         t_pickable = time.perf_counter() - t0
         t0 = time.perf_counter()
-        plan, context = plan_fruits(arm, scene, sequence=sequence, strict=False)
+        plan, context = plan_fruits(arm, scene, gripper=gripper, sequence=sequence, strict=False)
         wall = time.perf_counter() - t0
         doc = plan_document(
             plan,
@@ -226,7 +304,14 @@ def run_orchard_bench(options: BenchOptions) -> dict:
             gripper=context.gripper,
             held_radius=context.held_radius,
         )
-        n_seg, bad_v, bad_c, unproven = recheck_plan(doc, scene, arm)
+        hard: dict[str, int] = {}
+        n_seg, bad_v, bad_c, unproven = recheck_plan(doc, scene, arm, per_fruit=hard)
+        entries = {f["id"]: f for f in doc["fruits"]}
+        for fruit in scene.fruits:
+            entry = entries[fruit.id]
+            soft = soft_contacts(arm, scene, doc, entry) if entry["segments"] else []
+            records.append(fruit_record(fruit, entry, can[fruit.id], hard[fruit.id], soft))
+            records[-1]["seed"] = seed
         planned = {f.fruit.id for f in plan.fruits if f.status == "planned"}
         n_pickable = sum(can.values())
         planned_pickable = sum(1 for i in planned if can[i])
@@ -306,26 +391,40 @@ def run_orchard_bench(options: BenchOptions) -> dict:
             totals["unproven"],
         ]
     )
+    can_word = "pickable" if sparse else "reachable"
     headers = [
         "scene",
         "fruits",
-        "pickable",
+        can_word,
         "planned",
-        "planned/pickable",
+        f"planned/{can_word}",
         "plan ms p50",
         "plan ms p95",
         "arm s/fruit",
         "verify fails",
-        "collision fails",
+        "hard contacts",
         "unproven",
     ]
+    categories = by_category(records)
+    soft_all = categories["all"]
     goals = (
-        f"goals: >= 99.5% of pickable planned (got {100 * (fraction or 0):.1f}%), "
-        f"<= 100 ms planning per fruit (median {median(all_plan_ms):.0f} ms, "
-        f"mean {float(np.mean(all_plan_ms)) if all_plan_ms else float('nan'):.0f} ms), "
-        f"<= 4 s arm time per fruit (got {arm_per_fruit or float('nan'):.2f} s), "
-        f"0 verifier/collision failures (got {totals['verify_fail']}/{totals['collision_fail']}; "
-        f"{totals['unproven']} segments free at 100 Hz but not proven with the curve margin)"
+        f"goals: >= 95% of {can_word} planned in every category (got "
+        + ", ".join(
+            f"{name} {100 * c['planned_fraction_of_reachable']:.1f}%"
+            for name, c in categories.items()
+            if name != "all" and c["planned_fraction_of_reachable"] is not None
+        )
+        + f"; all {100 * (fraction or 0):.1f}%), "
+        f"<= 100 ms planning mean per fruit (mean "
+        f"{float(np.mean(all_plan_ms)) if all_plan_ms else float('nan'):.0f} ms, median "
+        f"{median(all_plan_ms):.0f} ms), "
+        f"<= 3.5 s arm time per planned fruit (got {arm_per_fruit or float('nan'):.2f} s), "
+        f"0 verifier failures and hard contacts (got {totals['verify_fail']}/"
+        f"{totals['collision_fail']}; {totals['unproven']} segments free at 100 Hz but not "
+        f"proven with the curve margin), soft contacts within their rules (got "
+        f"{soft_all['soft_contacts']}, {soft_all['soft_breaking_rules']} breaking them, deepest "
+        f"{1000 * soft_all['soft_max_depth_m']:.1f} mm, fastest "
+        f"{soft_all['soft_max_tcp_speed_m_s']:.2f} m/s)"
     )
     n_planned = max(1, totals["planned"])
     stages = {
@@ -335,12 +434,24 @@ def run_orchard_bench(options: BenchOptions) -> dict:
     breakdown = "arm time per stage (mean per planned fruit / median when present): " + ", ".join(
         f"{name} {st['mean_per_fruit_s']:.2f}/{st['median_s']:.2f} s" for name, st in stages.items()
     )
-    table = format_table(headers, rows) + "\n" + goals + "\n" + breakdown
+    table = "\n".join(
+        [
+            format_table(headers, rows),
+            goals,
+            breakdown,
+            "",
+            f"per category ({can_word}; hard: segments with a hard contact; soft: contacts, "
+            "deepest [mm], fastest TCP [m/s], breaking the rules):",
+            category_table(categories),
+        ]
+    )
     payload = {
         "benchmark": "orchard",
         "options": asdict(options),
+        "gripper": {"name": gripper.name, "kind": gripper.kind, "in_tool": gripper.in_tool},
         "core": core,
         "machine": platform.platform(),
+        "reachable_definition": can_word,
         "planned_fraction_of_pickable": fraction,
         "planning_ms_median": median(all_plan_ms),
         "planning_ms_p95": percentile(all_plan_ms, 95),
@@ -349,6 +460,11 @@ def run_orchard_bench(options: BenchOptions) -> dict:
         "arm_s_per_fruit_median": median(all_arm_s) if all_arm_s else None,
         "arm_s_by_stage": stages,
         "totals": totals,
+        "categories": categories,
         "scenes": per_scene,
+        "fruits": records,
     }
+    if png is not None:
+        title = f"bench orchard: {options.canopy} {options.kind} {options.form}".rstrip()
+        payload["png"] = str(plot_categories(categories, png, f"{title}, {options.scenes} scenes"))
     return {"table": table, "json": payload}

@@ -85,9 +85,7 @@ def _number(where: str, key: str, value: Any, scale: float, positive: bool) -> f
     return float(value) * scale
 
 
-def gripper_from_dict(
-    d: Any, *, where: str = "gripper", X_FT: np.ndarray | None = None
-) -> Gripper:
+def gripper_from_dict(d: Any, *, where: str = "gripper", X_FT: np.ndarray | None = None) -> Gripper:
     """A :class:`Gripper` from a parsed gripper file (see the module docstring).
 
     Args:
