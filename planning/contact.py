@@ -1,8 +1,9 @@
 """Contact classes of scene bodies: ``hard`` (never touched) or ``soft`` (may be pushed into).
 
 A soft body may be pushed into by the gripper and the held fruit (never by the arm's links)
-by at most its ``max_depth`` [m], only during the slow Cartesian stages of a pick; the bound
-is on the signed distance (>= -max_depth). The target fruit is neither: the fingers enclose it.
+by at most its ``max_depth`` [m], only during the slow Cartesian stages of a pick
+(:data:`SOFT_STAGES`, at TCP speeds up to :data:`SOFT_SPEED_CAP`); the bound is on the signed
+distance (>= -max_depth). The target fruit is neither: the fingers enclose it.
 
 Defaults, from an obstacle's name and group (case-insensitive) and type:
 
@@ -39,6 +40,11 @@ SHOOT_DEPTH = 0.01
 THIN_BRANCH_DIAMETER = 0.02
 #: Largest accepted ``max_depth`` [m]: more is a unit slip (millimetres), not a depth.
 MAX_DEPTH_LIMIT = 0.2
+#: The only stages in which soft contact is allowed: the slow Cartesian ones of a pick.
+SOFT_STAGES = ("approach", "grasp", "detach", "retreat")
+#: Top TCP speed [m/s] of a motion allowed to push into soft bodies (the default approach
+#: speed); a soft-contact stage runs at the lower of its own speed and this.
+SOFT_SPEED_CAP = 0.35
 
 _LEAF_WORDS = ("leaf", "leaves", "foliage")
 _SHOOT_WORDS = ("shoot", "twig")

@@ -117,7 +117,7 @@ def _scene(tmp_path):
     scene = tmp_path / "scene.yaml"
     scene.write_text(
         f"obstacles:\n  - {{name: twig, type: sphere, center: [{p[0]}, {p[1]}, {p[2]}], "
-        f"radius: {OBSTACLE_R}}}\n"
+        f"radius: {OBSTACLE_R}, contact: hard}}\n"  # a twig is soft by default: not here
     )
     return scene
 

@@ -127,7 +127,8 @@ def _options(neighbour: Fruit | None, *, approach: bool = False):
 
 def _neighbour_at(gap: float, option) -> Fruit:
     """A fruit beside the gripper at ``option``'s grasp, ``gap`` [m] from the arm there
-    (bisection on its distance along the TCP's x axis; measured by our own checker)."""
+    (bisection on its distance along the TCP's x axis; measured by our own checker). It is
+    hard: a soft neighbour (the default) may be pushed into, so no clearance applies to it."""
     X = ARM.fk(option.q_grasp)
     p_tcp = X[:3, 3] + 0.05 * X[:3, 2]  # beside the gripper body
     lo, hi = 0.0, 0.3
@@ -137,7 +138,7 @@ def _neighbour_at(gap: float, option) -> Fruit:
         scene = Scene([], [TARGET, f], None, None, "probe")
         d = _checker(scene, held=HELD, allowed=(fruit_name(TARGET.id),)).clearance(option.q_grasp)
         lo, hi = (s, hi) if d < gap else (lo, s)
-    return Fruit("n", "apple", p_tcp + hi * X[:3, 0], 0.03)
+    return Fruit("n", "apple", p_tcp + hi * X[:3, 0], 0.03, contact="hard", max_depth=0.0)
 
 
 def test_the_chosen_grasp_keeps_the_minimum_clearance(monkeypatch):

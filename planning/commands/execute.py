@@ -8,6 +8,11 @@ segment's ``held_radius`` (the radius it was certified with), placed as the plan
 ``gripper.held`` sphere is: on the same ray from the frame origin, touching the same
 innermost point; a segment without ``held_radius`` gets ``gripper.held`` itself. A segment
 of joined stages (``stages``) is checked span by span, each with its stage's own rules.
+Soft contact follows the planner's rules: on a span or segment named like a soft-contact
+stage (approach, grasp, detach, retreat) whose TCP speed stays within the soft-contact cap,
+the gripper and held fruit may push into soft scene bodies by their ``max_depth``
+(:class:`planning.collision.soft.SoftContactChecker`); everywhere else, and for the arm's
+links always, nothing may be touched. A plan that goes deeper is refused.
 """
 
 from __future__ import annotations
@@ -20,6 +25,7 @@ from pathlib import Path
 
 from arm.errors import InvalidInput
 from planning.commands._common import add_json_flag, check_output_path, print_json
+from planning.contact import SOFT_SPEED_CAP, SOFT_STAGES
 
 log = logging.getLogger(__name__)
 
@@ -111,6 +117,7 @@ def collision_checks(arm, plan, *, skip: bool = False):
     try:
         from planning import load_scene
         from planning.collision import Attached, CollisionChecker
+        from planning.collision.soft import SoftContactChecker
         from planning.scene import capsule, sphere
     except ImportError as error:
         return None, f"skipped: planning offers no collision checker ({error})"
@@ -144,24 +151,36 @@ def collision_checks(arm, plan, *, skip: bool = False):
         entry = dict(grip["held"], **held_sphere(grip["held"], radius))
         return attached(entry)
 
-    def check_for(rules):
-        """The batch check for a segment's (or a stage span's) allowed, attached, radius."""
+    def check_for(rules, soft: bool = False):
+        """The batch check for a segment's (or a stage span's) allowed, attached, radius;
+        ``soft``: the gripper and held fruit may push into soft bodies by their budgets."""
         holding = bool(rules.attached) and held is not None
         allowed = tuple(sorted(n for n in rules.allowed if n in known))
         radius = rules.held_radius if holding else None
-        key = (allowed, holding, radius)
+        key = (allowed, holding, radius, soft)
         checker = cache.get(key)
         if checker is None:
             grip_held = held_of(radius) if holding else None
             bodies = tuple(b for b in (body, grip_held) if b is not None)
-            checker = CollisionChecker(arm, scene, attached=bodies, allowed=allowed)
+            if soft:
+                hard = cache.get((allowed, holding, radius, False))
+                if hard is None:
+                    hard = CollisionChecker(arm, scene, attached=bodies, allowed=allowed)
+                    cache[(allowed, holding, radius, False)] = hard
+                checker = SoftContactChecker(hard, scene, bodies, allowed)
+            else:
+                checker = CollisionChecker(arm, scene, attached=bodies, allowed=allowed)
             cache[key] = checker
         return checker.in_collision_batch
 
+    def soft_for(name: str, traj, t0: float, t1: float) -> bool:
+        return soft_allowed(arm, name, traj, t0, t1)
+
     def factory(segment):
         if not segment.stages:
-            return check_for(segment)
-        return stage_check(segment, check_for)
+            traj = segment.trajectory
+            return check_for(segment, soft_for(segment.name, traj, 0.0, traj.duration))
+        return stage_check(segment, check_for, soft_for)
 
     note = f"scene {scene_path}" + (
         ", gripper body attached" if body is not None else ", no gripper geometry in the plan"
@@ -172,7 +191,32 @@ def collision_checks(arm, plan, *, skip: bool = False):
         if held is not None
         else "; no held-fruit geometry in the plan"
     )
+    note += (
+        f"; soft contact (gripper and held fruit, within each soft body's max_depth) only on "
+        f"{'/'.join(SOFT_STAGES)} at TCP <= {SOFT_SPEED_CAP:g} m/s"
+    )
     return factory, note
+
+
+def soft_allowed(arm, name: str, traj, t0: float, t1: float) -> bool:
+    """Whether the span [t0, t1] [s] of ``traj`` named ``name`` may push into soft bodies: a
+    soft-contact stage (:data:`planning.contact.SOFT_STAGES`) whose TCP speed stays at or
+    below :data:`planning.contact.SOFT_SPEED_CAP` (sampled at 500 Hz); else it is held to
+    clearance from everything."""
+    import numpy as np
+
+    from planning.picking.soft_contacts import tcp_speeds
+
+    if name not in SOFT_STAGES:
+        return False
+    times = np.linspace(t0, t1, max(2, int(np.ceil((t1 - t0) * 500.0)) + 1))
+    sample = traj.sample(times)
+    speed = tcp_speeds(arm, sample.q, sample.qd)
+    return bool(np.max(speed) <= SOFT_SPEED_CAP * (1.0 + SPEED_TOLERANCE))
+
+
+#: Relative tolerance of the TCP speed cap in :func:`soft_allowed` (rounding of the timing).
+SPEED_TOLERANCE = 1e-3
 
 
 STAGE_STEP = 0.01  # [rad] largest joint step between the samples of a stage span
@@ -192,12 +236,13 @@ def span_samples(traj, t0: float, t1: float, max_step: float = STAGE_STEP):
         n = int(np.ceil((n - 1) * step / max_step * 1.05)) + 1
 
 
-def stage_check(segment, check_for):
+def stage_check(segment, check_for, soft_for=None):
     """The collision check of a segment of joined stages: each stage span is sampled (every
-    ``STAGE_STEP`` rad or finer) and checked with its own rules (``check_for(span)``); time
-    not covered by a span is checked with the segment's rules. The returned check marks the
-    executor's samples nearest the configurations found in collision (none when every span
-    is free), so a refusal points at the right place.
+    ``STAGE_STEP`` rad or finer) and checked with its own rules (``check_for(span, soft)``,
+    ``soft = soft_for(name, trajectory, t0, t1)``, False without ``soft_for``); time not
+    covered by a span is checked with the segment's rules, without soft contact. The
+    returned check marks the executor's samples nearest the configurations found in
+    collision (none when every span is free), so a refusal points at the right place.
     """
     import numpy as np
 
@@ -218,7 +263,12 @@ def stage_check(segment, check_for):
             bad = [np.zeros((0, traj.dof))]
             for t0, t1, rules in parts:
                 S = span_samples(traj, t0, t1)
-                bad.append(S[np.asarray(check_for(rules)(S), dtype=bool)])
+                soft = (
+                    soft_for is not None
+                    and rules is not segment
+                    and soft_for(rules.name, traj, t0, t1)
+                )
+                bad.append(S[np.asarray(check_for(rules, soft)(S), dtype=bool)])
             found.append(np.vstack(bad))
         Q = np.asarray(Q, dtype=float)
         out = np.zeros(len(Q), dtype=bool)

@@ -20,6 +20,7 @@ certifying those segments.
 from __future__ import annotations
 
 import logging
+import re
 from collections import Counter
 from dataclasses import dataclass
 
@@ -58,8 +59,13 @@ class MotionCheck:
 MIN_CLEARANCE = 1e-3
 
 
-def make_checker(arm, scene, *, attached: list[dict], allowed: tuple[str, ...]):
-    """A :class:`planning.CollisionChecker` with gripper primitives (dicts in the TCP frame)."""
+def make_checker(arm, scene, *, attached: list[dict], allowed: tuple[str, ...], hard=None):
+    """A :class:`planning.CollisionChecker` with gripper primitives (dicts in the TCP frame).
+
+    With ``hard`` (such a checker, built with the same arguments): a
+    :class:`planning.collision.soft.SoftContactChecker` on top of it, where the attached
+    primitives may push into the scene's soft bodies by their budgets.
+    """
     from planning.collision import Attached, CollisionChecker
     from planning.scene import capsule, sphere
 
@@ -71,6 +77,12 @@ def make_checker(arm, scene, *, attached: list[dict], allowed: tuple[str, ...]):
             primitive = sphere(a["name"], a["center"], a["radius"])
         bodies.append(Attached(a["name"], a.get("frame", "tcp"), primitive))
     known = set(scene.names())
+    if hard is not None:
+        from planning.collision.soft import SoftContactChecker
+
+        return SoftContactChecker(
+            hard, scene, tuple(bodies), tuple(n for n in allowed if n in known)
+        )
     return CollisionChecker(
         arm,
         scene,
@@ -272,11 +284,43 @@ def pretty_name(name: str) -> str:
     return name.replace("fruit:", "fruit ", 1) if name.startswith("fruit:") else name
 
 
-def describe_blockers(blockers: Counter, target: str) -> str:
-    """``branch b7`` or ``trunk (and fruit a3, wire w2)`` from counts of blocking names."""
+def describe_blockers(blockers: Counter, target: str, classes: dict | None = None) -> str:
+    """``branch b7`` or ``trunk (and fruit a3, wire w2)`` from counts of blocking names;
+    with ``classes`` (scene name -> ``hard`` / ``soft``) each is labelled:
+    ``branch3 (hard) (and fruit a3 (soft))``."""
     names = [n for n, _ in blockers.most_common() if n != target]
     if not names:
         return "the arm's own links or joint-branch changes (no single obstacle)"
-    head = pretty_name(names[0])
-    rest = [pretty_name(n) for n in names[1:3]]
+
+    def label(name: str) -> str:
+        cls = (classes or {}).get(name)
+        return pretty_name(name) + (f" ({cls})" if cls else "")
+
+    head = label(names[0])
+    rest = [label(n) for n in names[1:3]]
     return head + (f" (and {', '.join(rest)})" if rest else "")
+
+
+def contact_classes(scene) -> dict[str, str]:
+    """Scene name -> contact class (``hard`` / ``soft``) of every obstacle and fruit."""
+    return {p.name: p.contact for p in scene.primitives()} if scene is not None else {}
+
+
+#: A scene name in a reason: ``fruit:a3`` or ``fruit a3`` (fruits), ``branch3``, ``cloud[4]``.
+_NAME = re.compile(r"(?<![\w:\[])(?:fruit[ :])?[A-Za-z_][\w\-.]*?(?:\[\d+\])?(?![\w\[\-])")
+
+
+def label_reason(reason: str, classes: dict[str, str]) -> str:
+    """``reason`` with every scene name it mentions followed by its contact class:
+    ``approach line blocked: gripper and branch3 (hard)``; names already labelled are kept."""
+    if not classes or not reason:
+        return reason
+
+    def sub(m: re.Match) -> str:
+        word = m.group(0)
+        cls = classes.get(word.replace("fruit ", "fruit:", 1))
+        if cls is None or reason[m.end() : m.end() + 7] in (" (hard)", " (soft)"):
+            return word
+        return f"{word} ({cls})"
+
+    return _NAME.sub(sub, reason)

@@ -59,11 +59,16 @@ class PickContext:
             via point of transits that cannot go straight.
         next_q: where the arm goes after the bin [rad] (6,): the next fruit's best pre-grasp,
             or None; the transit to the bin picks among the bin configurations with it.
+        holding: the gripper holds fruit when the next pick starts (``--drop-every`` > 1);
+            False (the default): its transit from the start is checked without a held fruit.
 
     Collision geometry: the gripper body and, in front of it, a sphere where a held fruit sits
-    (radius: the largest fruit's) are always attached. During the approach that sphere sweeps
-    the corridor the target fruit is reached through, which is conservative; during detach,
-    retreat and place it is the held fruit.
+    (radius: the largest fruit's) are attached, except on transits with an empty gripper
+    (``holding=False``). During the approach that sphere sweeps the corridor the target fruit
+    is reached through, which is conservative; during detach, retreat and place it is the held
+    fruit. Checkers built with ``soft=True`` let the gripper and that sphere push into soft
+    bodies by their budgets (:class:`planning.collision.soft.SoftContactChecker`); the others
+    keep clear of everything.
     """
 
     arm: ArmModel
@@ -75,6 +80,7 @@ class PickContext:
     forgotten: set[str] = field(default_factory=set)
     q_ref: np.ndarray | None = None
     next_q: np.ndarray | None = None
+    holding: bool = False
     _checkers: dict = field(default_factory=dict, repr=False)
     _edges: dict = field(default_factory=dict, repr=False)
 
@@ -126,26 +132,40 @@ class PickContext:
     # ---- collision checkers ------------------------------------------------------------
 
     @cached_property
+    def classes(self) -> dict[str, str]:
+        """Scene name -> contact class (``hard`` / ``soft``) of every obstacle and fruit."""
+        from planning.picking.checking import contact_classes
+
+        return contact_classes(self.scene)
+
+    @cached_property
     def held_radius(self) -> float:
         """Radius of the fruit sphere attached in front of the gripper [m]: the largest fruit's."""
         radii = [float(f.radius) for f in getattr(self.scene, "fruits", [])]
         return max(radii) if radii else 0.05
 
-    def free_checker(self):
-        """The shared checker: gripper and held-fruit sphere attached, every fruit an obstacle.
+    def free_checker(self, *, holding: bool = True, soft: bool = False):
+        """The shared checker: gripper and held-fruit sphere attached (not with ``holding``
+        False: an empty gripper), every fruit an obstacle; ``soft``: soft contact allowed.
 
         Fruits picked after the last :meth:`forget_picked` call are still obstacles here (a
         conservative view); see :meth:`target_checker` for the per-fruit one.
         """
-        return self._checker(tuple(sorted(self.forgotten)))
+        return self._checker(tuple(sorted(self.forgotten)), None if holding else 0.0, soft)
 
-    def target_checker(self, fruit_id: str, *, holding: bool = True):
+    def transit_checker(self):
+        """The checker of the transit from a pick's start: :meth:`free_checker` with the
+        held-fruit sphere only when the gripper holds fruit then (:attr:`holding`)."""
+        return self.free_checker(holding=self.holding)
+
+    def target_checker(self, fruit_id: str, *, holding: bool = True, soft: bool = False):
         """The checker for motions touching fruit ``fruit_id`` (it and picked fruits ignored).
 
-        Its held-fruit sphere has radius :meth:`radius_of` (``holding``).
+        Its held-fruit sphere has radius :meth:`radius_of` (``holding``); ``soft``: the
+        gripper and that sphere may push into soft bodies (the Cartesian stages).
         """
         radius = self.radius_of(fruit_id, holding=holding)
-        return self._checker(self.target_ignores(fruit_id), radius)
+        return self._checker(self.target_ignores(fruit_id), radius, soft)
 
     def radius_of(self, fruit_id: str, *, holding: bool = True) -> float:
         """Radius [m] of the held-fruit sphere in motions touching fruit ``fruit_id``.
@@ -172,9 +192,10 @@ class PickContext:
         return tuple(sorted(self.forgotten))
 
     def attached_geometry(self, held_radius: float | None = None) -> list[dict]:
-        """The primitives attached to the TCP (gripper body, held fruit of ``held_radius``)."""
+        """The primitives attached to the TCP (gripper body, held fruit of ``held_radius``;
+        0: none, the gripper is empty)."""
         radius = self.held_radius if held_radius is None else held_radius
-        if not self.gripper.holds_sphere:
+        if not self.gripper.holds_sphere or radius == 0.0:
             return [self.gripper.body()]
         return [self.gripper.body(), self.gripper.held_fruit(radius)]
 
@@ -211,14 +232,19 @@ class PickContext:
             for a, b in zip(path[:-1], path[1:], strict=True)
         )
 
-    def _checker(self, ignore: tuple[str, ...], held_radius: float | None = None):
+    def _checker(self, ignore: tuple[str, ...], held_radius: float | None = None, soft=False):
         from planning.picking.checking import make_checker
 
-        key = (ignore, held_radius)
+        key = (ignore, held_radius, bool(soft))
         checker = self._checkers.get(key)
         if checker is None:
+            hard = self._checker(ignore, held_radius) if soft else None
             checker = make_checker(
-                self.arm, self.scene, attached=self.attached_geometry(held_radius), allowed=ignore
+                self.arm,
+                self.scene,
+                attached=self.attached_geometry(held_radius),
+                allowed=ignore,
+                hard=hard,
             )
             if len(self._checkers) > 64:
                 self._checkers.clear()

@@ -45,6 +45,8 @@ class PickResult:
         stages: every stage result, in planning order (inspectable).
         planning_time_s: wall time [s].
         q_end: configuration at the end of the pick [rad] (6,), or None when not planned.
+        soft_contacts: the soft bodies its motions push into, measured
+            (:func:`planning.picking.soft_contacts.pick_contacts`; set when planned).
     """
 
     fruit: object
@@ -53,6 +55,7 @@ class PickResult:
     stages: list[StageResult] = field(default_factory=list)
     planning_time_s: float = 0.0
     q_end: np.ndarray | None = None
+    soft_contacts: list = field(default_factory=list)
 
     @property
     def ok(self) -> bool:
@@ -159,5 +162,18 @@ def plan_pick(
                 time.perf_counter() - start,
             )
     pick = PickResult(fruit, PLANNED, "", results, time.perf_counter() - start, state.q)
+    return finished(context, pick)
+
+
+def finished(context: PickContext, pick: PickResult) -> PickResult:
+    """A planned pick with its reason and its measured soft contacts."""
+    from planning.picking.soft_contacts import pick_contacts
+
+    pick.soft_contacts = pick_contacts(context, pick.segments)
     pick.reason = f"{len(pick.segments)} segments, {pick.motion_time_s:.2f} s arm time"
+    if pick.soft_contacts:
+        deepest = max(c["depth_m"] for c in pick.soft_contacts)
+        pick.reason += (
+            f", {len(pick.soft_contacts)} soft contact(s), deepest {deepest * 1e3:.1f} mm"
+        )
     return pick

@@ -7,7 +7,10 @@ fruit's, or null), ``planning_time_s``,
 ``motion_time_s``, ``grasp`` (TCP pose, approach axis); per segment ``gripper`` (close /
 open, acted on after the motion), ``allowed`` (scene names the motion may touch),
 ``attached`` (fruit ids held) and ``held_radius`` (the radius of the held-fruit sphere the
-motion was checked with, when not the default ``gripper.held``); at the top
+motion was checked with, when not the default ``gripper.held``) and ``soft`` (true: the
+gripper and held fruit were allowed to push into soft bodies, :mod:`planning.contact`); per
+fruit ``soft_contacts`` (:mod:`planning.picking.soft_contacts`: body, stage, by, depth_m,
+max_depth_m, tcp_speed_m_s, t_s); at the top
 ``start`` (q at the start), ``drop`` (bin configurations) and ``gripper``.
 """
 
@@ -52,6 +55,8 @@ def segment_dict(segment) -> dict[str, Any]:
     out["attached"] = list(segment.attached)
     if segment.held_radius is not None:
         out["held_radius"] = segment.held_radius
+    if getattr(segment, "soft", False):
+        out["soft"] = True
     return out
 
 
@@ -83,6 +88,8 @@ def joined_segment(group: list) -> dict[str, Any]:
         }
         if s.held_radius is not None:
             entry["held_radius"] = s.held_radius
+        if getattr(s, "soft", False):
+            entry["soft"] = True
         stages.append(entry)
         t0 = t1
     out["stages"] = stages
@@ -149,6 +156,9 @@ def plan_document(
             "planning_time_s": f.planning_time_s,
             "motion_time_s": f.motion_time_s,
             "segments": plan_segments(f.segments),
+            "soft_contacts": list(f.pick.soft_contacts)
+            if (f.pick is not None and f.status == "planned")
+            else [],
         }
         if f.segments and f.pick is not None:
             chosen = _chosen(f.pick)

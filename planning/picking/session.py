@@ -9,7 +9,11 @@
 2. Order the screened fruits by a tour over estimated transit times between their pre-grasp
    configurations (nearest neighbour, then 2-opt).
 3. Plan each pick in that order from where the arm is; a picked fruit leaves the scene, and
-   deferred fruits whose blockers are all picked are screened again and picked next.
+   deferred fruits whose blockers are all picked are screened again and picked next. A pick
+   that fails because a fruit still to be picked is in the way (named in its reason) is
+   deferred the same way: its blockers go first, then it is planned again.
+
+Every reason names what blocks it with its contact class (``blocked by branch3 (hard)``).
 
 Every input fruit appears exactly once in the result, with a status and a reason.
 """
@@ -17,15 +21,17 @@ Every input fruit appears exactly once in the result, with a status and a reason
 from __future__ import annotations
 
 import logging
+import re
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from planning.picking.checking import label_reason
 from planning.picking.context import PickContext, fruit_name
 from planning.picking.options import SequenceOptions
-from planning.picking.pick import PickResult, pick_stages, run_stage
+from planning.picking.pick import PickResult, finished, pick_stages, run_stage
 from planning.picking.sequence import move_time, order_picks
 from planning.picking.stage import PickState, StageResult
 from planning.picking.status import IN_COLLISION, PLANNED, REJECTED
@@ -224,8 +230,16 @@ def _run_pick(
             )
         k += 1
     pick = PickResult(fruit, PLANNED, "", results, time.perf_counter() - start, state.q)
-    pick.reason = f"{len(pick.segments)} segments, {pick.motion_time_s:.2f} s arm time"
-    return pick
+    return finished(context, pick)
+
+
+#: Fruit names in a reason (``fruit:a3`` as collision reports give them, ``fruit a3``).
+_FRUIT = re.compile(r"fruit[: ]([\w\-.]*\w)")
+
+
+def fruit_blockers(reason: str) -> set[str]:
+    """Scene names (``fruit:<id>``) of the fruits a failure reason names."""
+    return {fruit_name(m.group(1)) for m in _FRUIT.finditer(reason or "")}
 
 
 def plan_picks(
@@ -259,6 +273,7 @@ def plan_picks(
 
     def decide(k: int, plan: FruitPlan) -> None:
         plan.planning_time_s = spent[k]
+        plan.reason = label_reason(plan.reason, context.classes)
         outcome[k] = plan
         if progress is not None:
             progress(plan)
@@ -312,6 +327,7 @@ def plan_picks(
         pick_start = time.perf_counter()
         after = screens.get(queue[0]) if queue else None
         context.next_q = after.state.options[0].q_pre if after is not None else None
+        context.holding = held > 0
         pick = _run_pick(context, fruit, screens[k], q_now, drop)
         spent[k] += time.perf_counter() - pick_start
         pending_names.discard(fruit_name(fruit.id))
@@ -322,7 +338,13 @@ def plan_picks(
             held = 0 if drop is not None else held_after
             context.removed.add(fruit_name(fruit.id))
         else:
-            decide(k, FruitPlan(fruit, pick.status, pick.reason, None, pick))
+            waiting = (fruit_blockers(pick.reason) & pending_names) - {fruit_name(fruit.id)}
+            if options.defer_occluded and pick.status == IN_COLLISION and waiting:
+                # a fruit still to be picked is in the way: pick it first, then try again
+                deferred[k] = _Screen(screens[k].state, [], pick.status, pick.reason, waiting, 0.0)
+                pending_names.add(fruit_name(fruit.id))
+            else:
+                decide(k, FruitPlan(fruit, pick.status, pick.reason, None, pick))
         # Deferred fruits whose blockers are all gone (picked or given up) are screened again.
         for j in list(deferred):
             if deferred[j].blockers & pending_names:

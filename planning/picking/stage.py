@@ -36,6 +36,8 @@ class StageResult:
             the plan's default, ``gripper.held``).
         joined: the motion ends moving and the next stage's motion starts with the same joint
             velocity (:class:`planning.picking.join.JoinAtSpeed`): the plan runs them as one.
+        soft: the motion was checked with soft contact allowed (the gripper and held fruit
+            may push into soft bodies by their budgets; :mod:`planning.contact`).
     """
 
     name: str
@@ -49,6 +51,7 @@ class StageResult:
     attached: tuple[str, ...] = ()
     held_radius: float | None = None
     joined: bool = False
+    soft: bool = False
 
     @property
     def ok(self) -> bool:

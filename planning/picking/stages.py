@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from arm.trajectory import Trajectory
+from planning.contact import SOFT_SPEED_CAP
 from planning.picking import timing
 from planning.picking.checking import MIN_CLEARANCE, check_motion, describe_blockers
 from planning.picking.context import PickContext, fruit_name
@@ -185,6 +186,8 @@ class PreGraspIK:
         """
         target = fruit_name(self.fruit.id)
         free = context.free_checker()
+        # at the grasp the gripper may rest pushed into soft bodies (a touching neighbour)
+        free_soft = context.free_checker(soft=True)
         n_ik = 0
         blockers: Counter = Counter()
         feasible: list[tuple] = []  # (cost before the clearance bonus, candidate, q_pre, q_grasp)
@@ -217,8 +220,8 @@ class PreGraspIK:
                 if distance > 1.0:  # no grasp solution on this IK branch
                     continue
                 q_grasp = Q_grasp[0]
-                if free.in_collision(q_grasp):  # touching the target is expected here
-                    others = [n for n in _blocker_names(free, q_grasp[None]) if n != target]
+                if free_soft.in_collision(q_grasp):  # touching the target is expected here
+                    others = [n for n in _blocker_names(free_soft, q_grasp[None]) if n != target]
                     if others:
                         for name in others:
                             blockers[name] += 1
@@ -297,7 +300,7 @@ class PreGraspIK:
             result = StageResult(
                 self.name,
                 IN_COLLISION,
-                f"every approach blocked by {describe_blockers(blockers, target)}",
+                f"every approach blocked by {describe_blockers(blockers, target, context.classes)}",
             )
             result.info = info
             return _timed(result, start)
@@ -391,10 +394,11 @@ class Approach:
 
     def run(self, context: PickContext, state: PickState) -> StageResult:
         start = time.perf_counter()
-        checker = context.target_checker(self.fruit.id, holding=False)
+        # soft contact allowed: the gripper may push into neighbours and leaves on the line
+        checker = context.target_checker(self.fruit.id, holding=False, soft=True)
         # the grasp against everything but the target, with the held-fruit sphere of the
         # detach (it contains the smaller sphere the approach ends with)
-        held = context.target_checker(self.fruit.id, holding=True)
+        held = context.target_checker(self.fruit.id, holding=True, soft=True)
         reasons = []
         first = list(state.options[: self.tries])
         result = self._try(context, state, checker, first, reasons, start, held)
@@ -437,7 +441,8 @@ class Approach:
                 reasons.append(plan.reason)
                 continue
             path = np.asarray(plan.path)
-            check, line = time_line(context, checker, path, o.standoff, o.approach_speed)
+            speed = min(o.approach_speed, SOFT_SPEED_CAP)
+            check, line = time_line(context, checker, path, o.standoff, speed)
             if not check.ok:
                 reasons.append(check.reason)
                 continue
@@ -460,13 +465,14 @@ class Approach:
             trajectory=check.trajectory,
             allowed=context.target_ignores(self.fruit.id),
             held_radius=context.radius_of(self.fruit.id, holding=False),
+            soft=True,
         )
         result.info = {
             "min_clearance": check.min_clearance,
             "waypoints": path.shape[0],
             "option": option,
             "line": line,
-            "speed": o.approach_speed,
+            "speed": min(o.approach_speed, SOFT_SPEED_CAP),
             "checker": checker,
         }
         return _timed(result, start)
@@ -482,7 +488,7 @@ DIRECT_MARGIN = 0.5
 
 def _straight_free(context: PickContext, q_from: np.ndarray, q_to: np.ndarray) -> bool:
     """The straight transit ``q_from -> q_to`` certifies (the test :func:`plan_transit` makes)."""
-    checker = context.free_checker()
+    checker = context.transit_checker()
     return bool(context.certify_straight(checker, q_from, q_to, SPECULATIVE_STEPS).ok)
 
 
@@ -512,7 +518,11 @@ class Transit:
         start = time.perf_counter()
         q_from = state.q_start if self.from_start else state.q
         goal = np.asarray(self.goal(state), dtype=float)
-        checker, allowed = context.free_checker(), context.free_ignores()
+        # a transit from the start holds fruit only when the last pick kept its fruit; the
+        # place holds this one (an empty gripper above the bin must not count as holding)
+        holding = bool(self.held) or bool(self.attached) or not self.from_start
+        checker = context.free_checker() if holding else context.transit_checker()
+        allowed = context.free_ignores()
         held_radius = None
         direct = state.paths.get(self.name)
         if direct is not None:  # a straight segment certified by the stage before
@@ -784,20 +794,31 @@ class PullBack:
                         ),
                         start,
                     )
-        checker = context.target_checker(self.fruit.id)
         X_now = context.arm.fk(state.q)
         axis = X_now[:3, 2]
         X_goal = X_now.copy()
         X_goal[:3, 3] -= self.distance * axis
-        plan = line_path(checker, state.q, X_goal, step=context.options.cartesian_step)
-        if plan.status != "ok":
-            return _timed(
-                StageResult(self.name, IN_COLLISION, f"{self.name} blocked: {plan.reason}"), start
-            )
-        path = np.asarray(plan.path)
-        check, line = time_line(context, checker, path, self.distance, self.speed)
-        if not check.ok:
-            return _timed(StageResult(self.name, FAILED, check.reason), start)
+        # clear of everything at the stage's own speed when it can be; else (it pulls back
+        # through what the approach pushed into) with soft contact, at most SOFT_SPEED_CAP
+        tries = [(False, self.speed)]
+        if self.speed <= SOFT_SPEED_CAP:
+            tries = [(True, self.speed)]
+        else:
+            tries.append((True, SOFT_SPEED_CAP))
+        for soft, speed in tries:
+            checker = context.target_checker(self.fruit.id, soft=soft)
+            plan = line_path(checker, state.q, X_goal, step=context.options.cartesian_step)
+            if plan.status != "ok":
+                failed = StageResult(self.name, IN_COLLISION, f"{self.name} blocked: {plan.reason}")
+                continue
+            path = np.asarray(plan.path)
+            check, line = time_line(context, checker, path, self.distance, speed)
+            if not check.ok:
+                failed = StageResult(self.name, FAILED, check.reason)
+                continue
+            break
+        else:
+            return _timed(failed, start)
         state.q = check.trajectory.q_end
         result = StageResult(
             self.name,
@@ -807,11 +828,12 @@ class PullBack:
             allowed=context.target_ignores(self.fruit.id),
             attached=(self.fruit.id,) if self.held else (),
             held_radius=context.radius_of(self.fruit.id),
+            soft=soft,
         )
         result.info = {
             "min_clearance": check.min_clearance,
             "line": line,
-            "speed": self.speed,
+            "speed": speed,
             "checker": checker,
         }
         return _timed(result, start)
