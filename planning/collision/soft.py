@@ -28,6 +28,7 @@ of timed curves, :func:`planning.picking.checking.certify_trajectory`) holds for
 from __future__ import annotations
 
 import math
+from functools import cached_property
 
 import numpy as np
 
@@ -89,20 +90,37 @@ class SoftContactChecker:
         self.hard = hard
         self.arm = hard.arm
         self.scene = scene
-        self.soft = soft_primitives(scene, tuple(allowed))
-        base = Scene(home=scene.home, name=scene.name)
-        tool_scene = Scene(
-            [eroded(p) for p in scene.primitives()], [], scene.home, None, scene.name
-        )
+        self._attached = tuple(attached)
+        self._allowed = tuple(allowed)
+
+    @cached_property
+    def soft(self) -> list[Primitive]:
+        """The soft bodies this checker gives a budget (those ``allowed`` does not remove)."""
+        return soft_primitives(self.scene, self._allowed)
+
+    # the parts are built on first need: motions the plain check clears never need them
+    @cached_property
+    def tool(self) -> CollisionChecker:
+        """Every body against the hard and the eroded soft bodies."""
+        s = self.scene
+        tool_scene = Scene([eroded(p) for p in s.primitives()], [], s.home, None, s.name)
         known = set(tool_scene.names())
-        self.tool = CollisionChecker(
-            hard.arm,
+        return CollisionChecker(
+            self.arm,
             tool_scene,
-            attached=tuple(attached),
-            allowed=tuple(n for n in allowed if n in known or f"fruit:{n}" in known),
+            attached=self._attached,
+            allowed=tuple(n for n in self._allowed if n in known or f"fruit:{n}" in known),
         )
-        base.obstacles = list(self.soft)
-        self.links = CollisionChecker(hard.arm, base, self_collision=False) if self.soft else None
+
+    @cached_property
+    def links(self) -> CollisionChecker | None:
+        """The arm's links against the original soft bodies (None: there are none)."""
+        if not self.soft:
+            return None
+        s = self.scene
+        return CollisionChecker(
+            self.arm, Scene(list(self.soft), [], s.home, None, s.name), self_collision=False
+        )
 
     # the data attributes stage code reads
     @property

@@ -174,6 +174,8 @@ def collision_checks(arm, plan, *, skip: bool = False):
         return checker.in_collision_batch
 
     def soft_for(name: str, traj, t0: float, t1: float) -> bool:
+        from planning.picking.recheck import soft_allowed
+
         return soft_allowed(arm, name, traj, t0, t1)
 
     def factory(segment):
@@ -196,27 +198,6 @@ def collision_checks(arm, plan, *, skip: bool = False):
         f"{'/'.join(SOFT_STAGES)} at TCP <= {SOFT_SPEED_CAP:g} m/s"
     )
     return factory, note
-
-
-def soft_allowed(arm, name: str, traj, t0: float, t1: float) -> bool:
-    """Whether the span [t0, t1] [s] of ``traj`` named ``name`` may push into soft bodies: a
-    soft-contact stage (:data:`planning.contact.SOFT_STAGES`) whose TCP speed stays at or
-    below :data:`planning.contact.SOFT_SPEED_CAP` (sampled at 500 Hz); else it is held to
-    clearance from everything."""
-    import numpy as np
-
-    from planning.picking.soft_contacts import tcp_speeds
-
-    if name not in SOFT_STAGES:
-        return False
-    times = np.linspace(t0, t1, max(2, int(np.ceil((t1 - t0) * 500.0)) + 1))
-    sample = traj.sample(times)
-    speed = tcp_speeds(arm, sample.q, sample.qd)
-    return bool(np.max(speed) <= SOFT_SPEED_CAP * (1.0 + SPEED_TOLERANCE))
-
-
-#: Relative tolerance of the TCP speed cap in :func:`soft_allowed` (rounding of the timing).
-SPEED_TOLERANCE = 1e-3
 
 
 STAGE_STEP = 0.01  # [rad] largest joint step between the samples of a stage span

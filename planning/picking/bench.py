@@ -135,8 +135,9 @@ def recheck_plan(doc: dict, scene, arm) -> tuple[int, int, int, int]:
     cannot know it).
     """
     from planning.collision import Attached, CollisionChecker
+    from planning.collision.soft import SoftContactChecker
     from planning.picking.checking import certify_trajectory
-    from planning.picking.recheck import stage_spans, verify_segment
+    from planning.picking.recheck import soft_allowed, stage_spans, verify_segment
     from planning.scene import capsule, sphere
 
     body, held = doc["gripper"]["body"], doc["gripper"]["held"]
@@ -166,11 +167,15 @@ def recheck_plan(doc: dict, scene, arm) -> tuple[int, int, int, int]:
             free = proven = True
             for span in stage_spans(seg):
                 radius = float(held["radius"]) if held and span.attached else 0.0
-                key = (tuple(sorted(span.allowed)), radius)
+                traj = span.trajectory
+                soft = soft_allowed(arm, span.name, traj, traj.t_start, traj.t_end)
+                key = (tuple(sorted(span.allowed)), radius, soft)
                 if key not in cache:
                     cache[key] = CollisionChecker(
                         arm, scene, attached=attached(radius), allowed=key[0]
                     )
+                    if soft:  # the gripper and held fruit within the soft bodies' budgets
+                        cache[key] = SoftContactChecker(cache[key], scene, attached(radius), key[0])
                 traj = span.trajectory
                 Q = traj.sample(traj.sample_times(100.0)).q
                 free = free and cache[key].certify_path(Q).ok

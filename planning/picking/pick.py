@@ -106,6 +106,7 @@ def pick_stages(context: PickContext, fruit, *, drop_goal: np.ndarray | None) ->
             distance=o.retreat_distance,
             speed=o.retreat_speed,
             direct_to=None if drop_goal is None else (lambda s: drop_goal),
+            clear_end=True,
         ),
     ]
     if drop_goal is not None:

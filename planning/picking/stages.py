@@ -185,7 +185,6 @@ class PreGraspIK:
         :meth:`Approach.run`); options whose grasp is nearer than MIN_CLEARANCE are left out.
         """
         target = fruit_name(self.fruit.id)
-        free = context.free_checker()
         # at the grasp the gripper may rest pushed into soft bodies (a touching neighbour)
         free_soft = context.free_checker(soft=True)
         n_ik = 0
@@ -200,11 +199,15 @@ class PreGraspIK:
                 ik_reasons[why] += 1
                 continue
             any_grasp = False
-            pre_hit = free.in_collision_batch(Q_pre)
+            pre_hit = _pre_grasp_hits(context, Q_pre)
             if pre_hit.all():
                 n_ik += 1
                 lookups += 1
-                names = _blocker_names(free, Q_pre[:1]) if lookups <= MAX_BLOCKER_LOOKUPS else []
+                names = (
+                    _pre_grasp_blockers(context, Q_pre[:1])
+                    if lookups <= MAX_BLOCKER_LOOKUPS
+                    else []
+                )
                 for name in names:
                     blockers[name] += 1
                 if names and all(n.startswith("fruit:") for n in names):
@@ -235,10 +238,10 @@ class PreGraspIK:
             n_ik += any_grasp
             if len(feasible) >= self.enough:
                 break
-        options = self._ranked(feasible, free, held, blockers)
+        options = self._ranked(feasible, context, held, blockers)
         return options, n_ik, blockers, occluders, ik_reasons
 
-    def _ranked(self, feasible: list, free, held, blockers: Counter) -> list[GraspOption]:
+    def _ranked(self, feasible: list, context, held, blockers: Counter) -> list[GraspOption]:
         """The ``keep`` cheapest options of ``feasible``, sorted, their clearances measured
         best-first (a pair's cost is at least its cost before the bonus, less the largest
         bonus); pairs nearer than MIN_CLEARANCE are counted as :data:`TIGHT` blockers."""
@@ -247,7 +250,7 @@ class PreGraspIK:
         for base, cand, q_pre, q_grasp in sorted(feasible, key=lambda f: f[0]):
             if len(options) >= self.keep and options[self.keep - 1].cost <= base - bonus:
                 break
-            clearance = free.clearance(q_pre)
+            clearance = _pre_grasp_clearance(context, q_pre)
             if clearance < MIN_CLEARANCE or (
                 held is not None and held.clearance(q_grasp) < MIN_CLEARANCE
             ):
@@ -327,6 +330,39 @@ class PreGraspIK:
             f"no IK within joint limits for any of {len(state.candidates)} grasp poses "
             f"({d:.2f} m from the shoulder, reach {context.reach:.2f} m)"
         )
+
+
+def _pre_grasp_hits(context: PickContext, Q: np.ndarray) -> np.ndarray:
+    """(N,) True where pre-grasp configurations ``Q`` (N, 6) [rad] collide by the rules of
+    both motions meeting there: the transit in (an empty gripper, clear of everything) and
+    the approach out (the held-fruit sphere in front of the gripper, soft contact allowed).
+    The shared checker (held-fruit sphere, nothing soft) decides first: what it clears is
+    clear by both rules."""
+    hit = np.asarray(context.free_checker().in_collision_batch(Q), dtype=bool).copy()
+    if hit.any():
+        empty = context.free_checker(holding=False)
+        soft = context.free_checker(soft=True)
+        for i in np.flatnonzero(hit):
+            hit[i] = bool(empty.in_collision(Q[i]) or soft.in_collision(Q[i]))
+    return hit
+
+
+def _pre_grasp_blockers(context: PickContext, Q: np.ndarray) -> list[str]:
+    """What blocks pre-grasp configurations ``Q`` by the rules of :func:`_pre_grasp_hits`."""
+    names = set(_blocker_names(context.free_checker(holding=False), Q))
+    return sorted(names | set(_blocker_names(context.free_checker(soft=True), Q)))
+
+
+def _pre_grasp_clearance(context: PickContext, q: np.ndarray) -> float:
+    """Clearance [m] of a pre-grasp ``q`` (6,) by the rules of :func:`_pre_grasp_hits`: the
+    shared checker's when at least MIN_CLEARANCE, else the smaller of the two rules'."""
+    clearance = context.free_checker().clearance(q)
+    if clearance >= MIN_CLEARANCE:
+        return clearance
+    return min(
+        context.free_checker(holding=False).clearance(q),
+        context.free_checker(soft=True).clearance(q),
+    )
 
 
 def _blocker_names(checker, Q: np.ndarray) -> list[str]:
@@ -575,6 +611,8 @@ class Transit:
         return _timed(result, start)
 
 
+#: Extra pull-back distances [m] a retreat that ends in soft contact tries, to end clear.
+CLEAR_EXTENSIONS = (0.05, 0.1, 0.15)
 #: Bin configurations (nearest in estimated move time first) a retreat tries to skip to.
 DIRECT_GOALS = 4
 #: Goals (nearest in estimated move time first) handed to the sampling-based planner.
@@ -755,6 +793,9 @@ class PullBack:
             collision-free, the retreat is not needed: it is skipped and the next transit
             (named ``then``) takes that straight segment, without stopping in between.
         then: name of the transit stage that uses the direct segment.
+        clear_end: the motion must end clear of everything (a transit starts there): a pull
+            back that needed soft contact and ends in it runs on, by up to
+            :data:`CLEAR_EXTENSIONS` [m] more, until its end is clear.
     """
 
     def __init__(
@@ -767,6 +808,7 @@ class PullBack:
         held: bool = True,
         direct_to=None,
         then: str = "place",
+        clear_end: bool = False,
     ):
         self.name = name
         self.fruit = fruit
@@ -775,6 +817,7 @@ class PullBack:
         self.held = held
         self.direct_to = direct_to
         self.then = then
+        self.clear_end = clear_end
 
     def run(self, context: PickContext, state: PickState) -> StageResult:
         start = time.perf_counter()
@@ -796,23 +839,34 @@ class PullBack:
                     )
         X_now = context.arm.fk(state.q)
         axis = X_now[:3, 2]
-        X_goal = X_now.copy()
-        X_goal[:3, 3] -= self.distance * axis
         # clear of everything at the stage's own speed when it can be; else (it pulls back
-        # through what the approach pushed into) with soft contact, at most SOFT_SPEED_CAP
-        tries = [(False, self.speed)]
+        # through what the approach pushed into) with soft contact, at most SOFT_SPEED_CAP,
+        # and (clear_end) on until it ends clear
+        tries = [(False, self.speed, self.distance)]
         if self.speed <= SOFT_SPEED_CAP:
-            tries = [(True, self.speed)]
+            tries = [(True, self.speed, self.distance)]
         else:
-            tries.append((True, SOFT_SPEED_CAP))
-        for soft, speed in tries:
+            tries.append((True, SOFT_SPEED_CAP, self.distance))
+        if self.clear_end:
+            tries += [(True, tries[-1][1], self.distance + e) for e in CLEAR_EXTENSIONS]
+        hard = context.target_checker(self.fruit.id)
+        failed = StageResult(self.name, FAILED, "no pull back tried")
+        for soft, speed, distance in tries:
+            X_goal = X_now.copy()
+            X_goal[:3, 3] -= distance * axis
             checker = context.target_checker(self.fruit.id, soft=soft)
             plan = line_path(checker, state.q, X_goal, step=context.options.cartesian_step)
             if plan.status != "ok":
                 failed = StageResult(self.name, IN_COLLISION, f"{self.name} blocked: {plan.reason}")
                 continue
             path = np.asarray(plan.path)
-            check, line = time_line(context, checker, path, self.distance, speed)
+            if soft and self.clear_end and hard.in_collision(path[-1]):
+                pairs = hard.colliding_pairs(path[-1])[:1]
+                failed = StageResult(
+                    self.name, IN_COLLISION, f"{self.name} ends in soft contact: {pairs}"
+                )
+                continue
+            check, line = time_line(context, checker, path, distance, speed)
             if not check.ok:
                 failed = StageResult(self.name, FAILED, check.reason)
                 continue
@@ -823,7 +877,7 @@ class PullBack:
         result = StageResult(
             self.name,
             PLANNED,
-            f"{self.distance * 100:.0f} cm pull back",
+            f"{distance * 100:.0f} cm pull back",
             trajectory=check.trajectory,
             allowed=context.target_ignores(self.fruit.id),
             attached=(self.fruit.id,) if self.held else (),
