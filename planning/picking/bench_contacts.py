@@ -7,8 +7,9 @@ against every soft body and every fruit the span does not allow, in closed form:
 sphere, capsule axis and box. The depth of a contact is the most any ball reaches into the
 body (a lower bound of the true depth by at most the sagitta of the 5 mm spacing, 0.1 mm for
 a 3.5 cm body); the speed at contact is the TCP's (finite differences of FK positions) at the
-samples in contact. A contact deeper than its body's ``max_depth``, or in a stage other than
-the slow Cartesian ones (:data:`SLOW_STAGES`), breaks the rules.
+samples in contact. A contact deeper than its body's ``max_depth``, in a stage other than the
+slow Cartesian ones (:data:`planning.contact.SOFT_STAGES`) or faster than
+:data:`planning.contact.SOFT_SPEED_CAP` (plus :data:`SPEED_TOLERANCE`) breaks the rules.
 """
 
 from __future__ import annotations
@@ -17,8 +18,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-#: Stages in which the gripper may push into soft bodies.
-SLOW_STAGES = ("approach", "grasp", "detach", "retreat")
+from planning.contact import SOFT_SPEED_CAP, SOFT_STAGES
+
+#: Relative slack on the speed cap: the finite-difference speed at 100 Hz samples.
+SPEED_TOLERANCE = 0.01
 #: Sample rate of the re-check [Hz] and the spacing of the gripper body's points [m].
 RATE_HZ = 100.0
 BODY_STEP = 0.005
@@ -36,7 +39,11 @@ class SoftContact:
 
     @property
     def within_rules(self) -> bool:
-        return self.stage in SLOW_STAGES and self.depth <= self.budget
+        return (
+            self.stage in SOFT_STAGES
+            and self.depth <= self.budget
+            and self.speed <= SOFT_SPEED_CAP * (1.0 + SPEED_TOLERANCE)
+        )
 
     def to_dict(self) -> dict:
         return {

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from arm.trajectory import Trajectory
+from planning.contact import SOFT_SPEED_CAP
 from planning.picking import timing
 from planning.picking.checking import MIN_CLEARANCE, check_motion, describe_blockers
 from planning.picking.context import PickContext, fruit_name
@@ -184,7 +185,8 @@ class PreGraspIK:
         :meth:`Approach.run`); options whose grasp is nearer than MIN_CLEARANCE are left out.
         """
         target = fruit_name(self.fruit.id)
-        free = context.free_checker()
+        # at the grasp the gripper may rest pushed into soft bodies (a touching neighbour)
+        free_soft = context.free_checker(soft=True)
         n_ik = 0
         blockers: Counter = Counter()
         feasible: list[tuple] = []  # (cost before the clearance bonus, candidate, q_pre, q_grasp)
@@ -197,11 +199,15 @@ class PreGraspIK:
                 ik_reasons[why] += 1
                 continue
             any_grasp = False
-            pre_hit = free.in_collision_batch(Q_pre)
+            pre_hit = _pre_grasp_hits(context, Q_pre)
             if pre_hit.all():
                 n_ik += 1
                 lookups += 1
-                names = _blocker_names(free, Q_pre[:1]) if lookups <= MAX_BLOCKER_LOOKUPS else []
+                names = (
+                    _pre_grasp_blockers(context, Q_pre[:1])
+                    if lookups <= MAX_BLOCKER_LOOKUPS
+                    else []
+                )
                 for name in names:
                     blockers[name] += 1
                 if names and all(n.startswith("fruit:") for n in names):
@@ -217,8 +223,8 @@ class PreGraspIK:
                 if distance > 1.0:  # no grasp solution on this IK branch
                     continue
                 q_grasp = Q_grasp[0]
-                if free.in_collision(q_grasp):  # touching the target is expected here
-                    others = [n for n in _blocker_names(free, q_grasp[None]) if n != target]
+                if free_soft.in_collision(q_grasp):  # touching the target is expected here
+                    others = [n for n in _blocker_names(free_soft, q_grasp[None]) if n != target]
                     if others:
                         for name in others:
                             blockers[name] += 1
@@ -232,10 +238,10 @@ class PreGraspIK:
             n_ik += any_grasp
             if len(feasible) >= self.enough:
                 break
-        options = self._ranked(feasible, free, held, blockers)
+        options = self._ranked(feasible, context, held, blockers)
         return options, n_ik, blockers, occluders, ik_reasons
 
-    def _ranked(self, feasible: list, free, held, blockers: Counter) -> list[GraspOption]:
+    def _ranked(self, feasible: list, context, held, blockers: Counter) -> list[GraspOption]:
         """The ``keep`` cheapest options of ``feasible``, sorted, their clearances measured
         best-first (a pair's cost is at least its cost before the bonus, less the largest
         bonus); pairs nearer than MIN_CLEARANCE are counted as :data:`TIGHT` blockers."""
@@ -244,7 +250,7 @@ class PreGraspIK:
         for base, cand, q_pre, q_grasp in sorted(feasible, key=lambda f: f[0]):
             if len(options) >= self.keep and options[self.keep - 1].cost <= base - bonus:
                 break
-            clearance = free.clearance(q_pre)
+            clearance = _pre_grasp_clearance(context, q_pre)
             if clearance < MIN_CLEARANCE or (
                 held is not None and held.clearance(q_grasp) < MIN_CLEARANCE
             ):
@@ -297,7 +303,7 @@ class PreGraspIK:
             result = StageResult(
                 self.name,
                 IN_COLLISION,
-                f"every approach blocked by {describe_blockers(blockers, target)}",
+                f"every approach blocked by {describe_blockers(blockers, target, context.classes)}",
             )
             result.info = info
             return _timed(result, start)
@@ -324,6 +330,39 @@ class PreGraspIK:
             f"no IK within joint limits for any of {len(state.candidates)} grasp poses "
             f"({d:.2f} m from the shoulder, reach {context.reach:.2f} m)"
         )
+
+
+def _pre_grasp_hits(context: PickContext, Q: np.ndarray) -> np.ndarray:
+    """(N,) True where pre-grasp configurations ``Q`` (N, 6) [rad] collide by the rules of
+    both motions meeting there: the transit in (an empty gripper, clear of everything) and
+    the approach out (the held-fruit sphere in front of the gripper, soft contact allowed).
+    The shared checker (held-fruit sphere, nothing soft) decides first: what it clears is
+    clear by both rules."""
+    hit = np.asarray(context.free_checker().in_collision_batch(Q), dtype=bool).copy()
+    if hit.any():
+        empty = context.free_checker(holding=False)
+        soft = context.free_checker(soft=True)
+        for i in np.flatnonzero(hit):
+            hit[i] = bool(empty.in_collision(Q[i]) or soft.in_collision(Q[i]))
+    return hit
+
+
+def _pre_grasp_blockers(context: PickContext, Q: np.ndarray) -> list[str]:
+    """What blocks pre-grasp configurations ``Q`` by the rules of :func:`_pre_grasp_hits`."""
+    names = set(_blocker_names(context.free_checker(holding=False), Q))
+    return sorted(names | set(_blocker_names(context.free_checker(soft=True), Q)))
+
+
+def _pre_grasp_clearance(context: PickContext, q: np.ndarray) -> float:
+    """Clearance [m] of a pre-grasp ``q`` (6,) by the rules of :func:`_pre_grasp_hits`: the
+    shared checker's when at least MIN_CLEARANCE, else the smaller of the two rules'."""
+    clearance = context.free_checker().clearance(q)
+    if clearance >= MIN_CLEARANCE:
+        return clearance
+    return min(
+        context.free_checker(holding=False).clearance(q),
+        context.free_checker(soft=True).clearance(q),
+    )
 
 
 def _blocker_names(checker, Q: np.ndarray) -> list[str]:
@@ -391,10 +430,11 @@ class Approach:
 
     def run(self, context: PickContext, state: PickState) -> StageResult:
         start = time.perf_counter()
-        checker = context.target_checker(self.fruit.id, holding=False)
+        # soft contact allowed: the gripper may push into neighbours and leaves on the line
+        checker = context.target_checker(self.fruit.id, holding=False, soft=True)
         # the grasp against everything but the target, with the held-fruit sphere of the
         # detach (it contains the smaller sphere the approach ends with)
-        held = context.target_checker(self.fruit.id, holding=True)
+        held = context.target_checker(self.fruit.id, holding=True, soft=True)
         reasons = []
         first = list(state.options[: self.tries])
         result = self._try(context, state, checker, first, reasons, start, held)
@@ -437,7 +477,8 @@ class Approach:
                 reasons.append(plan.reason)
                 continue
             path = np.asarray(plan.path)
-            check, line = time_line(context, checker, path, o.standoff, o.approach_speed)
+            speed = min(o.approach_speed, SOFT_SPEED_CAP)
+            check, line = time_line(context, checker, path, o.standoff, speed)
             if not check.ok:
                 reasons.append(check.reason)
                 continue
@@ -460,13 +501,14 @@ class Approach:
             trajectory=check.trajectory,
             allowed=context.target_ignores(self.fruit.id),
             held_radius=context.radius_of(self.fruit.id, holding=False),
+            soft=True,
         )
         result.info = {
             "min_clearance": check.min_clearance,
             "waypoints": path.shape[0],
             "option": option,
             "line": line,
-            "speed": o.approach_speed,
+            "speed": min(o.approach_speed, SOFT_SPEED_CAP),
             "checker": checker,
         }
         return _timed(result, start)
@@ -482,7 +524,7 @@ DIRECT_MARGIN = 0.5
 
 def _straight_free(context: PickContext, q_from: np.ndarray, q_to: np.ndarray) -> bool:
     """The straight transit ``q_from -> q_to`` certifies (the test :func:`plan_transit` makes)."""
-    checker = context.free_checker()
+    checker = context.transit_checker()
     return bool(context.certify_straight(checker, q_from, q_to, SPECULATIVE_STEPS).ok)
 
 
@@ -512,7 +554,11 @@ class Transit:
         start = time.perf_counter()
         q_from = state.q_start if self.from_start else state.q
         goal = np.asarray(self.goal(state), dtype=float)
-        checker, allowed = context.free_checker(), context.free_ignores()
+        # a transit from the start holds fruit only when the last pick kept its fruit; the
+        # place holds this one (an empty gripper above the bin must not count as holding)
+        holding = bool(self.held) or bool(self.attached) or not self.from_start
+        checker = context.free_checker() if holding else context.transit_checker()
+        allowed = context.free_ignores()
         held_radius = None
         direct = state.paths.get(self.name)
         if direct is not None:  # a straight segment certified by the stage before
@@ -565,6 +611,8 @@ class Transit:
         return _timed(result, start)
 
 
+#: Extra pull-back distances [m] a retreat that ends in soft contact tries, to end clear.
+CLEAR_EXTENSIONS = (0.05, 0.1, 0.15)
 #: Bin configurations (nearest in estimated move time first) a retreat tries to skip to.
 DIRECT_GOALS = 4
 #: Goals (nearest in estimated move time first) handed to the sampling-based planner.
@@ -745,6 +793,9 @@ class PullBack:
             collision-free, the retreat is not needed: it is skipped and the next transit
             (named ``then``) takes that straight segment, without stopping in between.
         then: name of the transit stage that uses the direct segment.
+        clear_end: the motion must end clear of everything (a transit starts there): a pull
+            back that needed soft contact and ends in it runs on, by up to
+            :data:`CLEAR_EXTENSIONS` [m] more, until its end is clear.
     """
 
     def __init__(
@@ -757,6 +808,7 @@ class PullBack:
         held: bool = True,
         direct_to=None,
         then: str = "place",
+        clear_end: bool = False,
     ):
         self.name = name
         self.fruit = fruit
@@ -765,6 +817,7 @@ class PullBack:
         self.held = held
         self.direct_to = direct_to
         self.then = then
+        self.clear_end = clear_end
 
     def run(self, context: PickContext, state: PickState) -> StageResult:
         start = time.perf_counter()
@@ -784,34 +837,57 @@ class PullBack:
                         ),
                         start,
                     )
-        checker = context.target_checker(self.fruit.id)
         X_now = context.arm.fk(state.q)
         axis = X_now[:3, 2]
-        X_goal = X_now.copy()
-        X_goal[:3, 3] -= self.distance * axis
-        plan = line_path(checker, state.q, X_goal, step=context.options.cartesian_step)
-        if plan.status != "ok":
-            return _timed(
-                StageResult(self.name, IN_COLLISION, f"{self.name} blocked: {plan.reason}"), start
-            )
-        path = np.asarray(plan.path)
-        check, line = time_line(context, checker, path, self.distance, self.speed)
-        if not check.ok:
-            return _timed(StageResult(self.name, FAILED, check.reason), start)
+        # clear of everything at the stage's own speed when it can be; else (it pulls back
+        # through what the approach pushed into) with soft contact, at most SOFT_SPEED_CAP,
+        # and (clear_end) on until it ends clear
+        tries = [(False, self.speed, self.distance)]
+        if self.speed <= SOFT_SPEED_CAP:
+            tries = [(True, self.speed, self.distance)]
+        else:
+            tries.append((True, SOFT_SPEED_CAP, self.distance))
+        if self.clear_end:
+            tries += [(True, tries[-1][1], self.distance + e) for e in CLEAR_EXTENSIONS]
+        hard = context.target_checker(self.fruit.id)
+        failed = StageResult(self.name, FAILED, "no pull back tried")
+        for soft, speed, distance in tries:
+            X_goal = X_now.copy()
+            X_goal[:3, 3] -= distance * axis
+            checker = context.target_checker(self.fruit.id, soft=soft)
+            plan = line_path(checker, state.q, X_goal, step=context.options.cartesian_step)
+            if plan.status != "ok":
+                failed = StageResult(self.name, IN_COLLISION, f"{self.name} blocked: {plan.reason}")
+                continue
+            path = np.asarray(plan.path)
+            if soft and self.clear_end and hard.in_collision(path[-1]):
+                pairs = hard.colliding_pairs(path[-1])[:1]
+                failed = StageResult(
+                    self.name, IN_COLLISION, f"{self.name} ends in soft contact: {pairs}"
+                )
+                continue
+            check, line = time_line(context, checker, path, distance, speed)
+            if not check.ok:
+                failed = StageResult(self.name, FAILED, check.reason)
+                continue
+            break
+        else:
+            return _timed(failed, start)
         state.q = check.trajectory.q_end
         result = StageResult(
             self.name,
             PLANNED,
-            f"{self.distance * 100:.0f} cm pull back",
+            f"{distance * 100:.0f} cm pull back",
             trajectory=check.trajectory,
             allowed=context.target_ignores(self.fruit.id),
             attached=(self.fruit.id,) if self.held else (),
             held_radius=context.radius_of(self.fruit.id),
+            soft=soft,
         )
         result.info = {
             "min_clearance": check.min_clearance,
             "line": line,
-            "speed": self.speed,
+            "speed": speed,
             "checker": checker,
         }
         return _timed(result, start)
