@@ -153,3 +153,13 @@ def test_planar_has_wires_and_bad_options_are_named():
         generate_orchard(0, canopy="orchard", kind="apple", form="round")
     with pytest.raises(UnknownName, match="^kind: got 'citrus'"):
         generate_orchard(0, kind="citrus")  # the sparse canopy has no citrus
+
+
+def test_grape_row_is_the_trellis_with_categories():
+    """Grapes in the orchard canopy: the trellis row as before, each bunch ``isolated``."""
+    grape = generate_orchard(2, canopy="orchard", kind="grape", fruits=6)
+    before = generate_orchard(2, kind="grape", fruits=6)
+    assert [f.category for f in grape.fruits] == ["isolated"] * len(before.fruits)
+    for a, b in zip(grape.fruits, before.fruits, strict=True):
+        np.testing.assert_array_equal(a.center, b.center)
+    assert [o.name for o in grape.obstacles] == [o.name for o in before.obstacles]
