@@ -48,14 +48,8 @@ DISTANCES = {"spindle": 0.95, "apple": 0.95, "planar": 0.7, "round": 1.0, "citru
 
 
 def unit(v: np.ndarray) -> np.ndarray:
+    """``v`` / |v|."""
     return v / np.linalg.norm(v)
-
-
-def segment_distance(p: np.ndarray, o: Primitive) -> float:
-    """Distance from point ``p`` [m] (3,) to the axis segment of capsule ``o`` [m]."""
-    z, c = o.X_BO[:3, 2], o.X_BO[:3, 3]
-    t = np.clip((p - c) @ z, -o.length / 2, o.length / 2)
-    return float(np.linalg.norm(p - (c + t * z)))
 
 
 def _frame(normal: np.ndarray, p: np.ndarray, rng: np.random.Generator) -> np.ndarray:
@@ -67,23 +61,6 @@ def _frame(normal: np.ndarray, p: np.ndarray, rng: np.random.Generator) -> np.nd
     X[:3, :3] = np.column_stack([x, np.cross(z, x), z])
     X[:3, 3] = p
     return X
-
-
-def ray_hits_box(a: np.ndarray, b: np.ndarray, o: Primitive) -> bool:
-    """True when the segment a -> b [m] crosses box ``o`` (slab test in the box frame)."""
-    R, c = o.X_BO[:3, :3], o.X_BO[:3, 3]
-    pa, d = R.T @ (a - c), R.T @ (b - a)
-    lo, hi, half = 0.0, 1.0, o.size / 2
-    for k in range(3):
-        if abs(d[k]) < 1e-12:
-            if abs(pa[k]) > half[k]:
-                return False
-            continue
-        t1, t2 = sorted(((-half[k] - pa[k]) / d[k], (half[k] - pa[k]) / d[k]))
-        lo, hi = max(lo, t1), min(hi, t2)
-        if lo > hi:
-            return False
-    return True
 
 
 class _Tree:
