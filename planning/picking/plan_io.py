@@ -2,11 +2,15 @@
 
 ``{arm, scene, fruits: [{id, status, reason, order, target, segments: [{name, t, q, qd, qdd}]}],
 summary: {planned, not_planned, planning_time_s, motion_time_s}}``; times in s from each
-segment's start, joints in rad. Extra fields: per fruit ``kind``, ``planning_time_s``,
+segment's start, joints in rad. Extra fields: per fruit ``kind``, ``category`` (the scene
+fruit's, or null), ``planning_time_s``,
 ``motion_time_s``, ``grasp`` (TCP pose, approach axis); per segment ``gripper`` (close /
 open, acted on after the motion), ``allowed`` (scene names the motion may touch),
 ``attached`` (fruit ids held) and ``held_radius`` (the radius of the held-fruit sphere the
-motion was checked with, when not the default ``gripper.held``); at the top
+motion was checked with, when not the default ``gripper.held``) and ``soft`` (true: the
+gripper and held fruit were allowed to push into soft bodies, :mod:`planning.contact`); per
+fruit ``soft_contacts`` (:mod:`planning.picking.soft_contacts`: body, stage, by, depth_m,
+max_depth_m, tcp_speed_m_s, t_s); at the top
 ``start`` (q at the start), ``drop`` (bin configurations) and ``gripper``.
 """
 
@@ -29,7 +33,7 @@ def fruit_target(fruit) -> dict[str, Any]:
         "center": np.asarray(fruit.center).tolist(),
         "radius": float(fruit.radius),
     }
-    for key in ("maturity", "confidence", "source"):
+    for key in ("maturity", "confidence", "source", "category"):
         if getattr(fruit, key, None) is not None:
             entry[key] = getattr(fruit, key)
     if fruit.stem is not None:
@@ -51,6 +55,8 @@ def segment_dict(segment) -> dict[str, Any]:
     out["attached"] = list(segment.attached)
     if segment.held_radius is not None:
         out["held_radius"] = segment.held_radius
+    if getattr(segment, "soft", False):
+        out["soft"] = True
     return out
 
 
@@ -82,6 +88,8 @@ def joined_segment(group: list) -> dict[str, Any]:
         }
         if s.held_radius is not None:
             entry["held_radius"] = s.held_radius
+        if getattr(s, "soft", False):
+            entry["soft"] = True
         stages.append(entry)
         t0 = t1
     out["stages"] = stages
@@ -140,6 +148,7 @@ def plan_document(
         entry: dict[str, Any] = {
             "id": f.fruit.id,
             "kind": f.fruit.kind,
+            "category": getattr(f.fruit, "category", None),
             "status": f.status,
             "reason": f.reason,
             "order": f.order,
@@ -147,6 +156,9 @@ def plan_document(
             "planning_time_s": f.planning_time_s,
             "motion_time_s": f.motion_time_s,
             "segments": plan_segments(f.segments),
+            "soft_contacts": list(f.pick.soft_contacts)
+            if (f.pick is not None and f.status == "planned")
+            else [],
         }
         if f.segments and f.pick is not None:
             chosen = _chosen(f.pick)
@@ -170,6 +182,8 @@ def plan_document(
     if gripper is not None:
         doc["gripper"] = {
             "name": gripper.name,
+            "kind": gripper.kind,
+            "in_tool": gripper.in_tool,
             "X_TG": gripper.X_TG.tolist(),
             "body": gripper.body(),
             "held": gripper.held_fruit(held_radius) if gripper.holds_sphere else None,
