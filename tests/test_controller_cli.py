@@ -204,7 +204,7 @@ def test_bench_controller_names_every_value_it_refuses():
     )
     assert done.returncode == 2
     assert done.stderr == (
-        "error: --rate/--seconds/--repeats: got [500.0, 3.0, 0], expected positive (repeats >= 1)\n"
+        "error: --rate/--seconds/--repeats: got [500.0, 5.0, 0], expected positive (repeats >= 1)\n"
     )
 
 

@@ -157,14 +157,13 @@ def test_guard_refuses_position_and_velocity_violations_of_online_targets(arm):
     out = HOME.copy()
     out[2] = 3.2  # elbow limit is pi
 
-    def ramp(t):  # reaches the elbow limit after 1.3 s at 1 rad/s
-        q = HOME.copy()
-        q[2] = min(HOME[2] + t, 3.2)
-        qd = np.zeros(6)
-        qd[2] = 1.0
+    def ramp(t):  # 1 rad/s^2 to 1 rad/s (at 0.5 rad), then the elbow limit after 2.07 s
+        q, qd = HOME.copy(), np.zeros(6)
+        q[2] = min(HOME[2] + (0.5 * t * t if t < 1.0 else t - 0.5), 3.2)
+        qd[2] = min(t, 1.0)
         return q, qd, np.zeros(6)
 
-    result = Executor(sim, arm, options=ExecutorOptions(deceleration=20.0)).follow(ramp, 2.0)
+    result = Executor(sim, arm, options=ExecutorOptions(deceleration=20.0)).follow(ramp, 3.0)
     assert result.faults[0].kind == "joint_limit"
     sent = result.log.q_cmd[np.all(np.isfinite(result.log.q_cmd), axis=1)]
     assert sent[:, 2].max() <= np.pi  # the target beyond the limit was not sent

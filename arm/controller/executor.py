@@ -8,13 +8,22 @@ returns the result. A fault latches: the executor refuses to move until :meth:`r
 
 Targets are sent ``lead`` ahead of the reference (default the backend's command latency), so
 that the arm is on the reference when the target acts.
+
+Per cycle the work is small: a verified trajectory is sampled and guarded once, before motion,
+at the control period (:mod:`arm.controller.targets`); the loop looks rows up, computes the
+measured TCP with a compiled kernel on reused buffers and writes the log into preallocated
+arrays. The CPU time of each cycle is logged (``ExecutionLog.cpu``).
+
+Any exception from the backend during the stream (a lost or frozen controller, a refused
+command) becomes a ``backend_error`` fault: the executor commands a stop (or records that it
+could not), returns the log so far and latches the fault.
 """
 
 from __future__ import annotations
 
 import logging
 import math
-from collections.abc import Callable
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -38,14 +47,20 @@ from arm.controller.result import (
     TrackingStats,
 )
 from arm.controller.safety import CollisionCheck, CommandGuard, Workspace, preflight
+from arm.controller.targets import (
+    LiveTargets,
+    TableCommands,
+    TargetSource,
+    TargetTable,
+    TcpPoint,
+)
 from arm.errors import InvalidInput
 from arm.model import ArmModel
 from arm.trajectory import Trajectory
 
 log = logging.getLogger(__name__)
 
-#: ``source(t) -> (q, qd, qdd)`` at time t [s] since the start.
-TargetSource = Callable[[float], tuple[np.ndarray, np.ndarray, np.ndarray]]
+__all__ = ["Executor", "ExecutorOptions", "TargetSource"]
 
 
 @dataclass(frozen=True)
@@ -125,7 +140,9 @@ class Executor:
         self.backend = backend
         self.arm = arm
         self.options = options or ExecutorOptions()
-        self.guard = CommandGuard(arm, workspace=self.options.workspace)
+        self.guard = CommandGuard(
+            arm, workspace=self.options.workspace, check_jerk=self.options.check_jerk
+        )
         self._latched: Fault | None = None
 
     @property
@@ -151,6 +168,9 @@ class Executor:
     ) -> ExecutionResult:
         """Verify ``traj`` again, then stream it.
 
+        The trajectory is sampled once at the control period (:class:`TargetTable`) and every
+        sample is guarded before motion; the loop then only looks rows up.
+
         Args:
             traj: the trajectory; it must start where the arm is.
             collision_check: ``f(Q (N, dof)) -> bool (N,)``, True where in collision.
@@ -167,55 +187,69 @@ class Executor:
         )
         if not report.ok:
             return self._refused("preflight failed: " + "; ".join(report.reasons), report)
-        return self._stream(traj.sample, traj.duration, report)
+        table = TargetTable(traj, self.arm, self.guard, self.backend.period)
+        return self._stream(
+            lambda q0: (table, TableCommands(table, self.guard, q0), table.q[-1]),
+            table.duration,
+            report,
+        )
 
-    def follow(self, source: TargetSource, duration: float) -> ExecutionResult:
+    def follow(
+        self,
+        source: TargetSource,
+        duration: float,
+        *,
+        collision_check: CollisionCheck | None = None,
+    ) -> ExecutionResult:
         """Stream targets from an online ``source`` for ``duration`` [s], unverified.
 
         Only the per-command guard protects the arm here (for online targets such as
-        re-targeting or teleoperation).
+        re-targeting or teleoperation): limits, speed, acceleration (and jerk with
+        ``check_jerk``), the TCP box and, when ``collision_check`` is given, a collision
+        check of every target before it is sent.
         """
         if not (math.isfinite(duration) and duration >= 0):
             raise InvalidInput("duration", duration, "a duration >= 0 [s]")
 
-        def sample(t: float):
-            q, qd, qdd = source(t)
-            return _Sample(np.asarray(q, float), np.asarray(qd, float), np.asarray(qdd, float))
+        def make(q0):
+            live = LiveTargets(source, self.arm, self.guard, duration, q0, collision_check)
+            return live, live, live.q_end
 
-        return self._stream(sample, duration, None)
+        return self._stream(make, duration, None)
 
     # ---- the loop -----------------------------------------------------------------------
 
     def _refused(self, reason: str, report=None) -> ExecutionResult:
         log.warning("refused: %s", reason)
-        empty = _Recorder(self.arm.dof)
+        empty = _Recorder(self.arm.dof, 0).log()
         return ExecutionResult(
             status="refused",
             reason=reason,
             backend=self.backend.info().name,
             duration=0.0,
-            tracking=TrackingStats.from_log(empty.log()),
+            tracking=TrackingStats.from_log(empty),
             faults=(self._latched,) if self._latched else (),
             cycles=CycleStats(self.backend.period, 0.0, 0.0, 0.0, 0, 0),
             preflight=report,
-            log=empty.log(),
+            log=empty,
         )
 
-    def _stream(self, sample, duration: float, report) -> ExecutionResult:
-        o, backend, arm = self.options, self.backend, self.arm
+    def _stream(self, make_targets, duration: float, report) -> ExecutionResult:
+        o, backend = self.options, self.backend
         if self._latched is not None:
             return self._refused(
                 f"fault latched ({self._latched.kind}): call resume() first", report
             )
         try:
             backend.connect()
-        except ControllerError as error:
-            return self._refused(str(error), report)
-        state = backend.read_state()
+            state = backend.read_state()
+        except Exception as error:  # noqa: BLE001 - any backend failure refuses, never raises
+            return self._refused(f"backend: {_one_line(error)}", report)
         if state.faults:
             return self._refused(f"arm reports {', '.join(state.faults)}: resume first", report)
-        start = sample(0.0)
-        offset = float(np.max(np.abs(state.q - start.q)))
+        refs, commands, q_end = make_targets(state.q)
+        q0 = refs.ref(0.0)[0]
+        offset = float(np.max(np.abs(state.q - q0)))
         if offset > o.start_tolerance:
             return self._refused(
                 f"arm is {offset:.4f} rad from the trajectory start "
@@ -224,21 +258,31 @@ class Executor:
             )
         period = backend.period
         lead = backend.command_latency if o.lead is None else o.lead
-        q_end = sample(duration).q
-        rec = _Recorder(arm.dof)
+        late_after = o.late_factor * period
+        rec = _Recorder(self.arm.dof, int((duration + o.settle_timeout) / period) + 64)
+        tcp = TcpPoint(self.arm)
+        clock = time.thread_time
         fault: Fault | None = None
         t0 = prev_start = None
+        t = 0.0
         last_state_time, stale, late, k, calm = None, 0, 0, -1, 0
-        q_prev, t_prev_cmd = state.q.copy(), None
+        t_prev_cmd = None
+        settle_end, timeout_end = duration + o.hold, duration + o.settle_timeout
+        near_speed = 10 * o.rest_speed
         while True:
-            t_start = backend.init_period()
+            try:
+                t_start = backend.init_period()
+                c0 = clock()
+                state = backend.read_state()
+            except Exception as error:  # noqa: BLE001 - a backend failure is a fault
+                fault = Fault(fk.BACKEND_ERROR, f"backend failed: {_one_line(error)}", t)
+                return self._stop(fault, rec, t0 or 0.0, t, state, late, report)
             k += 1
             t0 = t_start if t0 is None else t0
             t = t_start - t0
-            state = backend.read_state()
             cycle_dt = math.nan if prev_start is None else t_start - prev_start
             prev_start = t_start
-            if k >= o.watchdog_grace and cycle_dt > o.late_factor * period:
+            if k >= o.watchdog_grace and cycle_dt > late_after:
                 late += 1
                 if late > o.max_late_cycles and fault is None:
                     fault = Fault(
@@ -258,12 +302,12 @@ class Executor:
                 )
             if fault is None and state.faults:
                 fault = _arm_fault(state, t)
-            ref = _at(sample, t, duration)
-            p_ref = arm.fk(ref.q)[:3, 3]
-            p_act = arm.fk(state.q)[:3, 3]
+            q_ref, qd_ref, qdd_ref, p_ref = refs.ref(t)
+            p_act = tcp(state.q)
             if fault is None and fresh:
-                e_q = float(np.max(np.abs(ref.q - state.q)))
-                e_p = float(np.linalg.norm(p_ref - p_act))
+                e_q = float(np.max(np.abs(q_ref - state.q)))
+                dx, dy, dz = p_ref - p_act
+                e_p = math.sqrt(dx * dx + dy * dy + dz * dz)
                 if e_q > o.tracking_limit_joint or e_p > o.tracking_limit_tcp:
                     fault = Fault(
                         fk.TRACKING_ERROR,
@@ -271,40 +315,47 @@ class Executor:
                         f"{o.tracking_limit_joint} rad / {o.tracking_limit_tcp * 1e3:.1f} mm",
                         t,
                     )
-            q_cmd = None
+            cmd = None
             near = (
-                float(np.max(np.abs(state.q - q_end))) <= o.settle_tolerance
-                and float(np.max(np.abs(state.qd))) < 10 * o.rest_speed
+                fresh
+                and float(np.max(np.abs(state.q - q_end))) <= o.settle_tolerance
+                and float(np.max(np.abs(state.qd))) < near_speed
             )
-            calm = calm + 1 if near and fresh else 0
-            settled = t > duration + o.hold and (
-                t > duration + o.settle_timeout or calm >= o.settle_cycles
-            )
+            calm = calm + 1 if near else 0
+            settled = t > settle_end and (t > timeout_end or calm >= o.settle_cycles)
             if fault is None and not settled:
-                cmd = _at(sample, t + lead, duration)
                 dt = period if t_prev_cmd is None else max(period, t - t_prev_cmd)
-                bad = self.guard.check(cmd.q, cmd.qd, q_prev, dt)
-                if bad is not None:
-                    fault = Fault(bad[0], bad[1] + ": target not sent", t)
-                else:
-                    q_cmd = cmd.q
-            rec.add(t, PHASE_TRACK, ref, q_cmd, state, p_ref, p_act, cycle_dt)
+                cmd = commands.command(t + lead, dt)
+                if isinstance(cmd[0], str):
+                    fault = Fault(cmd[0], cmd[1] + ": target not sent", t)
+                    cmd = None
+            if fault is None and cmd is not None:
+                try:
+                    backend.servo(*cmd)
+                except Exception as error:  # noqa: BLE001 - any backend failure is a fault
+                    try:
+                        again = backend.read_state()  # a refused target: did the arm stop?
+                    except Exception:  # noqa: BLE001
+                        again = state
+                    fault = _arm_fault(again, t) if again.faults else None
+                    fault = fault or Fault(fk.BACKEND_ERROR, _one_line(error), t)
+            rec.add(
+                t, PHASE_TRACK, q_ref, qd_ref, qdd_ref, None if cmd is None else cmd[0],
+                state, p_ref, p_act, cycle_dt, clock() - c0,
+            )  # fmt: skip
             if fault is not None:
                 return self._stop(fault, rec, t0, t, state, late, report)
-            if q_cmd is None:
+            if cmd is None:
                 break
+            t_prev_cmd = t
             try:
-                backend.servo(cmd.q, cmd.qd, cmd.qdd)
-            except ControllerError as error:
-                again = backend.read_state()  # a refused target: did the arm stop itself?
-                fault = _arm_fault(again, t) if again.faults else None
-                fault = fault or Fault(fk.BACKEND_ERROR, str(error), t)
+                backend.wait_period(t_start)
+            except Exception as error:  # noqa: BLE001 - a backend failure is a fault
+                fault = Fault(fk.BACKEND_ERROR, f"backend failed: {_one_line(error)}", t)
                 return self._stop(fault, rec, t0, t, state, late, report)
-            q_prev, t_prev_cmd = cmd.q, t
-            backend.wait_period(t_start)
         try:
             backend.finish()
-        except ControllerError as error:
+        except Exception as error:  # noqa: BLE001 - the stream is over; report, do not raise
             log.warning("ending the stream: %s", error)
         error = float(np.max(np.abs(state.q - q_end)))
         reason = (
@@ -315,53 +366,71 @@ class Executor:
         return self._result("completed", reason, rec, (), None, late, report)
 
     def _stop(self, fault, rec, t0, t_detect, state, late, report) -> ExecutionResult:
-        """Stop in the detecting cycle, then follow the arm until it is at rest."""
+        """Stop in the detecting cycle, then follow the arm until it is at rest.
+
+        A backend that fails while stopping or being watched ends the watch at once: the
+        result then says the stop could not be confirmed. A stop that ends after its bound
+        (or is never confirmed) adds a ``stop_overrun`` fault.
+        """
         o, backend = self.options, self.backend
         log.warning("stopping: %s: %s", fault.kind, fault.message)
         self._latched = fault
         speed = float(np.max(np.abs(state.qd)))
+        stop_error = None
         try:
             backend.stop(o.deceleration)
         except Exception as error:  # noqa: BLE001 - a failed stop is reported, not raised
-            log.error("stop failed: %s", error)
-        bound = t_detect + backend.period + speed / o.deceleration
+            stop_error = _one_line(error)
+            log.error("stop failed: %s", stop_error)
+        latency = backend.command_latency if o.lead is None else o.lead
+        bound = t_detect + latency + backend.period + speed / o.deceleration
         deadline = bound + o.stop_timeout
         stopped_at = None
         last_time = state.time
-        t_start = backend.init_period()
-        while True:
-            backend.wait_period(t_start)
+        tcp = TcpPoint(self.arm)
+        q_ref, qd_ref, qdd_ref, p_ref = rec.last_ref()
+        try:
             t_start = backend.init_period()
-            t = t_start - t0
-            state = backend.read_state()
-            fresh = state.connected and state.time != last_time
-            last_time = state.time
-            p_act = self.arm.fk(state.q)[:3, 3]
-            rec.add(t, PHASE_STOP, rec.last_ref, None, state, rec.last_p_ref, p_act, math.nan)
-            if fault.kind == fk.BACKEND_ERROR and state.faults:
-                fault = _arm_fault(state, fault.time)  # the arm's own stop explains it
-            at_rest = backend.is_stopped(state, o.rest_speed) and state.mode != MODE_STOPPING
-            if fresh and at_rest:
-                stopped_at = t
-                break
-            if t > deadline:
-                break
+            while stop_error is None:
+                backend.wait_period(t_start)
+                t_start = backend.init_period()
+                t = t_start - t0
+                state = backend.read_state()
+                fresh = state.connected and state.time != last_time
+                last_time = state.time
+                p_act = tcp(state.q)
+                rec.add(
+                    t, PHASE_STOP, q_ref, qd_ref, qdd_ref, None, state, p_ref, p_act,
+                    math.nan, math.nan,
+                )  # fmt: skip
+                if fault.kind == fk.BACKEND_ERROR and state.faults:
+                    fault = _arm_fault(state, fault.time)  # the arm's own stop explains it
+                at_rest = backend.is_stopped(state, o.rest_speed) and state.mode != MODE_STOPPING
+                if fresh and at_rest:
+                    stopped_at = t
+                    break
+                if t > deadline:
+                    break
+        except Exception as error:  # noqa: BLE001 - watching the stop failed: say so
+            stop_error = stop_error or _one_line(error)
+            log.error("watching the stop failed: %s", stop_error)
         self._latched = fault
+        found = [fault]
+        if stopped_at is None or stopped_at > bound:
+            if stop_error is not None:
+                what = f"the stop could not be commanded or confirmed ({stop_error})"
+            elif stopped_at is None:
+                what = f"the arm was not seen at rest by {deadline:.4f} s"
+            else:
+                what = f"at rest at {stopped_at:.4f} s"
+            found.append(
+                Fault(fk.STOP_OVERRUN, f"stop overran its bound {bound:.4f} s: {what}", t_detect)
+            )
         stop = StopInfo(t_detect, speed, o.deceleration, stopped_at, bound)
-        return self._result("stopped", fault.message, rec, (fault,), stop, late, report)
+        return self._result("stopped", fault.message, rec, tuple(found), stop, late, report)
 
     def _result(self, status, reason, rec, faults, stop, late, report) -> ExecutionResult:
         log_ = rec.log()
-        dt = log_.cycle_dt[np.isfinite(log_.cycle_dt)]
-        period = self.backend.period
-        cycles = CycleStats(
-            period=period,
-            p50=float(np.percentile(dt, 50)) if dt.size else 0.0,
-            p99=float(np.percentile(dt, 99)) if dt.size else 0.0,
-            max=float(dt.max()) if dt.size else 0.0,
-            late=late,
-            count=len(log_),
-        )
         return ExecutionResult(
             status=status,
             reason=reason,
@@ -369,11 +438,16 @@ class Executor:
             duration=float(log_.t[-1] - log_.t[0]) if len(log_) else 0.0,
             tracking=TrackingStats.from_log(log_),
             faults=tuple(faults),
-            cycles=cycles,
+            cycles=CycleStats.from_log(log_, self.backend.period, late),
             stop=stop,
             preflight=report,
             log=log_,
         )
+
+
+def _one_line(error: BaseException) -> str:
+    text = " ".join(str(error).split()) or type(error).__name__
+    return text if isinstance(error, ControllerError) else f"{type(error).__name__}: {text}"
 
 
 def _arm_fault(state, t: float) -> Fault:
@@ -389,69 +463,55 @@ def _arm_fault(state, t: float) -> Fault:
     )
 
 
-def _at(sample, t: float, duration: float):
-    """The sample at ``t`` [s]; from the end on, the end point held (acceleration zero: a
-    trajectory's last piece may end with a nonzero one-sided acceleration)."""
-    if t < duration:
-        return sample(t)
-    end = sample(duration)
-    return _Sample(end.q, end.qd, np.zeros_like(end.q))
-
-
-@dataclass(frozen=True)
-class _Sample:
-    q: np.ndarray
-    qd: np.ndarray
-    qdd: np.ndarray
+_VECTORS = ("q_ref", "qd_ref", "qdd_ref", "q_cmd", "q", "qd")
 
 
 class _Recorder:
-    """Collects log rows in lists; :meth:`log` turns them into arrays."""
+    """Log rows written into preallocated arrays (doubled when full); :meth:`log` trims."""
 
-    def __init__(self, dof: int):
+    def __init__(self, dof: int, capacity: int):
         self.dof = dof
-        self.rows: dict[str, list] = {
-            k: []
-            for k in (
-                "t", "phase", "q_ref", "qd_ref", "qdd_ref", "q_cmd", "q", "qd", "p_ref", "p",
-                "cycle_dt",
-            )
-        }  # fmt: skip
-        self.last_ref = None
-        self.last_p_ref = np.zeros(3)
+        self.n = 0
+        self._alloc(max(capacity, 1))
 
-    def add(self, t, phase, ref, q_cmd, state, p_ref, p, cycle_dt) -> None:
-        r = self.rows
-        r["t"].append(t)
-        r["phase"].append(phase)
-        r["q_ref"].append(ref.q)
-        r["qd_ref"].append(ref.qd)
-        r["qdd_ref"].append(ref.qdd)
-        r["q_cmd"].append(np.full(self.dof, np.nan) if q_cmd is None else q_cmd)
-        r["q"].append(state.q)
-        r["qd"].append(state.qd)
-        r["p_ref"].append(p_ref)
-        r["p"].append(p)
-        r["cycle_dt"].append(cycle_dt)
-        self.last_ref, self.last_p_ref = ref, p_ref
+    def _alloc(self, capacity: int) -> None:
+        old = getattr(self, "a", None)
+        a = {name: np.full((capacity, self.dof), np.nan) for name in _VECTORS}
+        a.update(p_ref=np.zeros((capacity, 3)), p=np.zeros((capacity, 3)))
+        a.update({name: np.full(capacity, np.nan) for name in ("t", "cycle_dt", "cpu")})
+        a["phase"] = np.zeros(capacity, dtype=int)
+        if old is not None:
+            for name, values in old.items():
+                a[name][: self.n] = values[: self.n]
+        self.a, self.capacity = a, capacity
+
+    def add(self, t, phase, q_ref, qd_ref, qdd_ref, q_cmd, state, p_ref, p, cycle_dt, cpu):
+        if self.n == self.capacity:
+            self._alloc(2 * self.capacity)
+        a, i = self.a, self.n
+        a["t"][i] = t
+        a["phase"][i] = phase
+        a["q_ref"][i] = q_ref
+        a["qd_ref"][i] = qd_ref
+        a["qdd_ref"][i] = qdd_ref
+        if q_cmd is not None:
+            a["q_cmd"][i] = q_cmd
+        a["q"][i] = state.q
+        a["qd"][i] = state.qd
+        a["p_ref"][i] = p_ref
+        a["p"][i] = p
+        a["cycle_dt"][i] = cycle_dt
+        a["cpu"][i] = cpu
+        self.n = i + 1
+
+    def last_ref(self):
+        """(q_ref, qd_ref, qdd_ref, p_ref) of the last row (copies)."""
+        a, i = self.a, self.n - 1
+        if i < 0:
+            z = np.zeros(self.dof)
+            return z, z, z, np.zeros(3)
+        return tuple(a[name][i].copy() for name in ("q_ref", "qd_ref", "qdd_ref", "p_ref"))
 
     def log(self) -> ExecutionLog:
-        r = self.rows
-        n = len(r["t"])
-
-        def arr(key: str, width: int) -> np.ndarray:
-            return np.array(r[key], dtype=float).reshape(n, width)
-
-        return ExecutionLog(
-            t=np.array(r["t"], dtype=float),
-            phase=np.array(r["phase"], dtype=int),
-            q_ref=arr("q_ref", self.dof),
-            qd_ref=arr("qd_ref", self.dof),
-            qdd_ref=arr("qdd_ref", self.dof),
-            q_cmd=arr("q_cmd", self.dof),
-            q=arr("q", self.dof),
-            qd=arr("qd", self.dof),
-            p_ref=arr("p_ref", 3),
-            p=arr("p", 3),
-            cycle_dt=np.array(r["cycle_dt"], dtype=float),
-        )
+        n = self.n
+        return ExecutionLog(**{name: values[:n].copy() for name, values in self.a.items()})

@@ -21,6 +21,10 @@ JOINT_LIMIT = "joint_limit"
 VELOCITY_LIMIT = "velocity_limit"
 WORKSPACE_LIMIT = "workspace_limit"
 BACKEND_ERROR = "backend_error"
+ACCELERATION_LIMIT = "acceleration_limit"
+JERK_LIMIT = "jerk_limit"
+COLLISION = "collision"
+STOP_OVERRUN = "stop_overrun"
 
 # Fault kinds a simulated arm can be injected with.
 INJECTABLE = (

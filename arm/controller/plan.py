@@ -308,16 +308,7 @@ def merge_results(results: list[ExecutionResult], names: list[str]) -> Execution
             for name in ExecutionLog.__dataclass_fields__
         }
     )
-    dt = merged.cycle_dt[np.isfinite(merged.cycle_dt)]
-    period = last.cycles.period
-    cycles = CycleStats(
-        period=period,
-        p50=float(np.percentile(dt, 50)) if dt.size else 0.0,
-        p99=float(np.percentile(dt, 99)) if dt.size else 0.0,
-        max=float(dt.max()) if dt.size else 0.0,
-        late=sum(r.cycles.late for r in results),
-        count=len(merged),
-    )
+    cycles = CycleStats.from_log(merged, last.cycles.period, sum(r.cycles.late for r in results))
     faults = tuple(f for r in results for f in r.faults)
     status = last.status
     reason = (

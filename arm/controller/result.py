@@ -31,6 +31,9 @@ class ExecutionLog:
         q, qd: measured [rad, rad/s].
         p_ref, p: TCP positions of q_ref and q [m].
         cycle_dt: time since the previous cycle started [s] (NaN on the first).
+        cpu: CPU time of the executor's work in the cycle [s] (its thread's time from the
+            cycle's start to the wait for the next: state read, checks, command); NaN in
+            stop-phase rows.
     """
 
     t: np.ndarray
@@ -44,6 +47,7 @@ class ExecutionLog:
     p_ref: np.ndarray
     p: np.ndarray
     cycle_dt: np.ndarray
+    cpu: np.ndarray
 
     @property
     def joint_error(self) -> np.ndarray:
@@ -74,6 +78,7 @@ class ExecutionLog:
         for name in ("q_ref", "qd_ref", "qdd_ref", "q_cmd", "q", "qd"):
             header += [f"{name}{j + 1}" for j in range(dof)]
         header += ["x_ref", "y_ref", "z_ref", "x", "y", "z", "joint_error", "tcp_error", "cycle_dt"]
+        header += ["cpu"]
         table = np.column_stack(
             [
                 self.t,
@@ -89,6 +94,7 @@ class ExecutionLog:
                 self.joint_error,
                 self.tcp_error,
                 self.cycle_dt,
+                self.cpu,
             ]
         )
         with path.open("w", newline="") as handle:
@@ -187,6 +193,7 @@ class CycleStats:
         p50, p99, max: cycle time percentiles [s].
         late: cycles longer than the late threshold.
         count: number of cycles.
+        cpu_p50, cpu_p99: percentiles of the executor's CPU time per tracking cycle [s].
     """
 
     period: float
@@ -195,6 +202,28 @@ class CycleStats:
     max: float
     late: int
     count: int
+    cpu_p50: float = 0.0
+    cpu_p99: float = 0.0
+
+    @classmethod
+    def from_log(cls, log: ExecutionLog, period: float, late: int) -> CycleStats:
+        """Timing statistics of a log's cycles (``late`` as counted by the executor)."""
+        dt = log.cycle_dt[np.isfinite(log.cycle_dt)]
+        cpu = log.cpu[np.isfinite(log.cpu)]
+
+        def pct(x: np.ndarray, q: float) -> float:
+            return float(np.percentile(x, q)) if x.size else 0.0
+
+        return cls(
+            period=period,
+            p50=pct(dt, 50),
+            p99=pct(dt, 99),
+            max=float(dt.max()) if dt.size else 0.0,
+            late=late,
+            count=len(log),
+            cpu_p50=pct(cpu, 50),
+            cpu_p99=pct(cpu, 99),
+        )
 
     def to_dict(self) -> dict:
         """Plain dict for JSON."""
@@ -205,6 +234,8 @@ class CycleStats:
             "max_s": self.max,
             "late": self.late,
             "count": self.count,
+            "cpu_p50_s": self.cpu_p50,
+            "cpu_p99_s": self.cpu_p99,
         }
 
 
@@ -249,7 +280,8 @@ class ExecutionResult:
             f"status: {self.status} ({self.reason})",
             f"backend: {self.backend}, duration {self.duration:.3f} s, "
             f"{self.cycles.count} cycles at {1 / self.cycles.period:.0f} Hz, "
-            f"{self.cycles.late} late",
+            f"{self.cycles.late} late, executor CPU {self.cycles.cpu_p50 * 1e3:.3f} ms per "
+            f"cycle (p50)",
             f"tracking error: TCP max {tr.max_tcp * 1e3:.3f} mm, RMS {tr.rms_tcp * 1e3:.3f} mm; "
             f"joint max {tr.max_joint:.2e} rad, RMS {tr.rms_joint:.2e} rad",
         ]

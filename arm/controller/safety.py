@@ -6,7 +6,11 @@ and, when a collision check is given, collisions. Collisions are checked at ever
 densified until consecutive samples differ by at most ``max_joint_step`` [rad] on every joint.
 
 Guard (every command): position limits, speed (from the target and from the step since the last
-target) and the TCP box.
+target), acceleration (from the last three targets), jerk (from the last four, when the arm
+states a jerk limit and ``check_jerk`` is set: time-optimal plans step their acceleration, which
+no jerk limit allows) and the TCP box. A verified trajectory is guarded as a whole before motion
+(:meth:`CommandGuard.check_table`, arrays); an online target one at a time
+(:meth:`CommandGuard.check` and a :class:`TargetHistory`).
 """
 
 from __future__ import annotations
@@ -181,6 +185,9 @@ class CommandGuard:
         limits: joint limits (default the arm's).
         workspace: TCP box, or None.
         tolerance: relative slack on speeds; absolute slack on positions [rad].
+        acceleration_tolerance: relative slack on accelerations and jerks (finite differences
+            of sampled targets).
+        check_jerk: check jerks against the arm's jerk limit (when it states one).
     """
 
     def __init__(
@@ -190,11 +197,123 @@ class CommandGuard:
         limits: JointLimits | None = None,
         workspace: Workspace | None = None,
         tolerance: float = 1e-6,
+        acceleration_tolerance: float = 0.02,
+        check_jerk: bool = False,
     ):
         self.arm = arm
         self.limits = arm.limits if limits is None else limits
         self.workspace = workspace
         self.tolerance = tolerance
+        self.acceleration_tolerance = acceleration_tolerance
+        lim = self.limits
+        self.a_max = lim.acceleration * (1 + acceleration_tolerance) + 1e-6
+        self.j_max = (
+            lim.jerk * (1 + acceleration_tolerance) + 1e-6
+            if check_jerk and lim.jerk is not None
+            else None
+        )
+
+    def history(self, q_start: np.ndarray) -> TargetHistory:
+        """A history of sent targets starting at rest at ``q_start`` [rad]."""
+        return TargetHistory(self, q_start)
+
+    def check_step(
+        self, q: np.ndarray, q_previous: np.ndarray, dt: float
+    ) -> tuple[str, str] | None:
+        """The step speed |q - q_previous| / dt against the limits (None when within)."""
+        speed = np.abs(q - q_previous) / dt
+        bad = np.flatnonzero(speed > self.limits.velocity * (1 + self.tolerance) + self.tolerance)
+        if bad.size:
+            j = int(bad[0])
+            return faults.VELOCITY_LIMIT, (
+                f"joint {j + 1} step speed {speed[j]:.4f} rad/s above the limit "
+                f"{self.limits.velocity[j]:.4f} rad/s"
+            )
+        return None
+
+    def check_table(
+        self, Q: np.ndarray, QD: np.ndarray, period: float
+    ) -> tuple[int, tuple[str, str] | None]:
+        """Guard every row of a target table sent one row per ``period`` [s].
+
+        Args:
+            Q: targets [rad], shape (N, dof).
+            QD: target speeds [rad/s], shape (N, dof).
+            period: time between rows [s].
+
+        Returns:
+            (index of the first refused row (N when none), its (fault kind, message) or None).
+        """
+        lim, tol = self.limits, self.tolerance
+        n = len(Q)
+        found: list[tuple[int, str, str]] = []
+
+        def first(mask: np.ndarray, shift: int, kind: str, what, values, bound) -> None:
+            rows = np.flatnonzero(mask.any(axis=1))
+            if rows.size:
+                k = int(rows[0])
+                j = int(np.flatnonzero(mask[k])[0])
+                found.append((k + shift, kind, what(k + shift, j, values[k, j], bound[j])))
+
+        finite = np.isfinite(Q).all(axis=1)
+        if not finite.all():
+            found.append((int(np.argmin(finite)), faults.JOINT_LIMIT, "target is not finite"))
+        Qf = np.where(np.isfinite(Q), Q, 0.0)
+        outside = (Qf < lim.lower - tol) | (Qf > lim.upper + tol)
+        first(
+            outside, 0, faults.JOINT_LIMIT,
+            lambda k, j, v, b: f"joint {j + 1} target {v:.4f} rad outside [{lim.lower[j]:.4f}, "
+            f"{lim.upper[j]:.4f}] rad (row {k})",
+            Qf, lim.upper,
+        )  # fmt: skip
+        v_max = lim.velocity * (1 + tol) + tol
+        speed = np.abs(QD)
+        first(
+            speed > v_max, 0, faults.VELOCITY_LIMIT,
+            lambda k, j, v, b: f"joint {j + 1} target speed {v:.4f} rad/s above the limit "
+            f"{b:.4f} rad/s (row {k})",
+            speed, lim.velocity,
+        )  # fmt: skip
+        if n > 1:
+            step = np.abs(np.diff(Qf, axis=0)) / period
+            first(
+                step > v_max, 1, faults.VELOCITY_LIMIT,
+                lambda k, j, v, b: f"joint {j + 1} step speed {v:.4f} rad/s above the limit "
+                f"{b:.4f} rad/s (row {k})",
+                step, lim.velocity,
+            )  # fmt: skip
+        if n > 2:
+            acc = np.abs(np.diff(Qf, n=2, axis=0)) / period**2
+            first(
+                acc > self.a_max, 2, faults.ACCELERATION_LIMIT,
+                lambda k, j, v, b: f"joint {j + 1} commanded acceleration {v:.3f} rad/s^2 above "
+                f"the limit {b:.3f} rad/s^2 (row {k})",
+                acc, lim.acceleration,
+            )  # fmt: skip
+        if n > 3 and self.j_max is not None:
+            jerk = np.abs(np.diff(Qf, n=3, axis=0)) / period**3
+            first(
+                jerk > self.j_max, 3, faults.JERK_LIMIT,
+                lambda k, j, v, b: f"joint {j + 1} commanded jerk {v:.1f} rad/s^3 above the "
+                f"limit {b:.1f} rad/s^3 (row {k})",
+                jerk, lim.jerk,
+            )  # fmt: skip
+        if self.workspace is not None:
+            P = fk_batch(self.arm, Qf)[:, :3, 3]
+            inside = self.workspace.contains(P)
+            if not inside.all():
+                k = int(np.argmin(inside))
+                found.append((k, faults.WORKSPACE_LIMIT, self._outside(P[k])))
+        if not found:
+            return n, None
+        k, kind, message = min(found, key=lambda f: f[0])
+        return k, (kind, message)
+
+    def _outside(self, p: np.ndarray) -> str:
+        return (
+            f"TCP target {np.round(p, 4).tolist()} m outside the workspace box "
+            f"{self.workspace.lower.tolist()}..{self.workspace.upper.tolist()} m"
+        )
 
     def check(
         self,
@@ -236,8 +355,52 @@ class CommandGuard:
         if self.workspace is not None:
             p = self.arm.fk(q)[:3, 3]
             if not self.workspace.contains(p):
-                return faults.WORKSPACE_LIMIT, (
-                    f"TCP target {np.round(p, 4).tolist()} m outside the workspace box "
-                    f"{self.workspace.lower.tolist()}..{self.workspace.upper.tolist()} m"
+                return faults.WORKSPACE_LIMIT, self._outside(p)
+        return None
+
+
+class TargetHistory:
+    """The last targets sent, for acceleration and jerk checks of online targets.
+
+    Speeds, accelerations and jerks are finite differences of consecutive targets over the
+    time between them; the history starts at rest at ``q_start`` [rad].
+    """
+
+    def __init__(self, guard: CommandGuard, q_start: np.ndarray):
+        self.guard = guard
+        self.q_previous = np.array(q_start, dtype=float)
+        self._v = np.zeros_like(self.q_previous)
+        self._a = np.zeros_like(self.q_previous)
+        self._count = 0
+
+    def _derivatives(self, q: np.ndarray, dt: float):
+        v = (q - self.q_previous) / dt
+        a = (v - self._v) / dt
+        return v, a, (a - self._a) / dt
+
+    def check(self, q: np.ndarray, dt: float) -> tuple[str, str] | None:
+        """Acceleration (and jerk) of sending ``q`` [rad] ``dt`` [s] after the last target."""
+        g = self.guard
+        _, a, jerk = self._derivatives(q, dt)
+        bad = np.flatnonzero(np.abs(a) > g.a_max)
+        if bad.size:
+            j = int(bad[0])
+            return faults.ACCELERATION_LIMIT, (
+                f"joint {j + 1} commanded acceleration {abs(a[j]):.3f} rad/s^2 above the limit "
+                f"{g.limits.acceleration[j]:.3f} rad/s^2"
+            )
+        if g.j_max is not None and self._count >= 2:
+            bad = np.flatnonzero(np.abs(jerk) > g.j_max)
+            if bad.size:
+                j = int(bad[0])
+                return faults.JERK_LIMIT, (
+                    f"joint {j + 1} commanded jerk {abs(jerk[j]):.1f} rad/s^3 above the limit "
+                    f"{g.limits.jerk[j]:.1f} rad/s^3"
                 )
         return None
+
+    def push(self, q: np.ndarray, dt: float) -> None:
+        """Record ``q`` [rad] as sent ``dt`` [s] after the previous target."""
+        v, a, _ = self._derivatives(q, dt)
+        self.q_previous, self._v, self._a = np.array(q, dtype=float), v, a
+        self._count += 1

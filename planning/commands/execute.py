@@ -365,6 +365,27 @@ def _set_rt_priority(priority: int) -> str:
     return f"SCHED_FIFO priority {priority}"
 
 
+def _run_figures(result, period: float) -> dict:
+    """Cycle-time and CPU figures of one benchmark run."""
+    import numpy as np
+
+    dt = result.log.cycle_dt[np.isfinite(result.log.cycle_dt)]
+    cpu = result.log.cpu[np.isfinite(result.log.cpu)]
+    late = int(np.sum(dt > 1.5 * period))
+    return {
+        "cycles": int(dt.size),
+        "p50_ms": float(np.percentile(dt, 50) * 1e3) if dt.size else 0.0,
+        "p99_ms": float(np.percentile(dt, 99) * 1e3) if dt.size else 0.0,
+        "max_ms": float(dt.max() * 1e3) if dt.size else 0.0,
+        "late": late,
+        "late_fraction": late / max(1, dt.size),
+        "cpu_p50_ms": float(np.percentile(cpu, 50) * 1e3) if cpu.size else 0.0,
+        "cpu_p99_ms": float(np.percentile(cpu, 99) * 1e3) if cpu.size else 0.0,
+        "status": result.status,
+        "reason": result.reason,
+    }
+
+
 def _compute_per_cycle(arm, motion, period: float, mode: str) -> float:
     """CPU time per control cycle [s] of the executor and the simulated arm, unpaced
     (process time, so that other processes on the core do not count)."""
@@ -389,15 +410,22 @@ def register_bench(topics: argparse._SubParsersAction) -> None:
         help="control-loop jitter of the executor against the simulated arm in real time",
         description="Runs the executor against the simulated arm paced to wall time at "
         "--rate Hz (a picking-like motion, dynamic arm unless --mode kinematic), pinned to "
-        "one core, --repeats times; reports cycle-time p50/p99/max against the period and "
-        "the late cycles (longer than 1.5 periods). Medians over the repeats.",
+        "one core, --repeats times; reports cycle-time p50/p99/max against the period, the "
+        "late cycles (longer than 1.5 periods) and the executor's CPU time per cycle. "
+        "--load N runs N busy processes on the same core meanwhile. Medians over the repeats.",
     )
     p.add_argument("--arm", default="ur5e")
     p.add_argument("--rate", type=float, default=500.0, help="control rate [Hz]")
     p.add_argument(
-        "--seconds", type=float, default=3.0, help="run length [s] (at least one pick: 5.2 s)"
+        "--seconds", type=float, default=5.0, help="run length [s] (at least one pick: 5.1 s)"
     )
     p.add_argument("--repeats", type=int, default=3)
+    p.add_argument(
+        "--load",
+        type=int,
+        default=0,
+        help="busy processes on the same core during the runs (0..16; a loaded computer)",
+    )
     p.add_argument("--mode", choices=["dynamic", "kinematic"], default="dynamic")
     p.add_argument(
         "--rt-priority",
@@ -411,16 +439,18 @@ def register_bench(topics: argparse._SubParsersAction) -> None:
 
 
 def run_bench(args: argparse.Namespace) -> int:
-    import numpy as np
 
     from arm.benchmark import format_table, median, pin_to_one_core, write_json
     from arm.controller import Executor, ExecutorOptions, SimOptions, SimulatedArm
+    from arm.controller.busy import busy_processes
     from arm.controller.demo_motion import picking_motion
     from arm.model import load_arm
 
     values = [args.rate, args.seconds, args.repeats]
     if not (args.rate > 0 and args.seconds > 0 and args.repeats >= 1):
         raise InvalidInput("--rate/--seconds/--repeats", values, "positive (repeats >= 1)")
+    if not 0 <= args.load <= 16:
+        raise InvalidInput("--load", args.load, "a number of busy processes in 0..16")
     check_output_path("--out", args.out)
     core = pin_to_one_core()
     scheduling = _set_rt_priority(args.rt_priority)
@@ -430,44 +460,48 @@ def run_bench(args: argparse.Namespace) -> int:
         motion = motion.time_scaled(args.seconds / motion.duration)
     period = 1.0 / args.rate
     rows, runs = [], []
-    for r in range(args.repeats):
-        sim = SimulatedArm(
-            arm,
-            q0=motion.q_start,
-            options=SimOptions(mode=args.mode, period=period, realtime=True),
-        )
-        executor = Executor(
-            sim,
-            arm,
-            options=ExecutorOptions(
-                max_late_cycles=10**9,
-                stale_cycles=10**9,
-                tracking_limit_joint=1e9,
-                tracking_limit_tcp=1e9,
-                hold=0.0,
-            ),
-        )
-        result = executor.execute(motion)
-        dt = result.log.cycle_dt[np.isfinite(result.log.cycle_dt)]
-        late = int(np.sum(dt > 1.5 * period))
-        run = {
-            "cycles": int(dt.size),
-            "p50_ms": float(np.percentile(dt, 50) * 1e3),
-            "p99_ms": float(np.percentile(dt, 99) * 1e3),
-            "max_ms": float(dt.max() * 1e3),
-            "late": late,
-            "late_fraction": late / max(1, dt.size),
-            "status": result.status,
-        }
-        runs.append(run)
-        rows.append(
-            [f"run {r + 1}", run["cycles"], run["p50_ms"], run["p99_ms"], run["max_ms"], late]
-        )
-    med = {k: median([run[k] for run in runs]) for k in ("p50_ms", "p99_ms", "max_ms", "late")}
+    with busy_processes(args.load, core):
+        if args.load:
+            import time
+
+            time.sleep(0.5)  # let the busy processes start spinning
+        for r in range(args.repeats):
+            sim = SimulatedArm(
+                arm,
+                q0=motion.q_start,
+                options=SimOptions(mode=args.mode, period=period, realtime=True),
+            )
+            executor = Executor(
+                sim,
+                arm,
+                options=ExecutorOptions(
+                    max_late_cycles=10**9,
+                    stale_cycles=10**9,
+                    tracking_limit_joint=1e9,
+                    tracking_limit_tcp=1e9,
+                    hold=0.0,
+                ),
+            )
+            result = executor.execute(motion)
+            run = _run_figures(result, period)
+            runs.append(run)
+            rows.append(
+                [f"run {r + 1}", run["cycles"], run["p50_ms"], run["p99_ms"], run["max_ms"],
+                 run["late"], run["cpu_p50_ms"], run["cpu_p99_ms"]]
+            )  # fmt: skip
+    keys = ("p50_ms", "p99_ms", "max_ms", "late", "late_fraction", "cpu_p50_ms", "cpu_p99_ms")
+    med = {k: median([run[k] for run in runs]) for k in keys}
     compute = _compute_per_cycle(arm, motion, period, args.mode)
     med["cpu_per_cycle_ms"] = compute * 1e3
-    rows.append(["median", "", med["p50_ms"], med["p99_ms"], med["max_ms"], med["late"]])
-    table = format_table(["run", "cycles", "p50 [ms]", "p99 [ms]", "max [ms]", "late"], rows)
+    rows.append(
+        ["median", "", med["p50_ms"], med["p99_ms"], med["max_ms"], med["late"],
+         med["cpu_p50_ms"], med["cpu_p99_ms"]]
+    )  # fmt: skip
+    table = format_table(
+        ["run", "cycles", "p50 [ms]", "p99 [ms]", "max [ms]", "late", "CPU p50 [ms]",
+         "CPU p99 [ms]"],
+        rows,
+    )  # fmt: skip
     payload = {
         "benchmark": "controller",
         "rate_hz": args.rate,
@@ -476,6 +510,7 @@ def run_bench(args: argparse.Namespace) -> int:
         "mode": args.mode,
         "core": core,
         "scheduling": scheduling,
+        "load": args.load,
         "runs": runs,
         "median": med,
     }
@@ -486,9 +521,10 @@ def run_bench(args: argparse.Namespace) -> int:
     sys.stdout.write(
         f"executor vs simulated arm ({args.mode}) in real time at {args.rate:.0f} Hz "
         f"(period {period * 1e3:.3f} ms), {motion.duration:.2f} s x {args.repeats}, "
-        f"core {core}, {scheduling}\n"
-        f"{table}\nlate = cycle longer than 1.5 periods\n"
-        f"executor + simulated arm CPU time per cycle (simulated time, no pacing): "
+        f"core {core}, {scheduling}, {args.load} busy process(es) on the same core\n"
+        f"{table}\nlate = cycle longer than 1.5 periods; CPU = the executor's own CPU time "
+        f"per cycle (state read, checks, command) beside the {period * 1e3:.3f} ms period\n"
+        f"executor + simulated arm dynamics CPU time per cycle (simulated time, no pacing): "
         f"{compute * 1e3:.3f} ms of the {period * 1e3:.3f} ms period\n"
     )
     sys.stdout.write(f"wrote {args.out}\n")
