@@ -366,4 +366,4 @@ def test_sim_ur_refuses_other_hosts():
         timeout=30,
     )
     assert result.returncode == 2
-    assert "host: got '192.168.1.10', expected an IPv4 loopback address" in result.stderr
+    assert "host: got '192.168.1.10', expected localhost or an IPv4 loopback" in result.stderr

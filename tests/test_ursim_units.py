@@ -30,9 +30,9 @@ LIMITS = JointLimits(
 # -- loopback only ------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("host", ["192.168.56.101", "10.0.0.2", "0.0.0.0", "localhost", "::1"])
+@pytest.mark.parametrize("host", ["192.168.56.101", "10.0.0.2", "0.0.0.0", "::1"])
 def test_hosts_outside_127_are_refused(host):
-    with pytest.raises(InvalidInput, match=r"^host: got .* expected an IPv4 loopback address"):
+    with pytest.raises(InvalidInput, match=r"^host: got .* expected localhost or an IPv4 loopback"):
         check_loopback(host)
     with pytest.raises(InvalidInput, match="host"):
         URSimulator(host=host)
@@ -40,6 +40,7 @@ def test_hosts_outside_127_are_refused(host):
 
 def test_loopback_hosts_and_versions_are_accepted():
     assert check_loopback("127.0.0.1") == "127.0.0.1"
+    assert check_loopback("localhost") == "127.0.0.1"
     assert check_loopback("127.3.2.1") == "127.3.2.1"
     assert parse_version("5.11.0.0") == (5, 11, 0, 0)
     assert parse_version("3.15.7.106331") == (3, 15, 7, 106331)
@@ -149,9 +150,11 @@ def test_program_is_recognised_across_chunks_with_offset_and_path():
     assert program.path[1].blend == 0.01
 
 
-def test_path_with_movel_is_flagged_unsupported():
-    text = SCRIPT.replace("\tmovej([0.2", "\tmovel(p[0.2")
-    program = parse_program(text)
+def test_path_with_movel_is_read_and_movep_is_flagged_unsupported():
+    program = parse_program(SCRIPT.replace("\tmovej([0.2", "\tmovel(p[0.2"))
+    assert [w.kind for w in program.path] == ["movej", "movel_pose"] and not program.unsupported
+    assert np.allclose(program.path[1].q, [0.2, -1.4, 1.1, 0, 0, 0.5])
+    program = parse_program(SCRIPT.replace("\tmovej([0.2", "\tmovep(p[0.2"))
     assert len(program.path) == 1 and program.unsupported
 
 

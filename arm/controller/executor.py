@@ -217,6 +217,29 @@ class Executor:
 
         return self._stream(make, duration, None)
 
+    def fail(self, message: str) -> ExecutionResult:
+        """A backend failure between streams (a gripper action, ...): latched as a
+        ``backend_error`` fault, the arm commanded to stop (the result says if it could not)."""
+        fault = Fault(fk.BACKEND_ERROR, message, 0.0)
+        log.info("stopping: %s: %s", fault.kind, message)
+        self._latched = fault
+        reason = message
+        try:
+            self.backend.stop(self.options.deceleration)
+        except Exception as error:  # noqa: BLE001 - reported in the result
+            reason = f"{message}; the stop could not be commanded ({_one_line(error)})"
+        empty = _Recorder(self.arm.dof, 0).log()
+        return ExecutionResult(
+            status="stopped",
+            reason=reason,
+            backend=self.backend.info().name,
+            duration=0.0,
+            tracking=TrackingStats.from_log(empty),
+            faults=(fault,),
+            cycles=CycleStats(self.backend.period, 0.0, 0.0, 0.0, 0, 0),
+            log=empty,
+        )
+
     # ---- the loop -----------------------------------------------------------------------
 
     def _refused(self, reason: str, report=None) -> ExecutionResult:
@@ -373,7 +396,7 @@ class Executor:
         (or is never confirmed) adds a ``stop_overrun`` fault.
         """
         o, backend = self.options, self.backend
-        log.warning("stopping: %s: %s", fault.kind, fault.message)
+        log.info("stopping: %s: %s", fault.kind, fault.message)
         self._latched = fault
         speed = float(np.max(np.abs(state.qd)))
         stop_error = None
@@ -381,7 +404,7 @@ class Executor:
             backend.stop(o.deceleration)
         except Exception as error:  # noqa: BLE001 - a failed stop is reported, not raised
             stop_error = _one_line(error)
-            log.error("stop failed: %s", stop_error)
+            log.info("stop failed: %s", stop_error)  # the result's stop_overrun fault says so
         latency = backend.command_latency if o.lead is None else o.lead
         bound = t_detect + latency + backend.period + speed / o.deceleration
         deadline = bound + o.stop_timeout
@@ -413,7 +436,7 @@ class Executor:
                     break
         except Exception as error:  # noqa: BLE001 - watching the stop failed: say so
             stop_error = stop_error or _one_line(error)
-            log.error("watching the stop failed: %s", stop_error)
+            log.info("watching the stop failed: %s", stop_error)
         self._latched = fault
         found = [fault]
         if stopped_at is None or stopped_at > bound:

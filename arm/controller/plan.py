@@ -286,9 +286,15 @@ def run_plan(
         if not result.ok:
             break
         if segment.gripper is not None:
-            executor.backend.set_gripper(
-                segment.gripper == "close", duration=plan.gripper_times[segment.gripper]
-            )
+            try:
+                executor.backend.set_gripper(
+                    segment.gripper == "close", duration=plan.gripper_times[segment.gripper]
+                )
+            except Exception as error:  # noqa: BLE001 - a backend failure is a fault
+                detail = " ".join(str(error).split()) or type(error).__name__
+                results.append(executor.fail(f"gripper {segment.gripper} failed: {detail}"))
+                names.append(f"{names[-1]}:gripper")
+                break
     return PlanRun(merge_results(results, names), tuple(results), tuple(names))
 
 

@@ -8,12 +8,18 @@
 stop). A lost connection shows as a state with ``connected=False``; :meth:`URBackend.connect`
 reconnects (``reconnect_attempts`` tries), which :meth:`Executor.resume` calls.
 
-With ``watchdog_hz`` set, the arm's RTDE watchdog (``setWatchdog``) stops the control script
-when no command arrives at that rate: servoJ targets keep it alive while streaming and
-``kickWatchdog`` in cycles without a target. Between executions nothing kicks it, so the script
-ends; the next servo or path move re-uploads it. A servoJ refused mid-stream (the script ended:
-our loop hung past the watchdog) raises :class:`BackendUnavailable`, which the executor turns
-into a fault and a stop.
+Every failure of the client (its ``RuntimeError``) is raised as :class:`BackendUnavailable`, so
+the executor turns it into a fault. ``connect`` first probes the controller on plain sockets with
+a timeout (:mod:`arm.controller.ur_probe`): the client has no connect timeout and would hang on a
+frozen controller. ``close`` abandons the client (no disconnect handshake) when the controller
+no longer answers, for the same reason.
+
+With ``watchdog_hz`` set (10 Hz by default), the arm's RTDE watchdog (``setWatchdog``) stops
+the control script when no command arrives at that rate: servoJ targets keep it alive while
+streaming, ``kickWatchdog`` in cycles without a target and while the gripper acts. Between
+executions nothing kicks it, so the script ends; the next servo or path move re-uploads it. A
+servoJ refused mid-stream (the script ended: our loop hung past the watchdog) raises
+:class:`BackendUnavailable`, which the executor turns into a fault and a stop.
 
 The ur_rtde modules are imported when a backend connects, so importing this module is cheap.
 """
@@ -21,6 +27,7 @@ The ur_rtde modules are imported when a backend connects, so importing this modu
 from __future__ import annotations
 
 import datetime
+import functools
 import logging
 import math
 import re
@@ -28,7 +35,6 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from arm.controller.backend import (
     CB3_PERIOD,
@@ -46,9 +52,14 @@ from arm.controller.backend import (
     BackendInfo,
 )
 from arm.controller.errors import BackendUnavailable, NotConnected
+from arm.controller.ur_probe import dashboard_stop, probe
 from arm.errors import InvalidInput
 
 log = logging.getLogger(__name__)
+
+#: clients of controllers that stopped answering: never disconnected (the handshake would
+#: block), kept so that their destructors do not run before the process ends
+_ABANDONED: list = []
 
 SAFETY_BIT_PROTECTIVE_STOP = 1 << 2
 SAFETY_BIT_EMERGENCY_STOP = 1 << 7
@@ -63,7 +74,10 @@ class UROptions:
         lookahead: servoJ lookahead time [s], in [0.03, 0.2].
         gain: servoJ proportional gain, in [100, 2000].
         servo_stop_deceleration: ``servoStop`` deceleration of the tool [m/s^2].
-        watchdog_hz: minimum command rate [Hz] for the arm's RTDE watchdog, or None (off).
+        watchdog_hz: minimum command rate [Hz] for the arm's RTDE watchdog, or None (off):
+            when the PC stops commanding for longer than 1 / watchdog_hz, the arm's control
+            script ends and the arm stops.
+        connect_timeout: longest wait for the controller to answer a connection [s].
         latency: time from servoJ to the arm following it [s]; None is two periods (the
             target is reached one period after it is sent, the state arrives a period later).
         reconnect_attempts: connection tries in :meth:`URBackend.connect`.
@@ -75,7 +89,8 @@ class UROptions:
     lookahead: float = 0.1
     gain: float = 300.0
     servo_stop_deceleration: float = 10.0
-    watchdog_hz: float | None = None
+    watchdog_hz: float | None = 10.0
+    connect_timeout: float = 2.0
     latency: float | None = None
     reconnect_attempts: int = 3
     reconnect_wait: float = 0.5
@@ -86,20 +101,95 @@ class UROptions:
             raise InvalidInput("ur.lookahead", self.lookahead, "a lookahead in [0.03, 0.2] s")
         if not 100 <= self.gain <= 2000:
             raise InvalidInput("ur.gain", self.gain, "a gain in [100, 2000]")
+        if self.watchdog_hz is not None and not (
+            math.isfinite(self.watchdog_hz) and 0 < self.watchdog_hz <= 1000
+        ):
+            raise InvalidInput("ur.watchdog_hz", self.watchdog_hz, "a rate in (0, 1000] Hz or off")
+        if not (math.isfinite(self.connect_timeout) and 0 < self.connect_timeout <= 60):
+            raise InvalidInput("ur.connect_timeout", self.connect_timeout, "0 < timeout <= 60 s")
         if self.frequency is not None and not (
             math.isfinite(self.frequency) and self.frequency > 0
         ):
             raise InvalidInput("ur.frequency", self.frequency, "a positive rate [Hz]")
 
 
+def _client_call(what: str):
+    """Decorator: the client's RuntimeError leaves the method as BackendUnavailable."""
+
+    def decorate(method):
+        @functools.wraps(method)
+        def call(self, *args, **kwargs):
+            try:
+                return method(self, *args, **kwargs)
+            except RuntimeError as error:
+                detail = " ".join(str(error).split()) or "RuntimeError"
+                raise BackendUnavailable(f"{what} on {self.host} failed: {detail}") from None
+
+        return call
+
+    return decorate
+
+
 def _pose_to_matrix(pose) -> np.ndarray:
-    """UR pose [x, y, z, rx, ry, rz] (m, rotation vector rad) -> 4x4."""
-    pose = np.asarray(pose, dtype=float)
+    """UR pose [x, y, z, rx, ry, rz] (m, rotation vector rad) -> 4x4 (Rodrigues' formula)."""
     X = np.eye(4)
-    if pose.shape == (6,):
-        X[:3, :3] = Rotation.from_rotvec(pose[3:]).as_matrix()
-        X[:3, 3] = pose[:3]
+    if len(pose) != 6:
+        return X
+    x, y, z, rx, ry, rz = (float(v) for v in pose)
+    X[0, 3], X[1, 3], X[2, 3] = x, y, z
+    angle = math.sqrt(rx * rx + ry * ry + rz * rz)
+    if angle < 1e-12:
+        return X
+    kx, ky, kz = rx / angle, ry / angle, rz / angle
+    c, s = math.cos(angle), math.sin(angle)
+    v = 1.0 - c
+    X[:3, :3] = (
+        (c + kx * kx * v, kx * ky * v - kz * s, kx * kz * v + ky * s),
+        (ky * kx * v + kz * s, c + ky * ky * v, ky * kz * v - kx * s),
+        (kz * kx * v - ky * s, kz * ky * v + kx * s, c + kz * kz * v),
+    )
     return X
+
+
+def disconnected_state(last: ArmState | None) -> ArmState:
+    """The state reported while the link is down: the last sample, marked disconnected."""
+    return ArmState(
+        time=math.nan if last is None else last.time,
+        q=np.zeros(6) if last is None else last.q,
+        qd=np.zeros(6) if last is None else last.qd,
+        X_BT=np.eye(4) if last is None else last.X_BT,
+        mode=MODE_DISCONNECTED,
+        connected=False,
+    )
+
+
+def state_from_receive(receive, stopping: bool, idle_mode: str, gripper_output: int) -> ArmState:
+    """One :class:`ArmState` from an ``RTDEReceiveInterface`` (faults from the safety bits)."""
+    bits = int(receive.getSafetyStatusBits())
+    faults = []
+    if bits & SAFETY_BIT_EMERGENCY_STOP:
+        faults.append(FAULT_EMERGENCY_STOP)
+    if bits & SAFETY_BIT_PROTECTIVE_STOP:
+        faults.append(FAULT_PROTECTIVE_STOP)
+    qd = np.asarray(receive.getActualQd(), dtype=float)
+    if FAULT_EMERGENCY_STOP in faults:
+        mode = MODE_EMERGENCY_STOP
+    elif FAULT_PROTECTIVE_STOP in faults:
+        mode = MODE_PROTECTIVE_STOP
+    elif stopping and np.max(np.abs(qd)) > 1e-3:
+        mode = MODE_STOPPING
+    else:
+        mode = idle_mode
+    digital = int(receive.getActualDigitalOutputBits())
+    return ArmState(
+        time=float(receive.getTimestamp()),
+        q=np.asarray(receive.getActualQ(), dtype=float),
+        qd=qd,
+        X_BT=_pose_to_matrix(receive.getActualTCPPose()),
+        mode=mode,
+        faults=tuple(faults),
+        gripper_closed=bool(digital >> gripper_output & 1),
+    )
 
 
 class URBackend(ArmBackend):
@@ -125,6 +215,7 @@ class URBackend(ArmBackend):
         self._sent = False
         self._period_start: datetime.timedelta | None = None
         self._last = None
+        self._fresh_at = time.monotonic()
 
     def _set_latency(self) -> None:
         latency = self.options.latency
@@ -168,6 +259,7 @@ class URBackend(ArmBackend):
         last_error: Exception | None = None
         for attempt in range(max(1, o.reconnect_attempts)):
             try:
+                probe(self.host, o.connect_timeout)
                 if self._receive is None:
                     self._receive = rtde_receive.RTDEReceiveInterface(self.host, frequency)
                 elif not self._receive.isConnected():
@@ -178,20 +270,23 @@ class URBackend(ArmBackend):
                     self._control.reconnect()
                 if self.connected:
                     break
-            except RuntimeError as error:
+            except (RuntimeError, BackendUnavailable) as error:
                 last_error = error
                 log.warning("connect to %s failed (try %d): %s", self.host, attempt + 1, error)
             time.sleep(o.reconnect_wait)
         if not self.connected:
-            raise BackendUnavailable(
-                f"cannot connect to a UR controller at {self.host}: {last_error or 'no reply'}"
-            )
-        if o.frequency is None:
+            reason = " ".join(str(last_error or "no reply").split())
+            raise BackendUnavailable(f"cannot connect to a UR controller at {self.host}: {reason}")
+        self._configure()
+        self._servoing = self._stopping = False
+
+    @_client_call("connect")
+    def _configure(self) -> None:
+        if self.options.frequency is None:
             self.period = self._detect_period()
             self._set_latency()
-        if o.watchdog_hz is not None:
-            self._control.setWatchdog(float(o.watchdog_hz))
-        self._servoing = self._stopping = False
+        if self.options.watchdog_hz is not None:
+            self._control.setWatchdog(float(self.options.watchdog_hz))
 
     def _detect_period(self) -> float:
         """The controller period [s]: ``getStepTime``, else from the PolyScope major version
@@ -218,6 +313,12 @@ class URBackend(ArmBackend):
         return E_SERIES_PERIOD if int(match.group(1)) >= 5 else CB3_PERIOD
 
     def close(self) -> None:
+        if (self._control is not None or self._receive is not None) and not self._answers():
+            log.info("%s does not answer: leaving the client without a disconnect", self.host)
+            _ABANDONED.extend(c for c in (self._receive, self._control) if c is not None)
+            self._receive = self._control = None
+            self._servoing = False
+            return
         for name in ("_receive", "_control"):
             client = getattr(self, name)
             if client is None:
@@ -233,6 +334,13 @@ class URBackend(ArmBackend):
             setattr(self, name, None)
         self._servoing = False
 
+    def _answers(self, timeout: float = 1.0) -> bool:
+        try:
+            probe(self.host, min(timeout, self.options.connect_timeout))
+        except BackendUnavailable:
+            return False
+        return True
+
     def _need(self):
         if self._control is None or self._receive is None:
             raise NotConnected("URBackend: call connect() first")
@@ -240,55 +348,29 @@ class URBackend(ArmBackend):
 
     # ---- state --------------------------------------------------------------------------
 
+    @_client_call("reading the arm state")
     def read_state(self) -> ArmState:
-        control, receive = self._need()
+        _, receive = self._need()
         if not self.connected:
-            last = self._last
-            q = np.zeros(6) if last is None else last.q
-            return ArmState(
-                time=math.nan if last is None else last.time,
-                q=q,
-                qd=np.zeros(6) if last is None else last.qd,
-                X_BT=np.eye(4) if last is None else last.X_BT,
-                mode=MODE_DISCONNECTED,
-                connected=False,
-            )
-        bits = int(receive.getSafetyStatusBits())
-        faults = []
-        if bits & SAFETY_BIT_EMERGENCY_STOP:
-            faults.append(FAULT_EMERGENCY_STOP)
-        if bits & SAFETY_BIT_PROTECTIVE_STOP:
-            faults.append(FAULT_PROTECTIVE_STOP)
-        qd = np.asarray(receive.getActualQd(), dtype=float)
-        if FAULT_EMERGENCY_STOP in faults:
-            mode = MODE_EMERGENCY_STOP
-        elif FAULT_PROTECTIVE_STOP in faults:
-            mode = MODE_PROTECTIVE_STOP
-        elif self._stopping and np.max(np.abs(qd)) > 1e-3:
-            mode = MODE_STOPPING
-        else:
-            mode = MODE_SERVO if self._servoing else MODE_IDLE
-        digital = int(receive.getActualDigitalOutputBits())
-        state = ArmState(
-            time=float(receive.getTimestamp()),
-            q=np.asarray(receive.getActualQ(), dtype=float),
-            qd=qd,
-            X_BT=_pose_to_matrix(receive.getActualTCPPose()),
-            mode=mode,
-            faults=tuple(faults),
-            gripper_closed=bool(digital >> self.options.gripper_output & 1),
-        )
+            return disconnected_state(self._last)
+        stopping = self._stopping
+        idle = MODE_SERVO if self._servoing else MODE_IDLE
+        state = state_from_receive(receive, stopping, idle, self.options.gripper_output)
+        if self._last is None or state.time != self._last.time:
+            self._fresh_at = time.monotonic()
         self._last = state
         return state
 
     # ---- cycle --------------------------------------------------------------------------
 
+    @_client_call("initPeriod")
     def init_period(self) -> float:
         control, _ = self._need()
         self._period_start = control.initPeriod()
         self._sent = False
         return self._period_start.total_seconds()
 
+    @_client_call("waitPeriod")
     def wait_period(self, t_start: float) -> None:
         control, _ = self._need()
         if self.options.watchdog_hz is not None and not self._sent and self.connected:
@@ -300,6 +382,7 @@ class URBackend(ArmBackend):
 
     # ---- commands -----------------------------------------------------------------------
 
+    @_client_call("servoJ")
     def servo(
         self, q: np.ndarray, qd: np.ndarray | None = None, qdd: np.ndarray | None = None
     ) -> None:
@@ -317,6 +400,7 @@ class URBackend(ArmBackend):
         self._servoing = True
         self._stopping = False
 
+    @_client_call("servoStop")
     def finish(self) -> None:
         """Leave servo mode (``servoStop``) after a completed stream."""
         control, receive = self._need()
@@ -330,12 +414,23 @@ class URBackend(ArmBackend):
             control.servoStop(self.options.servo_stop_deceleration)
         self._servoing = False
 
+    @_client_call("stopJ")
     def stop(self, deceleration: float) -> None:
         if not (math.isfinite(deceleration) and deceleration > 0):
             raise InvalidInput("deceleration", deceleration, "a positive deceleration [rad/s^2]")
         control, receive = self._need()
         if not self.connected:
-            return
+            raise BackendUnavailable(f"stop not sent: the connection to {self.host} is lost")
+        silent = time.monotonic() - self._fresh_at
+        if silent > max(4 * self.period, 0.01):
+            # stopJ waits for the control script's answer without a timeout: on a controller
+            # that went silent, ask the dashboard (our own socket, with a timeout) instead
+            sent = dashboard_stop(self.host, timeout=0.5)
+            self._servoing = False
+            raise BackendUnavailable(
+                f"no state from {self.host} for {silent * 1e3:.0f} ms: stopJ not sent; "
+                + ("dashboard stop sent" if sent else "the dashboard does not answer either")
+            )
         fault_bits = SAFETY_BIT_PROTECTIVE_STOP | SAFETY_BIT_EMERGENCY_STOP
         if int(receive.getSafetyStatusBits()) & fault_bits or not control.isProgramRunning():
             # the arm stopped itself (its script is paused or ended): a synchronous command
@@ -347,6 +442,7 @@ class URBackend(ArmBackend):
         # asynchronous: returns at once, the arm decelerates; the executor watches it stop
         control.stopJ(float(deceleration), True)
 
+    @_client_call("moveJ")
     def move_path(self, path: np.ndarray, *, speed: float, acceleration: float) -> None:
         control, _ = self._need()
         path = np.asarray(path, dtype=float)
@@ -357,9 +453,37 @@ class URBackend(ArmBackend):
             self._servoing = False
         self._ensure_running()
         rows = [[*map(float, q), float(speed), float(acceleration), 0.0] for q in path]
-        if not control.moveJ(rows, False):
+        # asynchronous, then watched here: a blocking moveJ would wait up to 300 s for a
+        # controller that froze
+        if not control.moveJ(rows, True):
             raise BackendUnavailable(f"moveJ path refused by {self.host}")
+        self._watch_async("moveJ path")
 
+    def _watch_async(self, what: str, stale_timeout: float = 0.5) -> None:
+        """Wait for the running asynchronous operation to end; raise BackendUnavailable when
+        the state stream stops for ``stale_timeout`` [s] or the arm reports a stop."""
+        control, receive = self._need()
+        fault_bits = SAFETY_BIT_PROTECTIVE_STOP | SAFETY_BIT_EMERGENCY_STOP
+        last, seen = None, time.monotonic()
+        time.sleep(2 * self.period)  # the first progress report
+        while True:
+            stamp = float(receive.getTimestamp()) if self.connected else None
+            now = time.monotonic()
+            if stamp is not None and stamp != last:
+                last, seen = stamp, now
+            elif now - seen > stale_timeout:
+                raise BackendUnavailable(
+                    f"{what} on {self.host}: no arm state for {stale_timeout:g} s"
+                )
+            if int(receive.getSafetyStatusBits()) & fault_bits:
+                raise BackendUnavailable(f"{what} on {self.host}: the arm reports a stop")
+            if control.getAsyncOperationProgress() < 0:
+                return
+            if self.options.watchdog_hz is not None:
+                control.kickWatchdog()
+            time.sleep(0.01)
+
+    @_client_call("the gripper output")
     def set_gripper(self, closed: bool, *, duration: float) -> None:
         """Set the gripper output through a short-lived ``RTDEIOInterface``, then wait.
 
@@ -376,7 +500,11 @@ class URBackend(ArmBackend):
                 raise BackendUnavailable(f"digital output refused by {self.host}")
         finally:
             io.disconnect()
-        time.sleep(max(0.0, duration - (time.monotonic() - start)))
+        kick = self.options.watchdog_hz is not None and self._control.isProgramRunning()
+        while (left := duration - (time.monotonic() - start)) > 0:
+            if kick:
+                self._control.kickWatchdog()
+            time.sleep(min(left, 0.02))
 
     def _ensure_running(self) -> None:
         """Re-upload the control script when it stopped (the watchdog ends it when idle)."""
@@ -402,6 +530,7 @@ class URBackend(ArmBackend):
         if self.options.watchdog_hz is not None:
             control.setWatchdog(float(self.options.watchdog_hz))
 
+    @_client_call("clearing faults")
     def clear_faults(self) -> None:
         """Unlock a protective stop on the dashboard and restart the control script."""
         import dashboard_client

@@ -70,6 +70,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         default=3,
         help="cycles in a row without a fresh arm state before the arm is stopped",
     )
+    p.add_argument(
+        "--rtde-watchdog",
+        type=float,
+        default=10.0,
+        metavar="HZ",
+        help="ur: the arm stops its control script when the PC sends nothing for 1/HZ s "
+        "(default 10 Hz; 0 turns it off)",
+    )
     p.add_argument("--lookahead", type=float, default=0.1, help="servoJ lookahead [s] (ur)")
     p.add_argument("--gain", type=float, default=300.0, help="servoJ gain (ur)")
     p.add_argument(
@@ -82,6 +90,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--rt-priority", type=int, default=0, help="SCHED_FIFO priority of the loop (0: normal)"
     )
     p.add_argument("--log", default=None, metavar="CSV", help="write the per-cycle log")
+    p.add_argument(
+        "--fault-report",
+        default=None,
+        metavar="JSON",
+        help="on a fault, write the result with every fault here (default: beside --log, "
+        "LOG.fault.json)",
+    )
     p.add_argument("--plot", default=None, metavar="PNG", help="write tracking plots")
     add_json_flag(p)
     p.set_defaults(run=run_execute)
@@ -258,9 +273,15 @@ def run_execute(args: argparse.Namespace) -> int:
     from arm.controller.plan import load_plan, run_plan
     from arm.model import load_arm
 
-    for flag, path in (("--log", args.log), ("--plot", args.plot)):
+    report_path = args.fault_report
+    if report_path is None and args.log:
+        report_path = str(Path(args.log).with_suffix(".fault.json"))
+    for flag, path in (("--log", args.log), ("--plot", args.plot), ("--fault-report", report_path)):
         if path:
             check_output_path(flag, path)
+    watchdog = args.rtde_watchdog
+    if not (math.isfinite(watchdog) and 0 <= watchdog <= 1000):
+        raise InvalidInput("--rtde-watchdog", watchdog, "a rate in [0, 1000] Hz (0: off)")
     if not (math.isfinite(args.mass_error) and args.mass_error > -1.0):
         raise InvalidInput("--mass-error", args.mass_error, "a finite fraction > -1 (0.1: heavier)")
     plan = load_plan(args.plan)
@@ -308,20 +329,39 @@ def run_execute(args: argparse.Namespace) -> int:
 
         backend = URBackend(
             args.host,
-            options=UROptions(frequency=args.rate, lookahead=args.lookahead, gain=args.gain),
+            options=UROptions(
+                frequency=args.rate,
+                lookahead=args.lookahead,
+                gain=args.gain,
+                watchdog_hz=watchdog or None,
+            ),
         )
     factory, note = collision_checks(arm, plan, skip=args.no_scene)
     _set_rt_priority(args.rt_priority)
-    try:
-        backend.connect()
-        if args.backend == "ur" and args.move_to_start:
-            backend.move_path(plan.q_start[None, :], speed=0.5, acceleration=1.0)
-        run = run_plan(Executor(backend, arm, options=options), plan, collision_for=factory)
-    finally:
-        backend.close()
+    from contextlib import nullcontext
+
+    from arm.controller.native_stderr import native_stderr_captured
+
+    # the ur_rtde client prints its own diagnostics to fd 2: they go to the fault report
+    capture = (
+        native_stderr_captured(silence_after=True) if args.backend == "ur" else nullcontext([])
+    )
+    with capture as client_lines:
+        try:
+            backend.connect()
+            if args.backend == "ur" and args.move_to_start:
+                backend.move_path(plan.q_start[None, :], speed=0.5, acceleration=1.0)
+            run = run_plan(Executor(backend, arm, options=options), plan, collision_for=factory)
+        finally:
+            backend.close()
+    for line in client_lines:
+        log.info("ur_rtde: %s", line)
+    note_client = list(client_lines)
     result = run.result
     if args.log:
         result.log.write_csv(args.log)
+    if report_path and result.faults:
+        _write_fault_report(report_path, run, note, note_client)
     if args.plot:
         from arm.controller.plots import plot_execution
 
@@ -346,7 +386,38 @@ def run_execute(args: argparse.Namespace) -> int:
         if args.plot:
             lines.append(f"plot: {args.plot}")
         sys.stdout.write("\n".join(lines) + "\n")
+    if result.faults:
+        first = result.faults[0]
+        written = [f"log {args.log}"] if args.log else []
+        written += [f"fault report {report_path}"] if report_path else []
+        sys.stderr.write(
+            f"fault: {first.kind}: {first.message}"
+            + (f" ({', '.join(written)} written)" if written else "")
+            + "\n"
+        )
     return 0 if result.ok else 1
+
+
+def _write_fault_report(path: str, run, note: str, client_lines: list[str]) -> None:
+    """The result (every fault, the stop, tracking, timing), each segment's and what the
+    ur_rtde client printed, as JSON."""
+    import json
+
+    out = run.result.to_dict()
+    out["collision_check"] = note
+    out["client_messages"] = client_lines
+    out["segments"] = [
+        {
+            "name": n,
+            "status": r.status,
+            "reason": r.reason,
+            "faults": [f.to_dict() for f in r.faults],
+        }
+        for n, r in zip(run.names, run.segments, strict=True)
+    ]
+    target = Path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    target.write_text(json.dumps(out, indent=2) + "\n")
 
 
 def _set_rt_priority(priority: int) -> str:

@@ -9,7 +9,9 @@ instead, against the simulated registers and arm:
   after the motion ends for synchronous moves; command 0 brings it back to ready;
 - async moves and paths report progress in ``output_int_register_2`` (bit 15 running, bits
   16-23 a change counter, bits 24-30 an operation id, low 15 bits the progress value);
-- command 255 ends the script; unsupported commands end it too, like a URScript error would.
+- command 255 ends the script; unsupported commands end it too, like a URScript error would;
+- a target that is not finite or outside the joint limits (or a line the arm cannot follow)
+  raises a protective stop, as a real controller does.
 Register numbers are shifted by the script's register offset (0 or 24).
 """
 
@@ -30,6 +32,8 @@ log = logging.getLogger(__name__)
 
 NO_CMD = 0
 MOVEJ = 1
+MOVEL = 3
+MOVEL_FK = 4
 ZERO_FT_SENSOR = 8
 SPEEDJ = 9
 SERVOJ = 11
@@ -154,11 +158,39 @@ class ControlScript:
             wp = self._path_queue.pop(0)
             if wp.progress >= 0:
                 self._write_async(wp.progress)
-            arm.move_j(wp.q, wp.speed, wp.acceleration)
+            lim = arm.limits
+            finite = np.all(np.isfinite(wp.q)) and np.isfinite(wp.speed + wp.acceleration)
+            inside = wp.kind == "movel_pose" or (
+                np.all(wp.q >= lim.lower) and np.all(wp.q <= lim.upper)
+            )
+            if not (finite and inside):
+                log.warning("ursim: protective stop: a path waypoint is not finite or outside")
+                self._path_queue = []
+                self.ctrl.trigger_protective_stop()
+            elif wp.kind == "movej":
+                arm.move_j(wp.q, wp.speed, wp.acceleration)
+            elif not self._line_to(wp.q, wp.kind == "movel_pose", wp.speed, wp.acceleration):
+                self._path_queue = []
             return
         if self._async_move:
             self._async_move = False
             self._write_async(-1)
+
+    def _invalid(self, cmd: int) -> str | None:
+        """Why the command's target is refused (not finite, outside the limits), or None."""
+        values = np.asarray(self.ctrl.in_double[self.offset : self.offset + 11], dtype=float)
+        used = {SERVOJ: 11, SPEEDJ: 7}.get(cmd, 8)
+        if not np.all(np.isfinite(values[:used])):
+            return f"command {cmd}: a target or parameter is not finite"
+        if cmd in (MOVEJ, SERVOJ, MOVEL_FK):
+            lim = self.ctrl.arm.limits
+            q = values[:6]
+            if np.any(q < lim.lower) or np.any(q > lim.upper):
+                return f"command {cmd}: joint target {np.round(q, 4).tolist()} outside the limits"
+        return None
+
+    def _line_to(self, target: np.ndarray, is_pose: bool, v: float, a: float) -> bool:
+        return self.ctrl.line_to(target, is_pose, v, a)
 
     def _stop_async_move(self) -> None:
         if self._async_move or self._path_queue:
@@ -183,7 +215,23 @@ class ControlScript:
         ctrl, arm = self.ctrl, self.ctrl.arm
         if cmd == STOP_SCRIPT:
             return False
-        if cmd == MOVEJ:
+        if cmd in (MOVEJ, MOVEL, MOVEL_FK, SERVOJ, SPEEDJ):
+            reason = self._invalid(cmd)
+            if reason is not None:
+                log.warning("ursim: protective stop: %s", reason)
+                ctrl.trigger_protective_stop()
+                return True
+        if cmd in (MOVEL, MOVEL_FK):
+            v, a, is_async = self._in_double(6), self._in_double(7), self._in_int(1)
+            self._stop_async_move()
+            if not self._line_to(self._in_q(0), cmd == MOVEL, v, a):
+                return True
+            if is_async == 1:
+                self._async_move = True
+                self._write_async(0)
+            else:
+                return self._done_later("move")
+        elif cmd == MOVEJ:
             q, v, a = self._in_q(0), self._in_double(6), self._in_double(7)
             is_async = self._in_int(1)
             self._stop_async_move()

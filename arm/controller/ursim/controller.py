@@ -10,12 +10,14 @@ from __future__ import annotations
 
 import logging
 import threading
+from collections import deque
 from collections.abc import Callable
 
 import numpy as np
 
 from arm.controller.ursim.control_script import ControlScript
 from arm.controller.ursim.motion import IDLE, KinematicArm
+from arm.controller.ursim.program_runner import ProgramError, ProgramRunner, parse_body
 from arm.controller.ursim.script_text import Program
 from arm.controller.ursim.variables import N_REGISTERS, OUTPUT_TYPES
 from arm.limits import JointLimits
@@ -34,6 +36,16 @@ BIT_ROBOT_EMERGENCY_STOPPED, BIT_EMERGENCY_STOPPED = 1 << 6, 1 << 7
 JOINT_MODE_RUNNING = 253
 
 UR5E_HOME = np.array([0.0, -1.5708, 1.5708, -1.5708, -1.5708, 0.0])
+
+
+def _transform_from_pose(pose: np.ndarray) -> np.ndarray:
+    """4x4 of a UR pose [x, y, z, rx, ry, rz] (position [m], rotation vector [rad])."""
+    from scipy.spatial.transform import Rotation
+
+    X = np.eye(4)
+    X[:3, :3] = Rotation.from_rotvec(np.asarray(pose[3:6], dtype=float)).as_matrix()
+    X[:3, 3] = pose[:3]
+    return X
 
 
 def _pose_from_transform(X: np.ndarray) -> np.ndarray:
@@ -79,6 +91,7 @@ class SimController:
             limits = JointLimits(-lim, lim, np.full(6, np.pi), np.full(6, 2 * np.pi))
         q0 = UR5E_HOME if q0 is None else np.asarray(q0, dtype=float)
         self.arm = KinematicArm(q0, limits)
+        self._last_good_q = self.arm.q.copy()
         self.protective_deceleration = protective_deceleration
         self.program_stop_deceleration = program_stop_deceleration
         self.timestamp = 0.0
@@ -98,9 +111,10 @@ class SimController:
         self.robot_mode = ROBOT_MODE_RUNNING
         self.safety_mode = SAFETY_NORMAL
         self.safety_status_bits = BIT_NORMAL
-        self.script: ControlScript | None = None
+        self.script: ControlScript | ProgramRunner | None = None
+        self.program_error = ""
         self.program_name = ""
-        self.programs_received: list[Program] = []
+        self.programs_received: deque[Program] = deque(maxlen=32)  # the latest
         self._watchdog_period: float | None = None
         self._watchdog_register = 0
         self._register_written_at: dict[int, float] = {}
@@ -146,18 +160,53 @@ class SimController:
         if self.script is not None:
             self._end_program("replaced by a new program")
         self.program_name = program.name
+        self.program_error = ""
+        runner = None
         if not program.is_control_script:
-            log.warning(
-                "ursim: program %r is not the ur_rtde control script; not run", program.name
-            )
-            return
+            try:
+                runner = ProgramRunner(self, parse_body(program.text))
+            except ProgramError as error:
+                self.program_error = str(error)
+                log.warning("ursim: program %r not run: %s", program.name, error)
+                return
         if self.safety_mode != SAFETY_NORMAL:
             log.warning(
                 "ursim: program %r refused: robot is not in normal safety mode", program.name
             )
             return
-        self.script = ControlScript(self, program)
+        self.script = runner or ControlScript(self, program)
         self.runtime_state = PLAYING
+
+    def line_to(self, target: np.ndarray, is_pose: bool, v: float, a: float) -> bool:
+        """Start a movel to a UR pose (or to FK of joints) [m, rad]; False after a
+        protective stop (no joint path along the line, or one outside the limits)."""
+        from arm.controller.ursim.linear import LineUnreachable, line_joint_path
+
+        if self._model is None:
+            return False
+        X = _transform_from_pose(target) if is_pose else self._model.fk(target)
+        try:
+            Q, s = line_joint_path(self._model, self.arm.q.copy(), X)
+        except LineUnreachable as error:
+            log.warning("ursim: protective stop: movel: %s", error)
+            self.trigger_protective_stop()
+            return False
+        lim = self.arm.limits
+        if np.any(Q < lim.lower) or np.any(Q > lim.upper):
+            log.warning("ursim: protective stop: movel leaves the joint limits")
+            self.trigger_protective_stop()
+            return False
+        self.arm.move_l(Q, s, v, a)
+        return True
+
+    def fail_safe(self) -> None:
+        """After an internal error: the arm held where it last was valid, protective stop."""
+        if not np.all(np.isfinite(self.arm.q)):
+            self.arm.q = self._last_good_q.copy()
+        self.arm.qd[:] = 0.0
+        self.arm.qdd[:] = 0.0
+        self.arm.mode = IDLE
+        self.trigger_protective_stop()
 
     def _end_program(self, reason: str, state: int = STOPPED) -> None:
         log.info("ursim: program %r stops: %s", self.program_name, reason)
@@ -273,6 +322,10 @@ class SimController:
                 if not self.script.keep_running:
                     self._end_program("the script ended")
         self.arm.step(dt)
+        if not (np.all(np.isfinite(self.arm.q)) and np.all(np.isfinite(self.arm.qd))):
+            log.warning("ursim: protective stop: the arm state is not finite")
+            self.fail_safe()
+        self._last_good_q = self.arm.q.copy()
         self._refresh_tcp()
         if log.isEnabledFor(logging.DEBUG):
             key = (int(self.in_int[0]), int(self.out_int[0]), self.runtime_state, self.arm.mode)

@@ -12,6 +12,9 @@ limits; there are no dynamics (the arm is where its commanded trajectory says it
   defaults 0.1 s / 300: a shorter lookahead or a higher gain tracks tighter), capped so that
   large errors (targets arriving in bursts) are closed without overshooting into a limit
   cycle; accelerations stay within twice the arm's limits.
+- ``move_l``: UR ``movel``: the TCP on a straight line (:mod:`arm.controller.ursim.linear`
+  gives the joint samples) under a trapezoid on the path length, ``v`` [m/s] and ``a``
+  [m/s^2], slowed so that no joint exceeds its velocity limit.
 - ``speed_j``: ramps the joint velocity to a target with acceleration ``a`` and holds it.
 - ``stop``: joint-synchronised deceleration at ``deceleration`` [rad/s^2] to rest.
 
@@ -29,6 +32,7 @@ from arm.limits import JointLimits
 
 IDLE = "idle"
 MOVE = "movej"
+LINE = "movel"
 SERVO = "servoj"
 SPEED = "speedj"
 STOP = "stop"
@@ -87,6 +91,25 @@ def trapezoid(
     return _Profile(q0.copy(), dq / length, length, a, v_peak, t_acc, duration)
 
 
+def _scalar_trapezoid(length: float, v: float, a: float) -> _Profile:
+    if length <= v * v / a:
+        t_acc = math.sqrt(length / a)
+        return _Profile(np.zeros(6), np.zeros(6), length, a, a * t_acc, t_acc, 2.0 * t_acc)
+    return _Profile(np.zeros(6), np.zeros(6), length, a, v, v / a, length / v + v / a)
+
+
+@dataclass
+class _Line:
+    """A joint path Q (K, 6) at path lengths s (K,) run under a scalar trapezoid."""
+
+    Q: np.ndarray
+    s: np.ndarray
+    profile: _Profile
+
+    def at(self, s: float) -> np.ndarray:
+        return np.array([np.interp(s, self.s, self.Q[:, j]) for j in range(self.Q.shape[1])])
+
+
 class KinematicArm:
     """Joint state of the simulated arm and the motion it is executing.
 
@@ -110,6 +133,7 @@ class KinematicArm:
         self._servo_k = 300.0
         self._servo_acc = limits.acceleration * servo_acceleration_margin
         self._speed_target = np.zeros_like(self.q)
+        self._line: _Line | None = None
         self._speed_acc = 1.0
         self._stop_dec = 1.0
 
@@ -122,6 +146,22 @@ class KinematicArm:
         )
         self.qd[:] = 0.0
         self.mode = MOVE if self._profile is not None else IDLE
+
+    def move_l(self, Q: np.ndarray, s: np.ndarray, speed: float, acceleration: float) -> None:
+        """Run along joint samples ``Q`` (K, 6) at TCP path lengths ``s`` (K,) [m] with TCP
+        ``speed`` [m/s] and ``acceleration`` [m/s^2] (see the module docstring)."""
+        length = float(s[-1])
+        self.qd[:] = 0.0
+        if length < 1e-9:
+            self.mode = IDLE
+            return
+        slope = np.max(np.abs(np.diff(Q, axis=0)) / np.diff(s)[:, None], axis=0)  # dq/ds
+        moving = slope > 1e-12
+        v = max(float(speed), 1e-6)
+        if moving.any():
+            v = min(v, float(np.min(self.limits.velocity[moving] / slope[moving])))
+        self._line = _Line(Q, s, _scalar_trapezoid(length, v, max(float(acceleration), 1e-6)))
+        self.mode = LINE
 
     def servo_j(self, target: np.ndarray, time: float, lookahead_time: float, gain: float) -> None:
         """Set (or update) the servo target [rad], reached by the reference in ``time`` [s]."""
@@ -155,7 +195,7 @@ class KinematicArm:
     @property
     def busy(self) -> bool:
         """True while a movej or a stop is still under way."""
-        return self.mode in (MOVE, STOP)
+        return self.mode in (MOVE, LINE, STOP)
 
     # -- integration -----------------------------------------------------------------------
     def step(self, dt: float) -> None:
@@ -169,6 +209,17 @@ class KinematicArm:
             self.qd = prof.direction * sd
             if prof.t >= prof.duration - 1e-9:
                 self.q = prof.q0 + prof.direction * prof.length
+                self.qd[:] = 0.0
+                self.mode = IDLE
+        elif self.mode == LINE:
+            prof = self._line.profile
+            prof.t += dt
+            s, _, _ = prof.sample(prof.t)
+            q_new = self._line.at(s)
+            self.qd = (q_new - self.q) / dt
+            self.q = q_new
+            if prof.t >= prof.duration - 1e-9:
+                self.q = self._line.Q[-1].copy()
                 self.qd[:] = 0.0
                 self.mode = IDLE
         elif self.mode == SERVO:

@@ -1,7 +1,11 @@
 """One RTDE client connection (port 30004): setup replies, input packages, the output stream.
 
 Input recipes are numbered 1, 2, 3, ... in the order the client sets them up on this
-connection and decoded by the fields it announced. The output recipe (the last one set up) is
+connection and decoded by the fields it announced. An input field belongs to the first
+connection that sets it up until that connection closes: another connection asking for it is
+answered ``IN_USE`` (recipe id 0), as a UR controller does, so a second control client is
+refused. A malformed message is answered with a failure or dropped; it never ends the
+connection's thread. The output recipe (the last one set up) is
 streamed at its requested frequency by a thread of its own, on an absolute schedule so the
 rate does not drift; send times are recorded for jitter statistics.
 """
@@ -10,6 +14,7 @@ from __future__ import annotations
 
 import itertools
 import logging
+import math
 import socket
 import struct
 import threading
@@ -48,7 +53,12 @@ class RtdeSession:
         max_frequency: float,
         record: int = 20000,
         realtime_priority: int = 0,
+        owners: dict | None = None,
+        owners_lock: threading.Lock | None = None,
     ):
+        self._owners = {} if owners is None else owners
+        self._owners_lock = owners_lock or threading.Lock()
+        self.malformed = 0
         self.realtime_priority = realtime_priority
         self.sock = sock
         self.ctrl = ctrl
@@ -80,6 +90,9 @@ class RtdeSession:
         """Stop streaming and close the socket (idempotent)."""
         self._closed.set()
         self._stop_stream()
+        with self._owners_lock:
+            for name in [n for n, owner in self._owners.items() if owner is self]:
+                del self._owners[name]
         try:
             self.sock.shutdown(socket.SHUT_RDWR)
         except OSError:
@@ -92,6 +105,13 @@ class RtdeSession:
 
     # -- messages --------------------------------------------------------------------------
     def _handle(self, kind: int, payload: bytes) -> None:
+        try:
+            self._dispatch(kind, payload)
+        except (struct.error, ValueError, IndexError, KeyError, TypeError, OverflowError) as e:
+            self.malformed += 1
+            log.debug("ursim: malformed RTDE message %r dropped: %s", kind, e)
+
+    def _dispatch(self, kind: int, payload: bytes) -> None:
         if kind == wire.REQUEST_PROTOCOL_VERSION:
             (requested,) = struct.unpack(">H", payload[:2]) if len(payload) >= 2 else (0,)
             self._send(kind, struct.pack(">B", 1 if requested in (1, 2) else 0))
@@ -121,8 +141,17 @@ class RtdeSession:
         return [n.strip() for n in text.decode("ascii", errors="replace").split(",") if n.strip()]
 
     def _setup_outputs(self, payload: bytes) -> None:
+        if len(payload) < 8:
+            self.malformed += 1
+            self._send(wire.SETUP_OUTPUTS, b"\x00")
+            return
         (frequency,) = struct.unpack(">d", payload[:8])
         names = self._names(payload[8:])
+        if not math.isfinite(frequency):
+            self.malformed += 1
+            log.warning("ursim: output recipe refused: frequency %r", frequency)
+            self._send(wire.SETUP_OUTPUTS, b"\x00" + b",".join(b"NOT_FOUND" for _ in names))
+            return
         types = [OUTPUT_TYPES.get(n, "NOT_FOUND") for n in names]
         if "NOT_FOUND" in types or not names:
             log.warning(
@@ -147,6 +176,16 @@ class RtdeSession:
         names = self._names(payload)
         types = [INPUT_TYPES.get(n, "NOT_FOUND") for n in names]
         if "NOT_FOUND" in types or not names:
+            self._send(wire.SETUP_INPUTS, b"\x00" + ",".join(types).encode())
+            return
+        with self._owners_lock:
+            taken = [n for n in names if self._owners.get(n, self) is not self]
+            if not taken:
+                for n in names:
+                    self._owners[n] = self
+        if taken:
+            log.warning("ursim: input recipe refused, fields in use by another client: %s", taken)
+            types = ["IN_USE" if n in taken else t for n, t in zip(names, types, strict=True)]
             self._send(wire.SETUP_INPUTS, b"\x00" + ",".join(types).encode())
             return
         recipe_id = len(self._inputs) + 1

@@ -75,14 +75,25 @@ def use_realtime_priority(priority: int) -> bool:
     return True
 
 
+MAX_CONNECTIONS = 32  # open connections over the three ports; more are closed at once
+MAX_DASHBOARD_LINE = 4096  # [bytes] a longer dashboard request is answered as not understood
+
+
 def check_loopback(host: str) -> str:
-    """Return ``host`` if it is an IPv4 loopback address (127.x.y.z), else raise InvalidInput."""
+    """Return ``host`` if it is an IPv4 loopback address (127.x.y.z) or ``localhost`` (as
+    127.0.0.1), else raise InvalidInput."""
+    if host.strip().lower() == "localhost":
+        return "127.0.0.1"
     try:
         address = ipaddress.IPv4Address(host)
     except (ipaddress.AddressValueError, ValueError):
-        raise InvalidInput("host", host, "an IPv4 loopback address 127.x.y.z") from None
+        raise InvalidInput(
+            "host", host, "localhost or an IPv4 loopback address 127.x.y.z"
+        ) from None
     if not address.is_loopback:
-        raise InvalidInput("host", host, "an IPv4 loopback address 127.x.y.z (never another host)")
+        raise InvalidInput(
+            "host", host, "localhost or an IPv4 loopback address 127.x.y.z (never another host)"
+        )
     return host
 
 
@@ -123,8 +134,10 @@ class SimServer:
         self._connections: set[socket.socket] = set()
         self._sessions: list[RtdeSession] = []
         self._lock = threading.Lock()
+        self._input_owners: dict[str, RtdeSession] = {}  # input field -> the session writing it
         self._selector: selectors.BaseSelector | None = None
         self.late_ticks = 0
+        self.refused_connections = 0
         self.started = False
 
     # -- public API ----------------------------------------------------------------------
@@ -298,7 +311,11 @@ class SimServer:
         next_time = time.perf_counter()
         while not self._stop.is_set():
             with self.ctrl.lock:
-                self.ctrl.tick()
+                try:
+                    self.ctrl.tick()
+                except Exception as error:  # noqa: BLE001 - the control thread must live on
+                    log.error("ursim: control cycle failed (%s): protective stop", error)
+                    self.ctrl.fail_safe()
             next_time += period
             delay = next_time - time.perf_counter()
             if delay > 0:
@@ -323,7 +340,12 @@ class SimServer:
                 conn.setblocking(True)
                 conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
                 with self._lock:
-                    if self._stop.is_set():
+                    if self._stop.is_set() or len(self._connections) >= MAX_CONNECTIONS:
+                        if not self._stop.is_set():
+                            self.refused_connections += 1
+                            log.warning(
+                                "ursim: %d connections open: one more refused", MAX_CONNECTIONS
+                            )
                         conn.close()
                         continue
                     self._connections.add(conn)
@@ -331,9 +353,12 @@ class SimServer:
 
     def _run_connection(self, handler, conn: socket.socket) -> None:
         try:
+            conn.settimeout(None)
             handler(conn)
         except OSError:
             pass
+        except Exception as error:  # noqa: BLE001 - a bad client must not take the simulator down
+            log.warning("ursim: connection closed after an error: %s", error)
         finally:
             with self._lock:
                 self._connections.discard(conn)
@@ -344,14 +369,31 @@ class SimServer:
 
     def _serve_dashboard(self, conn: socket.socket) -> None:
         conn.sendall((dashboard.WELCOME + "\n").encode())
-        pending = b""
+        pending = bytearray()
+        scanned, skipping = 0, False
         while not self._stop.is_set():
             data = conn.recv(4096)
             if not data:
                 return
             pending += data
-            while b"\n" in pending:
-                raw, pending = pending.split(b"\n", 1)
+            while True:
+                end = pending.find(b"\n", scanned)
+                if end < 0:
+                    scanned = len(pending)
+                    if scanned > MAX_DASHBOARD_LINE:  # answer once, drop up to the newline
+                        if not skipping:
+                            conn.sendall(b"could not understand: request too long\n")
+                        pending.clear()
+                        scanned, skipping = 0, True
+                    break
+                raw = bytes(pending[:end])
+                del pending[: end + 1]
+                scanned = 0
+                if skipping or len(raw) > MAX_DASHBOARD_LINE:
+                    if not skipping:
+                        conn.sendall(b"could not understand: request too long\n")
+                    skipping = False
+                    continue
                 line = raw.decode("utf-8", errors="replace").rstrip("\r")
                 with self.ctrl.lock:
                     reply, close = dashboard.answer(
@@ -387,6 +429,8 @@ class SimServer:
             self.version,
             self.frequency,
             realtime_priority=self.options.realtime_priority,
+            owners=self._input_owners,
+            owners_lock=self._lock,
         )
         with self._lock:
             self._sessions = [s for s in self._sessions if not s._closed.is_set()]

@@ -181,6 +181,11 @@ class URSimulator:
         self.stop()
 
     @property
+    def pid(self) -> int | None:
+        """Process id of the child (None when not started): for kill and freeze tests."""
+        return None if self._process is None else self._process.pid
+
+    @property
     def running(self) -> bool:
         """True while the child process serves."""
         return self._process is not None and self._process.is_alive()

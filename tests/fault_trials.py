@@ -1,0 +1,144 @@
+"""Seeded trials: the loopback UR simulator killed (SIGKILL) or frozen (SIGSTOP) while
+``harvest-arm execute --backend ur`` runs a plan; every trial must end in a fault with the log
+and the fault report written, exit 1, one ``fault:`` line on stderr and no traceback.
+
+Used by tests/test_controller_faults.py (a few trials) and run by hand for the issue's 50::
+
+    python tests/fault_trials.py --trials 50 --seed 0 --host 127.0.0.70
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from arm.controller.demo_motion import PICK_WAYPOINTS, quintic_duration, quintic_segment
+from arm.controller.ursim import SimOptions as URSimOptions
+from arm.controller.ursim import URSimulator
+from arm.model import load_arm
+
+EXE = shutil.which("harvest-arm")
+
+
+@dataclass(frozen=True)
+class Trial:
+    """One trial's outcome."""
+
+    seed: int
+    action: str
+    delay: float
+    ok: bool
+    detail: str
+    seconds: float
+
+
+def write_plan(path: Path) -> np.ndarray:
+    """A three-segment plan (transit, approach, grasp with the gripper); returns its start."""
+    arm = load_arm("ur5e")
+    segs = []
+    for k, name in enumerate(("transit", "approach", "grasp")):
+        q_a, q_b = PICK_WAYPOINTS[k], PICK_WAYPOINTS[k + 1]
+        traj = quintic_segment(q_a, q_b, quintic_duration(q_b - q_a, arm.limits, 0.5))
+        seg = {"name": name, **traj.to_dict(rate_hz=100)}
+        if name == "grasp":
+            seg["gripper"] = "close"
+        segs.append(seg)
+    plan = {
+        "arm": "ur5e",
+        "fruits": [{"id": "a1", "status": "planned", "order": 0, "segments": segs}],
+    }
+    path.write_text(json.dumps(plan))
+    return np.asarray(PICK_WAYPOINTS[0], dtype=float)
+
+
+def run_trial(seed: int, host: str, folder: Path, timeout: float = 60.0) -> Trial:
+    """Start a simulator at the plan's start, run execute, hit the simulator once it moves."""
+    rng = np.random.default_rng(seed)
+    action = "kill" if rng.random() < 0.5 else "stop"
+    delay = float(rng.uniform(0.0, 2.5))
+    plan = folder / f"plan{seed}.json"
+    q0 = write_plan(plan)
+    log, report = folder / f"run{seed}.csv", folder / f"run{seed}.fault.json"
+    start = time.monotonic()
+    sim = URSimulator(host=host, options=URSimOptions(q0=tuple(q0))).start()
+    pid = sim.pid
+    proc = subprocess.Popen(
+        # late cycles of this shared machine must not end the trial before the fault does
+        [EXE, "execute", str(plan), "--backend", "ur", "--host", host, "--log", str(log),
+         "--max-late-cycles", "1000000", "--tracking-limit-mm", "100"],  # fmt: skip
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        deadline = time.monotonic() + 20.0
+        while np.max(np.abs(sim.actual_qd)) < 1e-3 and proc.poll() is None:
+            if time.monotonic() > deadline:
+                break
+            time.sleep(0.01)
+        time.sleep(delay)
+        os.kill(pid, signal.SIGKILL if action == "kill" else signal.SIGSTOP)
+        try:
+            out, err = proc.communicate(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            spy = shutil.which("py-spy")
+            if spy and os.environ.get("FAULT_TRIALS_DUMP"):
+                subprocess.run([spy, "dump", "--native", "--pid", str(proc.pid)], check=False)
+            proc.kill()
+            out, err = proc.communicate()
+            return Trial(seed, action, delay, False, "execute hung", time.monotonic() - start)
+    finally:
+        if action == "stop":
+            os.kill(pid, signal.SIGCONT)
+        sim.stop()
+    problems = []
+    if proc.returncode != 1:
+        problems.append(f"exit {proc.returncode}")
+    lines = [line for line in err.splitlines() if line.strip()]
+    if len(lines) != 1 or not lines[0].startswith("fault: "):
+        problems.append(f"stderr {err!r}")
+    if "Traceback" in out + err:
+        problems.append("traceback")
+    if not log.exists() or len(log.read_text().splitlines()) < 2:
+        problems.append("no log")
+    if not report.exists() or not json.loads(report.read_text())["faults"]:
+        problems.append("no fault report")
+    elif "communication" not in err and "backend" not in err:
+        problems.append(f"not a lost-controller fault: {lines[0]}")
+    detail = "; ".join(problems) or lines[0]
+    return Trial(seed, action, delay, not problems, detail, time.monotonic() - start)
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--trials", type=int, default=50)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--host", default="127.0.0.70")
+    args = parser.parse_args()
+    passed = 0
+    with tempfile.TemporaryDirectory() as tmp:
+        for k in range(args.trials):
+            trial = run_trial(args.seed + k, args.host, Path(tmp))
+            passed += trial.ok
+            print(
+                f"seed {trial.seed}: {trial.action} after {trial.delay:.2f} s: "
+                f"{'ok' if trial.ok else 'FAIL'} ({trial.seconds:.1f} s) {trial.detail}",
+                flush=True,
+            )
+    print(f"{passed}/{args.trials} trials ended in a fault with log and report, exit 1")
+    return 0 if passed == args.trials else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
