@@ -75,8 +75,21 @@ def run_trial(seed: int, host: str, folder: Path, timeout: float = 60.0) -> Tria
     pid = sim.pid
     proc = subprocess.Popen(
         # late cycles of this shared machine must not end the trial before the fault does
-        [EXE, "execute", str(plan), "--backend", "ur", "--host", host, "--log", str(log),
-         "--max-late-cycles", "1000000", "--tracking-limit-mm", "100"],  # fmt: skip
+        [
+            EXE,
+            "execute",
+            str(plan),
+            "--backend",
+            "ur",
+            "--host",
+            host,
+            "--log",
+            str(log),
+            "--max-late-cycles",
+            "1000000",
+            "--tracking-limit-mm",
+            "100",
+        ],  # fmt: skip
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,

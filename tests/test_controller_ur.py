@@ -102,7 +102,8 @@ def test_stop_ends_the_stream_and_the_arm_comes_to_rest(ur, arm):
 
     result = Executor(backend, arm, options=LOOPBACK).follow(source, traj.duration)
     assert result.status == "stopped"
-    assert result.faults[0].kind == "velocity_limit"
+    # the jump's step speed, or its acceleration when a late cycle stretched the step
+    assert result.faults[0].kind in ("velocity_limit", "acceleration_limit")
     assert result.stop.stopped_at is not None
     assert np.max(np.abs(sim.actual_qd)) < 1e-6
     assert np.max(np.abs(sim.actual_q - A)) > 0.05  # it did not finish the move

@@ -188,6 +188,11 @@ class Executor:
         if not report.ok:
             return self._refused("preflight failed: " + "; ".join(report.reasons), report)
         table = TargetTable(traj, self.arm, self.guard, self.backend.period)
+        if getattr(self.backend, "runs_programs", False):
+            if table.first_bad < table.n:
+                kind, message = table.bad
+                return self._refused(f"{kind}: {message}", report)
+            return self._run_program(table, report)
         return self._stream(
             lambda q0: (table, TableCommands(table, self.guard, q0), table.q[-1]),
             table.duration,
@@ -388,6 +393,151 @@ class Executor:
         )
         return self._result("completed", reason, rec, (), None, late, report)
 
+    def _run_program(self, table: TargetTable, report) -> ExecutionResult:
+        """Script mode: the whole table runs on the controller; this loop only monitors.
+
+        Every monitoring cycle (``backend.monitor_period``) it reads the state and the row the
+        program executes, and stops the arm (``backend.stop``) on the same faults as the
+        stream: an arm-reported stop, stale state, a tracking error against the row the arm
+        should be on (``lead`` behind the executing row), a late monitoring cycle (longer than
+        ``late_factor`` monitoring periods and the backend's ``monitor_late_after``: a late
+        monitor delays detection, never the motion), a state older than ``stale_cycles``
+        monitoring cycles and the backend's ``monitor_stale_after`` or a program that ended
+        early.
+        """
+        o, backend = self.options, self.backend
+        if self._latched is not None:
+            return self._refused(
+                f"fault latched ({self._latched.kind}): call resume() first", report
+            )
+        try:
+            backend.connect()
+            state = backend.read_state()
+        except Exception as error:  # noqa: BLE001 - any backend failure refuses, never raises
+            return self._refused(f"backend: {_one_line(error)}", report)
+        if state.faults:
+            return self._refused(f"arm reports {', '.join(state.faults)}: resume first", report)
+        offset = float(np.max(np.abs(state.q - table.q[0])))
+        if offset > o.start_tolerance:
+            return self._refused(
+                f"arm is {offset:.4f} rad from the trajectory start "
+                f"(> {o.start_tolerance} rad): move there first",
+                report,
+            )
+        period, monitor = backend.period, backend.monitor_period
+        # rows the arm's state trails the executing row (0: both sampled in the same cycle)
+        lag = getattr(backend, "row_lag", None)
+        if lag is None:
+            lag = int(round((backend.command_latency if o.lead is None else o.lead) / period))
+        rec = _Recorder(self.arm.dof, int((table.duration + o.settle_timeout) / monitor) + 64)
+        tcp = TcpPoint(self.arm)
+        clock = time.thread_time
+        q_end = table.q[-1]
+        late_after = max(o.late_factor * monitor, getattr(backend, "monitor_late_after", 0.0))
+        try:
+            backend.start_table(table.q)
+        except Exception as error:  # noqa: BLE001 - nothing moved: a refusal
+            return self._refused(f"backend: {_one_line(error)}", report)
+        stale_after = getattr(backend, "monitor_stale_after", 0.0)
+        t0 = prev_start = last_state_time = ended_at = fault = fresh_at = None
+        t, stale, late, k, calm = 0.0, 0, 0, -1, 0
+        while True:
+            try:
+                t_start = backend.init_period()
+                c0 = clock()
+                state, row_before, row, playing = backend.sample()
+            except Exception as error:  # noqa: BLE001 - a backend failure is a fault
+                fault = Fault(fk.BACKEND_ERROR, f"backend failed: {_one_line(error)}", t)
+                return self._stop(fault, rec, t0 or 0.0, t, state, late, report)
+            k += 1
+            t0 = t_start if t0 is None else t0
+            t = t_start - t0
+            cycle_dt = math.nan if prev_start is None else t_start - prev_start
+            prev_start = t_start
+            if k >= o.watchdog_grace and cycle_dt > late_after:
+                late += 1
+                if late > o.max_late_cycles and fault is None:
+                    fault = Fault(
+                        fk.LATE_CYCLE,
+                        f"monitoring cycle took {cycle_dt * 1e3:.2f} ms (period "
+                        f"{monitor * 1e3:.2f} ms): stop",
+                        t,
+                    )
+            fresh = state.connected and state.time != last_state_time
+            last_state_time = state.time
+            stale = 0 if fresh else stale + 1
+            fresh_at = t if fresh or fresh_at is None else fresh_at
+            if fault is None and stale >= o.stale_cycles and t - fresh_at > stale_after:
+                fault = Fault(
+                    fk.COMMUNICATION_LOST,
+                    f"no fresh arm state for {stale} monitoring cycles "
+                    f"({(t - fresh_at) * 1e3:.0f} ms): communication lost",
+                    t,
+                )
+            if fault is None and state.faults:
+                fault = _arm_fault(state, t)
+            done = row >= table.n
+            if fault is None and not playing and not done:
+                fault = Fault(
+                    fk.BACKEND_ERROR,
+                    f"the trajectory program ended at row {row} of {table.n}",
+                    t,
+                )
+            p_act = tcp(state.q)
+            e_q = e_p = math.inf
+            # the client's getters are not read from one package: the state belongs to one of
+            # the rows executed from before to after it was read, give or take a cycle
+            for r in range(min(row_before, row) - 1, max(row_before, row) + 2):
+                r = table.n - 1 if r >= table.n else min(max(r - lag, 0), table.n - 1)
+                dx, dy, dz = table.p[r] - p_act
+                e = math.sqrt(dx * dx + dy * dy + dz * dz)
+                if e < e_p:
+                    i, e_p = r, e
+                    e_q = float(np.max(np.abs(table.q[r] - state.q)))
+            if fault is None and fresh:
+                if e_q > o.tracking_limit_joint or e_p > o.tracking_limit_tcp:
+                    fault = Fault(
+                        fk.TRACKING_ERROR,
+                        f"tracking error {e_q:.4f} rad / {e_p * 1e3:.2f} mm above the limits "
+                        f"{o.tracking_limit_joint} rad / {o.tracking_limit_tcp * 1e3:.1f} mm",
+                        t,
+                    )
+            j = min(max(row, 0), table.n - 1)
+            rec.add(
+                t, PHASE_TRACK, table.q[i], table.qd[i], table.qdd[i], table.q[j], state,
+                table.p[i], p_act, cycle_dt, clock() - c0,
+            )  # fmt: skip
+            if fault is not None:
+                return self._stop(fault, rec, t0, t, state, late, report)
+            if done:
+                ended_at = t if ended_at is None else ended_at
+                near = (
+                    fresh
+                    and float(np.max(np.abs(state.q - q_end))) <= o.settle_tolerance
+                    and float(np.max(np.abs(state.qd))) < 10 * o.rest_speed
+                )
+                calm = calm + 1 if near else 0
+                if t > ended_at + o.settle_timeout or (
+                    t > ended_at + o.hold and calm >= o.settle_cycles
+                ):
+                    break
+            try:
+                backend.wait_period(t_start)
+            except Exception as error:  # noqa: BLE001 - a backend failure is a fault
+                fault = Fault(fk.BACKEND_ERROR, f"backend failed: {_one_line(error)}", t)
+                return self._stop(fault, rec, t0, t, state, late, report)
+        try:
+            backend.finish()
+        except Exception as error:  # noqa: BLE001 - the program is over; report, do not raise
+            log.warning("ending the program: %s", error)
+        error = float(np.max(np.abs(state.q - q_end)))
+        reason = (
+            "ran to the end"
+            if error <= o.settle_tolerance
+            else f"ran to the end; {error:.4f} rad from the end point after {o.settle_timeout} s"
+        )
+        return self._result("completed", reason, rec, (), None, late, report)
+
     def _stop(self, fault, rec, t0, t_detect, state, late, report) -> ExecutionResult:
         """Stop in the detecting cycle, then follow the arm until it is at rest.
 
@@ -406,7 +556,9 @@ class Executor:
             stop_error = _one_line(error)
             log.info("stop failed: %s", stop_error)  # the result's stop_overrun fault says so
         latency = backend.command_latency if o.lead is None else o.lead
-        bound = t_detect + latency + backend.period + speed / o.deceleration
+        cycle = getattr(backend, "monitor_period", backend.period)
+        # the stop acts after the command latency; rest is seen within two cycles after it
+        bound = t_detect + latency + 2 * cycle + speed / o.deceleration
         deadline = bound + o.stop_timeout
         stopped_at = None
         last_time = state.time

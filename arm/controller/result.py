@@ -164,7 +164,7 @@ class StopInfo:
         speed_at_detection: largest measured joint speed then [rad/s].
         deceleration: deceleration requested of the leading joint [rad/s^2].
         stopped_at: first cycle at which the arm was measured at rest [s], or None.
-        bound: detected_at + one period + speed_at_detection / deceleration [s].
+        bound: detected_at + command latency + two cycles + speed_at_detection / deceleration [s].
     """
 
     detected_at: float

@@ -36,6 +36,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("plan", help="plan JSON (from `harvest-arm plan`) or trajectory JSON")
     p.add_argument("--backend", choices=["sim", "ur"], default="sim")
     p.add_argument("--host", default="127.0.0.1", help="UR controller address (ur backend)")
+    p.add_argument(
+        "--ur-mode",
+        choices=["stream", "script"],
+        default="stream",
+        help="ur: stream a servoJ target every cycle from this PC, or upload each segment as "
+        "a URScript servoj table that the controller runs while this PC monitors (for a "
+        "loaded PC)",
+    )
     p.add_argument("--arm", default=None, help="arm (default: the plan's, else ur5e)")
     p.add_argument(
         "--mode", choices=["dynamic", "kinematic"], default="dynamic", help="sim arm model"
@@ -326,16 +334,16 @@ def run_execute(args: argparse.Namespace) -> int:
         )
     else:
         from arm.controller.ur import URBackend, UROptions
+        from arm.controller.ur_script import URScriptBackend
 
-        backend = URBackend(
-            args.host,
-            options=UROptions(
-                frequency=args.rate,
-                lookahead=args.lookahead,
-                gain=args.gain,
-                watchdog_hz=watchdog or None,
-            ),
+        ur_options = UROptions(
+            frequency=args.rate,
+            lookahead=args.lookahead,
+            gain=args.gain,
+            watchdog_hz=watchdog or None,
         )
+        kind = URScriptBackend if args.ur_mode == "script" else URBackend
+        backend = kind(args.host, options=ur_options)
     factory, note = collision_checks(arm, plan, skip=args.no_scene)
     _set_rt_priority(args.rt_priority)
     from contextlib import nullcontext

@@ -17,7 +17,7 @@ import numpy as np
 
 from arm.controller.ursim.control_script import ControlScript
 from arm.controller.ursim.motion import IDLE, KinematicArm
-from arm.controller.ursim.program_runner import ProgramError, ProgramRunner, parse_body
+from arm.controller.ursim.program_runner import ProgramRunner
 from arm.controller.ursim.script_text import Program
 from arm.controller.ursim.variables import N_REGISTERS, OUTPUT_TYPES
 from arm.limits import JointLimits
@@ -119,6 +119,7 @@ class SimController:
         self._watchdog_register = 0
         self._register_written_at: dict[int, float] = {}
         self.watchdog_fired = 0
+        self.stream_held_until = 0.0  # time.monotonic() before which no RTDE data is sent
         self._scheduled: list[tuple[float, str]] = []
         self._tcp_cache: tuple[bytes, np.ndarray, np.ndarray] | None = None
         self._refresh_tcp()
@@ -163,12 +164,11 @@ class SimController:
         self.program_error = ""
         runner = None
         if not program.is_control_script:
-            try:
-                runner = ProgramRunner(self, parse_body(program.text))
-            except ProgramError as error:
-                self.program_error = str(error)
-                log.warning("ursim: program %r not run: %s", program.name, error)
+            if program.ops is None:
+                self.program_error = program.error or "not parsed"
+                log.warning("ursim: program %r not run: %s", program.name, self.program_error)
                 return
+            runner = ProgramRunner(self, program.ops)
         if self.safety_mode != SAFETY_NORMAL:
             log.warning(
                 "ursim: program %r refused: robot is not in normal safety mode", program.name

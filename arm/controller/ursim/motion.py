@@ -250,6 +250,10 @@ class KinematicArm:
 
     def _step_servo(self, dt: float) -> None:
         qd_old = self.qd
+        # the correction closes the error at the step's start; the feedforward carries the
+        # arm along the reference's motion (measured after the ref moved, the error would
+        # count that motion twice and the arm would lead the reference by a cycle)
+        error = self._servo_ref - self.q
         if self._servo_remaining > 0.0:
             step = min(dt, self._servo_remaining)
             self._servo_ref = self._servo_ref + self._servo_velocity * step
@@ -260,7 +264,6 @@ class KinematicArm:
         else:
             feedforward = np.zeros_like(self.q)
         k = min(self._servo_k, 1.0 / dt)
-        error = self._servo_ref - self.q
         # proportional correction, never faster than what half the acceleration budget can
         # brake to rest within the error: no limit cycle when the targets come in bursts
         magnitude = np.minimum(k * np.abs(error), np.sqrt(self._servo_acc * np.abs(error)))

@@ -37,9 +37,7 @@ _SERVOJ = re.compile(
     rf"\s*({_NUM})\s*\)$"
 )
 _MOVEJ = re.compile(rf"^movej\(\s*{_LIST}\s*,\s*a\s*=\s*({_NUM})\s*,\s*v\s*=\s*({_NUM})\s*\)$")
-_MOVEL = re.compile(
-    rf"^movel\(\s*(p?){_LIST}\s*,\s*a\s*=\s*({_NUM})\s*,\s*v\s*=\s*({_NUM})\s*\)$"
-)
+_MOVEL = re.compile(rf"^movel\(\s*(p?){_LIST}\s*,\s*a\s*=\s*({_NUM})\s*,\s*v\s*=\s*({_NUM})\s*\)$")
 _STOPJ = re.compile(rf"^stopj\(\s*({_NUM})\s*\)$")
 _SLEEP = re.compile(rf"^sleep\(\s*({_NUM})\s*\)$")
 _WRITE = re.compile(r"^write_output_integer_register\(\s*(\d+)\s*,\s*(-?\d+)\s*\)$")

@@ -244,11 +244,13 @@ class RtdeSession:
             while self._streaming.is_set():
                 with ctrl.lock:
                     values = list(chain(g() for g in getters))
+                    held = time.monotonic() < ctrl.stream_held_until
                 message = wire.frame(wire.DATA_PACKAGE, fmt.pack(1, *values))
                 with lock:
                     if not self._streaming.is_set():
                         break
-                    self.sock.sendall(message)
+                    if not held:
+                        self.sock.sendall(message)
                 now = time.perf_counter()
                 self.send_times.append(now)
                 next_time += period

@@ -60,6 +60,8 @@ class Program:
     register_offset: int = 0
     path: list[PathWaypoint] = field(default_factory=list)
     unsupported: list[str] = field(default_factory=list)
+    ops: list | None = None  # statements of a straight-line program (program_runner)
+    error: str = ""  # why such a program cannot run
 
     @property
     def is_control_script(self) -> bool:
@@ -96,6 +98,14 @@ def parse_program(text: str) -> Program:
     offset = _INT_OFFSET.search(text)
     if offset:
         program.register_offset = int(offset.group(1))
+    if program.name != CONTROL_SCRIPT_NAME:
+        from arm.controller.ursim.program_runner import ProgramError, parse_body
+
+        try:
+            program.ops = parse_body(text)
+        except ProgramError as error:
+            program.error = str(error)
+        return program
     start = text.find(_PATH_MARK)
     if start < 0:
         return program

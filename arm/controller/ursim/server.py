@@ -288,6 +288,37 @@ class SimServer:
         """Threads the simulator currently runs (0 after :meth:`stop`)."""
         return sum(t.is_alive() for t in self._threads)
 
+    def nudge(self, joint: int, offset: float) -> None:
+        """Shift joint ``joint`` by ``offset`` [rad] at once (test: a tracking fault)."""
+        with self.ctrl.lock:
+            self.ctrl.arm.q[joint] += offset
+            self.ctrl.arm._servo_ref[joint] += offset
+
+    def hold_stream(self, seconds: float) -> None:
+        """No RTDE data package is sent for ``seconds`` [s] (test: a lost link)."""
+        with self.ctrl.lock:
+            self.ctrl.stream_held_until = time.monotonic() + seconds
+
+    def health(self) -> dict:
+        """Threads, open connections, refused connections, malformed RTDE messages and the
+        resident memory of this process [bytes]."""
+        rss = 0
+        try:
+            with open("/proc/self/statm") as handle:
+                rss = int(handle.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+        except (OSError, ValueError, IndexError):
+            pass
+        with self._lock:
+            sessions = list(self._sessions)
+            open_connections = len(self._connections)
+        return {
+            "threads": threading.active_count(),
+            "connections": open_connections,
+            "refused_connections": self.refused_connections,
+            "malformed": sum(s.malformed for s in sessions),
+            "rss_bytes": rss,
+        }
+
     # -- threads -------------------------------------------------------------------------
     def _spawn(self, target, name: str, *args) -> threading.Thread:
         thread = threading.Thread(target=target, name=name, args=args, daemon=True)

@@ -45,6 +45,9 @@ _CALLABLE = frozenset(
         "clear_faults",
         "stream_intervals",
         "thread_count",
+        "nudge",
+        "hold_stream",
+        "health",
     }
 )
 _context_lock = threading.Lock()
@@ -269,3 +272,15 @@ class URSimulator:
     def thread_count(self) -> int:
         """Threads the simulator runs inside its process."""
         return self._request("call", "thread_count")
+
+    def nudge(self, joint: int, offset: float) -> None:
+        """Shift joint ``joint`` (0-based) by ``offset`` [rad] at once (a tracking fault)."""
+        self._request("call", "nudge", int(joint), float(offset))
+
+    def hold_stream(self, seconds: float) -> None:
+        """Send no RTDE data for ``seconds`` [s] while the arm runs on (a lost link)."""
+        self._request("call", "hold_stream", float(seconds))
+
+    def health(self) -> dict:
+        """Threads, open connections, refused connections, malformed messages, RSS [bytes]."""
+        return self._request("call", "health")

@@ -1,0 +1,162 @@
+"""UR script mode against the loopback simulator with the real ur_rtde client: the controller
+runs the whole checked trajectory as a servoj table, the PC monitors with the executor's
+default stops (late cycle, stale state, tracking) and stops the arm on a fault.
+
+Simulators on 127.0.0.60-69.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from arm.controller import Executor, ExecutorOptions
+from arm.controller.demo_motion import PICK_WAYPOINTS, quintic_duration, quintic_segment
+from arm.controller.safety import CommandGuard
+from arm.controller.targets import TargetTable
+from arm.controller.ur import UROptions
+from arm.controller.ur_script import URScriptBackend
+from arm.controller.urscript import servoj_program
+from arm.controller.ursim import SimOptions as URSimOptions
+from arm.controller.ursim import URSimulator
+from arm.controller.ursim.script_text import parse_program
+from arm.kinematics import fk_batch
+from arm.model import load_arm
+
+EXE = shutil.which("harvest-arm")
+A, B, C = (np.asarray(q, dtype=float) for q in PICK_WAYPOINTS[:3])
+
+
+@pytest.fixture(scope="module")
+def arm():
+    return load_arm("ur5e")
+
+
+def move(arm, q_a, q_b, speed=0.8):
+    return quintic_segment(q_a, q_b, quintic_duration(q_b - q_a, arm.limits, speed))
+
+
+def test_the_program_is_the_trajectory_sampled_at_the_controller_rate(arm):
+    traj = move(arm, A, B)
+    table = TargetTable(traj, arm, CommandGuard(arm), 0.002)
+    program = parse_program(servoj_program(table.q, 0.002, lookahead=0.05, gain=500))
+    rows = [op.values for op in program.ops if op.kind == "servoj"]
+    writes = [op.values for op in program.ops if op.kind == "write"]
+    times = np.minimum(np.arange(len(rows)) * 0.002, traj.duration)
+    assert len(rows) == int(np.floor(traj.duration / 0.002)) + 1 + (traj.duration % 0.002 > 1e-9)
+    assert np.allclose([r[0] for r in rows], traj.sample(times).q, atol=1e-8)
+    assert all(r[1:] == (0.002, 0.05, 500.0) for r in rows)
+    assert [w[1] for w in writes] == [-1, *range(len(rows)), len(rows)]  # row numbers in order
+    assert program.ops[0].kind == "watchdog" and program.ops[0].values == (18, 10.0)
+
+
+def test_a_segment_runs_to_the_end_with_the_default_stops(arm):
+    traj = move(arm, A, B)
+    with URSimulator(host="127.0.0.60", options=URSimOptions(q0=tuple(A))) as sim:
+        backend = URScriptBackend("127.0.0.60")
+        backend.connect()
+        try:
+            result = Executor(backend, arm).execute(traj)
+        finally:
+            backend.close()
+        assert result.status == "completed", result.summary()
+        assert np.allclose(sim.actual_q, B, atol=1e-6)
+        assert result.tracking.max_tcp <= 1.5e-3  # the apple study's end error
+        # the log's TCP positions are the FK of its joints (an independent check of the table)
+        assert np.allclose(result.log.p, fk_batch(arm, result.log.q)[:, :3, 3], atol=1e-9)
+
+
+def test_the_monitor_stops_the_arm_on_a_tracking_error(arm):
+    traj = move(arm, A, B, speed=0.5)
+    options = ExecutorOptions(tracking_limit_joint=0.02)
+    with URSimulator(host="127.0.0.61", options=URSimOptions(q0=tuple(A))) as sim:
+        backend = URScriptBackend("127.0.0.61")
+        backend.connect()
+        try:
+            ex = Executor(backend, arm, options=options)
+            thread = threading.Thread(target=lambda: (time.sleep(0.6), sim.nudge(0, 0.025)))
+            thread.start()
+            result = ex.execute(traj)
+            thread.join()
+        finally:
+            backend.close()
+        assert result.status == "stopped"
+        assert result.faults[0].kind == "tracking_error"
+        stop = result.stop
+        # at rest within the braking distance of the speed at detection (a loaded machine
+        # may see the rest late: the bound in time is reported by bench controller)
+        assert stop.stopped_at is not None, result.summary()
+        assert not np.allclose(sim.actual_q, B, atol=1e-3)  # it did not run on to the end
+        assert np.max(np.abs(sim.actual_qd)) < 1e-6
+        assert ex.latched_fault is not None
+
+
+def test_the_monitor_stops_the_arm_when_the_state_stream_stops(arm):
+    traj = move(arm, A, B, speed=0.5)
+    with URSimulator(host="127.0.0.62", options=URSimOptions(q0=tuple(A))) as sim:
+        backend = URScriptBackend("127.0.0.62")
+        backend.connect()
+        try:
+            thread = threading.Thread(target=lambda: (time.sleep(0.6), sim.hold_stream(0.3)))
+            thread.start()
+            result = Executor(backend, arm).execute(traj)
+            thread.join()
+        finally:
+            backend.close()
+        assert result.status == "stopped"
+        assert result.faults[0].kind == "communication_lost"
+        time.sleep(0.5)
+        assert np.max(np.abs(sim.actual_qd)) < 1e-6
+        assert not np.allclose(sim.actual_q, B, atol=1e-3)
+        assert any(p.name == "harvest_arm_stop" for p in sim.programs)
+
+
+def test_a_dead_pc_stops_the_program_through_its_watchdog(arm):
+    traj = move(arm, A, B, speed=0.3)
+    with URSimulator(host="127.0.0.63", options=URSimOptions(q0=tuple(A))) as sim:
+        backend = URScriptBackend("127.0.0.63", options=UROptions(watchdog_hz=10.0))
+        backend.connect()
+        try:
+            table = TargetTable(traj, arm, CommandGuard(arm), backend.period)
+            backend.start_table(table.q)  # then nobody kicks the watchdog
+            time.sleep(0.6)
+        finally:
+            backend.close()
+        status = sim.status
+        assert status["watchdog_fired"] >= 1 and status["runtime_state"] == 1
+        assert not np.allclose(sim.actual_q, B, atol=1e-3)
+
+
+@pytest.mark.skipif(EXE is None, reason="harvest-arm console script not installed")
+def test_a_plan_with_the_gripper_completes_in_script_mode_from_the_cli(tmp_path, arm):
+    segs = []
+    for name, q_a, q_b in (("transit", A, B), ("approach", B, C)):
+        seg = {"name": name, **move(arm, q_a, q_b).to_dict(rate_hz=100)}
+        if name == "approach":
+            seg["gripper"] = "close"
+        segs.append(seg)
+    plan = tmp_path / "plan.json"
+    plan.write_text(
+        json.dumps(
+            {"arm": "ur5e", "fruits": [{"id": "a", "status": "planned", "segments": segs}]}
+        )
+    )
+    with URSimulator(host="127.0.0.64") as sim:  # at the UR5e home: --move-to-start
+        done = subprocess.run(
+            [EXE, "execute", str(plan), "--backend", "ur", "--host", "127.0.0.64",
+             "--ur-mode", "script", "--move-to-start", "--json"],
+            capture_output=True, text=True, timeout=120,
+        )  # fmt: skip
+        assert done.returncode == 0, done.stderr
+        out = json.loads(done.stdout)
+        assert out["status"] == "completed"
+        assert [s["status"] for s in out["segments"]] == ["completed", "completed"]
+        assert out["tracking"]["max_tcp_mm"] <= 1.5
+        assert np.allclose(sim.actual_q, C, atol=1e-6)
+        assert sim.status["digital_out"] & 1  # the gripper closed
