@@ -55,10 +55,12 @@ class RtdeSession:
         realtime_priority: int = 0,
         owners: dict | None = None,
         owners_lock: threading.Lock | None = None,
+        stats: dict | None = None,
     ):
         self._owners = {} if owners is None else owners
+        self.stats = stats if stats is not None else {"malformed": 0}
         self._owners_lock = owners_lock or threading.Lock()
-        self.malformed = 0
+
         self.realtime_priority = realtime_priority
         self.sock = sock
         self.ctrl = ctrl
@@ -108,7 +110,7 @@ class RtdeSession:
         try:
             self._dispatch(kind, payload)
         except (struct.error, ValueError, IndexError, KeyError, TypeError, OverflowError) as e:
-            self.malformed += 1
+            self.stats["malformed"] += 1
             log.debug("ursim: malformed RTDE message %r dropped: %s", kind, e)
 
     def _dispatch(self, kind: int, payload: bytes) -> None:
@@ -142,13 +144,13 @@ class RtdeSession:
 
     def _setup_outputs(self, payload: bytes) -> None:
         if len(payload) < 8:
-            self.malformed += 1
+            self.stats["malformed"] += 1
             self._send(wire.SETUP_OUTPUTS, b"\x00")
             return
         (frequency,) = struct.unpack(">d", payload[:8])
         names = self._names(payload[8:])
         if not math.isfinite(frequency):
-            self.malformed += 1
+            self.stats["malformed"] += 1
             log.warning("ursim: output recipe refused: frequency %r", frequency)
             self._send(wire.SETUP_OUTPUTS, b"\x00" + b",".join(b"NOT_FOUND" for _ in names))
             return

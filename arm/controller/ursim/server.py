@@ -134,6 +134,7 @@ class SimServer:
         self._connections: set[socket.socket] = set()
         self._sessions: list[RtdeSession] = []
         self._lock = threading.Lock()
+        self._stats = {"malformed": 0}  # malformed RTDE messages over all connections
         self._input_owners: dict[str, RtdeSession] = {}  # input field -> the session writing it
         self._selector: selectors.BaseSelector | None = None
         self.late_ticks = 0
@@ -309,13 +310,12 @@ class SimServer:
         except (OSError, ValueError, IndexError):
             pass
         with self._lock:
-            sessions = list(self._sessions)
             open_connections = len(self._connections)
         return {
             "threads": threading.active_count(),
             "connections": open_connections,
             "refused_connections": self.refused_connections,
-            "malformed": sum(s.malformed for s in sessions),
+            "malformed": self._stats["malformed"],
             "rss_bytes": rss,
         }
 
@@ -462,6 +462,7 @@ class SimServer:
             realtime_priority=self.options.realtime_priority,
             owners=self._input_owners,
             owners_lock=self._lock,
+            stats=self._stats,
         )
         with self._lock:
             self._sessions = [s for s in self._sessions if not s._closed.is_set()]
