@@ -52,12 +52,22 @@ class Workspace:
         object.__setattr__(self, "upper", upper)
 
     @classmethod
-    def around_arm(cls, arm: ArmModel, margin: float = 0.1) -> Workspace:
-        """A cube of half-width reach + ``margin`` [m] about the base (reach from the chain)."""
+    def around_arm(
+        cls, arm: ArmModel, margin: float = 0.1, *, floor: float | None = None
+    ) -> Workspace:
+        """A cube of half-width reach + ``margin`` [m] about the base (reach from the chain),
+        cut at height ``floor`` [m] (the ground: the TCP stays above it) when given."""
         C = arm.chain.C
         reach = float(np.sum(np.linalg.norm(C[1:, :3, 3], axis=1)))
         reach += float(np.linalg.norm(arm.X_FT[:3, 3])) + margin
-        return cls(np.full(3, -reach), np.full(3, reach))
+        lower = np.full(3, -reach)
+        if floor is not None:
+            if not (math.isfinite(floor) and -reach < floor < reach):
+                raise InvalidInput(
+                    "workspace.floor", floor, f"a height in (-{reach:.3f}, {reach:.3f}) m"
+                )
+            lower[2] = floor
+        return cls(lower, np.full(3, reach))
 
     def contains(self, p_BT: np.ndarray) -> np.ndarray:
         """True where the point(s) [m], shape (3,) or (N, 3), lie in the box."""

@@ -494,6 +494,7 @@ class URBackend(ArmBackend):
         import rtde_io
 
         start = time.monotonic()
+        probe(self.host, self.options.connect_timeout)  # the client would hang on a frozen one
         io = rtde_io.RTDEIOInterface(self.host)
         try:
             if not io.setStandardDigitalOut(self.options.gripper_output, bool(closed)):
@@ -521,6 +522,7 @@ class URBackend(ArmBackend):
     def _reupload(self, timeout: float = 5.0) -> None:
         """Upload the control script again and wait until it plays (then the watchdog)."""
         control, _ = self._need()
+        probe(self.host, self.options.connect_timeout)  # the client would hang on a frozen one
         control.reuploadScript()
         deadline = time.monotonic() + timeout
         while not control.isProgramRunning():

@@ -64,7 +64,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--workspace",
         default=None,
-        help="TCP box 'xmin,ymin,zmin,xmax,ymax,zmax' [m] (default: a cube around the arm)",
+        help="TCP box 'xmin,ymin,zmin,xmax,ymax,zmax' [m] (default: a cube of the arm's reach "
+        "cut at the scene's ground plane)",
     )
     p.add_argument(
         "--max-late-cycles",
@@ -110,11 +111,35 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.set_defaults(run=run_execute)
 
 
-def _workspace(text: str | None, arm):
+def scene_floor(plan) -> float | None:
+    """Height [m] of the ground in the plan's scene (the highest plane whose outward normal
+    points up within 25 degrees, taken where it passes above the base), or None."""
+
+    if not plan.scene:
+        return None
+    from planning import load_scene
+
+    path = Path(plan.scene)
+    if not path.is_absolute() and plan.path is not None and (plan.path.parent / path).exists():
+        path = plan.path.parent / path
+    if not path.exists():
+        return None
+    heights = []
+    for o in load_scene(path).obstacles:
+        if o.type != "plane":
+            continue
+        n, p0 = o.X_BO[:3, 2], o.X_BO[:3, 3]
+        if n[2] > math.cos(math.radians(25)):
+            heights.append(float(n @ p0) / float(n[2]))  # where it crosses the base's z axis
+    return max(heights) if heights else None
+
+
+def _workspace(text: str | None, arm, plan=None):
     from arm.controller import Workspace
 
     if text is None:
-        return Workspace.around_arm(arm)
+        floor = None if plan is None else scene_floor(plan)
+        return Workspace.around_arm(arm, floor=floor)
     parts = text.replace(",", " ").split()
     try:
         values = [float(v) for v in parts]
@@ -314,7 +339,7 @@ def run_execute(args: argparse.Namespace) -> int:
         deceleration=args.deceleration,
         tracking_limit_tcp=args.tracking_limit_mm * 1e-3,
         tracking_limit_joint=args.tracking_limit_rad,
-        workspace=_workspace(args.workspace, arm),
+        workspace=_workspace(args.workspace, arm, None if args.no_scene else plan),
         max_late_cycles=args.max_late_cycles,
         stale_cycles=args.stale_cycles,
     )
