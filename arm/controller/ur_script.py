@@ -138,7 +138,9 @@ class URScriptBackend(ArmBackend):
             self.command_latency = 2 * self.period
         try:
             if self._receive is None:
-                self._receive = rtde_receive.RTDEReceiveInterface(self.host, 1.0 / self.period)
+                # the state at the monitoring rate: a loaded PC has less to read
+                rate = min(1.0 / self.period, 1.0 / self.monitor_period)
+                self._receive = rtde_receive.RTDEReceiveInterface(self.host, rate)
             if self._io is None:
                 self._io = rtde_io.RTDEIOInterface(self.host)
         except RuntimeError as error:

@@ -469,6 +469,41 @@ def _set_rt_priority(priority: int) -> str:
     return f"SCHED_FIFO priority {priority}"
 
 
+def _run_sim(args, arm, motion, core, period: float, make_row) -> tuple[list, list]:
+    """Executions against the simulated arm in this process, paced to wall time."""
+    from arm.controller import Executor, ExecutorOptions, SimOptions, SimulatedArm
+    from arm.controller.busy import busy_processes
+
+    rows, runs = [], []
+    with busy_processes(args.load, core):
+        if args.load:
+            import time
+
+            time.sleep(0.5)  # let the busy processes start spinning
+        for r in range(args.repeats):
+            sim = SimulatedArm(
+                arm,
+                q0=motion.q_start,
+                options=SimOptions(mode=args.mode, period=period, realtime=True),
+            )
+            executor = Executor(
+                sim,
+                arm,
+                options=ExecutorOptions(
+                    max_late_cycles=10**9,
+                    stale_cycles=10**9,
+                    tracking_limit_joint=1e9,
+                    tracking_limit_tcp=1e9,
+                    hold=0.0,
+                ),
+            )
+            result = executor.execute(motion)
+            run = _run_figures(result, period)
+            runs.append(run)
+            rows.append(make_row(f"run {r + 1}", run))
+    return rows, runs
+
+
 def _run_figures(result, period: float) -> dict:
     """Cycle-time and CPU figures of one benchmark run."""
     import numpy as np
@@ -532,6 +567,14 @@ def register_bench(topics: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--mode", choices=["dynamic", "kinematic"], default="dynamic")
     p.add_argument(
+        "--backend",
+        choices=["sim", "ur"],
+        default="sim",
+        help="sim: the simulated arm in this process (stops relaxed: timing only); ur: the "
+        "loopback UR simulator on another core, the executor's default stops",
+    )
+    p.add_argument("--ur-mode", choices=["stream", "script"], default="stream")
+    p.add_argument(
         "--rt-priority",
         type=int,
         default=0,
@@ -545,8 +588,6 @@ def register_bench(topics: argparse._SubParsersAction) -> None:
 def run_bench(args: argparse.Namespace) -> int:
 
     from arm.benchmark import format_table, median, pin_to_one_core, write_json
-    from arm.controller import Executor, ExecutorOptions, SimOptions, SimulatedArm
-    from arm.controller.busy import busy_processes
     from arm.controller.demo_motion import picking_motion
     from arm.model import load_arm
 
@@ -563,47 +604,35 @@ def run_bench(args: argparse.Namespace) -> int:
     if args.seconds > motion.duration:  # slower, never faster than the picking motion
         motion = motion.time_scaled(args.seconds / motion.duration)
     period = 1.0 / args.rate
-    rows, runs = [], []
-    with busy_processes(args.load, core):
-        if args.load:
-            import time
 
-            time.sleep(0.5)  # let the busy processes start spinning
-        for r in range(args.repeats):
-            sim = SimulatedArm(
-                arm,
-                q0=motion.q_start,
-                options=SimOptions(mode=args.mode, period=period, realtime=True),
-            )
-            executor = Executor(
-                sim,
-                arm,
-                options=ExecutorOptions(
-                    max_late_cycles=10**9,
-                    stale_cycles=10**9,
-                    tracking_limit_joint=1e9,
-                    tracking_limit_tcp=1e9,
-                    hold=0.0,
-                ),
-            )
-            result = executor.execute(motion)
-            run = _run_figures(result, period)
-            runs.append(run)
-            rows.append(
-                [f"run {r + 1}", run["cycles"], run["p50_ms"], run["p99_ms"], run["max_ms"],
-                 run["late"], run["cpu_p50_ms"], run["cpu_p99_ms"]]
-            )  # fmt: skip
+    def make_row(name, run):
+        return [
+            name, run["cycles"], run["p50_ms"], run["p99_ms"], run["max_ms"], run["late"],
+            run["cpu_p50_ms"], run["cpu_p99_ms"], run["status"],
+        ]  # fmt: skip
+
+    details: dict = {"backend": "sim"}
+    if args.backend == "ur":
+        from planning.commands.bench_ur import run_ur
+
+        rows, runs, details = run_ur(args, arm, motion, core, make_row, _run_figures)
+        period = details["cycle_period_ms"] * 1e-3
+    else:
+        rows, runs = _run_sim(args, arm, motion, core, period, make_row)
     keys = ("p50_ms", "p99_ms", "max_ms", "late", "late_fraction", "cpu_p50_ms", "cpu_p99_ms")
     med = {k: median([run[k] for run in runs]) for k in keys}
-    compute = _compute_per_cycle(arm, motion, period, args.mode)
+    compute = _compute_per_cycle(arm, motion, 1.0 / args.rate, args.mode)
     med["cpu_per_cycle_ms"] = compute * 1e3
+    if args.backend == "ur":
+        med["tracking_max_mm"] = median([run["tracking_max_mm"] for run in runs])
+        med["completed"] = sum(run["status"] == "completed" for run in runs)
     rows.append(
         ["median", "", med["p50_ms"], med["p99_ms"], med["max_ms"], med["late"],
-         med["cpu_p50_ms"], med["cpu_p99_ms"]]
+         med["cpu_p50_ms"], med["cpu_p99_ms"], ""]
     )  # fmt: skip
     table = format_table(
         ["run", "cycles", "p50 [ms]", "p99 [ms]", "max [ms]", "late", "CPU p50 [ms]",
-         "CPU p99 [ms]"],
+         "CPU p99 [ms]", "status"],
         rows,
     )  # fmt: skip
     payload = {
@@ -615,6 +644,7 @@ def run_bench(args: argparse.Namespace) -> int:
         "core": core,
         "scheduling": scheduling,
         "load": args.load,
+        **details,
         "runs": runs,
         "median": med,
     }
@@ -622,9 +652,16 @@ def run_bench(args: argparse.Namespace) -> int:
     if args.json:
         print_json(payload)
         return 0
+    against = (
+        f"simulated arm ({args.mode})"
+        if args.backend == "sim"
+        else f"loopback UR simulator (core {details.get('simulator_core')}), {args.ur_mode} "
+        f"mode, default stops, tracking max median {med['tracking_max_mm']:.3f} mm, "
+        f"{med['completed']}/{args.repeats} completed"
+    )
     sys.stdout.write(
-        f"executor vs simulated arm ({args.mode}) in real time at {args.rate:.0f} Hz "
-        f"(period {period * 1e3:.3f} ms), {motion.duration:.2f} s x {args.repeats}, "
+        f"executor vs {against} in real time at {args.rate:.0f} Hz "
+        f"(cycle {period * 1e3:.3f} ms), {motion.duration:.2f} s x {args.repeats}, "
         f"core {core}, {scheduling}, {args.load} busy process(es) on the same core\n"
         f"{table}\nlate = cycle longer than 1.5 periods; CPU = the executor's own CPU time "
         f"per cycle (state read, checks, command) beside the {period * 1e3:.3f} ms period\n"
