@@ -89,6 +89,8 @@ def run_trial(seed: int, host: str, folder: Path, timeout: float = 60.0) -> Tria
             "1000000",
             "--tracking-limit-mm",
             "100",
+            "--tracking-limit-rad",
+            "1",
         ],  # fmt: skip
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
