@@ -9,7 +9,7 @@ program when the PC stops writing its input register (a PC that died or hung).
 
 The table reproduces the checked trajectory exactly at the controller's own rate (the same
 samples the streamed mode would send), so no path tolerance is needed; ``movej`` with blend
-radii would need one and is not used. A program is about 120 bytes per row (300 kB for 5 s at
+radii would need one and is not used. A program is about 140 bytes per row (365 kB for 5.1 s at
 500 Hz); that size is what the loopback simulator is tested with, not a real controller.
 """
 
