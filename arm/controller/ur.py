@@ -411,8 +411,25 @@ class URBackend(ArmBackend):
             and control.isProgramRunning()
             and not int(receive.getSafetyStatusBits()) & fault_bits
         ):
+            if not self._streaming_now(receive):
+                self._servoing = False
+                raise BackendUnavailable(f"no state from {self.host}: servoStop not sent")
             control.servoStop(self.options.servo_stop_deceleration)
         self._servoing = False
+
+    def _streaming_now(self, receive, wait: float = 0.02) -> bool:
+        """True when a new state sample arrives within ``wait`` [s] (the controller answers
+        now): the client's synchronous commands have no timeout, so they are only sent then."""
+        stamp = float(receive.getTimestamp())
+        deadline = time.monotonic() + wait
+        while True:
+            now = float(receive.getTimestamp())
+            if now != stamp:
+                self._fresh_at = time.monotonic()
+                return True
+            if time.monotonic() > deadline:
+                return False
+            time.sleep(0.0005)
 
     @_client_call("stopJ")
     def stop(self, deceleration: float) -> None:
@@ -421,10 +438,10 @@ class URBackend(ArmBackend):
         control, receive = self._need()
         if not self.connected:
             raise BackendUnavailable(f"stop not sent: the connection to {self.host} is lost")
-        silent = time.monotonic() - self._fresh_at
-        if silent > max(4 * self.period, 0.01):
+        if not self._streaming_now(receive):
             # stopJ waits for the control script's answer without a timeout: on a controller
             # that went silent, ask the dashboard (our own socket, with a timeout) instead
+            silent = time.monotonic() - self._fresh_at
             sent = dashboard_stop(self.host, timeout=0.5)
             self._servoing = False
             raise BackendUnavailable(
@@ -444,10 +461,12 @@ class URBackend(ArmBackend):
 
     @_client_call("moveJ")
     def move_path(self, path: np.ndarray, *, speed: float, acceleration: float) -> None:
-        control, _ = self._need()
+        control, receive = self._need()
         path = np.asarray(path, dtype=float)
         if path.ndim != 2 or path.shape[1] != 6:
             raise InvalidInput("path", f"shape {path.shape}", "shape (K, 6)")
+        if not self._streaming_now(receive):
+            raise BackendUnavailable(f"no state from {self.host}: moveJ not sent")
         if self._servoing:
             control.servoStop(self.options.servo_stop_deceleration)
             self._servoing = False
