@@ -286,9 +286,15 @@ def run_plan(
         if not result.ok:
             break
         if segment.gripper is not None:
-            executor.backend.set_gripper(
-                segment.gripper == "close", duration=plan.gripper_times[segment.gripper]
-            )
+            try:
+                executor.backend.set_gripper(
+                    segment.gripper == "close", duration=plan.gripper_times[segment.gripper]
+                )
+            except Exception as error:  # noqa: BLE001 - a backend failure is a fault
+                detail = " ".join(str(error).split()) or type(error).__name__
+                results.append(executor.fail(f"gripper {segment.gripper} failed: {detail}"))
+                names.append(f"{names[-1]}:gripper")
+                break
     return PlanRun(merge_results(results, names), tuple(results), tuple(names))
 
 
@@ -308,16 +314,7 @@ def merge_results(results: list[ExecutionResult], names: list[str]) -> Execution
             for name in ExecutionLog.__dataclass_fields__
         }
     )
-    dt = merged.cycle_dt[np.isfinite(merged.cycle_dt)]
-    period = last.cycles.period
-    cycles = CycleStats(
-        period=period,
-        p50=float(np.percentile(dt, 50)) if dt.size else 0.0,
-        p99=float(np.percentile(dt, 99)) if dt.size else 0.0,
-        max=float(dt.max()) if dt.size else 0.0,
-        late=sum(r.cycles.late for r in results),
-        count=len(merged),
-    )
+    cycles = CycleStats.from_log(merged, last.cycles.period, sum(r.cycles.late for r in results))
     faults = tuple(f for r in results for f in r.faults)
     status = last.status
     reason = (

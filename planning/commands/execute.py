@@ -42,6 +42,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("plan", help="plan JSON (from `harvest-arm plan`) or trajectory JSON")
     p.add_argument("--backend", choices=["sim", "ur"], default="sim")
     p.add_argument("--host", default="127.0.0.1", help="UR controller address (ur backend)")
+    p.add_argument(
+        "--ur-mode",
+        choices=["stream", "script"],
+        default="stream",
+        help="ur: stream a servoJ target every cycle from this PC, or upload each segment as "
+        "a URScript servoj table that the controller runs while this PC monitors (for a "
+        "loaded PC)",
+    )
     p.add_argument("--arm", default=None, help="arm (default: the plan's, else ur5e)")
     p.add_argument(
         "--mode", choices=["dynamic", "kinematic"], default="dynamic", help="sim arm model"
@@ -62,7 +70,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--workspace",
         default=None,
-        help="TCP box 'xmin,ymin,zmin,xmax,ymax,zmax' [m] (default: a cube around the arm)",
+        help="TCP box 'xmin,ymin,zmin,xmax,ymax,zmax' [m] (default: a cube of the arm's reach "
+        "cut at the scene's ground plane)",
     )
     p.add_argument(
         "--max-late-cycles",
@@ -76,6 +85,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         default=3,
         help="cycles in a row without a fresh arm state before the arm is stopped",
     )
+    p.add_argument(
+        "--rtde-watchdog",
+        type=float,
+        default=10.0,
+        metavar="HZ",
+        help="ur: the arm stops its control script when the PC sends nothing for 1/HZ s "
+        "(default 10 Hz; 0 turns it off)",
+    )
     p.add_argument("--lookahead", type=float, default=0.1, help="servoJ lookahead [s] (ur)")
     p.add_argument("--gain", type=float, default=300.0, help="servoJ gain (ur)")
     p.add_argument(
@@ -88,16 +105,47 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--rt-priority", type=int, default=0, help="SCHED_FIFO priority of the loop (0: normal)"
     )
     p.add_argument("--log", default=None, metavar="CSV", help="write the per-cycle log")
+    p.add_argument(
+        "--fault-report",
+        default=None,
+        metavar="JSON",
+        help="on a fault, write the result with every fault here (default: beside --log, "
+        "LOG.fault.json)",
+    )
     p.add_argument("--plot", default=None, metavar="PNG", help="write tracking plots")
     add_json_flag(p)
     p.set_defaults(run=run_execute)
 
 
-def _workspace(text: str | None, arm):
+def scene_floor(plan) -> float | None:
+    """Height [m] of the ground in the plan's scene (the highest plane whose outward normal
+    points up within 25 degrees, taken where it passes above the base), or None."""
+
+    if not plan.scene:
+        return None
+    from planning import load_scene
+
+    path = Path(plan.scene)
+    if not path.is_absolute() and plan.path is not None and (plan.path.parent / path).exists():
+        path = plan.path.parent / path
+    if not path.exists():
+        return None
+    heights = []
+    for o in load_scene(path).obstacles:
+        if o.type != "plane":
+            continue
+        n, p0 = o.X_BO[:3, 2], o.X_BO[:3, 3]
+        if n[2] > math.cos(math.radians(25)):
+            heights.append(float(n @ p0) / float(n[2]))  # where it crosses the base's z axis
+    return max(heights) if heights else None
+
+
+def _workspace(text: str | None, arm, plan=None):
     from arm.controller import Workspace
 
     if text is None:
-        return Workspace.around_arm(arm)
+        floor = None if plan is None else scene_floor(plan)
+        return Workspace.around_arm(arm, floor=floor)
     parts = text.replace(",", " ").split()
     try:
         values = [float(v) for v in parts]
@@ -289,9 +337,15 @@ def run_execute(args: argparse.Namespace) -> int:
     from arm.controller.plan import load_plan, run_plan
     from arm.model import load_arm
 
-    for flag, path in (("--log", args.log), ("--plot", args.plot)):
+    report_path = args.fault_report
+    if report_path is None and args.log:
+        report_path = str(Path(args.log).with_suffix(".fault.json"))
+    for flag, path in (("--log", args.log), ("--plot", args.plot), ("--fault-report", report_path)):
         if path:
             check_output_path(flag, path)
+    watchdog = args.rtde_watchdog
+    if not (math.isfinite(watchdog) and 0 <= watchdog <= 1000):
+        raise InvalidInput("--rtde-watchdog", watchdog, "a rate in [0, 1000] Hz (0: off)")
     if not (math.isfinite(args.mass_error) and args.mass_error > -1.0):
         raise InvalidInput("--mass-error", args.mass_error, "a finite fraction > -1 (0.1: heavier)")
     plan = load_plan(args.plan)
@@ -316,7 +370,7 @@ def run_execute(args: argparse.Namespace) -> int:
         deceleration=args.deceleration,
         tracking_limit_tcp=args.tracking_limit_mm * 1e-3,
         tracking_limit_joint=args.tracking_limit_rad,
-        workspace=_workspace(args.workspace, arm),
+        workspace=_workspace(args.workspace, arm, None if args.no_scene else plan),
         max_late_cycles=args.max_late_cycles,
         stale_cycles=args.stale_cycles,
     )
@@ -336,23 +390,42 @@ def run_execute(args: argparse.Namespace) -> int:
         )
     else:
         from arm.controller.ur import URBackend, UROptions
+        from arm.controller.ur_script import URScriptBackend
 
-        backend = URBackend(
-            args.host,
-            options=UROptions(frequency=args.rate, lookahead=args.lookahead, gain=args.gain),
+        ur_options = UROptions(
+            frequency=args.rate,
+            lookahead=args.lookahead,
+            gain=args.gain,
+            watchdog_hz=watchdog or None,
         )
+        kind = URScriptBackend if args.ur_mode == "script" else URBackend
+        backend = kind(args.host, options=ur_options)
     factory, note = collision_checks(arm, plan, skip=args.no_scene)
     _set_rt_priority(args.rt_priority)
-    try:
-        backend.connect()
-        if args.backend == "ur" and args.move_to_start:
-            backend.move_path(plan.q_start[None, :], speed=0.5, acceleration=1.0)
-        run = run_plan(Executor(backend, arm, options=options), plan, collision_for=factory)
-    finally:
-        backend.close()
+    from contextlib import nullcontext
+
+    from arm.controller.native_stderr import native_stderr_captured
+
+    # the ur_rtde client prints its own diagnostics to fd 2: they go to the fault report
+    capture = (
+        native_stderr_captured(silence_after=True) if args.backend == "ur" else nullcontext([])
+    )
+    with capture as client_lines:
+        try:
+            backend.connect()
+            if args.backend == "ur" and args.move_to_start:
+                backend.move_path(plan.q_start[None, :], speed=0.5, acceleration=1.0)
+            run = run_plan(Executor(backend, arm, options=options), plan, collision_for=factory)
+        finally:
+            backend.close()
+    for line in client_lines:
+        log.info("ur_rtde: %s", line)
+    note_client = list(client_lines)
     result = run.result
     if args.log:
         result.log.write_csv(args.log)
+    if report_path and result.faults:
+        _write_fault_report(report_path, run, note, note_client)
     if args.plot:
         from arm.controller.plots import plot_execution
 
@@ -377,7 +450,38 @@ def run_execute(args: argparse.Namespace) -> int:
         if args.plot:
             lines.append(f"plot: {args.plot}")
         sys.stdout.write("\n".join(lines) + "\n")
+    if result.faults:
+        first = result.faults[0]
+        written = [f"log {args.log}"] if args.log else []
+        written += [f"fault report {report_path}"] if report_path else []
+        sys.stderr.write(
+            f"fault: {first.kind}: {first.message}"
+            + (f" ({', '.join(written)} written)" if written else "")
+            + "\n"
+        )
     return 0 if result.ok else 1
+
+
+def _write_fault_report(path: str, run, note: str, client_lines: list[str]) -> None:
+    """The result (every fault, the stop, tracking, timing), each segment's and what the
+    ur_rtde client printed, as JSON."""
+    import json
+
+    out = run.result.to_dict()
+    out["collision_check"] = note
+    out["client_messages"] = client_lines
+    out["segments"] = [
+        {
+            "name": n,
+            "status": r.status,
+            "reason": r.reason,
+            "faults": [f.to_dict() for f in r.faults],
+        }
+        for n, r in zip(run.names, run.segments, strict=True)
+    ]
+    target = Path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    target.write_text(json.dumps(out, indent=2) + "\n")
 
 
 def _set_rt_priority(priority: int) -> str:
@@ -394,6 +498,62 @@ def _set_rt_priority(priority: int) -> str:
         log.warning("SCHED_FIFO refused (%s): normal scheduling", error)
         return "normal scheduling (SCHED_FIFO refused)"
     return f"SCHED_FIFO priority {priority}"
+
+
+def _run_sim(args, arm, motion, core, period: float, make_row) -> tuple[list, list]:
+    """Executions against the simulated arm in this process, paced to wall time."""
+    from arm.controller import Executor, ExecutorOptions, SimOptions, SimulatedArm
+    from arm.controller.busy import busy_processes
+
+    rows, runs = [], []
+    with busy_processes(args.load, core):
+        if args.load:
+            import time
+
+            time.sleep(0.5)  # let the busy processes start spinning
+        for r in range(args.repeats):
+            sim = SimulatedArm(
+                arm,
+                q0=motion.q_start,
+                options=SimOptions(mode=args.mode, period=period, realtime=True),
+            )
+            executor = Executor(
+                sim,
+                arm,
+                options=ExecutorOptions(
+                    max_late_cycles=10**9,
+                    stale_cycles=10**9,
+                    tracking_limit_joint=1e9,
+                    tracking_limit_tcp=1e9,
+                    hold=0.0,
+                ),
+            )
+            result = executor.execute(motion)
+            run = _run_figures(result, period)
+            runs.append(run)
+            rows.append(make_row(f"run {r + 1}", run))
+    return rows, runs
+
+
+def _run_figures(result, period: float) -> dict:
+    """Cycle-time and CPU figures of one benchmark run."""
+    import numpy as np
+
+    dt = result.log.cycle_dt[np.isfinite(result.log.cycle_dt)]
+    cpu = result.log.cpu[np.isfinite(result.log.cpu)]
+    late = int(np.sum(dt > 1.5 * period))
+    return {
+        "cycles": int(dt.size),
+        "p50_ms": float(np.percentile(dt, 50) * 1e3) if dt.size else 0.0,
+        "p99_ms": float(np.percentile(dt, 99) * 1e3) if dt.size else 0.0,
+        "max_ms": float(dt.max() * 1e3) if dt.size else 0.0,
+        "late": late,
+        "late_fraction": late / max(1, dt.size),
+        "cpu_p50_ms": float(np.percentile(cpu, 50) * 1e3) if cpu.size else 0.0,
+        "cpu_p99_ms": float(np.percentile(cpu, 99) * 1e3) if cpu.size else 0.0,
+        "status": result.status,
+        "reason": result.reason,
+    }
 
 
 def _compute_per_cycle(arm, motion, period: float, mode: str) -> float:
@@ -420,16 +580,31 @@ def register_bench(topics: argparse._SubParsersAction) -> None:
         help="control-loop jitter of the executor against the simulated arm in real time",
         description="Runs the executor against the simulated arm paced to wall time at "
         "--rate Hz (a picking-like motion, dynamic arm unless --mode kinematic), pinned to "
-        "one core, --repeats times; reports cycle-time p50/p99/max against the period and "
-        "the late cycles (longer than 1.5 periods). Medians over the repeats.",
+        "one core, --repeats times; reports cycle-time p50/p99/max against the period, the "
+        "late cycles (longer than 1.5 periods) and the executor's CPU time per cycle. "
+        "--load N runs N busy processes on the same core meanwhile. Medians over the repeats.",
     )
     p.add_argument("--arm", default="ur5e")
     p.add_argument("--rate", type=float, default=500.0, help="control rate [Hz]")
     p.add_argument(
-        "--seconds", type=float, default=3.0, help="run length [s] (at least one pick: 5.2 s)"
+        "--seconds", type=float, default=5.0, help="run length [s] (at least one pick: 5.1 s)"
     )
     p.add_argument("--repeats", type=int, default=3)
+    p.add_argument(
+        "--load",
+        type=int,
+        default=0,
+        help="busy processes on the same core during the runs (0..16; a loaded computer)",
+    )
     p.add_argument("--mode", choices=["dynamic", "kinematic"], default="dynamic")
+    p.add_argument(
+        "--backend",
+        choices=["sim", "ur"],
+        default="sim",
+        help="sim: the simulated arm in this process (stops relaxed: timing only); ur: the "
+        "loopback UR simulator on another core, the executor's default stops",
+    )
+    p.add_argument("--ur-mode", choices=["stream", "script"], default="stream")
     p.add_argument(
         "--rt-priority",
         type=int,
@@ -442,16 +617,16 @@ def register_bench(topics: argparse._SubParsersAction) -> None:
 
 
 def run_bench(args: argparse.Namespace) -> int:
-    import numpy as np
 
     from arm.benchmark import format_table, median, pin_to_one_core, write_json
-    from arm.controller import Executor, ExecutorOptions, SimOptions, SimulatedArm
     from arm.controller.demo_motion import picking_motion
     from arm.model import load_arm
 
     values = [args.rate, args.seconds, args.repeats]
     if not (args.rate > 0 and args.seconds > 0 and args.repeats >= 1):
         raise InvalidInput("--rate/--seconds/--repeats", values, "positive (repeats >= 1)")
+    if not 0 <= args.load <= 16:
+        raise InvalidInput("--load", args.load, "a number of busy processes in 0..16")
     check_output_path("--out", args.out)
     core = pin_to_one_core()
     scheduling = _set_rt_priority(args.rt_priority)
@@ -460,45 +635,37 @@ def run_bench(args: argparse.Namespace) -> int:
     if args.seconds > motion.duration:  # slower, never faster than the picking motion
         motion = motion.time_scaled(args.seconds / motion.duration)
     period = 1.0 / args.rate
-    rows, runs = [], []
-    for r in range(args.repeats):
-        sim = SimulatedArm(
-            arm,
-            q0=motion.q_start,
-            options=SimOptions(mode=args.mode, period=period, realtime=True),
-        )
-        executor = Executor(
-            sim,
-            arm,
-            options=ExecutorOptions(
-                max_late_cycles=10**9,
-                stale_cycles=10**9,
-                tracking_limit_joint=1e9,
-                tracking_limit_tcp=1e9,
-                hold=0.0,
-            ),
-        )
-        result = executor.execute(motion)
-        dt = result.log.cycle_dt[np.isfinite(result.log.cycle_dt)]
-        late = int(np.sum(dt > 1.5 * period))
-        run = {
-            "cycles": int(dt.size),
-            "p50_ms": float(np.percentile(dt, 50) * 1e3),
-            "p99_ms": float(np.percentile(dt, 99) * 1e3),
-            "max_ms": float(dt.max() * 1e3),
-            "late": late,
-            "late_fraction": late / max(1, dt.size),
-            "status": result.status,
-        }
-        runs.append(run)
-        rows.append(
-            [f"run {r + 1}", run["cycles"], run["p50_ms"], run["p99_ms"], run["max_ms"], late]
-        )
-    med = {k: median([run[k] for run in runs]) for k in ("p50_ms", "p99_ms", "max_ms", "late")}
-    compute = _compute_per_cycle(arm, motion, period, args.mode)
+
+    def make_row(name, run):
+        return [
+            name, run["cycles"], run["p50_ms"], run["p99_ms"], run["max_ms"], run["late"],
+            run["cpu_p50_ms"], run["cpu_p99_ms"], run["status"],
+        ]  # fmt: skip
+
+    details: dict = {"backend": "sim"}
+    if args.backend == "ur":
+        from planning.commands.bench_ur import run_ur
+
+        rows, runs, details = run_ur(args, arm, motion, core, make_row, _run_figures)
+        period = details["cycle_period_ms"] * 1e-3
+    else:
+        rows, runs = _run_sim(args, arm, motion, core, period, make_row)
+    keys = ("p50_ms", "p99_ms", "max_ms", "late", "late_fraction", "cpu_p50_ms", "cpu_p99_ms")
+    med = {k: median([run[k] for run in runs]) for k in keys}
+    compute = _compute_per_cycle(arm, motion, 1.0 / args.rate, args.mode)
     med["cpu_per_cycle_ms"] = compute * 1e3
-    rows.append(["median", "", med["p50_ms"], med["p99_ms"], med["max_ms"], med["late"]])
-    table = format_table(["run", "cycles", "p50 [ms]", "p99 [ms]", "max [ms]", "late"], rows)
+    if args.backend == "ur":
+        med["tracking_max_mm"] = median([run["tracking_max_mm"] for run in runs])
+        med["completed"] = sum(run["status"] == "completed" for run in runs)
+    rows.append(
+        ["median", "", med["p50_ms"], med["p99_ms"], med["max_ms"], med["late"],
+         med["cpu_p50_ms"], med["cpu_p99_ms"], ""]
+    )  # fmt: skip
+    table = format_table(
+        ["run", "cycles", "p50 [ms]", "p99 [ms]", "max [ms]", "late", "CPU p50 [ms]",
+         "CPU p99 [ms]", "status"],
+        rows,
+    )  # fmt: skip
     payload = {
         "benchmark": "controller",
         "rate_hz": args.rate,
@@ -507,6 +674,8 @@ def run_bench(args: argparse.Namespace) -> int:
         "mode": args.mode,
         "core": core,
         "scheduling": scheduling,
+        "load": args.load,
+        **details,
         "runs": runs,
         "median": med,
     }
@@ -514,12 +683,20 @@ def run_bench(args: argparse.Namespace) -> int:
     if args.json:
         print_json(payload)
         return 0
+    against = (
+        f"simulated arm ({args.mode})"
+        if args.backend == "sim"
+        else f"loopback UR simulator (core {details.get('simulator_core')}), {args.ur_mode} "
+        f"mode, default stops, tracking max median {med['tracking_max_mm']:.3f} mm, "
+        f"{med['completed']}/{args.repeats} completed"
+    )
     sys.stdout.write(
-        f"executor vs simulated arm ({args.mode}) in real time at {args.rate:.0f} Hz "
-        f"(period {period * 1e3:.3f} ms), {motion.duration:.2f} s x {args.repeats}, "
-        f"core {core}, {scheduling}\n"
-        f"{table}\nlate = cycle longer than 1.5 periods\n"
-        f"executor + simulated arm CPU time per cycle (simulated time, no pacing): "
+        f"executor vs {against} in real time at {args.rate:.0f} Hz "
+        f"(cycle {period * 1e3:.3f} ms), {motion.duration:.2f} s x {args.repeats}, "
+        f"core {core}, {scheduling}, {args.load} busy process(es) on the same core\n"
+        f"{table}\nlate = cycle longer than 1.5 periods; CPU = the executor's own CPU time "
+        f"per cycle (state read, checks, command) beside the {period * 1e3:.3f} ms period\n"
+        f"executor + simulated arm dynamics CPU time per cycle (simulated time, no pacing): "
         f"{compute * 1e3:.3f} ms of the {period * 1e3:.3f} ms period\n"
     )
     sys.stdout.write(f"wrote {args.out}\n")

@@ -75,14 +75,25 @@ def use_realtime_priority(priority: int) -> bool:
     return True
 
 
+MAX_CONNECTIONS = 32  # open connections over the three ports; more are closed at once
+MAX_DASHBOARD_LINE = 4096  # [bytes] a longer dashboard request is answered as not understood
+
+
 def check_loopback(host: str) -> str:
-    """Return ``host`` if it is an IPv4 loopback address (127.x.y.z), else raise InvalidInput."""
+    """Return ``host`` if it is an IPv4 loopback address (127.x.y.z) or ``localhost`` (as
+    127.0.0.1), else raise InvalidInput."""
+    if host.strip().lower() == "localhost":
+        return "127.0.0.1"
     try:
         address = ipaddress.IPv4Address(host)
     except (ipaddress.AddressValueError, ValueError):
-        raise InvalidInput("host", host, "an IPv4 loopback address 127.x.y.z") from None
+        raise InvalidInput(
+            "host", host, "localhost or an IPv4 loopback address 127.x.y.z"
+        ) from None
     if not address.is_loopback:
-        raise InvalidInput("host", host, "an IPv4 loopback address 127.x.y.z (never another host)")
+        raise InvalidInput(
+            "host", host, "localhost or an IPv4 loopback address 127.x.y.z (never another host)"
+        )
     return host
 
 
@@ -123,8 +134,11 @@ class SimServer:
         self._connections: set[socket.socket] = set()
         self._sessions: list[RtdeSession] = []
         self._lock = threading.Lock()
+        self._stats = {"malformed": 0}  # malformed RTDE messages over all connections
+        self._input_owners: dict[str, RtdeSession] = {}  # input field -> the session writing it
         self._selector: selectors.BaseSelector | None = None
         self.late_ticks = 0
+        self.refused_connections = 0
         self.started = False
 
     # -- public API ----------------------------------------------------------------------
@@ -275,6 +289,36 @@ class SimServer:
         """Threads the simulator currently runs (0 after :meth:`stop`)."""
         return sum(t.is_alive() for t in self._threads)
 
+    def nudge(self, joint: int, offset: float) -> None:
+        """Shift joint ``joint`` by ``offset`` [rad] at once (test: a tracking fault)."""
+        with self.ctrl.lock:
+            self.ctrl.arm.q[joint] += offset
+            self.ctrl.arm._servo_ref[joint] += offset
+
+    def hold_stream(self, seconds: float) -> None:
+        """No RTDE data package is sent for ``seconds`` [s] (test: a lost link)."""
+        with self.ctrl.lock:
+            self.ctrl.stream_held_until = time.monotonic() + seconds
+
+    def health(self) -> dict:
+        """Threads, open connections, refused connections, malformed RTDE messages and the
+        resident memory of this process [bytes]."""
+        rss = 0
+        try:
+            with open("/proc/self/statm") as handle:
+                rss = int(handle.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+        except (OSError, ValueError, IndexError):
+            pass
+        with self._lock:
+            open_connections = len(self._connections)
+        return {
+            "threads": threading.active_count(),
+            "connections": open_connections,
+            "refused_connections": self.refused_connections,
+            "malformed": self._stats["malformed"],
+            "rss_bytes": rss,
+        }
+
     # -- threads -------------------------------------------------------------------------
     def _spawn(self, target, name: str, *args) -> threading.Thread:
         thread = threading.Thread(target=target, name=name, args=args, daemon=True)
@@ -298,7 +342,11 @@ class SimServer:
         next_time = time.perf_counter()
         while not self._stop.is_set():
             with self.ctrl.lock:
-                self.ctrl.tick()
+                try:
+                    self.ctrl.tick()
+                except Exception as error:  # noqa: BLE001 - the control thread must live on
+                    log.error("ursim: control cycle failed (%s): protective stop", error)
+                    self.ctrl.fail_safe()
             next_time += period
             delay = next_time - time.perf_counter()
             if delay > 0:
@@ -323,7 +371,12 @@ class SimServer:
                 conn.setblocking(True)
                 conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
                 with self._lock:
-                    if self._stop.is_set():
+                    if self._stop.is_set() or len(self._connections) >= MAX_CONNECTIONS:
+                        if not self._stop.is_set():
+                            self.refused_connections += 1
+                            log.warning(
+                                "ursim: %d connections open: one more refused", MAX_CONNECTIONS
+                            )
                         conn.close()
                         continue
                     self._connections.add(conn)
@@ -331,9 +384,12 @@ class SimServer:
 
     def _run_connection(self, handler, conn: socket.socket) -> None:
         try:
+            conn.settimeout(None)
             handler(conn)
         except OSError:
             pass
+        except Exception as error:  # noqa: BLE001 - a bad client must not take the simulator down
+            log.warning("ursim: connection closed after an error: %s", error)
         finally:
             with self._lock:
                 self._connections.discard(conn)
@@ -344,14 +400,31 @@ class SimServer:
 
     def _serve_dashboard(self, conn: socket.socket) -> None:
         conn.sendall((dashboard.WELCOME + "\n").encode())
-        pending = b""
+        pending = bytearray()
+        scanned, skipping = 0, False
         while not self._stop.is_set():
             data = conn.recv(4096)
             if not data:
                 return
             pending += data
-            while b"\n" in pending:
-                raw, pending = pending.split(b"\n", 1)
+            while True:
+                end = pending.find(b"\n", scanned)
+                if end < 0:
+                    scanned = len(pending)
+                    if scanned > MAX_DASHBOARD_LINE:  # answer once, drop up to the newline
+                        if not skipping:
+                            conn.sendall(b"could not understand: request too long\n")
+                        pending.clear()
+                        scanned, skipping = 0, True
+                    break
+                raw = bytes(pending[:end])
+                del pending[: end + 1]
+                scanned = 0
+                if skipping or len(raw) > MAX_DASHBOARD_LINE:
+                    if not skipping:
+                        conn.sendall(b"could not understand: request too long\n")
+                    skipping = False
+                    continue
                 line = raw.decode("utf-8", errors="replace").rstrip("\r")
                 with self.ctrl.lock:
                     reply, close = dashboard.answer(
@@ -387,6 +460,9 @@ class SimServer:
             self.version,
             self.frequency,
             realtime_priority=self.options.realtime_priority,
+            owners=self._input_owners,
+            owners_lock=self._lock,
+            stats=self._stats,
         )
         with self._lock:
             self._sessions = [s for s in self._sessions if not s._closed.is_set()]
