@@ -31,6 +31,7 @@ from arm.workspace.summary import (
     coverage_summary,
     placement_summary,
     spot_check_summary,
+    voxel_summary,
     workspace_summary,
     zone_summary,
 )
@@ -163,7 +164,13 @@ def write_report(
         "seconds": round(time.perf_counter() - started, 4),
     }
     doc = _document(summary)
-    (out / "workspace.json").write_text(json.dumps(summary, indent=2) + "\n")
+    # The file also holds the voxels and zone points the 3D viewer draws (not printed by --json).
+    file_doc = {
+        **summary,
+        "arms": [{**e, "voxels": voxel_summary(workspaces[e["name"]])} for e in entries],
+        "zone": {**summary["zone"], "points_m": np.round(zone.points_W, 4).tolist()},
+    }
+    (out / "workspace.json").write_text(json.dumps(file_doc, indent=2) + "\n")
     (out / "report.md").write_text(doc.markdown())
     (out / "report.html").write_text(doc.html(out, embed=options.embed_images))
     files += [out / "workspace.json", out / "report.md", out / "report.html"]

@@ -95,6 +95,19 @@ def workspace_summary(ws: Workspace) -> dict:
     }
 
 
+def voxel_summary(ws: Workspace) -> dict:
+    """The occupied reachability voxels (for ``harvest-arm view --workspace``): centres in the
+    base frame B [m] and reachability index in [0, 1], one entry per voxel."""
+    rm = ws.reach_map
+    occupied = rm.occupied
+    return {
+        "voxel_m": ws.options.ri_voxel,
+        "frame": "B",
+        "centers_m": np.round(rm.grid.centers(occupied), 5).tolist(),
+        "index": np.round(rm.index()[occupied], 4).tolist(),
+    }
+
+
 def spot_check_summary(s: SpotCheck) -> dict:
     """The IK spot check as a dictionary."""
     return {

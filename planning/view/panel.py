@@ -1,0 +1,91 @@
+"""The viewer's side panel (live server only): timeline, stage, fruit list and fruit picker."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from planning.view.style import STATUS_COLORS
+
+if TYPE_CHECKING:
+    from planning.view.viewer import FruitView, Viewer
+
+SPEEDS = ("0.25x", "0.5x", "1x", "2x", "4x")
+NO_FRUIT = "(pick a fruit)"
+
+
+class Panel:
+    """GUI controls bound to a :class:`planning.view.viewer.Viewer`."""
+
+    def __init__(self, viewer: Viewer):
+        from planning.view.viewer import fruit_summary
+
+        self.viewer = viewer
+        gui = viewer.server.gui
+        duration = max(viewer.duration, 0.01)
+        self._updating = False
+        with gui.add_folder("Timeline"):
+            self.time = gui.add_slider(
+                "time [s]", min=0.0, max=round(duration, 2) + 0.01, step=0.01, initial_value=0.0
+            )
+            self.play = gui.add_button("Play")
+            self.speed = gui.add_dropdown("speed", SPEEDS, initial_value="1x")
+            self.stage = gui.add_text("stage", initial_value="", disabled=True)
+        with gui.add_folder("Fruits"):
+            ids = [f.id for f in viewer.fruits]
+            self.jump = gui.add_dropdown("jump to fruit", (NO_FRUIT, *ids), initial_value=NO_FRUIT)
+            self.selected = gui.add_markdown("")
+            self.summary = gui.add_markdown(
+                _counts(viewer.fruits) + "\n\n" + fruit_summary(viewer.fruits)
+            )
+
+        @self.time.on_update
+        def _(_event) -> None:
+            if not self._updating and abs(self.time.value - viewer.time) > 1e-6:
+                viewer.set_time(float(self.time.value))
+
+        @self.play.on_click
+        def _(_event) -> None:
+            viewer.pause() if viewer.playing else viewer.play()
+
+        @self.speed.on_update
+        def _(_event) -> None:
+            viewer.speed = float(self.speed.value.rstrip("x"))
+
+        @self.jump.on_update
+        def _(_event) -> None:
+            if self.jump.value != NO_FRUIT:
+                viewer.select(self.jump.value)
+
+    def show_time(self, t: float, stage: str) -> None:
+        """Mirror the viewer's time and stage in the controls."""
+        self._updating = True
+        try:
+            if abs(self.time.value - t) > 1e-6:
+                self.time.value = round(t, 2)
+            if self.stage.value != stage:
+                self.stage.value = stage
+        finally:
+            self._updating = False
+
+    def show_playing(self, playing: bool) -> None:
+        """Label the play button by what it will do."""
+        self.play.label = "Pause" if playing else "Play"
+
+    def show_fruit(self, fruit: FruitView, start: float | None) -> None:
+        """Details of the picked fruit."""
+        lines = [f"**{fruit.id}** ({fruit.kind or 'fruit'}): {fruit.status or 'no plan'}"]
+        if fruit.reason:
+            lines.append(f"reason: {fruit.reason}")
+        if start is not None:
+            lines.append(f"pick starts at t = {start:.2f} s")
+        self.selected.content = "\n\n".join(lines)
+
+
+def _counts(fruits: list[FruitView]) -> str:
+    counts: dict[str, int] = {}
+    for f in fruits:
+        counts[f.status or "no plan"] = counts.get(f.status or "no plan", 0) + 1
+    known = [s for s in STATUS_COLORS if s in counts] + [
+        s for s in counts if s not in STATUS_COLORS
+    ]
+    return ", ".join(f"{counts[s]} {s}" for s in known)

@@ -1,0 +1,110 @@
+"""Static geometry in the viewer: scene obstacles, primitive meshes and node names.
+
+Every obstacle is one scene node ``/scene/obstacles/<name>``, every fruit one node
+``/scene/fruits/<id>``; poses are in the arm base frame B (the viewer's world).
+"""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import viser
+import viser.transforms as vtf
+
+from planning.scene import Primitive, Scene
+from planning.view.style import obstacle_color
+
+GROUND_MARGIN = 1.0  # [m] beyond the farthest obstacle or fruit
+GROUND_THICKNESS = 0.02  # [m]
+
+
+def node_name(*parts: str) -> str:
+    """A viser node path from parts (``/`` and spaces inside a part become ``_``)."""
+    return "/" + "/".join(re.sub(r"[/\s]+", "_", str(p)) or "_" for p in parts)
+
+
+def wxyz(R: np.ndarray) -> np.ndarray:
+    """Quaternion (w, x, y, z) of a rotation matrix (3, 3)."""
+    return vtf.SO3.from_matrix(np.asarray(R, float)[:3, :3]).wxyz
+
+
+def capsule_mesh(radius: float, length: float, segments: int = 16) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices (V, 3) [m] and triangles (F, 3) of a capsule along z centred at the origin.
+
+    A UV sphere of ``radius`` whose upper half is moved up and lower half down by
+    ``length / 2``; the band between the two equator rings is the cylinder.
+    """
+    rings = segments // 2  # latitude steps per hemisphere
+    vertices = []
+    for i in range(2 * rings + 2):  # rings 0..rings upper hemisphere, rings+1.. lower
+        upper = i <= rings
+        theta = (np.pi / 2) * (1 - i / rings) if upper else -(np.pi / 2) * ((i - rings - 1) / rings)
+        z = radius * np.sin(theta) + (length / 2 if upper else -length / 2)
+        r = radius * np.cos(theta)
+        for k in range(segments):
+            phi = 2 * np.pi * k / segments
+            vertices.append((r * np.cos(phi), r * np.sin(phi), z))
+    faces = []
+    for i in range(2 * rings + 1):
+        for k in range(segments):
+            a, b = i * segments + k, i * segments + (k + 1) % segments
+            c, d = a + segments, b + segments
+            faces += [(a, c, b), (b, c, d)]
+    return np.array(vertices), np.array(faces, dtype=np.int64)
+
+
+def ground_size(scene: Scene) -> float:
+    """Edge [m] of the square drawn for a ground plane: the scene's extent plus a margin."""
+    points = [o.center[:2] for o in scene.obstacles if o.type != "plane"]
+    points += [f.center[:2] for f in scene.fruits]
+    reach = float(np.max(np.abs(points))) if points else 1.0
+    return 2 * (max(reach, 1.0) + GROUND_MARGIN)
+
+
+def add_primitive(
+    server: viser.ViserServer,
+    name: str,
+    p: Primitive,
+    color: tuple[int, int, int],
+    opacity: float = 1.0,
+    *,
+    plane_size: float = 4.0,
+):
+    """Draw primitive ``p`` (pose X_BO in B) as node ``name``; returns the viser handle."""
+    scene = server.scene
+    q, t = wxyz(p.X_BO), p.X_BO[:3, 3]
+    alpha = None if opacity >= 1.0 else opacity
+    common = dict(color=color, opacity=alpha, cast_shadow=False, receive_shadow=False)
+    if p.type == "box":
+        return scene.add_box(name, dimensions=tuple(p.size), wxyz=q, position=t, **common)
+    if p.type == "sphere":
+        return scene.add_icosphere(name, radius=p.radius, subdivisions=2, position=t, **common)
+    if p.type == "cylinder":
+        return scene.add_cylinder(
+            name, radius=p.radius, height=p.length, radial_segments=16, wxyz=q, position=t, **common
+        )
+    if p.type == "capsule":
+        V, F = capsule_mesh(p.radius, p.length, segments=12)
+        return scene.add_mesh_simple(name, V, F, wxyz=q, position=t, **common)
+    # plane: a thin square slab whose top face lies on the plane (local z is the normal)
+    top = p.X_BO @ np.array([0.0, 0.0, -GROUND_THICKNESS / 2, 1.0])
+    return scene.add_box(
+        name,
+        dimensions=(plane_size, plane_size, GROUND_THICKNESS),
+        wxyz=q,
+        position=top[:3],
+        **common,
+    )
+
+
+def add_obstacles(server: viser.ViserServer, scene: Scene) -> list[str]:
+    """One node per obstacle under ``/scene/obstacles``; returns the node names."""
+    size = ground_size(scene)
+    names = []
+    for o in scene.obstacles:
+        name = node_name("scene", "obstacles", o.name)
+        color, opacity = obstacle_color(o)
+        add_primitive(server, name, o, color, opacity, plane_size=size)
+        names.append(name)
+    return names

@@ -1,0 +1,425 @@
+"""The 3D viewer: a scene, a plan, an execution log or a workspace report in a viser server.
+
+The viewer's world frame is the arm base frame B (z up); a workspace report is drawn in its
+world frame W with the arm at the report's base pose. Scene tree (the names tests and users
+rely on):
+
+- ``/scene/obstacles/<name>``: one node per obstacle (soft ones pale and see-through);
+- ``/scene/fruits/<id>``: one node per fruit, coloured by plan status; a fruit that was not
+  planned carries a label ``/scene/fruits/<id>/reason`` with its id, status and reason;
+- ``/arm``: the arm's base X_WB (identity in B); ``/arm/<link>``: one frame per link that has
+  geometry, its pieces below it; ``/arm/tcp``: the TCP frame, with the gripper and a label
+  naming the fruit and stage under way;
+- ``/paths/tcp``: the planned TCP path; ``/paths/reference``, ``/paths/measured`` and
+  ``/paths/fault``: an execution log's paths and its fault;
+- ``/workspace/voxels``, ``/workspace/zone``, ``/workspace/base``, ``/workspace/best_base``.
+
+The GUI (live server only) has the timeline (time slider, play/pause, speed), the stage under
+way, a fruit list with every status and reason, and a fruit picker that jumps to its pick.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import viser
+
+from arm.model import ArmModel
+from planning.scene import Scene, sphere
+from planning.view import style
+from planning.view.arm_visuals import ArmVisuals, Visual
+from planning.view.execution_log import ExecutionTrace
+from planning.view.plan_data import PlanData
+from planning.view.scene_nodes import add_obstacles, add_primitive, capsule_mesh, node_name, wxyz
+from planning.view.timeline import Timeline
+from planning.view.workspace_data import WorkspaceArm, WorkspaceData
+
+PLAY_RATE = 60.0  # [Hz] pose updates sent while playing
+PATH_STEP = 0.02  # [s] between TCP path samples
+CAMERA_OFFSET = np.array([-1.3, -1.6, 1.1])  # initial camera from its target, per metre of spread
+
+
+@dataclass(frozen=True)
+class FruitView:
+    """A drawn fruit: id, status (None without a plan), reason, centre p_BF [m], radius [m]."""
+
+    id: str
+    status: str | None
+    reason: str
+    center: np.ndarray
+    radius: float
+    kind: str
+
+
+class Viewer:
+    """Draws everything into ``server`` and animates the arm along the plan or the log.
+
+    Args:
+        server: the viser server (the live one, or one whose scene is being recorded).
+        scene: obstacles and fruits in B, or None.
+        plan: the plan, or None.
+        arm: the arm, or None (no arm drawn).
+        execution: an execution log, or None; when given the arm follows its measured joints.
+        workspace: a workspace report arm (voxels, base poses) and its data, or None.
+        gui: add the timeline and fruit panel (False when recording a file).
+    """
+
+    def __init__(
+        self,
+        server: viser.ViserServer,
+        *,
+        scene: Scene | None = None,
+        plan: PlanData | None = None,
+        arm: ArmModel | None = None,
+        execution: ExecutionTrace | None = None,
+        workspace: tuple[WorkspaceArm, WorkspaceData] | None = None,
+        gui: bool = True,
+    ):
+        self.server = server
+        self.scene = scene
+        self.plan = plan
+        self.arm = arm
+        self.execution = execution
+        q_rest = None if scene is None or scene.home is None else scene.home
+        self.timeline = Timeline(plan) if plan is not None else None
+        self._q_rest = np.zeros(arm.dof) if arm is not None else None
+        if q_rest is not None and arm is not None:
+            self._q_rest = np.asarray(q_rest, float)
+        self.time = 0.0
+        self.playing = False
+        self.speed = 1.0
+        self._lock = threading.RLock()
+        self._player: threading.Thread | None = None
+        self._stop = threading.Event()
+        self.fruits = self._fruit_list()
+        self._fruit_nodes: dict[str, object] = {}
+        self._p_TF: dict[str, np.ndarray] = {}
+        self._fruit_where: dict[str, str] = {}
+        self._stage_text = ""
+        server.scene.set_up_direction("+z")
+        server.scene.configure_default_lights(cast_shadow=False)
+        with server.atomic():
+            if scene is not None:
+                self.obstacle_nodes = add_obstacles(server, scene)
+            else:
+                self.obstacle_nodes = []
+            self._draw_fruits()
+            self.link_nodes: list[str] = []
+            self._visuals = ArmVisuals(arm) if arm is not None else None
+            X_WB = workspace[0].X_WB if workspace is not None else np.eye(4)
+            self._draw_arm(X_WB)
+            self._draw_paths()
+            if workspace is not None:
+                self._draw_workspace(*workspace)
+        self._set_camera(workspace)
+        self._gui = self._build_gui() if gui else None
+        self.set_time(0.0)
+
+    def _set_camera(self, workspace) -> None:
+        """Look at the middle of the arm base and the fruits, from behind the arm and above."""
+        points = [np.zeros(3)] + [f.center for f in self.fruits]
+        if workspace is not None:
+            points = [workspace[0].X_WB[:3, 3]] + list(workspace[1].zone_W[::50])
+        target = 0.5 * (points[0] + np.mean(points, axis=0))
+        spread = max(1.0, float(np.max(np.linalg.norm(np.array(points) - target, axis=1))))
+        camera = self.server.initial_camera
+        camera.look_at = tuple(target)
+        camera.position = tuple(target + spread * CAMERA_OFFSET)
+
+    # ---- content --------------------------------------------------------------------------
+
+    @property
+    def duration(self) -> float:
+        """Length of the timeline [s] (the log's when an execution is shown)."""
+        if self.execution is not None:
+            return float(self.execution.t[-1] - self.execution.t[0])
+        return self.timeline.duration if self.timeline is not None else 0.0
+
+    def _fruit_list(self) -> list[FruitView]:
+        out: dict[str, FruitView] = {}
+        if self.scene is not None:
+            for f in self.scene.fruits:
+                out[f.id] = FruitView(f.id, None, "", f.center, f.radius, f.kind)
+        if self.plan is not None:
+            for f in self.plan.fruits:
+                if f.center is None and f.id not in out:
+                    continue  # a bare trajectory, or a fruit without a target: nothing to draw
+                base = out.get(f.id)
+                center = f.center if f.center is not None else base.center
+                radius = f.radius or (base.radius if base else 0.04)
+                kind = f.kind or (base.kind if base else "")
+                out[f.id] = FruitView(f.id, f.status, f.reason, center, radius, kind)
+            planned = {f.id for f in self.plan.fruits}
+            for fid, f in list(out.items()):
+                if fid not in planned:
+                    out[fid] = FruitView(fid, "none", "not in the plan", f.center, f.radius, f.kind)
+        return list(out.values())
+
+    def _draw_fruits(self) -> None:
+        for f in self.fruits:
+            name = node_name("scene", "fruits", f.id)
+            color = style.fruit_color(f.status, f.kind)
+            handle = add_primitive(self.server, name, sphere(f.id, f.center, f.radius), color)
+            handle.on_click(lambda _event, fid=f.id: self.select(fid))
+            self._fruit_nodes[f.id] = handle
+            if f.status not in (None, "planned"):
+                text = f"{f.id}: {f.status}" + (f" - {f.reason}" if f.reason else "")
+                self.server.scene.add_label(
+                    name + "/reason", text, position=(0.0, 0.0, f.radius + 0.02)
+                )
+
+    def _draw_arm(self, X_WB: np.ndarray) -> None:
+        if self._visuals is None:
+            return
+        scene = self.server.scene
+        scene.add_frame("/arm", show_axes=False, wxyz=wxyz(X_WB), position=X_WB[:3, 3])
+        self._link_handles = []
+        for link in self._visuals.links:
+            name = node_name("arm", link)
+            self._link_handles.append(scene.add_frame(name, show_axes=False))
+            self.link_nodes.append(name)
+        counts: dict[str, int] = {}
+        for v in self._visuals.visuals:
+            k = counts[v.link] = counts.get(v.link, -1) + 1
+            _add_visual(self.server, node_name("arm", v.link, f"g{k}"), v)
+        self._tcp = scene.add_frame("/arm/tcp", axes_length=0.08, axes_radius=0.004)
+        gripper = self.plan.gripper_body if self.plan is not None else None
+        if gripper is not None and gripper.get("type") == "capsule":
+            a, b = np.asarray(gripper["from"], float), np.asarray(gripper["to"], float)
+            from arm.transforms import frame_along
+
+            X = frame_along(a, b)
+            V, F = capsule_mesh(float(gripper["radius"]), float(np.linalg.norm(b - a)), 12)
+            scene.add_mesh_simple(
+                "/arm/tcp/gripper", V, F, color=style.GRIPPER, wxyz=wxyz(X), position=X[:3, 3]
+            )
+        self._stage_label = scene.add_label("/arm/tcp/stage", " ", position=(0.0, 0.0, 0.05))
+
+    def _draw_paths(self) -> None:
+        scene = self.server.scene
+        if self.timeline is not None and self.arm is not None and self.timeline.duration > 0:
+            times = np.arange(0.0, self.timeline.duration + PATH_STEP, PATH_STEP)
+            p = np.array([self.arm.fk(q)[:3, 3] for q in self.timeline.q_batch(times)])
+            scene.add_line_segments(
+                "/paths/tcp", _segments(p), style.TCP_PATH, thickness=2.0, thickness_units="screen"
+            )
+        trace = self.execution
+        if trace is None:
+            return
+        scene.add_line_segments(
+            "/paths/reference",
+            _segments(trace.p_ref),
+            style.REFERENCE_PATH,
+            thickness=3.0,
+            thickness_units="screen",
+        )
+        scene.add_line_segments(
+            "/paths/measured",
+            _segments(trace.p),
+            style.MEASURED_PATH,
+            thickness=3.0,
+            thickness_units="screen",
+        )
+        if trace.fault_index is not None:
+            p = trace.p[trace.fault_index]
+            scene.add_icosphere(
+                "/paths/fault", radius=0.02, color=style.FAULT, position=p, cast_shadow=False
+            )
+            scene.add_label(
+                "/paths/fault/label",
+                f"fault at t = {trace.fault_time:.3f} s: tracking stopped",
+                position=(0.0, 0.0, 0.04),
+            )
+
+    def _draw_workspace(self, entry: WorkspaceArm, data: WorkspaceData) -> None:
+        scene = self.server.scene
+        X = entry.X_WB
+        p_W = entry.centers_B @ X[:3, :3].T + X[:3, 3]
+        colors = np.array([style.index_color(v) for v in entry.index], dtype=np.uint8)
+        scene.add_point_cloud(
+            "/workspace/voxels",
+            p_W,
+            colors.reshape(-1, 3) if len(colors) else np.zeros((0, 3), np.uint8),
+            point_size=entry.voxel * 0.6,
+            point_shape="square",
+            point_shading="flat",
+        )
+        if len(data.zone_W):
+            scene.add_point_cloud(
+                "/workspace/zone", data.zone_W, style.ZONE, point_size=0.03, point_shape="circle"
+            )
+        scene.add_frame("/workspace/base", axes_length=0.3, axes_radius=0.01, wxyz=wxyz(X),
+                        position=X[:3, 3])  # fmt: skip
+        scene.add_label("/workspace/base/label", f"{entry.name} base", position=(0, 0, 0.35))
+        if entry.X_WB_best is not None:
+            B = entry.X_WB_best
+            scene.add_frame("/workspace/best_base", axes_length=0.3, axes_radius=0.015,
+                            wxyz=wxyz(B), position=B[:3, 3])  # fmt: skip
+            scene.add_label("/workspace/best_base/label", "best base", position=(0, 0, 0.35))
+
+    # ---- time -----------------------------------------------------------------------------
+
+    def q_at(self, t: float) -> np.ndarray | None:
+        """Joints [rad] shown at ``t`` [s] (None without an arm)."""
+        if self.arm is None:
+            return None
+        if self.execution is not None:
+            tr = self.execution
+            tt = tr.t[0] + t
+            return np.array([np.interp(tt, tr.t, tr.q[:, j]) for j in range(tr.q.shape[1])])
+        if self.timeline is not None and self.timeline.spans:
+            return self.timeline.q_at(t)
+        return self._q_rest
+
+    def stage_at(self, t: float) -> str:
+        """The text of the stage label at ``t`` [s]."""
+        if self.execution is not None:
+            ft = self.execution.fault_time
+            stopping = ft is not None and self.execution.t[0] + t >= ft
+            return "execution: stopping after the fault" if stopping else "execution: tracking"
+        span = self.timeline.span_at(t) if self.timeline is not None else None
+        return f"{span.fruit}: {span.stage}" if span is not None else ""
+
+    def set_time(self, t: float) -> None:
+        """Show the arm, the held fruit and the stage at ``t`` [s] (clamped to the timeline)."""
+        with self._lock:
+            t = float(min(max(t, 0.0), self.duration))
+            self.time = t
+            q = self.q_at(t)
+            with self.server.atomic():
+                if q is not None and self._visuals is not None:
+                    for handle, X in zip(
+                        self._link_handles, self._visuals.link_poses(q), strict=True
+                    ):
+                        handle.wxyz, handle.position = wxyz(X), X[:3, 3]
+                    X_BT = self.arm.fk(q)
+                    self._tcp.wxyz, self._tcp.position = wxyz(X_BT), X_BT[:3, 3]
+                    self._move_fruits(t, X_BT)
+                text = self.stage_at(t) or " "
+                if self._visuals is not None and text != self._stage_text:
+                    self._stage_label.text = text
+                    self._stage_text = text
+            if self._gui is not None:
+                self._gui.show_time(t, self.stage_at(t))
+
+    def _move_fruits(self, t: float, X_BT: np.ndarray) -> None:
+        if self.timeline is None or self.execution is not None:
+            return
+        for f in self.fruits:
+            held = self.timeline.held_span(f.id)
+            if held is None:
+                continue
+            where = self.timeline.fruit_state(f.id, t)
+            if f.id not in self._p_TF:  # where the fruit sits in T from the moment it is grasped
+                X_grasp = self.arm.fk(self.timeline.q_at(held[0]))
+                self._p_TF[f.id] = np.linalg.solve(X_grasp, np.append(f.center, 1.0))
+            if where == "tree":
+                p = f.center
+            else:
+                X = X_BT if where == "held" else self.arm.fk(self.timeline.q_at(held[1]))
+                p = (X @ self._p_TF[f.id])[:3]
+            if where != "held" and self._fruit_where.get(f.id) == where:
+                continue  # resting: no update to send
+            self._fruit_nodes[f.id].position = p
+            self._fruit_where[f.id] = where
+
+    def tcp_pose(self) -> np.ndarray:
+        """X_BT [4x4] shown now (identity without an arm)."""
+        q = self.q_at(self.time)
+        return np.eye(4) if q is None else self.arm.fk(q)
+
+    # ---- play -----------------------------------------------------------------------------
+
+    def play(self) -> None:
+        """Start playing from the current time (from 0 when at the end)."""
+        with self._lock:
+            if self.playing or self.duration <= 0:
+                return
+            if self.time >= self.duration:
+                self.set_time(0.0)
+            self.playing = True
+            self._stop.clear()
+            self._player = threading.Thread(target=self._run, name="view-player", daemon=True)
+            self._player.start()
+        if self._gui is not None:
+            self._gui.show_playing(True)
+
+    def pause(self) -> None:
+        """Stop playing (the time stays where it is)."""
+        self._stop.set()
+        player = self._player
+        if player is not None and player is not threading.current_thread():
+            player.join(timeout=2.0)
+        self.playing = False
+        if self._gui is not None:
+            self._gui.show_playing(False)
+
+    def _run(self) -> None:
+        last = time.perf_counter()
+        while not self._stop.wait(1.0 / PLAY_RATE):
+            now = time.perf_counter()
+            t = self.time + (now - last) * self.speed
+            last = now
+            self.set_time(t)
+            if t >= self.duration:
+                break
+        self.playing = False
+        if self._gui is not None:
+            self._gui.show_playing(False)
+
+    def select(self, fruit_id: str) -> None:
+        """Show ``fruit_id``'s status and reason; jump to the start of its pick if picked."""
+        fruit = next((f for f in self.fruits if f.id == fruit_id), None)
+        if fruit is None:
+            return
+        start = self.timeline.fruit_start(fruit_id) if self.timeline is not None else None
+        if start is not None and self.execution is None:
+            self.set_time(start)
+        if self._gui is not None:
+            self._gui.show_fruit(fruit, start)
+
+    def close(self) -> None:
+        """Stop playing."""
+        self.pause()
+
+    def _build_gui(self):
+        from planning.view.panel import Panel
+
+        return Panel(self)
+
+
+def _segments(points: np.ndarray) -> np.ndarray:
+    """Consecutive point pairs of a polyline (N, 3) as line segments (N - 1, 2, 3)."""
+    p = np.asarray(points, float)
+    if len(p) < 2:
+        p = np.vstack([p, p]) if len(p) else np.zeros((2, 3))
+    return np.stack([p[:-1], p[1:]], axis=1)
+
+
+def _add_visual(server: viser.ViserServer, name: str, v: Visual) -> None:
+    scene = server.scene
+    q, t = wxyz(v.X_LG), v.X_LG[:3, 3]
+    common = dict(color=style.ARM, cast_shadow=False, receive_shadow=False, wxyz=q, position=t)
+    if v.kind == "mesh":
+        scene.add_mesh_simple(name, v.vertices, v.faces, **common)
+    elif v.kind == "box":
+        scene.add_box(name, dimensions=tuple(v.size), **common)
+    elif v.kind == "sphere":
+        scene.add_icosphere(name, radius=v.radius, subdivisions=2, **common)
+    elif v.kind == "cylinder":
+        scene.add_cylinder(name, radius=v.radius, height=v.length, radial_segments=16, **common)
+    else:
+        V, F = capsule_mesh(v.radius, v.length, 12)
+        scene.add_mesh_simple(name, V, F, **common)
+
+
+def fruit_summary(fruits: list[FruitView]) -> str:
+    """A markdown table of every fruit: id, status, reason."""
+    rows = ["| fruit | status | reason |", "|---|---|---|"]
+    for f in fruits:
+        reason = (f.reason or "").replace("|", "/")
+        rows.append(f"| {f.id} | {f.status or '-'} | {reason} |")
+    return "\n".join(rows)
