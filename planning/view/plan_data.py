@@ -268,7 +268,9 @@ def check_plan_fits(plan: PlanData, arm: ArmModel, scene: Scene | None, where: s
             at = f"{where}:fruits[{i}].segments[{k}].q"
             q = seg.trajectory.sample(seg.trajectory.breaks).q
             if q.shape[1] != arm.dof:
-                raise InvalidInput(at, f"{q.shape[1]} joints", f"{arm.dof} (arm {arm.name})")
+                raise InvalidInput(
+                    at, q.shape[1], f"{arm.dof} joints, one per joint of {arm.name} (give --arm)"
+                )
             bad = np.argwhere((q < lo - LIMIT_TOLERANCE) | (q > hi + LIMIT_TOLERANCE))
             if len(bad):
                 j = int(bad[0][1])
