@@ -1,0 +1,241 @@
+"""``harvest-arm view`` in a real browser: Debian's headless Chromium driven by Playwright.
+
+The viewer's own state is read from the page (viser's client exposes its scene tree and
+three.js objects on ``window``); expected poses come from the plan JSON and the arm's FK, not
+from the viewer. WebGL runs on SwiftShader. ``.ci/run`` installs chromium; without it these
+tests skip locally and fail under CI. Screenshots go to ``$HARVEST_ARM_ARTIFACTS`` when set.
+"""
+
+from __future__ import annotations
+
+import base64
+import io
+import json
+import os
+import shutil
+import sys
+import time
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from arm.model import URDF_DIR, load_arm
+from planning.view.scene_nodes import node_name
+
+sys.path.insert(0, str(Path(__file__).parent))
+import view_cases as cases  # noqa: E402
+
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+CHROMIUM_ARGS = ["--headless=new", "--no-sandbox", "--use-gl=swiftshader",
+                 "--enable-unsafe-swiftshader"]  # fmt: skip
+VIEWPORT = {"width": 800, "height": 560}  # small: SwiftShader renders on the CPU
+TREE = "() => Object.keys(window.__viserSceneTree ? window.__viserSceneTree.getState() : {})"
+POSE = """(name) => { const o = window.__viserMutable.nodeRefFromName[name];
+  return o ? [...o.position.toArray(), o.quaternion.w, o.quaternion.x, o.quaternion.y,
+              o.quaternion.z] : null; }"""
+
+if CHROMIUM is None and os.environ.get("CI"):
+    raise RuntimeError("chromium is not installed: .ci/run installs it (apt-get install chromium)")
+pytestmark = pytest.mark.skipif(CHROMIUM is None, reason="no chromium (apt-get install chromium)")
+
+
+@pytest.fixture(scope="module")
+def case(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("view")
+    scene = cases.scene_dict()
+    plan = cases.plan_dict(scene)
+    (folder / "scene.yaml").write_text(yaml.safe_dump(scene))
+    (folder / "plan.json").write_text(json.dumps(plan))
+    return folder, scene, plan
+
+
+@pytest.fixture(scope="module")
+def browser():
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as p:
+        b = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
+        yield b
+        b.close()
+
+
+def _open(browser, url: str, *, offline: bool = False):
+    context = browser.new_context(viewport=VIEWPORT, offline=offline)
+    page = context.new_page()
+    problems: list[str] = []
+    page.on("console", lambda m: problems.append(m.text) if m.type == "error" else None)
+    page.on("pageerror", lambda e: problems.append(f"page error: {e}"))
+    page.goto(url + "?fixedDpr=1")  # no adaptive resolution: screenshots keep one size
+    page.wait_for_function(
+        "() => window.__viserMutable && window.__viserMutable.nodeRefFromName['/arm/tcp']",
+        timeout=60_000,
+    )
+    return page, problems
+
+
+@pytest.fixture(scope="module")
+def live(case, browser):
+    from planning.view import show
+
+    folder, _, _ = case
+    viewer = show(folder / "scene.yaml", plan=folder / "plan.json", arm="ur5e", port=0)
+    page, problems = _open(browser, viewer.url)
+    _wait_pose(page, "/arm/tcp", load_arm("ur5e").fk(np.array(cases.Q_HOME)))
+    yield viewer, page, problems
+    page.context.close()
+    viewer.close()
+    from planning.view.api import stop_server
+
+    stop_server(viewer.server)
+
+
+def _canvas(page) -> np.ndarray:
+    from matplotlib.image import imread
+
+    # the WebGL canvas's own pixels (viser keeps its drawing buffer)
+    url = page.evaluate("() => window.__viserMutable.canvas.toDataURL('image/png')")
+    png = base64.b64decode(url.split(",", 1)[1])
+    return imread(io.BytesIO(png), format="png")[..., :3]
+
+
+def _save(page, name: str) -> None:
+    folder = os.environ.get("HARVEST_ARM_ARTIFACTS")
+    if folder:
+        Path(folder).mkdir(parents=True, exist_ok=True)
+        page.screenshot(path=str(Path(folder) / name), timeout=60_000)
+
+
+def _pose(page, name: str) -> np.ndarray:
+    """Position (3,) and quaternion (w, x, y, z) of a node, relative to its parent."""
+    return np.array(page.evaluate(POSE, name))
+
+
+def _pose_error(pose: np.ndarray, X: np.ndarray) -> tuple[float, float]:
+    from scipy.spatial.transform import Rotation
+
+    w, x, y, z = pose[3:]
+    R = Rotation.from_quat([x, y, z, w]).as_matrix()
+    angle = np.arccos(np.clip((np.trace(R.T @ X[:3, :3]) - 1) / 2, -1, 1))
+    return float(np.linalg.norm(pose[:3] - X[:3, 3])), float(angle)
+
+
+def _wait_pose(page, name: str, X: np.ndarray, timeout: float = 30.0) -> tuple[float, float]:
+    """Wait until node ``name`` shows pose X (1e-4 m, 1e-3 rad); returns the last error."""
+    deadline = time.monotonic() + timeout
+    while True:
+        error = _pose_error(_pose(page, name), X)
+        if (error[0] < 1e-4 and error[1] < 1e-3) or time.monotonic() > deadline:
+            return error
+        time.sleep(0.2)
+
+
+def _children(keys: list[str], parent: str) -> set[str]:
+    depth = parent.count("/") + 1
+    return {k for k in keys if k.startswith(parent + "/") and k.count("/") == depth}
+
+
+def test_page_loads_without_errors_and_draws(live):
+    _, page, problems = live
+    pixels = _canvas(page)
+    assert problems == []
+    # not blank: the canvas shows many colours with real spread (a cleared canvas has one)
+    assert pixels.std() > 0.05
+    assert len(np.unique((pixels * 255).astype(np.uint8).reshape(-1, 3), axis=0)) > 100
+
+
+def test_scene_tree_has_a_node_per_obstacle_fruit_and_link(live, case):
+    _, page, _ = live
+    _, scene, _ = case
+    keys = page.evaluate(TREE)
+    obstacles = {node_name("scene", "obstacles", o["name"]) for o in scene["obstacles"]}
+    assert _children(keys, "/scene/obstacles") == obstacles
+    fruits = {node_name("scene", "fruits", f["id"]) for f in scene["fruits"]}
+    assert _children(keys, "/scene/fruits") == fruits
+    root = ET.parse(URDF_DIR / "ur5e.urdf").getroot()
+    links = {
+        f"/arm/{link.get('name')}" for link in root.iter("link") if link.find("visual") is not None
+    }
+    assert _children(keys, "/arm") == links | {"/arm/tcp"}
+    # each node is mounted as a three.js object in the page
+    mounted = page.evaluate("() => Object.keys(window.__viserMutable.nodeRefFromName)")
+    assert obstacles | fruits | links <= set(mounted)
+
+
+def test_timeline_to_the_end_moves_the_arm_to_the_last_pose(live, case):
+    viewer, page, _ = live
+    _, _, plan = case
+    arm = load_arm("ur5e")
+    X_start = arm.fk(np.array(cases.Q_HOME))
+    assert _wait_pose(page, "/arm/tcp", X_start) < (1e-4, 1e-3)
+    before = _canvas(page)
+    slider = page.get_by_role("slider").first  # the time slider, driven as a user would
+    slider.focus()
+    page.keyboard.press("End")
+    X_end = arm.fk(cases.last_q(plan))
+    error = _wait_pose(page, "/arm/tcp", X_end)
+    assert error[0] < 1e-4 and error[1] < 1e-3, error
+    assert np.linalg.norm(X_end[:3, 3] - X_start[:3, 3]) > 0.3  # a move worth seeing
+    time.sleep(1.0)  # let the on-demand renderer draw the new pose
+    after = _canvas(page)
+    changed = np.abs(after - before).max(axis=2) > 0.1
+    assert changed.mean() > 0.002, changed.mean()
+    # the picked fruit went with the gripper: it rests where the TCP released it
+    X_grasp = arm.fk(np.array(cases.Q_GRASP))
+    p_TF = np.linalg.solve(X_grasp, np.append(plan["fruits"][0]["target"]["center"], 1.0))
+    fruit = _pose(page, "/scene/fruits/apple0")[:3]
+    np.testing.assert_allclose(fruit, (X_end @ p_TF)[:3], atol=1e-4)
+    # the stage under way, in the panel and on the label at the TCP
+    inputs = page.evaluate("() => [...document.querySelectorAll('input')].map(e => e.value)")
+    assert "apple0: release" in inputs
+    label = "() => window.__viserSceneTree.getState()['/arm/tcp/stage'].message.props.text"
+    assert page.evaluate(label) == "apple0: release"
+    _save(page, "view-live-end.png")
+
+
+def test_failed_fruits_show_their_reason(live, case):
+    _, page, _ = live
+    _, _, plan = case
+    state = page.evaluate(
+        "() => { const s = window.__viserSceneTree.getState(); const out = {};"
+        " for (const k of Object.keys(s)) if (k.endsWith('/reason'))"
+        " out[k] = s[k].message.props.text; return out; }"
+    )
+    for fruit in plan["fruits"]:
+        label = f"/scene/fruits/{fruit['id']}/reason"
+        if fruit["status"] == "planned":
+            assert label not in state
+        else:
+            assert fruit["reason"] in state[label] and fruit["status"] in state[label]
+            assert page.get_by_text(fruit["reason"]).count() >= 1  # on the page, not only state
+    # picking the fruit in the panel shows its reason there
+    page.get_by_label("jump to fruit").click()
+    page.get_by_role("option", name="apple2").click()
+    page.wait_for_function(
+        f"() => document.body.innerText.includes('reason: {cases.REASON_2}')", timeout=20_000
+    )
+
+
+def test_exported_file_plays_offline(case, browser, tmp_path):
+    from planning.view import export_html
+
+    folder, scene, _ = case
+    path = export_html(tmp_path / "view.html", folder / "scene.yaml", plan=folder / "plan.json")
+    page, problems = _open(browser, path.as_uri(), offline=True)
+    keys = page.evaluate(TREE)
+    assert len(_children(keys, "/scene/obstacles")) == len(scene["obstacles"])
+    assert len(_children(keys, "/scene/fruits")) == len(scene["fruits"])
+    assert "/scene/fruits/apple1/reason" in keys
+    # the recording plays by itself: the TCP moves
+    first, moved = _pose(page, "/arm/tcp")[:3], 0.0
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline and moved < 0.05:
+        time.sleep(0.25)
+        moved = float(np.linalg.norm(_pose(page, "/arm/tcp")[:3] - first))
+    assert moved > 0.05
+    page.keyboard.press("Space")  # pause the playback: an idle page renders on demand only
+    assert problems == []
+    assert _canvas(page).std() > 0.05
+    _save(page, "view-export.png")
