@@ -50,7 +50,7 @@ def test_demo_writes_the_chain(demo):
     assert len(stops) == len(summary["stops"]) >= 1
     planned, errors = 0, []
     for k, folder in enumerate(stops):
-        for name in ("plan.json", "targets.json", "scene.yaml", "execution.png"):
+        for name in ("plan.json", "targets.json", "scene.yaml", "execution.png", "view.html"):
             assert (folder / name).exists(), f"{folder.name}/{name}"
         plan = json.loads((folder / "plan.json").read_text())
         targets = json.loads((folder / "targets.json").read_text())["fruits"]

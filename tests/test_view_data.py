@@ -255,3 +255,17 @@ def test_workspace_voxels_cover_the_arms_reach(tmp_path):
     d, _ = cKDTree(entry.centers_B).query(fk_positions(arm, q), p=np.inf)
     assert np.mean(d <= entry.voxel / 2 + 1e-9) > 0.97
     np.testing.assert_allclose(entry.X_WB, result.summary["arms"][0]["coverage"]["base"]["X_WB"])
+
+
+def test_quaternions_match_scipy():
+    from scipy.spatial.transform import Rotation
+
+    from planning.view.scene_nodes import wxyz
+
+    R = Rotation.random(500, random_state=2).as_matrix()
+    flips = [np.diag([1.0, -1, -1]), np.diag([-1.0, 1, -1]), np.diag([-1.0, -1, 1]), np.eye(3)]
+    for m in list(R) + flips:
+        x, y, z, w = Rotation.from_matrix(m).as_quat()
+        q = wxyz(m)
+        assert min(np.abs(q - [w, x, y, z]).max(), np.abs(q + [w, x, y, z]).max()) < 1e-12
+        assert q[0] >= 0

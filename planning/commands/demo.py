@@ -294,6 +294,10 @@ def _run_stop(arm, world, remaining: list, stop, folder: Path, *, rng, step, arg
         summary["execution_wall_s"] = time.perf_counter() - t_exec
         e = summary["execution"]
         line += f"; sim arm: {e['status']}, TCP tracking max {e['tcp_max_mm']:.2f} mm"
+    if not args.no_plots:  # the stop in 3D, a file that opens in a browser without Python
+        from planning.view import export_html
+
+        export_html(folder / "view.html", scene_path, plan=plan_path, arm=arm)
     step(line)
     return {"summary": summary, "doc": doc, "matches": matches}
 
@@ -333,7 +337,8 @@ def _summary_text(summary: dict, plots: list[str]) -> str:
             f"{summary['false_detections']} false detections (low confidence) were rejected"
         )
     files = "summary.json, truth.yaml, stop*/ (plan.json, targets.json, scene.yaml"
-    files += ", execution.png)" if plots and summary["executed"] else ")"
+    files += ", execution.png" if plots and summary["executed"] else ""
+    files += ", view.html)" if plots else ")"
     if plots:
         files += ", " + ", ".join(plots)
     lines.append(f"wrote {summary['out']}/ ({files}) in {summary['total_wall_s']:.1f} s")

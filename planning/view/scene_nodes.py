@@ -10,7 +10,6 @@ import re
 
 import numpy as np
 import viser
-import viser.transforms as vtf
 
 from planning.scene import Primitive, Scene
 from planning.view.style import obstacle_color
@@ -25,8 +24,29 @@ def node_name(*parts: str) -> str:
 
 
 def wxyz(R: np.ndarray) -> np.ndarray:
-    """Quaternion (w, x, y, z) of a rotation matrix (3, 3)."""
-    return vtf.SO3.from_matrix(np.asarray(R, float)[:3, :3]).wxyz
+    """Unit quaternion (w, x, y, z) of a rotation matrix (the top-left 3x3 of ``R``).
+
+    Shepperd's method: the largest of the four squared components is taken from the trace
+    or a diagonal, the others from the off-diagonal sums and differences (no square root of
+    a small number). The sign makes w >= 0.
+    """
+    m = np.asarray(R, float)[:3, :3]
+    trace = m[0, 0] + m[1, 1] + m[2, 2]
+    if trace > max(m[0, 0], m[1, 1], m[2, 2]):
+        w = 0.5 * np.sqrt(1.0 + trace)
+        q = [w, (m[2, 1] - m[1, 2]) / (4 * w), (m[0, 2] - m[2, 0]) / (4 * w),
+             (m[1, 0] - m[0, 1]) / (4 * w)]  # fmt: skip
+    else:
+        i = int(np.argmax([m[0, 0], m[1, 1], m[2, 2]]))
+        j, k = (i + 1) % 3, (i + 2) % 3
+        v = np.zeros(4)
+        v[1 + i] = 0.5 * np.sqrt(max(1.0 + m[i, i] - m[j, j] - m[k, k], 0.0))
+        v[0] = (m[k, j] - m[j, k]) / (4 * v[1 + i])
+        v[1 + j] = (m[j, i] + m[i, j]) / (4 * v[1 + i])
+        v[1 + k] = (m[k, i] + m[i, k]) / (4 * v[1 + i])
+        q = v
+    q = np.asarray(q, float)
+    return q if q[0] >= 0 else -q
 
 
 def capsule_mesh(radius: float, length: float, segments: int = 16) -> tuple[np.ndarray, np.ndarray]:

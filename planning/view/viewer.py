@@ -79,6 +79,7 @@ class Viewer:
         gui: bool = True,
     ):
         self.server = server
+        self._atomic = server.atomic  # a frame's updates reach the browser together
         self.scene = scene
         self.plan = plan
         self.arm = arm
@@ -289,7 +290,7 @@ class Viewer:
             t = float(min(max(t, 0.0), self.duration))
             self.time = t
             q = self.q_at(t)
-            with self.server.atomic():
+            with self._atomic():
                 if q is not None and self._visuals is not None:
                     for handle, X in zip(
                         self._link_handles, self._visuals.link_poses(q), strict=True
