@@ -164,16 +164,17 @@ def write_report(
         "seconds": round(time.perf_counter() - started, 4),
     }
     doc = _document(summary)
-    # The file also holds the voxels and zone points the 3D viewer draws (not printed by --json).
-    file_doc = {
-        **summary,
-        "arms": [{**e, "voxels": voxel_summary(workspaces[e["name"]])} for e in entries],
-        "zone": {**summary["zone"], "points_m": np.round(zone.points_W, 4).tolist()},
+    # The voxels and zone points the 3D viewer draws (harvest-arm view --workspace), compact.
+    view = {
+        "arms": {e["name"]: voxel_summary(workspaces[e["name"]]) for e in entries},
+        "zone_points_m": np.round(zone.points_W, 4).tolist(),
     }
-    (out / "workspace.json").write_text(json.dumps(file_doc, indent=2) + "\n")
+    (out / "view_data.json").write_text(json.dumps(view, separators=(",", ":")) + "\n")
+    summary["view_data"] = "view_data.json"
+    (out / "workspace.json").write_text(json.dumps(summary, indent=2) + "\n")
     (out / "report.md").write_text(doc.markdown())
     (out / "report.html").write_text(doc.html(out, embed=options.embed_images))
-    files += [out / "workspace.json", out / "report.md", out / "report.html"]
+    files += [out / n for n in ("workspace.json", "view_data.json", "report.md", "report.html")]
     summary["seconds"] = round(time.perf_counter() - started, 4)
     return ReportResult(out_dir=out, files=files, summary=summary, workspaces=workspaces)
 

@@ -250,8 +250,15 @@ class Viewer:
         )
         if len(data.zone_W):
             scene.add_point_cloud(
-                "/workspace/zone", data.zone_W, style.ZONE, point_size=0.03, point_shape="circle"
+                "/workspace/zone", data.zone_W, style.ZONE, point_size=0.015, point_shape="circle"
             )
+        top = p_W[np.argmax(p_W[:, 2])] if len(p_W) else X[:3, 3]
+        scene.add_label(
+            "/workspace/legend",
+            f"{entry.name}: reachability index, purple 0 ... yellow 1 "
+            f"(mean {entry.index.mean() if len(entry.index) else 0:.2f}); orange: fruit zone",
+            position=top + np.array([0.0, 0.0, 0.15]),
+        )
         scene.add_frame("/workspace/base", axes_length=0.3, axes_radius=0.01, wxyz=wxyz(X),
                         position=X[:3, 3])  # fmt: skip
         scene.add_label("/workspace/base/label", f"{entry.name} base", position=(0, 0, 0.35))

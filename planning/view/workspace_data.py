@@ -1,4 +1,5 @@
-"""A ``workspace --out ws`` result as the viewer draws it: per arm the reachability voxels
+"""A ``workspace --out ws`` result as the viewer draws it (``workspace.json`` and the
+``view_data.json`` beside it): per arm the reachability voxels
 (base frame B) placed at the base pose X_WB, the fruit zone points (world frame W), and the
 base placements (the analysed pose, and the best one when ``--place`` searched for it)."""
 
@@ -69,21 +70,25 @@ def load_workspace(path: str | Path) -> WorkspaceData:
         raise FileFormatError(str(path), where, "valid JSON") from None
     if not isinstance(doc, dict) or not isinstance(doc.get("arms"), list) or not doc["arms"]:
         raise FileFormatError(f"{path}:arms", None, "the workspace.json of harvest-arm workspace")
+    view = _view_data(path, doc.get("view_data"))
     arms = []
     for i, entry in enumerate(doc["arms"]):
         at = f"{path}:arms[{i}]"
-        voxels = entry.get("voxels") if isinstance(entry, dict) else None
+        name = entry.get("name") if isinstance(entry, dict) else None
+        voxels = view["arms"].get(name) if isinstance(view.get("arms"), dict) else None
         if not isinstance(voxels, dict):
             raise FileFormatError(
-                f"{at}.voxels", None, "reachability voxels (re-run harvest-arm workspace)"
+                f"{path.parent / doc['view_data']}:arms.{name}", None, "the arm's voxels"
             )
-        centers = _array(f"{at}.voxels.centers_m", voxels.get("centers_m"), (-1, 3))
-        index = _array(f"{at}.voxels.index", voxels.get("index"), (-1,))
+        at = f"{path.parent / doc['view_data']}:arms.{name}"
+        centers = _array(f"{at}.centers_m", voxels.get("centers_m"), (-1, 3))
+        index = _array(f"{at}.index", voxels.get("index"), (-1,))
         if len(index) != len(centers):
-            raise FileFormatError(f"{at}.voxels.index", len(index), f"{len(centers)} values")
+            raise FileFormatError(f"{at}.index", len(index), f"{len(centers)} values")
         voxel = voxels.get("voxel_m")
         if not isinstance(voxel, (int, float)) or not voxel > 0:
-            raise FileFormatError(f"{at}.voxels.voxel_m", voxel, "a voxel edge > 0 [m]")
+            raise FileFormatError(f"{at}.voxel_m", voxel, "a voxel edge > 0 [m]")
+        at = f"{path}:arms[{i}]"
         coverage = entry.get("coverage") or {}
         X_WB = _pose(f"{at}.coverage.base.X_WB", (coverage.get("base") or {}).get("X_WB"))
         best = ((entry.get("placement") or {}).get("best") or {}).get("base")
@@ -100,11 +105,32 @@ def load_workspace(path: str | Path) -> WorkspaceData:
             )
         )
     zone = doc.get("zone") or {}
-    points = zone.get("points_m")
+    points = view.get("zone_points_m")
     zone_W = (
         np.zeros((0, 3)) if points is None else _array(f"{path}:zone.points_m", points, (-1, 3))
     )
     return WorkspaceData(tuple(arms), zone_W, str(zone.get("kind", "")))
+
+
+def _view_data(path: Path, name: Any) -> dict:
+    """The viewer's data file named by workspace.json (voxels and zone points)."""
+    if not isinstance(name, str):
+        raise FileFormatError(
+            f"{path}:view_data", name, "the voxel file name (re-run harvest-arm workspace)"
+        )
+    file = path.parent / name
+    try:
+        view = json.loads(file.read_text())
+    except OSError as error:
+        raise FileFormatError(
+            str(file), "unreadable", f"the voxel file ({error.strerror})"
+        ) from None
+    except json.JSONDecodeError as error:
+        where = f"line {error.lineno} column {error.colno}: {error.msg}"
+        raise FileFormatError(str(file), where, "valid JSON") from None
+    if not isinstance(view, dict):
+        raise FileFormatError(str(file), type(view).__name__, "a JSON object {arms, ...}")
+    return view
 
 
 def _array(at: str, value: Any, shape: tuple[int, ...]) -> np.ndarray:
