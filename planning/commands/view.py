@@ -6,7 +6,7 @@ import argparse
 import sys
 import threading
 
-from planning.commands._common import check_output_path
+from planning.commands._common import add_json_flag, check_output_path, print_json
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -29,6 +29,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--rate", type=float, default=30.0, help="arm poses per second in --export (default 30)"
     )
+    add_json_flag(p)
     p.set_defaults(run=run_view)
 
 
@@ -52,7 +53,10 @@ def run_view(args: argparse.Namespace) -> int:
     if args.export:
         path = export_html(args.export, inputs=inputs, rate=args.rate)
         size = path.stat().st_size / 1e6
-        sys.stdout.write(f"wrote {path} ({size:.1f} MB): open it in a browser, no Python needed\n")
+        if args.json:
+            print_json({"export": str(path), "bytes": path.stat().st_size})
+        else:
+            sys.stdout.write(f"wrote {path} ({size:.1f} MB): open it in a browser, no Python\n")
         return 0
     from planning.view.viewer import Viewer
 
@@ -61,7 +65,11 @@ def run_view(args: argparse.Namespace) -> int:
     except OSError as error:
         raise InvalidInput("--host", args.host, f"an address to serve on ({error})") from None
     viewer = Viewer(server, **inputs.__dict__)
-    sys.stdout.write(f"viewer: http://{args.host}:{server.get_port()} (Ctrl-C stops)\n")
+    url = f"http://{args.host}:{server.get_port()}"
+    if args.json:
+        print_json({"url": url, "duration_s": viewer.duration})
+    else:
+        sys.stdout.write(f"viewer: {url} (Ctrl-C stops)\n")
     sys.stdout.flush()
     try:
         threading.Event().wait()
