@@ -74,3 +74,9 @@ def test_a_plan_from_the_planner_can_be_viewed(tmp_path):
     html = Path(tmp_path / written["export"]).read_text()
     assert written["bytes"] == len(html.encode())
     assert "__VISER_EMBED_DATA__" in html
+    # the scene alone (no plan) is a view too
+    alone = subprocess.run(
+        [*CLI, "view", "--scene", "scene.yaml", "--export", "scene.html"],
+        cwd=tmp_path, capture_output=True, text=True, timeout=300, check=False,
+    )  # fmt: skip
+    assert alone.returncode == 0 and (tmp_path / "scene.html").exists(), alone.stderr

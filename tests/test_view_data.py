@@ -255,6 +255,10 @@ def test_workspace_voxels_cover_the_arms_reach(tmp_path):
     d, _ = cKDTree(entry.centers_B).query(fk_positions(arm, q), p=np.inf)
     assert np.mean(d <= entry.voxel / 2 + 1e-9) > 0.97
     np.testing.assert_allclose(entry.X_WB, result.summary["arms"][0]["coverage"]["base"]["X_WB"])
+    from planning.view import export_html
+
+    html = export_html(tmp_path / "ws.html", workspace=tmp_path / "workspace.json").read_text()
+    assert "__VISER_EMBED_DATA__" in html
 
 
 def test_quaternions_match_scipy():
