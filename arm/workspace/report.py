@@ -31,6 +31,7 @@ from arm.workspace.summary import (
     coverage_summary,
     placement_summary,
     spot_check_summary,
+    voxel_summary,
     workspace_summary,
     zone_summary,
 )
@@ -163,10 +164,17 @@ def write_report(
         "seconds": round(time.perf_counter() - started, 4),
     }
     doc = _document(summary)
+    # The voxels and zone points the 3D viewer draws (harvest-arm view --workspace), compact.
+    view = {
+        "arms": {e["name"]: voxel_summary(workspaces[e["name"]]) for e in entries},
+        "zone_points_m": np.round(zone.points_W, 4).tolist(),
+    }
+    (out / "view_data.json").write_text(json.dumps(view, separators=(",", ":")) + "\n")
+    summary["view_data"] = "view_data.json"
     (out / "workspace.json").write_text(json.dumps(summary, indent=2) + "\n")
     (out / "report.md").write_text(doc.markdown())
     (out / "report.html").write_text(doc.html(out, embed=options.embed_images))
-    files += [out / "workspace.json", out / "report.md", out / "report.html"]
+    files += [out / n for n in ("workspace.json", "view_data.json", "report.md", "report.html")]
     summary["seconds"] = round(time.perf_counter() - started, 4)
     return ReportResult(out_dir=out, files=files, summary=summary, workspaces=workspaces)
 
