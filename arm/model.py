@@ -16,6 +16,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from functools import cached_property
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -28,7 +29,9 @@ from arm.urdf import urdf_from_spec
 
 log = logging.getLogger(__name__)
 
-URDF_DIR = Path(__file__).resolve().parent.parent / "urdf"
+# The repo's top-level urdf/ folder, installed as the package arm._shipped (setup.py); a wheel
+# or a plain `pip install .` holds it as files, so it is an ordinary folder at run time.
+URDF_DIR = Path(str(resources.files("arm._shipped")))
 DEFAULT_URDF_ACCELERATION = 2 * np.pi  # [rad/s^2]; URDF carries no acceleration limits
 
 

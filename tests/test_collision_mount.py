@@ -8,12 +8,12 @@ signed distances of capsules and boxes to half-spaces.
 
 from __future__ import annotations
 
-import shutil
 import subprocess
 
 import numpy as np
 import pytest
 import yaml
+from cli_command import HARVEST_ARM
 
 from arm.errors import InvalidInput
 from arm.model import load_arm
@@ -189,7 +189,6 @@ def test_urdf_arm_on_the_ground():
     assert checker.in_collision(down)
 
 
-needs_cli = pytest.mark.skipif(shutil.which("harvest-arm") is None, reason="no console script")
 
 
 def _plan(tmp_path, obstacles):
@@ -199,7 +198,7 @@ def _plan(tmp_path, obstacles):
     }
     (tmp_path / "scene.yaml").write_text(yaml.safe_dump(scene))
     return subprocess.run(
-        ["harvest-arm", "plan", "--arm", "ur5e", "--scene", str(tmp_path / "scene.yaml")]
+        [*HARVEST_ARM, "plan", "--arm", "ur5e", "--scene", str(tmp_path / "scene.yaml")]
         + ["--out", str(tmp_path / "plan.json"), "--json"],
         capture_output=True,
         text=True,
@@ -207,7 +206,6 @@ def _plan(tmp_path, obstacles):
     )
 
 
-@needs_cli
 def test_plan_with_ground_at_base_height(tmp_path):
     ground = {"name": "ground", "type": "plane", "normal": [0, 0, 1], "offset": 0}
     run = _plan(tmp_path, [ground])
@@ -216,7 +214,6 @@ def test_plan_with_ground_at_base_height(tmp_path):
     assert "link1#0 touches ground" in run.stderr
 
 
-@needs_cli
 def test_plan_with_an_obstacle_stuck_in_link2_names_it(tmp_path):
     ground = {"name": "ground", "type": "plane", "normal": [0, 0, 1], "offset": 0}
     collar = {"name": "collar", "type": "box", "size": [0.02] * 3, "xyz": [0, 0, 0.1625]}

@@ -4,19 +4,17 @@ from __future__ import annotations
 
 import csv
 import json
-import shutil
 import subprocess
 
 import numpy as np
 import pytest
+from cli_command import HARVEST_ARM
 
 from arm.controller.demo_motion import PICK_WAYPOINTS, quintic_duration, quintic_segment
 from arm.kinematics import fk_batch
 from arm.model import load_arm
 from arm.trajectory import Trajectory
 
-EXE = shutil.which("harvest-arm")
-pytestmark = pytest.mark.skipif(EXE is None, reason="harvest-arm console script not installed")
 NAMES = ["transit", "approach", "grasp", "retreat", "place", "release"]
 
 
@@ -55,7 +53,7 @@ def write_plan(path, arm, **extra):
 
 def run(*args, timeout=120):
     return subprocess.run(
-        [EXE, "execute", *map(str, args)], capture_output=True, text=True, timeout=timeout
+        [*HARVEST_ARM, "execute", *map(str, args)], capture_output=True, text=True, timeout=timeout
     )
 
 
@@ -200,7 +198,8 @@ def test_sim_arm_refuses_a_massless_plant():
 
 def test_bench_controller_names_every_value_it_refuses():
     done = subprocess.run(
-        [EXE, "bench", "controller", "--repeats", "0"], capture_output=True, text=True, timeout=60
+        [*HARVEST_ARM, "bench", "controller", "--repeats", "0"],
+        capture_output=True, text=True, timeout=60,
     )
     assert done.returncode == 2
     assert done.stderr == (
@@ -238,7 +237,8 @@ def test_an_empty_or_truncated_plan_says_where(tmp_path, text, message):
 )  # fmt: skip
 def test_sim_ur_refuses_bad_start_options(args, message):
     done = subprocess.run(
-        [EXE, "sim-ur", "--host", "127.0.0.41", *args], capture_output=True, text=True, timeout=60
+        [*HARVEST_ARM, "sim-ur", "--host", "127.0.0.41", *args],
+        capture_output=True, text=True, timeout=60,
     )
     assert done.returncode == 2
     assert done.stderr == f"error: {message}\n"
@@ -270,7 +270,7 @@ def test_bench_controller_json_prints_what_it_writes(tmp_path):
     # before: bench controller had no --json (DESIGN: every printing command takes --json)
     out = tmp_path / "b.json"
     done = subprocess.run(
-        [EXE, "bench", "controller", "--repeats", "1", "--mode", "kinematic", "--json",
+        [*HARVEST_ARM, "bench", "controller", "--repeats", "1", "--mode", "kinematic", "--json",
          "--out", str(out)],
         capture_output=True, text=True, timeout=120,
     )  # fmt: skip

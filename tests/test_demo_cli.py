@@ -8,24 +8,22 @@ file re-verifies segment by segment, and the simulated arm ran it to the end.
 from __future__ import annotations
 
 import json
-import shutil
 import subprocess
 
 import numpy as np
 import pytest
 import yaml
+from cli_command import HARVEST_ARM
 
 from arm.model import load_arm
 from planning.picking.recheck import verify_segment
-
-pytestmark = pytest.mark.skipif(shutil.which("harvest-arm") is None, reason="no console script")
 
 
 @pytest.fixture(scope="module")
 def demo(tmp_path_factory):
     out = tmp_path_factory.mktemp("demo") / "out"
     proc = subprocess.run(
-        ["harvest-arm", "demo", "--out", str(out), "--fruits", "8", "--seed", "2"],
+        [*HARVEST_ARM, "demo", "--out", str(out), "--fruits", "8", "--seed", "2"],
         capture_output=True,
         text=True,
         timeout=300,

@@ -10,11 +10,11 @@ plans that do not record one) the same segment is refused.
 from __future__ import annotations
 
 import json
-import shutil
 import subprocess
 
 import numpy as np
 import pytest
+from cli_command import HARVEST_ARM
 
 from arm.controller.demo_motion import quintic_duration, quintic_segment
 from arm.controller.plan import plan_from_dict
@@ -24,7 +24,6 @@ from arm.trajectory import concatenate
 from planning.commands.execute import held_sphere, span_samples
 from planning.picking.gripper import Gripper
 
-EXE = shutil.which("harvest-arm")
 ARM = load_arm("ur5e")
 GRIP = Gripper()
 BIG, SMALL = 0.05, 0.03  # [m] fruit radii
@@ -124,7 +123,7 @@ def _scene(tmp_path):
 
 def _execute(path):
     out = subprocess.run(
-        [EXE, "execute", str(path), "--mode", "kinematic", "--json"],
+        [*HARVEST_ARM, "execute", str(path), "--mode", "kinematic", "--json"],
         capture_output=True,
         text=True,
         timeout=120,
@@ -132,10 +131,8 @@ def _execute(path):
     return out, json.loads(out.stdout) if out.stdout.strip() else {}
 
 
-needs_cli = pytest.mark.skipif(EXE is None, reason="harvest-arm console script not installed")
 
 
-@needs_cli
 def test_execute_checks_each_segment_with_its_own_held_fruit(tmp_path):
     scene = _scene(tmp_path)
     doc, t_big, t_small = _plan(per_segment=True)
@@ -167,7 +164,6 @@ def test_span_samples_cover_the_span_finely():
     assert np.allclose(Q[0], traj.sample(t0).q) and np.allclose(Q[-1], traj.sample(t1).q)
 
 
-@needs_cli
 def test_joined_stages_are_checked_each_with_its_own_held_fruit(tmp_path):
     """One segment of two joined stages (holding the big fruit, then the small one past the
     obstacle): checked span by span it runs; with the small span given the big radius, or

@@ -3,15 +3,13 @@
 import json
 import math
 import re
-import shutil
 import subprocess
 
 import numpy as np
 import pytest
+from cli_command import HARVEST_ARM
 
 from hand_eye.frames import make_transform, rotation_from_rpy
-
-pytestmark = pytest.mark.skipif(shutil.which("harvest-arm") is None, reason="not installed")
 
 X_TC = make_transform(rotation_from_rpy([0.0, 0.0, math.pi / 2]), [0.0, 0.05, 0.04])
 Q = [0.2, -1.3, 1.6, -1.9, -1.57, 0.4]
@@ -19,7 +17,7 @@ CAMERA = {"fx": 615.3, "fy": 615.9, "cx": 322.1, "cy": 241.7, "width": 640, "hei
 
 
 def run(*args):
-    return subprocess.run(["harvest-arm", *args], capture_output=True, text=True, timeout=120)
+    return subprocess.run([*HARVEST_ARM, *args], capture_output=True, text=True, timeout=120)
 
 
 def test_locate_prints_every_detection_and_writes_targets(tmp_path):

@@ -3,21 +3,18 @@
 from __future__ import annotations
 
 import json
-import shutil
 import subprocess
 
 import numpy as np
 import pytest
+from cli_command import HARVEST_ARM
 
 from arm.model import URDF_DIR, load_arm
 from arm.transforms import rotvec_from_rotation
 
-EXE = shutil.which("harvest-arm")
-pytestmark = pytest.mark.skipif(EXE is None, reason="harvest-arm console script not installed")
-
 
 def cli(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([EXE, *args], capture_output=True, text=True, timeout=120)
+    return subprocess.run([*HARVEST_ARM, *args], capture_output=True, text=True, timeout=120)
 
 
 def test_arms_json_lists_shipped_arms():

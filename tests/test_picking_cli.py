@@ -11,19 +11,17 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import shutil
 import subprocess
 from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
+from cli_command import HARVEST_ARM
 
 from arm.model import load_arm
 from arm.trajectory import Trajectory, verify_trajectory
 from planning.picking.recheck import stage_spans
-
-pytestmark = pytest.mark.skipif(shutil.which("harvest-arm") is None, reason="no console script")
 
 SHOULDER_Z = 0.1625
 
@@ -86,7 +84,7 @@ def scene_document() -> dict:
 
 def run_cli(*args: str) -> subprocess.CompletedProcess:
     return subprocess.run(
-        ["harvest-arm", *args], capture_output=True, text=True, timeout=240, check=False
+        [*HARVEST_ARM, *args], capture_output=True, text=True, timeout=240, check=False
     )
 
 

@@ -9,20 +9,18 @@ from __future__ import annotations
 
 import json
 import math
-import shutil
 import subprocess
 from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
+from cli_command import HARVEST_ARM
 
 from arm.errors import InvalidInput
 from arm.model import load_arm
 from planning.picking.validate import check_scene_joints
 from planning.scene import DropPose, Fruit, Scene
-
-pytestmark = pytest.mark.skipif(shutil.which("harvest-arm") is None, reason="no console script")
 
 #: Two fruits the UR5e picks in a second (see tests/test_picking_cli.py's scene).
 FRUITS = [
@@ -35,7 +33,7 @@ TRUNK["xyz"] = [0.95, -0.35, 0.5]
 
 def run_cli(*args: str) -> subprocess.CompletedProcess:
     return subprocess.run(
-        ["harvest-arm", *args], capture_output=True, text=True, timeout=240, check=False
+        [*HARVEST_ARM, *args], capture_output=True, text=True, timeout=240, check=False
     )
 
 

@@ -3,15 +3,12 @@
 from __future__ import annotations
 
 import json
-import shutil
 import subprocess
 
 import pytest
+from cli_command import HARVEST_ARM
 
 from planning.mbm import DEFAULT_DIR
-
-EXE = shutil.which("harvest-arm")
-pytestmark = pytest.mark.skipif(EXE is None, reason="harvest-arm console script not installed")
 
 
 @pytest.mark.skipif(not (DEFAULT_DIR / "problems.tar.bz2").exists(), reason="MBM data absent")
@@ -19,7 +16,7 @@ def test_bench_mbm_one_problem(tmp_path):
     out = tmp_path / "mbm.json"
     run = subprocess.run(
         [
-            EXE,
+            *HARVEST_ARM,
             "bench",
             "mbm",
             "--families",
@@ -47,7 +44,7 @@ def test_bench_mbm_one_problem(tmp_path):
 
 def test_bench_mbm_bad_input_is_one_line():
     run = subprocess.run(
-        [EXE, "bench", "mbm", "--limit", "0"], capture_output=True, text=True, timeout=120
+        [*HARVEST_ARM, "bench", "mbm", "--limit", "0"], capture_output=True, text=True, timeout=120
     )
     assert run.returncode == 2
     assert run.stderr.strip().count("\n") == 0 and "--limit" in run.stderr

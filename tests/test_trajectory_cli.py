@@ -3,15 +3,13 @@
 from __future__ import annotations
 
 import json
-import shutil
 import subprocess
 
 import numpy as np
 import pytest
+from cli_command import HARVEST_ARM
 
 from arm.trajectory import Trajectory
-
-pytestmark = pytest.mark.skipif(shutil.which("harvest-arm") is None, reason="no console script")
 
 FROM = "0,-90,90,-90,-90,0"
 VIA = "30,-80,70,-100,-90,20"
@@ -20,7 +18,7 @@ UR5E_V, UR5E_A, UR5E_J = np.radians(180), np.radians(400), np.radians(4000)
 
 
 def run(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run(["harvest-arm", *args], capture_output=True, text=True, timeout=120)
+    return subprocess.run([*HARVEST_ARM, *args], capture_output=True, text=True, timeout=120)
 
 
 @pytest.mark.parametrize("profile", ["cubic", "quintic", "lspb", "toppra", "ruckig"])

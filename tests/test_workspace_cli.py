@@ -1,19 +1,16 @@
 """``harvest-arm workspace`` end to end in a subprocess: files, content, comparison, errors."""
 
 import json
-import shutil
 import subprocess
 
 import numpy as np
 import pytest
 import yaml
-
-EXE = shutil.which("harvest-arm")
-pytestmark = pytest.mark.skipif(EXE is None, reason="harvest-arm console script not installed")
+from cli_command import HARVEST_ARM
 
 
 def run(*args, timeout=120):
-    return subprocess.run([EXE, *args], capture_output=True, text=True, timeout=timeout)
+    return subprocess.run([*HARVEST_ARM, *args], capture_output=True, text=True, timeout=timeout)
 
 
 def test_default_report_writes_every_file(tmp_path):
