@@ -24,6 +24,7 @@ import pinocchio as pin
 
 from arm.errors import FileFormatError, InvalidInput, UnknownName, check_finite_vector
 from arm.limits import JointLimits
+from arm.mesh_paths import MeshOptions
 from arm.spec import ArmSpec, load_spec
 from arm.urdf import urdf_from_spec
 
@@ -69,6 +70,7 @@ class ArmModel:
         spec: ArmSpec | None = None,
         urdf_path: Path | None = None,
         geometry_model: pin.GeometryModel | None = None,
+        meshes: MeshOptions | None = None,
     ):
         self.name = name
         self.model = model
@@ -78,6 +80,7 @@ class ArmModel:
         self.urdf_path = urdf_path
         self.X_FT = np.array(X_FT, dtype=float)
         self.geometry_model = geometry_model
+        self.meshes = meshes or MeshOptions()  # where a URDF arm's collision meshes are found
         if not model.existFrame(flange_frame):
             raise UnknownName("tip", flange_frame, [f.name for f in model.frames])
         self.flange_frame = flange_frame
@@ -335,8 +338,16 @@ def _deepest_body(model: pin.Model) -> str:
     return max(bodies, key=lambda f: (depth[f.parentJoint], fixed_depth(f))).name
 
 
-def load_arm(arm: str | Path | ArmSpec | ArmModel, *, tip: str | None = None) -> ArmModel:
+def load_arm(
+    arm: str | Path | ArmSpec | ArmModel,
+    *,
+    tip: str | None = None,
+    meshes: MeshOptions | None = None,
+) -> ArmModel:
     """An arm from a shipped name (``ur5e``), a spec YAML path, a URDF path, or a spec.
+
+    ``meshes`` says where a URDF arm's collision meshes are found (``package://`` folders) and
+    whether capsules replace missing ones (:mod:`arm.mesh_paths`); spec arms ignore it.
 
     Raises:
         UnknownName: for a name that is neither shipped nor an existing file.
@@ -350,7 +361,9 @@ def load_arm(arm: str | Path | ArmSpec | ArmModel, *, tip: str | None = None) ->
     if path.suffix.lower() == ".urdf":
         if not path.exists():
             raise FileFormatError("arm", text, "an existing URDF file")
-        return arm_from_urdf(path, tip=tip)
+        loaded = arm_from_urdf(path, tip=tip)
+        loaded.meshes = meshes or MeshOptions()
+        return loaded
     if path.suffix.lower() in (".yaml", ".yml"):
         if not path.exists():
             raise FileFormatError("arm", text, "an existing arm spec file")

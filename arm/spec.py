@@ -201,6 +201,13 @@ def _geometry(field_name: str, entry: Any, length: float, angle: float, dof: int
     return LinkGeometry(link=link, type=kind, radius=radius(), length=cyl_length, X_LG=X_LG)
 
 
+def link_capsule_radius(longest: float, index: int) -> float:
+    """Radius [m] of the capsules fitted along link ``index`` (0-based) of an arm whose longest
+    link segment is ``longest`` [m]: 13% of it for links 1-3, 80% of that for the wrist links,
+    clipped to [0.03, 0.08] m."""
+    return float(np.clip(0.13 * longest * (1.0 if index < 3 else 0.8), 0.03, 0.08))
+
+
 def default_collision(spec: ArmSpec) -> tuple[LinkGeometry, ...]:
     """Capsules along each link's DH segments, sized from the arm's longest DH length.
 
@@ -210,7 +217,7 @@ def default_collision(spec: ArmSpec) -> tuple[LinkGeometry, ...]:
     longest = max(max(abs(j.a), abs(j.d)) for j in spec.joints)
     geometry = []
     for i in range(spec.dof):
-        r = float(np.clip(0.13 * longest * (1.0 if i < 3 else 0.8), 0.03, 0.08))
+        r = link_capsule_radius(longest, i)
         corner, end = spec.link_extent(i)
         origin = np.zeros(3)
         segments = [(origin, corner), (corner, end)]

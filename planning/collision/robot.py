@@ -21,7 +21,9 @@ import numpy as np
 import pinocchio as pin
 
 from arm.errors import FileFormatError, UnknownName
+from arm.mesh_paths import missing_mesh_error, resolve_urdf_meshes
 from arm.model import ArmModel
+from planning.collision.chain_capsules import capsule_warning, chain_capsule_bodies
 from planning.collision.spheres import (
     MESH_TOLERANCE,
     cover_box,
@@ -192,12 +194,20 @@ def _body_from_coal(name, link, joint, X_PG, geometry, cell: float) -> RobotBody
 
 
 def bodies_from_urdf(arm: ArmModel, cell: float = DEFAULT_CELL) -> list[RobotBody]:
-    """Collision bodies from the arm's URDF collision elements (meshes resolved next to it;
-    mesh covers with tolerance ``mesh_tolerance(cell)``, see :func:`arm_bodies`)."""
+    """Collision bodies from the arm's URDF collision elements (meshes found as
+    :mod:`arm.mesh_paths` says; mesh covers with tolerance ``mesh_tolerance(cell)``, see
+    :func:`arm_bodies`). Missing meshes are refused, or replaced by the chain's capsules
+    (:mod:`planning.collision.chain_capsules`) under ``arm.meshes.collision == "capsules"``."""
     path = Path(arm.urdf_path)
+    resolved = resolve_urdf_meshes(path, arm.meshes)
+    if resolved.missing:
+        if arm.meshes.collision != "capsules":
+            raise missing_mesh_error(path, resolved)
+        log.warning(capsule_warning(arm, resolved.missing))
+        return chain_capsule_bodies(arm)
     try:
-        geom = pin.buildGeomFromUrdf(
-            arm.model, str(path), pin.GeometryType.COLLISION, package_dirs=[str(path.parent)]
+        geom = pin.buildGeomFromUrdfString(
+            arm.model, resolved.xml, pin.GeometryType.COLLISION, package_dirs=[str(path.parent)]
         )
     except (RuntimeError, ValueError, OSError) as error:
         raise FileFormatError(

@@ -264,7 +264,10 @@ def run_execute(args: argparse.Namespace) -> int:
     if not (math.isfinite(args.mass_error) and args.mass_error > -1.0):
         raise InvalidInput("--mass-error", args.mass_error, "a finite fraction > -1 (0.1: heavier)")
     plan = load_plan(args.plan)
-    arm = load_arm(args.arm or plan.arm or "ur5e")
+    from planning.commands._meshes import plan_mesh_options
+
+    # the collision re-check uses the plan's own collision model (meshes or capsules)
+    arm = load_arm(args.arm or plan.arm or "ur5e", meshes=plan_mesh_options(plan.document))
     for k, segment in enumerate(plan.segments):
         if segment.trajectory.dof != arm.dof:
             where = f"{segment.fruit}/{segment.name}" if segment.fruit else segment.name

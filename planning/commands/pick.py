@@ -14,6 +14,7 @@ from typing import Any
 from arm.benchmark import format_table
 from arm.errors import FileFormatError, InvalidInput
 from planning.commands._common import add_json_flag, check_output_path, print_json
+from planning.commands._meshes import add_mesh_flags, mesh_options
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -46,6 +47,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="a fruit inside an obstacle is rejected instead of failing the whole input",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    add_mesh_flags(p)
     add_json_flag(p)
     p.set_defaults(run=run_plan)
 
@@ -134,6 +136,7 @@ def _close_bar(bar, failed: bool) -> None:
 
 def run_plan(args: argparse.Namespace) -> int:
     from arm.model import load_arm
+    from planning.collision.chain_capsules import collision_header
     from planning.picking.options import PickOptions, SequenceOptions
     from planning.picking.plan_io import plan_document, write_plan
     from planning.picking.planner import plan_fruits
@@ -150,7 +153,10 @@ def run_plan(args: argparse.Namespace) -> int:
     except InvalidInput as error:
         raise _flag_error(error) from None
     check_output_path("--out", args.out)
-    arm = load_arm(args.arm)
+    arm = load_arm(args.arm, meshes=mesh_options(args))
+    collision = collision_header(arm)
+    if collision and collision.get("warning"):
+        sys.stderr.write(f"warning: {collision['warning']}\n")
     scene = load_scene(args.scene)
     check_scene_joints(scene, arm)
     dropped: list[dict] = []
@@ -194,6 +200,8 @@ def run_plan(args: argparse.Namespace) -> int:
         fruits_from=fruits_from,
         held_radius=context.held_radius,
     )
+    if collision:
+        doc["collision"] = collision
     if dropped:
         doc["dropped_detections"] = dropped
     write_plan(args.out, doc)
