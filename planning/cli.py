@@ -27,6 +27,7 @@ COMMAND_MODULES = [
     "planning.commands.workspace",
     "planning.commands.trajectory",
     "planning.commands.execute",
+    "planning.commands.warmup",
 ]
 
 
@@ -69,6 +70,7 @@ def join_negative_lists(argv: list[str]) -> list[str]:
 
 def run(argv: list[str] | None = None) -> int:
     """Parse ``argv`` and run the command; returns the exit code."""
+    from arm.compile_notice import install_compile_notice
     from arm.errors import HarvestArmError, InvalidInput
 
     parser = build_parser()
@@ -80,6 +82,7 @@ def run(argv: list[str] | None = None) -> int:
     if not getattr(args, "run", None):
         parser.print_help()
         return 2
+    notice = install_compile_notice()  # one line (and a spinner) while numba compiles
     try:
         return int(args.run(args) or 0)
     except InvalidInput as error:
@@ -107,6 +110,8 @@ def run(argv: list[str] | None = None) -> int:
         sys.stderr.write(f"error: internal error in {args.command}: {type(error).__name__}: ")
         sys.stderr.write(f"{detail}{hint}\n")
         return 1
+    finally:
+        notice.close()
 
 
 def main() -> None:

@@ -7,6 +7,7 @@ import json
 import logging
 import re
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -94,10 +95,19 @@ def _m(v) -> str:
 
 
 def write_report(
-    arms: list[ArmModel], out_dir: str | Path, options: ReportOptions | None = None
+    arms: list[ArmModel],
+    out_dir: str | Path,
+    options: ReportOptions | None = None,
+    *,
+    progress: Callable[[str], None] | None = None,
 ) -> ReportResult:
-    """Analyse ``arms`` and write the report into ``out_dir`` (created if needed)."""
+    """Analyse ``arms`` and write the report into ``out_dir`` (created if needed).
+
+    ``progress`` gets one line as each stage starts (sampling, IK spot check, coverage,
+    placement, plots, report files), for a caller to show.
+    """
     options = options or ReportOptions()
+    say = progress or (lambda text: None)
     if not arms:
         raise InvalidInput("arms", [], "at least one arm")
     out = Path(out_dir)
@@ -119,22 +129,27 @@ def write_report(
     placements: list[tuple[str, Placement]] = []
     files: list[Path] = []
     for arm, name in zip(arms, names, strict=True):
+        say(f"{arm.name}: sampling {options.workspace.samples:,} configurations")
         ws = analyze_workspace(arm, options.workspace)
         workspaces[name] = ws
         entry = workspace_summary(ws)
         entry["name"] = name
         if options.spot_check_voxels > 0:
+            say(f"{arm.name}: IK spot check of {options.spot_check_voxels} voxels")
             entry["reachability"]["ik_spot_check"] = spot_check_summary(
                 spot_check(arm, ws, voxels=options.spot_check_voxels, seed=options.workspace.seed)
             )
+        say(f"{arm.name}: orchard-zone coverage")
         cov = zone_coverage(ws, zone, options.X_WB, cone=options.cone)
         coverages.append((name, cov))
         entry["coverage"] = coverage_summary(cov)
         if options.place is not None:
+            say(f"{arm.name}: base placement search")
             pl = search_base_placement(ws, zone, options.place)
             placements.append((name, pl))
             entry["placement"] = placement_summary(pl)
         if options.plots:
+            say(f"{arm.name}: plots")
             entry["figures"] = {
                 "point_cloud": f"{name}_cloud.png",
                 "reachability_slice": f"{name}_reachability.png",
@@ -162,6 +177,7 @@ def write_report(
         "figures": figures,
         "seconds": round(time.perf_counter() - started, 4),
     }
+    say("report files")
     doc = _document(summary)
     (out / "workspace.json").write_text(json.dumps(summary, indent=2) + "\n")
     (out / "report.md").write_text(doc.markdown())

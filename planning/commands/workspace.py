@@ -217,8 +217,10 @@ def run_workspace(args: argparse.Namespace) -> int:
     from arm.workspace.report import write_report  # noqa: PLC0415
 
     options = build_options(args)
+    from planning.commands._progress import stage_printer  # noqa: PLC0415
+
     arms = [load_arm(a) for a in args.arms]
-    result = write_report(arms, args.out, options)
+    result = write_report(arms, args.out, options, progress=stage_printer("workspace"))
     if args.json:
         print_json(result.summary)
         return 0
