@@ -28,6 +28,7 @@ COMMAND_MODULES = [
     "planning.commands.trajectory",
     "planning.commands.execute",
     "planning.commands.warmup",
+    "planning.commands.export",
 ]
 
 

@@ -89,3 +89,25 @@ def test_demo_plan_segments_verify(demo):
                 assert not verify_segment(seg, arm.limits), (fruit["id"], seg["name"])
                 n += 1
     assert n >= 4
+
+
+def test_times_by_stage_leave_only_the_gripper_dwell(demo):
+    """times.png's split: each planned fruit's motion stages (joined segments split by their
+    ``stages`` spans) sum to its segments' durations, and what is left of its arm time is the
+    gripper's close + open time the plan's header states (the arm is still meanwhile)."""
+    from planning.picking.demo_plots import STAGES, stage_times
+
+    out, _ = demo
+    checked = 0
+    for folder in _stops(out):
+        plan = json.loads((folder / "plan.json").read_text())
+        dwell = plan["gripper"]["close_time_s"] + plan["gripper"]["open_time_s"]
+        for fruit in (f for f in plan["fruits"] if f["status"] == "planned"):
+            times = stage_times(fruit)
+            assert set(times) <= set(STAGES), times
+            total = sum(s["t"][-1] for s in fruit["segments"])
+            assert sum(times.values()) == pytest.approx(total, abs=1e-9)
+            assert fruit["motion_time_s"] - total == pytest.approx(dwell, abs=1e-6)
+            assert fruit["reason"].startswith(f"{len(times) + 2} stages")  # + grasp, release
+            checked += 1
+    assert checked >= 1

@@ -132,6 +132,8 @@ def run_arms(args: argparse.Namespace) -> int:
                 "spec": str(URDF_DIR / f"{name}.yaml"),
                 "max_velocity_rad_s": spec.limits.velocity.tolist(),
                 "reach_m_approx": round(reach, 4),
+                "reach_measures": "DH sum |a| + |d4|: flange from the shoulder, arm stretched, "
+                "no tool (`workspace` samples the TCP's distance from the base origin)",
                 "ik": "analytic" if analytic else "numeric",
             }
         )
@@ -140,7 +142,8 @@ def run_arms(args: argparse.Namespace) -> int:
     else:
         for row in rows:
             print(
-                f"{row['name']:10s} {row['convention']:9s} reach ~{row['reach_m_approx']} m"
+                f"{row['name']:10s} {row['convention']:9s} reach ~{row['reach_m_approx']} m "
+                "(DH |a| + |d4|, no tool)"
                 f"  ik: {row['ik']}"
             )
     return 0

@@ -243,7 +243,7 @@ def plan_table(doc: dict) -> str:
             f["id"],
             f["kind"],
             f["status"],
-            "-" if f["order"] is None else f["order"] + 1,
+            "-" if f["order"] is None else f["order"],  # as in the JSON: 0 is picked first
             f"{1000 * f['planning_time_s']:.0f}",
             f"{f['motion_time_s']:.2f}" if f["segments"] else "-",
             f["reason"],

@@ -76,7 +76,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="write samples at this rate (default: the pieces' breaks, lossless)",
     )
     p.add_argument("--deg", action="store_true", help="joint values are in degrees")
-    p.add_argument("--out", required=True, help="output file, .json or .csv")
+    p.add_argument("--out", required=True, help="output file, .json or .csv (.yaml for ros)")
+    p.add_argument(
+        "--format",
+        choices=("auto", "ros"),
+        default="auto",
+        help="auto: by --out's suffix (trajectory JSON or CSV); ros: a ROS "
+        "trajectory_msgs/JointTrajectory YAML with the arm's joint names",
+    )
     p.add_argument("--plot", default=None, metavar="PNG", help="also write a PNG plot")
     add_json_flag(p)
     p.set_defaults(run=run_trajectory)
@@ -88,7 +95,9 @@ def run_trajectory(args: argparse.Namespace) -> int:
     from arm.trajectory.io import SUFFIXES
 
     out = Path(args.out)
-    if out.suffix.lower() not in SUFFIXES:
+    if args.format == "ros" and out.suffix.lower() not in (".yaml", ".yml"):
+        raise InvalidInput("--out", args.out, "a .yaml file name with --format ros")
+    if args.format != "ros" and out.suffix.lower() not in SUFFIXES:
         raise InvalidInput("--out", args.out, "a .json or .csv file name")
     if args.plot is not None and Path(args.plot).suffix.lower() != ".png":
         raise InvalidInput("--plot", args.plot, "a .png file name")
@@ -111,7 +120,13 @@ def run_trajectory(args: argparse.Namespace) -> int:
     if result.trajectory is None or not result.ok:
         raise NoSolution(f"{args.profile} trajectory rejected: {result.reason}")
     traj = result.trajectory
-    traj.save(out, rate_hz=args.rate)
+    if args.format == "ros":
+        from arm.trajectory.ros import joint_trajectory_msg, write_ros_yaml
+
+        msg = joint_trajectory_msg(traj.to_dict(rate_hz=args.rate), arm.joint_names)
+        write_ros_yaml(out, [(f"{arm.name} {args.profile} trajectory", msg)])
+    else:
+        traj.save(out, rate_hz=args.rate)
     if args.plot:
         plot_trajectory(
             traj,

@@ -227,7 +227,8 @@ def run_workspace(args: argparse.Namespace) -> int:
     for a in result.summary["arms"]:
         e, c = a["extents"], a["coverage"]
         print(
-            f"{a['name']}: reach {e['distance_from_base_origin_m'][1]:.3f} m, "
+            f"{a['name']}: {a['sampling']['frame'].split()[0]} at most "
+            f"{e['distance_from_base_origin_m'][1]:.3f} m from the base origin (sampled), "
             f"x {e['min_m'][0]:+.3f}..{e['max_m'][0]:+.3f}, "
             f"y {e['min_m'][1]:+.3f}..{e['max_m'][1]:+.3f}, "
             f"z {e['min_m'][2]:+.3f}..{e['max_m'][2]:+.3f} m, "

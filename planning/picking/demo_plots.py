@@ -119,6 +119,21 @@ def plot_demo_scene(world, stops: list, outcome: dict, path: Path, reach: float 
     return path
 
 
+def stage_times(fruit: dict) -> dict[str, float]:
+    """Arm time [s] per motion stage of a planned fruit of a plan document.
+
+    A joined segment (``transit+approach``) is split by its ``stages`` spans
+    (``t: [t0, t1]``); a plain segment counts whole under its name.
+    """
+    out: dict[str, float] = {}
+    for segment in fruit["segments"]:
+        stages = segment.get("stages") or [{"name": segment["name"], "t": [0.0, segment["t"][-1]]}]
+        for stage in stages:
+            t0, t1 = stage["t"]
+            out[stage["name"]] = out.get(stage["name"], 0.0) + float(t1) - float(t0)
+    return out
+
+
 def plot_demo_times(stop_docs: list[tuple], path: Path, goal: float = 4.0) -> Path:
     """Stacked bars: arm time [s] of every planned fruit by stage, in picking order per stop.
 
@@ -137,12 +152,12 @@ def plot_demo_times(stop_docs: list[tuple], path: Path, goal: float = 4.0) -> Pa
     fig, ax = plt.subplots(figsize=(max(6.0, 0.55 * len(planned) + 2), 4.5))
     x = np.arange(len(planned))
     bottom = np.zeros(len(planned))
+    spans = [stage_times(f) for _, f in planned]
     for name in STAGES:
-        values = np.array(
-            [sum(s["t"][-1] for s in f["segments"] if s["name"] == name) for _, f in planned]
-        )
+        values = np.array([span.get(name, 0.0) for span in spans])
         ax.bar(x, values, bottom=bottom, label=name)
         bottom += values
+    # what no motion stage holds: the gripper acting (grasp, release) while the arm is still
     gripper = np.array([f["motion_time_s"] for _, f in planned]) - bottom
     ax.bar(x, gripper, bottom=bottom, label="gripper")
     ax.axhline(goal, color="k", ls="--", lw=1, label=f"goal {goal:g} s")

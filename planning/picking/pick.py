@@ -159,5 +159,6 @@ def plan_pick(
                 time.perf_counter() - start,
             )
     pick = PickResult(fruit, PLANNED, "", results, time.perf_counter() - start, state.q)
-    pick.reason = f"{len(pick.segments)} segments, {pick.motion_time_s:.2f} s arm time"
+    # pick.segments are stage results; the plan file joins them into fewer segments
+    pick.reason = f"{len(pick.segments)} stages, {pick.motion_time_s:.2f} s arm time"
     return pick
