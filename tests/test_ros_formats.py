@@ -71,3 +71,59 @@ def test_export_writes_one_message_per_plan_segment(tmp_path):
         back = trajectory_from_msg(msg)
         np.testing.assert_allclose(back["q"], seg["q"], atol=0)
         np.testing.assert_allclose(back["t"], seg["t"], atol=1e-9)
+
+
+CAMERA_INFO = """\
+image_width: 640
+image_height: 480
+camera_name: color
+camera_matrix:
+  rows: 3
+  cols: 3
+  data: [605.0, 0.0, 318.0, 0.0, 604.0, 236.0, 0.0, 0.0, 1.0]
+distortion_model: plumb_bob
+distortion_coefficients:
+  rows: 1
+  cols: 5
+  data: [0.0, 0.0, 0.0, 0.0, 0.0]
+projection_matrix:
+  rows: 3
+  cols: 4
+  data: [605.0, 0.0, 318.0, -36.3, 0.0, 604.0, 236.0, 0.0, 0.0, 0.0, 1.0, 0.0]
+"""
+
+
+def test_locate_camera_info_replaces_the_intrinsics(tmp_path):
+    """Eye-to-hand at the identity: the kept point is the pinhole deprojection with the YAML's
+    K (not the file's), and the stereo depth uses the baseline from P: b = -P[3] / fx."""
+    (tmp_path / "info.yaml").write_text(CAMERA_INFO)
+    depth_doc = {
+        "camera": {"fx": 500.0, "fy": 500.0, "cx": 300.0, "cy": 200.0},
+        "mount": {"type": "eye_to_hand", "X_BC": np.eye(4).tolist()},
+        "detections": [{"id": "a", "class": "apple", "confidence": 0.9,
+                        "bbox": [380, 260, 420, 300], "depth": 0.9}],
+    }  # fmt: skip
+    stereo_doc = {
+        **depth_doc,
+        "detections": [{"id": "s", "class": "apple", "confidence": 0.9,
+                        "left": [380, 260, 420, 300], "right": [350, 260, 390, 300]}],
+    }  # fmt: skip
+    for name, doc in (("depth", depth_doc), ("stereo", stereo_doc)):
+        (tmp_path / f"{name}.json").write_text(json.dumps(doc))
+        done = run("locate", f"{name}.json", "--out", f"{name}-t.json", "--camera-info",
+                   "info.yaml", cwd=tmp_path)  # fmt: skip
+        assert done.returncode == 0, done.stderr
+    (fruit,) = json.loads((tmp_path / "depth-t.json").read_text())["fruits"]
+    z = 0.9
+    expected = [z * (400 - 318.0) / 605.0, z * (280 - 236.0) / 604.0, z]
+    np.testing.assert_allclose(fruit["center"], expected, atol=1e-9)
+    (fruit,) = json.loads((tmp_path / "stereo-t.json").read_text())["fruits"]
+    assert fruit["center"][2] == pytest.approx(605.0 * (36.3 / 605.0) / 30.0, abs=1e-9)
+
+
+def test_camera_info_without_k_is_refused_in_one_line(tmp_path):
+    (tmp_path / "info.yaml").write_text("image_width: 640\nimage_height: 480\n")
+    (tmp_path / "d.json").write_text(json.dumps({"camera": {}, "detections": []}))
+    done = run("locate", "d.json", "--out", "t.json", "--camera-info", "info.yaml", cwd=tmp_path)
+    assert done.returncode == 2 and done.stderr.count("\n") == 1
+    assert "camera_matrix" in done.stderr

@@ -54,6 +54,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="calibrate's output file: its X_TC / X_BC and sigma replace the mount's",
     )
     p.add_argument(
+        "--camera-info",
+        metavar="YAML",
+        help="ROS camera_info YAML: its intrinsics (and a stereo pair's baseline) replace the "
+        "detections file's camera",
+    )
+    p.add_argument(
         "--surface-to-centre",
         action="store_true",
         help="the measured point is the fruit's front surface: move it one radius deeper",
@@ -123,6 +129,19 @@ def register_bench(topics: argparse._SubParsersAction) -> None:
 
 
 # ---------------------------------------------------------------------------------------------
+
+
+def _read_yaml(path: str) -> Any:
+    """A YAML file's content; FileFormatError naming the line and column when it is malformed."""
+    import yaml
+
+    try:
+        return yaml.safe_load(Path(path).read_text())
+    except yaml.YAMLError as error:
+        mark = getattr(error, "problem_mark", None)
+        at = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
+        reason = getattr(error, "problem", None) or str(error)
+        raise FileFormatError(path, f"{at}{reason}", "a YAML file") from None
 
 
 def _read_json(path: str) -> Any:
@@ -202,6 +221,13 @@ def run_locate(args: argparse.Namespace) -> int:
     document = _read_json(args.detections)
     if args.calibration:
         _apply_calibration(document, args.calibration)
+    if args.camera_info:
+        from hand_eye.camera_info import camera_from_info
+
+        camera = camera_from_info(_read_yaml(args.camera_info), args.camera_info)
+        if isinstance(document.get("camera"), dict) and "baseline" not in camera:
+            camera.setdefault("baseline", document["camera"].get("baseline"))
+        document["camera"] = {k: v for k, v in camera.items() if v is not None}
     depth_range = (0.0, math.inf)
     if args.camera_model:
         depth_range = DEPTH_RANGES[args.camera_model]
