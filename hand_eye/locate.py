@@ -15,7 +15,9 @@ Detection fields read (DESIGN.md, plus optional extras):
 - ``id``, ``class``, ``confidence`` (0..1), ``bbox: [u1, v1, u2, v2]`` [px];
 - depth camera: ``depth`` [m] (z in C) at the box centre, or at ``point: [u, v]``; or
   ``depth_patch`` (2-D list of the depth pixels inside the box, times ``depth_scale``, default 1)
-  reduced by a robust statistic (:mod:`hand_eye.depth`);
+  reduced by a robust statistic (:mod:`hand_eye.depth`); or ``depth_image`` (an aligned depth
+  image, ``depth_scale`` m per unit, default 0.001: 16-bit millimetres) with an optional
+  ``mask`` image, the centre fitted to the pixels in the box (:mod:`hand_eye.depth_centre`);
 - stereo: ``left`` and ``right`` boxes of a rectified pair (pixels taken as rectified: the
   distortion is not applied), ``camera.baseline`` [m];
 - optional ``stem: {point: [u, v], depth, direction: [du, dv]}`` for grape picking points;
@@ -35,6 +37,7 @@ import numpy as np
 from arm.errors import InvalidInput
 from hand_eye.camera import Intrinsics
 from hand_eye.depth import DepthPatchOptions, depth_from_patch
+from hand_eye.depth_centre import DepthCentreOptions, centre_from_depth
 from hand_eye.frames import apply, check_transform
 from hand_eye.mounts import EyeInHand, Mount, mount_from_dict
 from hand_eye.stereo import (
@@ -78,6 +81,9 @@ class LocateOptions:
         kinds: class -> fruit kind (e.g. ``{"ripe": "apple"}``); unmapped classes are their kind.
         surface_to_centre: the measured point is on the fruit's front surface; move it one
             estimated radius further along the viewing ray to the fruit centre.
+        depth_images: ``name -> depth [m] (H, W)`` for detections naming an aligned
+            ``depth_image`` (and ``mask`` image: nonzero on the fruit); the CLI reads PNGs.
+        depth_centre: how the centre is fitted to a depth image's pixels in the box.
     """
 
     min_confidence: float = 0.0
@@ -96,6 +102,8 @@ class LocateOptions:
     depth_patch: DepthPatchOptions = field(default_factory=DepthPatchOptions)
     kinds: dict[str, str] = field(default_factory=dict)
     surface_to_centre: bool = False
+    depth_images: Callable[[str, float], np.ndarray] | None = None
+    depth_centre: DepthCentreOptions = field(default_factory=DepthCentreOptions)
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.min_confidence <= 1.0:  # False for NaN too
@@ -359,6 +367,8 @@ def _measure(
             raise _Drop(f"point {uv.tolist()} outside the image")
     else:
         uv = box_centre(box)
+    if det.get("depth_image") is not None:
+        return _measure_depth_image(det, camera, box, options)
     patch_sigma = 0.0
     if det.get("depth_patch") is not None:
         try:
@@ -380,6 +390,31 @@ def _measure(
     sz2 = _depth_sigma(z, options) ** 2 + patch_sigma**2
     cov_C = J @ np.diag([options.pixel_sigma**2, options.pixel_sigma**2, sz2]) @ J.T
     return p_C, cov_C, np.array([box[2] - box[0], box[3] - box[1]]), uv
+
+
+def _measure_depth_image(
+    det: dict, camera: Intrinsics, box: np.ndarray, options: LocateOptions
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The centre fitted to an aligned depth image's pixels in the box (and mask)."""
+    if options.depth_images is None:
+        raise _Drop("depth_image given but no image reader (LocateOptions.depth_images)")
+    try:
+        scale = float(det.get("depth_scale", 0.001))  # 16-bit PNGs hold millimetres
+    except (TypeError, ValueError):
+        shown = det.get("depth_scale")
+        raise _Drop(f"depth_scale {shown!r} is not a number [m per unit]") from None
+    depth = options.depth_images(str(det["depth_image"]), scale)
+    mask = None
+    if det.get("mask") is not None:
+        mask = options.depth_images(str(det["mask"]), 1.0) > 0
+        if mask.shape != depth.shape:
+            raise _Drop(f"mask {det['mask']} is {mask.shape}, the depth image {depth.shape}")
+    estimate = centre_from_depth(depth, camera, box, mask=mask, options=options.depth_centre)
+    if estimate.p_C is None:
+        raise _Drop(f"no centre from depth_image: {estimate.reason}")
+    _check_depth(float(estimate.p_C[2]), options)
+    extent = np.array([box[2] - box[0], box[3] - box[1]])
+    return estimate.p_C, estimate.covariance, extent, box_centre(box)
 
 
 def _measure_stereo(
@@ -452,7 +487,7 @@ def _target(
 ) -> tuple[dict[str, Any], np.ndarray]:
     z = float(p_C[2])
     radius = 0.25 * z * (extent[0] / camera.fx + extent[1] / camera.fy)
-    if options.surface_to_centre:
+    if options.surface_to_centre and det.get("depth_image") is None:  # a fit is the centre
         p_C = p_C + radius * p_C / np.linalg.norm(p_C)
     R_BC = X_BC[:3, :3]
     cov_B = R_BC @ cov_C @ R_BC.T + mount.calibration_covariance(X_BC, p_C, rot_sigma, trans_sigma)
@@ -519,6 +554,8 @@ def _stem(
 def _kept_reason(det: dict) -> str:
     if "left" in det:
         return "stereo pair triangulated"
+    if det.get("depth_image") is not None:
+        return "centre fitted to the depth image"
     if det.get("depth_patch") is not None:
         return "depth from patch"
     return "depth at point" if det.get("point") is not None else "depth at box centre"

@@ -131,6 +131,28 @@ def register_bench(topics: argparse._SubParsersAction) -> None:
 # ---------------------------------------------------------------------------------------------
 
 
+def _image_reader(folder: Path):
+    """``(name, scale) -> array * scale`` for PNG images named relative to ``folder`` (the
+    detections file's); each file is read once. Unreadable images drop their detection."""
+    cache: dict[str, np.ndarray] = {}
+
+    def read(name: str, scale: float) -> np.ndarray:
+        from PIL import Image
+
+        if name not in cache:
+            path = folder / name
+            try:
+                with Image.open(path) as image:
+                    cache[name] = np.asarray(image)
+            except (OSError, ValueError) as error:
+                raise InvalidInput("depth_image", str(path), f"a readable PNG ({error})") from None
+            if cache[name].ndim != 2:
+                raise InvalidInput("depth_image", str(path), "a single-channel image")
+        return cache[name].astype(float) * scale
+
+    return read
+
+
 def _read_yaml(path: str) -> Any:
     """A YAML file's content; FileFormatError naming the line and column when it is malformed."""
     import yaml
@@ -256,6 +278,7 @@ def run_locate(args: argparse.Namespace) -> int:
         disparity_sigma=args.disparity_sigma,
         depth_sigma=args.depth_sigma_mm / 1000.0,
         surface_to_centre=args.surface_to_centre,
+        depth_images=_image_reader(Path(args.detections).parent),
     )
     result = locate(document, tool_pose=_tool_pose(args.arm), options=options)
     targets = result.targets_document()
