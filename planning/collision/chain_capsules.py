@@ -73,6 +73,25 @@ def chain_capsule_bodies(arm: ArmModel) -> list:
     return bodies
 
 
+def is_chain_capsules(bodies) -> bool:
+    """Whether ``bodies`` are this module's capsules (names ``link#capsuleK`` / ``link#sphere``)."""
+    return bool(bodies) and all("#capsule" in b.name or "#sphere" in b.name for b in bodies)
+
+
+def skipped_self_pairs(arm: ArmModel) -> set[frozenset[str]]:
+    """Link pairs the capsules cannot be checked on, as an SRDF's ``disable_collisions``:
+    adjacent links (they share a joint), and links two apart whose middle link is shorter than
+    their radii together (their capsules meet around it in every configuration)."""
+    names = [link_name(arm, j) for j in range(1, arm.dof + 1)]
+    radii = capsule_radii(arm)
+    pairs = {frozenset(p) for p in zip(names, names[1:], strict=False)}
+    for j in range(arm.dof - 2):
+        middle = float(np.linalg.norm(arm.chain.C[j + 2][:3, 3]))  # link j+2's joint to joint
+        if middle < radii[j] + radii[j + 2]:
+            pairs.add(frozenset((names[j], names[j + 2])))
+    return pairs
+
+
 def capsule_warning(arm: ArmModel, missing: tuple[str, ...]) -> str:
     """The plan header's warning: what stands in for the meshes, with the radii."""
     radii = ", ".join(f"{1000 * r:.0f}" for r in capsule_radii(arm))

@@ -44,6 +44,7 @@ from arm.errors import InvalidInput, check_joint_batch
 from arm.model import ArmModel, load_arm
 from planning.collision import kernels as K
 from planning.collision import pair_tables
+from planning.collision.chain_capsules import is_chain_capsules, skipped_self_pairs
 from planning.collision.exact import ExactModel, obstacle_object
 from planning.collision.robot import (
     Attached,
@@ -246,6 +247,8 @@ class CollisionChecker:
             srdf = cand if cand.exists() else None
         if srdf is not None:
             disabled = read_srdf_disabled(srdf)
+        elif is_chain_capsules(bodies[:n_arm]):  # capsules standing in for missing meshes
+            disabled = skipped_self_pairs(self.arm)
         self.pairs = (
             self_pairs(bodies, disabled, touches) if self_collision else np.zeros((0, 2), np.int64)
         )

@@ -203,7 +203,7 @@ def bodies_from_urdf(arm: ArmModel, cell: float = DEFAULT_CELL) -> list[RobotBod
     if resolved.missing:
         if arm.meshes.collision != "capsules":
             raise missing_mesh_error(path, resolved)
-        log.warning(capsule_warning(arm, resolved.missing))
+        log.info(capsule_warning(arm, resolved.missing))  # the CLI warns (plan header)
         return chain_capsule_bodies(arm)
     try:
         geom = pin.buildGeomFromUrdfString(
