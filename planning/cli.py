@@ -28,6 +28,8 @@ COMMAND_MODULES = [
     "planning.commands.trajectory",
     "planning.commands.execute",
     "planning.commands.view",
+    "planning.commands.warmup",
+    "planning.commands.export",
 ]
 
 
@@ -70,6 +72,7 @@ def join_negative_lists(argv: list[str]) -> list[str]:
 
 def run(argv: list[str] | None = None) -> int:
     """Parse ``argv`` and run the command; returns the exit code."""
+    from arm.compile_notice import install_compile_notice
     from arm.errors import HarvestArmError, InvalidInput
 
     parser = build_parser()
@@ -81,6 +84,7 @@ def run(argv: list[str] | None = None) -> int:
     if not getattr(args, "run", None):
         parser.print_help()
         return 2
+    notice = install_compile_notice()  # one line (and a spinner) while numba compiles
     try:
         return int(args.run(args) or 0)
     except InvalidInput as error:
@@ -108,6 +112,8 @@ def run(argv: list[str] | None = None) -> int:
         sys.stderr.write(f"error: internal error in {args.command}: {type(error).__name__}: ")
         sys.stderr.write(f"{detail}{hint}\n")
         return 1
+    finally:
+        notice.close()
 
 
 def main() -> None:
@@ -125,3 +131,7 @@ def main() -> None:
     sys.stdout.flush()
     sys.stderr.flush()
     os._exit(code)
+
+
+if __name__ == "__main__":  # `python -m planning.cli ...`, as the tests run it
+    main()

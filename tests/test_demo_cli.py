@@ -8,24 +8,22 @@ file re-verifies segment by segment, and the simulated arm ran it to the end.
 from __future__ import annotations
 
 import json
-import shutil
 import subprocess
 
 import numpy as np
 import pytest
 import yaml
+from cli_command import HARVEST_ARM
 
 from arm.model import load_arm
 from planning.picking.recheck import verify_segment
-
-pytestmark = pytest.mark.skipif(shutil.which("harvest-arm") is None, reason="no console script")
 
 
 @pytest.fixture(scope="module")
 def demo(tmp_path_factory):
     out = tmp_path_factory.mktemp("demo") / "out"
     proc = subprocess.run(
-        ["harvest-arm", "demo", "--out", str(out), "--fruits", "8", "--seed", "2"],
+        [*HARVEST_ARM, "demo", "--out", str(out), "--fruits", "8", "--seed", "2"],
         capture_output=True,
         text=True,
         timeout=300,
@@ -91,3 +89,25 @@ def test_demo_plan_segments_verify(demo):
                 assert not verify_segment(seg, arm.limits), (fruit["id"], seg["name"])
                 n += 1
     assert n >= 4
+
+
+def test_times_by_stage_leave_only_the_gripper_dwell(demo):
+    """times.png's split: each planned fruit's motion stages (joined segments split by their
+    ``stages`` spans) sum to its segments' durations, and what is left of its arm time is the
+    gripper's close + open time the plan's header states (the arm is still meanwhile)."""
+    from planning.picking.demo_plots import STAGES, stage_times
+
+    out, _ = demo
+    checked = 0
+    for folder in _stops(out):
+        plan = json.loads((folder / "plan.json").read_text())
+        dwell = plan["gripper"]["close_time_s"] + plan["gripper"]["open_time_s"]
+        for fruit in (f for f in plan["fruits"] if f["status"] == "planned"):
+            times = stage_times(fruit)
+            assert set(times) <= set(STAGES), times
+            total = sum(s["t"][-1] for s in fruit["segments"])
+            assert sum(times.values()) == pytest.approx(total, abs=1e-9)
+            assert fruit["motion_time_s"] - total == pytest.approx(dwell, abs=1e-6)
+            assert fruit["reason"].startswith(f"{len(times) + 2} stages")  # + grasp, release
+            checked += 1
+    assert checked >= 1

@@ -14,6 +14,7 @@ from typing import Any
 from arm.benchmark import format_table
 from arm.errors import FileFormatError, InvalidInput
 from planning.commands._common import add_json_flag, check_output_path, print_json
+from planning.commands._meshes import add_mesh_flags, mesh_options
 from planning.picking.grasps import ROUND_KINDS, STEM_KINDS
 
 #: Detection classes ``plan --detections`` keeps without ``--classes``: the fruit kinds.
@@ -70,6 +71,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="a fruit inside an obstacle is rejected instead of failing the whole input",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    add_mesh_flags(p)
     add_json_flag(p)
     p.set_defaults(run=run_plan)
 
@@ -205,6 +207,7 @@ def _close_bar(bar, failed: bool) -> None:
 
 def run_plan(args: argparse.Namespace) -> int:
     from arm.model import load_arm
+    from planning.collision.chain_capsules import collision_header
     from planning.picking.options import PickOptions, SequenceOptions
     from planning.picking.plan_io import plan_document, write_plan
     from planning.picking.planner import plan_fruits
@@ -222,6 +225,10 @@ def run_plan(args: argparse.Namespace) -> int:
         raise _flag_error(error) from None
     locate_options = _locate_options(args)
     check_output_path("--out", args.out)
+    arm = load_arm(args.arm, meshes=mesh_options(args))
+    collision = collision_header(arm)
+    if collision and collision.get("warning"):
+        sys.stderr.write(f"warning: {collision['warning']}\n")
     arm = load_arm(args.arm)
     gripper = None
     if args.gripper:
@@ -273,6 +280,8 @@ def run_plan(args: argparse.Namespace) -> int:
         fruits_from=fruits_from,
         held_radius=context.held_radius,
     )
+    if collision:
+        doc["collision"] = collision
     if dropped:
         doc["dropped_detections"] = dropped
     write_plan(args.out, doc)
@@ -314,7 +323,7 @@ def plan_table(doc: dict) -> str:
             f["id"],
             f["kind"],
             f["status"],
-            "-" if f["order"] is None else f["order"] + 1,
+            "-" if f["order"] is None else f["order"],  # as in the JSON: 0 is picked first
             f"{1000 * f['planning_time_s']:.0f}",
             f"{f['motion_time_s']:.2f}" if f["segments"] else "-",
             f["reason"],

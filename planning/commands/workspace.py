@@ -217,15 +217,18 @@ def run_workspace(args: argparse.Namespace) -> int:
     from arm.workspace.report import write_report  # noqa: PLC0415
 
     options = build_options(args)
+    from planning.commands._progress import stage_printer  # noqa: PLC0415
+
     arms = [load_arm(a) for a in args.arms]
-    result = write_report(arms, args.out, options)
+    result = write_report(arms, args.out, options, progress=stage_printer("workspace"))
     if args.json:
         print_json(result.summary)
         return 0
     for a in result.summary["arms"]:
         e, c = a["extents"], a["coverage"]
         print(
-            f"{a['name']}: reach {e['distance_from_base_origin_m'][1]:.3f} m, "
+            f"{a['name']}: {a['sampling']['frame'].split()[0]} at most "
+            f"{e['distance_from_base_origin_m'][1]:.3f} m from the base origin (sampled), "
             f"x {e['min_m'][0]:+.3f}..{e['max_m'][0]:+.3f}, "
             f"y {e['min_m'][1]:+.3f}..{e['max_m'][1]:+.3f}, "
             f"z {e['min_m'][2]:+.3f}..{e['max_m'][2]:+.3f} m, "

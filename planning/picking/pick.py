@@ -171,7 +171,8 @@ def finished(context: PickContext, pick: PickResult) -> PickResult:
     from planning.picking.soft_contacts import pick_contacts
 
     pick.soft_contacts = pick_contacts(context, pick.segments)
-    pick.reason = f"{len(pick.segments)} segments, {pick.motion_time_s:.2f} s arm time"
+    # pick.segments are stage results; the plan file joins them into fewer segments
+    pick.reason = f"{len(pick.segments)} stages, {pick.motion_time_s:.2f} s arm time"
     if pick.soft_contacts:
         deepest = max(c["depth_m"] for c in pick.soft_contacts)
         pick.reason += (
