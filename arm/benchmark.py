@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from arm.errors import InvalidInput
+from arm.io.write import write_text
 
 log = logging.getLogger(__name__)
 
@@ -80,8 +81,6 @@ def format_table(headers: list[str], rows: list[list[Any]]) -> str:
 
 def write_json(path: str | Path, payload: dict[str, Any]) -> Path:
     """Write a benchmark result as JSON (creating parent folders) and return the path."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(payload, indent=2) + "\n")
+    path = write_text(path, json.dumps(payload, indent=2) + "\n")
     log.info("wrote %s", path)
     return path

@@ -81,6 +81,26 @@ class NoSolution(HarvestArmError):
     """
 
 
+def as_numbers(value: Any) -> np.ndarray:
+    """``value`` as a float64 array; ValueError unless every entry is a number.
+
+    ``np.asarray(["615"], dtype=float)`` quietly accepts a quoted number from a file; this
+    refuses strings and bools (and ragged lists) instead.
+    """
+    raw = np.asarray(value)
+    if raw.dtype.kind not in "iuf":
+        raise ValueError(f"not numbers (dtype {raw.dtype})")
+    return raw.astype(float)
+
+
+def numeric_array(field: str, value: Any, expected: str) -> np.ndarray:
+    """:func:`as_numbers`, or InvalidInput naming ``field`` and ``expected``."""
+    try:
+        return as_numbers(value)
+    except (TypeError, ValueError):
+        raise InvalidInput(field, value, expected) from None
+
+
 def check_finite_vector(field: str, value: Any, size: int | None = None) -> np.ndarray:
     """Return ``value`` as a float64 vector, or raise :class:`InvalidInput` naming ``field``.
 
@@ -89,10 +109,7 @@ def check_finite_vector(field: str, value: Any, size: int | None = None) -> np.n
         value: anything convertible to a 1-D float array.
         size: required length, or None for any length.
     """
-    try:
-        array = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise InvalidInput(field, value, "a vector of numbers") from None
+    array = numeric_array(field, value, "a vector of numbers")
     if array.ndim != 1 or (size is not None and array.shape[0] != size):
         want = f"a vector of {size} numbers" if size is not None else "a 1-D vector"
         raise InvalidInput(field, value, want)
@@ -106,10 +123,7 @@ def check_joint_batch(field: str, value: Any, dof: int) -> np.ndarray:
 
     A single vector of shape (dof,) is promoted to (1, dof).
     """
-    try:
-        array = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise InvalidInput(field, value, f"an (N, {dof}) array of joint values") from None
+    array = numeric_array(field, value, f"an (N, {dof}) array of joint values")
     if array.ndim == 1:
         array = array[None, :]
     if array.ndim != 2 or array.shape[1] != dof:

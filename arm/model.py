@@ -22,6 +22,7 @@ import numpy as np
 import pinocchio as pin
 
 from arm.errors import FileFormatError, InvalidInput, UnknownName, check_finite_vector
+from arm.io.read import read_text
 from arm.limits import JointLimits
 from arm.spec import ArmSpec, load_spec
 from arm.urdf import urdf_from_spec
@@ -254,8 +255,7 @@ def arm_from_urdf(
         acceleration: acceleration limit for every joint [rad/s^2].
     """
     path = Path(path)
-    if path.is_dir():
-        raise FileFormatError(str(path), "a folder", "a URDF file")
+    read_text(path, "URDF", expected="a valid URDF file")  # size, UTF-8, empty: before urdfdom
     try:
         with _native_stderr() as native:
             full = pin.buildModelFromUrdf(str(path))

@@ -18,9 +18,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from arm.errors import FileFormatError, InvalidInput, UnknownName
+from arm.io.read import load_yaml
 from arm.limits import JointLimits
 from arm.transforms import rot_x, trans, transform_from_xyz_rpy
 
@@ -371,14 +371,7 @@ def _with_collision(spec: ArmSpec, geometry: tuple[LinkGeometry, ...]) -> ArmSpe
 def load_spec(path: str | Path) -> ArmSpec:
     """Read and validate an arm spec YAML file."""
     path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text())
-    except OSError as error:
-        raise FileFormatError(str(path), error.strerror, "a readable arm spec file") from None
-    except yaml.YAMLError as error:
-        line = getattr(getattr(error, "problem_mark", None), "line", None)
-        where = f"{path}:{line + 1}" if line is not None else str(path)
-        raise FileFormatError(where, "invalid YAML", "a YAML arm spec") from None
+    data = load_yaml(path, "arm spec", expected="a YAML arm spec")
     if data is None:
         raise FileFormatError(str(path), "an empty file (or only comments)", "a YAML arm spec")
     return spec_from_dict(data, source=str(path))

@@ -16,6 +16,7 @@ from xml.sax.saxutils import escape
 
 import numpy as np
 
+from arm.io.write import write_text
 from arm.spec import ArmSpec, LinkGeometry
 from arm.transforms import frame_along, rot_z, rpy_from_rotation
 
@@ -126,6 +127,4 @@ def urdf_from_spec(spec: ArmSpec) -> str:
 
 def write_urdf(spec: ArmSpec, path: str | Path) -> Path:
     """Write the URDF of ``spec`` to ``path`` and return the path."""
-    path = Path(path)
-    path.write_text(urdf_from_spec(spec))
-    return path
+    return write_text(path, urdf_from_spec(spec))

@@ -32,7 +32,8 @@ from typing import Any
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from arm.errors import InvalidInput, UnknownName
+from arm.errors import InvalidInput, UnknownName, as_numbers
+from arm.io.sizes import MAX_CALIBRATION_SAMPLES, check_count
 from hand_eye.frames import (
     check_transform,
 )
@@ -350,7 +351,7 @@ def calibrate(
 
 def _check_batch(name: str, value: Any) -> np.ndarray:
     try:
-        array = np.asarray(value, dtype=float)
+        array = as_numbers(value)
     except (TypeError, ValueError):
         raise InvalidInput(name, value, "an (N, 4, 4) array of transforms") from None
     if array.ndim != 3 or array.shape[1:] != (4, 4):
@@ -495,6 +496,7 @@ def calibrate_document(
     samples = document.get("samples")
     if not isinstance(samples, list):
         raise InvalidInput("samples", samples, "a list of {X_BT | q, X_CM}")
+    check_count("samples", len(samples), MAX_CALIBRATION_SAMPLES, "samples")
     X_BT, X_CM = [], []
     for i, sample in enumerate(samples):
         if not isinstance(sample, dict):
@@ -510,7 +512,7 @@ def calibrate_document(
                     f"samples[{i}].q", sample["q"], "X_BT, or an arm (--arm) to compute it from q"
                 )
             try:
-                q = np.asarray(sample["q"], dtype=float)
+                q = as_numbers(sample["q"])
             except (TypeError, ValueError):
                 raise InvalidInput(f"samples[{i}].q", sample["q"], "a joint vector") from None
             try:

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from arm.errors import InvalidInput
+from arm.errors import InvalidInput, numeric_array
 
 __all__ = ["Intrinsics", "distort", "distortion_jacobian", "undistort"]
 
@@ -174,12 +174,8 @@ class Intrinsics:
                 ]
             )
         else:
-            try:
-                dist = np.asarray(raw, dtype=float).reshape(-1)
-            except (TypeError, ValueError):
-                raise InvalidInput(
-                    f"{field_name}.distortion", raw, "numbers k1, k2, p1, p2, k3"
-                ) from None
+            expected = "numbers k1, k2, p1, p2, k3"
+            dist = numeric_array(f"{field_name}.distortion", raw, expected).reshape(-1)
             if dist.size > 5:
                 raise InvalidInput(f"{field_name}.distortion", raw, "at most 5 numbers")
             dist = np.concatenate([dist, np.zeros(5 - dist.size)])
@@ -269,7 +265,7 @@ class Intrinsics:
 
 
 def _number(field_name: str, value: Any) -> float:
-    if isinstance(value, bool):
+    if isinstance(value, (bool, str)):  # "615" in a file is a slip, not a number
         raise InvalidInput(field_name, value, "a number")
     try:
         number = float(value)

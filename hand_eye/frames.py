@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from arm.errors import InvalidInput
+from arm.errors import InvalidInput, numeric_array
 from arm.transforms import (  # one implementation of these conversions, shared with arm/
     invert,
     rotation_from_rotvec,
@@ -55,10 +55,7 @@ __all__ = [
 
 
 def _as_array(field: str, value: Any, shape: tuple[int, ...]) -> np.ndarray:
-    try:
-        array = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise InvalidInput(field, value, f"an array of numbers of shape {shape}") from None
+    array = numeric_array(field, value, f"an array of numbers of shape {shape}")
     if array.shape != shape:
         raise InvalidInput(field, f"shape {array.shape}", f"shape {shape}")
     if not np.all(np.isfinite(array)):

@@ -32,7 +32,8 @@ from typing import Any
 
 import numpy as np
 
-from arm.errors import InvalidInput
+from arm.errors import InvalidInput, as_numbers
+from arm.io.sizes import MAX_DETECTIONS, check_count
 from hand_eye.camera import Intrinsics
 from hand_eye.depth import DepthPatchOptions, depth_from_patch
 from hand_eye.frames import apply, check_transform
@@ -200,6 +201,7 @@ def locate(
     detections = document.get("detections")
     if not isinstance(detections, list):
         raise InvalidInput("detections", detections, "a list of detections")
+    check_count("detections", len(detections), MAX_DETECTIONS, "detections")
     if (
         isinstance(mount, EyeInHand)
         and tool_pose is None
@@ -265,7 +267,7 @@ def _number(det: dict, key: str, what: str) -> float:
     value = det.get(key)
     if value is None:
         raise _Drop(f"{key} missing ({what})")
-    if isinstance(value, bool):
+    if isinstance(value, (bool, str)):
         raise _Drop(f"{key} {value!r} is not a number")
     try:
         number = float(value)
@@ -296,7 +298,7 @@ def _class_and_confidence(
 
 def _bbox(value: Any, name: str, camera: Intrinsics, tolerance: float) -> np.ndarray:
     try:
-        box = np.asarray(value, dtype=float)
+        box = as_numbers(value)
     except (TypeError, ValueError):
         raise _Drop(f"{name} {value!r} is not 4 numbers [u1, v1, u2, v2]") from None
     if box.shape != (4,):
@@ -350,7 +352,7 @@ def _measure(
     box = _bbox(det.get("bbox"), "bbox", camera, options.box_tolerance)
     if det.get("point") is not None:
         try:
-            uv = np.asarray(det["point"], dtype=float)
+            uv = as_numbers(det["point"])
         except (TypeError, ValueError):
             raise _Drop(f"point {det['point']!r} is not [u, v]") from None
         if uv.shape != (2,) or not np.all(np.isfinite(uv)):
@@ -362,7 +364,7 @@ def _measure(
     patch_sigma = 0.0
     if det.get("depth_patch") is not None:
         try:
-            patch = np.asarray(det["depth_patch"], dtype=float) * float(det.get("depth_scale", 1.0))
+            patch = as_numbers(det["depth_patch"]) * float(det.get("depth_scale", 1.0))
         except (TypeError, ValueError):
             raise _Drop("depth_patch is not a 2-D array of numbers") from None
         estimate = depth_from_patch(patch, options.depth_patch)
@@ -424,7 +426,7 @@ def _camera_pose(
         return mount.camera_pose(X_BT=det["X_BT"], field=field_name)
     if det.get("q") is not None:
         try:
-            q = np.asarray(det["q"], dtype=float)
+            q = as_numbers(det["q"])
         except (TypeError, ValueError):
             raise _Drop(f"q {det['q']!r} is not a joint vector") from None
         if q.ndim != 1 or not np.all(np.isfinite(q)):
@@ -486,7 +488,7 @@ def _stem(
     if not isinstance(stem, dict) or stem.get("point") is None:
         raise _Drop("stem is not a mapping with point [u, v]")
     try:
-        uv = np.asarray(stem["point"], dtype=float)
+        uv = as_numbers(stem["point"])
         direction = np.asarray(stem.get("direction", [0.0, -1.0]), dtype=float)
     except (TypeError, ValueError):
         raise _Drop("stem.point / stem.direction are not numbers") from None

@@ -124,3 +124,7 @@ def main() -> None:
     sys.stdout.flush()
     sys.stderr.flush()
     os._exit(code)
+
+
+if __name__ == "__main__":  # python -m planning.cli (the tests' way to run the CLI)
+    main()

@@ -14,9 +14,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from arm.errors import FileFormatError, InvalidInput, UnknownName
+from arm.io.read import load_yaml
 from planning.scene import Primitive, Scene, box, cylinder, sphere
 
 MOVEIT_TYPES = ("box", "sphere", "cylinder")
@@ -122,12 +122,7 @@ def scene_from_moveit(d: dict, *, name: str = "moveit") -> Scene:
 def load_moveit_scene(path: str | Path) -> Scene:
     """Read a MoveIt planning-scene YAML file."""
     path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text())
-    except OSError as error:
-        raise FileFormatError(str(path), error.strerror, "a readable MoveIt scene YAML") from None
-    except yaml.YAMLError:
-        raise FileFormatError(str(path), "invalid YAML", "a MoveIt scene YAML") from None
+    data = load_yaml(path, "MoveIt scene", expected="a MoveIt scene YAML")
     if not isinstance(data, dict):
         raise FileFormatError(str(path), type(data).__name__, "a mapping")
     return scene_from_moveit(data, name=path.stem)
@@ -181,10 +176,5 @@ def request_from_moveit(d: dict, joint_names: list[str]) -> tuple[np.ndarray, np
 def load_moveit_request(path: str | Path, joint_names: list[str]) -> tuple[np.ndarray, np.ndarray]:
     """Read a MoveIt request YAML file; see :func:`request_from_moveit`."""
     path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text())
-    except OSError as error:
-        raise FileFormatError(str(path), error.strerror, "a readable MoveIt request YAML") from None
-    except yaml.YAMLError:
-        raise FileFormatError(str(path), "invalid YAML", "a MoveIt request YAML") from None
+    data = load_yaml(path, "MoveIt request", expected="a MoveIt request YAML")
     return request_from_moveit(data, joint_names)

@@ -17,15 +17,17 @@ occupied voxel, all sharing the obstacle's ``group`` name.
 
 from __future__ import annotations
 
+import io
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from arm.errors import FileFormatError, InvalidInput, UnknownName
+from arm.io.read import load_yaml, read_bytes, read_text
+from arm.io.sizes import MAX_FRUITS, MAX_MAGNITUDE, MAX_OBSTACLES, MAX_POINTS, check_count
 from arm.transforms import frame_along, invert, transform_from_xyz_rpy
 
 PRIMITIVE_TYPES = ("box", "sphere", "cylinder", "capsule", "plane")
@@ -248,6 +250,8 @@ class Scene:
 def _num(field_name: str, value: Any, positive: bool = False) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
         raise InvalidInput(field_name, value, "a finite number")
+    if abs(value) > MAX_MAGNITUDE:  # 1e300 would overflow (NaN poses) far downstream
+        raise InvalidInput(field_name, value, f"a number of magnitude at most {MAX_MAGNITUDE:g}")
     if positive and value <= 0:
         raise InvalidInput(field_name, value, "a positive number")
     return float(value)
@@ -273,23 +277,30 @@ def _pose(field_name: str, entry: dict) -> np.ndarray:
 
 def _read_points(field_name: str, entry: dict, base_dir: Path | None) -> np.ndarray:
     if "points" in entry:
-        pts = np.asarray(entry["points"], dtype=float)
+        try:
+            pts = np.asarray(entry["points"], dtype=float)
+        except (TypeError, ValueError):
+            raise InvalidInput(f"{field_name}.points", entry["points"], "(N, 3) numbers") from None
     elif "file" in entry:
         path = Path(entry["file"])
         if not path.is_absolute() and base_dir is not None:
             path = base_dir / path
         try:
-            pts = (
-                np.load(path)
-                if path.suffix == ".npy"
-                else np.loadtxt(path, delimiter=None, ndmin=2)
-            )
-        except (OSError, ValueError) as error:
+            if path.suffix == ".npy":
+                pts = np.load(io.BytesIO(read_bytes(path, "point cloud")), allow_pickle=False)
+            else:
+                text = read_text(path, "point cloud")
+                pts = np.loadtxt(io.StringIO(text), delimiter=None, ndmin=2)
+        except FileFormatError:
+            raise
+        except (OSError, ValueError, EOFError) as error:
             raise FileFormatError(
                 f"{field_name}.file", str(path), f"a readable .npy/.xyz file ({error})"
             ) from None
     else:
         raise InvalidInput(field_name, entry, "a points entry with 'file' or 'points'")
+    if pts.ndim == 2:
+        check_count(f"{field_name}.points", len(pts), MAX_POINTS, "points")
     if pts.ndim != 2 or pts.shape[1] < 3 or not np.all(np.isfinite(pts[:, :3])):
         raise InvalidInput(f"{field_name}.points", f"shape {pts.shape}", "(N, 3) finite points [m]")
     return pts[:, :3]
@@ -330,6 +341,7 @@ def obstacles_from_list(entries: Any, base_dir: Path | None = None) -> list[Prim
         return []
     if not isinstance(entries, list):
         raise InvalidInput("obstacles", entries, "a list of obstacles")
+    check_count("obstacles", len(entries), MAX_OBSTACLES, "obstacles")
     out: list[Primitive] = []
     for k, e in enumerate(entries):
         f = f"obstacles[{k}]"
@@ -397,6 +409,7 @@ def fruits_from_dict(entries: Any, field_name: str = "fruits") -> list[Fruit]:
         return []
     if not isinstance(entries, list):
         raise InvalidInput(field_name, entries, "a list of fruits")
+    check_count(field_name, len(entries), MAX_FRUITS, "fruits")
     fruits = []
     for k, e in enumerate(entries):
         f = f"{field_name}[{k}]"
@@ -490,12 +503,7 @@ def scene_from_dict(d: Any, *, base_dir: Path | None = None, name: str = "scene"
 def load_scene(path: str | Path) -> Scene:
     """Read a scene YAML file (DESIGN.md's format or a MoveIt planning scene)."""
     path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text())
-    except OSError as error:
-        raise FileFormatError(str(path), error.strerror, "a readable scene file") from None
-    except yaml.YAMLError:
-        raise FileFormatError(str(path), "invalid YAML", "a YAML scene") from None
+    data = load_yaml(path, "scene", expected="a YAML scene mapping")
     if data is None:
         raise FileFormatError(str(path), "an empty file", "a YAML scene mapping")
     return scene_from_dict(data, base_dir=path.parent, name=path.stem)

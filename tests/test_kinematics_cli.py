@@ -179,7 +179,7 @@ def test_urdf_creates_missing_folders(tmp_path):
          "Joint [joint1] has no known type [weird]"),
         (lambda t: t.replace('<joint name="joint3"', '<joint name="joint2"', 1),
          "joint 'joint2' is not unique."),
-        (lambda t: "", "Error=XML_ERROR_EMPTY_DOCUMENT ErrorID=13 (0xd) Line number=0"),
+        (lambda t: "", "an empty file"),  # the text reader's check, before urdfdom's
     ],
 )  # fmt: skip
 def test_a_malformed_urdf_is_one_line_with_the_parser_reason(tmp_path, edit, reason):

@@ -13,7 +13,6 @@ segment that does not complete.
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
@@ -31,6 +30,7 @@ from arm.controller.result import (
 )
 from arm.controller.safety import CollisionCheck
 from arm.errors import FileFormatError, InvalidInput
+from arm.io.read import load_json
 from arm.trajectory import Trajectory
 
 DEFAULT_GRIPPER_TIME = 0.3  # [s]
@@ -235,17 +235,7 @@ def _order(fruit: dict) -> float:
 def load_plan(path: str | Path) -> Plan:
     """Read a plan JSON or a bare trajectory JSON file."""
     path = Path(path)
-    try:
-        doc = json.loads(path.read_text())
-    except OSError as error:
-        raise FileFormatError(
-            str(path), "unreadable", f"a readable file ({error.strerror})"
-        ) from None
-    except json.JSONDecodeError as error:
-        if not error.doc.strip():
-            raise FileFormatError(str(path), "an empty file", "a plan or trajectory JSON") from None
-        where = f"line {error.lineno} column {error.colno}: {error.msg}"
-        raise FileFormatError(str(path), where, "valid JSON") from None
+    doc = load_json(path, "plan", expected="a plan or trajectory JSON")
     return plan_from_dict(doc, path=path)
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from arm.controller.result import PHASE_STOP, ExecutionLog
+from arm.io.write import save_figure
 
 
 def plot_execution(log: ExecutionLog, path: str | Path, *, title: str = "") -> Path:
@@ -51,7 +52,7 @@ def plot_execution(log: ExecutionLog, path: str | Path, *, title: str = "") -> P
     for ax in axes:
         ax.grid(True, alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path, dpi=90)
+    save_figure(fig, path, dpi=90)
     plt.close(fig)
     return path
 

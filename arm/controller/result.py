@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from arm.controller.faults import Fault
+from arm.io.write import atomic_open
 
 PHASE_TRACK = 0  # streaming the trajectory
 PHASE_STOP = 1  # stopping after a fault
@@ -91,7 +92,7 @@ class ExecutionLog:
                 self.cycle_dt,
             ]
         )
-        with path.open("w", newline="") as handle:
+        with atomic_open(path, newline="") as handle:
             writer = csv.writer(handle)
             writer.writerow(header)
             for row in table:

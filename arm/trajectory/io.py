@@ -10,6 +10,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from arm.errors import FileFormatError, InvalidInput
+from arm.io.read import load_json, read_text
+from arm.io.write import atomic_open
 
 if TYPE_CHECKING:
     from arm.trajectory.trajectory import Trajectory
@@ -41,11 +43,11 @@ def save_trajectory(traj: Trajectory, path: str | Path, rate_hz: float | None = 
     path = Path(path)
     suffix = _suffix(path)
     data = traj.to_dict(rate_hz=rate_hz)
-    path.parent.mkdir(parents=True, exist_ok=True)
     if suffix == ".json":
-        path.write_text(json.dumps(data) + "\n")
+        with atomic_open(path) as handle:
+            handle.write(json.dumps(data) + "\n")
         return path
-    with path.open("w", newline="") as handle:
+    with atomic_open(path, newline="") as handle:
         writer = csv.writer(handle)
         steps = "qdd_before" in data
         writer.writerow(csv_header(traj.dof, steps))
@@ -62,24 +64,13 @@ def load_trajectory(path: str | Path) -> Trajectory:
 
     path = Path(path)
     suffix = _suffix(path)
-    try:
-        text = path.read_text()
-    except OSError as error:
-        raise FileFormatError(
-            str(path), "unreadable", f"a readable file ({error.strerror})"
-        ) from None
     if suffix == ".json":
-        try:
-            data = json.loads(text)
-        except json.JSONDecodeError as error:
-            if not error.doc.strip():
-                raise FileFormatError(str(path), "an empty file", "a trajectory JSON") from None
-            where = f"line {error.lineno} column {error.colno}: {error.msg}"
-            raise FileFormatError(str(path), where, "valid JSON") from None
+        data = load_json(path, "trajectory", expected="a trajectory JSON")
         try:
             return Trajectory.from_dict(data)
         except InvalidInput as error:
             raise FileFormatError(f"{path}:{error.field}", error.value, error.expected) from None
+    text = read_text(path, "trajectory", expected="a trajectory CSV")
     rows = list(csv.reader(text.splitlines()))
     if len(rows) < 3:
         raise FileFormatError(str(path), f"{len(rows)} rows", "a header and at least 2 samples")

@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from arm.errors import InvalidInput
+from arm.io.write import save_figure
 from arm.limits import JointLimits
 from arm.trajectory.trajectory import Trajectory
 
@@ -78,7 +79,6 @@ def plot_trajectory(
     axes[-1].set_xlabel("time [s]")
     fig.suptitle(title or f"joint trajectory, {traj.duration:.3f} s")
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, dpi=110)
     plt.close(fig)
     return path

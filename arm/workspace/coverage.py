@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from arm.errors import InvalidInput
+from arm.io.sizes import MAX_PLACE_CELLS
 from arm.workspace import _kernel
 from arm.workspace.analysis import Workspace
 from arm.workspace.zone import FruitZone
@@ -216,6 +217,12 @@ def search_base_placement(
     reach = ws.extents.r_max + options.margin
     lo = zone.points_W[:, :2].min(axis=0) - reach
     hi = zone.points_W[:, :2].max(axis=0) + reach
+    cells = float(np.prod(np.floor((hi - lo) / options.step) + 1))
+    if cells > MAX_PLACE_CELLS:
+        raise InvalidInput(
+            "place step", options.step, f"a step giving at most {MAX_PLACE_CELLS:,} base "
+            f"positions over this zone (this one gives {cells:,.0f})"
+        )  # fmt: skip
     xs = np.arange(lo[0], hi[0] + 1e-9, options.step)
     ys = np.arange(lo[1], hi[1] + 1e-9, options.step)
     scanner = _Scanner(ws, zone, yaws, cone, options.height)

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from arm.io.write import save_figure
 from arm.workspace.analysis import Workspace
 from arm.workspace.coverage import Coverage, Placement
 from arm.workspace.zone import FruitZone
@@ -23,7 +24,7 @@ def _pyplot():
 
 
 def _save(fig, path: Path) -> Path:
-    fig.savefig(path, dpi=DPI, pil_kwargs={"compress_level": 1})
+    save_figure(fig, path, dpi=DPI, pil_kwargs={"compress_level": 1})
     _pyplot().close(fig)
     return path
 

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from arm.errors import InvalidInput
+from arm.io.write import write_text
 from arm.model import ArmModel
 from arm.workspace import plots
 from arm.workspace.analysis import Workspace, WorkspaceOptions, analyze_workspace
@@ -163,9 +164,9 @@ def write_report(
         "seconds": round(time.perf_counter() - started, 4),
     }
     doc = _document(summary)
-    (out / "workspace.json").write_text(json.dumps(summary, indent=2) + "\n")
-    (out / "report.md").write_text(doc.markdown())
-    (out / "report.html").write_text(doc.html(out, embed=options.embed_images))
+    write_text(out / "workspace.json", json.dumps(summary, indent=2) + "\n")
+    write_text(out / "report.md", doc.markdown())
+    write_text(out / "report.html", doc.html(out, embed=options.embed_images))
     files += [out / "workspace.json", out / "report.md", out / "report.html"]
     summary["seconds"] = round(time.perf_counter() - started, 4)
     return ReportResult(out_dir=out, files=files, summary=summary, workspaces=workspaces)

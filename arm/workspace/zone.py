@@ -7,11 +7,13 @@ trunk (W: z up, ground at z = 0, trunk axis through the origin unless moved).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from arm.errors import InvalidInput
+from arm.io.sizes import MAX_ZONE_POINTS
 
 DEFAULT_SPACING = 0.1  # [m] between zone sample points
 
@@ -64,6 +66,16 @@ def _check_spacing(spacing: float) -> float:
     return float(spacing)
 
 
+def _check_grid(h: float, sides: list[float]) -> None:
+    """Refuse a zone grid of more than ``MAX_ZONE_POINTS`` points before building it."""
+    count = math.prod(max(1.0, math.ceil(side / h)) for side in sides)
+    if count > MAX_ZONE_POINTS:
+        raise InvalidInput(
+            "zone spacing", h, f"a spacing giving at most {MAX_ZONE_POINTS:,} zone points "
+            f"(this one gives {count:,.0f})"
+        )  # fmt: skip
+
+
 def _approach(points_W: np.ndarray, approach, trunk_xy: np.ndarray) -> np.ndarray:
     """Picking directions: ``"trunk"`` (horizontal, towards the vertical axis through
     ``trunk_xy``), ``"outward"`` (horizontal, away from it) or one fixed vector."""
@@ -104,6 +116,7 @@ def cylinder_shell_zone(
     _check_range("zone radius", r_in, r_out, minimum=0.0)
     _check_range("zone height", z_lo, z_hi)
     h = _check_spacing(spacing)
+    _check_grid(h, [2 * r_out, 2 * r_out, z_hi - z_lo])
     c = np.asarray(trunk_xy, dtype=float)
     g = np.arange(-r_out + h / 2, r_out, h)
     z = np.arange(z_lo + h / 2, z_hi, h)
@@ -142,6 +155,7 @@ def box_zone(
     for k, name in enumerate("xyz"):
         _check_range(f"zone box {name}", float(lo[k]), float(hi[k]))
     h = _check_spacing(spacing)
+    _check_grid(h, [float(hi[k] - lo[k]) for k in range(3)])
     axes = [np.arange(lo[k] + h / 2, hi[k], h) for k in range(3)]
     axes = [a if a.size else np.array([(lo[k] + hi[k]) / 2]) for k, a in enumerate(axes)]
     P = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)

@@ -5,14 +5,15 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import sys
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from arm.errors import InvalidInput
+from arm.io.write import check_output, check_outputs
 from arm.limits import check_joint_limits  # noqa: F401  (re-exported for the commands)
 
 
@@ -60,30 +61,41 @@ def parse_joint_vector(field: str, text: str | list[str], dof: int, degrees: boo
     return np.radians(values) if degrees else values
 
 
-def check_output_path(field: str, path: str, *, folder: bool = False) -> Path:
+def check_output_path(
+    field: str,
+    path: str,
+    *,
+    folder: bool = False,
+    inputs: Iterable[tuple[str, str | None]] = (),
+) -> Path:
     """Check before any work that ``path`` can be written; InvalidInput naming ``field`` if not.
 
-    Missing parent folders are fine (they are created); a parent that is a file, an existing
-    folder where a file is wanted (or a file where a folder is wanted), and a folder without
-    write permission are refused.
+    See :func:`arm.io.write.check_output`: missing parent folders are fine (created when
+    written); a folder where a file is wanted (or a file where a folder is wanted), a device, a
+    symbolic link, a folder that refuses a new file and any of ``inputs`` are refused.
 
     Args:
         field: the flag (``--out``).
         path: the output path.
         folder: the output is a folder (``workspace --out DIR``).
+        inputs: ``(flag, path)`` of the command's input files (None skipped).
     """
-    target = Path(path)
-    if str(path).strip() == "":
-        raise InvalidInput(field, path, "a file path")
-    if folder and target.exists() and not target.is_dir():
-        raise InvalidInput(field, path, "a folder (not an existing file)")
-    if not folder and target.is_dir():
-        raise InvalidInput(field, path, "a file path (this is a folder)")
-    parent = target.resolve().parent
-    while not parent.exists():
-        parent = parent.parent
-    if not parent.is_dir():
-        raise InvalidInput(field, path, f"a path whose parent {str(parent)!r} is a folder")
-    if not os.access(target if target.exists() else parent, os.W_OK):
-        raise InvalidInput(field, path, "a writable path (permission denied)")
-    return target
+    return check_output(field, path, folder=folder, inputs=_with_shipped(inputs))
+
+
+def check_output_paths(
+    outputs: Iterable[tuple[str, str | None]], *, inputs: Iterable[tuple[str, str | None]] = ()
+) -> list[Path]:
+    """:func:`check_output_path` for each ``(flag, path)`` (None skipped), all different."""
+    return check_outputs(outputs, inputs=_with_shipped(inputs))
+
+
+def _with_shipped(inputs: Iterable[tuple[str, str | None]]) -> list[tuple[str, str | None]]:
+    """``inputs`` plus the spec file behind each shipped arm name (``ur5e``): never an output."""
+    from arm.model import URDF_DIR
+
+    out = list(inputs)
+    for flag, value in list(out):
+        if value and "/" not in str(value) and (URDF_DIR / f"{value}.yaml").is_file():
+            out.append((flag, str(URDF_DIR / f"{value}.yaml")))
+    return out

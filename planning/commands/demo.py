@@ -18,6 +18,8 @@ from pathlib import Path
 import numpy as np
 
 from arm.errors import InvalidInput
+from arm.io.sizes import MAX_DEMO_FRUITS, check_count
+from arm.io.write import write_text
 from planning.commands._common import add_json_flag, check_output_path, print_json, to_jsonable
 
 #: Camera on the tool, 6 cm beside the approach axis, looking along it (tool z).
@@ -43,7 +45,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--out", default="harvest-demo", help="output folder (default ./harvest-demo)")
     p.add_argument("--seed", type=int, default=1, help="orchard and noise seed")
-    p.add_argument("--fruits", type=int, default=20, help="fruits on the tree")
+    p.add_argument(
+        "--fruits", type=int, default=20, help=f"fruits on the tree (at most {MAX_DEMO_FRUITS})"
+    )
     p.add_argument(
         "--platform-height",
         type=float,
@@ -68,6 +72,7 @@ def run_demo(args: argparse.Namespace) -> int:
         raise InvalidInput("--seed", args.seed, "an integer >= 0")
     if args.fruits < 1:
         raise InvalidInput("--fruits", args.fruits, "an integer >= 1")
+    check_count("--fruits", args.fruits, MAX_DEMO_FRUITS, "fruits")
     if not 0.0 <= args.platform_height <= 3.0:
         raise InvalidInput("--platform-height", args.platform_height, "a height in [0, 3] m")
     check_output_path("--out", args.out, folder=True)
@@ -80,7 +85,7 @@ def run_demo(args: argparse.Namespace) -> int:
     # The world frame W is the generator's: the tree 1.7 m ahead, the ground PLATFORM_HEIGHT
     # below the platform deck the arm stands on.
     world = generate_orchard(args.seed, fruits=args.fruits, base_height=height)
-    (out / "truth.yaml").write_text(yaml.safe_dump(scene_to_dict(world), sort_keys=False))
+    write_text(out / "truth.yaml", yaml.safe_dump(scene_to_dict(world), sort_keys=False))
     step = _Steps(quiet=args.json)
     step(
         f"orchard {world.name}: {len(world.fruits)} fruits, seed {args.seed}; UR5e on a "
@@ -159,7 +164,7 @@ def run_demo(args: argparse.Namespace) -> int:
         "fruits": list(outcome.values()),
         "total_wall_s": time.perf_counter() - t_start,
     }
-    (out / "summary.json").write_text(json.dumps(to_jsonable(summary), indent=2) + "\n")
+    write_text(out / "summary.json", json.dumps(to_jsonable(summary), indent=2) + "\n")
     if args.json:
         print_json(summary)
     else:
@@ -213,7 +218,7 @@ def _run_stop(arm, world, remaining: list, stop, folder: Path, *, rng, step, arg
             false_detections=1 if not views else 0,  # one spurious detection per stop
             rng=rng,
         )
-        (folder / f"detections_view{v}.json").write_text(json.dumps(doc, indent=1))
+        write_text(folder / f"detections_view{v}.json", json.dumps(doc, indent=1))
         located = locate(
             doc,
             tool_pose=arm.fk,
@@ -229,7 +234,7 @@ def _run_stop(arm, world, remaining: list, stop, folder: Path, *, rng, step, arg
                 "new_targets": new,
             }
         )
-    (folder / "targets.json").write_text(json.dumps({"frame": "base", "fruits": targets}, indent=1))
+    write_text(folder / "targets.json", json.dumps({"frame": "base", "fruits": targets}, indent=1))
     fruits = fruits_from_dict(targets, "fruits") if targets else []
     t_views = time.perf_counter() - t_views
     errors = _localisation_errors(fruits, truth)
@@ -260,7 +265,8 @@ def _run_stop(arm, world, remaining: list, stop, folder: Path, *, rng, step, arg
         f for f in fruits if f.confidence is None or f.confidence >= PickOptions().min_confidence
     ]
     scene_path = folder / "scene.yaml"
-    scene_path.write_text(
+    write_text(
+        scene_path,
         yaml.safe_dump(
             scene_to_dict(Scene(truth.obstacles, solid, None, None, f"demo-{label}")),
             sort_keys=False,

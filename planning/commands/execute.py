@@ -19,7 +19,19 @@ import sys
 from pathlib import Path
 
 from arm.errors import InvalidInput
-from planning.commands._common import add_json_flag, check_output_path, print_json
+from arm.io.sizes import (
+    MAX_CONTROL_CYCLES,
+    MAX_CONTROL_RATE,
+    MIN_CONTROL_RATE,
+    check_range,
+    file_limit,
+)
+from planning.commands._common import (
+    add_json_flag,
+    check_output_path,
+    check_output_paths,
+    print_json,
+)
 
 log = logging.getLogger(__name__)
 
@@ -33,7 +45,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "plan's scene), streams it at the controller rate, stops on any fault, and prints "
         "the tracking error. Exits 0 when every segment completed, 1 otherwise.",
     )
-    p.add_argument("plan", help="plan JSON (from `harvest-arm plan`) or trajectory JSON")
+    p.add_argument(
+        "plan",
+        help="plan JSON (from `harvest-arm plan`) or trajectory JSON (at most "
+        f"{file_limit('plan')})",
+    )
     p.add_argument("--backend", choices=["sim", "ur"], default="sim")
     p.add_argument("--host", default="127.0.0.1", help="UR controller address (ur backend)")
     p.add_argument("--arm", default=None, help="arm (default: the plan's, else ur5e)")
@@ -41,7 +57,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--mode", choices=["dynamic", "kinematic"], default="dynamic", help="sim arm model"
     )
     p.add_argument(
-        "--rate", type=float, default=None, help="control rate [Hz] (sim default 500; ur: ask)"
+        "--rate",
+        type=float,
+        default=None,
+        help=f"control rate [Hz] (sim default 500; ur: ask; {MIN_CONTROL_RATE:g} to "
+        f"{MAX_CONTROL_RATE:g} Hz, at most {MAX_CONTROL_CYCLES:,} cycles per run)",
     )
     p.add_argument(
         "--mass-error",
@@ -248,6 +268,16 @@ def held_sphere(held: dict, radius: float) -> dict:
     return {"center": (c + (radius - float(held["radius"])) * c / norm).tolist(), "radius": radius}
 
 
+def _check_cycles(plan, rate: float) -> None:
+    """Refuse a run of more than ``MAX_CONTROL_CYCLES`` control cycles before any motion."""
+    duration = sum(segment.trajectory.duration for segment in plan.segments)
+    if rate * duration > MAX_CONTROL_CYCLES:
+        raise InvalidInput(
+            "--rate", rate, f"at most {MAX_CONTROL_CYCLES:,} control cycles (rate x "
+            f"{duration:.1f} s of motion here: a rate <= {MAX_CONTROL_CYCLES / duration:g} Hz)"
+        )  # fmt: skip
+
+
 def run_execute(args: argparse.Namespace) -> int:
     from arm.controller import (
         Executor,
@@ -258,12 +288,16 @@ def run_execute(args: argparse.Namespace) -> int:
     from arm.controller.plan import load_plan, run_plan
     from arm.model import load_arm
 
-    for flag, path in (("--log", args.log), ("--plot", args.plot)):
-        if path:
-            check_output_path(flag, path)
+    check_output_paths(
+        [("--log", args.log), ("--plot", args.plot)],
+        inputs=[("plan", args.plan), ("--arm", args.arm)],
+    )
     if not (math.isfinite(args.mass_error) and args.mass_error > -1.0):
         raise InvalidInput("--mass-error", args.mass_error, "a finite fraction > -1 (0.1: heavier)")
+    if args.rate is not None:
+        check_range("--rate", args.rate, MIN_CONTROL_RATE, MAX_CONTROL_RATE, "Hz")
     plan = load_plan(args.plan)
+    _check_cycles(plan, 500.0 if args.rate is None else args.rate)
     arm = load_arm(args.arm or plan.arm or "ur5e")
     for k, segment in enumerate(plan.segments):
         if segment.trajectory.dof != arm.dof:

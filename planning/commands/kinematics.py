@@ -217,7 +217,7 @@ def run_ik(args: argparse.Namespace) -> int:
 
 
 def run_urdf(args: argparse.Namespace) -> int:
-    check_output_path("--out", args.out)
+    check_output_path("--out", args.out, inputs=[("arm", args.arm)])
     arm = load_arm(args.arm)
     if arm.spec is None:
         raise InvalidInput("arm", args.arm, "a shipped name or spec YAML (this is already a URDF)")

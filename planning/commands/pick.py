@@ -6,13 +6,21 @@ Also registers ``harvest-arm bench orchard`` (see :mod:`planning.picking.bench`)
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 from typing import Any
 
 from arm.benchmark import format_table
-from arm.errors import FileFormatError, InvalidInput
+from arm.errors import InvalidInput
+from arm.io.sizes import (
+    MAX_BENCH_SCENES,
+    MAX_BENCH_TREES,
+    MAX_DETECTIONS,
+    MAX_FRUITS,
+    MAX_OBSTACLES,
+    check_count,
+    file_limit,
+)
 from planning.commands._common import add_json_flag, check_output_path, print_json
 
 
@@ -27,12 +35,23 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "the joint limits and certified collision-free before it enters the plan.",
     )
     p.add_argument("--arm", required=True, help="shipped arm name, spec YAML or URDF")
-    p.add_argument("--scene", required=True, help="scene YAML (obstacles, fruits, home, bin)")
+    p.add_argument(
+        "--scene",
+        required=True,
+        help=f"scene YAML (obstacles, fruits, home, bin; at most {file_limit('scene')}, "
+        f"{MAX_OBSTACLES:,} obstacles, {MAX_FRUITS:,} fruits)",
+    )
     src = p.add_mutually_exclusive_group()
     src.add_argument(
-        "--targets", help="targets JSON (what `locate` writes); default: the scene's fruits"
+        "--targets",
+        help="targets JSON (what `locate` writes; at most "
+        f"{file_limit('targets')}); default: the scene's fruits",
     )
-    src.add_argument("--detections", help="detections JSON (located with --arm's FK first)")
+    src.add_argument(
+        "--detections",
+        help="detections JSON (located with --arm's FK first; at most "
+        f"{file_limit('detections')}, {MAX_DETECTIONS:,} detections)",
+    )
     p.add_argument("--out", required=True, help="plan JSON to write")
     p.add_argument(
         "--drop-every", type=int, default=1, help="fruits picked per bin trip (default 1)"
@@ -63,11 +82,21 @@ def register_bench(topics: argparse._SubParsersAction) -> None:
         "collision failures of the planned segments (re-checked independently).",
     )
     p.add_argument("--arm", default="ur5e", help="arm (default ur5e)")
-    p.add_argument("--scenes", type=int, default=3, help="number of generated scenes")
-    p.add_argument("--seed", type=int, default=0, help="seed of the first scene")
-    p.add_argument("--trees", type=int, default=3, help="trees per scene, in a row")
     p.add_argument(
-        "--fruits", type=int, default=72, help="fruits per scene, shared out among the trees"
+        "--scenes",
+        type=int,
+        default=3,
+        help=f"number of generated scenes (at most {MAX_BENCH_SCENES:,})",
+    )
+    p.add_argument("--seed", type=int, default=0, help="seed of the first scene")
+    p.add_argument(
+        "--trees", type=int, default=3, help=f"trees in a row per scene (at most {MAX_BENCH_TREES})"
+    )
+    p.add_argument(
+        "--fruits",
+        type=int,
+        default=72,
+        help=f"fruits per scene, shared out among the trees (at most {MAX_FRUITS:,})",
     )
     p.add_argument("--drop-every", type=int, default=1, help="fruits per bin trip")
     p.add_argument("--out", default="bench-orchard.json", help="result JSON")
@@ -76,16 +105,9 @@ def register_bench(topics: argparse._SubParsersAction) -> None:
 
 
 def _read_json(path: str, what: str) -> Any:
-    try:
-        text = Path(path).read_text()
-    except OSError as error:
-        raise FileFormatError(path, error.strerror, f"a readable {what} file") from None
-    try:
-        return json.loads(text)
-    except json.JSONDecodeError as error:
-        raise FileFormatError(
-            path, f"invalid JSON (line {error.lineno})", f"a {what} JSON"
-        ) from None
+    from arm.io.read import load_json
+
+    return load_json(path, what)
 
 
 def load_targets(path: str) -> list:
@@ -149,7 +171,9 @@ def run_plan(args: argparse.Namespace) -> int:
         sequence = SequenceOptions(drop_every=args.drop_every)
     except InvalidInput as error:
         raise _flag_error(error) from None
-    check_output_path("--out", args.out)
+    inputs = [("--arm", args.arm), ("--scene", args.scene)]
+    inputs += [("--targets", args.targets), ("--detections", args.detections)]
+    check_output_path("--out", args.out, inputs=inputs)
     arm = load_arm(args.arm)
     scene = load_scene(args.scene)
     check_scene_joints(scene, arm)
@@ -266,6 +290,9 @@ def plan_table(doc: dict) -> str:
 def run_bench(args: argparse.Namespace) -> int:
     from planning.picking.bench import BenchOptions, run_orchard_bench
 
+    check_count("--scenes", args.scenes, MAX_BENCH_SCENES, "scenes")
+    check_count("--trees", args.trees, MAX_BENCH_TREES, "trees")
+    check_count("--fruits", args.fruits, MAX_FRUITS, "fruits")
     try:
         options = BenchOptions(
             arm=args.arm,

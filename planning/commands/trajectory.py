@@ -13,10 +13,18 @@ from pathlib import Path
 import numpy as np
 
 from arm.errors import InvalidInput, NoSolution
+from arm.io.sizes import (
+    MAX_TRAJECTORY_DURATION,
+    MAX_TRAJECTORY_RATE,
+    MAX_TRAJECTORY_SAMPLES,
+    MAX_VIA_POINTS,
+    check_count,
+)
 from planning.commands._common import (
     add_json_flag,
     check_joint_limits,
     check_output_path,
+    check_output_paths,
     parse_joint_vector,
     print_json,
 )
@@ -59,21 +67,23 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         action="append",
         default=[],
         metavar="Q",
-        help="via point 'q1,...,q6' (repeatable, in order)",
+        help=f"via point 'q1,...,q6' (repeatable, in order; at most {MAX_VIA_POINTS:,})",
     )
     p.add_argument("--profile", required=True, choices=PROFILES, help="interpolation profile")
     p.add_argument(
         "--duration",
         type=float,
         default=None,
-        help="total duration [s] (default: the fastest the limits allow)",
+        help="total duration [s] (default: the fastest the limits allow; at most "
+        f"{MAX_TRAJECTORY_DURATION:g} s)",
     )
     p.add_argument(
         "--rate",
         type=float,
         default=None,
         metavar="HZ",
-        help="write samples at this rate (default: the pieces' breaks, lossless)",
+        help="write samples at this rate (default: the pieces' breaks, lossless; at most "
+        f"{MAX_TRAJECTORY_RATE:g} Hz and {MAX_TRAJECTORY_SAMPLES:,} samples, rate x duration)",
     )
     p.add_argument("--deg", action="store_true", help="joint values are in degrees")
     p.add_argument("--out", required=True, help="output file, .json or .csv")
@@ -92,13 +102,19 @@ def run_trajectory(args: argparse.Namespace) -> int:
         raise InvalidInput("--out", args.out, "a .json or .csv file name")
     if args.plot is not None and Path(args.plot).suffix.lower() != ".png":
         raise InvalidInput("--plot", args.plot, "a .png file name")
-    check_output_path("--out", args.out)
-    if args.plot is not None:
-        check_output_path("--plot", args.plot)
+    check_output_paths([("--out", args.out), ("--plot", args.plot)], inputs=[("arm", args.arm)])
     if args.rate is not None and not (math.isfinite(args.rate) and args.rate > 0):
         raise InvalidInput("--rate", args.rate, "a positive rate [Hz]")
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         raise InvalidInput("--duration", args.duration, "a positive duration [s]")
+    if args.rate is not None and args.rate > MAX_TRAJECTORY_RATE:
+        raise InvalidInput("--rate", args.rate, f"a rate of at most {MAX_TRAJECTORY_RATE:g} Hz")
+    if args.duration is not None:
+        if args.duration > MAX_TRAJECTORY_DURATION:
+            expected = f"a duration of at most {MAX_TRAJECTORY_DURATION:g} s"
+            raise InvalidInput("--duration", args.duration, expected)
+        _check_samples(args.rate, args.duration)
+    check_count("--via", len(args.via), MAX_VIA_POINTS, "via points")
     arm = load_arm(args.arm)
     limits = arm.limits
     points = [parse_joint_vector("--from", args.q_from, arm.dof, args.deg)]
@@ -111,6 +127,7 @@ def run_trajectory(args: argparse.Namespace) -> int:
     if result.trajectory is None or not result.ok:
         raise NoSolution(f"{args.profile} trajectory rejected: {result.reason}")
     traj = result.trajectory
+    _check_samples(args.rate, traj.duration)
     traj.save(out, rate_hz=args.rate)
     if args.plot:
         plot_trajectory(
@@ -141,6 +158,17 @@ def run_trajectory(args: argparse.Namespace) -> int:
             f"{report.sample_rate_hz:g} Hz: ok\n"
         )
     return 0
+
+
+def _check_samples(rate: float | None, duration: float) -> None:
+    """Refuse a fixed-rate file of more than ``MAX_TRAJECTORY_SAMPLES`` samples."""
+    if rate is not None and rate * duration > MAX_TRAJECTORY_SAMPLES:
+        raise InvalidInput(
+            "--rate",
+            rate,
+            f"at most {MAX_TRAJECTORY_SAMPLES:,} samples (rate x duration; {duration:g} s "
+            f"here: a rate <= {MAX_TRAJECTORY_SAMPLES / duration:g} Hz)",
+        )
 
 
 # ---- benchmark --------------------------------------------------------------------------------

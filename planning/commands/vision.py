@@ -9,12 +9,14 @@ import argparse
 import json
 import math
 import time
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from arm.errors import FileFormatError, HarvestArmError, InvalidInput
+from arm.io.read import load_json
+from arm.io.sizes import MAX_CALIBRATION_SAMPLES, MAX_DETECTIONS, file_limit
+from arm.io.write import write_text
 from hand_eye.calibration import CalibrationOptions, NoiseModel, calibrate, calibrate_document
 from hand_eye.frames import quat_from_rotation, rotation_angle, rpy_from_rotation
 from hand_eye.locate import DEPTH_RANGES, LocateOptions, locate
@@ -35,7 +37,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Every detection is printed once: kept (with its base-frame point) or "
         "dropped (with the reason). Targets JSON goes to --out.",
     )
-    p.add_argument("detections", help="detections JSON (DESIGN.md)")
+    p.add_argument(
+        "detections",
+        help=f"detections JSON (DESIGN.md; at most {file_limit('detections')}, "
+        f"{MAX_DETECTIONS:,} detections)",
+    )
     p.add_argument("--out", required=True, help="targets JSON to write")
     p.add_argument("--arm", help="arm (name, spec or URDF) for X_BT = fk(q) of eye-in-hand mounts")
     p.add_argument("--min-confidence", type=float, default=0.0, help="drop below this confidence")
@@ -67,7 +73,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Solves X_TC (eye-in-hand) or X_BC (eye-to-hand); prints the transform, "
         "per-sample residuals and a quality verdict; writes --out unless degenerate.",
     )
-    p.add_argument("samples", help="calibration samples JSON (DESIGN.md)")
+    p.add_argument(
+        "samples",
+        help=f"calibration samples JSON (DESIGN.md; at most "
+        f"{file_limit('calibration samples')}, {MAX_CALIBRATION_SAMPLES:,} samples)",
+    )
     p.add_argument("--out", required=True, help="calibration JSON to write")
     p.add_argument("--arm", help="arm for samples that give q instead of X_BT")
     p.add_argument(
@@ -125,18 +135,8 @@ def register_bench(topics: argparse._SubParsersAction) -> None:
 # ---------------------------------------------------------------------------------------------
 
 
-def _read_json(path: str) -> Any:
-    try:
-        text = Path(path).read_text()
-    except OSError as error:
-        raise FileFormatError(path, error.strerror or str(error), "a readable JSON file") from None
-    try:
-        return json.loads(text)
-    except json.JSONDecodeError as error:
-        if not text.strip():
-            raise FileFormatError(path, "an empty file", "a JSON document") from None
-        where = f"line {error.lineno} column {error.colno}: {error.msg}"
-        raise FileFormatError(path, where, "valid JSON") from None
+def _read_json(path: str, what: str) -> Any:
+    return load_json(path, what, expected="a JSON document")
 
 
 def _pair(flag: str, text: str) -> tuple[float, float]:
@@ -175,7 +175,7 @@ def _tool_pose(arm_name: str | None):
 
 
 def _apply_calibration(document: Any, path: str) -> None:
-    calibration = _read_json(path)
+    calibration = _read_json(path, "calibration")
     if not isinstance(calibration, dict) or not isinstance(document, dict):
         raise FileFormatError(path, type(calibration).__name__, "a calibration JSON object")
     mount = document.get("mount")
@@ -198,8 +198,9 @@ def _apply_calibration(document: Any, path: str) -> None:
 
 
 def run_locate(args: argparse.Namespace) -> int:
-    check_output_path("--out", args.out)
-    document = _read_json(args.detections)
+    inputs = [("detections", args.detections), ("--calibration", args.calibration)]
+    check_output_path("--out", args.out, inputs=[*inputs, ("--arm", args.arm)])
+    document = _read_json(args.detections, "detections")
     if args.calibration:
         _apply_calibration(document, args.calibration)
     depth_range = (0.0, math.inf)
@@ -233,9 +234,7 @@ def run_locate(args: argparse.Namespace) -> int:
     )
     result = locate(document, tool_pose=_tool_pose(args.arm), options=options)
     targets = result.targets_document()
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(to_jsonable(targets), indent=2) + "\n")
+    out = write_text(args.out, json.dumps(to_jsonable(targets), indent=2) + "\n")
     if args.json:
         print_json(targets)
         return 0
@@ -274,8 +273,8 @@ def _noise(board: str, robot: str, depth_factor: float = 1.0) -> NoiseModel:
 
 
 def run_calibrate(args: argparse.Namespace) -> int:
-    check_output_path("--out", args.out)
-    document = _read_json(args.samples)
+    check_output_path("--out", args.out, inputs=[("samples", args.samples), ("--arm", args.arm)])
+    document = _read_json(args.samples, "calibration samples")
     options = CalibrationOptions(
         method=args.method,
         noise=_noise(args.board_sigma, args.robot_sigma, args.board_depth_factor),
@@ -284,9 +283,7 @@ def run_calibrate(args: argparse.Namespace) -> int:
     result = calibrate_document(document, tool_pose=_tool_pose(args.arm), options=options)
     payload = result.to_dict()
     if result.ok:
-        out = Path(args.out)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text(json.dumps(to_jsonable(payload), indent=2) + "\n")
+        write_text(args.out, json.dumps(to_jsonable(payload), indent=2) + "\n")
     if args.json:
         print_json(payload)
     else:

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from arm.errors import InvalidInput
+from arm.io.sizes import MAX_PLACE_CELLS, MAX_SPOT_CHECK, MAX_WORKSPACE_SAMPLES, MAX_ZONE_POINTS
 from planning.commands._common import add_json_flag, check_output_path, print_json
 
 log = logging.getLogger(__name__)
@@ -37,7 +38,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--samples",
         default="4M",
         help="binned samples per arm (e.g. 100000, 1M; default 4M: 500 k FK evaluations, each "
-        "binned at 8 rotations about joint 1 when it turns a full turn)",
+        "binned at 8 rotations about joint 1 when it turns a full turn; at most "
+        f"{MAX_WORKSPACE_SAMPLES // 1_000_000}M)",
     )
     p.add_argument("--seed", default="0", help="random seed (default 0)")
     p.add_argument("--voxel", default="0.05", help="occupancy voxel [m] (default 0.05)")
@@ -45,7 +47,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--directions", default="100", help="approach directions (default 100)")
     p.add_argument("--frame", default="tcp", help="point analysed: tcp (default) or flange")
     p.add_argument("--zone", default="cylinder", help=ZONE_HELP)
-    p.add_argument("--zone-spacing", default="0.1", help="zone sample spacing [m]")
+    p.add_argument(
+        "--zone-spacing",
+        default="0.1",
+        help=f"zone sample spacing [m] (at most {MAX_ZONE_POINTS:,} zone points)",
+    )
     p.add_argument(
         "--approach",
         default=None,
@@ -60,18 +66,26 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--place", action="store_true", help="search the best base position and yaw")
     p.add_argument(
-        "--place-step", default="0.2", help="base search map step [m] (best refined 4x finer)"
+        "--place-step",
+        default="0.2",
+        help="base search map step [m] (best refined 4x finer; at most "
+        f"{MAX_PLACE_CELLS:,} base positions)",
     )
     p.add_argument("--place-height", default=None, help="base height for the search [m]")
-    p.add_argument("--spot-check", default="40", help="voxels in the IK spot check (0: skip)")
+    p.add_argument(
+        "--spot-check",
+        default="40",
+        help=f"voxels in the IK spot check (0: skip; at most {MAX_SPOT_CHECK:,})",
+    )
     p.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
     p.add_argument("--out", required=True, help="output folder")
     add_json_flag(p)
     p.set_defaults(run=run_workspace)
 
 
-def parse_count(field: str, text: str, minimum: int = 1) -> int:
-    """An integer from ``100000``, ``100k``, ``1M`` or ``1e6``; InvalidInput below ``minimum``."""
+def parse_count(field: str, text: str, minimum: int = 1, maximum: int | None = None) -> int:
+    """An integer from ``100000``, ``100k``, ``1M`` or ``1e6``; InvalidInput outside
+    [``minimum``, ``maximum``]."""
     t = str(text).strip()
     scale = 1
     if t[-1:] in ("k", "K", "m", "M"):
@@ -83,6 +97,8 @@ def parse_count(field: str, text: str, minimum: int = 1) -> int:
         raise InvalidInput(field, text, f"an integer >= {minimum}") from None
     if not np.isfinite(value) or value != int(value) or value < minimum:
         raise InvalidInput(field, text, f"an integer >= {minimum}")
+    if maximum is not None and value > maximum:
+        raise InvalidInput(field, text, f"an integer in [{minimum:,}, {maximum:,}]")
     return int(value)
 
 
@@ -169,7 +185,7 @@ def build_options(args: argparse.Namespace):
     from arm.workspace.coverage import PlacementOptions, base_pose  # noqa: PLC0415
     from arm.workspace.report import DEFAULT_X_WB, ReportOptions  # noqa: PLC0415
 
-    samples = parse_count("--samples", args.samples)
+    samples = parse_count("--samples", args.samples, maximum=MAX_WORKSPACE_SAMPLES)
     directions = parse_count("--directions", args.directions, 2)
     ws = WorkspaceOptions(
         samples=samples,
@@ -180,7 +196,10 @@ def build_options(args: argparse.Namespace):
         frame=args.frame,
         progress=True,
     )
-    zone, from_scene = build_zone(args)
+    try:
+        zone, from_scene = build_zone(args)
+    except InvalidInput as error:
+        raise error.renamed("zone spacing", "--zone-spacing") from None
     if args.base is not None:
         v = parse_numbers("--base", args.base, (3, 4))
         X_WB = base_pose(v[0], v[1], v[2], np.radians(v[3] if len(v) == 4 else 0.0))
@@ -207,17 +226,39 @@ def build_options(args: argparse.Namespace):
         X_WB=X_WB,
         cone=cone,
         place=place,
-        spot_check_voxels=parse_count("--spot-check", args.spot_check, 0),
+        spot_check_voxels=parse_count("--spot-check", args.spot_check, 0, MAX_SPOT_CHECK),
         plots=not args.no_plots,
     )
+
+
+def _check_place_cells(arm, zone, step: float) -> None:
+    """Refuse a base search of more than ``MAX_PLACE_CELLS`` positions before sampling: the
+    search spans the zone plus the arm's reach, bounded here by the sum of its link offsets."""
+    m = arm.model
+    reach = sum(float(np.linalg.norm(m.jointPlacements[j].translation)) for j in range(m.njoints))
+    flange = m.frames[m.getFrameId(arm.flange_frame)]
+    reach += float(np.linalg.norm(flange.placement.translation) + np.linalg.norm(arm.X_FT[:3, 3]))
+    span = np.ptp(zone.points_W[:, :2], axis=0) + 2 * reach
+    cells = float(np.prod(np.floor(span / step) + 1))
+    if cells > MAX_PLACE_CELLS:
+        raise InvalidInput(
+            "--place-step", step, f"a step giving at most {MAX_PLACE_CELLS:,} base positions "
+            f"(this zone and arm: about {cells:,.0f})"
+        )  # fmt: skip
 
 
 def run_workspace(args: argparse.Namespace) -> int:
     from arm.model import load_arm  # noqa: PLC0415
     from arm.workspace.report import write_report  # noqa: PLC0415
 
+    zone_file = args.zone if Path(str(args.zone)).is_file() else None
+    inputs = [("ARM", a) for a in args.arms] + [("--zone", zone_file)]
+    check_output_path("--out", args.out, folder=True, inputs=inputs)
     options = build_options(args)
     arms = [load_arm(a) for a in args.arms]
+    if options.place is not None:
+        for arm in arms:
+            _check_place_cells(arm, options.zone, options.place.step)
     result = write_report(arms, args.out, options)
     if args.json:
         print_json(result.summary)

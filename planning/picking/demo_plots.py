@@ -7,6 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
+from arm.io.write import save_figure
+
 #: Outcome -> colour (and legend label) of a fruit in the scene plot.
 OUTCOME_COLOURS = {
     "picked": ("tab:green", "picked"),
@@ -114,7 +116,7 @@ def plot_demo_scene(world, stops: list, outcome: dict, path: Path, reach: float 
         "platform stops (UR5e; dashed: reach from the shoulder)"
     )
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, dpi=110)
     plt.close(fig)
     return path
 
@@ -155,6 +157,6 @@ def plot_demo_times(stop_docs: list[tuple], path: Path, goal: float = 4.0) -> Pa
     ax.legend(fontsize=8, ncol=4, loc="upper center", bbox_to_anchor=(0.5, -0.18))
     ax.grid(axis="y", alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, dpi=110)
     plt.close(fig)
     return path

@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from arm.io.write import write_text
 from planning.picking.session import PickPlan
 
 
@@ -188,7 +189,4 @@ def write_plan(path: str | Path, document: dict[str, Any]) -> Path:
     """Write the plan JSON (creating parent folders) and return the path."""
     from planning.commands._common import to_jsonable
 
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(to_jsonable(document)) + "\n")
-    return path
+    return write_text(path, json.dumps(to_jsonable(document)) + "\n")
