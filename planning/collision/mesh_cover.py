@@ -42,6 +42,8 @@ import numba as nb
 import numpy as np
 from scipy.spatial import cKDTree
 
+from planning.collision.disk_cache import SUFFIX, load_cached, save_cached
+
 log = logging.getLogger(__name__)
 
 VERSION = 1  # bump when the construction changes (invalidates cached covers)
@@ -545,27 +547,11 @@ def cached_medial_cover(
     h.update(f"v{VERSION} tol={tolerance!r} {V.shape} {T.shape}".encode())
     h.update(V.tobytes())
     h.update(T.tobytes())
-    path = folder / f"{h.hexdigest()[:32]}.npy"
-    if path.exists():
-        try:
-            spheres = np.load(path)
-            if spheres.ndim == 2 and spheres.shape[1] == 4:
-                return spheres
-        except (OSError, ValueError):
-            pass
+    key = h.hexdigest()[:32]
+    path = folder / f"{key}{SUFFIX}"
+    spheres = load_cached(path, "mesh cover", key)
+    if spheres is not None and spheres.ndim == 2 and spheres.shape[1] == 4:
+        return spheres
     spheres = medial_cover(V, T, tolerance)
-    save_cached(path, spheres, "mesh cover")
+    save_cached(path, spheres, "mesh cover", key)
     return spheres
-
-
-def save_cached(path: Path, array: np.ndarray, what: str) -> None:
-    """Write ``array`` to the cache file ``path`` (.npy) whole or not at all (a temporary file
-    renamed over it, so a parallel reader never sees half a file); a cache that cannot be
-    written is logged, never an error."""
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(f".{os.getpid()}.tmp.npy")
-        np.save(tmp, array)
-        tmp.replace(path)
-    except OSError as error:
-        log.info("%s cache not written (%s)", what, error)

@@ -48,7 +48,8 @@ from pathlib import Path
 import fcl
 import numpy as np
 
-from planning.collision.mesh_cover import disk_cache_dir, save_cached
+from planning.collision.disk_cache import SUFFIX, load_cached, save_cached
+from planning.collision.mesh_cover import disk_cache_dir
 from planning.collision.robot import RobotBody
 
 log = logging.getLogger(__name__)
@@ -342,18 +343,13 @@ def pair_rows(
     if hit is not None:
         return hit
     folder = disk_cache_dir("pair-tables")
-    path = folder / f"{key}.npy" if folder is not None else None
-    rows = None
-    if path is not None and path.exists():
-        try:
-            rows = np.load(path)
-            if rows.shape != (len(pairs), HEAD + n) or rows.dtype != np.int64:
-                rows = None
-        except (OSError, ValueError):
-            rows = None
+    path = folder / f"{key}{SUFFIX}" if folder is not None else None
+    rows = None if path is None else load_cached(path, "pair table", key)
+    if rows is not None and (rows.shape != (len(pairs), HEAD + n) or rows.dtype != np.int64):
+        rows = None
     if rows is None:
         rows = build_rows(bodies, n_arm, pairs, pair_rates, C, n)
         if path is not None:
-            save_cached(path, rows, "pair table")
+            save_cached(path, rows, "pair table", key)
     _MEMO[key] = rows
     return rows
