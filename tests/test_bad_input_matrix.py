@@ -41,7 +41,7 @@ SAMPLES = {"mount": "eye_in_hand", "samples": [{"X_BT": np.eye(4).tolist(),
                                                 "X_CM": np.eye(4).tolist()}]}  # fmt: skip
 RANDOM = np.random.default_rng(16).integers(128, 256, 4096, dtype=np.uint8).tobytes()  # not UTF-8
 BINARY = b"obstacles: []\n\x00\x01\x02fruits: []\n"
-ALIAS_BOMB = (  # 1.3 kB "billion laughs" in the scene's name
+ALIAS_BOMB = (  # a 0.5 kB "billion laughs" (9 levels of 9 aliases) in the scene name
     'a: &a ["lol","lol","lol","lol","lol","lol","lol","lol","lol"]\n'
     + "".join(
         f"{n}: &{n} [{','.join(['*' + p] * 9)}]\n"
