@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from arm.errors import InvalidInput
+from arm.io.write import write_text
 from arm.model import ArmModel
 from arm.workspace import plots
 from arm.workspace.analysis import Workspace, WorkspaceOptions, analyze_workspace
@@ -185,11 +186,11 @@ def write_report(
         "arms": {e["name"]: voxel_summary(workspaces[e["name"]]) for e in entries},
         "zone_points_m": np.round(zone.points_W, 4).tolist(),
     }
-    (out / "view_data.json").write_text(json.dumps(view, separators=(",", ":")) + "\n")
+    write_text(out / "view_data.json", json.dumps(view, separators=(",", ":")) + "\n")
     summary["view_data"] = "view_data.json"
-    (out / "workspace.json").write_text(json.dumps(summary, indent=2) + "\n")
-    (out / "report.md").write_text(doc.markdown())
-    (out / "report.html").write_text(doc.html(out, embed=options.embed_images))
+    write_text(out / "workspace.json", json.dumps(summary, indent=2) + "\n")
+    write_text(out / "report.md", doc.markdown())
+    write_text(out / "report.html", doc.html(out, embed=options.embed_images))
     files += [out / n for n in ("workspace.json", "view_data.json", "report.md", "report.html")]
     summary["seconds"] = round(time.perf_counter() - started, 4)
     return ReportResult(out_dir=out, files=files, summary=summary, workspaces=workspaces)
