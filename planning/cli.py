@@ -27,6 +27,7 @@ COMMAND_MODULES = [
     "planning.commands.workspace",
     "planning.commands.trajectory",
     "planning.commands.execute",
+    "planning.commands.block",
 ]
 
 

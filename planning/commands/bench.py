@@ -16,6 +16,7 @@ BENCH_MODULES: list[str] = [
     "planning.commands.execute",
     "planning.commands.kinematics",
     "planning.commands.mbm",
+    "planning.commands.block",
 ]
 
 
