@@ -31,7 +31,7 @@ log = logging.getLogger(__name__)
 #: Attempts per stop: the first and one retry.
 ATTEMPTS = 2
 #: How long to wait for a scheduler given by address before calling it unreachable [s].
-CONNECT_TIMEOUT_S = 5.0
+CONNECT_TIMEOUT_S = 4.0
 
 
 @dataclass

@@ -84,7 +84,7 @@ def plan_stop(task: StopTask, fault: Fault | None = None) -> dict:
 
     if fault is not None:
         fault.trigger()
-    t0 = time.perf_counter()
+    t0, cpu0 = time.perf_counter(), time.process_time()
     spec = task.spec
     world = task.world
     arm = load_arm(spec.arm)
@@ -124,7 +124,7 @@ def plan_stop(task: StopTask, fault: Fault | None = None) -> dict:
             keep=keep,
             name="block",
         )
-    return _result(task, result, time.perf_counter() - t0)
+    return _result(task, result, time.perf_counter() - t0, time.process_time() - cpu0)
 
 
 def _zones(task: StopTask, fruits: list) -> np.ndarray:
@@ -136,7 +136,7 @@ def _zones(task: StopTask, fruits: list) -> np.ndarray:
     return zones
 
 
-def _result(task: StopTask, result: dict, wall: float) -> dict:
+def _result(task: StopTask, result: dict, wall: float, cpu: float) -> dict:
     """The stop's JSON record: figures and, per true fruit matched by a kept target, the
     target's plan outcome (``picked`` when the stop ran on the simulated arm and finished)."""
     summary = result["summary"]
@@ -181,4 +181,5 @@ def _result(task: StopTask, result: dict, wall: float) -> dict:
         "fruits": fruits,
         "worker": _worker_name(),
         "wall_s": wall,
+        "cpu_s": cpu,  # this process's CPU time: what the stop costs on a free core
     }

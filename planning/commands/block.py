@@ -133,6 +133,23 @@ def fruit_results(doc: dict) -> list[tuple]:
     return [tuple(f.get(k) for k in keys) for f in doc["figures"]["fruits_detail"]]
 
 
+def _cpu_bound(one: dict, par: dict) -> dict:
+    """What the runs would take on free cores: the CPU time of every stop in one process, and
+    the parallel run's busiest worker's (its stops' CPU times summed); a model, not a wall
+    clock, for a shared machine where the second core is rarely free."""
+    busy: dict[str, float] = {}
+    for s in par["stops"]:
+        if s["status"] == "done":
+            busy[s["worker"]] = busy.get(s["worker"], 0.0) + s["cpu_s"]
+    total = sum(s.get("cpu_s", 0.0) for s in one["stops"])
+    makespan = max(busy.values()) if busy else None
+    return {
+        "cpu_s_1": total,
+        "busiest_worker_cpu_s": makespan,
+        "ratio": makespan / total if makespan and total else None,
+    }
+
+
 def run_bench(args: argparse.Namespace) -> int:
     import json
 
@@ -149,7 +166,8 @@ def run_bench(args: argparse.Namespace) -> int:
         for label, workers, scheduler in (("1", 1, None), ("N", args.workers, args.scheduler)):
             quiet = args.json
             if not quiet:
-                sys.stderr.write(f"block on {workers if label == '1' else 'N'} worker(s)...\n")
+                where = "in this process" if label == "1" else (scheduler or "a local cluster")
+                sys.stderr.write(f"block on {workers} worker(s), {where}...\n")
             doc = run_block(
                 spec,
                 Path(tmp) / label,
@@ -168,12 +186,18 @@ def run_bench(args: argparse.Namespace) -> int:
         "ratio": wall[n] / wall["1"],
         "efficiency": wall["1"] / (par_doc["engine"]["workers"] * wall[n]),
         "identical": fruit_results(runs["1"]) == fruit_results(par_doc),
+        "differing_fruits": [
+            {"in_process": a, n: b}
+            for a, b in zip(fruit_results(runs["1"]), fruit_results(par_doc), strict=True)
+            if a != b
+        ],
         "stops": runs["1"]["figures"]["stops"],
         "fruits": runs["1"]["figures"]["fruits"],
         "planned": {k: v["figures"]["planned"] for k, v in runs.items()},
         "startup_s": {k: v["engine"]["startup_s"] for k, v in runs.items()},
         "engine": {k: v["engine"]["engine"] for k, v in runs.items()},
         "cores": default_workers(),
+        "cpu_bound": _cpu_bound(runs["1"], par_doc),
     }
     Path(args.out).write_text(json.dumps(to_jsonable(result), indent=1) + "\n")
     if args.json:
@@ -185,6 +209,7 @@ def run_bench(args: argparse.Namespace) -> int:
             f"  {n} workers ({result['engine'][n]}): {wall[n]:.1f} s "
             f"(startup {result['startup_s'][n]:.1f} s)\n"
             f"  ratio {result['ratio']:.2f}, parallel efficiency {result['efficiency']:.2f}, "
-            f"per-fruit results identical: {result['identical']}\nwrote {args.out}"
+            f"per-fruit results identical: {result['identical']} "
+            f"({len(result['differing_fruits'])} fruits differ)\nwrote {args.out}"
         )
     return 0
