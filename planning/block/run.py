@@ -49,10 +49,11 @@ def run_block(
 
     if isinstance(execute_every, bool) or not isinstance(execute_every, int) or execute_every < 0:
         raise InvalidInput("--execute-every", execute_every, "an integer >= 0 (0: no execution)")
-    load_arm(spec.arm)  # a bad arm fails before any cluster starts
     out = Path(out)
     t0 = time.perf_counter()
+    # a scheduler that does not answer is found first, before the heavy imports
     with Engine(workers or default_workers(), scheduler) as engine:
+        load_arm(spec.arm)
         rows = plan_rows(spec)
         tasks = block_tasks(spec, rows, execute_every=execute_every)
         out.mkdir(parents=True, exist_ok=True)

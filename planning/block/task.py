@@ -48,7 +48,8 @@ def warm_up() -> str:
     from planning.orchard import generate_orchard
     from planning.picking.planner import plan_fruits
 
-    _, context = plan_fruits(load_arm("ur5e"), generate_orchard(0, fruits=3), strict=False)
+    scene = generate_orchard(0, fruits=2, leaves=0)  # a light plan: the kernels, not the tree
+    _, context = plan_fruits(load_arm("ur5e"), scene, strict=False)
     warm_search(context.free_checker())
     return _worker_name()
 
