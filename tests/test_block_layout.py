@@ -181,3 +181,21 @@ def test_figures_by_hand():
     assert (f["executed_stops"], f["picked_at_executed_stops"]) == (1, 1)
     assert f["planned_twice"] == 1  # f1, planned again at r0s1
     assert f["by_row"]["1"] == {"fruits": 1, "reachable": 1, "planned": 0, "picked": 0, "stops": 1}
+
+
+def test_folder_of_scene_files_is_one_row_each(tmp_path):
+    import yaml
+
+    from planning.orchard import generate_orchard
+    from planning.scene import scene_to_dict
+
+    scenes = [generate_orchard(s, fruits=5, base_height=1.1) for s in (7, 8)]
+    for k, scene in enumerate(scenes):
+        (tmp_path / f"row{k}.yaml").write_text(yaml.safe_dump(scene_to_dict(scene)))
+    spec = load_block(tmp_path)
+    assert spec.rows == 2 and len(spec.scenes) == 2
+    rows = plan_rows(spec)
+    for row, scene in zip(rows, scenes, strict=True):
+        got = np.array([f.center for f in row.world.fruits])
+        assert np.allclose(got, [f.center for f in scene.fruits])
+        assert len(row.stops) >= 1
