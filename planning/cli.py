@@ -30,6 +30,7 @@ COMMAND_MODULES = [
     "planning.commands.view",
     "planning.commands.warmup",
     "planning.commands.export",
+    "planning.commands.block",
 ]
 
 

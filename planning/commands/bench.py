@@ -17,6 +17,7 @@ BENCH_MODULES: list[str] = [
     "planning.commands.kinematics",
     "planning.commands.mbm",
     "planning.commands.view",
+    "planning.commands.block",
 ]
 
 
