@@ -160,3 +160,50 @@ def test_certified_segment_keeps_the_soft_bound_all_along():
         outcomes.append((round(deepest, 3), cert.ok, margin.ok))
     # 1 cm in: certified, also with a 4 mm margin; 1.8 cm: only without; 3 cm: refused
     assert outcomes == [(0.01, True, True), (0.018, True, False), (0.03, False, False)]
+
+
+def test_soft_contact_is_allowed_only_on_slow_cartesian_stages():
+    from arm.controller.demo_motion import quintic_segment
+    from planning.picking.recheck import soft_allowed
+    from planning.picking.soft_contacts import tcp_speeds
+
+    qb = Q.copy()
+    qb[0] += 0.1
+    for duration in (2.0, 0.3):
+        traj = quintic_segment(Q, qb, duration)
+        s = traj.sample(np.linspace(0, duration, 2001))
+        # the reference speed: finite differences of the TCP positions
+        p = np.array([ARM.fk(q)[:3, 3] for q in s.q])
+        ref = np.max(np.linalg.norm(np.diff(p, axis=0), axis=1) / (duration / 2000))
+        assert np.max(tcp_speeds(ARM, s.q, s.qd)) == pytest.approx(ref, rel=1e-3)
+        slow = ref <= 0.35
+        assert slow == (duration == 2.0)  # the premise: one slow, one fast
+        for name in ("approach", "grasp", "detach", "retreat"):
+            assert soft_allowed(ARM, name, traj, 0.0, duration) == slow
+        for name in ("transit", "place", "release", "transit+approach"):
+            assert not soft_allowed(ARM, name, traj, 0.0, duration)
+
+
+def test_reasons_name_the_blocker_and_its_class():
+    from collections import Counter
+
+    from planning.picking.checking import describe_blockers, label_reason
+    from planning.picking.session import fruit_blockers
+
+    classes = {"branch3": "hard", "fruit:a3": "soft", "leaf7": "soft"}
+    assert (
+        describe_blockers(Counter({"branch3": 3, "fruit:a3": 1}), "fruit:t", classes)
+        == "branch3 (hard) (and fruit a3 (soft))"
+    )
+    reason = "approach line blocked: collision between gripper and branch3 at t=0.2"
+    assert label_reason(reason, classes).endswith("gripper and branch3 (hard) at t=0.2")
+    assert label_reason("touches fruit:a3 and leaf7.", classes) == (
+        "touches fruit:a3 (soft) and leaf7 (soft)."
+    )
+    labelled = "blocked by branch3 (hard)"
+    assert label_reason(labelled, classes) == labelled  # not labelled twice
+    assert label_reason("branch30 and xbranch3", classes) == "branch30 and xbranch3"
+    assert fruit_blockers("gripper and fruit:a3; every approach blocked by fruit b-1") == {
+        "fruit:a3",
+        "fruit:b-1",
+    }
