@@ -20,6 +20,13 @@ SPINNER = "|/-\\"
 QUIET_AFTER = 1.0  # [s] without a compile before the spinner line is closed
 
 
+def _isatty(stream: TextIO) -> bool:
+    try:
+        return stream.isatty()
+    except (ValueError, OSError):
+        return False
+
+
 class CompileNotice:
     """A numba event listener writing the notice to ``stream`` (stderr by default).
 
@@ -27,8 +34,8 @@ class CompileNotice:
     """
 
     def __init__(self, stream: TextIO | None = None, *, spinner: bool | None = None):
-        self.stream = stream or sys.stderr
-        self.spinner = self.stream.isatty() if spinner is None else spinner
+        self._stream = stream  # None: sys.stderr at the time of writing (it may be replaced)
+        self.spinner = _isatty(self.stream) if spinner is None else spinner
         self.compiles = 0
         self.started: float | None = None
         self._depth = 0
@@ -36,6 +43,17 @@ class CompileNotice:
         self._lock = threading.Lock()
         self._thread: threading.Thread | None = None
         self._open = False
+
+    @property
+    def stream(self) -> TextIO:
+        return self._stream or sys.stderr
+
+    def _write(self, text: str) -> None:
+        try:  # a notice must never break the command (a closed or replaced stream)
+            self.stream.write(text)
+            self.stream.flush()
+        except (ValueError, OSError):
+            pass
 
     # numba.core.event.Listener protocol (duck-typed subclass below)
     def on_start(self, event) -> None:
@@ -58,8 +76,7 @@ class CompileNotice:
         )
         self._open = True
         if not self.spinner:
-            self.stream.write(text + "\n")
-            self.stream.flush()
+            self._write(text + "\n")
             self._open = False
             return
         self._text = text
@@ -77,21 +94,24 @@ class CompileNotice:
                 if idle:
                     self._finish_line(elapsed)
                     return
-                self.stream.write(f"\r{self._text} {SPINNER[k % 4]} {elapsed:.0f} s")
-                self.stream.flush()
+                self._write(f"\r{self._text} {SPINNER[k % 4]} {elapsed:.0f} s")
             k += 1
             time.sleep(0.25)
 
     def _finish_line(self, elapsed: float) -> None:
-        self.stream.write(f"\r{self._text} done in {elapsed:.0f} s\n")
-        self.stream.flush()
+        self._write(f"\r{self._text} done in {elapsed:.0f} s\n")
         self._open = False
 
     def close(self) -> None:
-        """End the spinner line (if one is open)."""
+        """End the spinner line (if one is open) and stop listening (when installed)."""
         with self._lock:
             if self._open and self.started is not None:
                 self._finish_line(time.monotonic() - self.started)
+        if self in _INSTALLED:
+            from numba.core import event
+
+            event.unregister("numba:compile", self)
+            _INSTALLED.remove(self)
 
 
 _INSTALLED: list[CompileNotice] = []

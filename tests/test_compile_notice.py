@@ -76,3 +76,22 @@ def test_cli_says_it_compiles_on_a_cold_cache_only(tmp_path):
     assert cold.stderr.count("compiling numba kernels") == 1
     assert "compiling" not in warm.stderr
     assert cold.stdout == warm.stdout  # same answer from the cached kernels
+
+
+def test_an_in_process_run_leaves_no_listener_on_a_closed_stream(monkeypatch):
+    """planning.cli.run in-process (as test_cli_arguments does) under a stderr that is then
+    closed: later compiles in the same process must not write to it (they raised before)."""
+    from arm import compile_notice
+    from planning.cli import run
+
+    stream = io.StringIO()
+    monkeypatch.setattr("sys.stderr", stream)
+    assert run(["arms", "--json"]) == 0
+    stream.close()
+    assert compile_notice._INSTALLED == []
+
+    @numba.njit(cache=False)
+    def plus(x):
+        return x + 1
+
+    assert plus(1) == 2
