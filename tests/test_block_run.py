@@ -19,7 +19,10 @@ from arm.errors import InvalidInput
 from planning.block import BlockSpec, Fault, run_block
 from planning.commands.block import fruit_results
 
-SPEC = BlockSpec(rows=1, trees_per_row=2, fruits_per_tree=4, seed=0)
+#: Seed 2: every fruit plans well inside the planner's wall-clock budgets (seed 0's apple4
+#: needs a transit search near its 3 s limit, which a loaded worker can overrun, so the
+#: 2-worker result then differs: planning budgets are wall-clock, see the README).
+SPEC = BlockSpec(rows=1, trees_per_row=2, fruits_per_tree=4, seed=2)
 
 
 @pytest.fixture(scope="module")

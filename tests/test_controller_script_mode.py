@@ -72,6 +72,18 @@ def test_a_segment_runs_to_the_end_with_the_default_stops(arm):
         assert np.allclose(result.log.p, fk_batch(arm, result.log.q)[:, :3, 3], atol=1e-9)
 
 
+def _nudge_mid_motion(sim, joint: int = 0, offset: float = 0.025) -> None:
+    """Shift a joint once the arm is a fifth of the way from A to B (a fixed delay raced the
+    motion: on a quiet machine the move could end first)."""
+    deadline = time.monotonic() + 30.0
+    while time.monotonic() < deadline:
+        progress = np.linalg.norm(np.asarray(sim.actual_q) - A) / np.linalg.norm(B - A)
+        if progress > 0.2:
+            sim.nudge(joint, offset)
+            return
+        time.sleep(0.005)
+
+
 def test_the_monitor_stops_the_arm_on_a_tracking_error(arm):
     traj = move(arm, A, B, speed=0.5)
     options = ExecutorOptions(tracking_limit_joint=0.02)
@@ -80,7 +92,7 @@ def test_the_monitor_stops_the_arm_on_a_tracking_error(arm):
         backend.connect()
         try:
             ex = Executor(backend, arm, options=options)
-            thread = threading.Thread(target=lambda: (time.sleep(0.6), sim.nudge(0, 0.025)))
+            thread = threading.Thread(target=_nudge_mid_motion, args=(sim,))
             thread.start()
             result = ex.execute(traj)
             thread.join()

@@ -59,14 +59,19 @@ def test_uniform_slope_gains_nothing():
 
 
 class _Free:
-    """A stand-in checker whose clearance is a lookup (counts its calls)."""
+    """A stand-in pick context whose checkers' clearance is a lookup (the shared checker's
+    calls counted; the two rules a tight pre-grasp is measured again with are not)."""
 
-    def __init__(self, table):
+    def __init__(self, table, counted=True):
         self.table = table
+        self.counted = counted
         self.calls = 0
 
+    def free_checker(self, **rules):
+        return self if not rules else _Free(self.table, counted=False)
+
     def clearance(self, q):
-        self.calls += 1
+        self.calls += self.counted
         return self.table[float(q[0])]
 
 

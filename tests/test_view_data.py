@@ -137,6 +137,7 @@ def test_execution_log_read_back(tmp_path):
         p_ref=rng.normal(size=(n, 3)),
         p=rng.normal(size=(n, 3)),
         cycle_dt=np.full(n, 0.002),
+        cpu=np.full(n, 1e-4),
     )
     path = log.write_csv(tmp_path / "run.csv")
     trace = load_execution(path)

@@ -8,6 +8,9 @@ import threading
 
 from planning.commands._common import add_json_flag, check_output_path, print_json
 
+#: Seconds the server's shutdown may take after Ctrl-C before the command returns anyway.
+STOP_WAIT = 5.0
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``view``."""
@@ -76,8 +79,13 @@ def run_view(args: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         sys.stdout.write("stopped\n")
     finally:
-        viewer.close()
-        stop_server(server)
+        # Ctrl-C must stop promptly: the server's shutdown joins its event-loop thread, which a
+        # browser mid-handshake can hold; after STOP_WAIT the process exits regardless.
+        closing = threading.Thread(
+            target=lambda: (viewer.close(), stop_server(server)), daemon=True
+        )
+        closing.start()
+        closing.join(STOP_WAIT)
     return 0
 
 
