@@ -3,13 +3,11 @@
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 import threading
 
 from planning.commands._common import add_json_flag, check_output_path, print_json
-
-#: Seconds the server's shutdown may take after Ctrl-C before the command returns anyway.
-STOP_WAIT = 5.0
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -74,18 +72,16 @@ def run_view(args: argparse.Namespace) -> int:
     else:
         sys.stdout.write(f"viewer: {url} (Ctrl-C stops)\n")
     sys.stdout.flush()
+    # A process started in the background by a non-interactive shell inherits SIGINT ignored,
+    # and Python then raises no KeyboardInterrupt: this command promises that Ctrl-C stops it.
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         threading.Event().wait()
     except KeyboardInterrupt:
         sys.stdout.write("stopped\n")
     finally:
-        # Ctrl-C must stop promptly: the server's shutdown joins its event-loop thread, which a
-        # browser mid-handshake can hold; after STOP_WAIT the process exits regardless.
-        closing = threading.Thread(
-            target=lambda: (viewer.close(), stop_server(server)), daemon=True
-        )
-        closing.start()
-        closing.join(STOP_WAIT)
+        viewer.close()
+        stop_server(server)
     return 0
 
 
