@@ -162,7 +162,17 @@ def plan_from_dict(doc: Any, *, path: Path | None = None) -> Plan:
             )
     if not segments:
         raise FileFormatError(where, "no planned fruit with segments", "at least one motion")
-    grip = doc.get("gripper") or {}
+    times = gripper_times(where, doc.get("gripper"))
+    scene = doc.get("scene")
+    if scene is not None and not isinstance(scene, str):
+        raise FileFormatError(f"{where}:scene", scene, "the scene file path (a string) or absent")
+    return Plan(doc.get("arm"), scene, tuple(segments), times, doc, path)
+
+
+def gripper_times(where: str, grip: Any) -> dict[str, float]:
+    """``{"close": s, "open": s}`` [s] from a plan's ``gripper`` entry (absent: the defaults);
+    FileFormatError naming ``where:gripper...`` for a bad entry."""
+    grip = grip or {}
     if not isinstance(grip, dict):
         raise FileFormatError(
             f"{where}:gripper", grip, "a mapping (close_time_s, open_time_s, ...)"
@@ -174,10 +184,7 @@ def plan_from_dict(doc: Any, *, path: Path | None = None) -> Plan:
         if not (ok and math.isfinite(value) and value >= 0):
             raise FileFormatError(f"{where}:gripper.{action}_time_s", value, "a time >= 0 [s]")
         times[action] = float(value)
-    scene = doc.get("scene")
-    if scene is not None and not isinstance(scene, str):
-        raise FileFormatError(f"{where}:scene", scene, "the scene file path (a string) or absent")
-    return Plan(doc.get("arm"), scene, tuple(segments), times, doc, path)
+    return times
 
 
 def _names(where: str, value: Any) -> tuple[str, ...]:

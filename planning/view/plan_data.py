@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from arm.controller.plan import gripper_times
 from arm.errors import FileFormatError, InvalidInput
 from arm.model import ArmModel
 from arm.trajectory import Trajectory
@@ -28,7 +29,6 @@ from planning.scene import Scene
 POSITION_TOLERANCE = 0.01
 #: Joint values this far outside the limits mean a plan for another arm [rad].
 LIMIT_TOLERANCE = 1e-6
-DEFAULT_GRIPPER_TIME = 0.3  # [s], as arm.controller.plan
 
 
 @dataclass(frozen=True)
@@ -128,7 +128,7 @@ def plan_data_from_dict(doc: Any, *, where: str = "plan", path: Path | None = No
         if "t" in doc and "q" in doc:
             segment = Segment("trajectory", _trajectory(where, doc), None, (), ())
             fruit = PlanFruit("trajectory", "planned", "", 0, None, 0.0, "", (segment,))
-            return PlanData((fruit,), None, "trajectory", _gripper_times(where, {}), path)
+            return PlanData((fruit,), None, "trajectory", gripper_times(where, {}), path)
         raise FileFormatError(where, sorted(doc)[:6], "a plan (fruits) or a trajectory (t, q)")
     entries = doc["fruits"]
     if not isinstance(entries, list):
@@ -146,7 +146,7 @@ def plan_data_from_dict(doc: Any, *, where: str = "plan", path: Path | None = No
     source = doc.get("fruits_from", "scene")
     if source not in ("scene", "targets", "detections"):
         raise FileFormatError(f"{where}:fruits_from", source, "scene, targets or detections")
-    times = _gripper_times(where, doc.get("gripper"))
+    times = gripper_times(where, doc.get("gripper"))
     return PlanData(tuple(fruits), arm, source, times, path, _gripper_body(where, doc))
 
 
@@ -217,20 +217,6 @@ def _numbers(at: str, value: Any, size: int) -> list[float]:
     if not ok or not all(math.isfinite(v) for v in value):
         raise FileFormatError(at, value, f"{size} finite numbers")
     return [float(v) for v in value]
-
-
-def _gripper_times(where: str, grip: Any) -> dict[str, float]:
-    grip = grip or {}
-    if not isinstance(grip, dict):
-        raise FileFormatError(f"{where}:gripper", grip, "a mapping (close_time_s, ...)")
-    times = {}
-    for action in ("close", "open"):
-        value = grip.get(f"{action}_time_s", DEFAULT_GRIPPER_TIME)
-        ok = isinstance(value, (int, float)) and not isinstance(value, bool)
-        if not (ok and math.isfinite(value) and value >= 0):
-            raise FileFormatError(f"{where}:gripper.{action}_time_s", value, "a time >= 0 [s]")
-        times[action] = float(value)
-    return times
 
 
 def _gripper_body(where: str, doc: dict) -> dict | None:
