@@ -55,3 +55,21 @@ def segment_meets_box(a: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarr
         if t0 > t1:
             return False
     return True
+
+
+def box_shell(prefix: str, center, inner: float, wall: float, open_side: str | None = None):
+    """Six (or five) thin boxes around ``center``: a cage of inner half-size ``inner``."""
+    boxes = []
+    c = np.asarray(center, dtype=float)
+    for axis, name in enumerate("xyz"):
+        for sign, side in ((1, "+"), (-1, "-")):
+            if open_side == f"{side}{name}":
+                continue
+            size = [2 * inner + 2 * wall] * 3
+            size[axis] = wall
+            xyz = c.copy()
+            xyz[axis] += sign * (inner + wall / 2)
+            boxes.append(
+                {"name": f"{prefix}{side}{name}", "type": "box", "size": size, "xyz": xyz.tolist()}
+            )
+    return boxes

@@ -18,30 +18,13 @@ import numpy as np
 import pytest
 import yaml
 from cli_command import HARVEST_ARM
+from planning_cases import box_shell
 
 from arm.model import load_arm
 from arm.trajectory import Trajectory, verify_trajectory
 from planning.picking.recheck import stage_spans
 
 SHOULDER_Z = 0.1625
-
-
-def _shell(prefix: str, center, inner: float, wall: float, open_side: str | None = None):
-    """Six (or five) thin boxes around ``center``: a cage of inner half-size ``inner``."""
-    boxes = []
-    c = np.asarray(center, dtype=float)
-    for axis, name in enumerate("xyz"):
-        for sign, side in ((1, "+"), (-1, "-")):
-            if open_side == f"{side}{name}":
-                continue
-            size = [2 * inner + 2 * wall] * 3
-            size[axis] = wall
-            xyz = c.copy()
-            xyz[axis] += sign * (inner + wall / 2)
-            boxes.append(
-                {"name": f"{prefix}{side}{name}", "type": "box", "size": size, "xyz": xyz.tolist()}
-            )
-    return boxes
 
 
 def scene_document() -> dict:
@@ -62,8 +45,8 @@ def scene_document() -> dict:
             "radius": 0.02,
         },
     ]
-    obstacles += _shell("cage", [0.5, -0.45, 0.45], 0.07, 0.01)
-    obstacles += _shell("nest", [0.74, 0.0, SHOULDER_Z], 0.08, 0.01, open_side="-x")
+    obstacles += box_shell("cage", [0.5, -0.45, 0.45], 0.07, 0.01)
+    obstacles += box_shell("nest", [0.74, 0.0, SHOULDER_Z], 0.08, 0.01, open_side="-x")
     fruits = [
         {"id": "c1", "kind": "apple", "center": [0.55, 0.35, 0.55], "radius": 0.04},
         {"id": "c2", "kind": "apple", "center": [0.45, -0.1, 0.75], "radius": 0.04},

@@ -13,6 +13,7 @@ import sys
 import numpy as np
 import pytest
 import yaml
+from planning_cases import box_shell
 
 from arm.model import load_arm
 from arm.transforms import rpy_from_rotation
@@ -27,20 +28,7 @@ NEST_X = 0.74  # centre of an open-front cage: its fruit is reached only through
 
 def _nest(center, inner: float = 0.08, wall: float = 0.01) -> list[dict]:
     """Five thin boxes around ``center`` (a cage open towards -x, the arm's side)."""
-    boxes = []
-    c = np.asarray(center, dtype=float)
-    for axis, name in enumerate("xyz"):
-        for sign, side in ((1, "+"), (-1, "-")):
-            if (side, name) == ("-", "x"):
-                continue
-            size = [2 * inner + 2 * wall] * 3
-            size[axis] = wall
-            xyz = c.copy()
-            xyz[axis] += sign * (inner + wall / 2)
-            boxes.append(
-                {"name": f"nest{side}{name}", "type": "box", "size": size, "xyz": xyz.tolist()}
-            )
-    return boxes
+    return box_shell("nest", center, inner, wall, open_side="-x")
 
 
 def _scene(extra: list[dict], fruits: list[dict]) -> dict:
