@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from arm.errors import InvalidInput
+from arm.ik.dls import converge_to_pose
 from arm.transforms import rotation_from_rotvec, rotvec_from_rotation
 from planning.collision.checker import CollisionChecker
 from planning.motion import MotionPlan
@@ -40,28 +41,12 @@ class CartesianOptions:
     iterations: int = 30
 
 
-def _pose_error(X: np.ndarray, X_goal: np.ndarray) -> np.ndarray:
-    """[dp (3); dr (3)]: position error and rotation vector taking X to X_goal (base axes)."""
-    return np.concatenate(
-        [X_goal[:3, 3] - X[:3, 3], rotvec_from_rotation(X_goal[:3, :3] @ X[:3, :3].T)]
-    )
-
-
 def follow(
     arm, q: np.ndarray, X_goal: np.ndarray, opt: CartesianOptions
 ) -> tuple[np.ndarray, bool]:
     """Damped least-squares from ``q`` to the pose ``X_goal``; returns (q, converged)."""
-    q = np.array(q, dtype=float)
-    lam2 = opt.damping**2
-    for _ in range(opt.iterations):
-        e = _pose_error(arm.fk(q), X_goal)
-        if np.linalg.norm(e[:3]) < opt.tolerance and np.linalg.norm(e[3:]) < opt.tolerance * 10:
-            return q, True
-        J = arm.jacobian(q)
-        q = q + J.T @ np.linalg.solve(J @ J.T + lam2 * np.eye(6), e)
-    e = _pose_error(arm.fk(q), X_goal)
-    return q, bool(
-        np.linalg.norm(e[:3]) < opt.tolerance and np.linalg.norm(e[3:]) < opt.tolerance * 10
+    return converge_to_pose(
+        arm, q, X_goal, damping=opt.damping, iterations=opt.iterations, tolerance=opt.tolerance
     )
 
 

@@ -17,12 +17,15 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from arm import chain_kernel
+from arm.chain_kernel import chain_pass, fill_jacobian
 from arm.errors import InvalidInput
 from arm.ik import analytic as _analytic
 from arm.ik.analytic import _wrap
 from arm.numba_cache import refresh
 
-refresh(__file__, [_analytic])  # _solve_restarts compiles analytic._wrap in (see arm.numba_cache)
+# The kernels compile analytic._wrap and the chain pass in (see arm.numba_cache).
+refresh(__file__, [_analytic, chain_kernel])
 
 
 @dataclass(frozen=True)
@@ -60,43 +63,11 @@ class NumericIkOptions:
 def _pose_jacobian(C, X_FT, q, X, J):
     """Pose X (4, 4) of the TCP and its Jacobian J (6, 6) at q."""
     n = q.shape[0]
-    A = C[0].copy()
-    origins = np.empty((n, 3))
     axes = np.empty((n, 3))
-    tmp = np.empty((4, 4))
-    for i in range(n):
-        c, s = math.cos(q[i]), math.sin(q[i])
-        for r in range(3):
-            a0, a1 = A[r, 0], A[r, 1]
-            A[r, 0] = a0 * c + a1 * s
-            A[r, 1] = -a0 * s + a1 * c
-        for r in range(3):
-            axes[i, r] = A[r, 2]
-            origins[i, r] = A[r, 3]
-        M = C[i + 1]
-        for r in range(3):
-            for k in range(4):
-                tmp[r, k] = A[r, 0] * M[0, k] + A[r, 1] * M[1, k] + A[r, 2] * M[2, k]
-            tmp[r, 3] += A[r, 3]
-        for r in range(3):
-            for k in range(4):
-                A[r, k] = tmp[r, k]
-    for r in range(3):
-        for k in range(4):
-            X[r, k] = A[r, 0] * X_FT[0, k] + A[r, 1] * X_FT[1, k] + A[r, 2] * X_FT[2, k]
-        X[r, 3] += A[r, 3]
+    origins = np.empty((n, 3))
+    chain_pass(q, C, X_FT, X, axes, origins)
     X[3, 0], X[3, 1], X[3, 2], X[3, 3] = 0.0, 0.0, 0.0, 1.0
-    for i in range(n):
-        dx = X[0, 3] - origins[i, 0]
-        dy = X[1, 3] - origins[i, 1]
-        dz = X[2, 3] - origins[i, 2]
-        zx, zy, zz = axes[i, 0], axes[i, 1], axes[i, 2]
-        J[0, i] = zy * dz - zz * dy
-        J[1, i] = zz * dx - zx * dz
-        J[2, i] = zx * dy - zy * dx
-        J[3, i] = zx
-        J[4, i] = zy
-        J[5, i] = zz
+    fill_jacobian(X, axes, origins, J)
 
 
 @njit(cache=True)

@@ -6,8 +6,8 @@ Yoshikawa manipulability ``|det J|`` of the 6x6 geometric Jacobian (for a square
 Jacobian is expressed in), and bins the result straight into the workspace accumulators, so
 no (N, 4, 4) array is ever built.
 
-Written here rather than borrowed from :mod:`arm.kinematics` because the Jacobian columns
-(joint axes and origins) come out of the same loop for free.
+The chain pass and the Jacobian are :mod:`arm.chain_kernel`'s (the joint axes and origins come
+out of the same loop for free), shared with numeric IK.
 """
 
 from __future__ import annotations
@@ -15,65 +15,11 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from arm import chain_kernel
+from arm.chain_kernel import chain_pass, chain_pass_trig, fill_jacobian
+from arm.numba_cache import refresh
 
-@nb.njit(cache=True, inline="always")
-def _chain_pass(q, C, X_FT, T, Z, P_joint):
-    """One joint vector through the chain: T (3, 4) ends as X_BT; Z, P_joint get axes, origins."""
-    cs = np.cos(q)
-    sn = np.sin(q)
-    _chain_pass_trig(cs, sn, C, X_FT, T, Z, P_joint)
-
-
-@nb.njit(cache=True, inline="always")
-def _chain_pass_trig(cs, sn, C, X_FT, T, Z, P_joint):
-    """As :func:`_chain_pass` from cos q and sin q, shapes (dof,)."""
-    for r in range(3):
-        for c in range(4):
-            T[r, c] = C[0, r, c]
-    dof = cs.shape[0]
-    for i in range(dof):
-        for r in range(3):
-            Z[i, r] = T[r, 2]
-            P_joint[i, r] = T[r, 3]
-        cq = cs[i]
-        sq = sn[i]
-        for r in range(3):
-            x0 = T[r, 0]
-            x1 = T[r, 1]
-            T[r, 0] = x0 * cq + x1 * sq
-            T[r, 1] = -x0 * sq + x1 * cq
-        _times_constant(T, C[i + 1])
-    _times_constant(T, X_FT)
-
-
-@nb.njit(cache=True, inline="always")
-def _times_constant(T, M):
-    """T <- T @ M for a 3x4 top block T and a homogeneous 4x4 M."""
-    for r in range(3):
-        a0 = T[r, 0]
-        a1 = T[r, 1]
-        a2 = T[r, 2]
-        a3 = T[r, 3]
-        T[r, 0] = a0 * M[0, 0] + a1 * M[1, 0] + a2 * M[2, 0]
-        T[r, 1] = a0 * M[0, 1] + a1 * M[1, 1] + a2 * M[2, 1]
-        T[r, 2] = a0 * M[0, 2] + a1 * M[1, 2] + a2 * M[2, 2]
-        T[r, 3] = a0 * M[0, 3] + a1 * M[1, 3] + a2 * M[2, 3] + a3
-
-
-@nb.njit(cache=True, inline="always")
-def _fill_jacobian(T, Z, P_joint, J):
-    """Geometric Jacobian at the TCP, rows [v; w], columns [z_i x (p - o_i); z_i]."""
-    dof = Z.shape[0]
-    for i in range(dof):
-        dx = T[0, 3] - P_joint[i, 0]
-        dy = T[1, 3] - P_joint[i, 1]
-        dz = T[2, 3] - P_joint[i, 2]
-        J[0, i] = Z[i, 1] * dz - Z[i, 2] * dy
-        J[1, i] = Z[i, 2] * dx - Z[i, 0] * dz
-        J[2, i] = Z[i, 0] * dy - Z[i, 1] * dx
-        J[3, i] = Z[i, 0]
-        J[4, i] = Z[i, 1]
-        J[5, i] = Z[i, 2]
+refresh(__file__, [chain_kernel])  # the kernels below compile the chain pass in
 
 
 @nb.njit(cache=True, inline="always")
@@ -204,10 +150,10 @@ def accumulate(
             cl, sl = tables[2, i, lo], tables[3, i, lo]
             cs[i] = ch * cl - sh * sl
             sn[i] = sh * cl + ch * sl
-        _chain_pass_trig(cs, sn, C, X_FT, T, Z, P_joint)
+        chain_pass_trig(cs, sn, C, X_FT, T, Z, P_joint)
         m = 0.0
         if want_manipulability:
-            _fill_jacobian(T, Z, P_joint, J)
+            fill_jacobian(T, Z, P_joint, J)
             m = _abs_det(J)
         x0, y0, z = T[0, 3], T[1, 3], T[2, 3]
         a0, b0, az = T[0, 2], T[1, 2], T[2, 2]
@@ -268,8 +214,8 @@ def pose_axis_jacobian(Q, C, X_FT):
     P_joint = np.empty((dof, 3))
     J = np.empty((6, dof))
     for k in range(n):
-        _chain_pass(Q[k], C, X_FT, T, Z, P_joint)
-        _fill_jacobian(T, Z, P_joint, J)
+        chain_pass(Q[k], C, X_FT, T, Z, P_joint)
+        fill_jacobian(T, Z, P_joint, J)
         for r in range(3):
             P[k, r] = T[r, 3]
             A[k, r] = T[r, 2]
@@ -287,8 +233,8 @@ def manipulability_batch(Q, C, X_FT):
     P_joint = np.empty((dof, 3))
     J = np.empty((6, dof))
     for k in range(n):
-        _chain_pass(Q[k], C, X_FT, T, Z, P_joint)
-        _fill_jacobian(T, Z, P_joint, J)
+        chain_pass(Q[k], C, X_FT, T, Z, P_joint)
+        fill_jacobian(T, Z, P_joint, J)
         out[k] = _abs_det(J)
     return out
 

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from arm.ik.dls import dls_step
 from arm.model import ArmModel
 from arm.workspace import _kernel
 from arm.workspace.analysis import Workspace, tool_transform
@@ -116,13 +117,10 @@ def reach_dls(
     Q = lo + (hi - lo) * rng.random((n * restarts, arm.dof))
     C = np.ascontiguousarray(arm.chain.C)
     X_FT = tool_transform(arm, frame)
-    eye = np.eye(6)
     for _ in range(iterations):
         P, A, J = _kernel.pose_axis_jacobian(Q, C, X_FT)
         r = np.concatenate([target_p - P, np.cross(A, target_a)], axis=1)
-        JJt = J @ np.swapaxes(J, 1, 2) + damping**2 * eye
-        step = np.einsum("nji,nj->ni", J, np.linalg.solve(JJt, r[:, :, None])[:, :, 0])
-        Q = np.clip(Q + step, lo, hi)
+        Q = np.clip(Q + dls_step(J, r, damping), lo, hi)
     P, A, _ = _kernel.pose_axis_jacobian(Q, C, X_FT)
     ok = (np.linalg.norm(P - target_p, axis=1) < POSITION_TOL) & (
         np.einsum("ij,ij->i", A, target_a) > np.cos(AXIS_TOL)

@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
 
+from arm.ik.dls import converge_to_pose, pose_error
 from arm.model import ArmModel
 
 
@@ -20,21 +21,13 @@ class LineUnreachable(Exception):
     """The straight line leaves the arm's reach (a real UR raises a protective stop)."""
 
 
-def _pose_error(X: np.ndarray, X_goal: np.ndarray) -> np.ndarray:
-    """[dp; dw] from X to X_goal, base-aligned [m, rad], shape (6,)."""
-    dp = X_goal[:3, 3] - X[:3, 3]
-    dw = Rotation.from_matrix(X_goal[:3, :3] @ X[:3, :3].T).as_rotvec()
-    return np.concatenate([dp, dw])
-
-
 def _solve(model: ArmModel, q: np.ndarray, X_goal: np.ndarray, tolerance: float) -> np.ndarray:
-    for _ in range(30):
-        e = _pose_error(model.fk(q), X_goal)
-        if np.linalg.norm(e[:3]) < tolerance and np.linalg.norm(e[3:]) < 10 * tolerance:
-            return q
-        J = model.jacobian(q)
-        q = q + J.T @ np.linalg.solve(J @ J.T + 1e-6 * np.eye(6), e)
-    raise LineUnreachable("no joint solution along the line")
+    q, converged = converge_to_pose(
+        model, q, X_goal, damping=1e-3, iterations=30, tolerance=tolerance
+    )
+    if not converged:
+        raise LineUnreachable("no joint solution along the line")
+    return q
 
 
 def line_joint_path(
@@ -55,7 +48,7 @@ def line_joint_path(
     """
     X0 = model.fk(q0)
     length = float(np.linalg.norm(X_goal[:3, 3] - X0[:3, 3]))
-    angle = float(np.linalg.norm(_pose_error(X0, X_goal)[3:]))
+    angle = float(np.linalg.norm(pose_error(X0, X_goal)[3:]))
     n = max(2, int(np.ceil(max(length / step, angle / 0.02))) + 1)
     rotations = Rotation.from_matrix(np.stack([X0[:3, :3], X_goal[:3, :3]]))
     slerp = Slerp([0.0, 1.0], rotations)
