@@ -57,6 +57,16 @@ def transform_from_xyz_rpy(xyz: np.ndarray, rpy: np.ndarray) -> np.ndarray:
     return X
 
 
+def skew(w: np.ndarray) -> np.ndarray:
+    """Cross-product matrices ``[w]x`` (``[w]x v = w x v``) of vectors (..., 3): (..., 3, 3)."""
+    w = np.asarray(w, dtype=float)
+    S = np.zeros(w.shape[:-1] + (3, 3))
+    S[..., 0, 1], S[..., 0, 2] = -w[..., 2], w[..., 1]
+    S[..., 1, 0], S[..., 1, 2] = w[..., 2], -w[..., 0]
+    S[..., 2, 0], S[..., 2, 1] = -w[..., 1], w[..., 0]
+    return S
+
+
 def rotation_from_rotvec(rotvec: np.ndarray) -> np.ndarray:
     """3x3 rotation from a rotation vector (axis * angle [rad]), Rodrigues' formula.
 
@@ -65,7 +75,7 @@ def rotation_from_rotvec(rotvec: np.ndarray) -> np.ndarray:
     """
     w = np.asarray(rotvec, dtype=float)
     angle = float(np.sqrt(w @ w))
-    K = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+    K = skew(w)
     if angle < 1e-8:
         return np.eye(3) + K + 0.5 * (K @ K)
     return np.eye(3) + (np.sin(angle) / angle) * K + ((1 - np.cos(angle)) / angle**2) * (K @ K)

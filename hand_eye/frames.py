@@ -28,6 +28,7 @@ from arm.transforms import (  # one implementation of these conversions, shared 
     rotation_from_rpy,
     rotvec_from_rotation,
     rpy_from_rotation,
+    skew,
 )
 
 #: Largest |R^T R - I| (max abs entry) accepted as orthonormal.
@@ -121,12 +122,6 @@ def apply(X_AB: np.ndarray, p_B: np.ndarray) -> np.ndarray:
     """
     p_B = np.asarray(p_B, dtype=float)
     return p_B @ X_AB[:3, :3].T + X_AB[:3, 3]
-
-
-def skew(w: np.ndarray) -> np.ndarray:
-    """The 3x3 cross-product matrix ``[w]x`` with ``[w]x v = w x v``."""
-    x, y, z = np.asarray(w, dtype=float)
-    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
 
 
 def rotvecs_from_rotations(R: np.ndarray) -> np.ndarray:
