@@ -74,7 +74,7 @@ def _open(browser, url: str, *, offline: bool = False):
     problems: list[str] = []
     page.on("console", lambda m: problems.append(m.text) if m.type == "error" else None)
     page.on("pageerror", lambda e: problems.append(f"page error: {e}"))
-    page.goto(url + "?fixedDpr=1")  # no adaptive resolution: screenshots keep one size
+    page.goto(url)  # the viewer's page asks for a fixed pixel ratio 1 itself
     page.wait_for_function(
         "() => window.__viserMutable && window.__viserMutable.nodeRefFromName['/arm/tcp']",
         timeout=60_000,
@@ -92,10 +92,7 @@ def live(case, browser):
     _wait_pose(page, "/arm/tcp", load_arm("ur5e").fk(np.array(cases.Q_HOME)))
     yield viewer, page, problems
     page.context.close()
-    viewer.close()
-    from planning.view.api import stop_server
-
-    stop_server(viewer.server)
+    viewer.close()  # stops the page server and viser's
 
 
 def _canvas(page) -> np.ndarray:
@@ -143,10 +140,26 @@ def _children(keys: list[str], parent: str) -> set[str]:
     return {k for k in keys if k.startswith(parent + "/") and k.count("/") == depth}
 
 
+#: The page's WebGL context attributes, canvas size, environment map and websocket address.
+RENDERING = """() => { const m = window.__viserMutable, c = m.canvas;
+  return [c.getContext('webgl2').getContextAttributes().antialias,
+          window.__viserTestpoints.devSettings.get().fixedDpr, c.width, c.height,
+          m.scene.environment === null, new URLSearchParams(location.search).get('websocket')]; }"""
+
+
 def test_page_loads_without_errors_and_draws(live):
-    _, page, problems = live
+    viewer, page, problems = live
     pixels = _canvas(page)
     assert problems == []
+    # the render settings reached the client: no multisampling, one pixel per CSS pixel, no
+    # environment map; the scene came over viser's websocket, on a port of its own
+    antialias, dpr, width, height, no_environment, websocket = page.evaluate(RENDERING)
+    assert antialias is False and dpr == 1 and no_environment
+    box = page.evaluate("() => { const r = window.__viserMutable.canvas.getBoundingClientRect();"
+                        " return [r.width, r.height]; }")  # fmt: skip
+    assert (width, height) == (round(box[0]), round(box[1]))
+    assert websocket.endswith(f":{viewer.server.get_port()}")
+    assert not viewer.url.endswith(f":{viewer.server.get_port()}")
     # not blank: the canvas shows many colours with real spread (a cleared canvas has one)
     assert pixels.std() > 0.05
     assert len(np.unique((pixels * 255).astype(np.uint8).reshape(-1, 3), axis=0)) > 100
@@ -321,4 +334,6 @@ def test_exported_file_plays_offline(case, browser, tmp_path):
     _hover_shows(page, apple2, f"apple2: in_collision - {cases.REASON_2}")
     assert problems == []
     assert _canvas(page).std() > 0.05
+    antialias, dpr, _, _, no_environment, websocket = page.evaluate(RENDERING)
+    assert antialias is False and dpr == 1 and no_environment and websocket is None
     _save(page, "view-export.png")

@@ -36,7 +36,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run_view(args: argparse.Namespace) -> int:
     from arm.errors import InvalidInput
-    from planning.view.api import export_html, load_inputs, start_server, stop_server
+    from planning.view.api import export_html, load_inputs, serve
 
     if args.export:
         check_output_path("--export", args.export)
@@ -59,14 +59,11 @@ def run_view(args: argparse.Namespace) -> int:
         else:
             sys.stdout.write(f"wrote {path} ({size:.1f} MB): open it in a browser, no Python\n")
         return 0
-    from planning.view.viewer import Viewer
-
     try:
-        server = start_server(args.host, args.port)
+        viewer = serve(inputs, args.host, args.port)
     except OSError as error:
         raise InvalidInput("--host", args.host, f"an address to serve on ({error})") from None
-    viewer = Viewer(server, **inputs.__dict__)
-    url = f"http://{args.host}:{server.get_port()}"
+    url = viewer.url
     if args.json:
         print_json({"url": url, "duration_s": viewer.duration})
     else:
@@ -81,7 +78,6 @@ def run_view(args: argparse.Namespace) -> int:
         sys.stdout.write("stopped\n")
     finally:
         viewer.close()
-        stop_server(server)
     return 0
 
 
@@ -133,18 +129,27 @@ def run_bench(args: argparse.Namespace) -> int:
         viewport=(width, height),
     )
     m, s = result["medians"], result["scene"]
+    load = ", ".join(f"{v:.1f}" for v in result["load_average"])
     print(
         f"scene: {s['obstacles']} obstacles, {s['fruits']} fruits; plan: {s['plan_fruits']} "
         f"fruits, {s['planned']} planned; viewport {result['viewport']}, medians of "
-        f"{result['repeats']} (SwiftShader: software WebGL on a shared 2-core machine)"
+        f"{result['repeats']} (SwiftShader: software WebGL; load average {load})"
     )
     rows = [
-        ["served", m["build_s"], m["load_s"], m["fps_drawn"], m["fps_moving"]],
-        ["exported file", m["export_s"], m["file_load_s"], m["file_fps_drawn"],
-         m["file_fps_moving"]],
+        ["served", m["build_s"], m["load_s"], m["fps_forced"], m["fps_drawn"], m["fps_moving"],
+         m["longest_frame_ms"]],
+        ["exported file", m["export_s"], m["file_load_s"], m["file_fps_forced"],
+         m["file_fps_drawn"], m["file_fps_moving"], m["file_longest_frame_ms"]],
+        ["empty viewer page", "", m["empty_load_s"], m["empty_fps"], "", "", ""],
+        ["bare WebGL clear", "", "", m["bare_fps"], "", "", ""],
     ]  # fmt: skip
-    print(format_table(["view", "build/export s", "load s", "drawn fps", "moving fps"], rows))
-    print(f"goals: load <= 3 s, play >= 30 fps; export {result['export_mb']:.1f} MB")
+    heads = ["page", "build/export s", "load s", "forced fps", "play fps", "moving fps",
+             "longest frame ms"]  # fmt: skip
+    print(format_table(heads, rows))
+    print(
+        "goals: load <= 3 s, play >= 30 fps (forced: frames drawn back to back with nothing "
+        f"moving; bare WebGL is capped at 60 Hz); export {result['export_mb']:.1f} MB"
+    )
     if result["console_errors"]:
         print(f"console errors: {result['console_errors'][:3]}")
     write_json(args.out, result)

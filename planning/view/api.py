@@ -95,6 +95,33 @@ def stop_server(server) -> None:
         server.stop()
 
 
+def serve(inputs: ViewInputs, host: str = "127.0.0.1", port: int = 8080):
+    """Serve a viewer of ``inputs``: its page on ``host:port`` (the next free port when taken;
+    0: any), the scene from viser on a free port of the same host; returns the
+    :class:`planning.view.viewer.Viewer` (``viewer.url``; ``viewer.close()`` stops both).
+
+    Raises OSError when ``host`` cannot be served on.
+    """
+    from planning.view.hover import fruit_text
+    from planning.view.page import client_html, viewer_page
+    from planning.view.serve import PageServer
+    from planning.view.viewer import Viewer
+
+    page = PageServer(host, port)  # first: a port the user named is taken before viser's
+    try:
+        server = start_server(host, 0)
+    except BaseException:
+        page.stop()
+        raise
+    viewer = Viewer(server, **inputs.__dict__)
+    texts = [fruit_text(f) for f in viewer.fruits]
+    page.set_html(viewer_page(client_html(), websocket_port=server.get_port(), hover_texts=texts))
+    viewer.url = page.url
+    viewer.on_close(page.stop)
+    viewer.on_close(lambda: stop_server(server))
+    return viewer
+
+
 def show(
     scene: Scene | str | Path | None = None,
     *,
@@ -107,15 +134,10 @@ def show(
 ):
     """Serve a viewer in the background and return it (``viewer.url``; ``viewer.close()``).
 
-    For notebooks and scripts: the server runs in its own threads, so this returns at once.
+    For notebooks and scripts: the servers run in their own threads, so this returns at once.
     """
-    from planning.view.viewer import Viewer
-
     inputs = load_inputs(scene, plan=plan, arm=arm, execution=execution, workspace=workspace)
-    server = start_server(host, port)
-    viewer = Viewer(server, **inputs.__dict__)
-    viewer.url = f"http://{host}:{server.get_port()}"
-    return viewer
+    return serve(inputs, host, port)
 
 
 def export_html(
@@ -150,11 +172,11 @@ def export_html(
         for t in np.arange(0.0, viewer.duration + step / 2, step) if viewer.duration > 0 else []:
             viewer.set_time(float(t))
             recording.insert_sleep(step)
-        html = recording.as_html()
-        if viewer.fruits:
-            from planning.view.hover import fruit_text, with_hover
+        from planning.view.hover import fruit_text
+        from planning.view.page import viewer_page
 
-            html = with_hover(html, [fruit_text(f) for f in viewer.fruits])
+        texts = [fruit_text(f) for f in viewer.fruits]
+        html = viewer_page(recording.as_html(), hover_texts=texts)
     finally:
         stop_server(server)
     path = Path(path)

@@ -9,17 +9,25 @@ keeps both cores. Figures:
 - load: ``page.goto`` until every obstacle and fruit node (batched: one per contact class and
   shape, see :mod:`planning.view.batches`) and every link node is mounted in the page and a
   frame has been drawn with them [s];
-- play: while the plan plays at 1x, frames per second the page drew, and of those the frames
-  whose TCP pose differed from the previous drawn frame (animation frames per second);
-- the same for the exported HTML file (its own player), loaded from disk.
+- forced: frames per second the page draws when a frame is requested at every animation
+  frame (the cost of drawing the scene);
+- play: while the plan plays at 1x, frames per second the page drew, of those the frames
+  whose TCP pose differed from the previous drawn frame (animation frames per second), and
+  the longest time between two drawn frames [ms] (a stall: shaders compiled, buffers sent);
+- the same for the exported HTML file (its own player), loaded from disk;
+- in the same repeat, the machine's share: a bare WebGL page (a canvas of the viewport's
+  size cleared at every animation frame; the browser caps it at 60 Hz) and an empty viewer
+  page (this viewer's client and render settings, no scene): its load time and forced fps.
 """
 
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import statistics
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import yaml
@@ -37,19 +45,44 @@ _DRAWN = """() => new Promise((done) => { const info = window.__viserTestpoints.
   const f0 = info.render.frame; window.__viserMutable.requestRender();
   const wait = () => info.render.frame > f0 ? done(true) : requestAnimationFrame(wait);
   requestAnimationFrame(wait); })"""
+#: While the plan plays: frames drawn per second, frames whose TCP pose changed per second,
+#: and the longest time between two drawn frames [ms].
 _PLAY = """(seconds) => new Promise((done) => {
   const info = window.__viserTestpoints.rendererInfo;
   const tcp = window.__viserMutable.nodeRefFromName['/arm/tcp'];
   let frame = info.render.frame, last = tcp.position.toArray().join(), drawn = 0, moving = 0;
   const t0 = performance.now();
+  let previous = t0, longest = 0;
   const tick = () => {
+    const now = performance.now();
     if (info.render.frame !== frame) {
-      frame = info.render.frame; drawn++;
-      const now = tcp.position.toArray().join(); if (now !== last) { moving++; last = now; }
+      frame = info.render.frame; drawn++; longest = Math.max(longest, now - previous);
+      previous = now;
+      const p = tcp.position.toArray().join(); if (p !== last) { moving++; last = p; }
     }
-    const dt = (performance.now() - t0) / 1000;
-    if (dt < seconds) requestAnimationFrame(tick); else done([drawn / dt, moving / dt]);
+    const dt = (now - t0) / 1000;
+    if (dt < seconds) requestAnimationFrame(tick); else done([drawn / dt, moving / dt, longest]);
   };
+  requestAnimationFrame(tick); })"""  # fmt: skip
+#: Frames per second the page draws when asked for a frame at every animation frame (what
+#: the scene costs to draw, with nothing moving).
+_FORCED = """(seconds) => new Promise((done) => {
+  const info = window.__viserTestpoints.rendererInfo, m = window.__viserMutable;
+  const f0 = info.render.frame, t0 = performance.now();
+  const tick = () => { m.requestRender(); const dt = (performance.now() - t0) / 1000;
+    if (dt < seconds) requestAnimationFrame(tick); else done((info.render.frame - f0) / dt); };
+  requestAnimationFrame(tick); })"""  # fmt: skip
+#: A bare WebGL page: a canvas of the viewport's size cleared at every animation frame
+#: (capped by the browser's 60 Hz animation clock).
+_BARE = """([seconds, width, height]) => new Promise((done) => {
+  const c = document.createElement('canvas'); c.width = width; c.height = height;
+  document.body.appendChild(c);
+  const gl = c.getContext('webgl2', { antialias: false });
+  let n = 0; const t0 = performance.now();
+  const tick = () => { gl.clearColor(0.2, 0.4, 0.6, 1);
+    gl.clear(gl.COLOR_BUFFER_BIT | gl.DEPTH_BUFFER_BIT); n++;
+    const dt = (performance.now() - t0) / 1000;
+    if (dt < seconds) requestAnimationFrame(tick); else done(n / dt); };
   requestAnimationFrame(tick); })"""  # fmt: skip
 
 
@@ -91,16 +124,102 @@ def _expected_nodes(viewer) -> list[str]:
     return names + (["/scene/fruits"] if viewer.fruits else [])
 
 
-def _load(browser, url: str, names: list[str], viewport: dict, offline: bool = False):
-    context = browser.new_context(viewport=viewport, offline=offline)
-    page = context.new_page()
-    errors: list[str] = []
-    page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+@dataclass
+class _Browser:
+    """The browser, the viewport, the seconds of each measurement and the console errors."""
+
+    browser: object
+    viewport: dict
+    seconds: float
+    errors: list[str] = field(default_factory=list)
+
+    def load(self, url: str, names: list[str], offline: bool = False):
+        """Open ``url``; returns the page and the seconds until ``names`` are mounted and
+        drawn."""
+        context = self.browser.new_context(viewport=self.viewport, offline=offline)
+        page = context.new_page()
+        page.on("console", lambda m: self.errors.append(m.text) if m.type == "error" else None)
+        t0 = time.perf_counter()
+        page.goto(url)
+        page.wait_for_function(_MOUNTED, arg=names, timeout=120_000, polling=50)
+        page.evaluate(_DRAWN)
+        return page, time.perf_counter() - t0
+
+    def bare_fps(self) -> float:
+        context = self.browser.new_context(viewport=self.viewport)
+        page = context.new_page()
+        page.goto("about:blank")
+        size = [self.seconds, self.viewport["width"], self.viewport["height"]]
+        fps = page.evaluate(_BARE, size)
+        context.close()
+        return fps
+
+
+def _measure_empty(b: _Browser, rows: dict) -> None:
+    """An empty page of this viewer (its client and render settings, no scene)."""
+    from planning.view.api import start_server, stop_server
+    from planning.view.page import client_html, viewer_page
+    from planning.view.serve import PageServer
+
+    server = start_server("127.0.0.1", 0)
+    html = viewer_page(client_html(), websocket_port=server.get_port())
+    page_server = PageServer("127.0.0.1", 0, html)
+    try:
+        page, load = b.load(page_server.url, [])
+        rows["empty_load_s"].append(load)
+        rows["empty_fps"].append(page.evaluate(_FORCED, b.seconds))
+        page.context.close()
+    finally:
+        page_server.stop()
+        stop_server(server)
+
+
+def _measure_play(b: _Browser, page, rows: dict, prefix: str) -> None:
+    drawn, moving, longest = page.evaluate(_PLAY, b.seconds)
+    rows[prefix + "fps_drawn"].append(drawn)
+    rows[prefix + "fps_moving"].append(moving)
+    rows[prefix + "longest_frame_ms"].append(longest)
+
+
+def _measure_served(b: _Browser, inputs, rows: dict) -> list[str]:
+    """Serve the view, load it, draw it still, then play it; returns the node names."""
+    from planning.view.api import serve
+
     t0 = time.perf_counter()
-    page.goto(url + "?fixedDpr=1")
-    page.wait_for_function(_MOUNTED, arg=names, timeout=120_000, polling=50)
-    page.evaluate(_DRAWN)
-    return page, time.perf_counter() - t0, errors
+    viewer = serve(inputs, "127.0.0.1", 0)
+    rows["build_s"].append(time.perf_counter() - t0)
+    names = _expected_nodes(viewer)
+    try:
+        page, load = b.load(viewer.url, names)
+        rows["load_s"].append(load)
+        rows["fps_forced"].append(page.evaluate(_FORCED, b.seconds))
+        viewer.play()
+        _measure_play(b, page, rows, "")
+        page.context.close()
+    finally:
+        viewer.close()
+    return names
+
+
+def _measure_file(b: _Browser, inputs, names: list[str], work: Path, rows: dict) -> Path:
+    """Export the view, load the file offline, play it (it plays from its start), then draw
+    it on demand while it plays."""
+    from planning.view.api import export_html
+
+    t0 = time.perf_counter()
+    path = export_html(work / "view.html", inputs=inputs)
+    rows["export_s"].append(time.perf_counter() - t0)
+    page, load = b.load(path.as_uri(), names, offline=True)
+    rows["file_load_s"].append(load)
+    _measure_play(b, page, rows, "file_")
+    rows["file_fps_forced"].append(page.evaluate(_FORCED, b.seconds))
+    page.context.close()
+    return path
+
+
+ROWS = ("bare_fps", "empty_load_s", "empty_fps", "build_s", "load_s", "fps_forced", "fps_drawn",
+        "fps_moving", "longest_frame_ms", "export_s", "file_load_s", "file_fps_forced",
+        "file_fps_drawn", "file_fps_moving", "file_longest_frame_ms")  # fmt: skip
 
 
 def run_view_bench(
@@ -113,12 +232,13 @@ def run_view_bench(
     seconds: float = 5.0,
     viewport: tuple[int, int] = (1280, 720),
 ) -> dict:
-    """Run the benchmark; returns the figures (medians over ``repeats``)."""
+    """Run the benchmark; returns the figures (medians over ``repeats``), each repeat
+    measuring, in this order, a bare WebGL page, an empty viewer page, the served view and
+    the exported file, so the baselines see the same machine load as the view."""
     from playwright.sync_api import sync_playwright
 
     from arm.benchmark import pin_to_one_core
-    from planning.view.api import export_html, load_inputs, start_server, stop_server
-    from planning.view.viewer import Viewer
+    from planning.view.api import load_inputs
 
     chromium = shutil.which("chromium") or shutil.which("chromium-browser")
     if chromium is None:
@@ -126,44 +246,18 @@ def run_view_bench(
     if repeats < 1 or not seconds > 0:
         raise InvalidInput("--repeats/--seconds", (repeats, seconds), "repeats >= 1, seconds > 0")
     scene_path, plan_path, sizes = bench_scene(work, seed=seed, fruits=fruits, leaves=leaves)
-    size = {"width": viewport[0], "height": viewport[1]}
-    rows: dict[str, list[float]] = {k: [] for k in (
-        "build_s", "load_s", "fps_drawn", "fps_moving", "export_s", "file_load_s",
-        "file_fps_drawn", "file_fps_moving")}  # fmt: skip
-    errors: list[str] = []
+    rows: dict[str, list[float]] = {k: [] for k in ROWS}
     with sync_playwright() as p:
         browser = p.chromium.launch(executable_path=chromium, args=CHROMIUM_ARGS)
         core = pin_to_one_core()  # after the browser started: it keeps both cores
+        b = _Browser(browser, {"width": viewport[0], "height": viewport[1]}, seconds)
         try:
             inputs = load_inputs(scene_path, plan=plan_path, arm="ur5e")
             for _ in range(repeats):
-                server = start_server("127.0.0.1", 0)
-                t0 = time.perf_counter()
-                viewer = Viewer(server, **inputs.__dict__)
-                rows["build_s"].append(time.perf_counter() - t0)
-                names = _expected_nodes(viewer)
-                page, load, errs = _load(
-                    browser, f"http://127.0.0.1:{server.get_port()}", names, size
-                )
-                rows["load_s"].append(load)
-                viewer.play()
-                drawn, moving = page.evaluate(_PLAY, seconds)
-                rows["fps_drawn"].append(drawn)
-                rows["fps_moving"].append(moving)
-                viewer.close()
-                page.context.close()
-                stop_server(server)
-                errors += errs
-                t0 = time.perf_counter()
-                path = export_html(work / "view.html", inputs=inputs)
-                rows["export_s"].append(time.perf_counter() - t0)
-                page, load, errs = _load(browser, path.as_uri(), names, size, offline=True)
-                rows["file_load_s"].append(load)
-                drawn, moving = page.evaluate(_PLAY, seconds)
-                rows["file_fps_drawn"].append(drawn)
-                rows["file_fps_moving"].append(moving)
-                page.context.close()
-                errors += errs
+                rows["bare_fps"].append(b.bare_fps())
+                _measure_empty(b, rows)
+                names = _measure_served(b, inputs, rows)
+                path = _measure_file(b, inputs, names, work, rows)
         finally:
             browser.close()
     return {
@@ -172,9 +266,10 @@ def run_view_bench(
         "repeats": repeats,
         "play_seconds": seconds,
         "python_core": core,
+        "load_average": os.getloadavg(),
         "medians": {k: statistics.median(v) for k, v in rows.items()},
         "runs": rows,
-        "export_mb": (work / "view.html").stat().st_size / 1e6,
-        "console_errors": errors,
+        "export_mb": path.stat().st_size / 1e6,
+        "console_errors": b.errors,
         "goals": {"load_s": "<= 3", "fps": ">= 30"},
     }

@@ -4,15 +4,13 @@ viser reports clicks on scene nodes to Python but not hovers, so the tooltip run
 a small script that, on each pointer move over the canvas, projects the instances of
 ``/scene/fruits`` (their current positions and radii, read from the page's scene tree) with
 the page's camera and shows the text of the nearest fruit under the pointer. The fruit texts
-are embedded in instance order. A live viewer gets the script through its side panel (an
-``iframe`` whose document shares the page's origin, so it may reach the page); an exported
-file gets it in a ``<script>`` of its own. Occlusion is not tested: a fruit behind a leaf
-still answers.
+are embedded in instance order. The live page and an exported file both carry it in their
+``<head>`` (:mod:`planning.view.page`). Occlusion is not tested: a fruit behind a leaf still
+answers.
 """
 
 from __future__ import annotations
 
-import html
 import json
 
 TOOLTIP_ID = "harvest-arm-tooltip"
@@ -70,7 +68,7 @@ _SCRIPT = """(function (w) {
     t.style.left = (e.clientX + 14) + "px"; t.style.top = (e.clientY + 10) + "px";
     t.style.display = "block";
   });
-})(window.parent && window.parent !== window ? window.parent : window);"""
+})(window);"""
 
 
 def fruit_text(fruit) -> str:
@@ -83,16 +81,3 @@ def hover_script(texts: list[str]) -> str:
     """The tooltip script (JavaScript) for fruits whose texts are given in instance order."""
     data = json.dumps(texts).replace("</", "<\\/")  # a reason cannot close the script
     return _SCRIPT.replace("__TEXTS__", data).replace("__ID__", TOOLTIP_ID)
-
-
-def hover_iframe(texts: list[str]) -> str:
-    """HTML for viser's ``gui.add_html``: a hidden iframe that runs the script in the page."""
-    doc = f"<script>{hover_script(texts)}</script>"
-    return f'<iframe srcdoc="{html.escape(doc, quote=True)}" style="display:none"></iframe>'
-
-
-def with_hover(page: str, texts: list[str]) -> str:
-    """An exported viewer page (HTML) with the tooltip script added before ``</head>``."""
-    script = f"<script>{hover_script(texts)}</script>"
-    head_end = page.index("</head>")
-    return page[:head_end] + script + page[head_end:]

@@ -38,11 +38,6 @@ class Panel:
                 _counts(viewer.fruits) + "\n\n" + fruit_summary(viewer.fruits)
             )
 
-        from planning.view.hover import fruit_text, hover_iframe
-
-        if viewer.fruits:  # fruit tooltips on hover (the script runs in the page)
-            self.hover = gui.add_html(hover_iframe([fruit_text(f) for f in viewer.fruits]))
-
         @self.time.on_update
         def _(_event) -> None:
             if not self._updating and abs(self.time.value - viewer.time) > 1e-6:

@@ -26,6 +26,7 @@ way, a fruit list with every status and reason, and a fruit picker that jumps to
 
 from __future__ import annotations
 
+import contextlib
 import threading
 import time
 from dataclasses import dataclass
@@ -72,7 +73,8 @@ class Viewer:
         arm: the arm, or None (no arm drawn).
         execution: an execution log, or None; when given the arm follows its measured joints.
         workspace: a workspace report arm (voxels, base poses) and its data, or None.
-        gui: add the timeline and fruit panel (False when recording a file).
+        gui: add the timeline and fruit panel, and send each frame's updates together
+            (False when recording a file).
     """
 
     def __init__(
@@ -87,7 +89,10 @@ class Viewer:
         gui: bool = True,
     ):
         self.server = server
-        self._atomic = server.atomic  # a frame's updates reach the browser together
+        # a frame's updates reach the browser together; a recording (gui=False) has no
+        # browser, and each atomic block would wake the server's event loop (a third of an
+        # export's time)
+        self._atomic = server.atomic if gui else contextlib.nullcontext
         self.scene = scene
         self.plan = plan
         self.arm = arm
@@ -110,8 +115,10 @@ class Viewer:
         self._p_TF: dict[str, np.ndarray] = {}
         self._fruit_where: dict[str, str] = {}
         self._stage_text = ""
+        self.url: str | None = None  # the page's address when served (planning.view.api.serve)
+        self._closers: list = []
         server.scene.set_up_direction("+z")
-        server.scene.configure_default_lights(cast_shadow=False)
+        _configure_lights(server)
         with server.atomic():
             self.obstacle_batches = add_obstacle_batches(server, scene) if scene else {}
             self.plane_nodes = add_planes(server, scene) if scene else {}
@@ -451,14 +458,33 @@ class Viewer:
         if self._gui is not None:
             self._gui.show_fruit(fruit, start)
 
+    def on_close(self, callback) -> None:
+        """Call ``callback()`` once when the viewer is closed (servers it owns)."""
+        self._closers.append(callback)
+
     def close(self) -> None:
-        """Stop playing."""
+        """Stop playing, and stop the servers the viewer owns."""
         self.pause()
+        closers, self._closers = self._closers, []
+        for callback in closers:
+            callback()
 
     def _build_gui(self):
         from planning.view.panel import Panel
 
         return Panel(self)
+
+
+def _configure_lights(server: viser.ViserServer) -> None:
+    """Two directional lights without shadows and a sky/ground light, no environment map: the
+    map's image-based lighting cost a software renderer about a quarter of each frame of the
+    bench orchard, and a hemisphere light keeps the sides facing away from the sun readable."""
+    server.scene.configure_default_lights(cast_shadow=False)
+    server.scene.configure_environment_map(None)
+    server.scene.add_light_hemisphere(
+        "/lights/sky", sky_color=style.SKY, ground_color=style.GROUND_LIGHT,
+        intensity=style.SKY_LIGHT,
+    )  # fmt: skip
 
 
 def simplify_polyline(points: np.ndarray, tolerance: float) -> np.ndarray:

@@ -1,0 +1,68 @@
+"""The viewer's web page: viser's client with the scripts this viewer adds in its ``<head>``.
+
+Both the live page and an exported file are viser's client (the single HTML file its wheel
+ships) with, before the client runs:
+
+- the render settings (:data:`RENDER_SCRIPT`): WebGL contexts are created without
+  antialiasing (multisampling multiplies a software renderer's per-pixel work: on SwiftShader
+  it was about a third of a frame of the bench orchard) and the client draws at device pixel
+  ratio 1 with no adaptive resolution (viser's ``fixedDpr`` setting) unless the address
+  asks for another;
+- for a live page, where the scene's websocket is (the page is served by
+  :class:`planning.view.serve.PageServer`, the scene by viser on a port of its own);
+- the fruit tooltip (:mod:`planning.view.hover`).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+RENDER_SCRIPT = """(function () {
+  const getContext = HTMLCanvasElement.prototype.getContext;
+  HTMLCanvasElement.prototype.getContext = function (kind, attributes) {
+    if (typeof kind === "string" && kind.startsWith("webgl"))
+      attributes = Object.assign({}, attributes || {}, { antialias: false });
+    return getContext.call(this, kind, attributes);
+  };
+  const params = new URLSearchParams(window.location.search);
+  let changed = false;
+  if (!params.has("fixedDpr")) { params.set("fixedDpr", "1"); changed = true; }
+  const port = __WEBSOCKET_PORT__;
+  if (port !== null && !params.has("websocket")) {
+    const scheme = window.location.protocol === "https:" ? "wss://" : "ws://";
+    params.set("websocket", scheme + window.location.hostname + ":" + port);
+    changed = true;
+  }
+  try {  // a file: or srcdoc page may refuse; it then keeps viser's defaults
+    if (changed) window.history.replaceState(null, "", "?" + params.toString());
+  } catch (error) {}
+})();"""
+
+
+def client_html() -> str:
+    """viser's client page (HTML) as its wheel ships it."""
+    import viser
+
+    return (Path(viser.__file__).parent / "client" / "build" / "index.html").read_text()
+
+
+def render_script(websocket_port: int | None = None) -> str:
+    """The render-settings script (JavaScript); ``websocket_port``: the scene's port on the
+    page's own host (a live page), None for a file that carries its scene."""
+    return RENDER_SCRIPT.replace("__WEBSOCKET_PORT__", json.dumps(websocket_port))
+
+
+def viewer_page(
+    html: str, *, websocket_port: int | None = None, hover_texts: list[str] | None = None
+) -> str:
+    """``html`` (viser's client page, or its exported recording) with this viewer's scripts
+    added before ``</head>``; ``hover_texts``: the fruit tooltips in instance order."""
+    from planning.view.hover import hover_script
+
+    scripts = [render_script(websocket_port)]
+    if hover_texts:
+        scripts.append(hover_script(hover_texts))
+    tags = "".join(f"<script>{s}</script>" for s in scripts)
+    head_end = html.index("</head>")
+    return html[:head_end] + tags + html[head_end:]
