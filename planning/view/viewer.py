@@ -11,7 +11,8 @@ rely on):
   grid lines, node ``/scene/obstacles/plane_<name>`` (:attr:`Viewer.plane_nodes`);
 - ``/scene/fruits``: every fruit, one instance each (:attr:`Viewer.fruit_ids`), coloured by
   plan status; a fruit that was not planned has a label ``/scene/reasons/<id>`` with its id and
-  status (its reason is in the hover tooltip and the panel); a fruit being carried is drawn
+  status (its reason is in the hover tooltip and the panel; hidden at first when there are
+  more than :data:`LABEL_LIMIT`); a fruit being carried is drawn
   by ``/arm/tcp/held`` instead;
 - ``/arm``: the arm's base X_WB (identity in B); ``/arm/<link>``: one frame per link that has
   geometry, its pieces below it; ``/arm/tcp``: the TCP frame, with the gripper and a label
@@ -48,6 +49,10 @@ from planning.view.workspace_data import WorkspaceArm, WorkspaceData
 PLAY_RATE = 60.0  # [Hz] pose updates sent while playing
 PATH_STEP = 0.02  # [s] between TCP path samples
 PATH_TOLERANCE = 0.001  # [m] the drawn TCP path stays this close to the sampled one
+#: Labels of unplanned fruits are shown up to this many (more overlap into an unreadable
+#: cloud and cost a software renderer about a quarter of a frame: 56 on the bench orchard);
+#: beyond it they start hidden, and the panel's "fruit labels" box shows them.
+LABEL_LIMIT = 12
 CAMERA_OFFSET = np.array([-1.3, -1.6, 1.1])  # initial camera from its target, per metre of spread
 
 
@@ -110,6 +115,7 @@ class Viewer:
         self._stop = threading.Event()
         self.fruits = self._fruit_list()
         self._fruits_handle = None
+        self.fruit_labels: list[viser.LabelHandle] = []  # of unplanned fruits
         self._held_handle = None
         self._held_id: str | None = None
         self._p_TF: dict[str, np.ndarray] = {}
@@ -193,12 +199,14 @@ class Viewer:
             return
         self._fruits_handle = draw_batch(self.server, "/scene/fruits", batch)
         self._fruits_handle.on_click(self._on_fruit_click)
-        for f in self.fruits:  # short labels: the reason is in the tooltip and the panel
-            if f.status not in (None, "planned"):
-                text = f"{f.id}: {f.status}"
-                above = f.center + np.array([0.0, 0.0, f.radius + 0.02])
-                self.server.scene.add_label(node_name("scene", "reasons", f.id), text,
-                                            position=above)  # fmt: skip
+        unplanned = [f for f in self.fruits if f.status not in (None, "planned")]
+        shown = len(unplanned) <= LABEL_LIMIT
+        for f in unplanned:  # short labels: the reason is in the tooltip and the panel
+            above = f.center + np.array([0.0, 0.0, f.radius + 0.02])
+            self.fruit_labels.append(self.server.scene.add_label(
+                node_name("scene", "reasons", f.id), f"{f.id}: {f.status}", position=above,
+                visible=shown,
+            ))  # fmt: skip
 
     def _on_fruit_click(self, event) -> None:
         k = event.instance_index

@@ -1,0 +1,97 @@
+"""The viewer's page and its server (no browser: tests/test_view_browser.py loads them), and
+the fruit labels that start hidden on a crowded plan."""
+
+from __future__ import annotations
+
+import copy
+import socket
+import sys
+import urllib.error
+import urllib.request
+from pathlib import Path
+
+import pytest
+
+from planning.view.page import client_html, render_script, viewer_page
+from planning.view.serve import PageServer
+
+sys.path.insert(0, str(Path(__file__).parent))
+import view_cases as cases  # noqa: E402
+
+
+def _get(url: str) -> str:
+    with urllib.request.urlopen(url, timeout=10) as response:
+        return response.read().decode()
+
+
+def test_page_is_the_client_with_the_scripts_before_its_head_ends():
+    html = client_html()
+    page = viewer_page(html, websocket_port=43210, hover_texts=["apple1: unreachable - </script>"])
+    head, rest = page.split("</head>", 1)
+    assert rest == html.split("</head>", 1)[1]  # the client itself is untouched
+    assert head.startswith(html.split("</head>", 1)[0])
+    added = head[len(html.split("</head>", 1)[0]) :]
+    assert added.count("<script>") == 2 and "antialias: false" in added
+    assert "const port = 43210;" in added
+    assert "apple1: unreachable - <\\/script>" in added  # a reason cannot end the script
+    assert "const port = null;" in render_script(None)  # a file carries its scene
+
+
+def test_page_server_serves_the_page_at_every_path_and_stops():
+    server = PageServer("127.0.0.1", 0, "<html><head></head>one</html>")
+    try:
+        assert _get(server.url) == "<html><head></head>one</html>"
+        server.set_html("<html>two</html>")
+        assert _get(server.url + "/any/path?x=1") == "<html>two</html>"
+    finally:
+        server.stop()
+    with pytest.raises(urllib.error.URLError):
+        _get(server.url)
+
+
+def test_page_server_takes_the_next_free_port():
+    taken = socket.socket()
+    taken.bind(("127.0.0.1", 0))
+    taken.listen()
+    port = taken.getsockname()[1]
+    try:
+        server = PageServer("127.0.0.1", port, "x")
+        try:
+            assert server.port > port and _get(server.url) == "x"
+        finally:
+            server.stop()
+    finally:
+        taken.close()
+
+
+def _crowded(n_unplanned: int) -> tuple[dict, dict]:
+    """The test scene and plan with ``n_unplanned`` more unreachable fruits."""
+    scene = cases.scene_dict()
+    plan = cases.plan_dict(scene)
+    for k in range(n_unplanned - 2):  # apple1 and apple2 are unplanned already
+        fruit = {"id": f"extra{k}", "kind": "apple", "center": [1.6, -0.6 + 0.1 * k, 1.3],
+                 "radius": 0.04}  # fmt: skip
+        scene["fruits"].append(fruit)
+        entry = copy.deepcopy(plan["fruits"][1])
+        entry.update(id=fruit["id"], target={**fruit})
+        plan["fruits"].append(entry)
+    return scene, plan
+
+
+@pytest.mark.parametrize("n_unplanned", [2, 13])
+def test_fruit_labels_start_hidden_beyond_the_limit_and_the_panel_shows_them(n_unplanned):
+    from planning.scene import scene_from_dict
+    from planning.view.api import load_inputs, serve
+    from planning.view.viewer import LABEL_LIMIT
+
+    scene, plan = _crowded(n_unplanned)
+    viewer = serve(load_inputs(scene_from_dict(scene), plan=plan, arm="ur5e"), "127.0.0.1", 0)
+    try:
+        labels = viewer.fruit_labels
+        assert len(labels) == n_unplanned
+        assert all(h.visible == (n_unplanned <= LABEL_LIMIT) for h in labels)
+        box = viewer._gui.labels
+        box.value = not box.value  # as a click in the panel does
+        assert all(h.visible == (n_unplanned > LABEL_LIMIT) for h in labels)
+    finally:
+        viewer.close()
