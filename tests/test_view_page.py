@@ -10,6 +10,7 @@ import urllib.error
 import urllib.request
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from planning.view.page import client_html, render_script, viewer_page
@@ -95,3 +96,55 @@ def test_fruit_labels_start_hidden_beyond_the_limit_and_the_panel_shows_them(n_u
         assert all(h.visible == (n_unplanned > LABEL_LIMIT) for h in labels)
     finally:
         viewer.close()
+
+
+def _distance_to_polyline(x: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """Distance [m] of each point x (M, 3) to the polyline p (N, 3)."""
+    a, ab = p[:-1], p[1:] - p[:-1]
+    u = np.einsum("mnk,nk->mn", x[:, None, :] - a[None], ab) / np.maximum((ab * ab).sum(1), 1e-30)
+    closest = a[None] + np.clip(u, 0.0, 1.0)[..., None] * ab[None]
+    return np.linalg.norm(x[:, None, :] - closest, axis=2).min(axis=1)
+
+
+def test_path_dots_follow_the_polyline_closely_and_densely():
+    from planning.view.viewer import path_dots
+
+    rng = np.random.default_rng(7)
+    s = np.linspace(0.0, 1.0, 400)
+    p = np.column_stack([np.cos(6 * s), np.sin(9 * s), s]) * 0.5 + rng.normal(0, 2e-4, (400, 3))
+    tolerance, spacing = 0.001, 0.005
+    dots = path_dots(p, tolerance, spacing)
+    np.testing.assert_allclose(dots[[0, -1]], p[[0, -1]])
+    assert _distance_to_polyline(dots, p).max() <= tolerance + 1e-9  # on the path
+    assert np.linalg.norm(np.diff(dots, axis=0), axis=1).max() <= spacing + 1e-12  # dense
+    assert _distance_to_polyline(p, dots).max() <= tolerance + spacing / 2  # nothing skipped
+    assert len(dots) < len(p) * 0.5 + np.linalg.norm(np.diff(p, axis=0), axis=1).sum() / spacing
+
+
+def test_drawn_tcp_path_is_the_plans_fk():
+    from arm.model import load_arm
+    from planning.scene import scene_from_dict
+    from planning.view.api import load_inputs, serve
+    from planning.view.viewer import PATH_SPACING, PATH_TOLERANCE
+
+    scene = cases.scene_dict()
+    plan = cases.plan_dict(scene)
+    viewer = serve(load_inputs(scene_from_dict(scene), plan=plan, arm="ur5e"), "127.0.0.1", 0)
+    try:
+        dots = np.asarray(viewer.server.scene._handle_from_node_name["/paths/tcp"].points, float)
+    finally:
+        viewer.close()
+    from arm.trajectory import Trajectory
+
+    arm = load_arm("ur5e")
+    # each segment of the JSON read as a trajectory on its own, sampled every 5 ms, through FK
+    q = []
+    for seg in (s for f in plan["fruits"] for s in f["segments"]):
+        traj = Trajectory.from_dict(seg)
+        q += [traj.sample(t).q for t in np.arange(0.0, traj.duration, 0.005)] + [traj.q_end]
+    fk = np.array([arm.fk(v)[:3, 3] for v in q])
+    np.testing.assert_allclose(dots[0], fk[0], atol=1e-6)
+    np.testing.assert_allclose(dots[-1], arm.fk(cases.last_q(plan))[:3, 3], atol=1e-6)
+    # every dot near the planned TCP path, and every planned sample near a dot
+    assert _distance_to_polyline(dots, fk).max() < PATH_TOLERANCE + 2e-3
+    assert _distance_to_polyline(fk, dots).max() < PATH_TOLERANCE + PATH_SPACING

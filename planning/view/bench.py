@@ -86,8 +86,18 @@ _BARE = """([seconds, width, height]) => new Promise((done) => {
   requestAnimationFrame(tick); })"""  # fmt: skip
 
 
+#: The bench orchard's layout: the arm on the demo's 1.1 m platform, the row's first trunk
+#: 1.4 m ahead and the other two 0.6 m to each side, so that the fruit one arm base can
+#: reach is planned (41 of 72 on seed 0); the generator spreads each tree's fruit up to
+#: 1.7 m sideways of its trunk, beyond a UR5e's reach from one base (``demo`` drives the
+#: arm to several stops for that). At the generator's defaults (1.7 m ahead, trees 1.5 m
+#: apart, a 0.6 m base) 16 of 72 were planned, all of the first tree's reachable fruit.
+LAYOUT = {"base_height": 1.1, "distance": 1.4, "tree_spacing": 0.6}
+
+
 def bench_scene(work: Path, *, seed: int, fruits: int, leaves: int) -> tuple[Path, Path, dict]:
-    """Write the bench orchard and its plan into ``work`` (reused when already there)."""
+    """Write the bench orchard and its plan (planning's defaults) into ``work`` (reused when
+    already there)."""
     from arm.model import load_arm
     from planning.orchard import generate_orchard
     from planning.picking.plan_io import plan_document, write_plan
@@ -95,9 +105,9 @@ def bench_scene(work: Path, *, seed: int, fruits: int, leaves: int) -> tuple[Pat
     from planning.scene import scene_to_dict
 
     work.mkdir(parents=True, exist_ok=True)
-    tag = f"seed{seed}_fruits{fruits}_leaves{leaves}"
+    tag = f"seed{seed}_fruits{fruits}_leaves{leaves}_platform"
     scene_path, plan_path = work / f"orchard_{tag}.yaml", work / f"plan_{tag}.json"
-    scene = generate_orchard(seed, trees=3, fruits=fruits, leaves=leaves)
+    scene = generate_orchard(seed, trees=3, fruits=fruits, leaves=leaves, **LAYOUT)
     if not (scene_path.exists() and plan_path.exists()):
         scene_path.write_text(yaml.safe_dump(scene_to_dict(scene), sort_keys=False))
         plan, ctx = plan_fruits(load_arm("ur5e"), scene, strict=False)

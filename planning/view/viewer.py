@@ -49,6 +49,8 @@ from planning.view.workspace_data import WorkspaceArm, WorkspaceData
 PLAY_RATE = 60.0  # [Hz] pose updates sent while playing
 PATH_STEP = 0.02  # [s] between TCP path samples
 PATH_TOLERANCE = 0.001  # [m] the drawn TCP path stays this close to the sampled one
+PATH_SPACING = 0.005  # [m] at most between the dots of a drawn path
+PATH_DOT = 0.006  # [m] diameter of a TCP path dot
 #: Labels of unplanned fruits are shown up to this many (more overlap into an unreadable
 #: cloud and cost a software renderer about a quarter of a frame: 56 on the bench orchard);
 #: beyond it they start hidden, and the panel's "fruit labels" box shows them.
@@ -247,34 +249,16 @@ class Viewer:
         )  # fmt: skip
 
     def _draw_paths(self) -> None:
-        scene = self.server.scene
         if self.timeline is not None and self.arm is not None and self.timeline.duration > 0:
             times = np.arange(0.0, self.timeline.duration + PATH_STEP, PATH_STEP)
             p = np.array([self.arm.fk(q)[:3, 3] for q in self.timeline.q_batch(times)])
-            scene.add_line_segments(
-                "/paths/tcp",
-                _segments(simplify_polyline(p, PATH_TOLERANCE)),
-                style.TCP_PATH,
-                thickness=2.0,
-                thickness_units="screen",
-            )
+            self._draw_path("/paths/tcp", p, style.TCP_PATH, PATH_DOT)
         trace = self.execution
         if trace is None:
             return
-        scene.add_line_segments(
-            "/paths/reference",
-            _segments(trace.p_ref),
-            style.REFERENCE_PATH,
-            thickness=3.0,
-            thickness_units="screen",
-        )
-        scene.add_line_segments(
-            "/paths/measured",
-            _segments(trace.p),
-            style.MEASURED_PATH,
-            thickness=3.0,
-            thickness_units="screen",
-        )
+        self._draw_path("/paths/reference", trace.p_ref, style.REFERENCE_PATH, 1.5 * PATH_DOT)
+        self._draw_path("/paths/measured", trace.p, style.MEASURED_PATH, 1.5 * PATH_DOT)
+        scene = self.server.scene
         if trace.fault_index is not None:
             p = trace.p[trace.fault_index]
             scene.add_icosphere(
@@ -285,6 +269,16 @@ class Viewer:
                 f"fault at t = {trace.fault_time:.3f} s: tracking stopped",
                 position=(0.0, 0.0, 0.04),
             )
+
+    def _draw_path(self, name: str, p: np.ndarray, color, size: float) -> None:
+        """A path p (N, 3) [m] as dots of ``size`` [m] (points cost a software renderer far
+        less than fat lines: the bench orchard's TCP path as 2.8k line segments took about
+        half of each frame)."""
+        dots = path_dots(p, PATH_TOLERANCE, PATH_SPACING)
+        self.server.scene.add_point_cloud(
+            name, dots, color, point_size=size, point_shape="circle", point_shading="flat",
+            precision="float32",  # float16 would move a dot 3 m out by up to 1 mm
+        )  # fmt: skip
 
     def _draw_workspace(self, entry: WorkspaceArm, data: WorkspaceData) -> None:
         scene = self.server.scene
@@ -518,12 +512,18 @@ def simplify_polyline(points: np.ndarray, tolerance: float) -> np.ndarray:
     return p[keep]
 
 
-def _segments(points: np.ndarray) -> np.ndarray:
-    """Consecutive point pairs of a polyline (N, 3) as line segments (N - 1, 2, 3)."""
-    p = np.asarray(points, float)
+def path_dots(points: np.ndarray, tolerance: float, spacing: float) -> np.ndarray:
+    """Dots (M, 3) [m] along a polyline (N, 3) [m]: the polyline simplified to within
+    ``tolerance`` [m] (:func:`simplify_polyline`), then dots on each kept segment no more
+    than ``spacing`` [m] apart, both ends included."""
+    p = simplify_polyline(points, tolerance)
     if len(p) < 2:
-        p = np.vstack([p, p]) if len(p) else np.zeros((2, 3))
-    return np.stack([p[:-1], p[1:]], axis=1)
+        return p.reshape(-1, 3)
+    out = [p[:1]]
+    for a, b in zip(p[:-1], p[1:], strict=True):
+        n = max(1, int(np.ceil(np.linalg.norm(b - a) / spacing)))
+        out.append(a + (b - a) * (np.arange(1, n + 1) / n)[:, None])
+    return np.vstack(out)
 
 
 def link_mesh(pieces: list[Visual]) -> tuple[np.ndarray, np.ndarray]:
