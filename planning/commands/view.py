@@ -136,19 +136,22 @@ def run_bench(args: argparse.Namespace) -> int:
         f"{result['repeats']} (SwiftShader: software WebGL; load average {load})"
     )
     rows = [
-        ["served", m["build_s"], m["load_s"], m["fps_forced"], m["fps_drawn"], m["fps_moving"],
-         m["longest_frame_ms"]],
+        ["served", m["build_s"], m["load_s"], m["fps_forced"], m["cpu_ms_forced"],
+         m["fps_drawn"], m["fps_moving"], m["longest_frame_ms"]],
         ["exported file", m["export_s"], m["file_load_s"], m["file_fps_forced"],
-         m["file_fps_drawn"], m["file_fps_moving"], m["file_longest_frame_ms"]],
-        ["empty viewer page", "", m["empty_load_s"], m["empty_fps"], "", "", ""],
-        ["bare WebGL clear", "", "", m["bare_fps"], "", "", ""],
+         m["file_cpu_ms_forced"], m["file_fps_drawn"], m["file_fps_moving"],
+         m["file_longest_frame_ms"]],
+        ["empty viewer page", "", m["empty_load_s"], m["empty_fps"], m["empty_cpu_ms"], "", "",
+         ""],
+        ["bare WebGL clear", "", "", m["bare_fps"], "", "", "", ""],
     ]  # fmt: skip
-    heads = ["page", "build/export s", "load s", "forced fps", "play fps", "moving fps",
-             "longest frame ms"]  # fmt: skip
+    heads = ["page", "build/export s", "load s", "forced fps", "CPU ms/frame", "play fps",
+             "moving fps", "longest frame ms"]  # fmt: skip
     print(format_table(heads, rows))
     print(
         "goals: load <= 3 s, play >= 30 fps (forced: frames drawn back to back with nothing "
-        f"moving; bare WebGL is capped at 60 Hz); export {result['export_mb']:.1f} MB"
+        "moving, and the browser's CPU time per frame; bare WebGL is capped at 60 Hz); "
+        f"export {result['export_mb']:.1f} MB"
     )
     if result["console_errors"]:
         print(f"console errors: {result['console_errors'][:3]}")

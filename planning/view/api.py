@@ -169,9 +169,12 @@ def export_html(
         recording = server.get_scene_serializer()
         viewer = Viewer(server, gui=False, **inputs.__dict__)
         step = 1.0 / rate
-        for t in np.arange(0.0, viewer.duration + step / 2, step) if viewer.duration > 0 else []:
-            viewer.set_time(float(t))
-            recording.insert_sleep(step)
+        # one atomic block: no browser is connected, and each message or block outside one
+        # wakes the server's event loop (most of an export's time)
+        with server.atomic():
+            for t in np.arange(0.0, viewer.duration + step / 2, step) if viewer.duration else []:
+                viewer.set_time(float(t))
+                recording.insert_sleep(step)
         from planning.view.hover import fruit_text
         from planning.view.page import viewer_page
 

@@ -10,7 +10,9 @@ keeps both cores. Figures:
   shape, see :mod:`planning.view.batches`) and every link node is mounted in the page and a
   frame has been drawn with them [s];
 - forced: frames per second the page draws when a frame is requested at every animation
-  frame (the cost of drawing the scene);
+  frame (the cost of drawing the scene), and the browser's CPU time per such frame [ms]
+  (all its processes, from /proc: less sensitive to the other sessions' load than the
+  frame rate, since SwiftShader draws on the CPU);
 - play: while the plan plays at 1x, frames per second the page drew, of those the frames
   whose TCP pose differed from the previous drawn frame (animation frames per second), and
   the longest time between two drawn frames [ms] (a stall: shaders compiled, buffers sent);
@@ -155,6 +157,14 @@ class _Browser:
         page.evaluate(_DRAWN)
         return page, time.perf_counter() - t0
 
+    def forced(self, page) -> tuple[float, float]:
+        """Frames per second drawn back to back, and the browser's CPU time per frame [ms]."""
+        frame = "() => window.__viserTestpoints.rendererInfo.render.frame"
+        c0, f0 = browser_cpu_s(), page.evaluate(frame)
+        fps = page.evaluate(_FORCED, self.seconds)
+        c1, f1 = browser_cpu_s(), page.evaluate(frame)
+        return fps, 1000.0 * (c1 - c0) / max(1, f1 - f0)
+
     def bare_fps(self) -> float:
         context = self.browser.new_context(viewport=self.viewport)
         page = context.new_page()
@@ -163,6 +173,29 @@ class _Browser:
         fps = page.evaluate(_BARE, size)
         context.close()
         return fps
+
+
+def browser_cpu_s() -> float:
+    """CPU time [s] (user + system) of this process's descendants (the browser's processes:
+    renderer, GPU process with SwiftShader), from /proc; nan where there is none."""
+    tick = os.sysconf("SC_CLK_TCK")
+    parents: dict[int, list[int]] = {}
+    times: dict[int, float] = {}
+    for entry in Path("/proc").glob("[0-9]*"):
+        try:
+            fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue  # the process ended
+        parents.setdefault(int(fields[1]), []).append(int(entry.name))
+        times[int(entry.name)] = (int(fields[11]) + int(fields[12])) / tick
+    if not times:
+        return float("nan")
+    total, stack = 0.0, [os.getpid()]
+    while stack:
+        for child in parents.get(stack.pop(), []):
+            total += times.get(child, 0.0)
+            stack.append(child)
+    return total
 
 
 def _measure_empty(b: _Browser, rows: dict) -> None:
@@ -177,7 +210,9 @@ def _measure_empty(b: _Browser, rows: dict) -> None:
     try:
         page, load = b.load(page_server.url, [])
         rows["empty_load_s"].append(load)
-        rows["empty_fps"].append(page.evaluate(_FORCED, b.seconds))
+        fps, cpu = b.forced(page)
+        rows["empty_fps"].append(fps)
+        rows["empty_cpu_ms"].append(cpu)
         page.context.close()
     finally:
         page_server.stop()
@@ -202,7 +237,9 @@ def _measure_served(b: _Browser, inputs, rows: dict) -> list[str]:
     try:
         page, load = b.load(viewer.url, names)
         rows["load_s"].append(load)
-        rows["fps_forced"].append(page.evaluate(_FORCED, b.seconds))
+        fps, cpu = b.forced(page)
+        rows["fps_forced"].append(fps)
+        rows["cpu_ms_forced"].append(cpu)
         viewer.play()
         _measure_play(b, page, rows, "")
         page.context.close()
@@ -222,14 +259,17 @@ def _measure_file(b: _Browser, inputs, names: list[str], work: Path, rows: dict)
     page, load = b.load(path.as_uri(), names, offline=True)
     rows["file_load_s"].append(load)
     _measure_play(b, page, rows, "file_")
-    rows["file_fps_forced"].append(page.evaluate(_FORCED, b.seconds))
+    fps, cpu = b.forced(page)
+    rows["file_fps_forced"].append(fps)
+    rows["file_cpu_ms_forced"].append(cpu)
     page.context.close()
     return path
 
 
-ROWS = ("bare_fps", "empty_load_s", "empty_fps", "build_s", "load_s", "fps_forced", "fps_drawn",
-        "fps_moving", "longest_frame_ms", "export_s", "file_load_s", "file_fps_forced",
-        "file_fps_drawn", "file_fps_moving", "file_longest_frame_ms")  # fmt: skip
+ROWS = ("bare_fps", "empty_load_s", "empty_fps", "empty_cpu_ms", "build_s", "load_s",
+        "fps_forced", "cpu_ms_forced", "fps_drawn", "fps_moving", "longest_frame_ms",
+        "export_s", "file_load_s", "file_fps_forced", "file_cpu_ms_forced", "file_fps_drawn",
+        "file_fps_moving", "file_longest_frame_ms")  # fmt: skip
 
 
 def run_view_bench(

@@ -27,7 +27,6 @@ way, a fruit list with every status and reason, and a fruit picker that jumps to
 
 from __future__ import annotations
 
-import contextlib
 import threading
 import time
 from dataclasses import dataclass
@@ -80,8 +79,7 @@ class Viewer:
         arm: the arm, or None (no arm drawn).
         execution: an execution log, or None; when given the arm follows its measured joints.
         workspace: a workspace report arm (voxels, base poses) and its data, or None.
-        gui: add the timeline and fruit panel, and send each frame's updates together
-            (False when recording a file).
+        gui: add the timeline and fruit panel (False when recording a file).
     """
 
     def __init__(
@@ -96,10 +94,7 @@ class Viewer:
         gui: bool = True,
     ):
         self.server = server
-        # a frame's updates reach the browser together; a recording (gui=False) has no
-        # browser, and each atomic block would wake the server's event loop (a third of an
-        # export's time)
-        self._atomic = server.atomic if gui else contextlib.nullcontext
+        self._atomic = server.atomic  # a frame's updates reach the browser together
         self.scene = scene
         self.plan = plan
         self.arm = arm
