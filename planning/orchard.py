@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -216,7 +217,9 @@ def _grape_row(opt: OrchardOptions, rng: np.random.Generator):
     return obstacles, fruits
 
 
-def generate_orchard(seed: int = 0, options: OrchardOptions | None = None, **overrides) -> Scene:
+def generate_orchard(
+    seed: int = 0, options: OrchardOptions | None = None, **overrides: Any
+) -> Scene:
     """A reproducible orchard scene (same seed and options, same scene).
 
     Args:
@@ -224,7 +227,38 @@ def generate_orchard(seed: int = 0, options: OrchardOptions | None = None, **ove
         options: :class:`OrchardOptions`; keyword ``overrides`` replace single fields
             (``generate_orchard(3, kind="grape", fruits=6)``).
     """
-    opt = options or OrchardOptions()
+    opt = _resolved(options or OrchardOptions(), overrides)
+    _check_values(opt, seed)
+    forms = _forms(opt.kind)
+    rng = np.random.default_rng(seed)
+    if opt.canopy == "orchard" and opt.kind != "grape":
+        from planning.canopy import orchard_canopy
+
+        obstacles, fruits = orchard_canopy(opt, rng, opt.form or forms[0])
+    elif opt.kind == "apple":
+        obstacles, fruits = _apple_tree(opt, rng)
+    else:
+        obstacles, fruits = _grape_row(opt, rng)
+        if opt.canopy == "orchard":  # bunches hang alone under the top wire
+            fruits = [dataclasses.replace(f, category="isolated") for f in fruits]
+    X_BD = np.eye(4)
+    X_BD[:3, :3] = np.diag([1.0, -1.0, -1.0])  # tool pointing down
+    X_BD[:3, 3] = (-0.45, 0.0, 0.1)
+    label = f"orchard-{opt.kind}-{seed}"
+    if opt.canopy == "orchard":
+        label = f"orchard-{opt.kind}-{opt.form or (forms or ('trellis',))[0]}-{seed}"
+    return Scene(obstacles, fruits, None, DropPose(X_BD=X_BD), label)
+
+
+def _forms(kind: str) -> tuple[str, ...]:
+    from planning.canopy import FORMS
+
+    return FORMS.get(kind, ())
+
+
+def _resolved(opt: OrchardOptions, overrides: dict) -> OrchardOptions:
+    """``opt`` with ``overrides`` applied and its distance defaulted; UnknownName for an
+    unknown option, canopy, kind or form."""
     if overrides:
         unknown = sorted(set(overrides) - set(OrchardOptions.__dataclass_fields__))
         if unknown:
@@ -242,11 +276,14 @@ def generate_orchard(seed: int = 0, options: OrchardOptions | None = None, **ove
     kinds = KINDS if opt.canopy == "orchard" else KINDS[:2]
     if opt.kind not in kinds:
         raise UnknownName("kind", opt.kind, kinds)
-    from planning.canopy import FORMS
-
-    forms = FORMS.get(opt.kind, ())
+    forms = _forms(opt.kind)
     if opt.canopy == "orchard" and opt.form and opt.form not in forms:
         raise UnknownName("form", opt.form, forms)
+    return opt
+
+
+def _check_values(opt: OrchardOptions, seed: int) -> None:
+    """InvalidInput naming the first seed, count, length or range that is out of bounds."""
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise InvalidInput("seed", seed, "an integer >= 0")
     for name, ok, expected in (
@@ -280,21 +317,3 @@ def generate_orchard(seed: int = 0, options: OrchardOptions | None = None, **ove
         lo, hi = getattr(opt, name)
         if not (np.isfinite(lo) and np.isfinite(hi) and 0 < lo <= hi):
             raise InvalidInput(name, getattr(opt, name), "(lo, hi) [m] with 0 < lo <= hi")
-    rng = np.random.default_rng(seed)
-    if opt.canopy == "orchard" and opt.kind != "grape":
-        from planning.canopy import orchard_canopy
-
-        obstacles, fruits = orchard_canopy(opt, rng, opt.form or forms[0])
-    elif opt.kind == "apple":
-        obstacles, fruits = _apple_tree(opt, rng)
-    else:
-        obstacles, fruits = _grape_row(opt, rng)
-        if opt.canopy == "orchard":  # bunches hang alone under the top wire
-            fruits = [dataclasses.replace(f, category="isolated") for f in fruits]
-    X_BD = np.eye(4)
-    X_BD[:3, :3] = np.diag([1.0, -1.0, -1.0])  # tool pointing down
-    X_BD[:3, 3] = (-0.45, 0.0, 0.1)
-    label = f"orchard-{opt.kind}-{seed}"
-    if opt.canopy == "orchard":
-        label = f"orchard-{opt.kind}-{opt.form or (forms or ('trellis',))[0]}-{seed}"
-    return Scene(obstacles, fruits, None, DropPose(X_BD=X_BD), label)

@@ -231,8 +231,19 @@ class _Bins:
             stats=np.array([np.inf, -np.inf] * 3 + [np.inf, -np.inf]),
         )
 
-    def add(self, codes, tables, C, X_FT, rot_cos, rot_sin, manipulability: bool) -> None:
-        """Bin one chunk of sample codes (the kernel's argument order lives here only)."""
+    def add(
+        self,
+        codes: np.ndarray,
+        tables: np.ndarray,
+        C: np.ndarray,
+        X_FT: np.ndarray,
+        rot_cos: np.ndarray,
+        rot_sin: np.ndarray,
+        manipulability: bool,
+    ) -> None:
+        """Bin one chunk of sample codes (the kernel's argument order lives here only): joint
+        codes (N, dof), their trig tables, the chain constants C, the flange-to-TCP pose X_FT
+        (4x4) and the base-yaw symmetry copies' cos and sin."""
         occ, rig = self.occ, self.rig
         _kernel.accumulate(
             codes,

@@ -17,10 +17,15 @@ from __future__ import annotations
 
 import inspect
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from planning.block.spec import BlockSpec
+
+if TYPE_CHECKING:
+    from planning.picking.stops import StopOptions
+    from planning.scene import Scene
 
 
 @dataclass
@@ -56,7 +61,7 @@ def row_seed(seed: int, row: int) -> int:
     return int(np.random.SeedSequence([seed, row]).generate_state(1)[0])
 
 
-def generate_row(spec: BlockSpec, row: int):
+def generate_row(spec: BlockSpec, row: int) -> Scene:
     """Row ``row``'s scene in W_r: a generated row, or the row's scene file."""
     if spec.scenes:
         from planning.scene import load_scene
@@ -78,7 +83,7 @@ def generate_row(spec: BlockSpec, row: int):
     return generate_orchard(row_seed(spec.seed, row), **options)
 
 
-def stop_options(spec: BlockSpec, centres_W: np.ndarray):
+def stop_options(spec: BlockSpec, centres_W: np.ndarray) -> StopOptions:
     """Stop options as ``demo``'s, with the candidate grid spanning the whole row."""
     from planning.picking.stops import StopOptions
 
@@ -91,7 +96,9 @@ def stop_options(spec: BlockSpec, centres_W: np.ndarray):
     )
 
 
-def zones_of(p_W: np.ndarray, stops_WB: np.ndarray, reach: tuple[float, float], shoulder: float):
+def zones_of(
+    p_W: np.ndarray, stops_WB: np.ndarray, reach: tuple[float, float], shoulder: float
+) -> tuple[np.ndarray, np.ndarray]:
     """Zone (stop index) of each point ``p_W`` (N, 3) [m] and whether any stop reaches it."""
     p_W = np.asarray(p_W, dtype=float).reshape(-1, 3)
     shoulders = stops_WB + np.array([0.0, 0.0, shoulder])

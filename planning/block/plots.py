@@ -3,8 +3,12 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from planning.block.spec import BlockSpec
 
 #: outcome -> (colour, marker); planned and picked fruits are small, misses stand out.
 STYLE = {
@@ -20,7 +24,7 @@ STYLE = {
 }
 
 
-def plot_misses(figures: dict, records: list[dict], spec, path: Path) -> None:
+def plot_misses(figures: dict, records: list[dict], spec: BlockSpec, path: Path) -> None:
     """One strip per row (position along the row [m] x height [m]), fruits by outcome, the
     platform stops as triangles on the axis; written to ``path``."""
     import matplotlib

@@ -19,12 +19,8 @@ def _f(value, digits: int = 1) -> str:
     return str(value)
 
 
-def _sections(doc: dict) -> list[tuple[str, list]]:
-    """(heading, items) where an item is a paragraph (str) or a table (header, rows)."""
-    f = doc["figures"]
-    e = doc["engine"]
-    s = doc["block"]
-    pct = (lambda n: f" ({100 * n / f['fruits']:.0f}%)") if f["fruits"] else (lambda n: "")
+def _count_tables(f: dict) -> tuple[tuple, tuple, tuple]:
+    """The block's counts: in all, by fruit category, by row (header, rows) each."""
     counts = (
         ["", "fruits", "reachable", "planned", "picked"],
         [["block", f["fruits"], f["reachable"], f["planned"], f["picked"]]],
@@ -43,6 +39,11 @@ def _sections(doc: dict) -> list[tuple[str, list]]:
             for r, v in f["by_row"].items()
         ],
     )
+    return counts, by_cat, by_row
+
+
+def _time_tables(f: dict) -> tuple[tuple, tuple]:
+    """Times per planned fruit, and block time and throughput (header, rows) each."""
     times = (
         ["per planned fruit", "arm [s]", "platform [s]", "planning [s]"],
         [
@@ -72,26 +73,38 @@ def _sections(doc: dict) -> list[tuple[str, list]]:
             ],
         ],
     )
+    return times, through
+
+
+def _block_items(doc: dict, counts: tuple) -> list:
+    """The "Block" section: what was run, the counts, and what was picked."""
+    f, e, s = doc["figures"], doc["engine"], doc["block"]
+    pct = (lambda n: f" ({100 * n / f['fruits']:.0f}%)") if f["fruits"] else (lambda n: "")
+    return [
+        f"{s['rows']} rows x {s['trees_per_row']} trees ({s['canopy']}, "
+        f"{s['fruits_per_tree']} fruits per tree), arm {s['arm']} on a "
+        f"{s['base_height']} m platform at {s['platform_speed']} m/s, seed {s['seed']}; "
+        f"{f['stops']} platform stops ({f['stops_done']} planned, "
+        f"{len(f['stops_failed'])} failed, {len(f['stops_retried'])} retried), "
+        f"{e['workers']} worker(s) ({e['engine']}), wall {e['wall_s']:.0f} s.",
+        counts,
+        f"Planned{pct(f['planned'])}; picked on the simulated arm: "
+        f"{f['picked_at_executed_stops']} of {f['planned_at_executed_stops']} planned "
+        f"at the {f['executed_stops']} stops executed (--execute-every "
+        f"{doc['execute_every']}). Fruits planned at two stops: {f['planned_twice']}. "
+        f"False detections rejected: {f['false_detections']}.",
+    ]
+
+
+def _sections(doc: dict) -> list[tuple[str, list]]:
+    """(heading, items) where an item is a paragraph (str) or a table (header, rows)."""
+    f = doc["figures"]
+    counts, by_cat, by_row = _count_tables(f)
+    times, through = _time_tables(f)
     outcomes = (["outcome", "fruits"], [[k, v] for k, v in sorted(f["outcomes"].items())])
     failed = [f"{x['stop']}: {x['reason']}" for x in f["stops_failed"]]
     return [
-        (
-            "Block",
-            [
-                f"{s['rows']} rows x {s['trees_per_row']} trees ({s['canopy']}, "
-                f"{s['fruits_per_tree']} fruits per tree), arm {s['arm']} on a "
-                f"{s['base_height']} m platform at {s['platform_speed']} m/s, seed {s['seed']}; "
-                f"{f['stops']} platform stops ({f['stops_done']} planned, "
-                f"{len(f['stops_failed'])} failed, {len(f['stops_retried'])} retried), "
-                f"{e['workers']} worker(s) ({e['engine']}), wall {e['wall_s']:.0f} s.",
-                counts,
-                f"Planned{pct(f['planned'])}; picked on the simulated arm: "
-                f"{f['picked_at_executed_stops']} of {f['planned_at_executed_stops']} planned "
-                f"at the {f['executed_stops']} stops executed (--execute-every "
-                f"{doc['execute_every']}). Fruits planned at two stops: {f['planned_twice']}. "
-                f"False detections rejected: {f['false_detections']}.",
-            ],
-        ),
+        ("Block", _block_items(doc, counts)),
         ("Outcomes", [outcomes]),
         ("By category", [by_cat]),
         ("By row", [by_row]),

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import asyncio
 
+from distributed import Worker
 from distributed.diagnostics.plugin import WorkerPlugin
 
 from planning.block.task import warm_up
@@ -19,5 +20,5 @@ class WarmUp(WorkerPlugin):
 
     name = "harvest-arm-warm-up"
 
-    async def setup(self, worker) -> None:
+    async def setup(self, worker: Worker) -> None:
         await asyncio.get_running_loop().run_in_executor(None, warm_up)

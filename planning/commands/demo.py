@@ -60,18 +60,10 @@ def run_demo(args: argparse.Namespace) -> int:
 
     from arm.model import load_arm
     from planning.orchard import generate_orchard
-    from planning.picking.stop_run import run_stop
     from planning.picking.stops import StopOptions, platform_stops
     from planning.scene import scene_to_dict
 
-    if args.seed < 0:
-        raise InvalidInput("--seed", args.seed, "an integer >= 0")
-    if args.fruits < 1:
-        raise InvalidInput("--fruits", args.fruits, "an integer >= 1")
-    check_count("--fruits", args.fruits, MAX_DEMO_FRUITS, "fruits")
-    if not 0.0 <= args.platform_height <= 3.0:
-        raise InvalidInput("--platform-height", args.platform_height, "a height in [0, 3] m")
-    check_output_path("--out", args.out, folder=True)
+    _check_args(args)
     height = float(args.platform_height)
     t_start = time.perf_counter()
     out = Path(args.out)
@@ -95,6 +87,49 @@ def run_demo(args: argparse.Namespace) -> int:
         + ", ".join(f"{np.round(s.p_WB[:2], 1).tolist()}" for s in stops)
         + ")"
     )
+    outcome, stop_docs, stop_summaries, false_detections = _run_stops(
+        args, arm, world, stops, out, rng, step
+    )
+    _settle_unseen(outcome, world, stops)
+    plots = []
+    if not args.no_plots:
+        from planning.picking.demo_plots import plot_demo_scene, plot_demo_times
+
+        plot_demo_scene(world, stops, outcome, out / "scene.png")
+        plot_demo_times(stop_docs, out / "times.png")
+        plots = ["scene.png", "times.png"]
+    summary = _summary(out, world, height, stop_summaries, outcome, false_detections, args)
+    summary["total_wall_s"] = time.perf_counter() - t_start
+    write_text(out / "summary.json", json.dumps(to_jsonable(summary), indent=2) + "\n")
+    if args.json:
+        print_json(summary)
+    else:
+        print(_summary_text(summary, plots))
+    failed = any(
+        s["execution"] is not None and s["execution"]["status"] != "completed"
+        for s in stop_summaries
+    )
+    return 1 if failed else 0
+
+
+def _check_args(args: argparse.Namespace) -> None:
+    """InvalidInput naming the flag for a bad seed, fruit count, platform height or --out."""
+    if args.seed < 0:
+        raise InvalidInput("--seed", args.seed, "an integer >= 0")
+    if args.fruits < 1:
+        raise InvalidInput("--fruits", args.fruits, "an integer >= 1")
+    check_count("--fruits", args.fruits, MAX_DEMO_FRUITS, "fruits")
+    if not 0.0 <= args.platform_height <= 3.0:
+        raise InvalidInput("--platform-height", args.platform_height, "a height in [0, 3] m")
+    check_output_path("--out", args.out, folder=True)
+
+
+def _run_stops(args, arm, world, stops, out: Path, rng, step):
+    """Plan (and execute) every stop in turn, each on the fruits not picked before it;
+    returns the outcome by fruit id, the stops' plan documents, their summaries and the
+    number of false detections."""
+    from planning.picking.stop_run import run_stop
+
     outcome: dict[str, dict] = {
         f.id: {"fruit": f.id, "outcome": "never seen"} for f in world.fruits
     }
@@ -133,6 +168,11 @@ def run_demo(args: argparse.Namespace) -> int:
                 entry.update(outcome=f["status"], stop=k, target=target_id, reason=f["reason"])
         picked = {t for t, e in outcome.items() if e["outcome"] == "picked"}
         remaining = [f for f in remaining if f.id not in picked]
+    return outcome, stop_docs, stop_summaries, false_detections
+
+
+def _settle_unseen(outcome: dict[str, dict], world, stops) -> None:
+    """Say why each fruit no stop saw was missed: hidden from every view, or out of reach."""
     in_reach = {world.fruits[i].id for s in stops for i in s.covers}
     for fid, entry in outcome.items():
         if entry["outcome"] != "never seen":
@@ -142,20 +182,17 @@ def run_demo(args: argparse.Namespace) -> int:
         else:
             entry["outcome"] = "out of reach"
             entry["reason"] = "no platform stop has it within the arm's reach"
+
+
+def _summary(out: Path, world, height: float, stop_summaries, outcome, false_detections, args):
+    """The demo's summary.json (without its wall time)."""
     picked = [e for e in outcome.values() if e["outcome"] == "picked"]
     arm_time = sum(s["plan"]["motion_time_s"] for s in stop_summaries if s["plan"])
     planning_time = sum(s["plan"]["planning_time_s"] for s in stop_summaries if s["plan"])
     counts: dict[str, int] = {}
     for e in outcome.values():
         counts[e["outcome"]] = counts.get(e["outcome"], 0) + 1
-    plots = []
-    if not args.no_plots:
-        from planning.picking.demo_plots import plot_demo_scene, plot_demo_times
-
-        plot_demo_scene(world, stops, outcome, out / "scene.png")
-        plot_demo_times(stop_docs, out / "times.png")
-        plots = ["scene.png", "times.png"]
-    summary = {
+    return {
         "out": str(out),
         "fruits_in_orchard": len(world.fruits),
         "platform_height_m": height,
@@ -168,18 +205,7 @@ def run_demo(args: argparse.Namespace) -> int:
         "arm_time_per_picked_fruit_s": arm_time / len(picked) if picked else None,
         "planning_time_s": planning_time,
         "fruits": list(outcome.values()),
-        "total_wall_s": time.perf_counter() - t_start,
     }
-    write_text(out / "summary.json", json.dumps(to_jsonable(summary), indent=2) + "\n")
-    if args.json:
-        print_json(summary)
-    else:
-        print(_summary_text(summary, plots))
-    failed = any(
-        s["execution"] is not None and s["execution"]["status"] != "completed"
-        for s in stop_summaries
-    )
-    return 1 if failed else 0
 
 
 def _summary_text(summary: dict, plots: list[str]) -> str:

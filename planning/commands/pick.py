@@ -8,7 +8,7 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from arm.benchmark import format_table
 from arm.errors import InvalidInput
@@ -24,6 +24,11 @@ from arm.io.sizes import (
 from planning.commands._common import add_json_flag, check_output_path, print_json
 from planning.commands._meshes import add_mesh_flags, mesh_options
 from planning.picking.grasps import ROUND_KINDS, STEM_KINDS
+
+if TYPE_CHECKING:
+    from arm.model import ArmModel
+    from hand_eye.locate import LocateOptions
+    from planning.scene import Fruit
 
 #: Detection classes ``plan --detections`` keeps without ``--classes``: the fruit kinds.
 FRUIT_CLASSES = ROUND_KINDS + STEM_KINDS
@@ -168,7 +173,9 @@ def load_targets(path: str) -> list:
     return fruits_from_dict(doc["fruits"], "fruits")
 
 
-def locate_detections(path: str, arm, options=None) -> tuple[list, list[dict]]:
+def locate_detections(
+    path: str, arm: ArmModel, options: LocateOptions | None = None
+) -> tuple[list[Fruit], list[dict]]:
     """Fruits located from a detections JSON, and the dropped detections' records.
 
     Args:
@@ -232,21 +239,11 @@ def _close_bar(bar, failed: bool) -> None:
 def run_plan(args: argparse.Namespace) -> int:
     from arm.model import load_arm
     from planning.collision.chain_capsules import collision_header
-    from planning.picking.options import PickOptions, SequenceOptions
     from planning.picking.plan_io import plan_document, write_plan
-    from planning.picking.planner import plan_fruits
     from planning.picking.validate import check_scene_joints
     from planning.scene import load_scene
 
-    try:
-        options = PickOptions(
-            min_confidence=args.min_confidence,
-            min_maturity=args.min_maturity,
-            standoff=args.standoff,
-        )
-        sequence = SequenceOptions(drop_every=args.drop_every)
-    except InvalidInput as error:
-        raise _flag_error(error) from None
+    options, sequence = _pick_options(args)
     locate_options = _locate_options(args)
     inputs = [("--arm", args.arm), ("--scene", args.scene)]
     inputs += [("--targets", args.targets), ("--detections", args.detections)]
@@ -263,41 +260,10 @@ def run_plan(args: argparse.Namespace) -> int:
         gripper = load_gripper(args.gripper, X_FT=arm.X_FT)
     scene = load_scene(args.scene)
     check_scene_joints(scene, arm)
-    dropped: list[dict] = []
-    fruits_from = "scene"
-    if args.targets:
-        fruits, fruits_from = load_targets(args.targets), "targets"
-    elif args.detections:
-        located = locate_detections(args.detections, arm, locate_options)
-        (fruits, dropped), fruits_from = located, "detections"
-    else:
-        fruits = list(scene.fruits)
-    bar = None
-    if not args.no_progress and fruits:
-        from tqdm import tqdm
-
-        bar = tqdm(total=len(fruits), desc="planning", unit="fruit", file=sys.stderr, leave=False)
-
-    def progress(fruit_plan) -> None:
-        if bar is not None:
-            bar.update(1)
-            bar.set_postfix_str(f"{fruit_plan.fruit.id}: {fruit_plan.status}")
-
-    try:
-        plan, context = plan_fruits(
-            arm,
-            scene,
-            fruits,
-            gripper=gripper,
-            options=options,
-            sequence=sequence,
-            strict=not args.lenient,
-            progress=progress,
-        )
-    except BaseException:
-        _close_bar(bar, failed=True)
-        raise
-    _close_bar(bar, failed=False)
+    fruits, dropped, fruits_from = _plan_inputs(args, arm, scene, locate_options)
+    plan, context = _plan_with_progress(
+        args, arm, scene, fruits, gripper=gripper, options=options, sequence=sequence
+    )
     doc = plan_document(
         plan,
         arm=args.arm,
@@ -312,30 +278,74 @@ def run_plan(args: argparse.Namespace) -> int:
         doc["dropped_detections"] = dropped
     write_plan(args.out, doc)
     if args.json:
-        print_json(
-            {
-                "plan": str(args.out),
-                "fruits": [
-                    {
-                        k: f[k]
-                        for k in (
-                            "id",
-                            "status",
-                            "reason",
-                            "order",
-                            "planning_time_s",
-                            "motion_time_s",
-                        )
-                    }
-                    for f in doc["fruits"]
-                ],
-                "summary": doc["summary"],
-                **({"dropped_detections": dropped} if dropped else {}),
-            }
-        )
+        print_json(_plan_json(args.out, doc, dropped))
         return 0
     print(plan_table(doc))
     return 0
+
+
+def _pick_options(args: argparse.Namespace):
+    """``PickOptions`` and ``SequenceOptions`` from the flags (errors name the flag)."""
+    from planning.picking.options import PickOptions, SequenceOptions
+
+    try:
+        options = PickOptions(
+            min_confidence=args.min_confidence,
+            min_maturity=args.min_maturity,
+            standoff=args.standoff,
+        )
+        sequence = SequenceOptions(drop_every=args.drop_every)
+    except InvalidInput as error:
+        raise _flag_error(error) from None
+    return options, sequence
+
+
+def _plan_inputs(args: argparse.Namespace, arm, scene, locate_options):
+    """The fruits to plan (from --targets, --detections or the scene), the dropped
+    detections' records, and where the fruits came from."""
+    if args.targets:
+        return load_targets(args.targets), [], "targets"
+    if args.detections:
+        fruits, dropped = locate_detections(args.detections, arm, locate_options)
+        return fruits, dropped, "detections"
+    return list(scene.fruits), [], "scene"
+
+
+def _plan_with_progress(args: argparse.Namespace, arm, scene, fruits, **planning):
+    """``plan_fruits`` with a progress bar on stderr (unless --no-progress)."""
+    from planning.picking.planner import plan_fruits
+
+    bar = None
+    if not args.no_progress and fruits:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(fruits), desc="planning", unit="fruit", file=sys.stderr, leave=False)
+
+    def progress(fruit_plan) -> None:
+        if bar is not None:
+            bar.update(1)
+            bar.set_postfix_str(f"{fruit_plan.fruit.id}: {fruit_plan.status}")
+
+    try:
+        result = plan_fruits(
+            arm, scene, fruits, strict=not args.lenient, progress=progress, **planning
+        )
+    except BaseException:
+        _close_bar(bar, failed=True)
+        raise
+    _close_bar(bar, failed=False)
+    return result
+
+
+def _plan_json(out: str, doc: dict, dropped: list[dict]) -> dict:
+    """What ``plan --json`` prints: the plan's path, each fruit's outcome and the summary."""
+    keys = ("id", "status", "reason", "order", "planning_time_s", "motion_time_s")
+    return {
+        "plan": str(out),
+        "fruits": [{k: f[k] for k in keys} for f in doc["fruits"]],
+        "summary": doc["summary"],
+        **({"dropped_detections": dropped} if dropped else {}),
+    }
 
 
 def plan_table(doc: dict) -> str:

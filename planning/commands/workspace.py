@@ -9,12 +9,17 @@ import sys
 import time
 import tracemalloc
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from arm.errors import InvalidInput
 from arm.io.sizes import MAX_PLACE_CELLS, MAX_SPOT_CHECK, MAX_WORKSPACE_SAMPLES, MAX_ZONE_POINTS
 from planning.commands._common import add_json_flag, check_output_path, print_json
+
+if TYPE_CHECKING:
+    from arm.workspace.report import ReportOptions
+    from arm.workspace.zone import FruitZone
 
 log = logging.getLogger(__name__)
 
@@ -143,7 +148,7 @@ def _scene_points(path: Path) -> np.ndarray:
     return np.array([f.center for f in scene.fruits])
 
 
-def build_zone(args: argparse.Namespace):
+def build_zone(args: argparse.Namespace) -> tuple[FruitZone, bool]:
     """The fruit zone and whether it came from a scene (base frame)."""
     from arm.workspace.zone import box_zone, cylinder_shell_zone, points_zone  # noqa: PLC0415
 
@@ -179,7 +184,7 @@ def build_zone(args: argparse.Namespace):
     )
 
 
-def build_options(args: argparse.Namespace):
+def build_options(args: argparse.Namespace) -> ReportOptions:
     """ReportOptions from the flags (every value validated, InvalidInput naming the flag)."""
     from arm.workspace import WorkspaceOptions  # noqa: PLC0415
     from arm.workspace.coverage import PlacementOptions, base_pose  # noqa: PLC0415

@@ -12,6 +12,7 @@ import contextlib
 import io
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -21,6 +22,11 @@ from planning.scene import Scene, load_scene
 from planning.view.execution_log import ExecutionTrace, load_execution
 from planning.view.plan_data import PlanData, check_plan_fits, load_plan_data, plan_data_from_dict
 from planning.view.workspace_data import WorkspaceArm, WorkspaceData, load_workspace
+
+if TYPE_CHECKING:
+    import viser
+
+    from planning.view.viewer import Viewer
 
 EXPORT_RATE = 30.0  # [Hz] arm poses recorded per second of plan in an exported file
 
@@ -81,7 +87,7 @@ def _try_arm(name: str) -> ArmModel | None:
         return None  # a report of an arm file not at hand: voxels without the arm
 
 
-def start_server(host: str = "127.0.0.1", port: int = 8080):
+def start_server(host: str = "127.0.0.1", port: int = 8080) -> viser.ViserServer:
     """A viser server on ``host:port`` (the next free port if taken), its banner kept quiet."""
     import viser
 
@@ -89,13 +95,13 @@ def start_server(host: str = "127.0.0.1", port: int = 8080):
         return viser.ViserServer(host=host, port=port, verbose=False)
 
 
-def stop_server(server) -> None:
+def stop_server(server: viser.ViserServer) -> None:
     """Stop ``server`` without its goodbye line on stdout."""
     with contextlib.redirect_stdout(io.StringIO()):
         server.stop()
 
 
-def serve(inputs: ViewInputs, host: str = "127.0.0.1", port: int = 8080):
+def serve(inputs: ViewInputs, host: str = "127.0.0.1", port: int = 8080) -> Viewer:
     """Serve a viewer of ``inputs``: its page on ``host:port`` (the next free port when taken;
     0: any), the scene from viser on a free port of the same host; returns the
     :class:`planning.view.viewer.Viewer` (``viewer.url``; ``viewer.close()`` stops both).
@@ -131,7 +137,7 @@ def show(
     workspace: str | Path | None = None,
     host: str = "127.0.0.1",
     port: int = 8080,
-):
+) -> Viewer:
     """Serve a viewer in the background and return it (``viewer.url``; ``viewer.close()``).
 
     For notebooks and scripts: the servers run in their own threads, so this returns at once.

@@ -11,6 +11,7 @@ that every obstacle and fruit is drawn.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -19,7 +20,7 @@ import viser
 from planning.scene import Primitive, Scene
 from planning.view.scene_nodes import GROUND_THICKNESS, ground_size, node_name
 from planning.view.scene_nodes import wxyz as quaternion
-from planning.view.style import contact_class, obstacle_color
+from planning.view.style import RGB, contact_class, obstacle_color
 
 SHAPES = ("box", "sphere", "cylinder")
 GRID_CELL = 0.5  # [m] between the lines drawn for a ground plane
@@ -114,7 +115,7 @@ class Batch:
     colors: list = field(default_factory=list)
     ids: list[str] = field(default_factory=list)
 
-    def add(self, X: np.ndarray, scale, color, name: str) -> None:
+    def add(self, X: np.ndarray, scale: float | Sequence[float], color: RGB, name: str) -> None:
         self.positions.append(np.asarray(X[:3, 3], float))
         self.wxyzs.append(quaternion(X))
         self.scales.append(np.asarray(scale, float) * np.ones(3))
@@ -128,7 +129,9 @@ def _offset(X: np.ndarray, dz: float) -> np.ndarray:
     return out
 
 
-def add_instances(batches: dict[str, Batch], p: Primitive, color, *, plane_size: float) -> None:
+def add_instances(
+    batches: dict[str, Batch], p: Primitive, color: RGB, *, plane_size: float
+) -> None:
     """Add primitive ``p`` (pose X_BO in B) to ``batches`` (by shape) as one or more instances."""
 
     def batch(shape: str) -> Batch:

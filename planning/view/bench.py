@@ -31,8 +31,12 @@ import statistics
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import yaml
+
+if TYPE_CHECKING:
+    from playwright.sync_api import Browser, Page
 
 from arm.errors import InvalidInput
 
@@ -140,12 +144,12 @@ def _expected_nodes(viewer) -> list[str]:
 class _Browser:
     """The browser, the viewport, the seconds of each measurement and the console errors."""
 
-    browser: object
+    browser: Browser
     viewport: dict
     seconds: float
     errors: list[str] = field(default_factory=list)
 
-    def load(self, url: str, names: list[str], offline: bool = False):
+    def load(self, url: str, names: list[str], offline: bool = False) -> tuple[Page, float]:
         """Open ``url``; returns the page and the seconds until ``names`` are mounted and
         drawn."""
         context = self.browser.new_context(viewport=self.viewport, offline=offline)
@@ -157,7 +161,7 @@ class _Browser:
         page.evaluate(_DRAWN)
         return page, time.perf_counter() - t0
 
-    def forced(self, page) -> tuple[float, float]:
+    def forced(self, page: Page) -> tuple[float, float]:
         """Frames per second drawn back to back, and the browser's CPU time per frame [ms]."""
         frame = "() => window.__viserTestpoints.rendererInfo.render.frame"
         c0, f0 = browser_cpu_s(), page.evaluate(frame)

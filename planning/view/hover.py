@@ -12,6 +12,10 @@ answers.
 from __future__ import annotations
 
 import json
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from planning.view.viewer import FruitView
 
 TOOLTIP_ID = "harvest-arm-tooltip"
 
@@ -71,7 +75,7 @@ _SCRIPT = """(function (w) {
 })(window);"""
 
 
-def fruit_text(fruit) -> str:
+def fruit_text(fruit: FruitView) -> str:
     """The tooltip of a :class:`planning.view.viewer.FruitView`: ``id: status - reason``."""
     text = f"{fruit.id}: {fruit.status or 'no plan'}"
     return text + (f" - {fruit.reason}" if fruit.reason else "")

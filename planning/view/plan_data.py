@@ -9,7 +9,6 @@ positions) is refused with one line naming the field: drawing it would show a wr
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -19,6 +18,7 @@ import numpy as np
 
 from arm.controller.plan import gripper_times
 from arm.errors import FileFormatError, InvalidInput
+from arm.io.read import load_json
 from arm.model import ArmModel
 from arm.trajectory import Trajectory
 from planning.picking.status import STATUSES
@@ -104,19 +104,7 @@ class PlanData:
 def load_plan_data(path: str | Path) -> PlanData:
     """Read a plan JSON (or a bare trajectory JSON) for viewing."""
     path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as error:
-        raise FileFormatError(
-            str(path), "unreadable", f"a readable plan ({error.strerror})"
-        ) from None
-    if not text.strip():
-        raise FileFormatError(str(path), "an empty file", "a plan JSON")
-    try:
-        doc = json.loads(text)
-    except json.JSONDecodeError as error:
-        where = f"line {error.lineno} column {error.colno}: {error.msg}"
-        raise FileFormatError(str(path), where, "valid JSON") from None
+    doc = load_json(path, "plan", expected="a plan JSON")
     return plan_data_from_dict(doc, where=str(path), path=path)
 
 

@@ -90,7 +90,7 @@ def add_primitive(
     opacity: float = 1.0,
     *,
     plane_size: float = 4.0,
-):
+) -> viser.SceneNodeHandle:
     """Draw primitive ``p`` (pose X_BO in B) as node ``name``; returns the viser handle."""
     scene = server.scene
     q, t = wxyz(p.X_BO), p.X_BO[:3, 3]

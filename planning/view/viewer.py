@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -455,7 +456,7 @@ class Viewer:
         if self._gui is not None:
             self._gui.show_fruit(fruit, start)
 
-    def on_close(self, callback) -> None:
+    def on_close(self, callback: Callable[[], object]) -> None:
         """Call ``callback()`` once when the viewer is closed (servers it owns)."""
         self._closers.append(callback)
 

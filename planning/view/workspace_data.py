@@ -5,7 +5,6 @@ base placements (the analysed pose, and the best one when ``--place`` searched f
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -13,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from arm.errors import FileFormatError, UnknownName
+from arm.io.read import load_json
 
 
 @dataclass(frozen=True)
@@ -59,15 +59,7 @@ class WorkspaceData:
 def load_workspace(path: str | Path) -> WorkspaceData:
     """Read ``workspace.json``; FileFormatError naming the field when it cannot be drawn."""
     path = Path(path)
-    try:
-        doc = json.loads(path.read_text())
-    except OSError as error:
-        raise FileFormatError(
-            str(path), "unreadable", f"a workspace.json ({error.strerror})"
-        ) from None
-    except json.JSONDecodeError as error:
-        where = f"line {error.lineno} column {error.colno}: {error.msg}"
-        raise FileFormatError(str(path), where, "valid JSON") from None
+    doc = load_json(path, "workspace report", expected="a workspace.json")
     if not isinstance(doc, dict) or not isinstance(doc.get("arms"), list) or not doc["arms"]:
         raise FileFormatError(f"{path}:arms", None, "the workspace.json of harvest-arm workspace")
     view = _view_data(path, doc.get("view_data"))
@@ -119,15 +111,7 @@ def _view_data(path: Path, name: Any) -> dict:
             f"{path}:view_data", name, "the voxel file name (re-run harvest-arm workspace)"
         )
     file = path.parent / name
-    try:
-        view = json.loads(file.read_text())
-    except OSError as error:
-        raise FileFormatError(
-            str(file), "unreadable", f"the voxel file ({error.strerror})"
-        ) from None
-    except json.JSONDecodeError as error:
-        where = f"line {error.lineno} column {error.colno}: {error.msg}"
-        raise FileFormatError(str(file), where, "valid JSON") from None
+    view = load_json(file, "workspace voxels", expected="the voxel file of harvest-arm workspace")
     if not isinstance(view, dict):
         raise FileFormatError(str(file), type(view).__name__, "a JSON object {arms, ...}")
     return view
