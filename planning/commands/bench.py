@@ -10,7 +10,7 @@ import importlib
 
 BENCH_MODULES: list[str] = [
     "planning.commands.pick",
-    "planning.commands.vision",
+    "planning.commands.bench_handeye",
     "planning.commands.workspace",
     "planning.commands.trajectory",
     "planning.commands.execute",
