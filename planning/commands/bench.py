@@ -11,7 +11,7 @@ import importlib
 BENCH_MODULES: list[str] = [
     "planning.commands.pick",
     "planning.commands.bench_handeye",
-    "planning.commands.workspace",
+    "planning.commands.bench_workspace",
     "planning.commands.trajectory",
     "planning.commands.execute",
     "planning.commands.kinematics",
