@@ -16,7 +16,7 @@ BENCH_MODULES: list[str] = [
     "planning.commands.execute",
     "planning.commands.kinematics",
     "planning.commands.mbm",
-    "planning.commands.view",
+    "planning.commands.bench_view",
     "planning.commands.block",
 ]
 

@@ -6,9 +6,10 @@ Measured, not asserted. The viewer's Python side runs pinned to one core; the br
 (Debian's chromium, WebGL on SwiftShader: software rendering on the CPU) is started first and
 keeps both cores. Figures:
 
-- load: ``page.goto`` until every obstacle and fruit node (batched: one per contact class and
-  shape, see :mod:`planning.view.batches`) and every link node is mounted in the page and a
-  frame has been drawn with them [s];
+- load: ``page.goto`` until every node of the view (obstacles and fruits, batched: one node
+  per contact class and shape, see :mod:`planning.view.batches`; the fruit labels, the links,
+  the TCP with its label and held fruit, the TCP path) is mounted in the page and a frame has
+  been drawn with them [s];
 - forced: frames per second the page draws when a frame is requested at every animation
   frame (the cost of drawing the scene), and the browser's CPU time per such frame [ms]
   (all its processes, from /proc: less sensitive to the other sessions' load than the
@@ -136,8 +137,13 @@ def bench_scene(work: Path, *, seed: int, fruits: int, leaves: int) -> tuple[Pat
 
 
 def _expected_nodes(viewer) -> list[str]:
-    names = list(viewer.obstacle_nodes) + list(viewer.link_nodes) + ["/arm/tcp"]
-    return names + (["/scene/fruits"] if viewer.fruits else [])
+    """Every node the view of a plan draws: obstacles, fruits and their labels, links, the TCP
+    with its stage label and held fruit, the TCP path."""
+    names = list(viewer.obstacle_nodes) + list(viewer.link_nodes)
+    names += ["/arm/tcp", "/arm/tcp/stage", "/arm/tcp/held"]
+    if viewer.fruits:
+        names += ["/scene/fruits"] + [h.name for h in viewer.fruit_labels]
+    return names + (["/paths/tcp"] if viewer.duration > 0 else [])
 
 
 @dataclass
@@ -223,8 +229,15 @@ def _measure_empty(b: _Browser, rows: dict) -> None:
         stop_server(server)
 
 
+_PROGRAMS = "() => (window.__viserTestpoints.rendererInfo.programs || []).length"
+
+
 def _measure_play(b: _Browser, page, rows: dict, prefix: str) -> None:
+    """Play for ``b.seconds``; also counts the shader programs compiled meanwhile (0 when the
+    load compiled every material the plan shows)."""
+    programs = page.evaluate(_PROGRAMS)
     drawn, moving, longest = page.evaluate(_PLAY, b.seconds)
+    rows[prefix + "programs_compiled_playing"].append(page.evaluate(_PROGRAMS) - programs)
     rows[prefix + "fps_drawn"].append(drawn)
     rows[prefix + "fps_moving"].append(moving)
     rows[prefix + "longest_frame_ms"].append(longest)
@@ -272,8 +285,9 @@ def _measure_file(b: _Browser, inputs, names: list[str], work: Path, rows: dict)
 
 ROWS = ("bare_fps", "empty_load_s", "empty_fps", "empty_cpu_ms", "build_s", "load_s",
         "fps_forced", "cpu_ms_forced", "fps_drawn", "fps_moving", "longest_frame_ms",
-        "export_s", "file_load_s", "file_fps_forced", "file_cpu_ms_forced", "file_fps_drawn",
-        "file_fps_moving", "file_longest_frame_ms")  # fmt: skip
+        "programs_compiled_playing", "export_s", "file_load_s", "file_fps_forced",
+        "file_cpu_ms_forced", "file_fps_drawn", "file_fps_moving", "file_longest_frame_ms",
+        "file_programs_compiled_playing")  # fmt: skip
 
 
 def run_view_bench(

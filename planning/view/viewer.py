@@ -51,6 +51,7 @@ PATH_STEP = 0.02  # [s] between TCP path samples
 PATH_TOLERANCE = 0.001  # [m] the drawn TCP path stays this close to the sampled one
 PATH_SPACING = 0.005  # [m] at most between the dots of a drawn path
 PATH_DOT = 0.006  # [m] diameter of a TCP path dot
+HIDDEN_SCALE = 1e-6  # the held fruit's scale when none is held (drawn, covers no pixel)
 #: Labels of unplanned fruits are shown up to this many (more overlap into an unreadable
 #: cloud and cost a software renderer about a quarter of a frame: 56 on the bench orchard);
 #: beyond it they start hidden, and the panel's "fruit labels" box shows them.
@@ -239,9 +240,11 @@ class Viewer:
                 "/arm/tcp/gripper", V, F, color=style.GRIPPER, wxyz=wxyz(X), position=X[:3, 3]
             )
         self._stage_label = scene.add_label("/arm/tcp/stage", " ", position=(0.0, 0.0, 0.05))
+        # drawn from the start, shrunk to nothing when no fruit is held, so that its shader is
+        # compiled at load and not at the first grasp
         self._held_handle = scene.add_icosphere(
             "/arm/tcp/held", radius=1.0, subdivisions=2, color=style.STATUS_COLORS["planned"],
-            scale=0.04, visible=False, cast_shadow=False, receive_shadow=False,
+            scale=HIDDEN_SCALE, cast_shadow=False, receive_shadow=False,
         )  # fmt: skip
 
     def _draw_paths(self) -> None:
@@ -391,7 +394,8 @@ class Viewer:
                 self._held_handle.position = self._p_TF[held_id]
                 self._held_handle.scale = f.radius
                 self._held_handle.color = style.fruit_color(f.status, f.kind)
-            self._held_handle.visible = held_id is not None
+            else:
+                self._held_handle.scale = HIDDEN_SCALE
 
     def fruit_position(self, fruit_id: str) -> np.ndarray:
         """Where fruit ``fruit_id`` is drawn now, p_BF [m] (3,) (at the TCP when carried)."""
