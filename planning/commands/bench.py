@@ -12,7 +12,7 @@ BENCH_MODULES: list[str] = [
     "planning.commands.pick",
     "planning.commands.bench_handeye",
     "planning.commands.bench_workspace",
-    "planning.commands.trajectory",
+    "planning.commands.bench_trajectory",
     "planning.commands.execute",
     "planning.commands.kinematics",
     "planning.commands.mbm",
