@@ -14,7 +14,7 @@ BENCH_MODULES: list[str] = [
     "planning.commands.bench_workspace",
     "planning.commands.bench_trajectory",
     "planning.commands.execute",
-    "planning.commands.kinematics",
+    "planning.commands.bench_kinematics",
     "planning.commands.mbm",
     "planning.commands.bench_view",
     "planning.commands.block",
