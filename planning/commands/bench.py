@@ -17,7 +17,7 @@ BENCH_MODULES: list[str] = [
     "planning.commands.bench_kinematics",
     "planning.commands.mbm",
     "planning.commands.bench_view",
-    "planning.commands.block",
+    "planning.commands.bench_block",
 ]
 
 
