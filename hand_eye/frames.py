@@ -124,14 +124,9 @@ def apply(X_AB: np.ndarray, p_B: np.ndarray) -> np.ndarray:
 
 
 def skew(w: np.ndarray) -> np.ndarray:
-    """The cross-product matrices ``[w]x`` with ``[w]x v = w x v``: shape (..., 3, 3) for
-    vectors w of shape (..., 3) (a single (3,) vector gives one 3x3 matrix)."""
-    w = np.asarray(w, dtype=float)
-    S = np.zeros(w.shape[:-1] + (3, 3))
-    S[..., 0, 1], S[..., 0, 2] = -w[..., 2], w[..., 1]
-    S[..., 1, 0], S[..., 1, 2] = w[..., 2], -w[..., 0]
-    S[..., 2, 0], S[..., 2, 1] = -w[..., 1], w[..., 0]
-    return S
+    """The 3x3 cross-product matrix ``[w]x`` with ``[w]x v = w x v``."""
+    x, y, z = np.asarray(w, dtype=float)
+    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
 
 
 def rotvecs_from_rotations(R: np.ndarray) -> np.ndarray:

@@ -26,7 +26,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from arm.errors import InvalidInput
-from hand_eye.frames import invert, make_transform, skew
+from hand_eye.frames import invert, make_transform
 
 __all__ = [
     "dual_quaternion",
@@ -101,12 +101,12 @@ def tsai_lenz(A_ij: np.ndarray, B_ij: np.ndarray) -> np.ndarray:
         raise InvalidInput("motions", len(A_ij), "at least 2 relative motions")
     P_A = _modified_rodrigues(A_ij[:, :3, :3])
     P_B = _modified_rodrigues(B_ij[:, :3, :3])
-    rows = np.concatenate([skew(p) for p in P_A + P_B])
+    rows = np.concatenate([_skew(p) for p in P_A + P_B])
     P_prime, *_ = np.linalg.lstsq(rows, (P_B - P_A).reshape(-1), rcond=None)
     P_X = 2.0 * P_prime / np.sqrt(1.0 + P_prime @ P_prime)
     n2 = P_X @ P_X
     R_X = (1.0 - n2 / 2.0) * np.eye(3) + 0.5 * (
-        np.outer(P_X, P_X) + np.sqrt(max(4.0 - n2, 0.0)) * skew(P_X)
+        np.outer(P_X, P_X) + np.sqrt(max(4.0 - n2, 0.0)) * _skew(P_X)
     )
     R_X = project_to_rotation(R_X)
     return make_transform(R_X, _translation(A_ij, B_ij, R_X))
@@ -141,6 +141,18 @@ def _dual_quats(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return real, dual
 
 
+def _skew_batch(v: np.ndarray) -> np.ndarray:
+    S = np.zeros(v.shape[:-1] + (3, 3))
+    S[..., 0, 1], S[..., 0, 2] = -v[..., 2], v[..., 1]
+    S[..., 1, 0], S[..., 1, 2] = v[..., 2], -v[..., 0]
+    S[..., 2, 0], S[..., 2, 1] = -v[..., 1], v[..., 0]
+    return S
+
+
+def _skew(v: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
 def dual_quaternion(A_ij: np.ndarray, B_ij: np.ndarray) -> np.ndarray:
     """X (4x4) from motion pairs by Daniilidis' dual-quaternion method.
 
@@ -154,11 +166,11 @@ def dual_quaternion(A_ij: np.ndarray, B_ij: np.ndarray) -> np.ndarray:
     # the same rotation angle: make the scalar parts agree in sign (both are >= 0 already)
     S = np.zeros((len(a), 6, 8))
     S[:, :3, 0] = a[:, 1:] - b[:, 1:]
-    S[:, :3, 1:4] = skew(a[:, 1:] + b[:, 1:])
+    S[:, :3, 1:4] = _skew_batch(a[:, 1:] + b[:, 1:])
     S[:, 3:, 0] = a_d[:, 1:] - b_d[:, 1:]
-    S[:, 3:, 1:4] = skew(a_d[:, 1:] + b_d[:, 1:])
+    S[:, 3:, 1:4] = _skew_batch(a_d[:, 1:] + b_d[:, 1:])
     S[:, 3:, 4] = a[:, 1:] - b[:, 1:]
-    S[:, 3:, 5:8] = skew(a[:, 1:] + b[:, 1:])
+    S[:, 3:, 5:8] = _skew_batch(a[:, 1:] + b[:, 1:])
     _, _, Vt = np.linalg.svd(S.reshape(-1, 8), full_matrices=False)
     v1, v2 = Vt[-2], Vt[-1]
     u1, w1, u2, w2 = v1[:4], v1[4:], v2[:4], v2[4:]

@@ -21,7 +21,6 @@ from hand_eye.frames import (
     make_transform,
     rotation_from_rotvec,
     rotvecs_from_rotations,
-    skew,
 )
 from hand_eye.handeye_closed_form import project_to_rotation
 
@@ -108,13 +107,13 @@ def whiteners(
         G = R_X.T @ np.swapaxes(R_BT, 1, 2)
         lever = Z[:3, 3] - X_BT[:, :3, 3]
         J_A[:, :3, :3] = -G
-        J_A[:, 3:, :3] = G @ skew(lever)
+        J_A[:, 3:, :3] = G @ _skew_batch(lever)
         J_A[:, 3:, 3:] = -G
     else:
         G = np.broadcast_to(R_X.T, (n, 3, 3))
         lever = np.einsum("nij,j->ni", R_BT, Z[:3, 3])
         J_A[:, :3, :3] = G
-        J_A[:, 3:, :3] = -G @ skew(lever)
+        J_A[:, 3:, :3] = -G @ _skew_batch(lever)
         J_A[:, 3:, 3:] = G
     sig_A = np.array([noise.robot_rotation] * 3 + [noise.robot_translation] * 3) ** 2
     board_t = np.broadcast_to(np.asarray(noise.board_translation, dtype=float), (3,))
@@ -122,6 +121,14 @@ def whiteners(
     cov = np.einsum("nij,j,nkj->nik", J_A, sig_A, J_A) + np.diag(sig_B)
     cov += np.eye(6) * 1e-24
     return np.linalg.inv(np.linalg.cholesky(0.5 * (cov + np.swapaxes(cov, 1, 2))))
+
+
+def _skew_batch(v: np.ndarray) -> np.ndarray:
+    S = np.zeros(v.shape[:-1] + (3, 3))
+    S[..., 0, 1], S[..., 0, 2] = -v[..., 2], v[..., 1]
+    S[..., 1, 0], S[..., 1, 2] = v[..., 2], -v[..., 0]
+    S[..., 2, 0], S[..., 2, 1] = -v[..., 1], v[..., 0]
+    return S
 
 
 def unpack(x: np.ndarray, X0: np.ndarray, Z0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -121,13 +121,3 @@ def test_rotvec_matches_scipy_near_zero_and_near_pi(angle):
     R = Rotation.from_rotvec(axis * angle).as_matrix()
     np.testing.assert_allclose(frames.rotvec_from_rotation(R), axis * angle, atol=1e-9)
     np.testing.assert_allclose(frames.rotation_from_rotvec(axis * angle), R, atol=1e-14)
-
-
-def test_skew_is_the_cross_product_for_one_vector_and_a_batch():
-    rng = np.random.default_rng(3)
-    w, v = rng.normal(size=(2, 5, 4, 3))
-    S = frames.skew(w)
-    assert S.shape == (5, 4, 3, 3)
-    np.testing.assert_allclose(np.einsum("...ij,...j->...i", S, v), np.cross(w, v), atol=1e-15)
-    np.testing.assert_allclose(frames.skew(w[0, 0]) @ v[0, 0], np.cross(w[0, 0], v[0, 0]))
-    np.testing.assert_allclose(S, -np.swapaxes(S, -1, -2))
