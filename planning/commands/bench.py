@@ -10,14 +10,14 @@ import importlib
 
 BENCH_MODULES: list[str] = [
     "planning.commands.pick",
-    "planning.commands.vision",
-    "planning.commands.workspace",
-    "planning.commands.trajectory",
+    "planning.commands.bench_handeye",
+    "planning.commands.bench_workspace",
+    "planning.commands.bench_trajectory",
     "planning.commands.execute",
-    "planning.commands.kinematics",
+    "planning.commands.bench_kinematics",
     "planning.commands.mbm",
-    "planning.commands.view",
-    "planning.commands.block",
+    "planning.commands.bench_view",
+    "planning.commands.bench_block",
 ]
 
 

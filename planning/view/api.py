@@ -12,6 +12,7 @@ import contextlib
 import io
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -21,6 +22,11 @@ from planning.scene import Scene, load_scene
 from planning.view.execution_log import ExecutionTrace, load_execution
 from planning.view.plan_data import PlanData, check_plan_fits, load_plan_data, plan_data_from_dict
 from planning.view.workspace_data import WorkspaceArm, WorkspaceData, load_workspace
+
+if TYPE_CHECKING:
+    import viser
+
+    from planning.view.viewer import Viewer
 
 EXPORT_RATE = 30.0  # [Hz] arm poses recorded per second of plan in an exported file
 
@@ -81,7 +87,7 @@ def _try_arm(name: str) -> ArmModel | None:
         return None  # a report of an arm file not at hand: voxels without the arm
 
 
-def start_server(host: str = "127.0.0.1", port: int = 8080):
+def start_server(host: str = "127.0.0.1", port: int = 8080) -> viser.ViserServer:
     """A viser server on ``host:port`` (the next free port if taken), its banner kept quiet."""
     import viser
 
@@ -89,10 +95,37 @@ def start_server(host: str = "127.0.0.1", port: int = 8080):
         return viser.ViserServer(host=host, port=port, verbose=False)
 
 
-def stop_server(server) -> None:
+def stop_server(server: viser.ViserServer) -> None:
     """Stop ``server`` without its goodbye line on stdout."""
     with contextlib.redirect_stdout(io.StringIO()):
         server.stop()
+
+
+def serve(inputs: ViewInputs, host: str = "127.0.0.1", port: int = 8080) -> Viewer:
+    """Serve a viewer of ``inputs``: its page on ``host:port`` (the next free port when taken;
+    0: any), the scene from viser on a free port of the same host; returns the
+    :class:`planning.view.viewer.Viewer` (``viewer.url``; ``viewer.close()`` stops both).
+
+    Raises OSError when ``host`` cannot be served on.
+    """
+    from planning.view.hover import fruit_text
+    from planning.view.page import client_html, viewer_page
+    from planning.view.serve import PageServer
+    from planning.view.viewer import Viewer
+
+    page = PageServer(host, port)  # first: a port the user named is taken before viser's
+    try:
+        server = start_server(host, 0)
+    except BaseException:
+        page.stop()
+        raise
+    viewer = Viewer(server, **inputs.__dict__)
+    texts = [fruit_text(f) for f in viewer.fruits]
+    page.set_html(viewer_page(client_html(), websocket_port=server.get_port(), hover_texts=texts))
+    viewer.url = page.url
+    viewer.on_close(page.stop)
+    viewer.on_close(lambda: stop_server(server))
+    return viewer
 
 
 def show(
@@ -104,18 +137,13 @@ def show(
     workspace: str | Path | None = None,
     host: str = "127.0.0.1",
     port: int = 8080,
-):
+) -> Viewer:
     """Serve a viewer in the background and return it (``viewer.url``; ``viewer.close()``).
 
-    For notebooks and scripts: the server runs in its own threads, so this returns at once.
+    For notebooks and scripts: the servers run in their own threads, so this returns at once.
     """
-    from planning.view.viewer import Viewer
-
     inputs = load_inputs(scene, plan=plan, arm=arm, execution=execution, workspace=workspace)
-    server = start_server(host, port)
-    viewer = Viewer(server, **inputs.__dict__)
-    viewer.url = f"http://{host}:{server.get_port()}"
-    return viewer
+    return serve(inputs, host, port)
 
 
 def export_html(
@@ -147,14 +175,17 @@ def export_html(
         recording = server.get_scene_serializer()
         viewer = Viewer(server, gui=False, **inputs.__dict__)
         step = 1.0 / rate
-        for t in np.arange(0.0, viewer.duration + step / 2, step) if viewer.duration > 0 else []:
-            viewer.set_time(float(t))
-            recording.insert_sleep(step)
-        html = recording.as_html()
-        if viewer.fruits:
-            from planning.view.hover import fruit_text, with_hover
+        # one atomic block: no browser is connected, and each message or block outside one
+        # wakes the server's event loop (most of an export's time)
+        with server.atomic():
+            for t in np.arange(0.0, viewer.duration + step / 2, step) if viewer.duration else []:
+                viewer.set_time(float(t))
+                recording.insert_sleep(step)
+        from planning.view.hover import fruit_text
+        from planning.view.page import viewer_page
 
-            html = with_hover(html, [fruit_text(f) for f in viewer.fruits])
+        texts = [fruit_text(f) for f in viewer.fruits]
+        html = viewer_page(recording.as_html(), hover_texts=texts)
     finally:
         stop_server(server)
     path = Path(path)

@@ -33,15 +33,19 @@ class Panel:
         with gui.add_folder("Fruits"):
             ids = [f.id for f in viewer.fruits]
             self.jump = gui.add_dropdown("jump to fruit", (NO_FRUIT, *ids), initial_value=NO_FRUIT)
+            labels = viewer.fruit_labels
+            if labels:
+                self.labels = gui.add_checkbox("fruit labels", initial_value=labels[0].visible)
+
+                @self.labels.on_update
+                def _(_event) -> None:
+                    for handle in viewer.fruit_labels:
+                        handle.visible = self.labels.value
+
             self.selected = gui.add_markdown("")
             self.summary = gui.add_markdown(
                 _counts(viewer.fruits) + "\n\n" + fruit_summary(viewer.fruits)
             )
-
-        from planning.view.hover import fruit_text, hover_iframe
-
-        if viewer.fruits:  # fruit tooltips on hover (the script runs in the page)
-            self.hover = gui.add_html(hover_iframe([fruit_text(f) for f in viewer.fruits]))
 
         @self.time.on_update
         def _(_event) -> None:

@@ -11,7 +11,8 @@ rely on):
   grid lines, node ``/scene/obstacles/plane_<name>`` (:attr:`Viewer.plane_nodes`);
 - ``/scene/fruits``: every fruit, one instance each (:attr:`Viewer.fruit_ids`), coloured by
   plan status; a fruit that was not planned has a label ``/scene/reasons/<id>`` with its id and
-  status (its reason is in the hover tooltip and the panel); a fruit being carried is drawn
+  status (its reason is in the hover tooltip and the panel; hidden at first when there are
+  more than :data:`LABEL_LIMIT`); a fruit being carried is drawn
   by ``/arm/tcp/held`` instead;
 - ``/arm``: the arm's base X_WB (identity in B); ``/arm/<link>``: one frame per link that has
   geometry, its pieces below it; ``/arm/tcp``: the TCP frame, with the gripper and a label
@@ -28,6 +29,7 @@ from __future__ import annotations
 
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -47,6 +49,13 @@ from planning.view.workspace_data import WorkspaceArm, WorkspaceData
 PLAY_RATE = 60.0  # [Hz] pose updates sent while playing
 PATH_STEP = 0.02  # [s] between TCP path samples
 PATH_TOLERANCE = 0.001  # [m] the drawn TCP path stays this close to the sampled one
+PATH_SPACING = 0.005  # [m] at most between the dots of a drawn path
+PATH_DOT = 0.006  # [m] diameter of a TCP path dot
+HIDDEN_SCALE = 1e-6  # the held fruit's scale when none is held (drawn, covers no pixel)
+#: Labels of unplanned fruits are shown up to this many (more overlap into an unreadable
+#: cloud and cost a software renderer about a quarter of a frame: 56 on the bench orchard);
+#: beyond it they start hidden, and the panel's "fruit labels" box shows them.
+LABEL_LIMIT = 12
 CAMERA_OFFSET = np.array([-1.3, -1.6, 1.1])  # initial camera from its target, per metre of spread
 
 
@@ -105,13 +114,16 @@ class Viewer:
         self._stop = threading.Event()
         self.fruits = self._fruit_list()
         self._fruits_handle = None
+        self.fruit_labels: list[viser.LabelHandle] = []  # of unplanned fruits
         self._held_handle = None
         self._held_id: str | None = None
         self._p_TF: dict[str, np.ndarray] = {}
         self._fruit_where: dict[str, str] = {}
         self._stage_text = ""
+        self.url: str | None = None  # the page's address when served (planning.view.api.serve)
+        self._closers: list = []
         server.scene.set_up_direction("+z")
-        server.scene.configure_default_lights(cast_shadow=False)
+        _configure_lights(server)
         with server.atomic():
             self.obstacle_batches = add_obstacle_batches(server, scene) if scene else {}
             self.plane_nodes = add_planes(server, scene) if scene else {}
@@ -186,12 +198,14 @@ class Viewer:
             return
         self._fruits_handle = draw_batch(self.server, "/scene/fruits", batch)
         self._fruits_handle.on_click(self._on_fruit_click)
-        for f in self.fruits:  # short labels: the reason is in the tooltip and the panel
-            if f.status not in (None, "planned"):
-                text = f"{f.id}: {f.status}"
-                above = f.center + np.array([0.0, 0.0, f.radius + 0.02])
-                self.server.scene.add_label(node_name("scene", "reasons", f.id), text,
-                                            position=above)  # fmt: skip
+        unplanned = [f for f in self.fruits if f.status not in (None, "planned")]
+        shown = len(unplanned) <= LABEL_LIMIT
+        for f in unplanned:  # short labels: the reason is in the tooltip and the panel
+            above = f.center + np.array([0.0, 0.0, f.radius + 0.02])
+            self.fruit_labels.append(self.server.scene.add_label(
+                node_name("scene", "reasons", f.id), f"{f.id}: {f.status}", position=above,
+                visible=shown,
+            ))  # fmt: skip
 
     def _on_fruit_click(self, event) -> None:
         k = event.instance_index
@@ -226,40 +240,24 @@ class Viewer:
                 "/arm/tcp/gripper", V, F, color=style.GRIPPER, wxyz=wxyz(X), position=X[:3, 3]
             )
         self._stage_label = scene.add_label("/arm/tcp/stage", " ", position=(0.0, 0.0, 0.05))
+        # drawn from the start, shrunk to nothing when no fruit is held, so that its shader is
+        # compiled at load and not at the first grasp
         self._held_handle = scene.add_icosphere(
             "/arm/tcp/held", radius=1.0, subdivisions=2, color=style.STATUS_COLORS["planned"],
-            scale=0.04, visible=False, cast_shadow=False, receive_shadow=False,
+            scale=HIDDEN_SCALE, cast_shadow=False, receive_shadow=False,
         )  # fmt: skip
 
     def _draw_paths(self) -> None:
-        scene = self.server.scene
         if self.timeline is not None and self.arm is not None and self.timeline.duration > 0:
             times = np.arange(0.0, self.timeline.duration + PATH_STEP, PATH_STEP)
             p = np.array([self.arm.fk(q)[:3, 3] for q in self.timeline.q_batch(times)])
-            scene.add_line_segments(
-                "/paths/tcp",
-                _segments(simplify_polyline(p, PATH_TOLERANCE)),
-                style.TCP_PATH,
-                thickness=2.0,
-                thickness_units="screen",
-            )
+            self._draw_path("/paths/tcp", p, style.TCP_PATH, PATH_DOT)
         trace = self.execution
         if trace is None:
             return
-        scene.add_line_segments(
-            "/paths/reference",
-            _segments(trace.p_ref),
-            style.REFERENCE_PATH,
-            thickness=3.0,
-            thickness_units="screen",
-        )
-        scene.add_line_segments(
-            "/paths/measured",
-            _segments(trace.p),
-            style.MEASURED_PATH,
-            thickness=3.0,
-            thickness_units="screen",
-        )
+        self._draw_path("/paths/reference", trace.p_ref, style.REFERENCE_PATH, 1.5 * PATH_DOT)
+        self._draw_path("/paths/measured", trace.p, style.MEASURED_PATH, 1.5 * PATH_DOT)
+        scene = self.server.scene
         if trace.fault_index is not None:
             p = trace.p[trace.fault_index]
             scene.add_icosphere(
@@ -270,6 +268,16 @@ class Viewer:
                 f"fault at t = {trace.fault_time:.3f} s: tracking stopped",
                 position=(0.0, 0.0, 0.04),
             )
+
+    def _draw_path(self, name: str, p: np.ndarray, color, size: float) -> None:
+        """A path p (N, 3) [m] as dots of ``size`` [m] (points cost a software renderer far
+        less than fat lines: the bench orchard's TCP path as 2.8k line segments took about
+        half of each frame)."""
+        dots = path_dots(p, PATH_TOLERANCE, PATH_SPACING)
+        self.server.scene.add_point_cloud(
+            name, dots, color, point_size=size, point_shape="circle", point_shading="flat",
+            precision="float32",  # float16 would move a dot 3 m out by up to 1 mm
+        )  # fmt: skip
 
     def _draw_workspace(self, entry: WorkspaceArm, data: WorkspaceData) -> None:
         scene = self.server.scene
@@ -386,7 +394,8 @@ class Viewer:
                 self._held_handle.position = self._p_TF[held_id]
                 self._held_handle.scale = f.radius
                 self._held_handle.color = style.fruit_color(f.status, f.kind)
-            self._held_handle.visible = held_id is not None
+            else:
+                self._held_handle.scale = HIDDEN_SCALE
 
     def fruit_position(self, fruit_id: str) -> np.ndarray:
         """Where fruit ``fruit_id`` is drawn now, p_BF [m] (3,) (at the TCP when carried)."""
@@ -451,14 +460,33 @@ class Viewer:
         if self._gui is not None:
             self._gui.show_fruit(fruit, start)
 
+    def on_close(self, callback: Callable[[], object]) -> None:
+        """Call ``callback()`` once when the viewer is closed (servers it owns)."""
+        self._closers.append(callback)
+
     def close(self) -> None:
-        """Stop playing."""
+        """Stop playing, and stop the servers the viewer owns."""
         self.pause()
+        closers, self._closers = self._closers, []
+        for callback in closers:
+            callback()
 
     def _build_gui(self):
         from planning.view.panel import Panel
 
         return Panel(self)
+
+
+def _configure_lights(server: viser.ViserServer) -> None:
+    """Two directional lights without shadows and a sky/ground light, no environment map: the
+    map's image-based lighting cost a software renderer about a quarter of each frame of the
+    bench orchard, and a hemisphere light keeps the sides facing away from the sun readable."""
+    server.scene.configure_default_lights(cast_shadow=False)
+    server.scene.configure_environment_map(None)
+    server.scene.add_light_hemisphere(
+        "/lights/sky", sky_color=style.SKY, ground_color=style.GROUND_LIGHT,
+        intensity=style.SKY_LIGHT,
+    )  # fmt: skip
 
 
 def simplify_polyline(points: np.ndarray, tolerance: float) -> np.ndarray:
@@ -484,12 +512,18 @@ def simplify_polyline(points: np.ndarray, tolerance: float) -> np.ndarray:
     return p[keep]
 
 
-def _segments(points: np.ndarray) -> np.ndarray:
-    """Consecutive point pairs of a polyline (N, 3) as line segments (N - 1, 2, 3)."""
-    p = np.asarray(points, float)
+def path_dots(points: np.ndarray, tolerance: float, spacing: float) -> np.ndarray:
+    """Dots (M, 3) [m] along a polyline (N, 3) [m]: the polyline simplified to within
+    ``tolerance`` [m] (:func:`simplify_polyline`), then dots on each kept segment no more
+    than ``spacing`` [m] apart, both ends included."""
+    p = simplify_polyline(points, tolerance)
     if len(p) < 2:
-        p = np.vstack([p, p]) if len(p) else np.zeros((2, 3))
-    return np.stack([p[:-1], p[1:]], axis=1)
+        return p.reshape(-1, 3)
+    out = [p[:1]]
+    for a, b in zip(p[:-1], p[1:], strict=True):
+        n = max(1, int(np.ceil(np.linalg.norm(b - a) / spacing)))
+        out.append(a + (b - a) * (np.arange(1, n + 1) / n)[:, None])
+    return np.vstack(out)
 
 
 def link_mesh(pieces: list[Visual]) -> tuple[np.ndarray, np.ndarray]:
