@@ -32,10 +32,8 @@ def dense_hits(checker: CollisionChecker, path: np.ndarray, step: float = 0.002)
 def near_contact(checker: CollisionChecker, qa=Q_START, qb=Q_GOAL, n: int = 400) -> np.ndarray:
     """The first configuration along qa -> qb (n steps) that the cover spheres cannot clear
     while the exact geometry keeps at least 1 mm of clearance (a near-contact grasp)."""
-    from planning.collision.sphere_rrt import cover_bounds
-
     Q = qa + np.linspace(0.0, 1.0, n + 1)[:, None] * (qb - qa)
-    for q, b in zip(Q, cover_bounds(checker, Q, 0.01), strict=True):
+    for q, b in zip(Q, checker.cover_bounds(Q, 0.01), strict=True):
         if b <= 0.0 and checker.clearance(q) >= 1e-3:
             return q
     raise AssertionError("no near-contact configuration on the segment")

@@ -27,23 +27,25 @@ def checker():
 
 
 def _tabled(ch):
-    rows = ch._pair_rows
+    rows = ch.cover_model.pairs
     return [p for p in range(len(rows)) if rows.shape[1] > 2 and rows[p, 2] >= 0]
 
 
 def _bound(ch, q, row):
     """The kernels' table bound of a pair row at q (table and residual sphere)."""
     q = np.ascontiguousarray(q, float)
-    W = np.empty((len(ch._local), 5))
-    P = np.empty_like(ch._P)
-    K.place_all(q, ch._C, ch._joint, ch._local, W, P, ch._coarse0, ch._c_first)
-    return K.pair_bound(q, row, W, P, *ch._geo[1:])
+    cov, C = ch.cover_model.covers, ch.cover_model.bodies.C
+    W = np.empty((len(cov.local), 5))
+    P = np.empty((len(C), 4, 4))
+    K.place_all(q, C, cov, W, P)
+    return K.pair_bound(q, row, W, P, cov)
 
 
 def _exact(ch, q, a, b):
     """(mesh distance [m], colliding) of bodies a and b at q, from python-fcl."""
-    P = np.empty_like(ch._P)
-    K.prefix_frames(np.ascontiguousarray(q, float), ch._C, P)
+    C = ch.cover_model.bodies.C
+    P = np.empty((len(C), 4, 4))
+    K.prefix_frames(np.ascontiguousarray(q, float), C, P)
     ch.exact.set_pose(P, [a, b])
     if ch.exact.collide_pair(a, b):
         return 0.0, True
@@ -56,10 +58,10 @@ def _exact(ch, q, a, b):
 def test_the_near_pairs_get_tables(checker):
     names = {
         (checker.bodies[a].link, checker.bodies[b].link)
-        for a, b in checker._pair_rows[_tabled(checker), :2]
+        for a, b in checker.cover_model.pairs[_tabled(checker), :2]
     }
     assert len(names) >= 3
-    rows = checker._pair_rows[_tabled(checker)]
+    rows = checker.cover_model.pairs[_tabled(checker)]
     assert (rows[:, 3] == PT.CELLS).all()
     assert (rows[:, PT.HEAD :] > 0).mean() > 0.8  # most cells clear their pair
 
@@ -69,9 +71,9 @@ def test_table_bound_below_exact_distance_at_random_configurations(checker):
     lo, hi = checker.arm.limits.lower, checker.arm.limits.upper
     used = 0
     for p in _tabled(checker):
-        a, b = map(int, checker._pair_rows[p, :2])
+        a, b = map(int, checker.cover_model.pairs[p, :2])
         for q in rng.uniform(lo, hi, (60, 6)):
-            lb = _bound(checker, q, checker._pair_rows[p])
+            lb = _bound(checker, q, checker.cover_model.pairs[p])
             d, hit = _exact(checker, q, a, b)
             assert lb <= d
             if hit:
@@ -87,8 +89,8 @@ def test_table_bound_below_exact_distance_near_contact(checker):
     lo, hi = checker.arm.limits.lower, checker.arm.limits.upper
     found = 0
     for p in _tabled(checker):
-        a, b = map(int, checker._pair_rows[p, :2])
-        row = checker._pair_rows[p]
+        a, b = map(int, checker.cover_model.pairs[p, :2])
+        row = checker.cover_model.pairs[p]
         for _ in range(300):
             q_hit = rng.uniform(lo, hi)
             if not _exact(checker, q_hit, a, b)[1]:
@@ -132,8 +134,8 @@ def test_interval_bound_holds_along_edges(checker):
     lo, hi = checker.arm.limits.lower, checker.arm.limits.upper
     checked = 0
     for p in _tabled(checker):
-        a, b = map(int, checker._pair_rows[p, :2])
-        row = checker._pair_rows[p]
+        a, b = map(int, checker.cover_model.pairs[p, :2])
+        row = checker.cover_model.pairs[p]
         for _ in range(6):
             qa = rng.uniform(lo, hi)
             qb = qa + rng.normal(0.0, 0.4, 6)
@@ -164,7 +166,7 @@ def test_revolved_solid_contains_the_turning_body(checker):
 
 
 def test_padded_rows_keep_twice_the_margin(checker):
-    rows = checker._pair_rows
+    rows = checker.cover_model.pairs
     padded = PT.padded_rows(rows, 2 * 0.004)
     p = _tabled(checker)[0]
     q = np.zeros(6)
@@ -176,7 +178,7 @@ def test_padded_rows_keep_twice_the_margin(checker):
 
 def test_residual_sphere_holds_the_outlying_triangles(checker):
     # every vertex of the triangles a split table set apart lies in its residual sphere
-    rows = checker._pair_rows
+    rows = checker.cover_model.pairs
     split = [p for p in _tabled(checker) if rows[p, 8] >= 0]
     for p in split:
         holder = checker.bodies[int(rows[p, 4])]
@@ -192,7 +194,7 @@ def test_edges_the_planner_accepts_are_free_near_the_split_pair(checker):
     from planning.collision.sphere_rrt import sphere_edge
 
     edge = sphere_edge(checker)
-    rows = checker._pair_rows
+    rows = checker.cover_model.pairs
     split = [p for p in _tabled(checker) if rows[p, 8] >= 0]
     assert split
     rng = np.random.default_rng(13)

@@ -11,11 +11,7 @@ from planning_cases import Q_GOAL, Q_START, dense_hits, near_contact, wall_check
 
 from planning.collision.cover_edges import bisection_order
 from planning.collision.escape import EscapeOptions, escape
-from planning.collision.sphere_rrt import (
-    cover_bounds,
-    sphere_edge,
-    sphere_shortcut,
-)
+from planning.collision.sphere_rrt import sphere_edge, sphere_shortcut
 from planning.motion import PlannerOptions, plan_motion
 
 
@@ -85,11 +81,11 @@ def test_bisection_order_visits_every_sample_once_ends_first():
 
 def test_escape_from_a_near_contact_configuration_is_exactly_free(wall):
     q = near_contact(wall)
-    assert cover_bounds(wall, q[None], 0.01)[0] <= 0.0  # the covers cannot clear it
+    assert wall.cover_bounds(q[None], 0.01)[0] <= 0.0  # the covers cannot clear it
     assert not wall.in_collision(q)  # the exact geometry is free
     e = escape(wall, q, seed=1)
     assert e is not None and e.moved
-    assert cover_bounds(wall, e.q[None], 0.01)[0] >= EscapeOptions().clearance
+    assert wall.cover_bounds(e.q[None], 0.01)[0] >= EscapeOptions().clearance
     assert wall.arm.limits.within(e.q)
     assert dense_hits(wall, np.array([q, e.q]), 0.0005) == 0  # the escape edge, densely
 

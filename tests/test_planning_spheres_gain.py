@@ -11,7 +11,6 @@ from planning_cases import Q_GOAL, Q_START, dense_hits, wall_checker
 
 from planning.collision.sphere_rrt import (
     NSTAT,
-    _kernel_args,
     greedy_shortcut,
     random_shortcut,
     sphere_shortcut,
@@ -39,7 +38,7 @@ def test_straight_path_checks_edges_only_without_a_gain_threshold(wall, min_gain
     path = np.zeros((8 + 2 * rounds, 6))
     path[:8] = _straight(8)
     stats = np.zeros(NSTAT, np.int64)
-    n = random_shortcut(path, 8, rounds, 4, 400, *_kernel_args(wall), stats, min_gain)
+    n = random_shortcut(path, 8, rounds, 4, 400, wall.cover_model, stats, min_gain)
     if min_gain > 0.0:
         assert stats[1] == 0  # every candidate gains 0 < min_gain: no edge checked
         assert n == 8 and np.array_equal(path[:8], _straight(8))
@@ -73,9 +72,9 @@ def test_default_plan_with_the_threshold_passes_the_dense_recheck(wall):
 def test_greedy_pass_skips_jumps_without_gain_on_a_straight_path(wall):
     path = _straight(9)
     stats = np.zeros(NSTAT, np.int64)
-    n = greedy_shortcut(path, 9, 400, *_kernel_args(wall), stats, 1e-6)
+    n = greedy_shortcut(path, 9, 400, wall.cover_model, stats, 1e-6)
     assert stats[1] == 0  # every jump along a straight line gains 0: none checked
     assert n == 9 and np.array_equal(path, _straight(9))
     stats[:] = 0
-    n = greedy_shortcut(path, 9, 400, *_kernel_args(wall), stats, 0.0)
+    n = greedy_shortcut(path, 9, 400, wall.cover_model, stats, 0.0)
     assert stats[1] > 0  # without the threshold the same jumps are checked

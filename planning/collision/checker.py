@@ -44,8 +44,11 @@ from arm.errors import InvalidInput, check_joint_batch
 from arm.model import ArmModel, load_arm
 from planning.collision import kernels as K
 from planning.collision import pair_tables
+from planning.collision import walk as WK
 from planning.collision.chain_capsules import is_chain_capsules, skipped_self_pairs
 from planning.collision.exact import ExactModel, obstacle_object
+from planning.collision.packing import pack_bodies, pack_covers, pack_obstacles
+from planning.collision.records import CoverModel, ItemKind, WalkStatus
 from planning.collision.robot import (
     Attached,
     RobotBody,
@@ -67,13 +70,6 @@ EXACT_BELOW = 2e-3  # [m] in the exact walk, cover bounds below this are replace
 STUCK_SAMPLES = 256  # seeded configurations tried before a contact is called permanent
 AXIS_TOL = 1e-9  # [m] and [rad]: on-axis and parallel tests of the mount-contact proofs
 _WARNED: set[tuple] = set()  # mount contacts already logged (once per arm and contact list)
-TYPE_CODES = {
-    "box": K.BOX,
-    "sphere": K.SPHERE,
-    "cylinder": K.CYLINDER,
-    "capsule": K.CAPSULE,
-    "plane": K.HALFSPACE,
-}
 
 
 @dataclass(frozen=True)
@@ -104,15 +100,6 @@ class EdgeResult:
     clearance: float
     reason: str = ""
     t: float = -1.0
-
-
-def _enclosing(spheres: np.ndarray) -> list[float]:
-    """A sphere containing every sphere of ``spheres`` (S, 4): AABB centre, farthest extent."""
-    lo = (spheres[:, :3] - spheres[:, 3:]).min(0)
-    hi = (spheres[:, :3] + spheres[:, 3:]).max(0)
-    centre = (lo + hi) / 2
-    r = float(np.max(np.linalg.norm(spheres[:, :3] - centre, axis=1) + spheres[:, 3]))
-    return [*centre, r * (1 + 1e-12) + 1e-12]
 
 
 def _allowed(p: Primitive, allowed: set[str]) -> bool:
@@ -255,10 +242,11 @@ class CollisionChecker:
         self.rates = motion_rates(self.arm, bodies)
         self.pair_rates = pair_motion_rates(bodies, self.pairs, self.rates)
         # the kernels' pair rows: the pairs plus their clearance tables (arm meshes only)
-        self._pair_rows = (
+        self._pair_rows = np.ascontiguousarray(
             pair_tables.pair_rows(bodies, n_arm, self.pairs, self.pair_rates, self.arm.chain.C)
             if self.arm.spec is None and self.arm.urdf_path is not None and len(self.pairs)
-            else self.pairs
+            else self.pairs,
+            dtype=np.int64,
         )
         self.exact = ExactModel(
             bodies, self.obstacles, shared=arm_bodies(self.arm, sphere_size), n_shared=n_arm
@@ -276,93 +264,47 @@ class CollisionChecker:
                 from planning.collision.coal_exact import CoalStates
 
                 self._coal = CoalStates(
-                    self.arm, bodies, n_arm, self.obstacles, self.pairs, self._obs_mask
+                    self.arm,
+                    bodies,
+                    n_arm,
+                    self.obstacles,
+                    self.pairs,
+                    self._model.bodies.obs_mask,
                 )
             except Exception as error:  # noqa: BLE001 - python-fcl decides then
                 log.info("coal state checks unavailable (%s); using python-fcl", error)
 
     # ------------------------------------------------------------------ set-up
-    def _pack(self, coarse_cell: float = 0.05) -> None:
-        fine, coarse, bound, f_joint, c_joint = [], [], [], [], []
-        c_first, b_first = [0], [0]
-        for body in self.bodies:
-            sp = body.spheres
-            keys = np.floor(sp[:, :3] / coarse_cell).astype(np.int64)
-            _, group = np.unique(keys, axis=0, return_inverse=True)
-            group = group.ravel()
-            for g in range(int(group.max()) + 1):
-                members = sp[group == g]
-                coarse.append(_enclosing(members))
-                fine.append(members)
-                c_first.append(c_first[-1] + len(members))
-            b_first.append(len(coarse))
-            bound.append(_enclosing(sp))
-            f_joint += [body.joint] * len(sp)
-            c_joint += [body.joint] * (b_first[-1] - b_first[-2])
-        fine_arr = np.concatenate(fine) if fine else np.zeros((0, 4))
-        coarse_arr = np.array(coarse).reshape(-1, 4)
-        bound_arr = np.array(bound).reshape(-1, 4)
-        self._local = np.ascontiguousarray(np.concatenate([fine_arr, coarse_arr, bound_arr]))
-        self._joint = np.array(f_joint + c_joint + [b.joint for b in self.bodies], dtype=np.int64)
-        self._c_first = np.array(c_first, dtype=np.int64)
-        self._b_first = np.array(b_first, dtype=np.int64)
-        self._coarse0 = len(fine_arr)
-        self._bound0 = len(fine_arr) + len(coarse_arr)
-        self._nfine = len(fine_arr)
-        self._obs_mask = np.array([b.joint > 0 for b in self.bodies], dtype=np.bool_)
-        self._body_joint = np.array([b.joint for b in self.bodies], dtype=np.int64)
-        no = len(self.obstacles)
-        self._otype = np.array([TYPE_CODES[p.type] for p in self.obstacles], dtype=np.int64)
-        self._oinv = np.zeros((no, 4, 4))
-        self._oparam = np.zeros((no, 3))
-        self._ocenter = np.zeros((no, 3))
-        self._orad = np.zeros(no)
-        for i, p in enumerate(self.obstacles):
-            X = p.X_BO
-            inv = np.eye(4)
-            inv[:3, :3] = X[:3, :3].T
-            inv[:3, 3] = -X[:3, :3].T @ X[:3, 3]
-            self._oinv[i] = inv
-            if p.type == "box":
-                self._oparam[i] = p.size / 2
-            elif p.type == "sphere":
-                self._oparam[i, 0] = p.radius
-            elif p.type in ("cylinder", "capsule"):
-                self._oparam[i, :2] = (p.radius, p.length / 2)
-            self._ocenter[i] = X[:3, 3]
-            self._orad[i] = p.bounding_radius() if p.type != "plane" else 0.0
-        self._C = np.ascontiguousarray(self.arm.chain.C)
-        self._geo = (
-            self._C,
-            self._joint,
-            self._local,
-            self._c_first,
-            self._b_first,
-            self._coarse0,
-            self._bound0,
-        )
+    def _pack(self) -> None:
+        """The kernels' :class:`CoverModel` and this checker's scratch arrays."""
+        covers = pack_covers(self.bodies)
+        bodies = pack_bodies(self.bodies, self.arm.chain.C, self.rates, self.pair_rates)
+        obstacles = pack_obstacles(self.obstacles)
+        self._model = CoverModel(covers, bodies, obstacles, self._pair_rows)
+        self._nfine = covers.coarse0
+        self._scratch()
+
+    def _scratch(self) -> None:
         nbody, npair = len(self.bodies), len(self.pairs)
         self._d_body = np.empty(nbody)
         self._o_body = np.empty(nbody, np.int64)
         self._d_pair = np.empty(npair)
-        self._W = np.empty((len(self._local), 5))
-        self._P = np.empty((self._C.shape[0], 4, 4))
-        self._screen_args = (
-            *self._geo,
-            self._obs_mask,
-            self._otype,
-            self._oinv,
-            self._oparam,
-            self._ocenter,
-            self._orad,
-            self._pair_rows,
-            1e-9,
-            self._d_body,
-            self._o_body,
-            self._d_pair,
-            self._W,
-            self._P,
-        )
+        self._W = np.empty((len(self._model.covers.local), 5))
+        self._P = np.empty((self._model.bodies.C.shape[0], 4, 4))
+
+    @property
+    def cover_model(self) -> CoverModel:
+        """The packed covers, obstacles and pair rows every screen kernel takes (read-only by
+        contract: a padded copy has its own)."""
+        return self._model
+
+    def cover_bounds(self, Q: np.ndarray, cap: float) -> np.ndarray:
+        """(N,) smallest cover bound [m] of each state of Q [rad] (N, dof), capped at ``cap``
+        [m] (a lower bound of the exact clearance; <= 0: the covers touch)."""
+        Q = np.ascontiguousarray(np.atleast_2d(Q), dtype=float)
+        out = np.empty(len(Q))
+        K.state_bounds(Q, float(cap), self._model, out)
+        return out
 
     def _mount_contacts(self) -> list[tuple[str, str]]:
         """Find the mount contacts, stop checking them, and refuse permanent other contacts.
@@ -388,24 +330,12 @@ class CollisionChecker:
         q0 = np.zeros(self.arm.dof)
         M = np.empty((nb, no))
         D = np.empty(len(self.pairs))
-        K.bound_matrix(
-            q0,
-            *self._geo,
-            self._otype,
-            self._oinv,
-            self._oparam,
-            self._ocenter,
-            self._orad,
-            self.pairs,
-            M,
-            D,
-            1e-9,
-        )
-        P = np.empty_like(self._P)
-        K.prefix_frames(q0, self._C, P)
+        K.bound_matrix(q0, self._model, M, D, 1e-9)
+        P = self._frames(q0)
         candidates = sorted(set(np.flatnonzero((M <= 0).any(axis=1)).tolist()))
         self.exact.set_pose(P, candidates)
-        X_B1 = self._C[0]  # P_1 = C0 Rz(q1): joint 1's axis is C0's z axis through its origin
+        # P_1 = C0 Rz(q1): joint 1's axis is C0's z axis through its origin
+        X_B1 = self._model.bodies.C[0]
         mount, stuck = [], []
         for b, o in zip(*np.nonzero(M <= 0), strict=True):
             b, o = int(b), int(o)
@@ -447,10 +377,8 @@ class CollisionChecker:
         samples = lo + rng.random((STUCK_SAMPLES, self.arm.dof)) * (hi - lo)
         if self.scene.home is not None:
             samples = np.vstack([np.asarray(self.scene.home, float), samples])
-        P = np.empty_like(self._P)
         for q in samples:
-            K.prefix_frames(np.ascontiguousarray(q), self._C, P)
-            self.exact.set_pose(P, [b])
+            self.exact.set_pose(self._frames(q), [b])
             if not self.exact.collide_obstacle(b, o):
                 return 0
         return len(samples) + 1
@@ -468,7 +396,7 @@ class CollisionChecker:
                 f"clear of it: {body.name} touches {', '.join(touched)} at every q (a mount "
                 "contact, not checked), so no other obstacle may come near it",
             )
-        self._obs_mask[b] = False
+        self._model.bodies.obs_mask[b] = False
 
     @property
     def sphere_count(self) -> int:
@@ -476,62 +404,30 @@ class CollisionChecker:
         return int(self._nfine)
 
     # ------------------------------------------------------------------ screen
-    def _bounds(self, q: np.ndarray, cap: float = 10.0) -> None:
-        K.body_distances(
-            q,
-            *self._geo,
-            self._obs_mask,
-            self._otype,
-            self._oinv,
-            self._oparam,
-            self._ocenter,
-            self._orad,
-            self._pair_rows,
-            cap,
-            self._d_body,
-            self._o_body,
-            self._d_pair,
-            self._W,
-            self._P,
+    def _frames(self, q: np.ndarray) -> np.ndarray:
+        """The prefix frames P_j(q), shape (dof+1, 4, 4), in a new array."""
+        P = np.empty_like(self._P)
+        K.prefix_frames(np.ascontiguousarray(q, dtype=float), self._model.bodies.C, P)
+        return P
+
+    def _screen(self, q: np.ndarray, cap: float = 1e-9) -> bool:
+        """Cover bounds at q capped at ``cap`` [m] into the checker's d_body, o_body and d_pair
+        arrays; True when every bound is positive (q is certainly free)."""
+        return K.body_distances(
+            q, self._model, cap, self._d_body, self._o_body, self._d_pair, self._W, self._P
         )
 
     def _matrix(self, q: np.ndarray, cap: float = 10.0) -> tuple[np.ndarray, np.ndarray]:
         M = np.empty((len(self.bodies), len(self.obstacles)))
         D = np.empty(len(self.pairs))
-        K.bound_matrix(
-            q,
-            *self._geo,
-            self._otype,
-            self._oinv,
-            self._oparam,
-            self._ocenter,
-            self._orad,
-            self.pairs,
-            M,
-            D,
-            cap,
-        )
-        M[~self._obs_mask] = np.inf
+        K.bound_matrix(q, self._model, M, D, cap)
+        M[~self._model.bodies.obs_mask] = np.inf
         return M, D
 
     def screen_batch(self, Q: np.ndarray) -> np.ndarray:
         """(N,) True where the sphere screen cannot clear the state (it MAY collide)."""
         Q = np.ascontiguousarray(check_joint_batch("Q", Q, self.arm.dof))
-        bounds = np.empty(len(Q))
-        K.state_bounds(
-            Q,
-            1e-9,
-            *self._geo,
-            self._obs_mask,
-            self._otype,
-            self._oinv,
-            self._oparam,
-            self._ocenter,
-            self._orad,
-            self._pair_rows,
-            bounds,
-        )
-        return bounds <= 0.0
+        return self.cover_bounds(Q, 1e-9) <= 0.0
 
     # ------------------------------------------------------------------ exact
     def _exact_hits(self, q: np.ndarray, first: bool) -> list[tuple[str, str]]:
@@ -542,16 +438,14 @@ class CollisionChecker:
         # entry <= 0 exactly where the table's is, and a self pair the screen clears has a
         # positive lower bound.
         hits: list[tuple[str, str]] = []
-        if K.body_distances(q, *self._screen_args):
+        if self._screen(q):
             return hits
         rows = np.flatnonzero(self._d_body <= 0)
         pairs = np.flatnonzero(self._d_pair <= 0)
         bodies = sorted(set(rows.tolist()) | set(self.pairs[pairs].ravel().tolist()))
         if not bodies:
             return hits
-        P = np.empty_like(self._P)
-        K.prefix_frames(q, self._C, P)
-        self.exact.set_pose(P, bodies)
+        self.exact.set_pose(self._frames(q), bodies)
         row = np.empty(len(self.obstacles))
         for b in rows:
             self._body_bounds(q, int(b), 1e-9, row)
@@ -571,7 +465,7 @@ class CollisionChecker:
     def in_collision(self, q: np.ndarray) -> bool:
         """True if the arm at ``q`` [rad] (6,) touches an obstacle or itself (exact)."""
         q = np.ascontiguousarray(self.arm.check_q(q))
-        if K.body_distances(q, *self._screen_args):  # every cover bound positive: free
+        if self._screen(q):  # every cover bound positive: free
             return False
         if self._coal is not None:
             return self._coal.in_collision(q)
@@ -600,10 +494,8 @@ class CollisionChecker:
 
     def _exact_body_bounds(self, q: np.ndarray, M: np.ndarray, D: np.ndarray, need_body, need_pair):
         """Exact distances for the requested bodies (to their nearest obstacles) and pairs."""
-        P = np.empty_like(self._P)
-        K.prefix_frames(q, self._C, P)
         bodies = sorted(set(need_body) | set(self.pairs[list(need_pair)].ravel().tolist()))
-        self.exact.set_pose(P, bodies)
+        self.exact.set_pose(self._frames(q), bodies)
         out_b, out_p = {}, {}
         for b in need_body:
             best, arg = math.inf, -1
@@ -655,55 +547,19 @@ class CollisionChecker:
         padded = copy.copy(self)
         padded._padded_cache = {}
         padded._margin = margin
-        local = self._local.copy()
+        local = self._model.covers.local.copy()
         local[:, 3] += margin
-        padded._local = np.ascontiguousarray(local)
-        padded._geo = (self._C, self._joint, padded._local, *self._geo[3:])
-        padded._d_body = np.empty_like(self._d_body)
-        padded._o_body = np.empty_like(self._o_body)
-        padded._d_pair = np.empty_like(self._d_pair)
-        padded._W = np.empty_like(self._W)
-        padded._P = np.empty_like(self._P)
-        if self._pair_rows.shape[1] > 2:  # tables keep the pairs 2 margin apart
-            padded._pair_rows = pair_tables.padded_rows(self._pair_rows, 2.0 * margin)
-        n = len(self._geo)
-        padded._screen_args = (
-            *padded._geo,
-            *self._screen_args[n : n + 6],
-            padded._pair_rows,
-            self._screen_args[n + 7],
-            padded._d_body,
-            padded._o_body,
-            padded._d_pair,
-            padded._W,
-            padded._P,
-        )
+        rows = self._model.pairs
+        if rows.shape[1] > 2:  # tables keep the pairs 2 margin apart
+            rows = np.ascontiguousarray(pair_tables.padded_rows(rows, 2.0 * margin))
+        padded._pair_rows = rows
+        covers = self._model.covers._replace(local=np.ascontiguousarray(local))
+        padded._model = self._model._replace(covers=covers, pairs=rows)
+        padded._scratch()
         if len(self._padded_cache) >= PADDED_CACHE:
             self._padded_cache.pop(next(iter(self._padded_cache)))
         self._padded_cache[margin] = padded
         return padded
-
-    def _walk_screen(self, qa: np.ndarray, qb: np.ndarray, max_steps: int) -> np.ndarray:
-        result = np.empty(4)
-        K.walk_edge(
-            qa,
-            qb,
-            self.rates,
-            self.pair_rates,
-            *self._geo,
-            self._body_joint,
-            self._obs_mask,
-            self._otype,
-            self._oinv,
-            self._oparam,
-            self._ocenter,
-            self._orad,
-            self._pair_rows,
-            SCREEN_STUCK,
-            max_steps,
-            result,
-        )
-        return result
 
     def certify_edge(
         self,
@@ -745,21 +601,26 @@ class CollisionChecker:
             raise InvalidInput("margin", margin, "0 on a padded copy (it is padded already)")
         qa = np.ascontiguousarray(qa, dtype=float)
         qb = np.ascontiguousarray(qb, dtype=float)
-        r = self._walk_screen(qa, qb, max_steps)
-        if r[0] == 0.0:
-            return EdgeResult(True, float(r[3]))
+        over_b, over_p = self._no_overrides()
+        W, P = np.empty_like(self._W), np.empty_like(self._P)
+        r = WK.walk_edge(qa, qb, self._model, 0.0, 1.0, 0, over_b, over_p, True, SCREEN_STUCK,
+                         max_steps, 1e9, W, P)  # fmt: skip
+        if r.status == WalkStatus.CERTIFIED:
+            return EdgeResult(True, float(r.clearance))
+        clear = min(r.clearance, r.bound) if r.status == WalkStatus.STUCK else r.clearance
         if not exact:
-            return EdgeResult(False, float(r[3]), "cover bound too small", float(r[1]))
-        clear = float(r[3]) if r[3] >= SCREEN_STUCK else math.inf  # stuck bounds are not kept
-        return self._walk_exact(qa, qb, float(r[1]), float(r[2]), clear, max_exact_steps, deadline)
+            return EdgeResult(False, float(clear), "cover bound too small", float(r.ta))
+        clear = float(clear) if clear >= SCREEN_STUCK else math.inf  # stuck bounds are not kept
+        return self._walk_exact(qa, qb, float(r.ta), float(r.tb), clear, max_exact_steps, deadline)
+
+    def _no_overrides(self) -> tuple[np.ndarray, np.ndarray]:
+        """Override arrays of a walk (NaN: the cover bounds), bodies (B,) and pairs (P,)."""
+        return np.full(len(self.bodies), np.nan), np.full(len(self.pairs), np.nan)
 
     def _body_bounds(self, q: np.ndarray, b: int, cap: float, row: np.ndarray) -> np.ndarray:
         """Cover lower bounds [m] of body b to every obstacle at q, searched only up to ``cap``
         [m], written into ``row`` (len(obstacles),) and returned."""
-        K.body_row(
-            q, *self._geo, self._otype, self._oinv, self._oparam, self._ocenter, self._orad, b,
-            cap, row,
-        )  # fmt: skip
+        K.body_row(q, self._model, b, cap, row)
         return row
 
     def _exact_body(self, q: np.ndarray, P: np.ndarray, b: int) -> tuple[float, int]:
@@ -778,92 +639,60 @@ class CollisionChecker:
     def _walk_exact(self, qa, qb, ta, tb, clear, max_steps, deadline=math.inf) -> EdgeResult:
         """Continue a walk over [ta, tb] with exact FCL distances where covers are too coarse.
 
-        At each configuration the limiting bound is replaced by its exact distance (less
-        ``EXACT_TOLERANCE``, and less the margin of a padded copy: once for obstacles, twice
-        for self pairs, as its inflated covers) while it is below ``EXACT_BELOW``; the step
-        follows from the resulting bounds exactly as in the cover walk.
+        The walk (:func:`planning.collision.walk.walk_edge`) stops at each configuration whose
+        limiting cover bound is below ``EXACT_BELOW``; that bound is replaced by its exact
+        distance (less ``EXACT_TOLERANCE``, and less the margin of a padded copy: once for
+        obstacles, twice for self pairs, as its inflated covers) and the walk goes on, the
+        step following from the resulting bounds exactly as in the cover walk.
         """
         m = self._margin
-        dq = np.abs(qb - qa)
-        v = self.rates @ dq
-        vp = self.pair_rates @ dq
-        P = np.empty_like(self._P)
-        W = np.empty_like(self._W)
-        out = np.empty(4)
-        side = 0
-        for _ in range(max_steps):
+        over_b, over_p = self._no_overrides()
+        W, P = np.empty_like(self._W), np.empty_like(self._P)
+        nearest: dict[int, int] = {}
+        side, used = 0, 0
+        while True:
+            r = WK.walk_edge(qa, qb, self._model, ta, tb, side, over_b, over_p, False,
+                             EXACT_BELOW, max_steps - used, clear, W, P)  # fmt: skip
+            ta, tb, side, used, clear = r.ta, r.tb, r.side, used + r.steps, r.clearance
+            if r.status == WalkStatus.CERTIFIED:
+                return EdgeResult(True, clear)
+            if r.status == WalkStatus.STEPS:
+                return EdgeResult(False, clear, f"could not certify within {max_steps} checks", ta)
+            t = ta if side == 0 else tb
+            k = int(r.index)
+            if r.status == WalkStatus.CONTACT:
+                return EdgeResult(False, 0.0, self._contact_reason(r, nearest.get(k, -1), t), t)
             if deadline < math.inf and time.perf_counter() > deadline:
                 return EdgeResult(False, clear, "time limit reached", ta)
-            t = ta if side == 0 else tb
-            q = np.ascontiguousarray(qa + t * (qb - qa))
-            over_b = np.full(len(self.bodies), np.nan)
-            over_p = np.full(len(self.pairs), np.nan)
-            K.prefix_frames(q, self._C, P)
-            nearest: dict[int, int] = {}
-            while True:
-                K.walk_point(
-                    q,
-                    dq,
-                    v,
-                    vp,
-                    tb - ta + 1e-9,
-                    *self._geo,
-                    self._body_joint,
-                    self._obs_mask,
-                    self._otype,
-                    self._oinv,
-                    self._oparam,
-                    self._ocenter,
-                    self._orad,
-                    self._pair_rows,
-                    over_b,
-                    over_p,
-                    W,
-                    P,
-                    out,
-                )
-                kind, k, lim = int(out[1]), int(out[2]), float(out[3])
-                if kind < 0 or lim >= EXACT_BELOW:
-                    break
-                if kind == 0 and np.isnan(over_b[k]):
-                    d, o = self._exact_body(q, P, k)
-                    over_b[k] = d - EXACT_TOLERANCE - m
-                    nearest[k] = o
-                    continue
-                if kind == 1 and np.isnan(over_p[k]):
-                    a, b = self.pairs[k]
-                    self.exact.set_pose(P, [int(a), int(b)])
-                    d = self.exact.distance_pair(int(a), int(b))
-                    over_p[k] = d - EXACT_TOLERANCE - 2.0 * m
-                    continue
-                break
-            if kind >= 0:
-                clear = min(clear, max(lim, 0.0))
-            if kind >= 0 and lim <= 0:
-                if kind == 0:
-                    o = nearest.get(k, -1)
-                    other = self.obstacles[o].name if o >= 0 else "an obstacle"
-                    pair = f"{self.bodies[k].name} and {other}"
-                else:
-                    a, b = self.pairs[k]
-                    pair = f"{self.bodies[a].name} and {self.bodies[b].name}"
-                gap = lim + (m if kind == 0 else 2.0 * m)  # the bound before the margin
-                if gap <= -EXACT_TOLERANCE + 1e-12:
-                    what = "collision"
-                elif gap <= 0.0 or m == 0.0:
-                    what = "contact"
-                else:
-                    times = "the" if kind == 0 else "twice the"  # pairs keep 2 m apart
-                    what = f"clearance below {times} {m * 1e3:.2f} mm margin"
-                return EdgeResult(False, 0.0, f"{what} between {pair} at t={t:.4f}", t)
-            if side == 0:
-                ta += out[0]
+            q = np.ascontiguousarray(qa + t * (qb - qa))  # P holds its frames (walk_edge)
+            if r.kind == ItemKind.BODY:
+                d, nearest[k] = self._exact_body(q, P, k)
+                over_b[k] = d - EXACT_TOLERANCE - m
             else:
-                tb -= out[0]
-            if ta >= tb:
-                return EdgeResult(True, clear)
-            side = 1 - side
-        return EdgeResult(False, clear, f"could not certify within {max_steps} checks", ta)
+                a, b = self.pairs[k]
+                self.exact.set_pose(P, [int(a), int(b)])
+                d = self.exact.distance_pair(int(a), int(b))
+                over_p[k] = d - EXACT_TOLERANCE - 2.0 * m
+
+    def _contact_reason(self, r, o: int, t: float) -> str:
+        """What an exact walk met at t: collision, contact or a margin violated, and by whom
+        (``o``: the nearest obstacle of a limiting body, -1 unknown)."""
+        m = self._margin
+        if r.kind == ItemKind.BODY:
+            other = self.obstacles[o].name if o >= 0 else "an obstacle"
+            pair = f"{self.bodies[r.index].name} and {other}"
+        else:
+            a, b = self.pairs[r.index]
+            pair = f"{self.bodies[a].name} and {self.bodies[b].name}"
+        gap = r.bound + (m if r.kind == ItemKind.BODY else 2.0 * m)  # the bound before the margin
+        if gap <= -EXACT_TOLERANCE + 1e-12:
+            what = "collision"
+        elif gap <= 0.0 or m == 0.0:
+            what = "contact"
+        else:
+            times = "the" if r.kind == ItemKind.BODY else "twice the"  # pairs keep 2 m apart
+            what = f"clearance below {times} {m * 1e3:.2f} mm margin"
+        return f"{what} between {pair} at t={t:.4f}"
 
     def certify_path(
         self, Q: np.ndarray, *, max_steps: int = 2000, margin: float = 0.0

@@ -15,8 +15,9 @@ import numpy as np
 
 from arm.numba_cache import refresh
 from planning.collision import kernels as K
+from planning.collision import walk as WK
 
-refresh(__file__, [K.__file__])  # recompile when the kernels change (see _numba_cache)
+refresh(__file__, [K.__file__, WK.__file__])  # recompile when the kernels change (see _numba_cache)
 
 MARGIN = 0.04  # [m] largest displacement of an item within half its sample spacing
 # [m] the searches of a walk stop at this bound: a walk then takes more steps (each clears at
@@ -57,98 +58,53 @@ def bisection_order(n, order):
         tail += 1
 
 
-@nb.njit(cache=True)
-def place_body(W, P, joint, local, b_first, coarse0, bound0, b):
-    """Place body b's bounding and coarse spheres at the frames P (fine ones on demand)."""
-    K._place(W, P, joint, local, bound0 + b)
-    for c in range(b_first[b], b_first[b + 1]):
-        K._place(W, P, joint, local, coarse0 + c)
-        W[coarse0 + c, 4] = 0.0
-
-
-@nb.njit(cache=True)
-def pair_lb(q, row, core, cap, W, P, joint, local, c_first, b_first, coarse0, bound0):
-    """Table bound of a pair at q for an edge; ``core``: the table proves the pair's core
-    (all but its residual sphere) apart along the whole edge, so the pair is free wherever
-    the residual sphere is, and the residual sphere's bound (capped at ``cap``) is used."""
-    if core:
-        return K.residual_bound(row, W, P, joint, local, c_first, b_first, coarse0, bound0, cap)
-    return K.pair_bound(q, row, W, P, joint, local, c_first, b_first, coarse0, bound0)
-
-
-@nb.njit(cache=True)
-def item_bound(q, x, cap, C, joint, local, c_first, b_first, coarse0, bound0, otype, oinv,
-               oparam, ocenter, orad, pairs, core, W, P):  # fmt: skip
+@nb.njit(cache=True, _nrt=False)
+def item_bound(q, x, cap, m, core, W, P):
     """Cover bound [m] of one item at q, capped at ``cap``: item x < B is body x against every
     obstacle, item B + p is self pair p. Only that item's spheres are placed."""
-    K.prefix_frames(q, C, P)
-    nbody = b_first.shape[0] - 1
+    cov = m.covers
+    K.prefix_frames(q, m.bodies.C, P)
+    nbody = cov.b_first.shape[0] - 1
     if x < nbody:
-        place_body(W, P, joint, local, b_first, coarse0, bound0, x)
-        best = cap
-        for o in range(otype.shape[0]):
-            if K._far(W, bound0 + x, o, ocenter, orad, otype, best):
-                continue
-            best = K.body_obstacle(W, P, joint, local, x, o, c_first, b_first, coarse0,
-                                   bound0, otype, oinv, oparam, ocenter, orad,
-                                   best)  # fmt: skip
-            if best <= 0.0:
-                break
-        return best
+        K.place_body(W, P, cov, x)
+        return K.body_obstacles(W, P, m, x, cap, 0.0)[0]
     p = x - nbody
-    a = pairs[p, 0]
-    b = pairs[p, 1]
-    place_body(W, P, joint, local, b_first, coarse0, bound0, a)
-    place_body(W, P, joint, local, b_first, coarse0, bound0, b)
-    lb = -1.0
-    if K.has_table(pairs, p):
-        lb = pair_lb(q, pairs[p], core[p], cap, W, P, joint, local, c_first, b_first, coarse0,
-                     bound0)  # fmt: skip
-    if lb >= cap:
-        return cap
-    d = K.body_pair(W, P, joint, local, a, b, c_first, b_first, coarse0, bound0, cap, 0.0)
-    return max(d, lb)
+    K.place_body(W, P, cov, m.pairs[p, 0])
+    K.place_body(W, P, cov, m.pairs[p, 1])
+    return K.pair_clearance(q, m, p, W, P, cap, cap, 0.0, core[p])
 
 
 @nb.njit(cache=True)
-def item_walk(qa, qb, t0, t1, x, v, max_steps, C, joint, local, c_first, b_first, coarse0,
-              bound0, body_joint, otype, oinv, oparam, ocenter, orad, pairs, core, W, P,
-              q):  # fmt: skip
+def item_walk(qa, qb, t0, t1, x, v, max_steps, m, core, W, P, q):
     """Certify item x over the parameter interval [t0, t1] of qa -> qb, walking from both
     ends: at t with cover bound d > 0 (searched up to ``WALK_CAP``) the item is free over
-    the step of :func:`planning.collision.kernels._step_of`, the better of d / v (v [m] bounding its
-    (relative) displacement per unit t) and the local bound of
-    :func:`planning.collision.kernels.local_rates` at t. Returns the number of checks (> 0)
+    the step of :func:`planning.collision.walk.step_of`, the better of d / v (v [m] bounding
+    its (relative) displacement per unit t) and the local bound of
+    :func:`planning.collision.walk.local_rates` at t. Returns the number of checks (> 0)
     when certified, or -1 (contact, or more than ``max_steps`` checks)."""
-    nbody = b_first.shape[0] - 1
+    cov = m.covers
+    nbody = cov.b_first.shape[0] - 1
     if x < nbody:
         body, lo = x, 0
     else:
-        a = pairs[x - nbody, 0]
-        body = pairs[x - nbody, 1]
-        if body_joint[a] > body_joint[body]:
-            a, body = body, a
-        lo = body_joint[a]
+        lo, body = WK.pair_outer(m.bodies.body_joint, m.pairs[x - nbody, 0], m.pairs[x - nbody, 1])
     dq = np.abs(qb - qa)
-    A = np.empty(1)
-    S = np.empty(1)
     ta = t0
     tb = t1
     side = 0
     vv = max(v, 1e-12)
     for k in range(max_steps):
-        t = ta if side == 0 else tb
-        for j in range(qa.shape[0]):
-            q[j] = qa[j] + t * (qb[j] - qa[j])
+        WK.lerp(qa, qb, ta if side == 0 else tb, q)
         # a bound this large certifies the rest; searches stop at WALK_CAP (smaller steps,
         # far cheaper checks)
         need = min((tb - ta) * vv * 1.001 + 1e-12, WALK_CAP)
-        d = item_bound(q, x, need, C, joint, local, c_first, b_first, coarse0, bound0,
-                       otype, oinv, oparam, ocenter, orad, pairs, core, W, P)  # fmt: skip
+        d = item_bound(q, x, need, m, core, W, P)
         if d <= 0.0:
             return -1
-        K.local_rates(W, P, bound0, body_joint, dq, lo, A, S, body)  # item_bound placed it
-        step = K._step_of(d, vv, A[0], S[0])
+        A, S = WK.local_rates(
+            W, P, cov.bound0, m.bodies.body_joint, dq, lo, body
+        )  # item_bound placed it
+        step = WK.step_of(d, vv, A, S)
         if side == 0:
             ta += step
         else:
@@ -159,88 +115,37 @@ def item_walk(qa, qb, t0, t1, x, v, max_steps, C, joint, local, c_first, b_first
     return -1
 
 
-@nb.njit(cache=True)
-def body_tight(W, P, joint, local, b, c_first, b_first, coarse0, bound0, otype, oinv, oparam,
-               ocenter, orad, cap, tight):  # fmt: skip
-    """Body b against every obstacle, for a sample of :func:`edge_free`: ``cap`` when it
-    clears them all by ``cap`` [m], else the bound of :func:`planning.collision.kernels.
-    body_obstacle` while it stays above ``tight``; once a sphere is found within ``tight``
-    (the item will be walked, so only contact still matters) the search prunes at contact
-    and the value returned is some value <= ``tight``: > 0 when free, <= 0 at contact."""
-    best = cap
-    thr = cap
-    k = bound0 + b
-    for o in range(otype.shape[0]):
-        if K._far(W, k, o, ocenter, orad, otype, thr):
-            continue
-        if (
-            K.point_distance(W[k, 0], W[k, 1], W[k, 2], otype[o], oinv[o], oparam[o]) - W[k, 3]
-            >= thr
-        ):
-            continue
-        for c in range(b_first[b], b_first[b + 1]):
-            s = coarse0 + c
-            if (
-                K.point_distance(W[s, 0], W[s, 1], W[s, 2], otype[o], oinv[o], oparam[o]) - W[s, 3]
-                >= thr
-            ):
-                continue
-            K._fine(W, P, joint, local, c_first, coarse0, c)
-            for f in range(c_first[c], c_first[c + 1]):
-                d = (
-                    K.point_distance(W[f, 0], W[f, 1], W[f, 2], otype[o], oinv[o], oparam[o])
-                    - W[f, 3]
-                )
-                if d < best:
-                    best = d
-                    if best <= 0.0:
-                        return best
-                    thr = 1e-9 if best <= tight else best
-    return best
-
-
-@nb.njit(cache=True)
-def item_distances(q, C, joint, local, c_first, b_first, coarse0, bound0, mask, otype, oinv,
-                   oparam, ocenter, orad, pairs, idx, cnt, core, cap_b, cap_p, tight_b,
-                   tight_p, d_body, d_pair, W, P):  # fmt: skip
+@nb.njit(cache=True, _nrt=False)
+def item_distances(q, m, mask, idx, cnt, core, cap_b, cap_p, tight_b, tight_p, d_body, d_pair,
+                   W, P):  # fmt: skip
     """Cover bounds of the bodies in ``mask`` (against every obstacle) and of the pairs
     ``pairs[idx[:cnt]]``, each capped at its own cap (cap_b (B,), cap_p (cnt,) [m]; d_pair
-    (cnt,) in the order of idx; ``core`` see :func:`pair_lb`): a search stops at its cap,
-    so items far from everything cost little. An item found within its ``tight_b`` /
-    ``tight_p`` [m] (half its sample spacing times its rate: it will be walked) is only
-    searched for contact further, and its value is then not a bound but some value in
-    (0, tight] (see :func:`body_tight` and :func:`planning.collision.kernels.body_pair`).
-    Returns False at the first item whose covers touch (the rest is then left unset)."""
-    K.world_spheres(q, C, joint, local, W, P, coarse0)
-    nbody = b_first.shape[0] - 1
-    for b in range(nbody):
+    (cnt,) in the order of idx; ``core`` see :func:`planning.collision.kernels.
+    pair_clearance`): a search stops at its cap, so items far from everything cost little.
+    An item found within its ``tight_b`` / ``tight_p`` [m] (half its sample spacing times its
+    rate: it will be walked) is only searched for contact further, and its value is then not
+    a bound but some value in (0, tight] (see :func:`planning.collision.kernels.
+    body_obstacle`). Returns False at the first item whose covers touch (the rest is then
+    left unset)."""
+    cov = m.covers
+    K.world_spheres(q, m.bodies.C, cov, W, P)
+    for b in range(cov.b_first.shape[0] - 1):
         if not mask[b]:
             continue
-        best = body_tight(W, P, joint, local, b, c_first, b_first, coarse0, bound0, otype,
-                          oinv, oparam, ocenter, orad, cap_b[b], tight_b[b])  # fmt: skip
+        best = K.body_obstacles(W, P, m, b, cap_b[b], tight_b[b])[0]
         if best <= 0.0:
             return False
         d_body[b] = best
     for k in range(cnt):
         p = idx[k]
-        cap = cap_p[k]
-        lb = -1.0
-        if K.has_table(pairs, p):
-            lb = pair_lb(q, pairs[p], core[p], cap, W, P, joint, local, c_first, b_first,
-                         coarse0, bound0)  # fmt: skip
-        if lb >= cap or K._far_pair(W, bound0 + pairs[p, 0], bound0 + pairs[p, 1], cap):
-            d_pair[k] = cap
-            continue
-        d = K.body_pair(W, P, joint, local, pairs[p, 0], pairs[p, 1], c_first, b_first,
-                        coarse0, bound0, cap, tight_p[k])  # fmt: skip
-        d = max(d, lb)
+        d = K.pair_clearance(q, m, p, W, P, cap_p[k], cap_p[k], tight_p[k], core[p])
         if d <= 0.0:
             return False
         d_pair[k] = d
     return True
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, _nrt=False)
 def _level(v):
     """Smallest L with 2**L >= v / (2 MARGIN): item grid 2**-L keeps v h / 2 <= MARGIN."""
     L = 0
@@ -250,9 +155,7 @@ def _level(v):
 
 
 @nb.njit(cache=True)
-def edge_free(qa, qb, rates, pair_rates, C, joint, local, c_first, b_first, coarse0,
-              bound0, body_joint, obs_mask, otype, oinv, oparam, ocenter, orad, pairs,
-              max_steps, res, stats):  # fmt: skip
+def edge_free(qa, qb, m, max_steps, stats):
     """True when the covers certify the segment qa -> qb.
 
     Each item (a body against the obstacles, or a self pair) x moves by at most v_x [m] per
@@ -272,15 +175,17 @@ def edge_free(qa, qb, rates, pair_rates, C, joint, local, c_first, b_first, coar
     sampled; elsewhere a positive table bound raises the pair's cover bound.
     stats[0..3] count sample checks, edges, edges walked and walk checks.
     """
+    cov = m.covers
+    pairs = m.pairs
     dof = qa.shape[0]
-    nbody = b_first.shape[0] - 1
+    nbody = cov.b_first.shape[0] - 1
     dq = np.abs(qb - qa)
-    v = rates @ dq
-    vp = pair_rates @ dq
+    v = m.bodies.rates @ dq
+    vp = m.bodies.pair_rates @ dq
     Lb = np.zeros(nbody, np.int64)
     Lmax = 0
     for b in range(nbody):
-        if obs_mask[b]:
+        if m.bodies.obs_mask[b]:
             Lb[b] = _level(v[b])
             Lmax = max(Lmax, Lb[b])
     Lp = np.empty(pairs.shape[0], np.int64)
@@ -289,8 +194,7 @@ def edge_free(qa, qb, rates, pair_rates, C, joint, local, c_first, b_first, coar
     npair = 0
     for p in range(pairs.shape[0]):
         Lp[p] = _level(vp[p])
-        m = K.table_min(qa, qb, pairs[p])
-        if m > 0.0:
+        if K.table_min(qa, qb, pairs[p]) > 0.0:
             if pairs.shape[1] <= 8 or pairs[p, 8] < 0:
                 continue
             core[p] = True
@@ -315,8 +219,8 @@ def edge_free(qa, qb, rates, pair_rates, C, joint, local, c_first, b_first, coar
     stats[1] += 1
     d_body = np.empty(nbody)
     d_pair = np.empty(npair)
-    W = np.empty((local.shape[0], 5))
-    P = np.empty((C.shape[0], 4, 4))
+    W = np.empty((cov.local.shape[0], 5))
+    P = np.empty((m.bodies.C.shape[0], 4, 4))
     q = np.empty(dof)
     mask = np.empty(nbody, np.bool_)
     N = 2**Lmax
@@ -327,7 +231,7 @@ def edge_free(qa, qb, rates, pair_rates, C, joint, local, c_first, b_first, coar
     walked = False
     for level in range(Lmax + 1):
         for b in range(nbody):
-            mask[b] = obs_mask[b] and Lb[b] >= level
+            mask[b] = m.bodies.obs_mask[b] and Lb[b] >= level
         cnt = 0
         while cnt < npair and Lp[perm[cnt]] >= level:
             cnt += 1
@@ -337,13 +241,10 @@ def edge_free(qa, qb, rates, pair_rates, C, joint, local, c_first, b_first, coar
             first, stride = N >> level, N >> (level - 1)
         for i in range(first, N + 1, stride):
             t = i / N
-            for j in range(dof):
-                q[j] = qa[j] + t * (qb[j] - qa[j])
+            WK.lerp(qa, qb, t, q)
             stats[0] += 1
-            if not item_distances(q, C, joint, local, c_first, b_first, coarse0, bound0,
-                                  mask, otype, oinv, oparam, ocenter, orad, pairs, perm, cnt,
-                                  core, cap_b, cap_ps, tight_b, tight_p, d_body, d_pair,
-                                  W, P):  # fmt: skip
+            if not item_distances(q, m, mask, perm, cnt, core, cap_b, cap_ps, tight_b, tight_p,
+                                  d_body, d_pair, W, P):  # fmt: skip
                 return False
             for x in range(nbody + cnt):
                 if x < nbody:
@@ -373,14 +274,11 @@ def edge_free(qa, qb, rates, pair_rates, C, joint, local, c_first, b_first, coar
                     continue
                 walked = True  # no room left: walk it now
                 k = item_walk(qa, qb, max(0.0, t - 0.5 * hx), min(1.0, t + 0.5 * hx), item,
-                              vx, max_steps, C, joint, local, c_first, b_first, coarse0,
-                              bound0, body_joint, otype, oinv, oparam, ocenter, orad,
-                              pairs, core, W, P, q)  # fmt: skip
+                              vx, max_steps, m, core, W, P, q)  # fmt: skip
                 if k < 0:
                     return False
                 stats[3] += k
-                for j in range(dof):  # item_walk used q: restore this sample
-                    q[j] = qa[j] + t * (qb[j] - qa[j])
+                WK.lerp(qa, qb, t, q)  # item_walk used q: restore this sample
     if nt == 0 and not walked:
         return True
     stats[2] += 1
@@ -394,9 +292,7 @@ def edge_free(qa, qb, rates, pair_rates, C, joint, local, c_first, b_first, coar
             vx = vp[x - nbody]
             hx = 2.0 ** -Lp[x - nbody]
         c = item_walk(qa, qb, max(0.0, t - 0.5 * hx), min(1.0, t + 0.5 * hx), x, vx,
-                      max_steps, C, joint, local, c_first, b_first, coarse0, bound0,
-                      body_joint, otype, oinv, oparam, ocenter, orad, pairs, core, W, P,
-                      q)  # fmt: skip
+                      max_steps, m, core, W, P, q)  # fmt: skip
         if c < 0:
             return False
         stats[3] += c

@@ -24,8 +24,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from planning.collision.sphere_rrt import cover_bounds
-
 log = logging.getLogger(__name__)
 
 
@@ -122,13 +120,13 @@ def escape(
     """
     opt = options or EscapeOptions()
     q = np.asarray(q, dtype=float)
-    if not opt.force and cover_bounds(checker, q[None], opt.clearance)[0] >= opt.clearance:
+    if not opt.force and checker.cover_bounds(q[None], opt.clearance)[0] >= opt.clearance:
         return Escape(q, False)
     rng = np.random.default_rng(seed)
     Q = _candidates(checker, q, opt, rng)
     if len(Q) == 0:
         return None
-    ok = cover_bounds(checker, Q, opt.clearance) >= opt.clearance
+    ok = checker.cover_bounds(Q, opt.clearance) >= opt.clearance
     Q = Q[ok]
     order = np.argsort(np.linalg.norm(Q - q, axis=1), kind="stable")
     for c in Q[order[: opt.tries]]:

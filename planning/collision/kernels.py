@@ -1,22 +1,15 @@
-"""Numba kernels of the sphere screen: chain FK, sphere-to-primitive distances, edge walking.
+"""Numba kernels of the sphere screen: chain FK, sphere-to-primitive distances, state bounds.
 
 All distances are signed lower bounds on the exact distances (the covers contain the bodies).
-Each body has a bounding sphere, coarse spheres, and fine spheres; a coarse sphere contains its
-fine spheres, so pruning by coarse distance never misses a closer fine pair.
-
-Packed model (``geo`` tuple): ``C`` (dof+1, 4, 4) chain constants; ``local`` (S, 4) every
-sphere (fine, then coarse, then bounding) in its prefix frame; ``joint`` (S,) prefix index;
-``c_first`` (NC+1,) fine index range of each coarse sphere (coarse index k is sphere
-``coarse0 + k``); ``b_first`` (B+1,) coarse index range of each body; ``bound0``: index of the
-first bounding sphere; ``coarse0``.
-Obstacle types: 0 box (half extents p0..p2), 1 sphere (radius p0), 2 cylinder (radius p0,
-half length p1), 3 capsule (radius p0, half length p1), 4 half-space (local z <= 0).
-``oinv`` holds X_OB (base -> obstacle frame) per obstacle.
-``pairs`` rows (P, >= 2): bodies a, b, and optionally the pair's clearance table (column 2 its
+Every kernel takes the checker's :class:`planning.collision.records.CoverModel` ``m`` whole
+(covers, obstacles, pair rows; see that module) and scratch arrays ``W`` (S, 5): sphere
+centres in B and radii, column 4 flags a coarse sphere whose fine spheres are placed, and
+``P`` (dof+1, 4, 4): the prefix frames at the current configuration.
+Pair rows (P, >= 2): bodies a, b, and optionally the pair's clearance table (column 2 its
 joint's index in q, -1 none; column 3 its cell count n; columns 4-8 a residual sphere's holder
 body, centre and radius [nm], radius -1 none; then n lower bounds [nm], see
 :mod:`planning.collision.pair_tables`); a positive :func:`pair_bound` replaces or raises
-the cover bound of the pair.
+the cover bound of the pair. The edge walks are in :mod:`planning.collision.walk`.
 """
 
 from __future__ import annotations
@@ -26,12 +19,19 @@ import math
 import numba as nb
 import numpy as np
 
-BOX, SPHERE, CYLINDER, CAPSULE, HALFSPACE = 0, 1, 2, 3, 4
+from arm.numba_cache import refresh
+from planning.collision import records as R
+
+refresh(__file__, [R.__file__])  # the kernels compile the record types in (see arm.numba_cache)
+
+HALFSPACE = int(R.ObstacleType.HALFSPACE)
+# Kernels that allocate nothing are compiled without numba's reference counting (``_nrt=False``,
+# numba's own switch for that): reading a record's arrays or a row view would otherwise cost
+# an atomic count per access, which measured 2x on the obstacle bounds of a state check.
 TABLE0 = 9  # first bound column of a pair row (planning.collision.pair_tables.HEAD)
-PAIR_CAP = 0.04  # [m] self-pair searches stop here (the bound then is PAIR_CAP)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, _nrt=False)
 def table_bound(q, row):
     """The clearance table's lower bound [m] of a pair at q (-1 without a table)."""
     if row.shape[0] < 4 or row[2] < 0:
@@ -43,7 +43,7 @@ def table_bound(q, row):
     return row[TABLE0 + k] * 1e-9
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, _nrt=False)
 def table_interval(qa, qb, row):
     """The table's smallest bound [m] over the cells its joint sweeps along qa -> qb (-1
     without a table): a positive value proves the pair that far apart along the whole edge."""
@@ -52,7 +52,7 @@ def table_interval(qa, qb, row):
     return table_min(qa, qb, row)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, _nrt=False)
 def table_min(qa, qb, row):
     """The table's smallest bound [m] over the cells its joint sweeps along qa -> qb (-1
     without a table), ignoring a residual sphere (for a row with one: the pair less its
@@ -79,40 +79,39 @@ def table_min(qa, qb, row):
     return best * 1e-9
 
 
-@nb.njit(cache=True)
-def residual_bound(row, W, P, joint, local, c_first, b_first, coarse0, bound0, best):
+@nb.njit(cache=True, _nrt=False)
+def residual_bound(row, W, P, cov, best):
     """min(best, cover bound of the distance between a pair row's residual sphere and the
     other body of the pair); needs that body's coarse and bounding spheres placed in W."""
     h = row[4]
     other = row[1] if h == row[0] else row[0]
-    M = P[joint[bound0 + h]]
+    M = P[cov.joint[cov.bound0 + h]]
     x, y, z = row[5] * 1e-9, row[6] * 1e-9, row[7] * 1e-9
     cx = M[0, 0] * x + M[0, 1] * y + M[0, 2] * z + M[0, 3]
     cy = M[1, 0] * x + M[1, 1] * y + M[1, 2] * z + M[1, 3]
     cz = M[2, 0] * x + M[2, 1] * y + M[2, 2] * z + M[2, 3]
     r = row[8] * 1e-9
-    k = bound0 + other
-    if (
-        math.sqrt((W[k, 0] - cx) ** 2 + (W[k, 1] - cy) ** 2 + (W[k, 2] - cz) ** 2) - r - W[k, 3]
-        >= best
-    ):
+    if _to_point(W, cov.bound0 + other, cx, cy, cz, r) >= best:
         return best
-    for c in range(b_first[other], b_first[other + 1]):
-        s = coarse0 + c
-        if (
-            math.sqrt((W[s, 0] - cx) ** 2 + (W[s, 1] - cy) ** 2 + (W[s, 2] - cz) ** 2) - r - W[s, 3]
-            >= best
-        ):
+    joint, local, c_first, coarse0 = cov.joint, cov.local, cov.c_first, cov.coarse0
+    for c in range(cov.b_first[other], cov.b_first[other + 1]):
+        if _to_point(W, coarse0 + c, cx, cy, cz, r) >= best:
             continue
         _fine(W, P, joint, local, c_first, coarse0, c)
         for f in range(c_first[c], c_first[c + 1]):
-            d = math.sqrt((W[f, 0] - cx) ** 2 + (W[f, 1] - cy) ** 2 + (W[f, 2] - cz) ** 2)
-            d = d - r - W[f, 3]
+            d = _to_point(W, f, cx, cy, cz, r)
             if d < best:
                 best = d
                 if best <= 0.0:
                     return best
     return best
+
+
+@nb.njit(cache=True, inline="always")
+def _to_point(W, s, x, y, z, r):
+    """Distance [m] between sphere s and the sphere of radius r at (x, y, z) (negative when
+    they overlap)."""
+    return math.sqrt((W[s, 0] - x) ** 2 + (W[s, 1] - y) ** 2 + (W[s, 2] - z) ** 2) - r - W[s, 3]
 
 
 @nb.njit(cache=True, inline="always")
@@ -122,52 +121,75 @@ def has_table(pairs, p):
     return pairs.shape[1] > 3 and pairs[p, 2] >= 0
 
 
-@nb.njit(cache=True)
-def pair_bound(q, row, W, P, joint, local, c_first, b_first, coarse0, bound0):
+@nb.njit(cache=True, _nrt=False)
+def pair_bound(q, row, W, P, cov):
     """A lower bound [m] of a pair's distance at q from its table (and residual sphere);
     -1 without a table. Needs the pair's coarse and bounding spheres placed in W."""
     lb = table_bound(q, row)
     if lb > 0.0 and row.shape[0] > 8 and row[8] >= 0:
-        lb = residual_bound(row, W, P, joint, local, c_first, b_first, coarse0, bound0, lb)
+        lb = residual_bound(row, W, P, cov, lb)
     return lb
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, _nrt=False)
+def pair_clearance(q, m, p, W, P, skip, cap, tight, core):
+    """Lower bound [m] of self pair p's distance at q from its table and covers, searched up
+    to ``cap``: ``skip`` when the table or the bounding spheres already prove it >= ``skip``.
+    ``tight`` as in :func:`body_pair`; ``core``: the table proves the pair less its residual
+    sphere apart along a whole edge, so only the residual sphere's bound (capped at ``cap``)
+    counts from the table."""
+    cov = m.covers
+    pairs = m.pairs
+    lb = -1.0
+    if has_table(pairs, p):
+        if core:
+            lb = residual_bound(pairs[p], W, P, cov, cap)
+        else:
+            lb = pair_bound(q, pairs[p], W, P, cov)
+    a, b = pairs[p, 0], pairs[p, 1]
+    if lb >= skip or _far_pair(W, cov.bound0 + a, cov.bound0 + b, skip):
+        return skip
+    d = body_pair(W, P, cov, a, b, cap, tight)
+    return max(d, lb)
+
+
+@nb.njit(cache=True, _nrt=False)
 def prefix_frames(q, C, out):
-    """out[j] = P_j(q) (joint j's prefix frame in B), out[0] = identity. C: (dof+1, 4, 4)."""
+    """out[j] = P_j(q) (joint j's prefix frame in B), out[0] = identity. C: (dof+1, 4, 4).
+
+    P_{j+1} = P_j C_j Rz(q_{j+1}) (P_0 C_0 = C_0), products hand-written in place: no BLAS
+    call per 4x4 product and no allocation."""
     dof = q.shape[0]
     for r in range(4):
         for k in range(4):
             out[0, r, k] = 1.0 if r == k else 0.0
-    M = C[0].copy()
-    N = np.empty((4, 4))
+            out[1, r, k] = C[0, r, k]
     for j in range(dof):
+        if j > 0:  # out[j+1] <- out[j] C[j]
+            for r in range(4):
+                for k in range(4):
+                    out[j + 1, r, k] = (
+                        out[j, r, 0] * C[j, 0, k]
+                        + out[j, r, 1] * C[j, 1, k]
+                        + out[j, r, 2] * C[j, 2, k]
+                        + out[j, r, 3] * C[j, 3, k]
+                    )
         c = math.cos(q[j])
         s = math.sin(q[j])
         for r in range(4):
-            x0 = M[r, 0]
-            x1 = M[r, 1]
-            M[r, 0] = x0 * c + x1 * s
-            M[r, 1] = -x0 * s + x1 * c
-        out[j + 1] = M
-        if j + 1 < dof:  # M <- M C[j+1] (hand-written: no BLAS call per 4x4 product)
-            for r in range(4):
-                for k in range(4):
-                    N[r, k] = (
-                        M[r, 0] * C[j + 1, 0, k]
-                        + M[r, 1] * C[j + 1, 1, k]
-                        + M[r, 2] * C[j + 1, 2, k]
-                        + M[r, 3] * C[j + 1, 3, k]
-                    )
-            M[:, :] = N
+            x0 = out[j + 1, r, 0]
+            x1 = out[j + 1, r, 1]
+            out[j + 1, r, 0] = x0 * c + x1 * s
+            out[j + 1, r, 1] = -x0 * s + x1 * c
 
 
-@nb.njit(cache=True)
-def point_distance(px, py, pz, t, oinv, prm):
-    """Signed distance from a point (in B) to obstacle with type t, X_OB ``oinv``, params."""
-    x = oinv[0, 0] * px + oinv[0, 1] * py + oinv[0, 2] * pz + oinv[0, 3]
-    y = oinv[1, 0] * px + oinv[1, 1] * py + oinv[1, 2] * pz + oinv[1, 3]
-    z = oinv[2, 0] * px + oinv[2, 1] * py + oinv[2, 2] * pz + oinv[2, 3]
+@nb.njit(cache=True, _nrt=False)
+def point_distance(px, py, pz, t, X_OB, prm):
+    """Signed distance [m] from a point p_B (in B) to an obstacle of type t
+    (:class:`planning.collision.records.ObstacleType`) with pose ``X_OB`` and parameters."""
+    x = X_OB[0, 0] * px + X_OB[0, 1] * py + X_OB[0, 2] * pz + X_OB[0, 3]
+    y = X_OB[1, 0] * px + X_OB[1, 1] * py + X_OB[1, 2] * pz + X_OB[1, 3]
+    z = X_OB[2, 0] * px + X_OB[2, 1] * py + X_OB[2, 2] * pz + X_OB[2, 3]
     if t == 0:
         dx = abs(x) - prm[0]
         dy = abs(y) - prm[1]
@@ -191,8 +213,10 @@ def point_distance(px, py, pz, t, oinv, prm):
     return z
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, _nrt=False)
 def _place(W, P, joint, local, s):
+    # the inner helpers take arrays, not records: a record argument of a call that is not
+    # inlined is passed field by field, which costs more than the work here
     M = P[joint[s]]
     x, y, z = local[s, 0], local[s, 1], local[s, 2]
     W[s, 0] = M[0, 0] * x + M[0, 1] * y + M[0, 2] * z + M[0, 3]
@@ -201,18 +225,28 @@ def _place(W, P, joint, local, s):
     W[s, 3] = local[s, 3]
 
 
-@nb.njit(cache=True)
-def world_spheres(q, C, joint, local, W, P, coarse0):
-    """Coarse and bounding sphere centres in B (W rows >= coarse0, from local (S, 4) in their
-    prefix frames); fine spheres are placed on demand by :func:`_fine` (W[:, 4] flags a
-    coarse sphere whose fine spheres are placed)."""
+@nb.njit(cache=True, _nrt=False)
+def world_spheres(q, C, cov, W, P):
+    """Coarse and bounding sphere centres in B (W rows >= coarse0) at q (chain constants C);
+    fine spheres are placed on demand by :func:`_fine`."""
     prefix_frames(q, C, P)
-    for s in range(coarse0, local.shape[0]):
+    joint, local = cov.joint, cov.local
+    for s in range(cov.coarse0, local.shape[0]):
         _place(W, P, joint, local, s)
         W[s, 4] = 0.0
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, _nrt=False)
+def place_body(W, P, cov, b):
+    """Place body b's bounding and coarse spheres at the frames P (fine ones on demand)."""
+    joint, local, coarse0 = cov.joint, cov.local, cov.coarse0
+    _place(W, P, joint, local, cov.bound0 + b)
+    for c in range(cov.b_first[b], cov.b_first[b + 1]):
+        _place(W, P, joint, local, coarse0 + c)
+        W[coarse0 + c, 4] = 0.0
+
+
+@nb.njit(cache=True, _nrt=False)
 def _fine(W, P, joint, local, c_first, coarse0, c):
     """Place the fine spheres of coarse sphere c (once per configuration)."""
     if W[coarse0 + c, 4] == 0.0:
@@ -221,15 +255,15 @@ def _fine(W, P, joint, local, c_first, coarse0, c):
         W[coarse0 + c, 4] = 1.0
 
 
-@nb.njit(cache=True)
-def place_all(q, C, joint, local, W, P, coarse0, c_first):
+@nb.njit(cache=True, _nrt=False)
+def place_all(q, C, cov, W, P):
     """Every sphere placed (for callers that read W directly)."""
-    world_spheres(q, C, joint, local, W, P, coarse0)
-    for c in range(c_first.shape[0] - 1):
-        _fine(W, P, joint, local, c_first, coarse0, c)
+    world_spheres(q, C, cov, W, P)
+    for c in range(cov.c_first.shape[0] - 1):
+        _fine(W, P, cov.joint, cov.local, cov.c_first, cov.coarse0, c)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, _nrt=False)
 def _ss(W, i, j):
     dx = W[i, 0] - W[j, 0]
     dy = W[i, 1] - W[j, 1]
@@ -250,14 +284,14 @@ def _apart(W, i, j, best):
 
 
 @nb.njit(cache=True, inline="always")
-def _far(W, k, o, ocenter, orad, otype, best):
+def _far(W, k, o, kind, centre, radius, best):
     """True when bounding sphere k is certainly at least ``best`` from obstacle o (centre test)."""
-    if otype[o] == 4:
+    if kind[o] == HALFSPACE:
         return False
-    dx = W[k, 0] - ocenter[o, 0]
-    dy = W[k, 1] - ocenter[o, 1]
-    dz = W[k, 2] - ocenter[o, 2]
-    return math.sqrt(dx * dx + dy * dy + dz * dz) - W[k, 3] - orad[o] >= best
+    dx = W[k, 0] - centre[o, 0]
+    dy = W[k, 1] - centre[o, 1]
+    dz = W[k, 2] - centre[o, 2]
+    return math.sqrt(dx * dx + dy * dy + dz * dz) - W[k, 3] - radius[o] >= best
 
 
 @nb.njit(cache=True, inline="always")
@@ -269,63 +303,80 @@ def _far_pair(W, ka, kb, best):
     return math.sqrt(dx * dx + dy * dy + dz * dz) - W[ka, 3] - W[kb, 3] >= best
 
 
-@nb.njit(cache=True)
-def body_obstacle(
-    W,
-    P,
-    joint,
-    local,
-    b,
-    o,
-    c_first,
-    b_first,
-    coarse0,
-    bound0,
-    otype,
-    oinv,
-    oparam,
-    ocenter,
-    orad,
-    best,
-):
-    """min(best, lower bound of the distance between body b and obstacle o)."""
-    k = bound0 + b
-    if otype[o] != 4:
-        dx = W[k, 0] - ocenter[o, 0]
-        dy = W[k, 1] - ocenter[o, 1]
-        dz = W[k, 2] - ocenter[o, 2]
-        if math.sqrt(dx * dx + dy * dy + dz * dz) - W[k, 3] - orad[o] >= best:
-            return best
-    if point_distance(W[k, 0], W[k, 1], W[k, 2], otype[o], oinv[o], oparam[o]) - W[k, 3] >= best:
-        return best
-    for c in range(b_first[b], b_first[b + 1]):
-        s = coarse0 + c
-        if (
-            point_distance(W[s, 0], W[s, 1], W[s, 2], otype[o], oinv[o], oparam[o]) - W[s, 3]
-            >= best
-        ):
+@nb.njit(cache=True, inline="always")
+def _sphere_obstacle(W, s, t, X_OB, prm):
+    return point_distance(W[s, 0], W[s, 1], W[s, 2], t, X_OB, prm) - W[s, 3]
+
+
+@nb.njit(cache=True, _nrt=False)
+def body_obstacle(W, P, cov, obs, b, o, best, thr, tight):
+    """(min(best, lower bound of the distance between body b and obstacle o), threshold).
+
+    Spheres at least ``thr`` from o are pruned (``thr`` = ``best`` for the plain bound).
+    With ``tight`` > 0 [m], once a sphere within ``tight`` is found (the caller only needs
+    contact from no contact there) the search prunes at contact (the threshold returned is
+    then 1e-9), and the value returned is then some value <= ``tight``: > 0 when free, <= 0
+    at contact. Needs b's coarse and bounding spheres placed in W."""
+    joint, local, c_first, coarse0 = cov.joint, cov.local, cov.c_first, cov.coarse0
+    k = cov.bound0 + b
+    t, X_OB, prm = obs.kind[o], obs.X_OB[o], obs.param[o]
+    if _far(W, k, o, obs.kind, obs.centre, obs.radius, thr):
+        return best, thr
+    if _sphere_obstacle(W, k, t, X_OB, prm) >= thr:
+        return best, thr
+    for c in range(cov.b_first[b], cov.b_first[b + 1]):
+        if _sphere_obstacle(W, coarse0 + c, t, X_OB, prm) >= thr:
             continue
         _fine(W, P, joint, local, c_first, coarse0, c)
         for f in range(c_first[c], c_first[c + 1]):
-            d = point_distance(W[f, 0], W[f, 1], W[f, 2], otype[o], oinv[o], oparam[o]) - W[f, 3]
+            d = _sphere_obstacle(W, f, t, X_OB, prm)
             if d < best:
                 best = d
                 if best <= 0.0:
-                    return best
-    return best
+                    return best, thr
+                thr = 1e-9 if best <= tight else best
+    return best, thr
 
 
-@nb.njit(cache=True)
-def body_pair(W, P, joint, local, a, b, c_first, b_first, coarse0, bound0, best, tight):
+@nb.njit(cache=True, _nrt=False)
+def body_obstacles(W, P, m, b, cap, tight):
+    """(lower bound of body b's distance to every obstacle, capped at ``cap`` [m], nearest
+    obstacle or -1); stops at contact; ``tight`` as in :func:`body_obstacle`."""
+    best = cap
+    thr = cap
+    arg = -1
+    obs = m.obstacles
+    k = m.covers.bound0 + b
+    for o in range(obs.kind.shape[0]):
+        if _far(W, k, o, obs.kind, obs.centre, obs.radius, thr):
+            continue  # (body_obstacle tests it too: this saves the call)
+        d, thr = body_obstacle(W, P, m.covers, obs, b, o, best, thr, tight)
+        if d < best:
+            best = d
+            arg = o
+            if best <= 0.0:
+                break
+    return best, arg
+
+
+@nb.njit(cache=True, _nrt=False)
+def body_pair(W, P, cov, a, b, best, tight):
     """min(best, lower bound of the distance between bodies a and b); stops at contact.
 
     With ``tight`` > 0 [m], once a sphere pair within ``tight`` is found (the caller only
     needs to know contact from no contact there) the search prunes at contact, and the value
     returned is then some value <= ``tight``: > 0 when free, <= 0 at contact. ``tight`` = 0:
     the plain bound."""
+    joint, local, c_first, b_first, coarse0 = (
+        cov.joint,
+        cov.local,
+        cov.c_first,
+        cov.b_first,
+        cov.coarse0,
+    )
     thr = best
-    ka = bound0 + a
-    kb = bound0 + b
+    ka = cov.bound0 + a
+    kb = cov.bound0 + b
     if _ss(W, ka, kb) >= thr:
         return best
     for ca in range(b_first[a], b_first[a + 1]):
@@ -353,526 +404,91 @@ def body_pair(W, P, joint, local, a, b, c_first, b_first, coarse0, bound0, best,
     return best
 
 
-@nb.njit(cache=True)
-def body_distances(
-    q,
-    C,
-    joint,
-    local,
-    c_first,
-    b_first,
-    coarse0,
-    bound0,
-    obs_mask,
-    otype,
-    oinv,
-    oparam,
-    ocenter,
-    orad,
-    pairs,
-    cap,
-    d_body,
-    o_body,
-    d_pair,
-    W,
-    P,
-):
+@nb.njit(cache=True, _nrt=False)
+def body_distances(q, m, cap, d_body, o_body, d_pair, W, P):
     """Lower bounds of each body's distance to the obstacles and of each self pair's distance.
 
     Distances are capped at ``cap`` [m] and a bound stops improving once it reaches contact
-    (<= 0). ``obs_mask`` (B,) False skips a body against obstacles (the fixed base, decided
-    once, exactly). Writes d_body (B,), o_body (B,) nearest obstacle (-1 none), d_pair (P,).
-    Returns True when every bound is positive (the state is certainly free).
+    (<= 0). Bodies with ``obs_mask`` False are not checked against obstacles (the fixed base,
+    decided once, exactly): their bound is ``cap``. Writes d_body (B,), o_body (B,) nearest
+    obstacle (-1 none), d_pair (P,). Returns True when every bound is positive (the state is
+    certainly free).
     """
-    world_spheres(q, C, joint, local, W, P, coarse0)
-    nbody = b_first.shape[0] - 1
+    cov = m.covers
+    world_spheres(q, m.bodies.C, cov, W, P)
     free = True
-    for b in range(nbody):
-        best = cap
-        arg = -1
-        if obs_mask[b]:
-            for o in range(otype.shape[0]):
-                if _far(W, bound0 + b, o, ocenter, orad, otype, best):
-                    continue
-                d = body_obstacle(
-                    W,
-                    P,
-                    joint,
-                    local,
-                    b,
-                    o,
-                    c_first,
-                    b_first,
-                    coarse0,
-                    bound0,
-                    otype,
-                    oinv,
-                    oparam,
-                    ocenter,
-                    orad,
-                    best,
-                )
-                if d < best:
-                    best = d
-                    arg = o
-                    if best <= 0.0:
-                        break
+    for b in range(cov.b_first.shape[0] - 1):
+        best, arg = cap, -1
+        if m.bodies.obs_mask[b]:
+            best, arg = body_obstacles(W, P, m, b, cap, 0.0)
         d_body[b] = best
         o_body[b] = arg
         if best <= 0.0:
             free = False
-    for p in range(pairs.shape[0]):
-        lb = -1.0
-        if has_table(pairs, p):
-            lb = pair_bound(q, pairs[p], W, P, joint, local, c_first, b_first, coarse0, bound0)
-        if lb >= cap or _far_pair(W, bound0 + pairs[p, 0], bound0 + pairs[p, 1], cap):
-            d_pair[p] = cap
-            continue
-        d = body_pair(W, P, joint, local, pairs[p, 0], pairs[p, 1], c_first, b_first, coarse0,
-                      bound0, cap, 0.0)  # fmt: skip
-        d = max(d, lb)
-        d_pair[p] = d
-        if d <= 0.0:
+    for p in range(m.pairs.shape[0]):
+        d_pair[p] = pair_clearance(q, m, p, W, P, cap, cap, 0.0, False)
+        if d_pair[p] <= 0.0:
             free = False
     return free
 
 
-@nb.njit(cache=True)
-def state_free(q, C, joint, local, c_first, b_first, coarse0, bound0, obs_mask, otype, oinv,
-               oparam, ocenter, orad, pairs, W, P):  # fmt: skip
+@nb.njit(cache=True, _nrt=False)
+def state_free(q, m, W, P):
     """True when the covers (and the pairs' clearance tables) prove q collision-free: the
     verdict of :func:`body_distances` with a zero cap, returned at the first contact (the
     planners' state check; most sampled states collide)."""
-    world_spheres(q, C, joint, local, W, P, coarse0)
-    nbody = b_first.shape[0] - 1
-    for b in range(nbody - 1, -1, -1):  # distal bodies first: they meet obstacles most
-        if not obs_mask[b]:
-            continue
-        for o in range(otype.shape[0]):
-            if _far(W, bound0 + b, o, ocenter, orad, otype, 1e-9):
-                continue
-            d = body_obstacle(W, P, joint, local, b, o, c_first, b_first, coarse0, bound0,
-                              otype, oinv, oparam, ocenter, orad, 1e-9)  # fmt: skip
-            if d <= 0.0:
-                return False
-    for p in range(pairs.shape[0]):
-        if (
-            has_table(pairs, p)
-            and pair_bound(q, pairs[p], W, P, joint, local, c_first, b_first, coarse0, bound0) > 0.0
-        ):
-            continue
-        if _far_pair(W, bound0 + pairs[p, 0], bound0 + pairs[p, 1], 1e-9):
-            continue
-        d = body_pair(W, P, joint, local, pairs[p, 0], pairs[p, 1], c_first, b_first, coarse0,
-                      bound0, 1e-9, 0.0)  # fmt: skip
-        if d <= 0.0:
+    cov = m.covers
+    world_spheres(q, m.bodies.C, cov, W, P)
+    for b in range(cov.b_first.shape[0] - 2, -1, -1):  # distal bodies first: they meet most
+        if m.bodies.obs_mask[b] and body_obstacles(W, P, m, b, 1e-9, 0.0)[0] <= 0.0:
+            return False
+    for p in range(m.pairs.shape[0]):
+        if pair_clearance(q, m, p, W, P, 1e-9, 1e-9, 0.0, False) <= 0.0:
             return False
     return True
 
 
 @nb.njit(cache=True)
-def state_bounds(Q, cap, C, joint, local, c_first, b_first, coarse0, bound0, obs_mask,
-                 otype, oinv, oparam, ocenter, orad, pairs, out):  # fmt: skip
+def state_bounds(Q, cap, m, out):
     """out[i]: smallest cover bound of state Q[i] over bodies and self pairs, capped at
     ``cap`` [m] (a lower bound of the exact clearance; <= 0: the covers touch)."""
-    nbody = b_first.shape[0] - 1
+    cov = m.covers
+    nbody = cov.b_first.shape[0] - 1
     d_body = np.empty(nbody)
     o_body = np.empty(nbody, np.int64)
-    d_pair = np.empty(pairs.shape[0])
-    W = np.empty((local.shape[0], 5))
-    P = np.empty((C.shape[0], 4, 4))
+    d_pair = np.empty(m.pairs.shape[0])
+    W = np.empty((cov.local.shape[0], 5))
+    P = np.empty((m.bodies.C.shape[0], 4, 4))
     for i in range(Q.shape[0]):
-        body_distances(Q[i], C, joint, local, c_first, b_first, coarse0, bound0, obs_mask,
-                         otype, oinv, oparam, ocenter, orad, pairs, cap, d_body, o_body,
-                         d_pair, W, P)  # fmt: skip
-        m = cap
-        for b in range(nbody):
-            if obs_mask[b] and d_body[b] < m:
-                m = d_body[b]
-        for p in range(pairs.shape[0]):
-            if d_pair[p] < m:
-                m = d_pair[p]
-        out[i] = m
+        body_distances(Q[i], m, cap, d_body, o_body, d_pair, W, P)
+        out[i] = min(cap, d_body.min() if nbody else cap, d_pair.min() if d_pair.size else cap)
 
 
 @nb.njit(cache=True)
-def _step_of(d, v, A, S):
-    """Largest certified parameter step for bound d [m]: the better of the static bound
-    (displacement <= v s) and the local one (displacement <= A (exp(S s) - 1) / S)."""
-    if d <= 0.0:
-        return d / max(v, 1e-12)
-    s1 = d / max(v, 1e-12)
-    if A > 1e-12 and S > 1e-12:
-        s2 = math.log1p(d * S / A) / S
-        if s2 > s1:
-            return s2
-    elif A <= 1e-12:
-        return 1e9
-    return s1
-
-
-@nb.njit(cache=True)
-def _cap_of(step, v, A, S):
-    """The bound d at which :func:`_step_of` equals ``step`` (larger d cannot limit)."""
-    c1 = step * max(v, 1e-12)
-    if A > 1e-12 and S > 1e-12:
-        c2 = A * math.expm1(step * S) / S
-        return min(c1, c2)
-    return c1
-
-
-@nb.njit(cache=True)
-def local_rates(W, P, bound0, body_joint, dq, lo, A, S, b):
-    """Local motion constants of body b for joints lo+1..J_b (lo = 0: all joints).
-
-    A = sum_i (dist(c_b, axis_i) + R_b) |dq_i| with the bounding sphere (c_b, R_b) and the
-    axes at the current configuration, S = sum_i |dq_i|. The distance of any point of b to
-    axis i grows by at most the displacement h itself, so h' <= A + S h and, by Gronwall,
-    h(s) <= A (exp(S s) - 1) / S over a parameter step s.
-    """
-    k = bound0 + b
-    a = 0.0
-    ss = 0.0
-    for i in range(lo + 1, body_joint[b] + 1):
-        ox = W[k, 0] - P[i, 0, 3]
-        oy = W[k, 1] - P[i, 1, 3]
-        oz = W[k, 2] - P[i, 2, 3]
-        zx = P[i, 0, 2]
-        zy = P[i, 1, 2]
-        zz = P[i, 2, 2]
-        t = ox * zx + oy * zy + oz * zz
-        rx = ox - t * zx
-        ry = oy - t * zy
-        rz = oz - t * zz
-        r = math.sqrt(rx * rx + ry * ry + rz * rz) + W[k, 3]
-        a += r * dq[i - 1]
-        ss += dq[i - 1]
-    A[0] = a
-    S[0] = ss
-
-
-@nb.njit(cache=True)
-def walk_point(
-    q,
-    dq,
-    v,
-    vp,
-    max_step,
-    C,
-    joint,
-    local,
-    c_first,
-    b_first,
-    coarse0,
-    bound0,
-    body_joint,
-    obs_mask,
-    otype,
-    oinv,
-    oparam,
-    ocenter,
-    orad,
-    pairs,
-    over_b,
-    over_p,
-    W,
-    P,
-    out,
-):
-    """The certified step from configuration q along an edge qa -> qb (dq = |qb - qa|).
-
-    Every body b (pair p) is free over a parameter step that keeps its displacement (relative
-    displacement) below its clearance bound d; two displacement bounds are used, the static
-    one ``v s`` (v from :func:`motion_rates`) and the local one of :func:`local_rates`,
-    whichever allows more. The step is the minimum over bodies and pairs, at most
-    ``max_step``. Bounds are only computed as far as needed (a body whose bound exceeds what
-    the current step needs cannot limit). ``over_b`` / ``over_p`` hold exact distances that
-    replace the cover bounds (NaN: none).
-
-    out (4,): [step, kind (0 body, 1 pair, -1 none), index, limiting bound [m]].
-    """
-    world_spheres(q, C, joint, local, W, P, coarse0)
-    nbody = b_first.shape[0] - 1
-    step = max_step
-    kind = -1
-    index = -1
-    lim = 1e9
-    A = np.empty(1)
-    S = np.empty(1)
-    for b in range(nbody):
-        if not obs_mask[b]:
-            continue
-        local_rates(W, P, bound0, body_joint, dq, 0, A, S, b)
-        if not math.isnan(over_b[b]):
-            d = over_b[b]
-        else:
-            cap = _cap_of(step, v[b], A[0], S[0])
-            d = cap
-            for o in range(otype.shape[0]):
-                if _far(W, bound0 + b, o, ocenter, orad, otype, d):
-                    continue
-                d = body_obstacle(
-                    W,
-                    P,
-                    joint,
-                    local,
-                    b,
-                    o,
-                    c_first,
-                    b_first,
-                    coarse0,
-                    bound0,
-                    otype,
-                    oinv,
-                    oparam,
-                    ocenter,
-                    orad,
-                    d,
-                )
-                if d <= 0.0:
-                    break
-            if d >= cap:
-                continue
-        sb = _step_of(d, v[b], A[0], S[0])
-        if sb < step:
-            step = sb
-            kind = 0
-            index = b
-            lim = d
-    for p in range(pairs.shape[0]):
-        a_ = pairs[p, 0]
-        b_ = pairs[p, 1]
-        if body_joint[a_] > body_joint[b_]:
-            a_, b_ = b_, a_
-        local_rates(W, P, bound0, body_joint, dq, body_joint[a_], A, S, b_)
-        if not math.isnan(over_p[p]):
-            d = over_p[p]
-        else:
-            need = _cap_of(step, vp[p], A[0], S[0])
-            cap = min(need, PAIR_CAP)
-            lb = -1.0
-            if has_table(pairs, p):
-                lb = pair_bound(q, pairs[p], W, P, joint, local, c_first, b_first, coarse0, bound0)
-            if lb >= need or _far_pair(W, bound0 + pairs[p, 0], bound0 + pairs[p, 1], need):
-                continue
-            d = body_pair(W, P, joint, local, pairs[p, 0], pairs[p, 1], c_first, b_first, coarse0,
-                          bound0, cap, 0.0)  # fmt: skip
-            if d >= need:
-                continue
-            d = max(min(d, cap), lb)  # a search limited to PAIR_CAP still gives a lower bound
-        sp = _step_of(d, vp[p], A[0], S[0])
-        if sp < step:
-            step = sp
-            kind = 1
-            index = p
-            lim = d
-    out[0] = step
-    out[1] = kind
-    out[2] = index
-    out[3] = lim
-
-
-@nb.njit(cache=True)
-def walk_edge(
-    qa,
-    qb,
-    rates,
-    pair_rates,
-    C,
-    joint,
-    local,
-    c_first,
-    b_first,
-    coarse0,
-    bound0,
-    body_joint,
-    obs_mask,
-    otype,
-    oinv,
-    oparam,
-    ocenter,
-    orad,
-    pairs,
-    min_step_clearance,
-    max_steps,
-    result,
-):
-    """Certify the straight segment qa -> qb with the covers, walking from both ends.
-
-    At a checked configuration q(t), every q(t') with |t' - t| <= step is collision-free,
-    where step = min(d_b / v_b, d_ab / v_ab) (see :func:`walk_point`);
-    v_b = sum_j rates[b, j] |qb_j - qa_j| bounds how far any point of body b moves per unit t
-    and v_ab = sum_j pair_rates[p, j] |dq_j| how far a pair's points move relative to each
-    other. The walk advances by that step from each end until the certified intervals meet.
-
-    result (4,): [status, t_a, t_b, smallest limiting bound]; status 0 certified, 1 stuck (the
-    limiting bound is below ``min_step_clearance`` [m]: the exact check must decide), 2 too
-    many steps.
-    """
-    nbody = b_first.shape[0] - 1
-    npair = pairs.shape[0]
-    dq = np.abs(qb - qa)
-    v = rates @ dq
-    vp = pair_rates @ dq
-    over_b = np.full(nbody, np.nan)
-    over_p = np.full(npair, np.nan)
-    for p in range(npair):  # pairs their tables keep apart along the whole edge
-        if table_interval(qa, qb, pairs[p]) > 0.0:
-            over_p[p] = 1e9
-    W = np.empty((local.shape[0], 5))
-    P = np.empty((C.shape[0], 4, 4))
-    out = np.empty(4)
-    q = np.empty(qa.shape[0])
-    ta = 0.0
-    tb = 1.0
-    clear = 1e9
-    side = 0
-    for _ in range(max_steps):
-        t = ta if side == 0 else tb
-        for j in range(qa.shape[0]):
-            q[j] = qa[j] + t * (qb[j] - qa[j])
-        walk_point(
-            q,
-            dq,
-            v,
-            vp,
-            tb - ta + 1e-9,
-            C,
-            joint,
-            local,
-            c_first,
-            b_first,
-            coarse0,
-            bound0,
-            body_joint,
-            obs_mask,
-            otype,
-            oinv,
-            oparam,
-            ocenter,
-            orad,
-            pairs,
-            over_b,
-            over_p,
-            W,
-            P,
-            out,
-        )
-        if out[1] >= 0:
-            clear = min(clear, out[3])
-            if out[3] < min_step_clearance:
-                result[0] = 1.0
-                result[1] = ta
-                result[2] = tb
-                result[3] = clear
-                return
-        if side == 0:
-            ta = ta + out[0]
-        else:
-            tb = tb - out[0]
-        if ta >= tb:
-            result[0] = 0.0
-            result[1] = ta
-            result[2] = tb
-            result[3] = clear
-            return
-        side = 1 - side
-    result[0] = 2.0
-    result[1] = ta
-    result[2] = tb
-    result[3] = clear
-
-
-@nb.njit(cache=True)
-def bound_matrix(
-    q,
-    C,
-    joint,
-    local,
-    c_first,
-    b_first,
-    coarse0,
-    bound0,
-    otype,
-    oinv,
-    oparam,
-    ocenter,
-    orad,
-    pairs,
-    M,
-    D,
-    cap,
-):
+def bound_matrix(q, m, M, D, cap):
     """Lower-bound tables capped at ``cap`` [m]: M (B, O) body-obstacle, D (P,) self pairs
     (with a tiny cap, the entries <= 0 are exactly the pairs the screen cannot clear)."""
-    W = np.empty((local.shape[0], 5))
-    P = np.empty((C.shape[0], 4, 4))
-    world_spheres(q, C, joint, local, W, P, coarse0)
-    nbody = b_first.shape[0] - 1
-    for b in range(nbody):
-        for o in range(otype.shape[0]):
-            M[b, o] = body_obstacle(
-                W,
-                P,
-                joint,
-                local,
-                b,
-                o,
-                c_first,
-                b_first,
-                coarse0,
-                bound0,
-                otype,
-                oinv,
-                oparam,
-                ocenter,
-                orad,
-                cap,
-            )
-    for p in range(pairs.shape[0]):
-        D[p] = body_pair(W, P, joint, local, pairs[p, 0], pairs[p, 1], c_first, b_first, coarse0,
-                         bound0, cap, 0.0)  # fmt: skip
+    cov = m.covers
+    W = np.empty((cov.local.shape[0], 5))
+    P = np.empty((m.bodies.C.shape[0], 4, 4))
+    world_spheres(q, m.bodies.C, cov, W, P)
+    for b in range(cov.b_first.shape[0] - 1):
+        _body_row(W, P, m, b, cap, M[b])
+    for p in range(m.pairs.shape[0]):
+        D[p] = body_pair(W, P, cov, m.pairs[p, 0], m.pairs[p, 1], cap, 0.0)
 
 
 @nb.njit(cache=True)
-def body_row(
-    q,
-    C,
-    joint,
-    local,
-    c_first,
-    b_first,
-    coarse0,
-    bound0,
-    otype,
-    oinv,
-    oparam,
-    ocenter,
-    orad,
-    b,
-    cap,
-    out,
-):
+def _body_row(W, P, m, b, cap, out):
+    for o in range(m.obstacles.kind.shape[0]):
+        out[o] = body_obstacle(W, P, m.covers, m.obstacles, b, o, cap, cap, 0.0)[0]
+
+
+@nb.njit(cache=True)
+def body_row(q, m, b, cap, out):
     """out (O,): lower bounds of body b's distance to every obstacle (capped at ``cap``)."""
-    W = np.empty((local.shape[0], 5))
-    P = np.empty((C.shape[0], 4, 4))
-    world_spheres(q, C, joint, local, W, P, coarse0)
-    for o in range(otype.shape[0]):
-        out[o] = body_obstacle(
-            W,
-            P,
-            joint,
-            local,
-            b,
-            o,
-            c_first,
-            b_first,
-            coarse0,
-            bound0,
-            otype,
-            oinv,
-            oparam,
-            ocenter,
-            orad,
-            cap,
-        )
+    cov = m.covers
+    W = np.empty((cov.local.shape[0], 5))
+    P = np.empty((m.bodies.C.shape[0], 4, 4))
+    world_spheres(q, m.bodies.C, cov, W, P)
+    _body_row(W, P, m, b, cap, out)

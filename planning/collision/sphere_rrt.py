@@ -41,13 +41,6 @@ NSTAT = 4  # stats slots: states checked, edges checked, edges walked, item chec
 
 
 @nb.njit(cache=True)
-def state_free(q, C, joint, local, c_first, b_first, coarse0, bound0, obs_mask, otype,
-               oinv, oparam, ocenter, orad, pairs, d_body, o_body, d_pair, W, P):  # fmt: skip
-    return K.state_free(q, C, joint, local, c_first, b_first, coarse0, bound0, obs_mask,
-                        otype, oinv, oparam, ocenter, orad, pairs, W, P)  # fmt: skip
-
-
-@nb.njit(cache=True)
 def nearest(T, n, q):
     best = 1e300
     arg = 0
@@ -63,9 +56,7 @@ def nearest(T, n, q):
 
 
 @nb.njit(cache=True)
-def rrtc_run(T, par, counts, lo, hi, step, iters, seed, balance, max_steps, rates,
-             pair_rates, C, joint, local, c_first, b_first, coarse0, bound0, body_joint,
-             obs_mask, otype, oinv, oparam, ocenter, orad, pairs, stats):  # fmt: skip
+def rrtc_run(T, par, counts, lo, hi, step, iters, seed, balance, max_steps, m, stats):
     """Run up to ``iters`` RRT-Connect iterations on trees T[0] (start) and T[1] (goals).
 
     T (2, N, dof) nodes, par (2, N) parent index (-1 roots), counts (4,): node counts of
@@ -77,23 +68,14 @@ def rrtc_run(T, par, counts, lo, hi, step, iters, seed, balance, max_steps, rate
     the other (0: strict turns). stats (NSTAT,) counts.
     """
     dof = lo.shape[0]
-    res = np.empty(4)
     if seed >= 0:
         np.random.seed(seed)
         for g in range(counts[1]):
-            if par[1, g] == -1 and edge_free(T[0, 0], T[1, g], rates, pair_rates, C, joint,
-                                             local, c_first, b_first, coarse0, bound0,
-                                             body_joint, obs_mask, otype, oinv, oparam,
-                                             ocenter, orad, pairs, max_steps, res,
-                                             stats):  # fmt: skip
+            if par[1, g] == -1 and edge_free(T[0, 0], T[1, g], m, max_steps, stats):
                 counts[3] = 1
                 return 0, g
-    nbody = b_first.shape[0] - 1
-    d_body = np.empty(nbody)
-    o_body = np.empty(nbody, np.int64)
-    d_pair = np.empty(pairs.shape[0])
-    W = np.empty((local.shape[0], 5))
-    P = np.empty((C.shape[0], 4, 4))
+    W = np.empty((m.covers.local.shape[0], 5))
+    P = np.empty((m.bodies.C.shape[0], 4, 4))
     qr = np.empty(dof)
     qn = np.empty(dof)
     cap = T.shape[1]
@@ -117,13 +99,9 @@ def rrtc_run(T, par, counts, lo, hi, step, iters, seed, balance, max_steps, rate
             qn[j] = T[a, i, j] + s * (qr[j] - T[a, i, j])
         counts[2] = b
         stats[0] += 1
-        if not state_free(qn, C, joint, local, c_first, b_first, coarse0, bound0, obs_mask,
-                          otype, oinv, oparam, ocenter, orad, pairs, d_body, o_body, d_pair,
-                          W, P):  # fmt: skip
+        if not K.state_free(qn, m, W, P):
             continue
-        if not edge_free(T[a, i], qn, rates, pair_rates, C, joint, local, c_first, b_first,
-                         coarse0, bound0, body_joint, obs_mask, otype, oinv, oparam,
-                         ocenter, orad, pairs, max_steps, res, stats):  # fmt: skip
+        if not edge_free(T[a, i], qn, m, max_steps, stats):
             continue
         na = counts[a]
         T[a, na] = qn
@@ -142,14 +120,9 @@ def rrtc_run(T, par, counts, lo, hi, step, iters, seed, balance, max_steps, rate
                 qr[j] = T[b, k, j] + s * (qn[j] - T[b, k, j])
             if not reach:
                 stats[0] += 1
-                if not state_free(qr, C, joint, local, c_first, b_first, coarse0, bound0,
-                                  obs_mask, otype, oinv, oparam, ocenter, orad, pairs,
-                                  d_body, o_body, d_pair, W, P):  # fmt: skip
+                if not K.state_free(qr, m, W, P):
                     break
-            if not edge_free(T[b, k], qr, rates, pair_rates, C, joint, local, c_first,
-                             b_first, coarse0, bound0, body_joint, obs_mask, otype, oinv,
-                             oparam, ocenter, orad, pairs, max_steps, res,
-                             stats):  # fmt: skip
+            if not edge_free(T[b, k], qr, m, max_steps, stats):
                 break
             if reach:
                 counts[3] = 1
@@ -180,17 +153,14 @@ def _gain(path, i, k):
 
 
 @nb.njit(cache=True)
-def greedy_shortcut(path, n, max_steps, rates, pair_rates, C, joint, local, c_first, b_first,
-                    coarse0, bound0, body_joint, obs_mask, otype, oinv, oparam, ocenter,
-                    orad, pairs, stats, min_gain=0.0):  # fmt: skip
+def greedy_shortcut(path, n, max_steps, m, stats, min_gain=0.0):
     """Skip ahead to far visible waypoints: from each kept waypoint i, jump to the farthest of
     i + 1, i + 2, i + 4, ... whose straight edge the covers certify (and to the last
     waypoint when every doubling passed), so mostly short edges are checked (O(K log K)
     instead of O(K^2) long ones). A jump gaining less than ``min_gain`` [rad] of length is
-    not checked (not taken; the doubling goes on). Rewrites path[:m] in place and returns m;
+    not checked (not taken; the doubling goes on). Rewrites path[:kept] in place and returns kept;
     consecutive waypoints keep their already certified edge."""
-    res = np.empty(4)
-    m = 1
+    kept = 1
     i = 0
     while i < n - 1:
         nxt = i + 1
@@ -199,10 +169,7 @@ def greedy_shortcut(path, n, max_steps, rates, pair_rates, C, joint, local, c_fi
             if min_gain > 0.0 and _gain(path, i, i + gap) < min_gain:
                 gap *= 2
                 continue
-            if not edge_free(path[i], path[i + gap], rates, pair_rates, C, joint, local,
-                             c_first, b_first, coarse0, bound0, body_joint, obs_mask, otype,
-                             oinv, oparam, ocenter, orad, pairs, max_steps, res,
-                             stats):  # fmt: skip
+            if not edge_free(path[i], path[i + gap], m, max_steps, stats):
                 break
             nxt = i + gap
             gap *= 2
@@ -212,20 +179,16 @@ def greedy_shortcut(path, n, max_steps, rates, pair_rates, C, joint, local, c_fi
             and nxt > i + 1
             and not (min_gain > 0.0 and _gain(path, i, n - 1) < min_gain)
         ):
-            if edge_free(path[i], path[n - 1], rates, pair_rates, C, joint, local, c_first,
-                         b_first, coarse0, bound0, body_joint, obs_mask, otype, oinv, oparam,
-                         ocenter, orad, pairs, max_steps, res, stats):  # fmt: skip
+            if edge_free(path[i], path[n - 1], m, max_steps, stats):
                 nxt = n - 1
-        path[m] = path[nxt]
-        m += 1
+        path[kept] = path[nxt]
+        kept += 1
         i = nxt
-    return m
+    return kept
 
 
 @nb.njit(cache=True)
-def random_shortcut(path, n, rounds, seed, max_steps, rates, pair_rates, C, joint, local,
-                    c_first, b_first, coarse0, bound0, body_joint, obs_mask, otype, oinv,
-                    oparam, ocenter, orad, pairs, stats, min_gain=0.0):  # fmt: skip
+def random_shortcut(path, n, rounds, seed, max_steps, m, stats, min_gain=0.0):
     """``rounds`` random shortcuts between two points on the path (by arc length); the
     stretch between them is replaced by the straight edge when the covers certify it. Points
     on certified edges split them into certified pieces, so the path stays certified.
@@ -236,7 +199,6 @@ def random_shortcut(path, n, rounds, seed, max_steps, rates, pair_rates, C, join
     if seed >= 0:
         np.random.seed(seed)
     dof = path.shape[1]
-    res = np.empty(4)
     s = np.empty(path.shape[0])
     pa = np.empty(dof)
     pb = np.empty(dof)
@@ -277,27 +239,25 @@ def random_shortcut(path, n, rounds, seed, max_steps, rates, pair_rates, C, join
                 chord += (pb[j] - pa[j]) ** 2
             if (y - x) - math.sqrt(chord) < min_gain:
                 continue
-        if not edge_free(pa, pb, rates, pair_rates, C, joint, local, c_first, b_first,
-                         coarse0, bound0, body_joint, obs_mask, otype, oinv, oparam,
-                         ocenter, orad, pairs, max_steps, res, stats):  # fmt: skip
+        if not edge_free(pa, pb, m, max_steps, stats):
             continue
-        m = 0
+        size = 0
         for k in range(ia + 1):
-            tmp[m] = path[k]
-            m += 1
+            tmp[size] = path[k]
+            size += 1
         if fa > 1e-9:
-            tmp[m] = pa
-            m += 1
+            tmp[size] = pa
+            size += 1
         if fb < 1.0 - 1e-9:
-            tmp[m] = pb
-            m += 1
+            tmp[size] = pb
+            size += 1
         for k in range(ib + 1, n):
-            tmp[m] = path[k]
-            m += 1
+            tmp[size] = path[k]
+            size += 1
         # drop repeated points
         n = 1
         path[0] = tmp[0]
-        for k in range(1, m):
+        for k in range(1, size):
             d = 0.0
             for j in range(dof):
                 d += abs(tmp[k, j] - path[n - 1, j])
@@ -305,22 +265,6 @@ def random_shortcut(path, n, rounds, seed, max_steps, rates, pair_rates, C, join
                 path[n] = tmp[k]
                 n += 1
     return n
-
-
-def _kernel_args(ch) -> tuple:
-    """The packed cover model in the argument order of the edge kernels."""
-    return (ch.rates, ch.pair_rates, *ch._geo, ch._body_joint, ch._obs_mask, ch._otype,
-            ch._oinv, ch._oparam, ch._ocenter, ch._orad, ch._pair_rows)  # fmt: skip
-
-
-def cover_bounds(checker, Q: np.ndarray, cap: float) -> np.ndarray:
-    """(N,) smallest cover bound [m] of each state of Q (N, 6), capped at ``cap``."""
-    ch = checker
-    Q = np.ascontiguousarray(np.atleast_2d(Q), dtype=float)
-    out = np.empty(len(Q))
-    K.state_bounds(Q, float(cap), *ch._geo, ch._obs_mask, ch._otype, ch._oinv, ch._oparam,
-                 ch._ocenter, ch._orad, ch._pair_rows, out)  # fmt: skip
-    return out
 
 
 def sphere_rrtc_solve(checker, q_start, goals, *, seed: int, step: float, deadline: float,
@@ -364,7 +308,7 @@ def sphere_rrtc_solve(checker, q_start, goals, *, seed: int, step: float, deadli
     hi = np.ascontiguousarray(ch.arm.limits.upper, dtype=float)
     st = stats if stats is not None else np.zeros(NSTAT, np.int64)
     s = int(seed) & 0x7FFFFFFF
-    args = _kernel_args(ch)
+    model = ch.cover_model
     done = 0
     n_goals = len(goals)
     work = work if work is not None else {}
@@ -372,7 +316,7 @@ def sphere_rrtc_solve(checker, q_start, goals, *, seed: int, step: float, deadli
     while True:
         k = int(min(chunk, limit - done))
         a, b = rrtc_run(T, par, counts, lo, hi, float(step), k, s, float(balance),
-                        int(max_walk), *args, st)  # fmt: skip
+                        int(max_walk), model, st)  # fmt: skip
         s = -1
         done += k
         work["iterations"] = done
@@ -425,16 +369,16 @@ def sphere_shortcut(checker, path: np.ndarray, *, seed: int, rounds: int, deadli
     by :func:`edge_free` (random candidates gaining less than ``min_gain`` [rad] of length, and
     greedy jumps gaining less than ``greedy_gain``, are not checked). Same seed, same result
     (given the same rounds completed)."""
-    args = _kernel_args(checker)
+    model = checker.cover_model
     st = stats if stats is not None else np.zeros(NSTAT, np.int64)
     buf = np.zeros((len(path) + 2 * max(rounds, 0) + 2, path.shape[1]))
     buf[: len(path)] = path
-    n = greedy_shortcut(buf, len(path), int(max_walk), *args, st, float(greedy_gain))
+    n = greedy_shortcut(buf, len(path), int(max_walk), model, st, float(greedy_gain))
     s = int(seed) & 0x7FFFFFFF
     done = 0
     while done < rounds and n >= 3 and time.perf_counter() < deadline:
         k = min(chunk, rounds - done)
-        n = random_shortcut(buf, n, k, s, int(max_walk), *args, st, float(min_gain))
+        n = random_shortcut(buf, n, k, s, int(max_walk), model, st, float(min_gain))
         s = -1
         done += k
     return buf[:n].copy()
@@ -443,14 +387,13 @@ def sphere_shortcut(checker, path: np.ndarray, *, seed: int, rounds: int, deadli
 def sphere_edge(checker, max_walk: int = 400):
     """``edge(qa, qb) -> bool``: the covers certify the straight segment (no exact call);
     ``max_walk`` adaptive walk steps per tight sub-interval (0: reject such edges)."""
-    args = _kernel_args(checker)
-    res = np.empty(4)
+    model = checker.cover_model
     st = np.zeros(NSTAT, np.int64)
 
     def edge(qa: np.ndarray, qb: np.ndarray) -> bool:
         qa = np.ascontiguousarray(qa, dtype=float)
         qb = np.ascontiguousarray(qb, dtype=float)
-        return bool(edge_free(qa, qb, *args, int(max_walk), res, st))
+        return bool(edge_free(qa, qb, model, int(max_walk), st))
 
     return edge
 
@@ -459,11 +402,11 @@ def warm_up(checker) -> None:
     """Compile (or load from numba's cache) the search kernels outside any timed call."""
     q = np.zeros(checker.arm.dof)
     sphere_edge(checker, 0)(q, q + 1e-3)
-    cover_bounds(checker, q[None], 0.01)
+    checker.cover_bounds(q[None], 0.01)
     sphere_rrtc_solve(checker, q, q[None] + 1e-3, seed=0, step=0.5, deadline=0.0, chunk=1)
     path = np.array([q, q + 1e-3, q + 2e-3, q + 3e-3])
     sphere_shortcut(checker, path, seed=0, rounds=1, deadline=time.perf_counter() + 1.0)
     bent = np.zeros((5, checker.arm.dof))  # a corner greedy_shortcut keeps, for random_shortcut
     bent[1, 0] = bent[2, 0] = bent[2, 1] = 1e-3
     # min_gain passed as sphere_shortcut passes it (an omitted default is another signature)
-    random_shortcut(bent, 3, 1, 0, 0, *_kernel_args(checker), np.zeros(NSTAT, np.int64), 0.0)
+    random_shortcut(bent, 3, 1, 0, 0, checker.cover_model, np.zeros(NSTAT, np.int64), 0.0)
