@@ -297,3 +297,10 @@ def edge_free(qa, qb, m, max_steps, stats):
             return False
         stats[3] += c
     return True
+
+
+@nb.njit(cache=True)
+def edges_free(QA, QB, m, max_steps, out, stats):
+    """out[i] = :func:`edge_free` of the segment QA[i] -> QB[i] (N, dof), a batch in one call."""
+    for i in range(QA.shape[0]):
+        out[i] = edge_free(QA[i], QB[i], m, max_steps, stats)

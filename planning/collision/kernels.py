@@ -449,6 +449,15 @@ def state_free(q, m, W, P):
 
 
 @nb.njit(cache=True)
+def states_free(Q, m, out):
+    """out[i] = :func:`state_free` of Q[i] (N, dof), a batch in one call."""
+    W = np.empty((m.covers.local.shape[0], 5))
+    P = np.empty((m.bodies.C.shape[0], 4, 4))
+    for i in range(Q.shape[0]):
+        out[i] = state_free(Q[i], m, W, P)
+
+
+@nb.njit(cache=True)
 def state_bounds(Q, cap, m, out):
     """out[i]: smallest cover bound of state Q[i] over bodies and self pairs, capped at
     ``cap`` [m] (a lower bound of the exact clearance; <= 0: the covers touch)."""

@@ -61,6 +61,7 @@ def run_bench(args: argparse.Namespace) -> int:
     srdf = urdf.with_suffix(".srdf")
     problems = list_problems(root, args.families, args.limit)
     options = PlannerOptions(planner=args.planner, timeout=args.timeout, seed=args.seed)
+    rates = _rates(arm, problems)
     records = []
     for k, problem in enumerate(problems):
         rec = run_problem(arm, problem, options, args.recheck_step, srdf)
@@ -82,6 +83,7 @@ def run_bench(args: argparse.Namespace) -> int:
             "seed": args.seed,
             "recheck_step": args.recheck_step,
         },
+        "rates": rates,
         "summary": rows,
         "problems": records,
     }
@@ -89,6 +91,25 @@ def run_bench(args: argparse.Namespace) -> int:
     if args.json:
         print_json(payload)
     else:
+        print(
+            f"cover screen, one core: {rates['state_checks_per_s']:,.0f} state checks/s "
+            f"({rates['free_states_pct']:.0f}% of random states free), "
+            f"{rates['edge_checks_per_s']:,.0f} edge checks/s (0.5 rad from free states, "
+            f"{rates['free_edges_pct']:.0f}% free; first scene of each family)"
+        )
         print(format_table(list(rows[0]), [list(r.values()) for r in rows]))
         print(f"(times: solve + simplify + certify of solved problems; wrote {args.out})")
     return 0
+
+
+def _rates(arm, problems) -> dict:
+    """The cover screen's check rates on the first problem's scene of each family."""
+    from planning.collision import CollisionChecker
+    from planning.mbm_rates import check_rates
+    from planning.moveit_import import load_moveit_scene
+
+    firsts = {}
+    for problem in problems:
+        firsts.setdefault(problem.family, problem)
+    checkers = [CollisionChecker(arm, load_moveit_scene(p.scene)) for p in firsts.values()]
+    return check_rates(checkers)
