@@ -298,6 +298,18 @@ class CollisionChecker:
         contract: a padded copy has its own)."""
         return self._model
 
+    def warm_up(self) -> None:
+        """Compile (or load from numba's cache) the screen and walk kernels, so that no query
+        compiles inside its time limit (the planners call this before their clock starts)."""
+        q = np.zeros(self.arm.dof)
+        self.cover_bounds(q[None], 0.01)
+        self._screen(q)
+        K.body_row(q, self._model, 0, 1e-9, np.empty(len(self.obstacles)))
+        over_b, over_p = self._no_overrides()
+        W, P = np.empty_like(self._W), np.empty_like(self._P)
+        WK.walk_edge(q, q + 1e-3, self._model, 0.0, 1.0, 0, over_b, over_p, True, SCREEN_STUCK,
+                     1, 1e9, W, P)  # fmt: skip
+
     def cover_bounds(self, Q: np.ndarray, cap: float) -> np.ndarray:
         """(N,) smallest cover bound [m] of each state of Q [rad] (N, dof), capped at ``cap``
         [m] (a lower bound of the exact clearance; <= 0: the covers touch)."""

@@ -401,8 +401,8 @@ def sphere_edge(checker, max_walk: int = 400):
 def warm_up(checker) -> None:
     """Compile (or load from numba's cache) the search kernels outside any timed call."""
     q = np.zeros(checker.arm.dof)
+    checker.warm_up()  # the screen and the certified walk (escapes use it)
     sphere_edge(checker, 0)(q, q + 1e-3)
-    checker.cover_bounds(q[None], 0.01)
     sphere_rrtc_solve(checker, q, q[None] + 1e-3, seed=0, step=0.5, deadline=0.0, chunk=1)
     path = np.array([q, q + 1e-3, q + 2e-3, q + 3e-3])
     sphere_shortcut(checker, path, seed=0, rounds=1, deadline=time.perf_counter() + 1.0)
