@@ -206,7 +206,24 @@ def run_problem(arm, problem: MbmProblem, options, recheck_step: float, judge_sr
     )
     if plan.ok:
         rec["recheck_hit"] = judge.first_hit(plan.path, recheck_step) >= 0
+        rec["path"] = np.asarray(plan.path).tolist()  # [rad]; dropped unless --paths
     return rec
+
+
+def same_paths(records: list[dict], reference: list[dict]) -> tuple[int, list[str]]:
+    """(problems whose path equals the reference's waypoint for waypoint, or neither has
+    one; the other problems as ``family index``), over the problems both lists hold."""
+    ref = {(r["family"], r["index"]): r.get("path") for r in reference}
+    same, differ = 0, []
+    for r in records:
+        key = (r["family"], r["index"])
+        if key not in ref:
+            continue
+        if r.get("path") == ref[key]:
+            same += 1
+        else:
+            differ.append(f"{key[0]} {key[1]}")
+    return same, differ
 
 
 def summarize(records: list[dict], timeout: float) -> list[dict]:

@@ -31,6 +31,16 @@ def register_bench(bench_subparsers: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--out", default="bench-mbm.json", help="JSON output path")
     p.add_argument("--progress", action="store_true", help="one line per problem on stderr")
+    p.add_argument(
+        "--paths", action="store_true", help="keep each returned path's waypoints in the JSON"
+    )
+    p.add_argument(
+        "--compare-paths",
+        default=None,
+        metavar="JSON",
+        help="a bench mbm --paths JSON: count the problems whose path is the same, waypoint "
+        "for waypoint (same code, same seed: all of them)",
+    )
     add_json_flag(p)
     p.set_defaults(run=run_bench)
 
@@ -41,7 +51,14 @@ def run_bench(args: argparse.Namespace) -> int:
     from arm.benchmark import format_table, pin_to_one_core, write_json
     from arm.errors import InvalidInput
     from arm.model import load_arm
-    from planning.mbm import DEFAULT_DIR, list_problems, problems_root, run_problem, summarize
+    from planning.mbm import (
+        DEFAULT_DIR,
+        list_problems,
+        problems_root,
+        run_problem,
+        same_paths,
+        summarize,
+    )
     from planning.motion import PLANNERS, PlannerOptions
 
     if args.limit is not None and args.limit < 1:
@@ -50,6 +67,7 @@ def run_bench(args: argparse.Namespace) -> int:
         raise InvalidInput("--timeout", args.timeout, "a positive time [s]")
     if args.planner not in PLANNERS:
         raise InvalidInput("--planner", args.planner, "one of " + ", ".join(PLANNERS))
+    reference = None if args.compare_paths is None else _reference(args.compare_paths)
     core = pin_to_one_core()
     root = problems_root(args.problems)
     robot_dir = DEFAULT_DIR if args.problems is None else Path(args.problems)
@@ -74,6 +92,13 @@ def run_bench(args: argparse.Namespace) -> int:
                 f"{' IN COLLISION' if rec.get('recheck_hit') else ''}\n"
             )
     rows = summarize(records, args.timeout)
+    compared = None
+    if reference is not None:
+        same, differ = same_paths(records, reference)
+        compared = {"file": str(args.compare_paths), "same": same, "different": differ}
+    if not args.paths:
+        for rec in records:
+            rec.pop("path", None)
     payload = {
         "benchmark": "mbm-ur5",
         "core": core,
@@ -84,6 +109,7 @@ def run_bench(args: argparse.Namespace) -> int:
             "recheck_step": args.recheck_step,
         },
         "rates": rates,
+        "compared_paths": compared,
         "summary": rows,
         "problems": records,
     }
@@ -99,6 +125,11 @@ def run_bench(args: argparse.Namespace) -> int:
         )
         print(format_table(list(rows[0]), [list(r.values()) for r in rows]))
         print(f"(times: solve + simplify + certify of solved problems; wrote {args.out})")
+        if compared is not None:
+            print(
+                f"paths as in {compared['file']}: {compared['same']} same, "
+                f"{len(compared['different'])} different {compared['different'][:10]}"
+            )
     return 0
 
 
@@ -113,3 +144,19 @@ def _rates(arm, problems) -> dict:
         firsts.setdefault(problem.family, problem)
     checkers = [CollisionChecker(arm, load_moveit_scene(p.scene)) for p in firsts.values()]
     return check_rates(checkers)
+
+
+def _reference(path: str) -> list[dict]:
+    """The problem records of a ``bench mbm --paths`` JSON (checked before any planning)."""
+    from arm.errors import FileFormatError
+    from arm.io.read import load_json
+
+    doc = load_json(path, "--compare-paths", expected="a bench mbm JSON", limit=1 << 29)
+    problems = doc.get("problems") if isinstance(doc, dict) else None
+    if not isinstance(problems, list) or not all(
+        isinstance(r, dict) and "family" in r and "index" in r for r in problems
+    ):
+        raise FileFormatError(str(path), "no problem records", "a bench mbm JSON")
+    if not any("path" in r for r in problems):
+        raise FileFormatError(str(path), "no paths", "a bench mbm JSON written with --paths")
+    return problems
