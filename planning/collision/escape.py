@@ -109,7 +109,7 @@ def escape(
     *,
     seed: int = 0,
     deadline: float = math.inf,
-):
+) -> Escape | None:
     """An :class:`Escape` from ``q`` [rad] (6,), or None when no certified one was found.
 
     ``q`` itself is returned (``moved`` False) when its cover bound already reaches

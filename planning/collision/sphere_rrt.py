@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 
 import numba as nb
 import numpy as np
@@ -271,7 +272,8 @@ def sphere_rrtc_solve(checker, q_start, goals, *, seed: int, step: float, deadli
                       max_nodes: int = 20000, max_walk: int = 400, chunk: int = 16,
                       stats: np.ndarray | None = None, unstick=None,
                       stuck_after: int = 64, balance: float | None = None,
-                      max_iterations: int | None = None, work: dict | None = None):  # fmt: skip
+                      max_iterations: int | None = None,
+                      work: dict | None = None) -> tuple[np.ndarray | None, int, str]:  # fmt: skip
     """RRT-Connect whose states and edges are certified by the cover spheres alone.
 
     Args:
@@ -384,7 +386,7 @@ def sphere_shortcut(checker, path: np.ndarray, *, seed: int, rounds: int, deadli
     return buf[:n].copy()
 
 
-def sphere_edge(checker, max_walk: int = 400):
+def sphere_edge(checker, max_walk: int = 400) -> Callable[[np.ndarray, np.ndarray], bool]:
     """``edge(qa, qb) -> bool``: the covers certify the straight segment (no exact call);
     ``max_walk`` adaptive walk steps per tight sub-interval (0: reject such edges)."""
     model = checker.cover_model

@@ -48,7 +48,7 @@ def register_bench(bench_subparsers: argparse._SubParsersAction) -> None:
 def run_bench(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from arm.benchmark import format_table, pin_to_one_core, write_json
+    from arm.benchmark import pin_to_one_core, write_json
     from arm.errors import InvalidInput
     from arm.model import load_arm
     from planning.mbm import (
@@ -117,20 +117,28 @@ def run_bench(args: argparse.Namespace) -> int:
     if args.json:
         print_json(payload)
     else:
-        print(
-            f"cover screen, one core: {rates['state_checks_per_s']:,.0f} state checks/s "
-            f"({rates['free_states_pct']:.0f}% of random states free), "
-            f"{rates['edge_checks_per_s']:,.0f} edge checks/s (0.5 rad from free states, "
-            f"{rates['free_edges_pct']:.0f}% free; first scene of each family)"
-        )
-        print(format_table(list(rows[0]), [list(r.values()) for r in rows]))
-        print(f"(times: solve + simplify + certify of solved problems; wrote {args.out})")
-        if compared is not None:
-            print(
-                f"paths as in {compared['file']}: {compared['same']} same, "
-                f"{len(compared['different'])} different {compared['different'][:10]}"
-            )
+        _print_table(payload, args.out)
     return 0
+
+
+def _print_table(payload: dict, out: str) -> None:
+    """The rate header, the per-family table and the path comparison, as text."""
+    from arm.benchmark import format_table
+
+    rates, rows, compared = payload["rates"], payload["summary"], payload["compared_paths"]
+    print(
+        f"cover screen, one core: {rates['state_checks_per_s']:,.0f} state checks/s "
+        f"({rates['free_states_pct']:.0f}% of random states free), "
+        f"{rates['edge_checks_per_s']:,.0f} edge checks/s (0.5 rad from free states, "
+        f"{rates['free_edges_pct']:.0f}% free; first scene of each family)"
+    )
+    print(format_table(list(rows[0]), [list(r.values()) for r in rows]))
+    print(f"(times: solve + simplify + certify of solved problems; wrote {out})")
+    if compared is not None:
+        print(
+            f"paths as in {compared['file']}: {compared['same']} same, "
+            f"{len(compared['different'])} different {compared['different'][:10]}"
+        )
 
 
 def _rates(arm, problems) -> dict:
