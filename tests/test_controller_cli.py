@@ -130,18 +130,18 @@ def test_execute_on_the_loopback_ur_simulator(tmp_path, arm):
     traj = tmp_path / "traj.json"
     traj.write_text(json.dumps(segments(arm, speed=0.5)[1]))
     with URSimulator(host="127.0.0.44") as sim:  # starts at the UR5e home, not the start
+        # the default stops; the loop under SCHED_FIFO where permitted, as on a robot PC
         out = run(
             traj, "--backend", "ur", "--host", "127.0.0.44", "--move-to-start",
-            "--tracking-limit-mm", "1000", "--tracking-limit-rad", "1", "--json",
+            "--rt-priority", "10", "--json",
         )  # fmt: skip
         result = json.loads(out.stdout)
-        # a late cycle on this shared machine is a legitimate watchdog stop; anything else fails
-        assert result["status"] == "completed" or result["faults"][0]["kind"] in (
-            "late_cycle",
-            "communication_lost",
-        ), result
-        if result["status"] == "completed":
-            assert np.allclose(sim.actual_q, PICK_WAYPOINTS[2], atol=5e-3)
+        if "SCHED_FIFO 10 refused" in out.stderr and result["status"] != "completed":
+            if result["faults"][0]["kind"] == "late_cycle":  # normal priority, a loaded machine
+                pytest.skip(result["faults"][0]["message"])
+        assert result["status"] == "completed", result
+        assert out.returncode == 0
+        assert np.allclose(sim.actual_q, PICK_WAYPOINTS[2], atol=5e-3)
 
 
 def test_scene_recheck_attaches_the_held_fruit_only_while_holding(tmp_path, arm):

@@ -205,15 +205,49 @@ def test_small_disturbance_is_tolerated(arm):
     assert result.tracking.max_joint == pytest.approx(0.002, rel=1e-6)
 
 
-def test_late_cycle_triggers_watchdog_stop(arm):
+def test_a_late_cycle_longer_than_the_budget_limit_stops_at_once(arm):
     traj = one_move(arm)
     sim = SimulatedArm(arm, q0=HOME, options=SimOptions(mode="dynamic"))
     sim.record = True
-    sim.inject(FaultInjection("late_cycle", at=0.5, magnitude=0.004))
+    sim.inject(FaultInjection("late_cycle", at=0.5, magnitude=0.0085))  # a 10.5 ms cycle
     result = Executor(sim, arm).execute(traj)
     assert result.faults[0].kind == "late_cycle"
+    assert "10.50 ms" in result.faults[0].message and "longest tolerated 10.0 ms" in result.reason
     assert result.cycles.late == 1
     assert_stopped_in_time(sim, result)
+
+
+def test_single_late_cycles_within_the_budget_run_to_the_end(arm):
+    traj = one_move(arm)
+    sim = SimulatedArm(arm, q0=HOME, options=SimOptions(mode="dynamic"))
+    for at in (0.1, 0.3, 0.5, 0.7, 0.9):  # five 6 ms cycles in 1 s: the budget's five
+        sim.inject(FaultInjection("late_cycle", at=at, magnitude=0.004))
+    result = Executor(sim, arm).execute(traj)
+    assert result.status == "completed", result.reason
+    assert result.cycles.late == 5
+    assert np.max(np.abs(sim.q - traj.sample(traj.duration).q)) <= 5e-3
+
+
+def test_one_late_cycle_more_than_the_budget_within_its_window_stops(arm):
+    traj = one_move(arm)
+    sim = SimulatedArm(arm, q0=HOME, options=SimOptions(mode="dynamic"))
+    sim.record = True
+    for at in (0.1, 0.25, 0.4, 0.55, 0.7, 0.85):  # six within 0.75 s
+        sim.inject(FaultInjection("late_cycle", at=at, magnitude=0.004))
+    result = Executor(sim, arm).execute(traj)
+    assert result.faults[0].kind == "late_cycle"
+    assert "6 late cycles within 1 s" in result.faults[0].message
+    assert result.faults[0].time == pytest.approx(0.85, abs=0.01)
+    assert_stopped_in_time(sim, result)
+
+
+def test_the_strict_watchdog_stops_on_the_first_late_cycle(arm):
+    traj = one_move(arm)
+    sim = SimulatedArm(arm, q0=HOME, options=SimOptions(mode="dynamic"))
+    sim.inject(FaultInjection("late_cycle", at=0.5, magnitude=0.004))
+    result = Executor(sim, arm, options=ExecutorOptions(max_late_cycles=0)).execute(traj)
+    assert result.faults[0].kind == "late_cycle" and result.cycles.late == 1
+    assert result.faults[0].time == pytest.approx(0.506, abs=1e-6)
 
 
 def test_communication_loss_stops_executor_and_arm_watchdog_stops_arm(arm):
@@ -225,9 +259,9 @@ def test_communication_loss_stops_executor_and_arm_watchdog_stops_arm(arm):
     assert result.faults[0].kind == "communication_lost"
     # three cycles in a row without a fresh sample (the one at 0.5 s is the last fresh one)
     assert result.faults[0].time == pytest.approx(0.5 + 3 * sim.period, abs=1e-9)
-    # the arm, receiving nothing, stops on its own watchdog (3 periods) at its own deceleration
+    # the arm, receiving nothing, stops on its own watchdog (12 ms) at its own deceleration
     t_arm, cause = sim.events.arm_stops[0]
-    assert cause == "watchdog" and t_arm <= 0.5 + 4 * sim.period
+    assert cause == "watchdog" and t_arm <= 0.5 + 0.012 + sim.period
     assert np.max(np.abs(sim.qd)) < 1e-3
 
 

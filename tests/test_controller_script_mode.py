@@ -45,14 +45,19 @@ def move(arm, q_a, q_b, speed=0.8):
 def test_the_program_is_the_trajectory_sampled_at_the_controller_rate(arm):
     traj = move(arm, A, B)
     table = TargetTable(traj, arm, CommandGuard(arm), 0.002)
-    program = parse_program(servoj_program(table.q, 0.002, lookahead=0.05, gain=500))
+    text = servoj_program(table.q, 0.002, lookahead=0.05, gain=500, hold=0.1, serial=77)
+    program = parse_program(text)
     rows = [op.values for op in program.ops if op.kind == "servoj"]
     writes = [op.values for op in program.ops if op.kind == "write"]
+    n = int(np.floor(traj.duration / 0.002)) + 1 + (traj.duration % 0.002 > 1e-9)
+    assert len(rows) == n + 50  # the table, then 0.1 s holding the end point
     times = np.minimum(np.arange(len(rows)) * 0.002, traj.duration)
-    assert len(rows) == int(np.floor(traj.duration / 0.002)) + 1 + (traj.duration % 0.002 > 1e-9)
     assert np.allclose([r[0] for r in rows], traj.sample(times).q, atol=1e-8)
+    assert np.allclose([r[0] for r in rows[n:]], B, atol=1e-8)  # the plan's own end point
     assert all(r[1:] == (0.002, 0.05, 500.0) for r in rows)
-    assert [w[1] for w in writes] == [-1, *range(len(rows)), len(rows)]  # row numbers in order
+    assert writes[0] == (13, 77)  # the serial before any row number
+    assert [w[1] for w in writes[1:]] == [-1, *range(n), n]  # row numbers in order
+    assert all(w[0] == 12 for w in writes[1:])
     assert program.ops[0].kind == "watchdog" and program.ops[0].values == (18, 10.0)
 
 
@@ -172,3 +177,44 @@ def test_a_plan_with_the_gripper_completes_in_script_mode_from_the_cli(tmp_path,
         assert out["tracking"]["max_tcp_mm"] <= 1.5
         assert np.allclose(sim.actual_q, C, atol=1e-6)
         assert sim.status["digital_out"] & 1  # the gripper closed
+
+
+class _StaleRegisters:
+    """An RTDEReceiveInterface whose packages still carry the previous program's row register
+    (its last row, higher than -1) and already say PLAYING for a few reads after an upload."""
+
+    def __init__(self, stale_reads: int):
+        self.registers = {12: 310, 13: 5}  # the last program's serial and its end row
+        self.stale_reads = stale_reads
+        self.serial = None
+
+    def upload(self, text: str, timeout: float = 2.0) -> None:
+        ops = parse_program(text).ops
+        self.serial = next(op.values[1] for op in ops if op.kind == "write" and op.values[0] == 13)
+
+    def getOutputIntRegister(self, index: int) -> int:  # noqa: N802 - the client's name
+        if self.serial is not None and self.stale_reads >= 0:
+            self.stale_reads -= 1
+            if self.stale_reads < 0:
+                self.registers = {12: -1, 13: self.serial}
+        return self.registers[index]
+
+    def getRuntimeState(self) -> int:  # noqa: N802
+        return 2
+
+    def setInputIntRegister(self, index: int, value: int) -> bool:  # noqa: N802
+        return True
+
+
+def test_the_row_a_previous_program_left_is_not_read_as_the_new_programs(arm):
+    traj = move(arm, A, B)
+    table = TargetTable(traj, arm, CommandGuard(arm), 0.002)
+    assert table.n > 310  # the stale row lies inside the new table: it would pass for a row
+    backend = URScriptBackend("127.0.0.1")
+    fake = _StaleRegisters(stale_reads=6)
+    backend._receive, backend._io, backend._send = fake, fake, fake.upload
+    backend.start_table(table.q)
+    assert fake.stale_reads < 0  # it waited until the new program's serial showed
+    assert backend.program_state() == (-1, True)
+    fake.registers = {12: 310, 13: 5}  # a package of the previous program again
+    assert backend.program_state() == (-1, False)

@@ -1,11 +1,11 @@
 """The UR backend with the real ur_rtde client against the loopback UR simulator.
 
-Each simulator runs in its own process on a loopback address of 127.0.0.40-59. The loopback
-simulator shares this 2-core machine with the client and other test runs, so it cannot promise
-500 Hz without gaps (a stalled simulator process lags the arm behind the wall-clock reference
-by tens of mm): these tests relax the executor's late-cycle, stale-state and tracking-error
-stops (each proven against the simulated arm in test_controller_executor.py) and keep the
-preflight, the per-command guard and the arm-fault checks.
+Each simulator runs in its own process on a loopback address of 127.0.0.40-59, its threads
+under SCHED_FIFO (the arm's controller keeps its own time). The executor keeps its default
+stops (late-cycle budget, stale state, tracking) and runs the stream as a robot PC does: this
+module's thread, and the ur_rtde client threads it starts, under SCHED_FIFO where permitted
+(:mod:`arm.controller.realtime`), so other test runs on the machine delay it little. Where
+that is refused, a run that the late-cycle stop ends on a loaded machine skips, naming it.
 """
 
 from __future__ import annotations
@@ -17,6 +17,7 @@ import pytest
 
 from arm.controller import BackendUnavailable, Executor, ExecutorOptions
 from arm.controller.demo_motion import quintic_duration, quintic_segment
+from arm.controller.realtime import realtime_scheduling
 from arm.controller.ur import URBackend, UROptions
 from arm.controller.ursim import SimOptions as URSimOptions
 from arm.controller.ursim import URSimulator
@@ -25,13 +26,24 @@ from arm.model import load_arm
 HOME = np.array([0.0, -1.571, 1.571, -1.571, -1.571, 0.0])
 A = np.array([0.4, -1.3, 1.4, -1.7, -1.571, 0.4])
 B = np.array([0.8, -1.2, 1.3, -1.8, -1.571, 0.8])
-LOOPBACK = ExecutorOptions(
-    max_late_cycles=10**6,
-    stale_cycles=500,
-    tracking_limit_tcp=1.0,
-    tracking_limit_joint=1.0,
-    settle_timeout=3.0,
-)
+LOOPBACK = ExecutorOptions()  # the default stops
+#: SCHED_FIFO priority of the streaming loop (below the simulator's 20: it is the arm)
+LOOP_PRIORITY = 10
+
+
+@pytest.fixture(scope="module", autouse=True)
+def realtime():
+    with realtime_scheduling(LOOP_PRIORITY) as effect:
+        yield effect
+
+
+def judged(result, realtime: str):
+    """``result``, or a skip when a loop at normal priority (SCHED_FIFO refused) was stopped
+    by its late-cycle budget (a loaded machine, not the code under test)."""
+    if result.faults and result.faults[0].kind == "late_cycle":
+        if not realtime.startswith("SCHED_FIFO"):
+            pytest.skip(f"normal priority on a loaded machine: {result.faults[0].message}")
+    return result
 
 
 @pytest.fixture(scope="module")
@@ -81,16 +93,16 @@ def test_actual_q_follows_a_movej_path(ur):
     assert np.allclose(sim.actual_q, A, atol=1e-6)
 
 
-def test_servoj_stream_of_a_plan_executes_end_to_end(ur, arm):
+def test_servoj_stream_of_a_plan_executes_end_to_end(ur, arm, realtime):
     sim, backend = ur
     start = backend.read_state().q
-    result = Executor(backend, arm, options=LOOPBACK).execute(move(arm, start, B))
+    result = judged(Executor(backend, arm, options=LOOPBACK).execute(move(arm, start, B)), realtime)
     assert result.status == "completed", result.reason
     assert np.allclose(at_rest(sim), B, atol=5e-3)  # the executor's settle tolerance
     assert result.tracking.samples == result.cycles.count
 
 
-def test_stop_ends_the_stream_and_the_arm_comes_to_rest(ur, arm):
+def test_stop_ends_the_stream_and_the_arm_comes_to_rest(ur, arm, realtime):
     sim, backend = ur
     start = backend.read_state().q
     traj = move(arm, start, A)
@@ -100,7 +112,9 @@ def test_stop_ends_the_stream_and_the_arm_comes_to_rest(ur, arm):
         q = s.q if t < 0.5 * traj.duration else s.q + 0.2
         return q, s.qd, s.qdd
 
-    result = Executor(backend, arm, options=LOOPBACK).follow(source, traj.duration)
+    result = judged(
+        Executor(backend, arm, options=LOOPBACK).follow(source, traj.duration), realtime
+    )
     assert result.status == "stopped"
     # the jump's step speed, or its acceleration when a late cycle stretched the step
     assert result.faults[0].kind in ("velocity_limit", "acceleration_limit")
@@ -109,12 +123,12 @@ def test_stop_ends_the_stream_and_the_arm_comes_to_rest(ur, arm):
     assert np.max(np.abs(sim.actual_q - A)) > 0.05  # it did not finish the move
 
 
-def test_protective_stop_is_a_fault_and_resume_is_explicit(ur, arm):
+def test_protective_stop_is_a_fault_and_resume_is_explicit(ur, arm, realtime):
     sim, backend = ur
     start = backend.read_state().q
     ex = Executor(backend, arm, options=LOOPBACK)
     sim.trigger_protective_stop(delay=0.3)
-    result = ex.execute(move(arm, start, HOME))
+    result = judged(ex.execute(move(arm, start, HOME)), realtime)
     assert result.status == "stopped"
     assert result.faults[0].kind == "protective_stop"
     assert "protective_stop" in result.faults[0].message
@@ -123,19 +137,20 @@ def test_protective_stop_is_a_fault_and_resume_is_explicit(ur, arm):
     refused = ex.execute(move(arm, here, HOME))
     assert refused.status == "refused" and "resume" in refused.reason
     assert ex.resume()
-    done = ex.execute(move(arm, backend.read_state().q, HOME))
+    done = judged(ex.execute(move(arm, backend.read_state().q, HOME)), realtime)
     assert done.status == "completed", done.reason
     assert np.allclose(at_rest(sim), HOME, atol=5e-3)
 
 
-def test_cb3_controller_runs_at_125_hz(arm):
+def test_cb3_controller_runs_at_125_hz(arm, realtime):
     options = URSimOptions(version="3.15.0.0", q0=tuple(HOME))
     with URSimulator(host="127.0.0.41", options=options) as sim:
         backend = URBackend("127.0.0.41")
         backend.connect()
         try:
             assert backend.period == pytest.approx(0.008)
-            result = Executor(backend, arm, options=LOOPBACK).execute(move(arm, HOME, A, 0.8))
+            traj = move(arm, HOME, A, 0.8)
+            result = judged(Executor(backend, arm, options=LOOPBACK).execute(traj), realtime)
             assert result.status == "completed", result.reason
             assert np.allclose(at_rest(sim), A, atol=5e-3)
         finally:
@@ -148,14 +163,15 @@ def test_no_controller_is_a_clear_error():
         backend.connect()
 
 
-def test_arm_watchdog_stops_the_arm_when_the_loop_hangs(arm):
+def test_arm_watchdog_stops_the_arm_when_the_loop_hangs(arm, realtime):
     options = URSimOptions(q0=tuple(HOME))
     with URSimulator(host="127.0.0.42", options=options) as sim:
         backend = URBackend("127.0.0.42", options=UROptions(watchdog_hz=20.0))
         backend.connect()
         try:
             ex = Executor(backend, arm, options=LOOPBACK)
-            assert ex.execute(move(arm, HOME, A)).status == "completed"
+            first = judged(ex.execute(move(arm, HOME, A)), realtime)
+            assert first.status == "completed", first.reason
             time.sleep(0.2)  # idle: nothing kicks the watchdog, the arm ends the script
             assert sim.status["watchdog_fired"] >= 1
             traj = move(arm, at_rest(sim), HOME)  # the next stream re-uploads the script
@@ -190,7 +206,7 @@ def test_gripper_is_a_timed_digital_output(ur):
     assert not sim.status["digital_out"] & 1
 
 
-def test_reconnects_after_the_controller_comes_back(arm):
+def test_reconnects_after_the_controller_comes_back(arm, realtime):
     options = URSimOptions(q0=tuple(HOME))
     sim = URSimulator(host="127.0.0.43", options=options).start()
     backend = URBackend("127.0.0.43", options=UROptions(reconnect_attempts=2, reconnect_wait=0.1))
@@ -208,7 +224,7 @@ def test_reconnects_after_the_controller_comes_back(arm):
         assert lost.status == "refused" and "cannot connect" in lost.reason
         sim = URSimulator(host="127.0.0.43", options=options).start()
         assert ex.resume()  # reconnects the clients
-        done = ex.execute(move(arm, backend.read_state().q, A))
+        done = judged(ex.execute(move(arm, backend.read_state().q, A)), realtime)
         assert done.status == "completed", done.reason
         assert np.allclose(at_rest(sim), A, atol=5e-3)
     finally:

@@ -42,6 +42,7 @@ from arm.controller.backend import (
 from arm.controller.cycle_kernel import CycleChecks
 from arm.controller.errors import ControllerError
 from arm.controller.faults import Fault
+from arm.controller.late_budget import LateBudget
 from arm.controller.result import (
     PHASE_STOP,
     PHASE_TRACK,
@@ -77,7 +78,12 @@ class ExecutorOptions:
         tracking_limit_tcp: largest TCP position error before a stop [m].
         deceleration: deceleration of controlled stops, leading joint [rad/s^2].
         late_factor: a cycle longer than late_factor x period is late.
-        max_late_cycles: late cycles tolerated; one more stops the arm (watchdog).
+        max_late_cycles: streamed: late cycles tolerated within any ``late_window``, each at
+            most ``late_limit`` long; one more, or a longer one, stops the arm (watchdog; the
+            budget's reasons: :mod:`arm.controller.late_budget`). 0: the first late cycle
+            stops. Script mode: any late monitoring cycle stops.
+        late_limit: the longest late cycle the budget tolerates [s].
+        late_window: the budget's sliding window [s].
         watchdog_grace: cycles at the start whose length is not judged (entering servo mode
             takes a client round trip on ur_rtde; the arm is at rest on its start target then).
         stale_cycles: this many cycles in a row without a fresh state sample stop the arm.
@@ -87,10 +93,12 @@ class ExecutorOptions:
         lead: targets are sent this far ahead of the reference [s]; None is the backend's
             command latency.
         hold: time the final target is held after the trajectory's end [s], at least.
-        settle_tolerance: after ``hold``, the final target is held until every joint is this
-            close to it [rad] and slower than 10 x ``rest_speed`` for ``settle_cycles``
-            fresh samples in a row ...
-        settle_timeout: ... or this long after the end [s] (the result's reason says so).
+        settle_tolerance: completion needs every joint this close to the trajectory's end
+            point [rad] ...
+        settle_speed: ... and slower than this [rad/s], for ``settle_cycles`` fresh samples
+            in a row, after ``hold`` ...
+        settle_timeout: ... within this long after the trajectory's end [s]; otherwise a
+            ``not_settled`` fault stops the arm (a segment cut short never completes).
         rest_speed: joint speed below which the arm counts as at rest [rad/s].
         stop_timeout: longest wait for rest after a stop beyond the deceleration time [s].
         check_jerk: fail the preflight on jerk above the spec's ``max_jerk`` and guard every
@@ -102,7 +110,9 @@ class ExecutorOptions:
     tracking_limit_tcp: float = 0.01
     deceleration: float = 4.0
     late_factor: float = 1.5
-    max_late_cycles: int = 0
+    max_late_cycles: int = 5
+    late_limit: float = 0.010
+    late_window: float = 1.0
     watchdog_grace: int = 2
     stale_cycles: int = 3
     start_tolerance: float = 0.01
@@ -111,6 +121,7 @@ class ExecutorOptions:
     lead: float | None = None
     hold: float = 0.02
     settle_tolerance: float = 5e-3
+    settle_speed: float = 0.01
     settle_cycles: int = 5
     settle_timeout: float = 1.0
     rest_speed: float = 1e-3
@@ -118,7 +129,10 @@ class ExecutorOptions:
     check_jerk: bool = False
 
     def __post_init__(self) -> None:
-        for name in ("tracking_limit_joint", "tracking_limit_tcp", "deceleration", "late_factor"):
+        for name in (
+            "tracking_limit_joint", "tracking_limit_tcp", "deceleration", "late_factor",
+            "late_limit", "late_window", "settle_tolerance", "settle_speed", "settle_timeout",
+        ):  # fmt: skip
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise InvalidInput(f"executor.{name}", value, "a positive number")
@@ -321,7 +335,7 @@ class Executor:
             )
         period = backend.period
         lead = backend.command_latency if o.lead is None else o.lead
-        late_after = o.late_factor * period
+        budget = LateBudget(period, o.late_factor, o.late_limit, o.max_late_cycles, o.late_window)
         rec = _Recorder(self.arm.dof, int((duration + o.settle_timeout) / period) + 64)
         self._live = (rec, report)
         checks = CycleChecks(self.arm, q_end)
@@ -329,10 +343,9 @@ class Executor:
         fault: Fault | None = None
         t0 = prev_start = None
         t = 0.0
-        last_state_time, stale, late, k, calm = None, 0, 0, -1, 0
+        last_state_time, stale, k, calm = None, 0, -1, 0
         t_prev_cmd = None
         settle_end, timeout_end = duration + o.hold, duration + o.settle_timeout
-        near_speed = 10 * o.rest_speed
         prepare = getattr(backend, "prepare_stream", None)
         if prepare is not None:  # last before the loop: the arm's watchdog runs from here
             try:
@@ -346,21 +359,16 @@ class Executor:
                 state = backend.read_state()
             except Exception as error:  # noqa: BLE001 - a backend failure is a fault
                 fault = Fault(fk.BACKEND_ERROR, f"backend failed: {_one_line(error)}", t)
-                return self._stop(fault, rec, t0 or 0.0, t, state, late, report)
+                return self._stop(fault, rec, t0 or 0.0, t, state, budget.late, report)
             k += 1
             t0 = t_start if t0 is None else t0
             t = t_start - t0
             cycle_dt = math.nan if prev_start is None else t_start - prev_start
             prev_start = t_start
-            if k >= o.watchdog_grace and cycle_dt > late_after:
-                late += 1
-                if late > o.max_late_cycles and fault is None:
-                    fault = Fault(
-                        fk.LATE_CYCLE,
-                        f"control cycle took {cycle_dt * 1e3:.2f} ms (period "
-                        f"{period * 1e3:.2f} ms): watchdog stop",
-                        t,
-                    )
+            if k >= o.watchdog_grace:
+                why = budget.judge(t, cycle_dt)
+                if why is not None and fault is None:
+                    fault = Fault(fk.LATE_CYCLE, why, t)
             fresh = state.connected and state.time != last_state_time
             last_state_time = state.time
             stale = 0 if fresh else stale + 1
@@ -384,9 +392,11 @@ class Executor:
                         t,
                     )
             cmd = None
-            near = fresh and d_end <= o.settle_tolerance and v_top < near_speed
-            calm = calm + 1 if near else 0
-            settled = t > settle_end and (t > timeout_end or calm >= o.settle_cycles)
+            if fresh:  # a repeated sample neither counts nor breaks the run of calm ones
+                calm = calm + 1 if d_end <= o.settle_tolerance and v_top <= o.settle_speed else 0
+            settled = t > settle_end and calm >= o.settle_cycles
+            if fault is None and not settled and t > timeout_end:
+                fault = _not_settled(o, d_end, v_top, t)
             if fault is None and not settled:
                 dt = period if t_prev_cmd is None else max(period, t - t_prev_cmd)
                 cmd = commands.command(t + lead, dt)
@@ -408,7 +418,7 @@ class Executor:
                 state, p_ref, p_act, cycle_dt, clock() - c0,
             )  # fmt: skip
             if fault is not None:
-                return self._stop(fault, rec, t0, t, state, late, report)
+                return self._stop(fault, rec, t0, t, state, budget.late, report)
             if cmd is None:
                 break
             t_prev_cmd = t
@@ -416,18 +426,12 @@ class Executor:
                 backend.wait_period(t_start)
             except Exception as error:  # noqa: BLE001 - a backend failure is a fault
                 fault = Fault(fk.BACKEND_ERROR, f"backend failed: {_one_line(error)}", t)
-                return self._stop(fault, rec, t0, t, state, late, report)
+                return self._stop(fault, rec, t0, t, state, budget.late, report)
         try:
             backend.finish()
         except Exception as error:  # noqa: BLE001 - the stream is over; report, do not raise
             log.info("ending the stream: %s", error)
-        error = float(np.max(np.abs(state.q - q_end)))
-        reason = (
-            "ran to the end"
-            if error <= o.settle_tolerance
-            else f"ran to the end; {error:.4f} rad from the end point after {o.settle_timeout} s"
-        )
-        return self._result("completed", reason, rec, (), None, late, report)
+        return self._completed(rec, state, q_end, budget.late, report)
 
     def _run_program(self, table: TargetTable, report) -> ExecutionResult:
         """Script mode: the whole table runs on the controller; this loop only monitors.
@@ -439,7 +443,8 @@ class Executor:
         ``late_factor`` monitoring periods and the backend's ``monitor_late_after``: a late
         monitor delays detection, never the motion), a state older than ``stale_cycles``
         monitoring cycles and the backend's ``monitor_stale_after`` or a program that ended
-        early.
+        early. After the last row (the program holds the end point meanwhile) it completes
+        once the arm is at the end point, as the stream does, or stops on ``not_settled``.
         """
         o, backend = self.options, self.backend
         if self._latched is not None:
@@ -472,7 +477,7 @@ class Executor:
         q_end = table.q[-1]
         late_after = max(o.late_factor * monitor, getattr(backend, "monitor_late_after", 0.0))
         try:
-            backend.start_table(table.q)
+            backend.start_table(table.q, hold=o.settle_timeout)
         except Exception as error:  # noqa: BLE001 - nothing moved: a refusal
             return self._refused(f"backend: {_one_line(error)}", report)
         stale_after = getattr(backend, "monitor_stale_after", 0.0)
@@ -493,7 +498,7 @@ class Executor:
             prev_start = t_start
             if k >= o.watchdog_grace and cycle_dt > late_after:
                 late += 1
-                if late > o.max_late_cycles and fault is None:
+                if fault is None:  # the program's watchdog allows as long, no more
                     fault = Fault(
                         fk.LATE_CYCLE,
                         f"monitoring cycle took {cycle_dt * 1e3:.2f} ms (period "
@@ -548,16 +553,16 @@ class Executor:
                 return self._stop(fault, rec, t0, t, state, late, report)
             if done:
                 ended_at = t if ended_at is None else ended_at
-                near = (
-                    fresh
-                    and float(np.max(np.abs(state.q - q_end))) <= o.settle_tolerance
-                    and float(np.max(np.abs(state.qd))) < 10 * o.rest_speed
-                )
-                calm = calm + 1 if near else 0
-                if t > ended_at + o.settle_timeout or (
-                    t > ended_at + o.hold and calm >= o.settle_cycles
-                ):
+                d_end = float(np.max(np.abs(state.q - q_end)))
+                v_top = float(np.max(np.abs(state.qd)))
+                if fresh:
+                    near = d_end <= o.settle_tolerance and v_top <= o.settle_speed
+                    calm = calm + 1 if near else 0
+                if t > ended_at + o.hold and calm >= o.settle_cycles:
                     break
+                if t > ended_at + o.settle_timeout:
+                    fault = _not_settled(o, d_end, v_top, t)
+                    return self._stop(fault, rec, t0, t, state, late, report)
             try:
                 backend.wait_period(t_start)
             except Exception as error:  # noqa: BLE001 - a backend failure is a fault
@@ -567,12 +572,13 @@ class Executor:
             backend.finish()
         except Exception as error:  # noqa: BLE001 - the program is over; report, do not raise
             log.info("ending the program: %s", error)
+        return self._completed(rec, state, q_end, late, report)
+
+    def _completed(self, rec, state, q_end, late, report) -> ExecutionResult:
+        """The result of a run whose arm settled at ``q_end`` (the loops' only way here)."""
         error = float(np.max(np.abs(state.q - q_end)))
-        reason = (
-            "ran to the end"
-            if error <= o.settle_tolerance
-            else f"ran to the end; {error:.4f} rad from the end point after {o.settle_timeout} s"
-        )
+        speed = float(np.max(np.abs(state.qd)))
+        reason = f"ran to the end ({error:.4f} rad from the end point, {speed:.4f} rad/s)"
         return self._result("completed", reason, rec, (), None, late, report)
 
     def _stop(self, fault, rec, t0, t_detect, state, late, report) -> ExecutionResult:
@@ -679,6 +685,18 @@ def collector_paused():
 def _one_line(error: BaseException) -> str:
     text = " ".join(str(error).split()) or type(error).__name__
     return text if isinstance(error, ControllerError) else f"{type(error).__name__}: {text}"
+
+
+def _not_settled(o: ExecutorOptions, d_end: float, v_top: float, t: float) -> Fault:
+    """The fault of an arm not at the end point (``d_end`` [rad] from it, its fastest joint at
+    ``v_top`` [rad/s]) ``o.settle_timeout`` after the trajectory's end."""
+    return Fault(
+        fk.NOT_SETTLED,
+        f"not at the end point {o.settle_timeout:g} s after the trajectory's end: "
+        f"{d_end:.4f} rad from it at {v_top:.4f} rad/s (tolerance {o.settle_tolerance:g} rad, "
+        f"{o.settle_speed:g} rad/s): not completed",
+        t,
+    )
 
 
 def _arm_fault(state, t: float) -> Fault:

@@ -25,6 +25,8 @@ ACCELERATION_LIMIT = "acceleration_limit"
 JERK_LIMIT = "jerk_limit"
 COLLISION = "collision"
 STOP_OVERRUN = "stop_overrun"
+#: the arm was not at the trajectory's end point (position and speed) within the settle time
+NOT_SETTLED = "not_settled"
 
 # Fault kinds a simulated arm can be injected with.
 INJECTABLE = (

@@ -74,7 +74,8 @@ class SimOptions:
         protective_deceleration: deceleration of the arm's own stops [rad/s^2]; None is the
             largest joint acceleration limit.
         arm_watchdog: while servoing, no target for this long [s] makes the arm stop itself;
-            None is three periods.
+            None is three periods, at least 12 ms (longer than the late cycles the executor
+            tolerates, 10 ms: :mod:`arm.controller.late_budget`).
         realtime: pace the simulation to wall time.
     """
 
@@ -167,7 +168,7 @@ class SimulatedArm(ArmBackend):
         delay = o.period if o.servo_delay is None else o.servo_delay
         self._delay = round(delay / self._h) * self._h
         self.command_latency = self._delay
-        self._watchdog = 3 * o.period if o.arm_watchdog is None else o.arm_watchdog
+        self._watchdog = max(3 * o.period, 0.012) if o.arm_watchdog is None else o.arm_watchdog
         self._decel_arm = (
             float(np.max(self.arm.limits.acceleration))
             if o.protective_deceleration is None

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import logging
 import math
+import random
 import re
 import socket
 import time
@@ -48,6 +49,7 @@ from arm.controller.ur import (
 from arm.controller.ur_probe import DASHBOARD_PORT, dashboard_stop, probe
 from arm.controller.urscript import (
     PROGRESS_REGISTER,
+    SERIAL_REGISTER,
     WATCHDOG_REGISTER,
     movej_program,
     servoj_program,
@@ -105,6 +107,9 @@ class URScriptBackend(ArmBackend):
         self._stopping = False
         self._kick = 0
         self._moving = False
+        # serial numbers of this backend's programs: random, so that another process's
+        # program (a previous run on the same arm) never carries the same one
+        self._serial = random.randrange(1, 2**30)
         #: watches every client call (:mod:`arm.controller.call_watchdog`); set its handler
         self.watchdog = CallWatchdog()
 
@@ -202,10 +207,13 @@ class URScriptBackend(ArmBackend):
 
     @_client_call("reading the program state")
     def program_state(self) -> tuple[int, bool]:
-        """(row the program executes (-1 before the first, N after the last), playing)."""
+        """(row the program executes (-1 before the first, N after the last, and -1 while the
+        row register is not yet this program's), playing)."""
         receive, _ = self._need()
-        row = int(receive.getOutputIntRegister(PROGRESS_REGISTER))
-        return row, int(receive.getRuntimeState()) == PLAYING
+        # the serial first: the row is read from the same package or a later one
+        mine = int(receive.getOutputIntRegister(SERIAL_REGISTER)) == self._serial
+        row = int(receive.getOutputIntRegister(PROGRESS_REGISTER)) if mine else -1
+        return row, mine and int(receive.getRuntimeState()) == PLAYING
 
     def sample(self) -> tuple[ArmState, int, int, bool]:
         """(state, row before, row after, playing): the row register is read before and
@@ -240,17 +248,19 @@ class URScriptBackend(ArmBackend):
             raise BackendUnavailable(f"script port of {self.host}: {reason}") from None
 
     @_client_call("starting the program")
-    def start_table(self, Q: np.ndarray, timeout: float = 3.0) -> None:
-        """Upload the servoj table ``Q`` (N, 6) [rad] and wait until it plays."""
+    def start_table(self, Q: np.ndarray, timeout: float = 3.0, *, hold: float = 0.0) -> None:
+        """Upload the servoj table ``Q`` (N, 6) [rad], its end held ``hold`` [s], and wait
+        until it plays (its own serial in the register)."""
         receive, io = self._need()
         o = self.options
         if o.watchdog_hz is not None:
             io.setInputIntRegister(WATCHDOG_REGISTER, self._kick)
-        self._send(
-            servoj_program(
-                Q, self.period, lookahead=o.lookahead, gain=o.gain, watchdog_hz=o.watchdog_hz
-            )
-        )
+        self._serial = self._serial % (2**30) + 1
+        program = servoj_program(
+            Q, self.period, lookahead=o.lookahead, gain=o.gain, watchdog_hz=o.watchdog_hz,
+            hold=hold, serial=self._serial,
+        )  # fmt: skip
+        self._send(program)
         self._stopping = False
         self._moving = True
         deadline = time.monotonic() + timeout
@@ -270,7 +280,10 @@ class URScriptBackend(ArmBackend):
         raise ControllerError("script mode: the controller runs the loop; nothing is streamed")
 
     def finish(self) -> None:
+        """End the program's hold of the end point (the arm is there, at rest): a replacing
+        program that stops at once."""
         self._moving = False
+        self._send(stop_program(10.0), timeout=0.5)
 
     def stop(self, deceleration: float) -> None:
         if not (math.isfinite(deceleration) and deceleration > 0):

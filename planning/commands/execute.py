@@ -88,8 +88,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--max-late-cycles",
         type=int,
-        default=0,
-        help="late cycles (> 1.5 periods) tolerated before the watchdog stops the arm",
+        default=5,
+        help="streamed: late cycles (> 1.5 periods, each at most 10 ms) tolerated within any "
+        "1 s before the watchdog stops the arm (default 5; 0: the first late cycle stops)",
     )
     p.add_argument(
         "--stale-cycles",
@@ -389,18 +390,12 @@ def _write_fault_report(path: str, run, note: str, client_lines: list[str]) -> N
 
 def _set_rt_priority(priority: int) -> str:
     """Switch this process to SCHED_FIFO at ``priority``; returns what is in effect."""
-    import os
 
     if not 0 <= priority <= 99:
         raise InvalidInput("--rt-priority", priority, "1..99, or 0 for normal scheduling")
-    if priority == 0:
-        return "normal scheduling"
-    try:
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
-    except (AttributeError, PermissionError, OSError) as error:
-        log.warning("SCHED_FIFO refused (%s): normal scheduling", error)
-        return "normal scheduling (SCHED_FIFO refused)"
-    return f"SCHED_FIFO priority {priority}"
+    from arm.controller.realtime import set_realtime
+
+    return set_realtime(priority)
 
 
 def _run_sim(args, arm, motion, core, period: float, make_row) -> tuple[list, list]:
@@ -425,6 +420,7 @@ def _run_sim(args, arm, motion, core, period: float, make_row) -> tuple[list, li
                 arm,
                 options=ExecutorOptions(
                     max_late_cycles=10**9,
+                    late_limit=1e9,
                     stale_cycles=10**9,
                     tracking_limit_joint=1e9,
                     tracking_limit_tcp=1e9,

@@ -30,9 +30,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--realtime-priority",
         type=int,
-        default=0,
+        default=None,
         metavar="N",
-        help="run the control and streaming threads SCHED_FIFO at priority N (needs privilege)",
+        help="run the simulator's threads SCHED_FIFO at priority N, as a UR controller runs "
+        "its own cycle (default 20; without the privilege: one warning, normal scheduling; "
+        "0: normal)",
     )
     parser.set_defaults(run=run)
 
@@ -43,6 +45,8 @@ def run(args: argparse.Namespace) -> int:
     from arm.errors import InvalidInput
     from arm.model import load_arm
 
+    if args.realtime_priority is None:
+        args.realtime_priority = SimOptions().realtime_priority
     if not 0 <= args.realtime_priority <= 99:
         raise InvalidInput(
             "--realtime-priority", args.realtime_priority, "1..99, or 0 for normal scheduling"

@@ -39,6 +39,10 @@ class SimulatorError(HarvestArmError):
     """The simulator could not start (a port in use on that address, ...)."""
 
 
+#: SCHED_FIFO priority of the simulator's threads by default (see SimOptions)
+SIM_RT_PRIORITY_DEFAULT = 20
+
+
 @dataclass(frozen=True)
 class SimOptions:
     """Options of :class:`URSimulator`.
@@ -50,9 +54,14 @@ class SimOptions:
         q0: initial joint positions [rad], shape (6,), or None for the UR5e home pose.
         robot_model: what the dashboard answers to ``get robot model``.
         protective_deceleration: joint deceleration after a protective stop [rad/s^2].
-        realtime_priority: when > 0, the control and streaming threads ask for SCHED_FIFO at
-            this priority (needs the privilege; a warning and normal scheduling otherwise).
-            Off by default: on a shared machine it only helps the simulator's own timing.
+        realtime_priority: when > 0, every thread of the simulator (control cycle, RTDE
+            streams and readers, script and dashboard ports) asks for SCHED_FIFO at this
+            priority; where that needs a privilege this process lacks, one warning and normal
+            scheduling. On by default (:data:`SIM_RT_PRIORITY_DEFAULT`): the simulator plays
+            the arm's controller, a real-time computer of its own, so its cycle must not wait
+            for the PC's load; then a late or stale cycle the executor sees is the PC's own. 0 turns
+            it off. The threads sleep most of each 2 ms cycle, so they take little from
+            others.
         freeze_on_output: a fault injection for tests: the simulator's process stops itself
             (SIGSTOP) the moment an RTDE client sets a standard digital output, before it
             answers: a controller that freezes while a client waits for its reply.
@@ -63,18 +72,30 @@ class SimOptions:
     q0: tuple[float, ...] | None = None
     robot_model: str = "UR5"
     protective_deceleration: float = 10.0
-    realtime_priority: int = 0
+    realtime_priority: int = SIM_RT_PRIORITY_DEFAULT
     freeze_on_output: bool = False
+
+    def __post_init__(self) -> None:
+        if isinstance(self.realtime_priority, bool) or self.realtime_priority not in range(100):
+            raise InvalidInput(
+                "realtime_priority", self.realtime_priority, "1..99, or 0 for normal scheduling"
+            )
+
+
+_refusal_told = threading.Event()
 
 
 def use_realtime_priority(priority: int) -> bool:
-    """Ask SCHED_FIFO at ``priority`` for the calling thread; False (and a log) if refused."""
+    """Ask SCHED_FIFO at ``priority`` for the calling thread; False if refused (the first
+    refusal in the process is logged as a warning, later ones at debug)."""
     if priority <= 0:
         return False
     try:
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+        os.sched_setscheduler(threading.get_native_id(), os.SCHED_FIFO, os.sched_param(priority))
     except (AttributeError, PermissionError, OSError) as error:
-        log.warning("ursim: realtime priority %d refused (%s)", priority, error)
+        level = logging.DEBUG if _refusal_told.is_set() else logging.WARNING
+        _refusal_told.set()
+        log.log(level, "ursim: SCHED_FIFO %d refused (%s): normal scheduling", priority, error)
         return False
     return True
 
@@ -326,7 +347,13 @@ class SimServer:
 
     # -- threads -------------------------------------------------------------------------
     def _spawn(self, target, name: str, *args) -> threading.Thread:
-        thread = threading.Thread(target=target, name=name, args=args, daemon=True)
+        priority = self.options.realtime_priority
+
+        def run() -> None:
+            use_realtime_priority(priority)
+            target(*args)
+
+        thread = threading.Thread(target=run, name=name, daemon=True)
         with self._lock:
             self._threads = [t for t in self._threads if t.is_alive()]
             self._threads.append(thread)
@@ -342,7 +369,6 @@ class SimServer:
         self._listeners = []
 
     def _control_loop(self) -> None:
-        use_realtime_priority(self.options.realtime_priority)
         period = self.ctrl.period
         next_time = time.perf_counter()
         while not self._stop.is_set():
