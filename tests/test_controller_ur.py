@@ -2,10 +2,11 @@
 
 Each simulator runs in its own process on a loopback address of 127.0.0.40-59, its threads
 under SCHED_FIFO (the arm's controller keeps its own time). The executor keeps its default
-stops (late-cycle budget, stale state, tracking) and runs the stream as a robot PC does: this
-module's thread, and the ur_rtde client threads it starts, under SCHED_FIFO where permitted
-(:mod:`arm.controller.realtime`), so other test runs on the machine delay it little. Where
-that is refused, a run that the late-cycle stop ends on a loaded machine skips, naming it.
+stops (late-cycle budget, stale state, tracking) and runs the stream as a robot PC does: its
+loop under SCHED_FIFO where permitted (``ExecutorOptions.rt_priority``, the ur_rtde receive
+threads one above: ``UROptions.rt_priority``), so other test runs on the machine delay it
+little. Where that is refused, a run that the late-cycle stop ends on a loaded machine skips,
+naming it.
 """
 
 from __future__ import annotations
@@ -26,15 +27,17 @@ from arm.model import load_arm
 HOME = np.array([0.0, -1.571, 1.571, -1.571, -1.571, 0.0])
 A = np.array([0.4, -1.3, 1.4, -1.7, -1.571, 0.4])
 B = np.array([0.8, -1.2, 1.3, -1.8, -1.571, 0.8])
-LOOPBACK = ExecutorOptions()  # the default stops
 #: SCHED_FIFO priority of the streaming loop (below the simulator's 20: it is the arm)
 LOOP_PRIORITY = 10
+LOOPBACK = ExecutorOptions(rt_priority=LOOP_PRIORITY)  # the default stops
+CLIENT = LOOP_PRIORITY + 1  # the ur_rtde receive threads
 
 
-@pytest.fixture(scope="module", autouse=True)
+@pytest.fixture(scope="module")
 def realtime():
+    """What the loop gets here: SCHED_FIFO, or normal scheduling where that is refused."""
     with realtime_scheduling(LOOP_PRIORITY) as effect:
-        yield effect
+        return effect
 
 
 def judged(result, realtime: str):
@@ -54,7 +57,9 @@ def arm():
 @pytest.fixture(scope="module")
 def ur():
     with URSimulator(host="127.0.0.40", options=URSimOptions(q0=tuple(HOME))) as sim:
-        backend = URBackend("127.0.0.40", options=UROptions(lookahead=0.03, gain=1000))
+        backend = URBackend(
+            "127.0.0.40", options=UROptions(lookahead=0.03, gain=1000, rt_priority=CLIENT)
+        )
         backend.connect()
         try:
             yield sim, backend
@@ -145,7 +150,7 @@ def test_protective_stop_is_a_fault_and_resume_is_explicit(ur, arm, realtime):
 def test_cb3_controller_runs_at_125_hz(arm, realtime):
     options = URSimOptions(version="3.15.0.0", q0=tuple(HOME))
     with URSimulator(host="127.0.0.41", options=options) as sim:
-        backend = URBackend("127.0.0.41")
+        backend = URBackend("127.0.0.41", options=UROptions(rt_priority=CLIENT))
         backend.connect()
         try:
             assert backend.period == pytest.approx(0.008)
@@ -166,7 +171,7 @@ def test_no_controller_is_a_clear_error():
 def test_arm_watchdog_stops_the_arm_when_the_loop_hangs(arm, realtime):
     options = URSimOptions(q0=tuple(HOME))
     with URSimulator(host="127.0.0.42", options=options) as sim:
-        backend = URBackend("127.0.0.42", options=UROptions(watchdog_hz=20.0))
+        backend = URBackend("127.0.0.42", options=UROptions(watchdog_hz=20.0, rt_priority=CLIENT))
         backend.connect()
         try:
             ex = Executor(backend, arm, options=LOOPBACK)
@@ -209,7 +214,10 @@ def test_gripper_is_a_timed_digital_output(ur):
 def test_reconnects_after_the_controller_comes_back(arm, realtime):
     options = URSimOptions(q0=tuple(HOME))
     sim = URSimulator(host="127.0.0.43", options=options).start()
-    backend = URBackend("127.0.0.43", options=UROptions(reconnect_attempts=2, reconnect_wait=0.1))
+    backend = URBackend(
+        "127.0.0.43",
+        options=UROptions(reconnect_attempts=2, reconnect_wait=0.1, rt_priority=CLIENT),
+    )
     try:
         backend.connect()
         backend.set_gripper(True, duration=0.0)

@@ -4,9 +4,10 @@ A block is a fenced block whose first line starts with ``harvest-arm``; its comm
 continues a line, ``#`` starts a comment) run in order in one temporary folder holding a copy
 of examples/, as ``python -m planning.cli`` (tests/cli_command.py). A command ending in ``&``
 (the loopback UR simulator) runs in the background until its block ends; its loopback
-address is swapped for a free one (other test runs on this machine may hold the README's),
-and a run on it that misses its 2 ms control cycle because the machine is loaded (the
-watchdog's ``late_cycle`` stop) skips with that reason instead of failing. A command whose
+address is swapped for a free one (other test runs on this machine may hold the README's).
+The README's execute on it runs its loop under SCHED_FIFO (``--rt-priority``); only where that
+is refused (no privilege) may a loaded machine stop it with the late-cycle budget, and that
+run skips with the reason instead of failing. A command whose
 comment says ``needs hardware`` is not run (today: none); the test prints which it left out.
 """
 
@@ -106,11 +107,9 @@ def test_readme_block_runs_as_written(folder, index, capsys):
                 timeout=300,
             )  # fmt: skip
             said = done.stdout + done.stderr
-            if background and done.returncode == 1 and "late_cycle" in said:
-                pytest.skip(f"{line}: missed the 2 ms control cycle (machine load)")
-            if background and done.returncode == 1 and "no fresh arm state" in said:
-                # the Python simulator sharing the loaded machine sent no state for 3 cycles
-                pytest.skip(f"{line}: the loopback simulator's state went stale (machine load)")
+            refused = "SCHED_FIFO" in said and "refused" in said
+            if background and done.returncode == 1 and refused and "late_cycle" in said:
+                pytest.skip(f"{line}: normal priority on a loaded machine missed its cycles")
             assert done.returncode == 0, f"{line}\n{done.stdout[-2000:]}\n{done.stderr[-2000:]}"
             assert "Traceback" not in done.stderr, line
     finally:

@@ -269,3 +269,41 @@ def test_output_table_has_the_vector_sizes_the_client_decodes():
     for name in ("robot_status_bits", "safety_status_bits", "runtime_state"):
         assert OUTPUT_TYPES[name] == "UINT32"
     assert OUTPUT_TYPES["actual_digital_output_bits"] == "UINT64"
+
+
+# -- the TCP the controller reports -----------------------------------------------------
+
+
+def test_the_closed_form_rotation_vector_is_scipys():
+    from scipy.spatial.transform import Rotation
+
+    from arm.controller.ursim.controller import _rotation_vector
+
+    rng = np.random.default_rng(7)
+    vectors = list(Rotation.random(200, random_state=rng).as_rotvec())
+    axis = rng.normal(size=3)
+    axis /= np.linalg.norm(axis)
+    vectors += [axis * a for a in (0.0, 1e-8, 1e-5, math.pi - 1e-2, math.pi - 1e-4, math.pi)]
+    for v in vectors:
+        R = Rotation.from_rotvec(v).as_matrix()
+        got = _rotation_vector(R)
+        # the same rotation (a vector of length pi and its negative are one rotation)
+        assert np.allclose(Rotation.from_rotvec(got).as_matrix(), R, atol=1e-9)
+        assert np.linalg.norm(got) <= math.pi + 1e-12
+
+
+def test_tcp_pose_and_speed_follow_the_arm_model():
+    from scipy.spatial.transform import Rotation
+
+    ctrl = SimController()
+    model = ctrl._model
+    ctrl.arm.servo_j(ctrl.arm.q + np.array([0.3, -0.2, 0.25, 0.1, -0.3, 0.4]), 1.0, 0.03, 1000)
+    for _ in range(200):  # mid-motion
+        ctrl.tick()
+    X = model.fk(ctrl.arm.q)
+    pose = ctrl._tcp_pose
+    assert np.allclose(pose[:3], X[:3, 3], atol=1e-12)
+    assert np.allclose(Rotation.from_rotvec(pose[3:]).as_matrix(), X[:3, :3], atol=1e-12)
+    twist = model.jacobian(ctrl.arm.q) @ ctrl.arm.qd  # [v; w] in the base frame
+    # the change over the last 2 ms cycle: within what the speed changes in one cycle
+    assert np.linalg.norm(ctrl._tcp_speed - twist) <= 0.02 * np.linalg.norm(twist) + 1e-3

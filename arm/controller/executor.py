@@ -43,6 +43,7 @@ from arm.controller.cycle_kernel import CycleChecks
 from arm.controller.errors import ControllerError
 from arm.controller.faults import Fault
 from arm.controller.late_budget import LateBudget
+from arm.controller.realtime import realtime_scheduling
 from arm.controller.result import (
     PHASE_STOP,
     PHASE_TRACK,
@@ -101,6 +102,9 @@ class ExecutorOptions:
             ``not_settled`` fault stops the arm (a segment cut short never completes).
         rest_speed: joint speed below which the arm counts as at rest [rad/s].
         stop_timeout: longest wait for rest after a stop beyond the deceleration time [s].
+        rt_priority: the control (or monitoring) loop runs under SCHED_FIFO at this priority
+            where permitted (:mod:`arm.controller.realtime`), normal scheduling before and
+            after it; 0: normal throughout.
         check_jerk: fail the preflight on jerk above the spec's ``max_jerk`` and guard every
             command's jerk; refused for a spec without ``max_jerk`` (see
             :mod:`arm.controller.safety` for why it is off by default).
@@ -126,6 +130,7 @@ class ExecutorOptions:
     settle_timeout: float = 1.0
     rest_speed: float = 1e-3
     stop_timeout: float = 0.5
+    rt_priority: int = 0
     check_jerk: bool = False
 
     def __post_init__(self) -> None:
@@ -140,6 +145,9 @@ class ExecutorOptions:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < least:
                 raise InvalidInput(f"executor.{name}", value, f"an integer >= {least}")
+        value = self.rt_priority
+        if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= 99:
+            raise InvalidInput("executor.rt_priority", value, "1..99, or 0 for normal scheduling")
         if self.workspace is not None and not isinstance(self.workspace, Workspace):
             raise InvalidInput(
                 "executor.workspace", self.workspace, "a Workspace(lower, upper) box [m] or None"
@@ -218,9 +226,9 @@ class Executor:
             if table.first_bad < table.n:
                 kind, message = table.bad
                 return self._refused(f"{kind}: {message}", report)
-            with collector_paused():
+            with collector_paused(), realtime_scheduling(self.options.rt_priority):
                 return self._run_program(table, report)
-        with collector_paused():
+        with collector_paused(), realtime_scheduling(self.options.rt_priority):
             return self._stream(
                 lambda q0: (table, TableCommands(table, self.guard, q0), table.q[-1]),
                 table.duration,
@@ -248,7 +256,7 @@ class Executor:
             live = LiveTargets(source, self.arm, self.guard, duration, q0, collision_check)
             return live, live, live.q_end
 
-        with collector_paused():
+        with collector_paused(), realtime_scheduling(self.options.rt_priority):
             return self._stream(make, duration, None)
 
     def fail(self, message: str) -> ExecutionResult:

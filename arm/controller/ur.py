@@ -54,6 +54,7 @@ from arm.controller.backend import (
 from arm.controller.call_watchdog import BoundedClient, CallWatchdog
 from arm.controller.errors import BackendUnavailable, NotConnected
 from arm.controller.pacing import sleep_until
+from arm.controller.realtime import thread_ids, threads_realtime
 from arm.controller.ur_probe import dashboard_stop, probe
 from arm.errors import InvalidInput
 
@@ -99,6 +100,10 @@ class UROptions:
         reconnect_attempts: connection tries in :meth:`URBackend.connect`.
         reconnect_wait: pause between tries [s].
         gripper_output: standard digital output that closes the gripper.
+        rt_priority: SCHED_FIFO priority of the threads the clients start when they connect
+            (0: the connecting thread's policy); above the loop's
+            (``ExecutorOptions.rt_priority``): ur_rtde's calls wait for those threads by
+            spinning, which a loop at their priority or above starves on its core.
     """
 
     frequency: float | None = None
@@ -112,8 +117,11 @@ class UROptions:
     reconnect_attempts: int = 3
     reconnect_wait: float = 0.5
     gripper_output: int = 0
+    rt_priority: int = 0
 
     def __post_init__(self) -> None:
+        if isinstance(self.rt_priority, bool) or self.rt_priority not in range(100):
+            raise InvalidInput("ur.rt_priority", self.rt_priority, "0..99 (0: not set)")
         if not 0.03 <= self.lookahead <= 0.2:
             raise InvalidInput("ur.lookahead", self.lookahead, "a lookahead in [0.03, 0.2] s")
         if not 100 <= self.gain <= 2000:
@@ -299,6 +307,7 @@ class URBackend(ArmBackend):
 
         o = self.options
         frequency = -1.0 if o.frequency is None else float(o.frequency)
+        threads = thread_ids()
         last_error: Exception | None = None
         for attempt in range(max(1, o.reconnect_attempts)):
             try:
@@ -326,6 +335,7 @@ class URBackend(ArmBackend):
         if not self.connected:
             reason = " ".join(str(last_error or "no reply").split())
             raise BackendUnavailable(f"cannot connect to a UR controller at {self.host}: {reason}")
+        threads_realtime(threads, o.rt_priority)  # the clients' receive threads
         self._configure()
         self._servoing = self._stopping = False
 

@@ -36,6 +36,7 @@ from arm.controller.backend import (
 )
 from arm.controller.call_watchdog import CallWatchdog
 from arm.controller.errors import BackendUnavailable, ControllerError, NotConnected
+from arm.controller.realtime import thread_ids, threads_realtime
 from arm.controller.ur import (
     _ABANDONED,
     SAFETY_BIT_EMERGENCY_STOP,
@@ -145,6 +146,7 @@ class URScriptBackend(ArmBackend):
         if o.frequency is None:
             self.period = self._detect_period()
             self.command_latency = 2 * self.period
+        threads = thread_ids()
         try:
             if self._receive is None:
                 # the state at the monitoring rate: a loaded PC has less to read
@@ -161,6 +163,7 @@ class URScriptBackend(ArmBackend):
         except RuntimeError as error:
             detail = " ".join(str(error).split())
             raise BackendUnavailable(f"cannot connect to {self.host}: {detail}") from None
+        threads_realtime(threads, o.rt_priority)  # the clients' receive threads
 
     def _detect_period(self) -> float:
         """e-Series (PolyScope 5 and later) 0.002 s, CB3 0.008 s, from the dashboard."""

@@ -121,7 +121,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "motions jerk-limited throughout; a plan's toppra transits step their acceleration)",
     )
     p.add_argument(
-        "--rt-priority", type=int, default=0, help="SCHED_FIFO priority of the loop (0: normal)"
+        "--rt-priority",
+        type=int,
+        default=0,
+        help="run the control loop (only the loop, not the checks before it) under SCHED_FIFO "
+        "at this priority, the ur_rtde receive threads one above; without the privilege one "
+        "warning and normal scheduling (default 0: normal)",
     )
     p.add_argument("--log", default=None, metavar="CSV", help="write the per-cycle log")
     p.add_argument(
@@ -232,7 +237,9 @@ def run_execute(args: argparse.Namespace) -> int:
         value = getattr(args, name)
         if not value > 0:
             raise InvalidInput(f"--{name.replace('_', '-')}", value, "a positive number")
+    _check_rt_priority(args.rt_priority)
     options = ExecutorOptions(
+        rt_priority=args.rt_priority,
         deceleration=args.deceleration,
         tracking_limit_tcp=args.tracking_limit_mm * 1e-3,
         tracking_limit_joint=args.tracking_limit_rad,
@@ -266,11 +273,11 @@ def run_execute(args: argparse.Namespace) -> int:
             lookahead=args.lookahead,
             gain=args.gain,
             watchdog_hz=watchdog or None,
+            rt_priority=_client_priority(args.rt_priority),
         )
         kind = URScriptBackend if args.ur_mode == "script" else URBackend
         backend = kind(args.host, options=ur_options)
     factory, note = collision_checks(arm, plan, skip=args.no_scene)
-    _set_rt_priority(args.rt_priority)
     from contextlib import nullcontext
 
     from arm.controller.native_stderr import native_stderr_captured
@@ -388,37 +395,49 @@ def _write_fault_report(path: str, run, note: str, client_lines: list[str]) -> N
     target.write_text(json.dumps(out, indent=2) + "\n")
 
 
-def _set_rt_priority(priority: int) -> str:
-    """Switch this process to SCHED_FIFO at ``priority``; returns what is in effect."""
-
+def _check_rt_priority(priority: int) -> None:
     if not 0 <= priority <= 99:
         raise InvalidInput("--rt-priority", priority, "1..99, or 0 for normal scheduling")
-    from arm.controller.realtime import set_realtime
 
-    return set_realtime(priority)
+
+def _client_priority(priority: int) -> int:
+    """The ur_rtde receive threads' SCHED_FIFO priority: one above the loop's (0: none)."""
+    return min(priority + 1, 99) if priority else 0
+
+
+def _scheduling(priority: int) -> str:
+    """What ``--rt-priority`` gives the loop here, for the report (tried once, undone)."""
+    from arm.controller.realtime import realtime_scheduling
+
+    with realtime_scheduling(priority) as effect:
+        return effect + (" (the loop)" if priority else "")
 
 
 def _run_sim(args, arm, motion, core, period: float, make_row) -> tuple[list, list]:
     """Executions against the simulated arm in this process, paced to wall time."""
-    from arm.controller import Executor, ExecutorOptions, SimOptions, SimulatedArm
+    from arm.controller import Executor, ExecutorOptions, SimOptions
     from arm.controller.busy import busy_processes
+    from planning.commands.bench_probe import ProbedArm
 
     rows, runs = [], []
+    capacity = int((motion.duration + 2.0) / period) + 64
     with busy_processes(args.load, core):
         if args.load:
             import time
 
             time.sleep(0.5)  # let the busy processes start spinning
         for r in range(args.repeats):
-            sim = SimulatedArm(
+            sim = ProbedArm(
                 arm,
                 q0=motion.q_start,
                 options=SimOptions(mode=args.mode, period=period, realtime=True),
+                capacity=capacity,
             )
             executor = Executor(
                 sim,
                 arm,
                 options=ExecutorOptions(
+                    rt_priority=args.rt_priority,
                     max_late_cycles=10**9,
                     late_limit=1e9,
                     stale_cycles=10**9,
@@ -428,7 +447,10 @@ def _run_sim(args, arm, motion, core, period: float, make_row) -> tuple[list, li
                 ),
             )
             result = executor.execute(motion)
+            sim.close()
             run = _run_figures(result, period)
+            causes = sim.late_causes(period)
+            run["late_waited"], run["late_held"] = causes["waited"], causes["held"]
             runs.append(run)
             rows.append(make_row(f"run {r + 1}", run))
     return rows, runs
@@ -534,7 +556,8 @@ def run_bench(args: argparse.Namespace) -> int:
         raise InvalidInput("--load", args.load, "a number of busy processes in 0..16")
     check_output_path("--out", args.out)
     core = pin_to_one_core()
-    scheduling = _set_rt_priority(args.rt_priority)
+    _check_rt_priority(args.rt_priority)
+    scheduling = _scheduling(args.rt_priority)
     arm = load_arm(args.arm)
     motion = picking_motion(arm.limits, speed=0.8)
     if args.seconds > motion.duration:  # slower, never faster than the picking motion
@@ -584,6 +607,23 @@ def _measure(args, arm, motion, core: int, scheduling: str) -> tuple[dict, str]:
     if args.backend == "ur":
         med["tracking_max_mm"] = median([run["tracking_max_mm"] for run in runs])
         med["completed"] = sum(run["status"] == "completed" for run in runs)
+    causes = ""
+    if args.backend == "sim" and runs and runs[0].get("late_waited") is not None:
+        waited = sum(run["late_waited"] for run in runs)
+        held = sum(run["late_held"] for run in runs)
+        causes = (
+            f"late cycles by cause, all runs: {waited} waited >= 0.5 ms for the CPU (another "
+            f"process on the core), {held} held up without waiting for it (the machine: "
+            "hypervisor or kernel)\n"
+        )
+    elif args.backend == "ur":
+        causes = (
+            f"simulator (the arm's controller, core {details.get('simulator_core')}, "
+            f"{details['simulator_fifo_threads']} of {details['simulator_threads']} threads "
+            f"SCHED_FIFO): {details['simulator_late_ticks']} controller cycles late, RTDE "
+            f"packages sent {details['simulator_late_packages']} late (> 1.5 periods), longest "
+            f"gap {details['simulator_max_gap_ms']:.2f} ms\n"
+        )
     rows.append(
         ["median", "", med["p50_ms"], med["p99_ms"], med["max_ms"], med["late"],
          f"{med['late_fraction'] * 100:.2f}", med["cpu_p50_ms"], med["cpu_p99_ms"], ""]
@@ -623,6 +663,6 @@ def _measure(args, arm, motion, core: int, scheduling: str) -> tuple[dict, str]:
         f"{table}\nlate = cycle longer than 1.5 periods; CPU = the executor's own CPU time "
         f"per cycle (state read, checks, command) beside the {period * 1e3:.3f} ms period\n"
         f"executor + simulated arm dynamics CPU time per cycle (simulated time, no pacing): "
-        f"{compute * 1e3:.3f} ms of the {period * 1e3:.3f} ms period\n"
+        f"{compute * 1e3:.3f} ms of the {period * 1e3:.3f} ms period\n{causes}"
     )
     return payload, text

@@ -9,6 +9,7 @@ through :meth:`SimController.output_getter`. All of it under one lock (``ctrl.lo
 from __future__ import annotations
 
 import logging
+import math
 import os
 import signal
 import threading
@@ -48,6 +49,20 @@ def _transform_from_pose(pose: np.ndarray) -> np.ndarray:
     X[:3, :3] = Rotation.from_rotvec(np.asarray(pose[3:6], dtype=float)).as_matrix()
     X[:3, 3] = pose[:3]
     return X
+
+
+def _rotation_vector(R: np.ndarray) -> np.ndarray:
+    """Rotation vector [rad] of a rotation matrix (3, 3): closed form, SciPy near pi."""
+    c = min(max((R[0, 0] + R[1, 1] + R[2, 2] - 1.0) * 0.5, -1.0), 1.0)
+    angle = math.acos(c)
+    axis = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    if angle < 1e-6:
+        return 0.5 * axis  # sin(angle) ~ angle
+    if angle > math.pi - 1e-3:  # the skew part vanishes: not from it
+        from scipy.spatial.transform import Rotation
+
+        return Rotation.from_matrix(R).as_rotvec()
+    return axis * (angle / (2.0 * math.sin(angle)))
 
 
 def _pose_from_transform(X: np.ndarray) -> np.ndarray:
@@ -125,6 +140,8 @@ class SimController:
         self.stream_held_until = 0.0  # time.monotonic() before which no RTDE data is sent
         self._scheduled: list[tuple[float, str]] = []
         self._tcp_cache: tuple[bytes, np.ndarray, np.ndarray] | None = None
+        self._fk = None
+        self._tcp_p, self._tcp_R = None, None
         self._refresh_tcp()
 
     # -- kinematics ----------------------------------------------------------------------
@@ -147,15 +164,32 @@ class SimController:
         return _pose_from_transform(self._model.X_FT)
 
     def _refresh_tcp(self) -> None:
+        """TCP pose and speed of the arm now, every controller cycle: compiled FK on reused
+        buffers and a closed-form rotation vector (the pose through Pinocchio and SciPy took
+        0.37 ms of the 2 ms cycle); the speed is the pose's change over the last cycle."""
         arm = self.arm
         if self._model is None:
             self._tcp_pose, self._tcp_speed = np.zeros(6), np.zeros(6)
             return
-        self._tcp_pose = self.tcp_pose(arm.q)
-        if np.any(arm.qd):
-            self._tcp_speed = self._model.jacobian(arm.q) @ arm.qd
+        if self._fk is None:
+            from arm._fk_kernel import fk_poses
+            from arm.kinematics import chain_for
+
+            self._fk = (fk_poses, chain_for(self._model, "tcp"), np.zeros((1, 6)),
+                        np.zeros((1, 4, 4)))  # fmt: skip
+        fk_poses, C, Q, out = self._fk
+        Q[0] = arm.q
+        fk_poses(C, Q, out)
+        X = out[0]
+        R_prev = self._tcp_R
+        self._tcp_pose = np.concatenate([X[:3, 3], _rotation_vector(X[:3, :3])])
+        if np.any(arm.qd) and R_prev is not None:
+            v = (X[:3, 3] - self._tcp_p) / self.period
+            w = R_prev @ _rotation_vector(R_prev.T @ X[:3, :3]) / self.period
+            self._tcp_speed = np.concatenate([v, w])
         else:
             self._tcp_speed = np.zeros(6)
+        self._tcp_p, self._tcp_R = X[:3, 3].copy(), X[:3, :3].copy()
 
     # -- programs ------------------------------------------------------------------------
     def start_program(self, program: Program) -> None:

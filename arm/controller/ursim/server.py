@@ -306,6 +306,18 @@ class SimServer:
         gaps = [np.diff(np.array(s.send_times)) for s in sessions if len(s.send_times) > 1]
         return np.concatenate(gaps) if gaps else np.zeros(0)
 
+    def stream_lateness(self) -> list[tuple[float, int, float]]:
+        """Per RTDE connection that streamed: (frequency [Hz], packages sent more than 1.5
+        periods after the one before, longest gap [s])."""
+        with self._lock:
+            sessions = list(self._sessions)
+        out = []
+        for s in sessions:
+            if len(s.send_times) > 1 and s.frequency > 0:
+                gaps = np.diff(np.array(s.send_times))
+                out.append((s.frequency, int(np.sum(gaps > 1.5 / s.frequency)), float(gaps.max())))
+        return out
+
     def stream_frequencies(self) -> list[float]:
         """Output frequency [Hz] each open RTDE connection asked for (0 before its setup)."""
         with self._lock:

@@ -44,6 +44,7 @@ _CALLABLE = frozenset(
         "trigger_emergency_stop",
         "clear_faults",
         "stream_intervals",
+        "stream_lateness",
         "thread_count",
         "nudge",
         "hold_stream",
@@ -73,6 +74,11 @@ def _child_main(host: str, options: SimOptions, conn: Connection) -> None:
             format="%(relativeCreated)d ursim-child %(message)s",
         )
     sys.setswitchinterval(2e-4)  # hand the GIL over fast: streaming threads wake every 2 ms
+    if hasattr(os, "sched_setscheduler"):  # not the policy of whoever started the forkserver:
+        try:  # the server's threads take their own (SimOptions.realtime_priority)
+            os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+        except OSError:
+            pass
     server = SimServer(host, options)
     try:
         server.start()
@@ -264,6 +270,11 @@ class URSimulator:
     def stream_intervals(self) -> np.ndarray:
         """Intervals [s] between consecutive RTDE data packages sent (all connections)."""
         return self._request("call", "stream_intervals")
+
+    def stream_lateness(self) -> list[tuple[float, int, float]]:
+        """Per RTDE connection that streamed: (frequency [Hz], packages sent more than 1.5
+        periods after the one before, longest gap [s])."""
+        return self._request("call", "stream_lateness")
 
     def stream_frequencies(self) -> list[float]:
         """Output frequency [Hz] each open RTDE connection asked for."""
