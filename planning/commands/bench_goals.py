@@ -9,7 +9,10 @@ core at normal priority unless ``--rt-priority``):
 3. the loopback UR simulator (another core), streamed servoJ, the executor's default stops:
    runs completed;
 4. the loopback UR simulator, script mode, two busy processes on the executor's core, default
-   stops: runs completed, TCP tracking against 1.5 mm.
+   stops: runs completed, TCP tracking against 1.5 mm; then one run with a joint shifted past
+   the tracking limit and one with the state stream held (a lost link): the fault reported,
+   how long after the injection the stop was commanded, and the arm at rest by the stop's
+   bound.
 
 The printout ends with one line per goal: the figure, the target, met or not, and the load
 average before and after (a shared machine's figures are noisy: quote it).
@@ -40,7 +43,7 @@ def run_goals(args: argparse.Namespace, measure) -> tuple[dict, str]:
     results, texts = {}, []
     for name, backend, mode, load in CONFIGURATIONS:
         config = argparse.Namespace(**{**vars(args), "backend": backend, "ur_mode": mode,
-                                       "load": load})  # fmt: skip
+                                       "load": load, "inject": mode == "script"})  # fmt: skip
         payload, text = measure(config)
         results[name] = payload
         texts.append(f"== {name}\n{text}")
@@ -72,7 +75,10 @@ def _goals(results: dict, repeats: int):
     streamed = sum(run["status"] == "completed" for run in stream["runs"])
     yield (f"streamed CPU per cycle p50 (p99 {quiet['median']['cpu_p99_ms']:.3f} ms)",
            f"{cpu:.3f} ms", f"<= {CPU_BUDGET_MS} ms", cpu <= CPU_BUDGET_MS)  # fmt: skip
-    yield (f"late cycles, {repeats} runs, quiet core", str(late), "0", late == 0)
+    waited = sum(run.get("late_waited") or 0 for run in quiet["runs"])
+    held = sum(run.get("late_held") or 0 for run in quiet["runs"])
+    yield (f"late cycles, {repeats} runs, quiet core ({waited} waited for the CPU, {held} "
+           "held up by the machine)", str(late), "0", late == 0)  # fmt: skip
     yield ("late cycles, one busy process", f"{busy_late:.2%}", f"<= {LATE_FRACTION:.1%}",
            busy_late <= LATE_FRACTION)  # fmt: skip
     yield ("UR stream, default stops: completed", f"{streamed}/{repeats}", f"{repeats}/{repeats}",
@@ -81,6 +87,14 @@ def _goals(results: dict, repeats: int):
            done == repeats)  # fmt: skip
     yield ("UR script, 2 busy: TCP tracking max", f"{tracking:.3f} mm", f"<= {TRACKING_MM} mm",
            tracking <= TRACKING_MM)  # fmt: skip
+    for trial in script.get("injected", []):
+        kind, after = trial["fault"], trial["stop_commanded_after_ms"]
+        measured = f"{kind}, stop {'?' if after is None else f'{after:.0f}'} ms after, " + (
+            "at rest by its bound" if trial["stopped_within_bound"] else "NOT at rest by its bound"
+        )
+        met = kind == trial["injected"] and trial["stopped_within_bound"]
+        yield (f"UR script, 2 busy: injected {trial['injected']}", measured,
+               "that fault, at rest by the stop's bound", met)  # fmt: skip
 
 
 def _row(goal, measured, target, met):

@@ -11,6 +11,11 @@ from __future__ import annotations
 import os
 
 HOST = "127.0.0.90"
+#: faults injected with ``args.inject``: a joint shifted past the tracking limit, the state
+#: stream held (a lost link)
+INJECTED = ("tracking_error", "communication_lost")
+#: [rad] the shift (the default tracking limit is 0.05 rad); [s] the stream's hold
+NUDGE, HOLD = 0.08, 0.5
 
 
 def run_ur(args, arm, motion, core, make_row, figures) -> tuple[list, list, dict]:
@@ -58,11 +63,17 @@ def run_ur(args, arm, motion, core, make_row, figures) -> tuple[list, list, dict
                     run["tracking_max_mm"] = result.tracking.max_tcp * 1e3
                     runs.append(run)
                     rows.append(make_row(f"run {r + 1}", run))
+                injected = []
+                if getattr(args, "inject", False):
+                    for what in INJECTED:
+                        loop = ExecutorOptions(rt_priority=priority)
+                        injected.append(_injected(what, sim, backend, arm, motion, loop))
             simulator = _simulator_timing(sim)
         finally:
             backend.close()
     details = {
         **simulator,
+        "injected": injected,
         "backend": f"ur {args.ur_mode}",
         "simulator_core": sim_core,
         "cycle_period_ms": period * 1e3,
@@ -91,4 +102,63 @@ def _simulator_timing(sim) -> dict:
         "simulator_max_gap_ms": max((gap for _, _, gap in streams), default=0.0) * 1e3,
         "simulator_threads": threads,
         "simulator_fifo_threads": fifo,
+    }
+
+
+def _injected(what: str, sim, backend, arm, motion, options) -> dict:
+    """One execution with fault ``what`` injected 0.3 s after the arm set off: the
+    fault the executor reported, how long after the injection it commanded the stop, and
+    whether the arm was at rest by the stop's bound (``result.stop``)."""
+    import threading
+    import time
+
+    import numpy as np
+
+    from arm.controller import Executor
+
+    sim.set_q(motion.q_start)
+    q0 = np.asarray(motion.q_start)
+    injected_at, stopped = [], []
+    command = backend.stop
+
+    def stop(deceleration):
+        stopped.append(time.monotonic())
+        return command(deceleration)
+
+    def inject():
+        deadline = time.monotonic() + 30.0
+        while time.monotonic() < deadline:
+            if np.max(np.abs(np.asarray(sim.actual_q) - q0)) > 0.05:  # under way: soon after
+                time.sleep(0.3)
+                injected_at.append(time.monotonic())
+                if what == "tracking_error":
+                    sim.nudge(0, NUDGE)
+                else:
+                    sim.hold_stream(HOLD)
+                return
+            time.sleep(0.002)
+
+    backend.stop = stop
+    thread = threading.Thread(target=inject, daemon=True)
+    thread.start()
+    try:
+        result = Executor(backend, arm, options=options).execute(motion)
+    finally:
+        thread.join()
+        del backend.stop
+    if what == "communication_lost":
+        time.sleep(HOLD)  # the stream resumes before the next run
+    first = result.faults[0].kind if result.faults else None
+    delay = stopped[0] - injected_at[0] if stopped and injected_at else None
+    stop = result.stop
+    within = bool(
+        stop is not None and stop.stopped_at is not None and stop.stopped_at <= stop.bound
+    )
+    return {
+        "injected": what,
+        "fault": first,
+        "stop_commanded_after_ms": None if delay is None else delay * 1e3,
+        "stopped_within_bound": within,
+        "stop_bound_s": None if stop is None else stop.bound,
+        "stopped_at_s": None if stop is None else stop.stopped_at,
     }

@@ -190,7 +190,9 @@ class SimServer:
         except OSError as error:
             self._close_listeners()
             raise SimulatorError(f"cannot serve on {self.host}: {error}") from None
-        self._spawn(self._control_loop, "ursim-control")
+        # the controller's cycle first, then the RTDE streams and readers, then the rest
+        # (parsing a 5 s trajectory program takes ~60 ms of Python: it must not hold them up)
+        self._spawn(self._control_loop, "ursim-control", above=2)
         self._spawn(self._accept_loop, "ursim-accept")
         self.started = True
         log.info("ursim: serving on %s (version %s)", self.host, self.options.version)
@@ -358,8 +360,11 @@ class SimServer:
         }
 
     # -- threads -------------------------------------------------------------------------
-    def _spawn(self, target, name: str, *args) -> threading.Thread:
-        priority = self.options.realtime_priority
+    def _spawn(self, target, name: str, *args, above: int = 0) -> threading.Thread:
+        """Start ``target(*args)`` on a thread of its own, under SCHED_FIFO at the options'
+        priority + ``above`` (when that is on)."""
+        base = self.options.realtime_priority
+        priority = min(base + above, 99) if base else 0
 
         def run() -> None:
             use_realtime_priority(priority)
@@ -423,7 +428,8 @@ class SimServer:
                         conn.close()
                         continue
                     self._connections.add(conn)
-                self._spawn(self._run_connection, "ursim-conn", key.data, conn)
+                rtde = key.data == self._serve_rtde
+                self._spawn(self._run_connection, "ursim-conn", key.data, conn, above=int(rtde))
 
     def _run_connection(self, handler, conn: socket.socket) -> None:
         try:
@@ -502,7 +508,9 @@ class SimServer:
             self.ctrl,
             self.version,
             self.frequency,
-            realtime_priority=self.options.realtime_priority,
+            realtime_priority=min(self.options.realtime_priority + 1, 99)
+            if self.options.realtime_priority
+            else 0,
             owners=self._input_owners,
             owners_lock=self._lock,
             stats=self._stats,
