@@ -89,12 +89,18 @@ def _goals(results: dict, repeats: int):
            tracking <= TRACKING_MM)  # fmt: skip
     for trial in script.get("injected", []):
         kind, after = trial["fault"], trial["stop_commanded_after_ms"]
-        measured = f"{kind}, stop {'?' if after is None else f'{after:.0f}'} ms after, " + (
-            "at rest by its bound" if trial["stopped_within_bound"] else "NOT at rest by its bound"
+        took, bound = trial["at_rest_after_stop_ms"], trial["stop_bound_ms"]
+        measured = (
+            f"{kind}; stop {_ms(after)} ms after it; at rest {_ms(took)} ms after the stop "
+            f"(bound {_ms(bound)} ms)"
         )
         met = kind == trial["injected"] and trial["stopped_within_bound"]
         yield (f"UR script, 2 busy: injected {trial['injected']}", measured,
-               "that fault, at rest by the stop's bound", met)  # fmt: skip
+               "that fault; at rest within the bound", met)  # fmt: skip
+
+
+def _ms(value) -> str:
+    return "?" if value is None else f"{value:.0f}"
 
 
 def _row(goal, measured, target, met):

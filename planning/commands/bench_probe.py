@@ -57,8 +57,9 @@ class ProbedArm(SimulatedArm):
         """Late cycles (longer than ``late_factor`` periods) by cause: ``waited`` for another
         process on the core, or ``held`` without waiting (the machine); None when the
         run-queue delay is not available (not Linux)."""
-        dt = np.diff(self.starts[: self.n])
-        wait = np.diff(self.waits[: self.n])
+        # the executor does not judge its first cycles (watchdog_grace: 2): neither here
+        dt = np.diff(self.starts[: self.n])[1:]
+        wait = np.diff(self.waits[: self.n])[1:]
         late = dt > late_factor * period
         if not self.probing:
             return {"waited": None, "held": None}

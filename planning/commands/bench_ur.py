@@ -106,9 +106,10 @@ def _simulator_timing(sim) -> dict:
 
 
 def _injected(what: str, sim, backend, arm, motion, options) -> dict:
-    """One execution with fault ``what`` injected 0.3 s after the arm set off: the
-    fault the executor reported, how long after the injection it commanded the stop, and
-    whether the arm was at rest by the stop's bound (``result.stop``)."""
+    """One execution with fault ``what`` injected 0.3 s after the arm set off: the fault
+    the executor reported, how long after the injection it commanded the stop, and how long
+    after the command the arm was at rest (the simulator's own joint speeds, below 1e-3 rad/s)
+    against the stop's bound (``result.stop``: latency + two cycles + speed / deceleration)."""
     import threading
     import time
 
@@ -125,6 +126,8 @@ def _injected(what: str, sim, backend, arm, motion, options) -> dict:
         stopped.append(time.monotonic())
         return command(deceleration)
 
+    rest = []
+
     def inject():
         deadline = time.monotonic() + 30.0
         while time.monotonic() < deadline:
@@ -135,6 +138,12 @@ def _injected(what: str, sim, backend, arm, motion, options) -> dict:
                     sim.nudge(0, NUDGE)
                 else:
                     sim.hold_stream(HOLD)
+                break
+            time.sleep(0.002)
+        # the arm's own state (the simulator's, not the PC's view: a lost link hides it)
+        while time.monotonic() < deadline:
+            if stopped and np.max(np.abs(np.asarray(sim.actual_qd))) < 1e-3:
+                rest.append(time.monotonic())
                 return
             time.sleep(0.002)
 
@@ -151,14 +160,15 @@ def _injected(what: str, sim, backend, arm, motion, options) -> dict:
     first = result.faults[0].kind if result.faults else None
     delay = stopped[0] - injected_at[0] if stopped and injected_at else None
     stop = result.stop
-    within = bool(
-        stop is not None and stop.stopped_at is not None and stop.stopped_at <= stop.bound
-    )
+    # the stop's bound after its command: latency + two cycles + speed / deceleration
+    allowed = None if stop is None else stop.bound - stop.detected_at
+    took = rest[0] - stopped[0] if rest and stopped else None
+    within = bool(allowed is not None and took is not None and took <= allowed)
     return {
         "injected": what,
         "fault": first,
         "stop_commanded_after_ms": None if delay is None else delay * 1e3,
+        "at_rest_after_stop_ms": None if took is None else took * 1e3,
+        "stop_bound_ms": None if allowed is None else allowed * 1e3,
         "stopped_within_bound": within,
-        "stop_bound_s": None if stop is None else stop.bound,
-        "stopped_at_s": None if stop is None else stop.stopped_at,
     }
