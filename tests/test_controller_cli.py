@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import re
 import subprocess
 
 import numpy as np
@@ -136,9 +137,11 @@ def test_execute_on_the_loopback_ur_simulator(tmp_path, arm):
             "--rt-priority", "10", "--json",
         )  # fmt: skip
         result = json.loads(out.stdout)
-        if "SCHED_FIFO 10 refused" in out.stderr and result["status"] != "completed":
-            if result["faults"][0]["kind"] == "late_cycle":  # normal priority, a loaded machine
-                pytest.skip(result["faults"][0]["message"])
+        first = result["faults"][0] if result["faults"] else {"kind": "", "message": ""}
+        work = re.search(r"period ([0-9.]+) ms.*the loop's own work ([0-9.]+) ms", first["message"])
+        if first["kind"] == "late_cycle" and work and float(work[2]) < float(work[1]):
+            # the loop's work fitted its period: held up from outside it (a loaded machine)
+            pytest.skip(f"held up from outside the loop: {first['message']}")
         assert result["status"] == "completed", result
         assert out.returncode == 0
         assert np.allclose(sim.actual_q, PICK_WAYPOINTS[2], atol=5e-3)

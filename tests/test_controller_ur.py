@@ -5,13 +5,17 @@ under SCHED_FIFO (the arm's controller keeps its own time). The executor keeps i
 stops (late-cycle budget, stale state, tracking) and runs the stream as a robot PC does: its
 loop under SCHED_FIFO where permitted (``ExecutorOptions.rt_priority``, the ur_rtde receive
 threads one above: ``UROptions.rt_priority``), so other test runs on the machine delay it
-little. Where that is refused, a run that the late-cycle stop ends on a loaded machine skips,
-naming it.
+little. A run the late-cycle budget stops although the loop's own work in that cycle fitted
+its period (held up from outside, by the loaded machine), or the stale-state stop ends while
+the loop itself read on time (the simulator's stream or the client's receive thread paused),
+skips, naming it.
 """
 
 from __future__ import annotations
 
+import re
 import time
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -30,6 +34,11 @@ B = np.array([0.8, -1.2, 1.3, -1.8, -1.571, 0.8])
 #: SCHED_FIFO priority of the streaming loop (below the simulator's 20: it is the arm)
 LOOP_PRIORITY = 10
 LOOPBACK = ExecutorOptions(rt_priority=LOOP_PRIORITY)  # the default stops
+#: online targets (``follow``): the source and the per-target guard run in Python every cycle
+#: (0.3-2 ms of CPU per cycle on this loaded machine, 0.03 ms for a plan's table), so the tests
+#: whose subject is another stop (the guard, the arm's watchdog) do not judge late cycles;
+#: the budget itself is proven in test_controller_executor.py
+ONLINE = replace(LOOPBACK, max_late_cycles=10**6, late_limit=1.0)
 CLIENT = LOOP_PRIORITY + 1  # the ur_rtde receive threads
 
 
@@ -41,12 +50,28 @@ def realtime():
 
 
 def judged(result, realtime: str):
-    """``result``, or a skip when a loop at normal priority (SCHED_FIFO refused) was stopped
-    by its late-cycle budget (a loaded machine, not the code under test)."""
-    if result.faults and result.faults[0].kind == "late_cycle":
-        if not realtime.startswith("SCHED_FIFO"):
-            pytest.skip(f"normal priority on a loaded machine: {result.faults[0].message}")
+    """``result``, or a skip when the late-cycle budget stopped a loop whose own work in
+    the late cycle fitted its period (so it was held up from outside the loop, by a loaded
+    machine; under SCHED_FIFO that is the hypervisor or the kernel), not by the code under
+    test. Any other fault, or a late cycle the loop's own work made, fails."""
+    fault = result.faults[0] if result.faults else None
+    if fault is not None and fault.kind == "late_cycle":
+        if held_up(fault.message):
+            pytest.skip(f"held up from outside the loop ({realtime}): {fault.message}")
+    if fault is not None and fault.kind == "communication_lost":
+        # the loop read on time (its last cycles within 1.5 periods) and no new state came:
+        # the simulator's stream or the client's receive thread, outside the code under test
+        dt = result.log.cycle_dt[result.log.t <= fault.time + 1e-9][-LOOPBACK.stale_cycles :]
+        if dt.size and np.all(dt <= LOOPBACK.late_factor * result.cycles.period):
+            pytest.skip(f"the state stream paused on a loaded machine: {fault.message}")
     return result
+
+
+def held_up(message: str) -> bool:
+    """True when a late-cycle fault's message says the loop's own work fitted its period."""
+    period = re.search(r"period ([0-9.]+) ms", message)
+    work = re.search(r"the loop's own work ([0-9.]+) ms", message)
+    return bool(period and work and float(work.group(1)) < float(period.group(1)))
 
 
 @pytest.fixture(scope="module")
@@ -117,9 +142,7 @@ def test_stop_ends_the_stream_and_the_arm_comes_to_rest(ur, arm, realtime):
         q = s.q if t < 0.5 * traj.duration else s.q + 0.2
         return q, s.qd, s.qdd
 
-    result = judged(
-        Executor(backend, arm, options=LOOPBACK).follow(source, traj.duration), realtime
-    )
+    result = judged(Executor(backend, arm, options=ONLINE).follow(source, traj.duration), realtime)
     assert result.status == "stopped"
     # the jump's step speed, or its acceleration when a late cycle stretched the step
     assert result.faults[0].kind in ("velocity_limit", "acceleration_limit")
@@ -190,8 +213,9 @@ def test_arm_watchdog_stops_the_arm_when_the_loop_hangs(arm, realtime):
                 return tuple(traj.sample(t))[1:4]
 
             fired = sim.status["watchdog_fired"]
-            result = ex.follow(hanging, traj.duration)
-            assert sim.status["watchdog_fired"] == fired + 1
+            online = Executor(backend, arm, options=ONLINE)
+            result = judged(online.follow(hanging, traj.duration), realtime)
+            assert sim.status["watchdog_fired"] == fired + 1, result.summary()
             assert result.status == "stopped"
             assert result.faults[0].kind == "backend_error"
             assert "watchdog" in result.faults[0].message

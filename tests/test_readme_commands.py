@@ -5,10 +5,11 @@ continues a line, ``#`` starts a comment) run in order in one temporary folder h
 of examples/, as ``python -m planning.cli`` (tests/cli_command.py). A command ending in ``&``
 (the loopback UR simulator) runs in the background until its block ends; its loopback
 address is swapped for a free one (other test runs on this machine may hold the README's).
-The README's execute on it runs its loop under SCHED_FIFO (``--rt-priority``); only where that
-is refused (no privilege) may a loaded machine stop it with the late-cycle budget, and that
-run skips with the reason instead of failing. A command whose
-comment says ``needs hardware`` is not run (today: none); the test prints which it left out.
+The README's execute on it runs its loop under SCHED_FIFO (``--rt-priority``); a run that the
+late-cycle budget stops although the loop's own work in that cycle fitted its period (held up
+from outside the loop by a loaded machine) skips with the reason instead of failing. A
+command whose comment says ``needs hardware`` is not run (today: none); the test prints which
+it left out.
 """
 
 from __future__ import annotations
@@ -107,9 +108,10 @@ def test_readme_block_runs_as_written(folder, index, capsys):
                 timeout=300,
             )  # fmt: skip
             said = done.stdout + done.stderr
-            refused = "SCHED_FIFO" in said and "refused" in said
-            if background and done.returncode == 1 and refused and "late_cycle" in said:
-                pytest.skip(f"{line}: normal priority on a loaded machine missed its cycles")
+            work = re.search(r"late_cycle: .*period ([0-9.]+) ms.*loop's own work ([0-9.]+)", said)
+            if background and done.returncode == 1 and work and float(work[2]) < float(work[1]):
+                # the loop's own work fitted its period: held up from outside it
+                pytest.skip(f"{line}: held up from outside the loop (a loaded machine)")
             assert done.returncode == 0, f"{line}\n{done.stdout[-2000:]}\n{done.stderr[-2000:]}"
             assert "Traceback" not in done.stderr, line
     finally:

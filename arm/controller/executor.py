@@ -374,7 +374,7 @@ class Executor:
             cycle_dt = math.nan if prev_start is None else t_start - prev_start
             prev_start = t_start
             if k >= o.watchdog_grace:
-                why = budget.judge(t, cycle_dt)
+                why = budget.judge(t, cycle_dt, rec.a["cpu"][rec.n - 1] if rec.n else math.nan)
                 if why is not None and fault is None:
                     fault = Fault(fk.LATE_CYCLE, why, t)
             fresh = state.connected and state.time != last_state_time

@@ -52,9 +52,10 @@ class LateBudget:
         self._times = np.full(count + 1, -math.inf)  # the last count + 1 late cycles' times
         self._next = 0
 
-    def judge(self, t: float, cycle_dt: float) -> str | None:
+    def judge(self, t: float, cycle_dt: float, work: float = math.nan) -> str | None:
         """Count the cycle that started at ``t`` [s] after ``cycle_dt`` [s]; the reason to
-        stop, or None."""
+        stop, or None. ``work`` [s] is the loop's own CPU time in the cycle before (the reason
+        says it: a late cycle whose work was short was held up from outside the loop)."""
         if not cycle_dt > self.late_after:
             return None
         self.late += 1
@@ -63,15 +64,16 @@ class LateBudget:
         i = i + 1 if i + 1 < times.size else 0
         self._next = i
         ms, period_ms = cycle_dt * 1e3, self.period * 1e3
+        own = "" if math.isnan(work) else f"; the loop's own work {work * 1e3:.2f} ms of it"
         if cycle_dt > self.limit or self.count == 0:
             return (
                 f"control cycle took {ms:.2f} ms (period {period_ms:.2f} ms, longest tolerated "
-                f"{self.limit * 1e3 if self.count else self.late_after * 1e3:.1f} ms): "
+                f"{self.limit * 1e3 if self.count else self.late_after * 1e3:.1f} ms{own}): "
                 "watchdog stop"
             )
         if t - times[i] < self.window:  # times[i]: the oldest of the last count + 1
             return (
                 f"{self.count + 1} late cycles within {self.window:g} s (the last {ms:.2f} ms, "
-                f"period {period_ms:.2f} ms; {self.count} tolerated): watchdog stop"
+                f"period {period_ms:.2f} ms{own}; {self.count} tolerated): watchdog stop"
             )
         return None
