@@ -327,3 +327,26 @@ def test_a_collision_proof_decides_and_states_its_method(arm):
     assert passed.ok
     assert passed.preflight.collision == "certified by the test"
     assert passed.preflight.collision_samples == 7
+
+
+def test_only_the_loop_runs_under_sched_fifo(arm):
+    import os
+
+    class Watched(SimulatedArm):
+        policies: set = set()
+
+        def init_period(self):
+            self.policies.add(os.sched_getscheduler(0))
+            return super().init_period()
+
+    before = os.sched_getscheduler(0)
+    sim = Watched(arm, q0=HOME, options=SimOptions(mode="kinematic"))
+    result = Executor(sim, arm, options=ExecutorOptions(rt_priority=5)).execute(one_move(arm))
+    assert result.status == "completed", result.reason
+    assert os.sched_getscheduler(0) == before  # back to the thread's own policy
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(5))
+    except PermissionError:
+        pytest.skip("SCHED_FIFO needs a privilege this process lacks")
+    os.sched_setscheduler(0, before, os.sched_param(0))
+    assert Watched.policies == {os.SCHED_FIFO}  # every cycle of the loop

@@ -4,7 +4,10 @@ Every cycle it reads the arm's state, checks it (arm-reported faults, a late cyc
 state, tracking error), checks the next target (:class:`arm.controller.safety.CommandGuard`)
 and sends it. Any failed check ends the stream with a controlled stop in the same cycle:
 ``backend.stop(deceleration)``; the executor then follows the arm until it is at rest and
-returns the result. A fault latches: the executor refuses to move until :meth:`resume`.
+returns the result. A fault latches: the executor refuses to move until :meth:`resume`. A
+run completes only with the arm at the trajectory's end point (position and speed within the
+settle tolerances, within the settle time), else a ``not_settled`` fault stops it. Late
+cycles are judged by a budget (:mod:`arm.controller.late_budget`).
 
 Targets are sent ``lead`` ahead of the reference (default the backend's command latency), so
 that the arm is on the reference when the target acts.
