@@ -96,6 +96,8 @@ def run_trial(seed: int, host: str, folder: Path, timeout: float = 60.0) -> Tria
             str(log),
             "--max-late-cycles",
             "1000000",
+            "--late-limit-ms",
+            "60000",
             "--tracking-limit-mm",
             "2000",
             "--tracking-limit-rad",

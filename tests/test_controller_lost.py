@@ -31,7 +31,8 @@ def test_a_freeze_inside_a_client_call_is_a_fault_with_log_and_report(tmp_path):
     with URSimulator(host=HOST, options=options) as sim:
         proc = subprocess.Popen(
             [*HARVEST_ARM, "execute", str(plan), "--backend", "ur", "--host", HOST,
-             "--log", str(log), "--max-late-cycles", "1000000", "--stale-cycles", "1000000",
+             "--log", str(log), "--max-late-cycles", "1000000", "--late-limit-ms", "60000",
+             "--stale-cycles", "1000000",
              "--tracking-limit-mm", "2000", "--tracking-limit-rad", "10",
              "--rtde-watchdog", "0"],  # a stall of this loaded machine must not end it first
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,

@@ -93,6 +93,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "1 s before the watchdog stops the arm (default 5; 0: the first late cycle stops)",
     )
     p.add_argument(
+        "--late-limit-ms",
+        type=float,
+        default=10.0,
+        help="streamed: the longest late cycle the budget tolerates [ms] (default 10)",
+    )
+    p.add_argument(
         "--stale-cycles",
         type=int,
         default=3,
@@ -231,6 +237,8 @@ def run_execute(args: argparse.Namespace) -> int:
             )
     if args.max_late_cycles < 0:
         raise InvalidInput("--max-late-cycles", args.max_late_cycles, "a count >= 0")
+    if not (math.isfinite(args.late_limit_ms) and args.late_limit_ms > 0):
+        raise InvalidInput("--late-limit-ms", args.late_limit_ms, "a positive time [ms]")
     if args.stale_cycles < 1:
         raise InvalidInput("--stale-cycles", args.stale_cycles, "a count >= 1")
     for name in ("deceleration", "tracking_limit_mm", "tracking_limit_rad"):
@@ -245,6 +253,7 @@ def run_execute(args: argparse.Namespace) -> int:
         tracking_limit_joint=args.tracking_limit_rad,
         workspace=_workspace(args.workspace, arm, None if args.no_scene else plan),
         max_late_cycles=args.max_late_cycles,
+        late_limit=args.late_limit_ms * 1e-3,
         stale_cycles=args.stale_cycles,
         check_jerk=args.check_jerk,
     )
