@@ -256,6 +256,13 @@ def test_execute_refuses_a_negative_rt_priority(tmp_path, arm):
     )
 
 
+def test_execute_refuses_a_late_limit_that_is_not_a_positive_time(tmp_path, arm):
+    plan = write_plan(tmp_path / "plan.json", arm)
+    done = run(plan, "--late-limit-ms", "0")
+    assert done.returncode == 2
+    assert done.stderr == "error: --late-limit-ms: got 0.0, expected a positive time [ms]\n"
+
+
 def test_a_trajectory_for_another_joint_count_is_named(tmp_path):
     # before: "q0: got [0., 0., 0., 0., 0.], expected a vector of 6 numbers" (which q0?)
     path = tmp_path / "five.json"
