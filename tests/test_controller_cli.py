@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import re
 import subprocess
 
 import numpy as np
@@ -130,18 +131,20 @@ def test_execute_on_the_loopback_ur_simulator(tmp_path, arm):
     traj = tmp_path / "traj.json"
     traj.write_text(json.dumps(segments(arm, speed=0.5)[1]))
     with URSimulator(host="127.0.0.44") as sim:  # starts at the UR5e home, not the start
+        # the default stops; the loop under SCHED_FIFO where permitted, as on a robot PC
         out = run(
             traj, "--backend", "ur", "--host", "127.0.0.44", "--move-to-start",
-            "--tracking-limit-mm", "1000", "--tracking-limit-rad", "1", "--json",
+            "--rt-priority", "10", "--json",
         )  # fmt: skip
         result = json.loads(out.stdout)
-        # a late cycle on this shared machine is a legitimate watchdog stop; anything else fails
-        assert result["status"] == "completed" or result["faults"][0]["kind"] in (
-            "late_cycle",
-            "communication_lost",
-        ), result
-        if result["status"] == "completed":
-            assert np.allclose(sim.actual_q, PICK_WAYPOINTS[2], atol=5e-3)
+        first = result["faults"][0] if result["faults"] else {"kind": "", "message": ""}
+        work = re.search(r"period ([0-9.]+) ms.*the loop's own work ([0-9.]+) ms", first["message"])
+        if first["kind"] == "late_cycle" and work and float(work[2]) < float(work[1]):
+            # the loop's work fitted its period: held up from outside it (a loaded machine)
+            pytest.skip(f"held up from outside the loop: {first['message']}")
+        assert result["status"] == "completed", result
+        assert out.returncode == 0
+        assert np.allclose(sim.actual_q, PICK_WAYPOINTS[2], atol=5e-3)
 
 
 def test_scene_recheck_attaches_the_held_fruit_only_while_holding(tmp_path, arm):
@@ -251,6 +254,13 @@ def test_execute_refuses_a_negative_rt_priority(tmp_path, arm):
     assert (
         done.stderr == "error: --rt-priority: got -1, expected 1..99, or 0 for normal scheduling\n"
     )
+
+
+def test_execute_refuses_a_late_limit_that_is_not_a_positive_time(tmp_path, arm):
+    plan = write_plan(tmp_path / "plan.json", arm)
+    done = run(plan, "--late-limit-ms", "0")
+    assert done.returncode == 2
+    assert done.stderr == "error: --late-limit-ms: got 0.0, expected a positive time [ms]\n"
 
 
 def test_a_trajectory_for_another_joint_count_is_named(tmp_path):

@@ -4,10 +4,12 @@ A block is a fenced block whose first line starts with ``harvest-arm``; its comm
 continues a line, ``#`` starts a comment) run in order in one temporary folder holding a copy
 of examples/, as ``python -m planning.cli`` (tests/cli_command.py). A command ending in ``&``
 (the loopback UR simulator) runs in the background until its block ends; its loopback
-address is swapped for a free one (other test runs on this machine may hold the README's),
-and a run on it that misses its 2 ms control cycle because the machine is loaded (the
-watchdog's ``late_cycle`` stop) skips with that reason instead of failing. A command whose
-comment says ``needs hardware`` is not run (today: none); the test prints which it left out.
+address is swapped for a free one (other test runs on this machine may hold the README's).
+The README's execute on it runs its loop under SCHED_FIFO (``--rt-priority``); a run that the
+late-cycle budget stops although the loop's own work in that cycle fitted its period (held up
+from outside the loop by a loaded machine) skips with the reason instead of failing. A
+command whose comment says ``needs hardware`` is not run (today: none); the test prints which
+it left out.
 """
 
 from __future__ import annotations
@@ -106,11 +108,10 @@ def test_readme_block_runs_as_written(folder, index, capsys):
                 timeout=300,
             )  # fmt: skip
             said = done.stdout + done.stderr
-            if background and done.returncode == 1 and "late_cycle" in said:
-                pytest.skip(f"{line}: missed the 2 ms control cycle (machine load)")
-            if background and done.returncode == 1 and "no fresh arm state" in said:
-                # the Python simulator sharing the loaded machine sent no state for 3 cycles
-                pytest.skip(f"{line}: the loopback simulator's state went stale (machine load)")
+            work = re.search(r"late_cycle: .*period ([0-9.]+) ms.*loop's own work ([0-9.]+)", said)
+            if background and done.returncode == 1 and work and float(work[2]) < float(work[1]):
+                # the loop's own work fitted its period: held up from outside it
+                pytest.skip(f"{line}: held up from outside the loop (a loaded machine)")
             assert done.returncode == 0, f"{line}\n{done.stdout[-2000:]}\n{done.stderr[-2000:]}"
             assert "Traceback" not in done.stderr, line
     finally:
