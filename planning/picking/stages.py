@@ -28,6 +28,7 @@ from planning.contact import SOFT_SPEED_CAP
 from planning.picking import timing
 from planning.picking.checking import MIN_CLEARANCE, check_motion, describe_blockers
 from planning.picking.context import PickContext, fruit_name
+from planning.picking.corridor import Corridors
 from planning.picking.detour import detour_candidates
 from planning.picking.grasps import (
     ROUND_KINDS,
@@ -405,29 +406,42 @@ class Approach:
 
     name = "approach"
 
-    def __init__(self, fruit, *, tries: int = 6, fallback: int = 12):
+    def __init__(self, fruit, *, tries: int = 6, fallback: int = 12, dense: int = 24):
         self.fruit = fruit
         self.tries = tries
         self.fallback = fallback
+        self.dense = dense
 
-    def _fallback_options(self, context: PickContext, state: PickState, tried: list, held):
-        """More options from the wide cone when every kept one failed on its approach line.
+    def _fallback_options(
+        self, context: PickContext, state: PickState, tried: list, held, dense: bool = False
+    ):
+        """More options from the wide cone when every kept one failed on its approach line
+        (``dense``: from its dense sampling, ``blocked_directions`` x ``blocked_rolls``, up
+        to ``self.dense`` of them, screened by their swept corridor first).
 
-        Near a wrist singularity, or beside a neighbouring fruit, the few options nearest the
-        nominal direction can all fail on the line while another direction is free; this is
-        the planner's counterpart of the benchmark's exhaustive pickable search.
+        Near a wrist singularity, or beside a neighbouring fruit or a branch, the few options
+        nearest the nominal direction can all fail on the line while another direction is
+        free; this is the planner's counterpart of the benchmark's exhaustive search (bench
+        orchard seeds 0-19: 14 reachable fruits refused with every one of the 6 + 12 lines
+        blocked, by the held fruit's corridor meeting a branch or a leaf).
         """
         o = context.options
-        if o.wide_directions <= 0:
+        n_dir, n_roll, count = o.wide_directions, o.wide_rolls, self.fallback
+        if dense:
+            n_dir, n_roll, count = o.blocked_directions, o.blocked_rolls, self.dense
+        if n_dir <= 0 or n_roll <= 0 or count <= 0:
             return []
         wide = grasp_candidates(
             context,
             self.fruit,
             half_angle=o.wide_half_angle,
-            n_directions=o.wide_directions,
-            n_rolls=o.wide_rolls,
+            n_directions=n_dir,
+            n_rolls=n_roll,
         )
-        ik = PreGraspIK(self.fruit, enough=self.fallback, keep=self.fallback)
+        if dense:  # only the lines whose swept corridor is free go on to IK and checks
+            corridors = Corridors(context, self.fruit.id)
+            wide = [c for c in wide if corridors.free(c)]
+        ik = PreGraspIK(self.fruit, enough=count, keep=count)
         more, *_ = ik._evaluate(context, state, wide, held=held)
         done = [t.q_pre for t in tried]
         return [m for m in more if all(np.max(np.abs(m.q_pre - q)) > 1e-6 for q in done)]
@@ -446,6 +460,9 @@ class Approach:
             # (the kept options can all be one direction's IK branches, all too near)
             more = self._fallback_options(context, state, first, held)
             result = self._try(context, state, checker, more, reasons, start, held)
+            if result is None and self.dense > 0:
+                dense = self._fallback_options(context, state, first + more, held, dense=True)
+                result = self._try(context, state, checker, dense, reasons, start, held)
             if result is not None:
                 result.info["fallback"] = True
         if result is not None:
