@@ -625,6 +625,14 @@ class Transit:
                 onward=onward,
                 long_retry=state.long_retry or not self.from_start,
             )
+            if not motion.ok and self.from_start and context.removed - context.forgotten:
+                # the shared checker still holds fruits picked since it was built (cheaper
+                # than a new checker per pick); one of them may be what closes the way
+                # (bench orchard --canopy sparse seed 19 apple1: no path within 3000, or
+                # 12000, RRT-Connect iterations with them, straight with them gone)
+                context.forget_picked()
+                checker, allowed = context.transit_checker(), context.free_ignores()
+                motion = plan_transit(context, checker, q_from, goal, long_retry=state.long_retry)
         if not motion.ok:
             return _timed(StageResult(self.name, motion.status, motion.reason), start)
         result = StageResult(
