@@ -181,6 +181,18 @@ class SoftContactChecker:
         already found touching something (its check is not repeated)."""
         return any(c.in_collision(q) for c in self._parts())
 
+    def beyond_rules_batch(self, Q: np.ndarray) -> np.ndarray:
+        """(N,) :meth:`beyond_rules` of states ``Q`` [rad] (N, 6) the plain checker already
+        found touching something (exact per state, the parts' batch queries)."""
+        Q = np.asarray(Q, dtype=float)
+        hit = np.zeros(Q.shape[0], dtype=bool)
+        for c in self._parts():
+            rest = np.flatnonzero(~hit)
+            if not rest.size:
+                break
+            hit[rest] = np.asarray(c.in_collision_batch(Q[rest]), dtype=bool)
+        return hit
+
     def is_free(self, q: np.ndarray) -> bool:
         """Not :meth:`in_collision`."""
         return not self.in_collision(q)

@@ -190,8 +190,9 @@ class PreGraspIK:
         # at the grasp the gripper may rest pushed into soft bodies (a touching neighbour);
         # the target is ignored: with it an obstacle (the shared checker, as before) every
         # grasp needed the exact check and a colliding-pairs query to tell it apart (bench
-        # orchard seed 1: 40% of the planning time)
-        free_soft = context.target_checker(self.fruit.id, soft=True)
+        # orchard seed 1: 40% of the planning time). Built at its first use: a checker of
+        # its own costs about 8 ms, which fruits out of reach (most of a row) never need.
+        free_soft = None
         n_ik = 0
         blockers: Counter = Counter()
         feasible: list[tuple] = []  # (cost before the clearance bonus, candidate, q_pre, q_grasp)
@@ -228,6 +229,8 @@ class PreGraspIK:
                 if distance > 1.0:  # no grasp solution on this IK branch
                     continue
                 q_grasp = Q_grasp[0]
+                if free_soft is None:
+                    free_soft = context.target_checker(self.fruit.id, soft=True)
                 if free_soft.in_collision(q_grasp):  # touching the target is expected here
                     others = [n for n in _blocker_names(free_soft, q_grasp[None]) if n != target]
                     if others:
@@ -344,11 +347,15 @@ def _pre_grasp_hits(context: PickContext, Q: np.ndarray) -> np.ndarray:
     The shared checker (held-fruit sphere, nothing soft) decides first: what it clears is
     clear by both rules."""
     hit = np.asarray(context.free_checker().in_collision_batch(Q), dtype=bool).copy()
-    if hit.any():
-        empty = context.free_checker(holding=False)
+    idx = np.flatnonzero(hit)
+    if idx.size:
         soft = context.free_checker(soft=True)  # its plain part is the shared checker
-        for i in np.flatnonzero(hit):
-            hit[i] = bool(soft.beyond_rules(Q[i]) or empty.in_collision(Q[i]))
+        beyond = soft.beyond_rules_batch(Q[idx])
+        rest = np.flatnonzero(~beyond)
+        if rest.size:
+            empty = context.free_checker(holding=False)
+            beyond[rest] = np.asarray(empty.in_collision_batch(Q[idx[rest]]), dtype=bool)
+        hit[idx] = beyond
     return hit
 
 
