@@ -116,11 +116,17 @@ def ruckig_point_to_point(
     a0 = _checks.boundary("qdd_start", qdd_start, dof, limits.acceleration)
     v1 = _checks.boundary("qd_goal", qd_goal, dof, limits.velocity)
     a1 = _checks.boundary("qdd_goal", qdd_goal, dof, limits.acceleration)
+    # the checks let a boundary value exceed its limit by 1e-12 (rounding); ruckig does not
+    v0, v1 = (np.clip(v, -limits.velocity, limits.velocity) for v in (v0, v1))
+    a0, a1 = (np.clip(a, -limits.acceleration, limits.acceleration) for a in (a0, a1))
     otg = ruckig.Ruckig(dof)
     raw = ruckig.Trajectory(dof)
     try:
         result = otg.calculate(_input(limits, q0, v0, a0, q1, v1, a1), raw)
-    except RuntimeError as error:
+    except (RuntimeError, ruckig.RuckigError) as error:
+        # RuckigError is no RuntimeError: a boundary velocity equal to its limit, as a
+        # junction at the line's top rate gives, may be refused to rounding ("target
+        # velocity -2.984513 ... undercuts its minimum velocity limit -2.984513")
         return TimingResult(False, None, f"ruckig: {' '.join(str(error).split())}")
     if result not in (ruckig.Result.Working, ruckig.Result.Finished):
         return TimingResult(False, None, f"ruckig: {result}")
