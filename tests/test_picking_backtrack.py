@@ -41,6 +41,36 @@ def test_failed_place_retries_the_next_option_and_keeps_no_stale_motion(monkeypa
     assert np.allclose(segs[1].trajectory.q_start, chosen.q_pre, atol=1e-6)
 
 
+def test_a_retreat_failing_on_three_options_is_planned_on_the_fourth(monkeypatch):
+    """Motions after the grasp fail fast, so a pick tries up to MAX_MOTION_RETRIES (4) other
+    options for them (bench orchard seeds 1 and 15 lost a fruit to a retreat that left the
+    reach or jumped near a singularity on the 3 options tried; the 4th was free); a failing
+    transit keeps MAX_TRANSIT_RETRIES (2)."""
+    from planning.picking import session
+
+    assert session.MAX_TRANSIT_RETRIES == 2 and session.MAX_MOTION_RETRIES == 4
+    arm = load_arm("ur5e")
+    scene = orchard_scene(0, trees=1, fruits=4)
+    original = stages.PullBack.run
+    failed: dict[str, list[np.ndarray]] = {}
+
+    def run(self, context, state):
+        tried = failed.setdefault(state.fruit_id, [])
+        if self.name == "retreat" and len(tried) < 3:
+            tried.append(state.chosen.q_pre)  # each fruit's first three retreats fail
+            return StageResult("retreat", FAILED, "made to fail")
+        return original(self, context, state)
+
+    monkeypatch.setattr(stages.PullBack, "run", run)
+    plan, _ = plan_fruits(arm, scene, strict=False)
+    planned = [f for f in plan.fruits if f.status == "planned"]
+    assert planned, [f.reason for f in plan.fruits]
+    for fruit in planned:
+        assert len(failed[fruit.fruit.id]) == 3
+        chosen = fruit.pick.stage("approach").info["option"]
+        assert all(np.max(np.abs(chosen.q_pre - q)) > 1e-6 for q in failed[fruit.fruit.id])
+
+
 class _Counting:
     """A stand-in checker that counts edge certifications; configurations whose joint 1 is
     above ``wall`` collide."""

@@ -183,6 +183,12 @@ def return_time(context: PickContext, q_pre: np.ndarray, drop_goal) -> float:
 
 #: Other grasp options tried when a motion of the chosen one fails.
 MAX_TRANSIT_RETRIES = 2
+#: ... when that motion is one after the grasp (detach, retreat, place): they fail fast (a
+#: straight line that leaves the reach or meets a link, a singular joint jump), where a
+#: failing transit has spent its planner budget (bench orchard seeds 1 and 15: apple9's
+#: retreat left the reach, apple2's jumped near a singularity, with 2 other options; the
+#: 3rd and 4th were free).
+MAX_MOTION_RETRIES = 4
 #: Stages whose failure makes the pick backtrack to the next grasp option: the transit, and
 #: the motions after the grasp (bench orchard seed 17: a pre-grasp 1 mm from the arm's own
 #: link 6 let the transit in but no timed place out; the next option was fine).
@@ -215,7 +221,8 @@ def _run_pick(
         state.long_retry = retries >= MAX_TRANSIT_RETRIES or len(state.options) <= 1
         result = run_stage(stage, context, state)
         results.append(result)
-        if not result.ok and stage.name in BACKTRACK_STAGES and retries < MAX_TRANSIT_RETRIES:
+        limit = MAX_TRANSIT_RETRIES if stage.name == "transit" else MAX_MOTION_RETRIES
+        if not result.ok and stage.name in BACKTRACK_STAGES and retries < limit:
             # backtrack: drop the option whose motions failed, approach the next one; the
             # failed attempt leaves only its failing result (no motion of it may reach the plan)
             state.options = [o for o in state.options if o is not state.chosen]
