@@ -28,6 +28,7 @@ from planning.contact import SOFT_SPEED_CAP
 from planning.picking import timing
 from planning.picking.checking import MIN_CLEARANCE, check_motion, describe_blockers
 from planning.picking.context import PickContext, fruit_name
+from planning.picking.corridor import Corridors
 from planning.picking.detour import detour_candidates
 from planning.picking.grasps import (
     ROUND_KINDS,
@@ -189,8 +190,9 @@ class PreGraspIK:
         # at the grasp the gripper may rest pushed into soft bodies (a touching neighbour);
         # the target is ignored: with it an obstacle (the shared checker, as before) every
         # grasp needed the exact check and a colliding-pairs query to tell it apart (bench
-        # orchard seed 1: 40% of the planning time)
-        free_soft = context.target_checker(self.fruit.id, soft=True)
+        # orchard seed 1: 40% of the planning time). Built at its first use: a checker of
+        # its own costs about 8 ms, which fruits out of reach (most of a row) never need.
+        free_soft = None
         n_ik = 0
         blockers: Counter = Counter()
         feasible: list[tuple] = []  # (cost before the clearance bonus, candidate, q_pre, q_grasp)
@@ -227,6 +229,8 @@ class PreGraspIK:
                 if distance > 1.0:  # no grasp solution on this IK branch
                     continue
                 q_grasp = Q_grasp[0]
+                if free_soft is None:
+                    free_soft = context.target_checker(self.fruit.id, soft=True)
                 if free_soft.in_collision(q_grasp):  # touching the target is expected here
                     others = [n for n in _blocker_names(free_soft, q_grasp[None]) if n != target]
                     if others:
@@ -343,11 +347,15 @@ def _pre_grasp_hits(context: PickContext, Q: np.ndarray) -> np.ndarray:
     The shared checker (held-fruit sphere, nothing soft) decides first: what it clears is
     clear by both rules."""
     hit = np.asarray(context.free_checker().in_collision_batch(Q), dtype=bool).copy()
-    if hit.any():
-        empty = context.free_checker(holding=False)
+    idx = np.flatnonzero(hit)
+    if idx.size:
         soft = context.free_checker(soft=True)  # its plain part is the shared checker
-        for i in np.flatnonzero(hit):
-            hit[i] = bool(soft.beyond_rules(Q[i]) or empty.in_collision(Q[i]))
+        beyond = soft.beyond_rules_batch(Q[idx])
+        rest = np.flatnonzero(~beyond)
+        if rest.size:
+            empty = context.free_checker(holding=False)
+            beyond[rest] = np.asarray(empty.in_collision_batch(Q[idx[rest]]), dtype=bool)
+        hit[idx] = beyond
     return hit
 
 
@@ -405,29 +413,42 @@ class Approach:
 
     name = "approach"
 
-    def __init__(self, fruit, *, tries: int = 6, fallback: int = 12):
+    def __init__(self, fruit, *, tries: int = 6, fallback: int = 12, dense: int = 24):
         self.fruit = fruit
         self.tries = tries
         self.fallback = fallback
+        self.dense = dense
 
-    def _fallback_options(self, context: PickContext, state: PickState, tried: list, held):
-        """More options from the wide cone when every kept one failed on its approach line.
+    def _fallback_options(
+        self, context: PickContext, state: PickState, tried: list, held, dense: bool = False
+    ):
+        """More options from the wide cone when every kept one failed on its approach line
+        (``dense``: from its dense sampling, ``blocked_directions`` x ``blocked_rolls``, up
+        to ``self.dense`` of them, screened by their swept corridor first).
 
-        Near a wrist singularity, or beside a neighbouring fruit, the few options nearest the
-        nominal direction can all fail on the line while another direction is free; this is
-        the planner's counterpart of the benchmark's exhaustive pickable search.
+        Near a wrist singularity, or beside a neighbouring fruit or a branch, the few options
+        nearest the nominal direction can all fail on the line while another direction is
+        free; this is the planner's counterpart of the benchmark's exhaustive search (bench
+        orchard seeds 0-19: 14 reachable fruits refused with every one of the 6 + 12 lines
+        blocked, by the held fruit's corridor meeting a branch or a leaf).
         """
         o = context.options
-        if o.wide_directions <= 0:
+        n_dir, n_roll, count = o.wide_directions, o.wide_rolls, self.fallback
+        if dense:
+            n_dir, n_roll, count = o.blocked_directions, o.blocked_rolls, self.dense
+        if n_dir <= 0 or n_roll <= 0 or count <= 0:
             return []
         wide = grasp_candidates(
             context,
             self.fruit,
             half_angle=o.wide_half_angle,
-            n_directions=o.wide_directions,
-            n_rolls=o.wide_rolls,
+            n_directions=n_dir,
+            n_rolls=n_roll,
         )
-        ik = PreGraspIK(self.fruit, enough=self.fallback, keep=self.fallback)
+        if dense:  # only the lines whose swept corridor is free go on to IK and checks
+            corridors = Corridors(context, self.fruit.id)
+            wide = [c for c in wide if corridors.free(c)]
+        ik = PreGraspIK(self.fruit, enough=count, keep=count)
         more, *_ = ik._evaluate(context, state, wide, held=held)
         done = [t.q_pre for t in tried]
         return [m for m in more if all(np.max(np.abs(m.q_pre - q)) > 1e-6 for q in done)]
@@ -446,6 +467,9 @@ class Approach:
             # (the kept options can all be one direction's IK branches, all too near)
             more = self._fallback_options(context, state, first, held)
             result = self._try(context, state, checker, more, reasons, start, held)
+            if result is None and self.dense > 0:
+                dense = self._fallback_options(context, state, first + more, held, dense=True)
+                result = self._try(context, state, checker, dense, reasons, start, held)
             if result is not None:
                 result.info["fallback"] = True
         if result is not None:
@@ -608,6 +632,14 @@ class Transit:
                 onward=onward,
                 long_retry=state.long_retry or not self.from_start,
             )
+            if not motion.ok and self.from_start and context.removed - context.forgotten:
+                # the shared checker still holds fruits picked since it was built (cheaper
+                # than a new checker per pick); one of them may be what closes the way
+                # (bench orchard --canopy sparse seed 19 apple1: no path within 3000, or
+                # 12000, RRT-Connect iterations with them, straight with them gone)
+                context.forget_picked()
+                checker, allowed = context.transit_checker(), context.free_ignores()
+                motion = plan_transit(context, checker, q_from, goal, long_retry=state.long_retry)
         if not motion.ok:
             return _timed(StageResult(self.name, motion.status, motion.reason), start)
         result = StageResult(
