@@ -128,7 +128,8 @@ def test_picking_plan_is_the_same_on_a_slow_clock(request):
     slow, _ = _plan(scene)
     assert json.dumps(slow, sort_keys=True) == json.dumps(normal, sort_keys=True)
     assert not normal["fruits"][0]["time_capped"] and normal["summary"]["time_capped"] == 0
-    # control: a wall-clock limit the query overruns on the same clock (50 ms: 1.25 ms of
-    # real time) makes that plan's result depend on the load, and the plan says so
-    capped, _ = _plan(scene, PickOptions(transit_time_cap=0.05))
+    # control: a wall-clock limit the query overruns on the same clock (2 ms: 50 us of real
+    # time; 50 ms was 1.25 ms, which the faster planner of session 7 sometimes met) makes that
+    # plan's result depend on the load, and the plan says so
+    capped, _ = _plan(scene, PickOptions(transit_time_cap=0.002))
     assert capped["fruits"][0]["time_capped"] and capped["summary"]["time_capped"] >= 1
