@@ -173,7 +173,9 @@ def bounded_client(watchdog: CallWatchdog, options: UROptions, what: str, make, 
     long = options.connect_timeout + HANDSHAKE_S
     client = bounded_call(watchdog, f"connecting {what}", long, make, *args)
     bounds = dict.fromkeys(SYNC_CALLS, max(SYNC_S, options.call_timeout))
-    bounds.update(reconnect=long, reuploadScript=long, connect=long)
+    # moveJ with a path sends the path as a new control script (uploaded, then waited for
+    # until it plays, as reuploadScript), not a register write: the connection bound
+    bounds.update(reconnect=long, reuploadScript=long, connect=long, moveJ=long)
     return BoundedClient(
         client, watchdog, what, options.call_timeout, bounds=bounds,
         raw_prefixes=("getActual", "getTimestamp", "getSafety", "getOutput", "getRuntime"),
