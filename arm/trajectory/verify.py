@@ -168,61 +168,15 @@ def verify_trajectory(
         if check_jerk:
             reasons += lines
 
-    below = limits.lower[None, :] - q
-    above = q - limits.upper[None, :]
-    excursion = np.maximum(below, above)
-    position_violation = float(max(0.0, excursion.max()))
-    if position_violation > tolerance:
-        k, j = np.unravel_index(int(np.argmax(excursion)), excursion.shape)
-        side = "below lower" if below[k, j] > above[k, j] else "above upper"
-        reasons.append(
-            f"joint {j + 1} position {q[k, j]:.6g} rad {side} limit by "
-            f"{excursion[k, j]:.3g} rad at t={times[k]:.4g} s"
-        )
-
-    def largest_jump(values: np.ndarray) -> tuple[float, np.ndarray]:
-        if values.shape[0] < 2:
-            return 0.0, np.zeros(values.shape[1])
-        steps = np.abs(np.diff(values, axis=0))
-        return float(steps.max()), steps.max(axis=0)
-
-    dt = float(np.max(np.diff(uniform_t))) if uniform_t.shape[0] > 1 else 0.0
-    jump_q, per_q = largest_jump(uniform.q)
-    jump_qd, per_qd = largest_jump(uniform.qd)
-    jump_qdd, _ = largest_jump(uniform.qdd)
-    # Between two samples a continuous trajectory moves at most (its peak rate) x dt; more than
-    # that (with a 5% margin for peaks between samples) is a discontinuity.
-    peak_qd = velocity_ratio * limits.velocity  # exact per-joint peaks (samples and pieces)
-    peak_qdd = acceleration_ratio * limits.acceleration
-    allowed_q = 1.05 * peak_qd * dt + tolerance
-    allowed_qd = 1.05 * peak_qdd * dt + tolerance
-    for j in np.flatnonzero(per_q > allowed_q):
-        reasons.append(f"joint {j + 1} position jumps {per_q[j]:.3g} rad between samples")
-    for j in np.flatnonzero(per_qd > allowed_qd):
-        reasons.append(f"joint {j + 1} velocity jumps {per_qd[j]:.3g} rad/s between samples")
-    if limits.jerk is not None and check_jerk:
-        # With a jerk limit the acceleration must not step either.
-        per_qdd = np.abs(np.diff(uniform.qdd, axis=0)).max(axis=0) if dt else np.zeros(traj.dof)
-        allowed_qdd = limits.jerk * dt * (1 + 1e-3) + tolerance
-        for j in np.flatnonzero(per_qdd > allowed_qdd):
-            reasons.append(
-                f"joint {j + 1} acceleration jumps {per_qdd[j]:.3g} rad/s^2 between samples"
-            )
-
-    n_collisions = 0
-    if collision_check is not None:
-        hits = np.asarray(collision_check(uniform.q), dtype=bool).reshape(-1)
-        if hits.shape[0] != uniform.q.shape[0]:
-            raise InvalidInput(
-                "collision_check", f"{hits.shape[0]} results", f"{uniform.q.shape[0]} booleans"
-            )
-        n_collisions = int(hits.sum())
-        if n_collisions:
-            first = int(np.argmax(hits))
-            reasons.append(
-                f"in collision at t={uniform_t[first]:.4g} s "
-                f"({n_collisions} of {hits.shape[0]} samples)"
-            )
+    position_violation, lines = _position_check(q, times, limits, tolerance)
+    reasons += lines
+    jumps, lines = _jump_checks(
+        uniform, limits, velocity_ratio, acceleration_ratio, tolerance, check_jerk
+    )
+    reasons += lines
+    jump_q, jump_qd, jump_qdd = jumps
+    n_collisions, lines = _collision_samples(collision_check, uniform)
+    reasons += lines
 
     return TrajectoryReport(
         ok=not reasons,
@@ -242,3 +196,83 @@ def verify_trajectory(
         n_collisions=n_collisions,
         reasons=reasons,
     )
+
+
+def _position_check(
+    q: np.ndarray, times: np.ndarray, limits: JointLimits, tolerance: float
+) -> tuple[float, list[str]]:
+    """The largest excursion outside the position limits [rad] and its reason (if over)."""
+    below = limits.lower[None, :] - q
+    above = q - limits.upper[None, :]
+    excursion = np.maximum(below, above)
+    violation = float(max(0.0, excursion.max()))
+    if violation <= tolerance:
+        return violation, []
+    k, j = np.unravel_index(int(np.argmax(excursion)), excursion.shape)
+    side = "below lower" if below[k, j] > above[k, j] else "above upper"
+    return violation, [
+        f"joint {j + 1} position {q[k, j]:.6g} rad {side} limit by "
+        f"{excursion[k, j]:.3g} rad at t={times[k]:.4g} s"
+    ]
+
+
+def _largest_jump(values: np.ndarray) -> tuple[float, np.ndarray]:
+    """The largest step between consecutive samples, overall and per joint."""
+    if values.shape[0] < 2:
+        return 0.0, np.zeros(values.shape[1])
+    steps = np.abs(np.diff(values, axis=0))
+    return float(steps.max()), steps.max(axis=0)
+
+
+def _jump_checks(
+    uniform, limits: JointLimits, velocity_ratio: np.ndarray, acceleration_ratio: np.ndarray,
+    tolerance: float, check_jerk: bool,
+) -> tuple[tuple[float, float, float], list[str]]:  # fmt: skip
+    """Discontinuities between the uniform samples: ``((jump_q, jump_qd, jump_qdd), reasons)``.
+
+    Between two samples a continuous trajectory moves at most (its peak rate) x dt; more than
+    that (with a 5% margin for peaks between samples) is a discontinuity.
+    """
+    t = uniform.t
+    dt = float(np.max(np.diff(t))) if t.shape[0] > 1 else 0.0
+    jump_q, per_q = _largest_jump(uniform.q)
+    jump_qd, per_qd = _largest_jump(uniform.qd)
+    jump_qdd, _ = _largest_jump(uniform.qdd)
+    peak_qd = velocity_ratio * limits.velocity  # exact per-joint peaks (samples and pieces)
+    peak_qdd = acceleration_ratio * limits.acceleration
+    allowed_q = 1.05 * peak_qd * dt + tolerance
+    allowed_qd = 1.05 * peak_qdd * dt + tolerance
+    reasons = [
+        f"joint {j + 1} position jumps {per_q[j]:.3g} rad between samples"
+        for j in np.flatnonzero(per_q > allowed_q)
+    ]
+    reasons += [
+        f"joint {j + 1} velocity jumps {per_qd[j]:.3g} rad/s between samples"
+        for j in np.flatnonzero(per_qd > allowed_qd)
+    ]
+    if limits.jerk is not None and check_jerk:
+        # With a jerk limit the acceleration must not step either.
+        dof = uniform.q.shape[1]
+        per_qdd = np.abs(np.diff(uniform.qdd, axis=0)).max(axis=0) if dt else np.zeros(dof)
+        allowed_qdd = limits.jerk * dt * (1 + 1e-3) + tolerance
+        reasons += [
+            f"joint {j + 1} acceleration jumps {per_qdd[j]:.3g} rad/s^2 between samples"
+            for j in np.flatnonzero(per_qdd > allowed_qdd)
+        ]
+    return (jump_q, jump_qd, jump_qdd), reasons
+
+
+def _collision_samples(collision_check: CollisionCheck | None, uniform) -> tuple[int, list[str]]:
+    """The uniform samples in collision: ``(count, reasons)``."""
+    if collision_check is None:
+        return 0, []
+    hits = np.asarray(collision_check(uniform.q), dtype=bool).reshape(-1)
+    if hits.shape[0] != uniform.q.shape[0]:
+        raise InvalidInput(
+            "collision_check", f"{hits.shape[0]} results", f"{uniform.q.shape[0]} booleans"
+        )
+    n = int(hits.sum())
+    if not n:
+        return 0, []
+    first = int(np.argmax(hits))
+    return n, [f"in collision at t={uniform.t[first]:.4g} s ({n} of {hits.shape[0]} samples)"]
