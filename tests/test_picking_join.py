@@ -75,17 +75,17 @@ def test_joined_stages_meet_at_speed_and_the_arm_rests_for_the_gripper(orchard_p
         for seg in fruit["segments"]:
             assert not verify_segment(seg, arm.limits), seg["name"]
             spans = stage_spans(seg)
-            q_ends = [spans[0].trajectory.sample([0.0]), spans[-1].trajectory.sample([1e9])]
+            q_ends = [spans[0][1].sample([0.0]), spans[-1][1].sample([1e9])]
             for s in q_ends:  # every segment starts and ends at rest (grasp, release included)
                 assert np.abs(s.qd).max() < 1e-9
-            for a, b in zip(spans[:-1], spans[1:], strict=True):
+            for (_, a), (_, b) in zip(spans[:-1], spans[1:], strict=True):
                 joined += 1
-                end, start = a.trajectory.sample([a.trajectory.duration]), b.trajectory.sample([0])
+                end, start = a.sample([a.duration]), b.sample([0])
                 assert np.allclose(end.q, start.q, atol=1e-9)
                 assert np.allclose(end.qd, start.qd, atol=1e-6)
                 assert np.abs(end.qd).max() > 0.05  # really moving at the junction
             if seg.get("gripper"):
-                assert spans[-1].name in ("approach", "place")
+                assert spans[-1][0].name in ("approach", "place")
     assert joined >= 2
 
 

@@ -81,7 +81,8 @@ def test_fruit_resting_on_a_branch_is_planned_from_the_free_side():
     body, held = plan_doc["gripper"]["body"], plan_doc["gripper"]["held"]
     b0, b1 = _branch(doc)
     fingers = held["center"][2] - held["radius"]  # the held sphere's innermost point, on T's z
-    spans = [s for seg in entry["segments"] for s in stage_spans(seg)]
+    motions = [m for seg in entry["segments"] for m in stage_spans(seg)]
+    spans = [span for span, _ in motions]
     names = [s.name for s in spans]
     assert "approach" in names and "detach" in names
     # the held fruit's sphere is the fruit's own, smaller by the clearance it lacks
@@ -90,8 +91,8 @@ def test_fruit_resting_on_a_branch_is_planned_from_the_free_side():
     for s in holding:
         assert s.held_radius == pytest.approx(R - (MIN_CLEARANCE - GAP) - 2e-4, abs=1e-9)
     # the grasp: where the approach ends (the gripper closes at the end of its segment)
-    approach = next(s for s in spans if s.name == "approach")
-    X = ARM.fk(approach.trajectory.q_end)
+    approach = next(traj for span, traj in motions if span.name == "approach")
+    X = ARM.fk(approach.q_end)
     # the fruit is approached from its free side: the approach axis points at the branch's
     # side of the fruit (so the pull back moves it away)
     a = X[:3, 2]
@@ -106,10 +107,9 @@ def test_fruit_resting_on_a_branch_is_planned_from_the_free_side():
     assert _segment_segment(e0, e1, b0, b1) - body["radius"] - BRANCH_R >= MIN_CLEARANCE
     # along every motion after the grasp the real fruit (full radius) never comes nearer
     # the branch than it rested, and the gripper body never within MIN_CLEARANCE of it
-    for span in spans:
+    for span, traj in motions:
         if span.name in ("transit", "approach"):
             continue
-        traj = span.trajectory
         Q = traj.sample(np.linspace(0.0, traj.duration, 200)).q
         X_BT = np.array([ARM.fk(q) for q in Q])
         if span.attached:

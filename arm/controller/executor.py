@@ -53,6 +53,7 @@ from arm.controller.result import (
     CycleStats,
     ExecutionLog,
     ExecutionResult,
+    ExecutionStatus,
     StopInfo,
     TrackingStats,
 )
@@ -275,7 +276,7 @@ class Executor:
             reason = f"{message}; the stop could not be commanded ({_one_line(error)})"
         empty = _Recorder(self.arm.dof, 0).log()
         return ExecutionResult(
-            status="stopped",
+            status=ExecutionStatus.STOPPED,
             reason=reason,
             backend=self.backend.info().name,
             duration=0.0,
@@ -302,7 +303,9 @@ class Executor:
         self._latched = found[0]
         dt = rec.a["cycle_dt"][: rec.n]
         late = int(np.sum(dt > self.options.late_factor * self.backend.period))
-        return self._result("stopped", found[0].message, rec, found, None, late, report)
+        return self._result(
+            ExecutionStatus.STOPPED, found[0].message, rec, found, None, late, report
+        )
 
     # ---- the loop -----------------------------------------------------------------------
 
@@ -311,7 +314,7 @@ class Executor:
         self._live = None
         empty = _Recorder(self.arm.dof, 0).log()
         return ExecutionResult(
-            status="refused",
+            status=ExecutionStatus.REFUSED,
             reason=reason,
             backend=self.backend.info().name,
             duration=0.0,
@@ -590,7 +593,7 @@ class Executor:
         error = float(np.max(np.abs(state.q - q_end)))
         speed = float(np.max(np.abs(state.qd)))
         reason = f"ran to the end ({error:.4f} rad from the end point, {speed:.4f} rad/s)"
-        return self._result("completed", reason, rec, (), None, late, report)
+        return self._result(ExecutionStatus.COMPLETED, reason, rec, (), None, late, report)
 
     def _stop(self, fault, rec, t0, t_detect, state, late, report) -> ExecutionResult:
         """Stop in the detecting cycle, then follow the arm until it is at rest.
@@ -656,7 +659,9 @@ class Executor:
                 Fault(fk.STOP_OVERRUN, f"stop overran its bound {bound:.4f} s: {what}", t_detect)
             )
         stop = StopInfo(t_detect, speed, o.deceleration, stopped_at, bound)
-        return self._result("stopped", fault.message, rec, tuple(found), stop, late, report)
+        return self._result(
+            ExecutionStatus.STOPPED, fault.message, rec, tuple(found), stop, late, report
+        )
 
     def _result(self, status, reason, rec, faults, stop, late, report) -> ExecutionResult:
         self._live = None

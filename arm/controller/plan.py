@@ -1,19 +1,14 @@
 """Running a plan file: every planned fruit's segments in order, the gripper between them.
 
-A plan (DESIGN.md) is ``{arm, scene?, gripper?, fruits: [{id, status, order, segments: [{name,
-t, q, qd, qdd, gripper?, allowed?, attached?, held_radius?, stages?}]}]}``; a bare trajectory
-``{t, q, qd, qdd}`` is a plan with one segment. A segment made of several planning stages
-run without stopping lists them in ``stages: [{name, t: [t0, t1], allowed, attached,
-held_radius?}]`` (each stage's time span in the segment and its own collision rules).
-Fruits run in ``order``; only ``planned`` fruits have motion. A segment with
-``gripper: close | open`` is followed by that gripper action (the plan's
+The plan document and its reader are :mod:`arm.plan_document` (the contract with the
+planner); this module runs one. Fruits run in ``order``; only ``planned`` fruits have motion.
+A segment with ``gripper: close | open`` is followed by that gripper action (the plan's
 ``gripper.close_time_s`` / ``open_time_s``, default 0.3 s). Execution stops at the first
 segment that does not complete.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -26,61 +21,32 @@ from arm.controller.result import (
     CycleStats,
     ExecutionLog,
     ExecutionResult,
+    ExecutionStatus,
     TrackingStats,
 )
 from arm.controller.safety import CollisionCheck
-from arm.errors import FileFormatError, InvalidInput
+from arm.errors import FileFormatError
 from arm.io.read import load_json
-from arm.trajectory import Trajectory
+from arm.plan_document import (
+    GripperAction,
+    PlanSegment,
+    StageSpan,
+    gripper_times,
+    read_plan_document,
+)
 
-DEFAULT_GRIPPER_TIME = 0.3  # [s]
-
-
-@dataclass(frozen=True)
-class StageSpan:
-    """The time span of one planning stage inside a segment, with its collision rules.
-
-    Attributes:
-        name: stage name.
-        t0, t1: span [s] from the segment's start.
-        allowed: scene names the stage's motion may touch.
-        attached: fruit ids held during it.
-        held_radius: radius of the held-fruit sphere it was checked with [m], or None.
-    """
-
-    name: str
-    t0: float
-    t1: float
-    allowed: tuple[str, ...] = ()
-    attached: tuple[str, ...] = ()
-    held_radius: float | None = None
-
-
-@dataclass(frozen=True)
-class PlanSegment:
-    """One timed motion of a plan.
-
-    Attributes:
-        fruit: fruit id ("" for a bare trajectory).
-        name: segment name (``approach``, ``retreat``, ...).
-        trajectory: the motion.
-        gripper: ``close`` / ``open`` after the motion, or None.
-        allowed: scene names the motion may touch.
-        attached: fruit ids held during the motion.
-        held_radius: radius of the held-fruit sphere the motion was checked with [m], or
-            None (the plan's ``gripper.held`` sphere applies).
-        stages: the planning stages joined in this segment, each with its own rules (empty:
-            the segment's rules apply throughout).
-    """
-
-    fruit: str
-    name: str
-    trajectory: Trajectory
-    gripper: str | None = None
-    allowed: tuple[str, ...] = ()
-    attached: tuple[str, ...] = ()
-    held_radius: float | None = None
-    stages: tuple[StageSpan, ...] = ()
+__all__ = [
+    "Plan",
+    "PlanProgress",
+    "PlanRun",
+    "PlanSegment",
+    "StageSpan",
+    "gripper_times",
+    "load_plan",
+    "merge_results",
+    "plan_from_dict",
+    "run_plan",
+]
 
 
 @dataclass(frozen=True)
@@ -114,129 +80,15 @@ class Plan:
         return float(sum(s.trajectory.duration for s in self.segments))
 
 
-def _trajectory(where: str, data: Any) -> Trajectory:
-    try:
-        return Trajectory.from_dict(data)
-    except InvalidInput as error:
-        raise FileFormatError(f"{where}.{error.field}", error.value, error.expected) from None
-
-
 def plan_from_dict(doc: Any, *, path: Path | None = None) -> Plan:
-    """Build a :class:`Plan` from a plan mapping or a bare trajectory mapping."""
+    """Build a :class:`Plan` from a plan mapping or a bare trajectory mapping
+    (:func:`arm.plan_document.read_plan_document`); FileFormatError when nothing is to run."""
     where = str(path) if path else "plan"
-    if not isinstance(doc, dict):
-        raise FileFormatError(where, type(doc).__name__, "a plan or trajectory JSON object")
-    if "fruits" not in doc:
-        if "t" in doc and "q" in doc:
-            segment = PlanSegment("", "trajectory", _trajectory(where, doc))
-            return Plan(None, None, (segment,), {}, doc, path)
-        raise FileFormatError(where, sorted(doc)[:6], "a plan (fruits) or a trajectory (t, q)")
-    fruits = doc["fruits"]
-    if not isinstance(fruits, list):
-        raise FileFormatError(f"{where}:fruits", type(fruits).__name__, "a list")
-    planned = [(i, f) for i, f in enumerate(fruits) if isinstance(f, dict) and f.get("segments")]
-    planned.sort(key=lambda item: (_order(item[1]), item[0]))
-    segments = []
-    for i, fruit in planned:
-        if fruit.get("status", "planned") != "planned":
-            continue
-        for k, seg in enumerate(fruit["segments"]):
-            at = f"{where}:fruits[{i}].segments[{k}]"
-            if not isinstance(seg, dict):
-                raise FileFormatError(at, type(seg).__name__, "a trajectory object")
-            gripper = seg.get("gripper")
-            if gripper not in (None, "close", "open"):
-                raise FileFormatError(f"{at}.gripper", gripper, "close, open or absent")
-            trajectory = _trajectory(at, seg)
-            segments.append(
-                PlanSegment(
-                    fruit=str(fruit.get("id", i)),
-                    name=str(seg.get("name", f"segment {k}")),
-                    trajectory=trajectory,
-                    gripper=gripper,
-                    allowed=_names(f"{at}.allowed", seg.get("allowed")),
-                    attached=_names(f"{at}.attached", seg.get("attached")),
-                    held_radius=_held_radius(f"{at}.held_radius", seg.get("held_radius")),
-                    stages=_stages(f"{at}.stages", seg.get("stages"), trajectory.duration),
-                )
-            )
+    document = read_plan_document(doc, where=where, path=path)
+    segments = document.segments_to_run()
     if not segments:
         raise FileFormatError(where, "no planned fruit with segments", "at least one motion")
-    times = gripper_times(where, doc.get("gripper"))
-    scene = doc.get("scene")
-    if scene is not None and not isinstance(scene, str):
-        raise FileFormatError(f"{where}:scene", scene, "the scene file path (a string) or absent")
-    return Plan(doc.get("arm"), scene, tuple(segments), times, doc, path)
-
-
-def gripper_times(where: str, grip: Any) -> dict[str, float]:
-    """``{"close": s, "open": s}`` [s] from a plan's ``gripper`` entry (absent: the defaults);
-    FileFormatError naming ``where:gripper...`` for a bad entry."""
-    grip = grip or {}
-    if not isinstance(grip, dict):
-        raise FileFormatError(
-            f"{where}:gripper", grip, "a mapping (close_time_s, open_time_s, ...)"
-        )
-    times = {}
-    for action in ("close", "open"):
-        value = grip.get(f"{action}_time_s", DEFAULT_GRIPPER_TIME)
-        ok = isinstance(value, (int, float)) and not isinstance(value, bool)
-        if not (ok and math.isfinite(value) and value >= 0):
-            raise FileFormatError(f"{where}:gripper.{action}_time_s", value, "a time >= 0 [s]")
-        times[action] = float(value)
-    return times
-
-
-def _names(where: str, value: Any) -> tuple[str, ...]:
-    """A list of scene or fruit names (``allowed``, ``attached``); absent is empty."""
-    if value is None:
-        return ()
-    if not isinstance(value, list) or not all(isinstance(v, (str, int)) for v in value):
-        raise FileFormatError(where, value, "a list of names or absent")
-    return tuple(str(v) for v in value)
-
-
-def _held_radius(where: str, value: Any) -> float | None:
-    if value is None:
-        return None
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise FileFormatError(where, value, "a radius [m] > 0 or absent")
-    if not (math.isfinite(value) and value > 0):
-        raise FileFormatError(where, value, "a radius [m] > 0 or absent")
-    return float(value)
-
-
-def _stages(where: str, value: Any, duration: float) -> tuple[StageSpan, ...]:
-    if value is None:
-        return ()
-    if not isinstance(value, list):
-        raise FileFormatError(where, type(value).__name__, "a list of stage spans")
-    out = []
-    for k, entry in enumerate(value):
-        at = f"{where}[{k}]"
-        if not isinstance(entry, dict):
-            raise FileFormatError(at, type(entry).__name__, "{name, t: [t0, t1], allowed, ...}")
-        span = entry.get("t")
-        ok = isinstance(span, list) and len(span) == 2
-        ok = ok and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in span)
-        if not ok or not (-1e-9 <= span[0] <= span[1] <= duration + 1e-6):
-            raise FileFormatError(f"{at}.t", span, f"[t0, t1] with 0 <= t0 <= t1 <= {duration:g}")
-        out.append(
-            StageSpan(
-                name=str(entry.get("name", f"stage {k}")),
-                t0=max(0.0, float(span[0])),
-                t1=min(duration, float(span[1])),
-                allowed=_names(f"{at}.allowed", entry.get("allowed")),
-                attached=_names(f"{at}.attached", entry.get("attached")),
-                held_radius=_held_radius(f"{at}.held_radius", entry.get("held_radius")),
-            )
-        )
-    return tuple(out)
-
-
-def _order(fruit: dict) -> float:
-    order = fruit.get("order")
-    return float(order) if isinstance(order, (int, float)) else math.inf
+    return Plan(document.arm, document.scene, segments, document.gripper_times, doc, path)
 
 
 def load_plan(path: str | Path) -> Plan:
@@ -320,7 +172,8 @@ def run_plan(
             progress.current = f"{names[-1]}:gripper"
             try:
                 executor.backend.set_gripper(
-                    segment.gripper == "close", duration=plan.gripper_times[segment.gripper]
+                    segment.gripper == GripperAction.CLOSE,
+                    duration=plan.gripper_times[segment.gripper],
                 )
             except Exception as error:  # noqa: BLE001 - a backend failure is a fault
                 detail = " ".join(str(error).split()) or type(error).__name__
@@ -354,7 +207,7 @@ def merge_results(results: list[ExecutionResult], names: list[str]) -> Execution
     status = last.status
     reason = (
         f"{len(results)} segment{'s' if len(results) != 1 else ''} ran to the end"
-        if status == "completed"
+        if status == ExecutionStatus.COMPLETED
         else f"segment {names[-1]}: {last.reason}"
     )
     return ExecutionResult(

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import csv
 from dataclasses import dataclass, field
+from enum import StrEnum
 from pathlib import Path
 
 import numpy as np
@@ -240,13 +241,20 @@ class CycleStats:
         }
 
 
+class ExecutionStatus(StrEnum):
+    """How an execution ended (members compare equal to, and serialise as, their strings)."""
+
+    COMPLETED = "completed"  # ran to the end
+    STOPPED = "stopped"  # a fault stopped it
+    REFUSED = "refused"  # never started: failed preflight, latched fault, wrong start
+
+
 @dataclass(frozen=True)
 class ExecutionResult:
     """The outcome of one execution.
 
     Attributes:
-        status: ``completed`` (ran to the end), ``stopped`` (a fault stopped it) or
-            ``refused`` (never started: failed preflight, latched fault, wrong start).
+        status: how it ended (:class:`ExecutionStatus`).
         reason: one line explaining the status.
         backend: backend name.
         duration: time from the first to the last cycle [s].
@@ -258,7 +266,7 @@ class ExecutionResult:
         log: the per-cycle log.
     """
 
-    status: str
+    status: ExecutionStatus
     reason: str
     backend: str
     duration: float
@@ -272,7 +280,7 @@ class ExecutionResult:
     @property
     def ok(self) -> bool:
         """True when the execution completed without faults."""
-        return self.status == "completed"
+        return self.status == ExecutionStatus.COMPLETED
 
     def summary(self) -> str:
         """A few human-readable lines."""

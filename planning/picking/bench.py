@@ -251,11 +251,10 @@ def recheck_plan(doc: dict, scene, arm, *, per_fruit: dict | None = None):
             # 50 Hz): the chords first, then the proof with the chord margin, whose pass
             # proves the timed curve free, not only its samples
             free = proven = True
-            for span in stage_spans(seg):
+            for span, traj in stage_spans(seg):
                 radius = 0.0
                 if held and span.attached:
                     radius = float(span.held_radius or held["radius"])
-                traj = span.trajectory
                 soft = soft_allowed(arm, span.name, traj, 0.0, traj.duration)
                 c = checker(tuple(sorted(span.allowed)), radius, soft)
                 Q = traj.sample(traj.sample_times(100.0)).q

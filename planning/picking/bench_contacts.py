@@ -103,8 +103,7 @@ def soft_contacts(arm, scene, doc: dict, fruit: dict) -> list[SoftContact]:
     )
     found: dict[tuple[str, str], SoftContact] = {}
     for seg in fruit["segments"]:
-        for span in stage_spans(seg):
-            traj = span.trajectory
+        for span, traj in stage_spans(seg):
             t = traj.sample_times(RATE_HZ)
             X_BT = fk_batch(arm, traj.sample(t).q)
             p_T, R = X_BT[:, :3, 3], X_BT[:, :3, :3]

@@ -1,4 +1,7 @@
-"""The plan JSON of DESIGN.md: written by ``harvest-arm plan``, read by ``execute``.
+"""The plan JSON of DESIGN.md built from a pick plan: written by ``harvest-arm plan``.
+
+The document's records, vocabularies and reader are :mod:`arm.plan_document` (the one
+contract, read by ``execute``, the viewer and the re-checks); this module fills them in.
 
 ``{arm, scene, fruits: [{id, status, reason, order, target, segments: [{name, t, q, qd, qdd}]}],
 summary: {planned, not_planned, planning_time_s, motion_time_s}}``; times in s from each
@@ -26,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from arm.io.write import write_text
+from arm.plan_document import GripperAction, PlanSegment, StageSpan
 from planning.picking.session import PickPlan
 
 
@@ -51,17 +55,18 @@ def fruit_target(fruit) -> dict[str, Any]:
 
 
 def segment_dict(segment) -> dict[str, Any]:
-    """One stage result with motion as a plan segment."""
-    out: dict[str, Any] = {"name": segment.name, **segment.trajectory.to_dict()}
-    if segment.gripper is not None:
-        out["gripper"] = segment.gripper
-    out["allowed"] = list(segment.allowed)
-    out["attached"] = list(segment.attached)
-    if segment.held_radius is not None:
-        out["held_radius"] = segment.held_radius
-    if getattr(segment, "soft", False):
-        out["soft"] = True
-    return out
+    """One stage result with motion as a plan segment (:class:`arm.plan_document.PlanSegment`)."""
+    record = PlanSegment(
+        fruit="",
+        name=segment.name,
+        trajectory=segment.trajectory,
+        gripper=None if segment.gripper is None else GripperAction(segment.gripper),
+        allowed=tuple(segment.allowed),
+        attached=tuple(segment.attached),
+        held_radius=segment.held_radius,
+        soft=bool(getattr(segment, "soft", False)),
+    )
+    return record.to_dict()
 
 
 def joined_segment(group: list) -> dict[str, Any]:
@@ -70,34 +75,37 @@ def joined_segment(group: list) -> dict[str, Any]:
     Executors run a segment from rest to rest, so motions that meet at speed are one segment:
     named ``transit+approach`` (say), its trajectory the stages' one after the other,
     ``allowed`` and ``attached`` the union of theirs, and ``stages`` listing each stage's
-    ``name``, time span ``t: [t0, t1]`` [s] in the segment, ``allowed``, ``attached`` and
-    ``held_radius``, so that a re-check can hold each span to its own stage's rules.
+    :class:`arm.plan_document.StageSpan` (its time span in the segment and its own rules), so
+    that a re-check can hold each span to its own stage's rules.
     """
     from arm.trajectory import concatenate
 
     if len(group) == 1:
         return segment_dict(group[0])
-    traj = concatenate([s.trajectory for s in group])
-    out: dict[str, Any] = {"name": "+".join(s.name for s in group), **traj.to_dict()}
-    out["allowed"] = sorted({n for s in group for n in s.allowed})
-    out["attached"] = sorted({n for s in group for n in s.attached})
     stages, t0 = [], 0.0
     for s in group:
         t1 = t0 + s.trajectory.duration
-        entry = {
-            "name": s.name,
-            "t": [t0, t1],
-            "allowed": list(s.allowed),
-            "attached": list(s.attached),
-        }
-        if s.held_radius is not None:
-            entry["held_radius"] = s.held_radius
-        if getattr(s, "soft", False):
-            entry["soft"] = True
-        stages.append(entry)
+        stages.append(
+            StageSpan(
+                s.name,
+                t0,
+                t1,
+                tuple(s.allowed),
+                tuple(s.attached),
+                s.held_radius,
+                bool(getattr(s, "soft", False)),
+            )  # fmt: skip
+        )
         t0 = t1
-    out["stages"] = stages
-    return out
+    record = PlanSegment(
+        fruit="",
+        name="+".join(s.name for s in group),
+        trajectory=concatenate([s.trajectory for s in group]),
+        allowed=tuple(sorted({n for s in group for n in s.allowed})),
+        attached=tuple(sorted({n for s in group for n in s.attached})),
+        stages=tuple(stages),
+    )
+    return record.to_dict()
 
 
 def plan_segments(segments: list) -> list[dict[str, Any]]:

@@ -1,7 +1,8 @@
 """Re-checking a plan file's segments, stage by stage (bench and tests).
 
 A plan segment is one stage's motion, or several stages joined at speed (its ``stages``
-field, :func:`planning.picking.plan_io.joined_segment`). Each stage's span is held to its own
+field, :func:`planning.picking.plan_io.joined_segment`; the records of
+:mod:`arm.plan_document`). Each stage's span is held to its own
 rules: transits (toppra: velocity and acceleration limits) are verified without the jerk
 limit, Cartesian stages with it; the collision re-check of a span ignores only that stage's
 ``allowed`` names and attaches the held fruit only where that stage holds one, and lets the
@@ -10,8 +11,8 @@ gripper and held fruit push into soft bodies only where :func:`soft_allowed` say
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
+from arm.limits import JointLimits
+from arm.plan_document import PlanSegment, StageSpan, read_segment
 from arm.trajectory import Trajectory, verify_trajectory
 
 #: Stages timed by toppra (no jerk limit).
@@ -38,73 +39,37 @@ def soft_allowed(arm, name: str, traj: Trajectory, t0: float, t1: float) -> bool
     return bool(np.max(speed) <= SOFT_SPEED_CAP * (1.0 + SPEED_TOLERANCE))
 
 
-@dataclass(frozen=True)
-class StageSpan:
-    """One stage's part of a plan segment.
-
-    Attributes:
-        name: the stage (``transit``, ``approach``, ...).
-        trajectory: its motion (times from 0).
-        allowed: scene names it may touch.
-        attached: fruit ids held during it.
-        held_radius: radius [m] of the held-fruit sphere it was checked with, or None (the
-            plan's ``gripper.held`` sphere).
-    """
-
-    name: str
-    trajectory: Trajectory
-    allowed: tuple[str, ...]
-    attached: tuple[str, ...]
-    held_radius: float | None = None
+def stage_spans(segment: dict | PlanSegment) -> list[tuple[StageSpan, Trajectory]]:
+    """Each stage span of a plan segment (one span for a segment of one stage) with its part
+    of the motion (times from 0 [s])."""
+    if not isinstance(segment, PlanSegment):
+        segment = read_segment(segment)
+    return [(span, segment.span_trajectory(span)) for span in segment.spans()]
 
 
-def stage_spans(segment: dict) -> list[StageSpan]:
-    """The stage spans of a plan segment (one span for a segment of one stage)."""
-    traj = Trajectory.from_dict(segment)
-    stages = segment.get("stages")
-    if not stages:
-        return [
-            StageSpan(
-                segment["name"],
-                traj,
-                tuple(segment.get("allowed") or ()),
-                tuple(segment.get("attached") or ()),
-                segment.get("held_radius"),
-            )
-        ]
-    spans = []
-    for stage in stages:
-        t0, t1 = stage["t"]
-        spans.append(
-            StageSpan(
-                stage["name"],
-                traj.window(t0, t1),
-                tuple(stage.get("allowed") or ()),
-                tuple(stage.get("attached") or ()),
-                stage.get("held_radius"),
-            )
-        )
-    return spans
-
-
-def verify_segment(segment: dict, limits, *, rate_hz: float = 1000.0) -> list[str]:
+def verify_segment(
+    segment: dict | PlanSegment, limits: JointLimits, *, rate_hz: float = 1000.0
+) -> list[str]:
     """Verifier failures of a plan segment (empty when it passes).
 
     The whole segment is verified (without jerk when a toppra stage is in it), and each
     Cartesian stage's span again with its jerk limit.
     """
-    traj = Trajectory.from_dict(segment)
+    if not isinstance(segment, PlanSegment):
+        segment = read_segment(segment)
     spans = stage_spans(segment)
-    toppra = any(s.name in TOPPRA_STAGES for s in spans)
+    toppra = any(span.name in TOPPRA_STAGES for span, _ in spans)
     reasons = []
-    report = verify_trajectory(traj, limits, rate_hz=rate_hz, check_jerk=not toppra)
+    report = verify_trajectory(
+        segment.trajectory, limits, rate_hz=rate_hz, check_jerk=not toppra
+    )
     if not report.ok:
-        reasons += [f"{segment['name']}: {r}" for r in report.reasons]
+        reasons += [f"{segment.name}: {r}" for r in report.reasons]
     if len(spans) > 1:
-        for span in spans:
+        for span, traj in spans:
             if span.name in TOPPRA_STAGES:
                 continue
-            report = verify_trajectory(span.trajectory, limits, rate_hz=rate_hz, check_jerk=True)
+            report = verify_trajectory(traj, limits, rate_hz=rate_hz, check_jerk=True)
             if not report.ok:
                 reasons += [f"{span.name}: {r}" for r in report.reasons]
     return reasons

@@ -1,11 +1,14 @@
-"""Statuses of a fruit (and of a stage) in a plan, as in DESIGN.md's plan JSON."""
+"""Statuses of a fruit (and of a stage) in a plan: the plan contract's
+:class:`arm.plan_document.FruitStatus` (members compare equal to their JSON strings)."""
 
 from __future__ import annotations
 
-PLANNED = "planned"
-UNREACHABLE = "unreachable"
-IN_COLLISION = "in_collision"
-REJECTED = "rejected"
-FAILED = "failed"
+from arm.plan_document import FruitStatus
 
-STATUSES = (PLANNED, UNREACHABLE, IN_COLLISION, REJECTED, FAILED)
+PLANNED = FruitStatus.PLANNED
+UNREACHABLE = FruitStatus.UNREACHABLE
+IN_COLLISION = FruitStatus.IN_COLLISION
+REJECTED = FruitStatus.REJECTED
+FAILED = FruitStatus.FAILED
+
+STATUSES = tuple(FruitStatus)

@@ -2,7 +2,7 @@
 (``export_html``).
 
 Arguments may be objects or paths: a :class:`planning.scene.Scene` or a scene YAML, a plan
-mapping, a :class:`planning.view.plan_data.PlanData` or a plan JSON, an arm model or an arm
+mapping, a :class:`arm.plan_document.PlanDocument` or a plan JSON, an arm model or an arm
 argument (``ur5e``, a spec or a URDF), an execution log CSV, a ``workspace.json``.
 """
 
@@ -18,9 +18,10 @@ import numpy as np
 
 from arm.errors import InvalidInput
 from arm.model import ArmModel, load_arm
+from arm.plan_document import PlanDocument
 from planning.scene import Scene, load_scene
 from planning.view.execution_log import ExecutionTrace, load_execution
-from planning.view.plan_data import PlanData, check_plan_fits, load_plan_data, plan_data_from_dict
+from planning.view.plan_data import check_plan_fits, load_plan_data, plan_data_from_dict
 from planning.view.workspace_data import WorkspaceArm, WorkspaceData, load_workspace
 
 if TYPE_CHECKING:
@@ -36,7 +37,7 @@ class ViewInputs:
     """Everything a view shows, loaded and checked against each other."""
 
     scene: Scene | None
-    plan: PlanData | None
+    plan: PlanDocument | None
     arm: ArmModel | None
     execution: ExecutionTrace | None
     workspace: tuple[WorkspaceArm, WorkspaceData] | None
@@ -45,7 +46,7 @@ class ViewInputs:
 def load_inputs(
     scene: Scene | str | Path | None = None,
     *,
-    plan: PlanData | dict | str | Path | None = None,
+    plan: PlanDocument | dict | str | Path | None = None,
     arm: ArmModel | str | Path | None = None,
     execution: ExecutionTrace | str | Path | None = None,
     workspace: str | Path | None = None,
@@ -131,7 +132,7 @@ def serve(inputs: ViewInputs, host: str = "127.0.0.1", port: int = 8080) -> View
 def show(
     scene: Scene | str | Path | None = None,
     *,
-    plan: PlanData | dict | str | Path | None = None,
+    plan: PlanDocument | dict | str | Path | None = None,
     arm: ArmModel | str | Path | None = None,
     execution: ExecutionTrace | str | Path | None = None,
     workspace: str | Path | None = None,
@@ -150,7 +151,7 @@ def export_html(
     path: str | Path,
     scene: Scene | str | Path | None = None,
     *,
-    plan: PlanData | dict | str | Path | None = None,
+    plan: PlanDocument | dict | str | Path | None = None,
     arm: ArmModel | str | Path | None = None,
     execution: ExecutionTrace | str | Path | None = None,
     workspace: str | Path | None = None,

@@ -13,8 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from arm.plan_document import GripperAction, PlanDocument
 from arm.trajectory import Trajectory
-from planning.view.plan_data import PlanData
 
 
 @dataclass(frozen=True)
@@ -49,14 +49,14 @@ class Timeline:
         q_rest: joints [rad] (dof,) shown when the plan has no motion (default zeros).
     """
 
-    def __init__(self, plan: PlanData, q_rest: np.ndarray | None = None):
+    def __init__(self, plan: PlanDocument, q_rest: np.ndarray | None = None):
         spans: list[Span] = []
         t = 0.0
         for fruit in plan.picked_order():
             for seg in fruit.segments:
                 traj = seg.trajectory
-                pieces = seg.stages or ((seg.name, 0.0, traj.duration),)
-                for name, a, b in pieces:
+                for span in seg.spans():
+                    name, a, b = span.name, span.t0, span.t1
                     a = max(0.0, min(a, traj.duration))
                     b = max(a, min(b, traj.duration))
                     spans.append(
@@ -65,7 +65,7 @@ class Timeline:
                 t += traj.duration
                 if seg.gripper is not None:
                     dwell = plan.gripper_times[seg.gripper]
-                    stage = "grasp" if seg.gripper == "close" else "release"
+                    stage = "grasp" if seg.gripper == GripperAction.CLOSE else "release"
                     spans.append(Span(fruit.id, stage, t, t + dwell, None, 0.0, traj.q_end, ()))
                     t += dwell
         self.spans = spans

@@ -36,12 +36,12 @@ import numpy as np
 import viser
 
 from arm.model import ArmModel
+from arm.plan_document import PlanDocument
 from planning.scene import Scene
 from planning.view import style
 from planning.view.arm_visuals import ArmVisuals, Visual
 from planning.view.batches import Batch, add_obstacle_batches, add_planes, draw_batch
 from planning.view.execution_log import ExecutionTrace
-from planning.view.plan_data import PlanData
 from planning.view.scene_nodes import capsule_mesh, node_name, wxyz
 from planning.view.timeline import Timeline
 from planning.view.workspace_data import WorkspaceArm, WorkspaceData
@@ -89,7 +89,7 @@ class Viewer:
         server: viser.ViserServer,
         *,
         scene: Scene | None = None,
-        plan: PlanData | None = None,
+        plan: PlanDocument | None = None,
         arm: ArmModel | None = None,
         execution: ExecutionTrace | None = None,
         workspace: tuple[WorkspaceArm, WorkspaceData] | None = None,
