@@ -154,7 +154,7 @@ def test_every_segment_verified_and_certified(planned):
     for fruit in sorted(
         (f for f in doc["fruits"] if f["status"] == "planned"), key=lambda f: f["order"]
     ):
-        stages = [span.name for seg in fruit["segments"] for span in stage_spans(seg)]
+        stages = [span.name for seg in fruit["segments"] for span, _ in stage_spans(seg)]
         assert stages[0] == "transit" and "approach" in stages and "place" in stages
         for seg in fruit["segments"]:
             traj = Trajectory.from_dict(seg)
@@ -162,23 +162,23 @@ def test_every_segment_verified_and_certified(planned):
             q_prev = traj.q_end
             # every segment starts and ends at rest (executors run them one by one)
             assert np.abs(traj.sample([0.0, traj.duration]).qd).max() < 1e-9, seg["name"]
-            toppra = any(s.name in ("transit", "place") for s in stage_spans(seg))
+            toppra = any(s.name in ("transit", "place") for s, _ in stage_spans(seg))
             report = verify_trajectory(traj, arm.limits, rate_hz=1000, check_jerk=not toppra)
             assert report.ok, (fruit["id"], seg["name"], report.reasons)
             spans = stage_spans(seg)
-            for span, after in zip(spans[:-1], spans[1:], strict=True):
+            for (_, first), (_, after) in zip(spans[:-1], spans[1:], strict=True):
                 # joined stages meet at the same position and velocity, and the velocity is
                 # along the Cartesian stage's line (not at rest: that is the point)
-                a = span.trajectory.sample([span.trajectory.duration])
-                b = after.trajectory.sample([0.0])
+                a = first.sample([first.duration])
+                b = after.sample([0.0])
                 assert np.allclose(a.q, b.q, atol=1e-9) and np.allclose(a.qd, b.qd, atol=1e-6)
                 assert np.abs(a.qd).max() > 1e-3
-            for span in spans:
+            for span, motion in spans:
                 if span.name not in ("transit", "place"):  # Cartesian stages keep jerk limits
-                    report = verify_trajectory(span.trajectory, arm.limits, rate_hz=1000)
+                    report = verify_trajectory(motion, arm.limits, rate_hz=1000)
                     assert report.ok, (fruit["id"], span.name, report.reasons)
                 span_seg = {"allowed": list(span.allowed), "attached": list(span.attached)}
-                Q = span.trajectory.sample(span.trajectory.sample_times(100.0)).q
+                Q = motion.sample(motion.sample_times(100.0)).q
                 cert = checker(span_seg).certify_path(Q)
                 assert cert.ok, (fruit["id"], span.name, cert.reason)
             n += 1
