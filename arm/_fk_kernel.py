@@ -34,7 +34,7 @@ C0, C1, C2, C3, C4, C5, C6, C7, C8 = _C
 
 
 @njit(inline="always", fastmath=FASTMATH, cache=True)
-def sincos(x):
+def sincos(x: float) -> tuple[float, float]:
     """(sin x, cos x) for |x| < LARGE_ANGLE, error ~1 ulp, branch-free (vectorisable)."""
     k = math.floor(x * _TWO_OVER_PI + 0.5)
     r = ((x - k * _P1) - k * _P2) - k * _P3
@@ -84,7 +84,7 @@ def _chain_block(C, Q, start, m, a, sn, cs):
 
 
 @njit(fastmath=FASTMATH, cache=True)
-def fk_poses(C, Q, out):
+def fk_poses(C: np.ndarray, Q: np.ndarray, out: np.ndarray) -> None:
     """out[k] = X (4, 4) for every row of Q (N, dof); C has shape (dof + 1, 4, 4)."""
     n = Q.shape[0]
     a = np.empty((12, BLOCK))
@@ -104,7 +104,7 @@ def fk_poses(C, Q, out):
 
 
 @njit(fastmath=FASTMATH, cache=True)
-def fk_points(C, Q, out):
+def fk_points(C: np.ndarray, Q: np.ndarray, out: np.ndarray) -> None:
     """out[k] = translation (3,) of X for every row of Q (N, dof)."""
     n = Q.shape[0]
     a = np.empty((12, BLOCK))

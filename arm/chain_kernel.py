@@ -18,7 +18,7 @@ import numpy as np
 
 
 @nb.njit(cache=True, inline="always")
-def times_constant(T, M):
+def times_constant(T: np.ndarray, M: np.ndarray) -> None:
     """T <- T @ M for a 3x4 top block T and a homogeneous 4x4 M."""
     for r in range(3):
         a0 = T[r, 0]
@@ -32,7 +32,10 @@ def times_constant(T, M):
 
 
 @nb.njit(cache=True, inline="always")
-def chain_pass_trig(cs, sn, C, X_FT, T, Z, P_joint):
+def chain_pass_trig(
+    cs: np.ndarray, sn: np.ndarray, C: np.ndarray, X_FT: np.ndarray, T: np.ndarray,
+    Z: np.ndarray, P_joint: np.ndarray,
+) -> None:  # fmt: skip
     """T ends as X_BT (top 3x4 block) from cos q and sin q, shapes (dof,); Z, P_joint get the
     joint axes and origins in B."""
     for r in range(3):
@@ -55,7 +58,10 @@ def chain_pass_trig(cs, sn, C, X_FT, T, Z, P_joint):
 
 
 @nb.njit(cache=True, inline="always")
-def chain_pass(q, C, X_FT, T, Z, P_joint):
+def chain_pass(
+    q: np.ndarray, C: np.ndarray, X_FT: np.ndarray, T: np.ndarray, Z: np.ndarray,
+    P_joint: np.ndarray,
+) -> None:  # fmt: skip
     """As :func:`chain_pass_trig` from joint positions q [rad], shape (dof,)."""
     cs = np.cos(q)
     sn = np.sin(q)
@@ -63,7 +69,7 @@ def chain_pass(q, C, X_FT, T, Z, P_joint):
 
 
 @nb.njit(cache=True, inline="always")
-def fill_jacobian(T, Z, P_joint, J):
+def fill_jacobian(T: np.ndarray, Z: np.ndarray, P_joint: np.ndarray, J: np.ndarray) -> None:
     """Geometric Jacobian at the TCP in B, rows [v; w], columns [z_i x (p - o_i); z_i]."""
     dof = Z.shape[0]
     for i in range(dof):

@@ -9,9 +9,14 @@ compiled Levenberg-Marquardt variant with an adaptive lambda and joint-limit han
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from arm.transforms import rotvec_from_rotation
+
+if TYPE_CHECKING:
+    from arm.model import ArmModel
 
 
 def pose_error(X_BA: np.ndarray, X_BG: np.ndarray) -> np.ndarray:
@@ -32,7 +37,13 @@ def dls_step(J: np.ndarray, e: np.ndarray, damping: float) -> np.ndarray:
 
 
 def converge_to_pose(
-    arm, q: np.ndarray, X_BG: np.ndarray, *, damping: float, iterations: int, tolerance: float
+    arm: ArmModel,
+    q: np.ndarray,
+    X_BG: np.ndarray,
+    *,
+    damping: float,
+    iterations: int,
+    tolerance: float,
 ) -> tuple[np.ndarray, bool]:
     """Damped least-squares steps from ``q`` [rad] until the TCP is at ``X_BG``.
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import logging
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -55,7 +56,7 @@ class BenchOptions:
     ruckig_cases: int = 200
 
 
-def time_both(fn, repeats: int, warmup: int = 1) -> tuple[float, float]:
+def time_both(fn: Callable[[], Any], repeats: int, warmup: int = 1) -> tuple[float, float]:
     """Median wall time and median CPU time of ``fn()`` [s] over ``repeats`` runs.
 
     On a shared machine the CPU time of this (pinned, single-threaded) process is the better
@@ -86,7 +87,7 @@ def straight_line_bound(q0: np.ndarray, q1: np.ndarray, limits: JointLimits) -> 
     return float(1 / v + v / a if v * v / a <= 1 else 2 * np.sqrt(1 / a))
 
 
-def toppra_default(waypoints: np.ndarray, limits: JointLimits):
+def toppra_default(waypoints: np.ndarray, limits: JointLimits) -> tuple[Any, Any]:
     """toppra as its documentation shows it, on our chord-length spline path."""
     import toppra.algorithm as algorithm
     import toppra.constraint as constraint

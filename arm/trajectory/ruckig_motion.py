@@ -66,7 +66,7 @@ def _switch_times(trajectory) -> np.ndarray:
     return times
 
 
-def ruckig_to_trajectory(trajectory) -> Trajectory:
+def ruckig_to_trajectory(trajectory: Any) -> Trajectory:
     """Convert a calculated ``ruckig.Trajectory`` to a piecewise-cubic :class:`Trajectory`."""
     breaks = _switch_times(trajectory)
     states = [trajectory.at_time(float(t)) for t in breaks]

@@ -134,7 +134,9 @@ def cubic_spline(
     )
 
 
-def via_velocities(times: np.ndarray, waypoints: np.ndarray, v0, v1) -> np.ndarray:
+def via_velocities(
+    times: np.ndarray, waypoints: np.ndarray, v0: np.ndarray, v1: np.ndarray
+) -> np.ndarray:
     """Automatic via velocities [rad/s], shape (M, dof): the mean of the adjacent segment
     slopes, zero where the joint reverses (or pauses) at the via; ends as given."""
     slope = np.diff(waypoints, axis=0) / np.diff(times)[:, None]
@@ -146,7 +148,9 @@ def via_velocities(times: np.ndarray, waypoints: np.ndarray, v0, v1) -> np.ndarr
     return v
 
 
-def via_accelerations(times: np.ndarray, velocities: np.ndarray, a0, a1) -> np.ndarray:
+def via_accelerations(
+    times: np.ndarray, velocities: np.ndarray, a0: np.ndarray, a1: np.ndarray
+) -> np.ndarray:
     """Automatic via accelerations [rad/s^2], shape (M, dof): central difference of the via
     velocities; ends as given."""
     a = np.zeros_like(velocities)
