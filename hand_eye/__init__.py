@@ -6,16 +6,9 @@ callable. Conventions (frames, quaternion order x, y, z, w, RPY) are fixed in
 :mod:`hand_eye.frames`.
 """
 
-from hand_eye.calibration import (
-    CalibrationOptions,
-    CalibrationResult,
-    NoiseModel,
-    SampleResidual,
-    calibrate,
-    calibrate_document,
-    cramer_rao_bound,
-    perturb_pose,
-)
+import importlib
+from typing import Any
+
 from hand_eye.camera import Intrinsics, distort, undistort
 from hand_eye.depth import DepthEstimate, DepthPatchOptions, depth_from_patch
 from hand_eye.frames import (
@@ -33,7 +26,6 @@ from hand_eye.frames import (
     rpy_from_rotation,
     transform_from_pq,
 )
-from hand_eye.handeye_closed_form import dual_quaternion, motion_pairs, park_martin, tsai_lenz
 from hand_eye.locate import DEPTH_RANGES, DetectionRecord, LocateOptions, LocateResult, locate
 from hand_eye.mounts import EyeInHand, EyeToHand, mount_from_dict
 from hand_eye.stereo import (
@@ -43,6 +35,35 @@ from hand_eye.stereo import (
     match_boxes,
     triangulate,
 )
+
+#: Names imported on first use: calibration needs scipy (about 1 s to import), which locating
+#: fruit does not.
+_LAZY = {
+    name: "hand_eye.handeye_closed_form"
+    for name in ("dual_quaternion", "motion_pairs", "park_martin", "tsai_lenz")
+}
+_LAZY |= dict.fromkeys(
+    (
+        "CalibrationOptions",
+        "CalibrationResult",
+        "NoiseModel",
+        "SampleResidual",
+        "calibrate",
+        "calibrate_document",
+        "cramer_rao_bound",
+        "perturb_pose",
+    ),
+    "hand_eye.calibration",
+)
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'hand_eye' has no attribute {name!r}")
+
 
 __all__ = [
     "DEPTH_RANGES",

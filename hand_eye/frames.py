@@ -19,7 +19,6 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from arm.errors import InvalidInput, numeric_array
 from arm.transforms import (  # one implementation of these conversions, shared with arm/
@@ -142,7 +141,7 @@ def rotvecs_from_rotations(R: np.ndarray) -> np.ndarray:
     out = v * scale[:, None]
     far = angle > 3.0
     if np.any(far):
-        out[far] = Rotation.from_matrix(R[far]).as_rotvec()
+        out[far] = _scipy_rotation().from_matrix(R[far]).as_rotvec()
     return out
 
 
@@ -153,7 +152,7 @@ def rotation_angle(R: np.ndarray) -> float:
 
 def quat_from_rotation(R: np.ndarray) -> np.ndarray:
     """Unit quaternion in (x, y, z, w) order, shape (4,), with w >= 0."""
-    q = Rotation.from_matrix(np.asarray(R, dtype=float)).as_quat()
+    q = _scipy_rotation().from_matrix(np.asarray(R, dtype=float)).as_quat()
     return q if q[3] >= 0 else -q
 
 
@@ -163,9 +162,17 @@ def rotation_from_quat(quat_xyzw: np.ndarray) -> np.ndarray:
     norm = float(np.linalg.norm(q))
     if norm < 1e-12:
         raise InvalidInput("quaternion", q, "a non-zero quaternion (x, y, z, w)")
-    return Rotation.from_quat(q / norm).as_matrix()
+    return _scipy_rotation().from_quat(q / norm).as_matrix()
 
 
 def transform_from_pq(p: np.ndarray, quat_xyzw: np.ndarray) -> np.ndarray:
     """4x4 transform from a position [m] (3,) and a quaternion (x, y, z, w) (4,)."""
     return make_transform(rotation_from_quat(quat_xyzw), _as_array("position", p, (3,)))
+
+
+def _scipy_rotation():
+    """scipy's ``Rotation`` class, imported on first use (scipy.spatial takes about 0.5 s to
+    import: every command-line start would pay it)."""
+    from scipy.spatial.transform import Rotation
+
+    return Rotation

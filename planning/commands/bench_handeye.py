@@ -7,15 +7,17 @@ from __future__ import annotations
 import argparse
 import math
 import time
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from arm.errors import InvalidInput
-from hand_eye.calibration import CalibrationOptions, NoiseModel, calibrate
 from hand_eye.frames import rotation_angle
 from planning.commands._common import add_json_flag, check_output_path, print_json, to_jsonable
 from planning.commands.vision import _noise, _pair
+
+if TYPE_CHECKING:
+    from hand_eye.calibration import CalibrationOptions, NoiseModel
 
 
 def register_bench(topics: argparse._SubParsersAction) -> None:
@@ -81,6 +83,7 @@ def _corrupt(scene: Any, count: int, rng: np.random.Generator) -> Any:
 
 def run_bench_handeye(args: argparse.Namespace) -> int:
     from arm.benchmark import pin_to_one_core, write_json
+    from hand_eye.calibration import CalibrationOptions
 
     check_output_path("--out", args.out)
     noise = _noise(args.board_sigma, args.robot_sigma, args.board_depth_factor)
@@ -148,6 +151,7 @@ def _opencv():
 
 def _bench_methods(opts: CalibrationOptions, cv2) -> dict[str, Any]:
     """The hand-eye methods compared, by name: ours first, then OpenCV's when installed."""
+    from hand_eye.calibration import calibrate
     from hand_eye.handeye_closed_form import dual_quaternion, park_martin, tsai_lenz
 
     methods: dict[str, Any] = {
@@ -290,6 +294,7 @@ def _degenerate_cases(
     import warnings
     from dataclasses import replace
 
+    from hand_eye.calibration import calibrate
     from hand_eye.synthetic import degenerate_eye_in_hand
 
     logging.getLogger("hand_eye.calibration").setLevel(logging.ERROR)  # refusals are expected

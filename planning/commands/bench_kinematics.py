@@ -6,7 +6,6 @@ from __future__ import annotations
 import argparse
 
 from arm.errors import InvalidInput
-from arm.model import load_arm
 from planning.commands._common import add_json_flag, check_output_path, print_json
 
 
@@ -30,6 +29,7 @@ def register_bench(bench_subparsers: argparse._SubParsersAction) -> None:
 def run_bench(args: argparse.Namespace) -> int:
     from arm.benchmark import format_table, pin_to_one_core, write_json
     from arm.kinematics_bench import KinematicsBenchOptions, run_kinematics_bench, summary_rows
+    from arm.model import load_arm
 
     for name in ("fk_samples", "numeric_poses", "repeats"):
         if getattr(args, name) < 1:

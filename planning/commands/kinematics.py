@@ -10,7 +10,6 @@ from pathlib import Path
 import numpy as np
 
 from arm.errors import InvalidInput
-from arm.model import URDF_DIR, load_arm, shipped_arms
 from arm.spec import load_spec
 from arm.transforms import rotation_from_rotvec, rotvec_from_rotation
 from arm.urdf import write_urdf
@@ -66,6 +65,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run_arms(args: argparse.Namespace) -> int:
     from arm.ik.geometry import ur_geometry
+    from arm.model import URDF_DIR, load_arm, shipped_arms
 
     rows = []
     for name in shipped_arms():
@@ -97,6 +97,8 @@ def run_arms(args: argparse.Namespace) -> int:
 
 
 def run_fk(args: argparse.Namespace) -> int:
+    from arm.model import load_arm
+
     arm = load_arm(args.arm)
     q = parse_joint_vector("Q", args.q, arm.dof, args.deg)
     check_joint_limits("Q", q, arm.limits.lower, arm.limits.upper, args.deg)
@@ -140,6 +142,7 @@ def _parse_pose(values: list[str], degrees: bool) -> np.ndarray:
 
 def run_ik(args: argparse.Namespace) -> int:
     from arm.ik import ik  # compiled kernels: import only when needed
+    from arm.model import load_arm
 
     if args.seed < 0:
         raise InvalidInput("--seed", args.seed, "an integer >= 0")
@@ -167,6 +170,8 @@ def run_ik(args: argparse.Namespace) -> int:
 
 
 def run_urdf(args: argparse.Namespace) -> int:
+    from arm.model import load_arm
+
     check_output_path("--out", args.out, inputs=[("arm", args.arm)])
     arm = load_arm(args.arm)
     if arm.spec is None:

@@ -23,7 +23,7 @@ from arm.io.sizes import (
 )
 from planning.commands._common import add_json_flag, check_output_path, print_json
 from planning.commands._meshes import add_mesh_flags, mesh_options
-from planning.picking.grasps import ROUND_KINDS, STEM_KINDS
+from planning.fruit_kinds import FRUIT_KINDS
 
 if TYPE_CHECKING:
     from arm.model import ArmModel
@@ -31,7 +31,7 @@ if TYPE_CHECKING:
     from planning.scene import Fruit
 
 #: Detection classes ``plan --detections`` keeps without ``--classes``: the fruit kinds.
-FRUIT_CLASSES = ROUND_KINDS + STEM_KINDS
+FRUIT_CLASSES = FRUIT_KINDS
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

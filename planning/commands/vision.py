@@ -10,7 +10,7 @@ import argparse
 import json
 import math
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -18,7 +18,6 @@ from arm.errors import FileFormatError, HarvestArmError, InvalidInput
 from arm.io.read import load_json, load_yaml
 from arm.io.sizes import MAX_CALIBRATION_SAMPLES, MAX_DETECTIONS, file_limit
 from arm.io.write import write_text
-from hand_eye.calibration import CalibrationOptions, NoiseModel, calibrate_document
 from hand_eye.frames import quat_from_rotation, rpy_from_rotation
 from hand_eye.locate import DEPTH_RANGES, LocateOptions, locate
 from planning.commands._common import (
@@ -28,6 +27,9 @@ from planning.commands._common import (
     print_json,
     to_jsonable,
 )
+
+if TYPE_CHECKING:
+    from hand_eye.calibration import NoiseModel
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -273,6 +275,8 @@ def _noise(board: str, robot: str, depth_factor: float = 1.0) -> NoiseModel:
     r_deg, r_mm = _pair("--robot-sigma", robot)
     if not (math.isfinite(depth_factor) and depth_factor > 0):
         raise InvalidInput("--board-depth-factor", depth_factor, "a positive factor")
+    from hand_eye.calibration import NoiseModel
+
     lateral = b_mm / 1000.0 * math.sqrt(3.0 / (2.0 + depth_factor**2))
     board_t = (lateral, lateral, depth_factor * lateral) if depth_factor != 1.0 else b_mm / 1e3
     return NoiseModel(
@@ -285,6 +289,8 @@ def _noise(board: str, robot: str, depth_factor: float = 1.0) -> NoiseModel:
 
 def run_calibrate(args: argparse.Namespace) -> int:
     check_output_path("--out", args.out, inputs=[("samples", args.samples), ("--arm", args.arm)])
+    from hand_eye.calibration import CalibrationOptions, calibrate_document
+
     document = _read_json(args.samples, "calibration samples")
     options = CalibrationOptions(
         method=args.method,

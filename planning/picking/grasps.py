@@ -20,9 +20,6 @@ import numpy as np
 
 from planning.picking.gripper import Gripper
 
-ROUND_KINDS = ("apple", "citrus", "orange", "peach", "pear", "kiwi", "tomato")
-STEM_KINDS = ("grape",)
-
 
 @dataclass(frozen=True)
 class GraspCandidate:

@@ -25,14 +25,13 @@ import numpy as np
 
 from arm.trajectory import Trajectory
 from planning.contact import SOFT_SPEED_CAP
+from planning.fruit_kinds import ROUND_KINDS, STEM_KINDS
 from planning.picking import timing
 from planning.picking.checking import MIN_CLEARANCE, check_motion, describe_blockers
 from planning.picking.context import PickContext, fruit_name
 from planning.picking.corridor import Corridors
 from planning.picking.detour import detour_candidates
 from planning.picking.grasps import (
-    ROUND_KINDS,
-    STEM_KINDS,
     GraspCandidate,
     nominal_direction,
     round_fruit_grasps,
