@@ -49,7 +49,13 @@ class LateBudget:
         self.count = count
         self.window = window
         self.late = 0
-        self._times = np.full(count + 1, -math.inf)  # the last count + 1 late cycles' times
+        # late cycles start more than late_after apart, so no more than this many fit in a
+        # window: a larger count can never be reached (a relaxed budget, 10**9, allocated
+        # 8 GB here and took a minute before the first cycle)
+        fit = int(window / self.late_after) + 1
+        self._counting = count < fit
+        # the last count + 1 late cycles' times
+        self._times = np.full(count + 1 if self._counting else 1, -math.inf)
         self._next = 0
 
     def judge(self, t: float, cycle_dt: float, work: float = math.nan) -> str | None:
@@ -71,7 +77,7 @@ class LateBudget:
                 f"{self.limit * 1e3 if self.count else self.late_after * 1e3:.1f} ms{own}): "
                 "watchdog stop"
             )
-        if t - times[i] < self.window:  # times[i]: the oldest of the last count + 1
+        if self._counting and t - times[i] < self.window:  # times[i]: the oldest of count + 1
             return (
                 f"{self.count + 1} late cycles within {self.window:g} s (the last {ms:.2f} ms, "
                 f"period {period_ms:.2f} ms{own}; {self.count} tolerated): watchdog stop"
