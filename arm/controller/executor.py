@@ -64,6 +64,7 @@ from arm.controller.targets import (
     TargetTable,
     TcpPoint,
 )
+from arm.controller.time_slice import DEFAULT_SLICE, custom_slice
 from arm.errors import InvalidInput
 from arm.model import ArmModel
 from arm.trajectory import Trajectory
@@ -108,6 +109,9 @@ class ExecutorOptions:
         rt_priority: the control (or monitoring) loop runs under SCHED_FIFO at this priority
             where permitted (:mod:`arm.controller.realtime`), normal scheduling before and
             after it; 0: normal throughout.
+        slice: at normal priority the loop's thread asks the kernel for this EEVDF time
+            slice [s] (:mod:`arm.controller.time_slice`: it then preempts a busy process on
+            waking), its previous slice after; 0, or a kernel that refuses: the default.
         check_jerk: fail the preflight on jerk above the spec's ``max_jerk`` and guard every
             command's jerk; refused for a spec without ``max_jerk`` (see
             :mod:`arm.controller.safety` for why it is off by default).
@@ -134,6 +138,7 @@ class ExecutorOptions:
     rest_speed: float = 1e-3
     stop_timeout: float = 0.5
     rt_priority: int = 0
+    slice: float = DEFAULT_SLICE
     check_jerk: bool = False
 
     def __post_init__(self) -> None:
@@ -151,6 +156,10 @@ class ExecutorOptions:
         value = self.rt_priority
         if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= 99:
             raise InvalidInput("executor.rt_priority", value, "1..99, or 0 for normal scheduling")
+        if not (isinstance(self.slice, int | float) and (
+            self.slice == 0 or 0.0001 <= self.slice <= 0.1
+        )):
+            raise InvalidInput("executor.slice", self.slice, "0 or 0.0001..0.1 [s]")
         if self.workspace is not None and not isinstance(self.workspace, Workspace):
             raise InvalidInput(
                 "executor.workspace", self.workspace, "a Workspace(lower, upper) box [m] or None"
@@ -229,9 +238,9 @@ class Executor:
             if table.first_bad < table.n:
                 kind, message = table.bad
                 return self._refused(f"{kind}: {message}", report)
-            with collector_paused(), realtime_scheduling(self.options.rt_priority):
+            with self._loop_scheduling():
                 return self._run_program(table, report)
-        with collector_paused(), realtime_scheduling(self.options.rt_priority):
+        with self._loop_scheduling():
             return self._stream(
                 lambda q0: (table, TableCommands(table, self.guard, q0), table.q[-1]),
                 table.duration,
@@ -259,7 +268,7 @@ class Executor:
             live = LiveTargets(source, self.arm, self.guard, duration, q0, collision_check)
             return live, live, live.q_end
 
-        with collector_paused(), realtime_scheduling(self.options.rt_priority):
+        with self._loop_scheduling():
             return self._stream(make, duration, None)
 
     def fail(self, message: str) -> ExecutionResult:
@@ -305,6 +314,14 @@ class Executor:
         return self._result("stopped", found[0].message, rec, found, None, late, report)
 
     # ---- the loop -----------------------------------------------------------------------
+
+    @contextmanager
+    def _loop_scheduling(self):
+        """The loop's conditions: the collector paused, the slice, then SCHED_FIFO if asked
+        (undone in reverse order)."""
+        with collector_paused(), custom_slice(self.options.slice):
+            with realtime_scheduling(self.options.rt_priority):
+                yield
 
     def _refused(self, reason: str, report=None) -> ExecutionResult:
         log.warning("refused: %s", reason)

@@ -57,7 +57,8 @@ def run_ur(args, arm, motion, core, make_row, figures) -> tuple[list, list, dict
                     time.sleep(0.5)
                 for r in range(args.repeats):
                     sim.set_q(motion.q_start)
-                    loop = ExecutorOptions(rt_priority=priority)  # the default stops
+                    # the default stops
+                    loop = ExecutorOptions(rt_priority=priority, slice=args.slice_ms * 1e-3)
                     result = Executor(backend, arm, options=loop).execute(motion)
                     run = figures(result, period)
                     run["tracking_max_mm"] = result.tracking.max_tcp * 1e3
@@ -66,7 +67,7 @@ def run_ur(args, arm, motion, core, make_row, figures) -> tuple[list, list, dict
                 injected = []
                 if getattr(args, "inject", False):
                     for what in INJECTED:
-                        loop = ExecutorOptions(rt_priority=priority)
+                        loop = ExecutorOptions(rt_priority=priority, slice=args.slice_ms * 1e-3)
                         injected.append(_injected(what, sim, backend, arm, motion, loop))
             simulator = _simulator_timing(sim)
         finally:

@@ -409,17 +409,26 @@ def _check_rt_priority(priority: int) -> None:
         raise InvalidInput("--rt-priority", priority, "1..99, or 0 for normal scheduling")
 
 
+def _check_slice(slice_ms: float) -> None:
+    if not (slice_ms == 0 or 0.1 <= slice_ms <= 100):
+        raise InvalidInput("--slice-ms", slice_ms, "0 (the kernel's default) or 0.1..100 [ms]")
+
+
 def _client_priority(priority: int) -> int:
     """The ur_rtde receive threads' SCHED_FIFO priority: one above the loop's (0: none)."""
     return min(priority + 1, 99) if priority else 0
 
 
-def _scheduling(priority: int) -> str:
-    """What ``--rt-priority`` gives the loop here, for the report (tried once, undone)."""
+def _scheduling(priority: int, slice_ms: float = 0.0) -> str:
+    """What ``--rt-priority`` and ``--slice-ms`` give the loop here, for the report (tried
+    once, undone)."""
     from arm.controller.realtime import realtime_scheduling
+    from arm.controller.time_slice import custom_slice
 
-    with realtime_scheduling(priority) as effect:
-        return effect + (" (the loop)" if priority else "")
+    with custom_slice(slice_ms * 1e-3) as sliced, realtime_scheduling(priority) as effect:
+        if effect.startswith("SCHED_FIFO"):
+            return effect + " (the loop)"
+        return f"{effect}, {sliced} (the loop)"
 
 
 def _run_sim(args, arm, motion, core, period: float, make_row) -> tuple[list, list]:
@@ -447,6 +456,7 @@ def _run_sim(args, arm, motion, core, period: float, make_row) -> tuple[list, li
                 arm,
                 options=ExecutorOptions(
                     rt_priority=args.rt_priority,
+                    slice=args.slice_ms * 1e-3,
                     max_late_cycles=10**9,
                     late_limit=1e9,
                     stale_cycles=10**9,
@@ -542,6 +552,13 @@ def register_bench(topics: argparse._SubParsersAction) -> None:
         help="run under SCHED_FIFO at this priority (1-99; needs the privilege), 0 = normal",
     )
     p.add_argument(
+        "--slice-ms",
+        type=float,
+        default=None,
+        help="at normal priority, the loop thread's EEVDF time slice [ms] (0.1..100, 0 = the "
+        "kernel's default; default: arm.controller.time_slice.DEFAULT_SLICE; Linux >= 6.12)",
+    )
+    p.add_argument(
         "--goals",
         action="store_true",
         help="run every configuration issue 21's goals name (sim at no load and one busy "
@@ -566,7 +583,12 @@ def run_bench(args: argparse.Namespace) -> int:
     check_output_path("--out", args.out)
     core = pin_to_one_core()
     _check_rt_priority(args.rt_priority)
-    scheduling = _scheduling(args.rt_priority)
+    if args.slice_ms is None:
+        from arm.controller.time_slice import DEFAULT_SLICE
+
+        args.slice_ms = DEFAULT_SLICE * 1e3
+    _check_slice(args.slice_ms)
+    scheduling = _scheduling(args.rt_priority, args.slice_ms)
     arm = load_arm(args.arm)
     motion = picking_motion(arm.limits, speed=0.8)
     if args.seconds > motion.duration:  # slower, never faster than the picking motion
