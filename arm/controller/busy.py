@@ -2,6 +2,13 @@
 
 Each process spins in a pure-Python loop at normal priority, pinned to the given core, until it
 is stopped: what a vision stack or any other CPU-bound job next to the executor does to it.
+
+Each runs in a session of its own, as another program does. With the kernel's autogroups
+(``CONFIG_SCHED_AUTOGROUP``, on in most distributions' kernels) the fair scheduler first shares
+a core between sessions, then among a session's tasks; a busy child left in the executor's own
+session competes inside the executor's group, where the loop's wake-ups did not preempt it
+(measured here, Linux 6.18: 58-69% late cycles beside one such child whatever the loop's
+slice, 5-8% beside one in its own session with a 0.1 ms slice).
 """
 
 from __future__ import annotations
@@ -14,6 +21,8 @@ from arm.errors import InvalidInput
 
 
 def _spin(core: int | None) -> None:
+    if hasattr(os, "setsid"):
+        os.setsid()  # another program's session (module docstring)
     if core is not None and hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {core})
     x = 0
