@@ -55,6 +55,7 @@ from arm.controller.call_watchdog import BoundedClient, CallWatchdog
 from arm.controller.errors import BackendUnavailable, NotConnected
 from arm.controller.pacing import sleep_until
 from arm.controller.realtime import thread_ids, threads_realtime
+from arm.controller.time_slice import DEFAULT_SLICE, threads_slice
 from arm.controller.ur_probe import dashboard_stop, probe
 from arm.errors import InvalidInput
 
@@ -104,6 +105,9 @@ class UROptions:
             (0: the connecting thread's policy); above the loop's
             (``ExecutorOptions.rt_priority``): ur_rtde's calls wait for those threads by
             spinning, which a loop at their priority or above starves on its core.
+        slice: where they are not under SCHED_FIFO, the EEVDF time slice those threads ask
+            for [s] (:mod:`arm.controller.time_slice`: a state package wakes them at once
+            beside a busy process, so the loop's state is fresh); 0: the kernel's default.
     """
 
     frequency: float | None = None
@@ -118,10 +122,15 @@ class UROptions:
     reconnect_wait: float = 0.5
     gripper_output: int = 0
     rt_priority: int = 0
+    slice: float = DEFAULT_SLICE
 
     def __post_init__(self) -> None:
         if isinstance(self.rt_priority, bool) or self.rt_priority not in range(100):
             raise InvalidInput("ur.rt_priority", self.rt_priority, "0..99 (0: not set)")
+        if not (isinstance(self.slice, int | float) and (
+            self.slice == 0 or 0.0001 <= self.slice <= 0.1
+        )):
+            raise InvalidInput("ur.slice", self.slice, "0 or 0.0001..0.1 [s]")
         if not 0.03 <= self.lookahead <= 0.2:
             raise InvalidInput("ur.lookahead", self.lookahead, "a lookahead in [0.03, 0.2] s")
         if not 100 <= self.gain <= 2000:
@@ -337,7 +346,8 @@ class URBackend(ArmBackend):
         if not self.connected:
             reason = " ".join(str(last_error or "no reply").split())
             raise BackendUnavailable(f"cannot connect to a UR controller at {self.host}: {reason}")
-        threads_realtime(threads, o.rt_priority)  # the clients' receive threads
+        # the clients' receive threads: SCHED_FIFO, else a short slice
+        threads_realtime(threads, o.rt_priority) or threads_slice(thread_ids() - threads, o.slice)
         self._configure()
         self._servoing = self._stopping = False
 

@@ -37,6 +37,7 @@ from arm.controller.backend import (
 from arm.controller.call_watchdog import CallWatchdog
 from arm.controller.errors import BackendUnavailable, ControllerError, NotConnected
 from arm.controller.realtime import thread_ids, threads_realtime
+from arm.controller.time_slice import threads_slice
 from arm.controller.ur import (
     _ABANDONED,
     SAFETY_BIT_EMERGENCY_STOP,
@@ -163,7 +164,8 @@ class URScriptBackend(ArmBackend):
         except RuntimeError as error:
             detail = " ".join(str(error).split())
             raise BackendUnavailable(f"cannot connect to {self.host}: {detail}") from None
-        threads_realtime(threads, o.rt_priority)  # the clients' receive threads
+        # the clients' receive threads: SCHED_FIFO, else a short slice
+        threads_realtime(threads, o.rt_priority) or threads_slice(thread_ids() - threads, o.slice)
 
     def _detect_period(self) -> float:
         """e-Series (PolyScope 5 and later) 0.002 s, CB3 0.008 s, from the dashboard."""

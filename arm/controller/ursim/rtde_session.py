@@ -233,10 +233,9 @@ class RtdeSession:
         self._streamer = None
 
     def _stream(self) -> None:
-        if self.realtime_priority > 0:
-            from arm.controller.ursim.server import use_realtime_priority
+        from arm.controller.ursim.server import use_realtime_priority
 
-            use_realtime_priority(self.realtime_priority)
+        use_realtime_priority(self.realtime_priority)  # or a short slice
         _, fmt, getters = self._output
         period = 1.0 / self.frequency
         chain = itertools.chain.from_iterable

@@ -11,7 +11,6 @@ outside 127.0.0.0/8 is refused.
 
 from __future__ import annotations
 
-import ipaddress
 import logging
 import os
 import selectors
@@ -22,11 +21,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from arm.controller.time_slice import DEFAULT_SLICE, set_slice
 from arm.controller.ursim import dashboard
 from arm.controller.ursim.controller import SimController
 from arm.controller.ursim.rtde_session import RtdeSession
 from arm.controller.ursim.script_text import Program, ProgramSplitter
 from arm.errors import HarvestArmError, InvalidInput
+from arm.loopback import check_loopback
 
 log = logging.getLogger(__name__)
 
@@ -87,8 +88,13 @@ _refusal_told = threading.Event()
 
 def use_realtime_priority(priority: int) -> bool:
     """Ask SCHED_FIFO at ``priority`` for the calling thread; False if refused (the first
-    refusal in the process is logged as a warning, later ones at debug)."""
+    refusal in the process is logged as a warning, later ones at debug) or ``priority`` is 0.
+    Where the thread stays at normal priority it asks for a short EEVDF slice instead
+    (:mod:`arm.controller.time_slice`; silently kept at the default where the kernel
+    refuses): a thread that sleeps most of its cycle then runs on waking beside a busy
+    process."""
     if priority <= 0:
+        set_slice(DEFAULT_SLICE)
         return False
     try:
         os.sched_setscheduler(threading.get_native_id(), os.SCHED_FIFO, os.sched_param(priority))
@@ -96,30 +102,13 @@ def use_realtime_priority(priority: int) -> bool:
         level = logging.DEBUG if _refusal_told.is_set() else logging.WARNING
         _refusal_told.set()
         log.log(level, "ursim: SCHED_FIFO %d refused (%s): normal scheduling", priority, error)
+        set_slice(DEFAULT_SLICE)
         return False
     return True
 
 
 MAX_CONNECTIONS = 32  # open connections over the three ports; more are closed at once
 MAX_DASHBOARD_LINE = 4096  # [bytes] a longer dashboard request is answered as not understood
-
-
-def check_loopback(host: str) -> str:
-    """Return ``host`` if it is an IPv4 loopback address (127.x.y.z) or ``localhost`` (as
-    127.0.0.1), else raise InvalidInput."""
-    if host.strip().lower() == "localhost":
-        return "127.0.0.1"
-    try:
-        address = ipaddress.IPv4Address(host)
-    except (ipaddress.AddressValueError, ValueError):
-        raise InvalidInput(
-            "host", host, "localhost or an IPv4 loopback address 127.x.y.z"
-        ) from None
-    if not address.is_loopback:
-        raise InvalidInput(
-            "host", host, "localhost or an IPv4 loopback address 127.x.y.z (never another host)"
-        )
-    return host
 
 
 def parse_version(text: str) -> tuple[int, int, int, int]:
