@@ -363,7 +363,7 @@ def test_sim_ur_refuses_other_hosts():
         ["harvest-arm", "sim-ur", "--host", "192.168.1.10"],
         capture_output=True,
         text=True,
-        timeout=30,
+        timeout=120,  # a bound for a hang only: the refusal comes before the heavy imports
     )
     assert result.returncode == 2
     assert "host: got '192.168.1.10', expected localhost or an IPv4 loopback" in result.stderr

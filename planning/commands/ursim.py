@@ -41,6 +41,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Serve until interrupted; returns the exit code."""
+    from arm.loopback import check_loopback
+
+    args.host = check_loopback(args.host)  # before the controller's imports: a refusal is quick
     from arm.controller.ursim import SimOptions, SimServer
     from arm.errors import InvalidInput
     from arm.model import load_arm
