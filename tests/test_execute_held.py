@@ -126,7 +126,9 @@ def _execute(path):
         [*HARVEST_ARM, "execute", str(path), "--mode", "kinematic", "--json"],
         capture_output=True,
         text=True,
-        timeout=120,
+        # a bound for a hang only: the first execute on a machine compiles the collision
+        # proof's kernels (tens of seconds of CPU), which took over 120 s on a loaded one
+        timeout=600,
     )
     return out, json.loads(out.stdout) if out.stdout.strip() else {}
 
