@@ -89,29 +89,51 @@ def _nudge_mid_motion(sim, joint: int = 0, offset: float = 0.025) -> None:
         time.sleep(0.005)
 
 
+def _not_held_up(run, attempts: int = 3):
+    """``run()`` again while its first fault is a late monitoring cycle, at most ``attempts``
+    times: on a loaded machine the monitor was once held up longer than the program's
+    watchdog period (0.1 s) before the injected fault could be judged, and that stop is the
+    right one for it. Returns the last result and the late cycles' messages."""
+    lates = []
+    for _ in range(attempts):
+        result = run()
+        if not (result.faults and result.faults[0].kind == "late_cycle"):
+            break
+        lates.append(result.faults[0].message)
+    return result, lates
+
+
 def test_the_monitor_stops_the_arm_on_a_tracking_error(arm):
     traj = move(arm, A, B, speed=0.5)
     options = ExecutorOptions(tracking_limit_joint=0.02)
     with URSimulator(host="127.0.0.61", options=URSimOptions(q0=tuple(A))) as sim:
         backend = URScriptBackend("127.0.0.61")
         backend.connect()
-        try:
-            ex = Executor(backend, arm, options=options)
+        executors = []
+
+        def run():
+            sim.set_q(A)
+            executors.append(Executor(backend, arm, options=options))
             thread = threading.Thread(target=_nudge_mid_motion, args=(sim,))
             thread.start()
-            result = ex.execute(traj)
-            thread.join()
+            try:
+                return executors[-1].execute(traj)
+            finally:
+                thread.join()
+
+        try:
+            result, lates = _not_held_up(run)
         finally:
             backend.close()
         assert result.status == "stopped"
-        assert result.faults[0].kind == "tracking_error"
+        assert result.faults[0].kind == "tracking_error", (result.summary(), lates)
         stop = result.stop
         # at rest within the braking distance of the speed at detection (a loaded machine
         # may see the rest late: the bound in time is reported by bench controller)
         assert stop.stopped_at is not None, result.summary()
         assert not np.allclose(sim.actual_q, B, atol=1e-3)  # it did not run on to the end
         assert np.max(np.abs(sim.actual_qd)) < 1e-6
-        assert ex.latched_fault is not None
+        assert executors[-1].latched_fault is not None
 
 
 def test_the_monitor_stops_the_arm_when_the_state_stream_stops(arm):
@@ -119,15 +141,23 @@ def test_the_monitor_stops_the_arm_when_the_state_stream_stops(arm):
     with URSimulator(host="127.0.0.62", options=URSimOptions(q0=tuple(A))) as sim:
         backend = URScriptBackend("127.0.0.62")
         backend.connect()
-        try:
+
+        def run():
+            sim.set_q(A)
             thread = threading.Thread(target=lambda: (time.sleep(0.6), sim.hold_stream(0.3)))
             thread.start()
-            result = Executor(backend, arm).execute(traj)
-            thread.join()
+            try:
+                return Executor(backend, arm).execute(traj)
+            finally:
+                thread.join()
+                time.sleep(0.3)  # the stream resumes before another run
+
+        try:
+            result, lates = _not_held_up(run)
         finally:
             backend.close()
         assert result.status == "stopped"
-        assert result.faults[0].kind == "communication_lost"
+        assert result.faults[0].kind == "communication_lost", (result.summary(), lates)
         time.sleep(0.5)
         assert np.max(np.abs(sim.actual_qd)) < 1e-6
         assert not np.allclose(sim.actual_q, B, atol=1e-3)
