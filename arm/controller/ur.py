@@ -70,10 +70,14 @@ _ABANDONED: list = []
 HANDSHAKE_S = 12.0
 #: client calls that wait for the control script's (or the RTDE server's) answer: bounded by
 #: SYNC_S [s], since a loaded controller (or simulator) may take longer than a cycle call's
-#: bound to answer them
+#: bound to answer them. ur_rtde 1.6's sendCommand waits for the script to be ready for a
+#: command (every command; servoJ, speedJ and kickWatchdog then return) and then for it to be
+#: done (the others): getStepTime is such a command, kickWatchdog waits for ready (it follows
+#: moveJ and the gripper's output); servoJ does too, so the first servoJ after any other
+#: command gets this bound (``URBackend.servo``), the stream's later ones the cycle bound.
 SYNC_CALLS = ("disconnect", "stopScript", "servoStop", "speedStop", "stopJ", "setWatchdog",
               "setStandardDigitalOut", "closeSafetyPopup", "unlockProtectiveStop",
-              "polyscopeVersion")  # fmt: skip
+              "polyscopeVersion", "getStepTime", "kickWatchdog")  # fmt: skip
 SYNC_S = 5.0
 
 SAFETY_BIT_PROTECTIVE_STOP = 1 << 2
@@ -460,9 +464,17 @@ class URBackend(ArmBackend):
     ) -> None:
         control, _ = self._need()
         o = self.options
+        servo_j = control.servoJ
         if not self._servoing:
             self._ensure_running()
-        ok = control.servoJ([float(v) for v in q], 0.0, 0.0, self.period, o.lookahead, o.gain)
+            raw = getattr(control, "wrapped", None)
+            if raw is not None:  # the first target waits for the script to be ready for it
+                servo_j = functools.partial(
+                    bounded_call, self.watchdog,
+                    f"RTDEControlInterface on {self.host}: servoJ (entering servo mode)",
+                    max(SYNC_S, o.call_timeout), raw.servoJ,
+                )  # fmt: skip
+        ok = servo_j([float(v) for v in q], 0.0, 0.0, self.period, o.lookahead, o.gain)
         self._sent = True
         if not ok:
             raise BackendUnavailable(
