@@ -131,17 +131,24 @@ def test_execute_on_the_loopback_ur_simulator(tmp_path, arm):
     traj = tmp_path / "traj.json"
     traj.write_text(json.dumps(segments(arm, speed=0.5)[1]))
     with URSimulator(host="127.0.0.44") as sim:  # starts at the UR5e home, not the start
-        # the default stops; the loop under SCHED_FIFO where permitted, as on a robot PC
-        out = run(
-            traj, "--backend", "ur", "--host", "127.0.0.44", "--move-to-start",
-            "--rt-priority", "10", "--json",
-        )  # fmt: skip
-        result = json.loads(out.stdout)
-        first = result["faults"][0] if result["faults"] else {"kind": "", "message": ""}
-        work = re.search(r"period ([0-9.]+) ms.*the loop's own work ([0-9.]+) ms", first["message"])
-        if first["kind"] == "late_cycle" and work and float(work[2]) < float(work[1]):
+        held = []
+        for _ in range(3):  # again (from where it stopped) while held up from outside
+            # the default stops; the loop under SCHED_FIFO where permitted, as on a robot PC
+            out = run(
+                traj, "--backend", "ur", "--host", "127.0.0.44", "--move-to-start",
+                "--rt-priority", "10", "--json",
+            )  # fmt: skip
+            result = json.loads(out.stdout)
+            first = result["faults"][0] if result["faults"] else {"kind": "", "message": ""}
+            work = re.search(
+                r"period ([0-9.]+) ms.*the loop's own work ([0-9.]+) ms", first["message"]
+            )
+            if not (first["kind"] == "late_cycle" and work and float(work[2]) < float(work[1])):
+                break
             # the loop's work fitted its period: held up from outside it (a loaded machine)
-            pytest.skip(f"held up from outside the loop: {first['message']}")
+            held.append(first["message"])
+        else:
+            pytest.skip(f"held up from outside the loop, 3 tries: {' | '.join(held)}")
         assert result["status"] == "completed", result
         assert out.returncode == 0
         assert np.allclose(sim.actual_q, PICK_WAYPOINTS[2], atol=5e-3)
@@ -207,6 +214,19 @@ def test_bench_controller_names_every_value_it_refuses():
     assert done.returncode == 2
     assert done.stderr == (
         "error: --rate/--seconds/--repeats: got [500.0, 5.0, 0], expected positive (repeats >= 1)\n"
+    )
+
+
+@pytest.mark.parametrize("value", ["0.05", "150", "nan", "-1"])
+def test_bench_controller_refuses_a_slice_the_kernel_would_clamp(value):
+    done = subprocess.run(
+        [*HARVEST_ARM, "bench", "controller", "--slice-ms", value],
+        capture_output=True, text=True, timeout=60,
+    )  # fmt: skip
+    assert done.returncode == 2
+    assert done.stderr == (
+        f"error: --slice-ms: got {float(value)}, expected 0 (the kernel's default) or "
+        "0.1..100 [ms]\n"
     )
 
 

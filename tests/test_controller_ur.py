@@ -8,7 +8,8 @@ threads one above: ``UROptions.rt_priority``), so other test runs on the machine
 little. A run the late-cycle budget stops although the loop's own work in that cycle fitted
 its period (held up from outside, by the loaded machine), or the stale-state stop ends while
 the loop itself read on time (the simulator's stream or the client's receive thread paused),
-skips, naming it.
+is run again from where the arm stopped, at most twice (``judged_run``); only when every try
+was stopped so does the test skip, naming it.
 """
 
 from __future__ import annotations
@@ -50,21 +51,44 @@ def realtime():
 
 
 def judged(result, realtime: str):
-    """``result``, or a skip when the late-cycle budget stopped a loop whose own work in
-    the late cycle fitted its period (so it was held up from outside the loop, by a loaded
-    machine; under SCHED_FIFO that is the hypervisor or the kernel), not by the code under
-    test. Any other fault, or a late cycle the loop's own work made, fails."""
+    """``result``, or a skip when it was stopped from outside the loop (:func:`outside`)."""
+    why = outside(result, realtime)
+    if why is not None:
+        pytest.skip(why)
+    return result
+
+
+def judged_run(run, realtime: str, tries: int = 3):
+    """``run()`` (an execution from where the arm is) again while it was stopped from
+    outside the loop (:func:`outside`), at most ``tries`` times; a skip only when every
+    try was, naming each."""
+    reasons = []
+    for _ in range(tries):
+        result = run()
+        why = outside(result, realtime)
+        if why is None:
+            return result
+        reasons.append(why)
+    pytest.skip(f"{tries} tries: " + " | ".join(reasons))
+
+
+def outside(result, realtime: str) -> str | None:
+    """Why ``result`` was stopped from outside the code under test, or None: the late-cycle
+    budget stopped a loop whose own work in the late cycle fitted its period (held up by a
+    loaded machine; under SCHED_FIFO the hypervisor or the kernel), or the stale-state stop
+    came while the loop read on time. Any other fault, or a late cycle the loop's own work
+    made, is the code's."""
     fault = result.faults[0] if result.faults else None
     if fault is not None and fault.kind == "late_cycle":
         if held_up(fault.message):
-            pytest.skip(f"held up from outside the loop ({realtime}): {fault.message}")
+            return f"held up from outside the loop ({realtime}): {fault.message}"
     if fault is not None and fault.kind == "communication_lost":
         # the loop read on time (its last cycles within 1.5 periods) and no new state came:
         # the simulator's stream or the client's receive thread, outside the code under test
         dt = result.log.cycle_dt[result.log.t <= fault.time + 1e-9][-LOOPBACK.stale_cycles :]
         if dt.size and np.all(dt <= LOOPBACK.late_factor * result.cycles.period):
-            pytest.skip(f"the state stream paused on a loaded machine: {fault.message}")
-    return result
+            return f"the state stream paused on a loaded machine: {fault.message}"
+    return None
 
 
 def held_up(message: str) -> bool:
@@ -125,8 +149,12 @@ def test_actual_q_follows_a_movej_path(ur):
 
 def test_servoj_stream_of_a_plan_executes_end_to_end(ur, arm, realtime):
     sim, backend = ur
-    start = backend.read_state().q
-    result = judged(Executor(backend, arm, options=LOOPBACK).execute(move(arm, start, B)), realtime)
+
+    def run():
+        start = at_rest(sim)
+        return Executor(backend, arm, options=LOOPBACK).execute(move(arm, start, B))
+
+    result = judged_run(run, realtime)
     assert result.status == "completed", result.reason
     assert np.allclose(at_rest(sim), B, atol=5e-3)  # the executor's settle tolerance
     assert result.tracking.samples == result.cycles.count
@@ -165,7 +193,13 @@ def test_protective_stop_is_a_fault_and_resume_is_explicit(ur, arm, realtime):
     refused = ex.execute(move(arm, here, HOME))
     assert refused.status == "refused" and "resume" in refused.reason
     assert ex.resume()
-    done = judged(ex.execute(move(arm, backend.read_state().q, HOME)), realtime)
+
+    def run():
+        if ex.latched_fault is not None:  # a try held up from outside: resume again
+            assert ex.resume()
+        return ex.execute(move(arm, at_rest(sim), HOME))
+
+    done = judged_run(run, realtime)
     assert done.status == "completed", done.reason
     assert np.allclose(at_rest(sim), HOME, atol=5e-3)
 
@@ -177,8 +211,8 @@ def test_cb3_controller_runs_at_125_hz(arm, realtime):
         backend.connect()
         try:
             assert backend.period == pytest.approx(0.008)
-            traj = move(arm, HOME, A, 0.8)
-            result = judged(Executor(backend, arm, options=LOOPBACK).execute(traj), realtime)
+            ex = Executor(backend, arm, options=LOOPBACK)
+            result = judged_run(lambda: ex.execute(move(arm, at_rest(sim), A, 0.8)), realtime)
             assert result.status == "completed", result.reason
             assert np.allclose(at_rest(sim), A, atol=5e-3)
         finally:
@@ -197,8 +231,11 @@ def test_arm_watchdog_stops_the_arm_when_the_loop_hangs(arm, realtime):
         backend = URBackend("127.0.0.42", options=UROptions(watchdog_hz=20.0, rt_priority=CLIENT))
         backend.connect()
         try:
-            ex = Executor(backend, arm, options=LOOPBACK)
-            first = judged(ex.execute(move(arm, HOME, A)), realtime)
+
+            def run():
+                return Executor(backend, arm, options=LOOPBACK).execute(move(arm, at_rest(sim), A))
+
+            first = judged_run(run, realtime)
             assert first.status == "completed", first.reason
             time.sleep(0.2)  # idle: nothing kicks the watchdog, the arm ends the script
             assert sim.status["watchdog_fired"] >= 1
@@ -256,7 +293,13 @@ def test_reconnects_after_the_controller_comes_back(arm, realtime):
         assert lost.status == "refused" and "cannot connect" in lost.reason
         sim = URSimulator(host="127.0.0.43", options=options).start()
         assert ex.resume()  # reconnects the clients
-        done = judged(ex.execute(move(arm, backend.read_state().q, A)), realtime)
+
+        def run():
+            if ex.latched_fault is not None:  # a try held up from outside: resume again
+                assert ex.resume()
+            return ex.execute(move(arm, at_rest(sim), A))
+
+        done = judged_run(run, realtime)
         assert done.status == "completed", done.reason
         assert np.allclose(at_rest(sim), A, atol=5e-3)
     finally:

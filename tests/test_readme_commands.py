@@ -7,7 +7,8 @@ of examples/, as ``python -m planning.cli`` (tests/cli_command.py). A command en
 address is swapped for a free one (other test runs on this machine may hold the README's).
 The README's execute on it runs its loop under SCHED_FIFO (``--rt-priority``); a run that the
 late-cycle budget stops although the loop's own work in that cycle fitted its period (held up
-from outside the loop by a loaded machine) skips with the reason instead of failing. A
+from outside the loop by a loaded machine) runs again, at most twice, and skips with the
+reason only when every try was. A
 command whose comment says ``needs hardware`` is not run (today: none); the test prints which
 it left out.
 """
@@ -103,15 +104,21 @@ def test_readme_block_runs_as_written(folder, index, capsys):
                 host = words[words.index("--host") + 1] if "--host" in words else "127.0.0.1"
                 _wait_for_port(host, 30004, 60)  # the RTDE port the client connects to
                 continue
-            done = subprocess.run(
-                [*HARVEST_ARM, *words[1:]], cwd=folder, capture_output=True, text=True,
-                timeout=300,
-            )  # fmt: skip
-            said = done.stdout + done.stderr
-            work = re.search(r"late_cycle: .*period ([0-9.]+) ms.*loop's own work ([0-9.]+)", said)
-            if background and done.returncode == 1 and work and float(work[2]) < float(work[1]):
+            for _ in range(3):  # against the simulator: again while held up from outside
+                done = subprocess.run(
+                    [*HARVEST_ARM, *words[1:]], cwd=folder, capture_output=True, text=True,
+                    timeout=300,
+                )  # fmt: skip
+                said = done.stdout + done.stderr
+                work = re.search(
+                    r"late_cycle: .*period ([0-9.]+) ms.*loop's own work ([0-9.]+)", said
+                )
+                held = background and done.returncode == 1 and work
+                if not (held and float(work[2]) < float(work[1])):
+                    break
+            else:
                 # the loop's own work fitted its period: held up from outside it
-                pytest.skip(f"{line}: held up from outside the loop (a loaded machine)")
+                pytest.skip(f"{line}: held up from outside the loop (a loaded machine), 3 tries")
             assert done.returncode == 0, f"{line}\n{done.stdout[-2000:]}\n{done.stderr[-2000:]}"
             assert "Traceback" not in done.stderr, line
     finally:
