@@ -26,6 +26,7 @@ def run_ur(args, arm, motion, core, make_row, figures) -> tuple[list, list, dict
     from arm.controller.ur_script import URScriptBackend
     from arm.controller.ursim import SimOptions as URSimOptions
     from arm.controller.ursim import URSimulator
+    from planning.commands.bench_probe import probe_backend
 
     rows, runs = [], []
     priority = args.rt_priority
@@ -49,6 +50,7 @@ def run_ur(args, arm, motion, core, make_row, figures) -> tuple[list, list, dict
         backend = kind(HOST, options=options)
         backend.connect()
         period = getattr(backend, "monitor_period", backend.period)
+        probe = probe_backend(backend, int((motion.duration + 2.0) / period) + 64)
         try:
             with busy_processes(args.load, core):
                 if args.load:
@@ -59,8 +61,11 @@ def run_ur(args, arm, motion, core, make_row, figures) -> tuple[list, list, dict
                     sim.set_q(motion.q_start)
                     # the default stops
                     loop = ExecutorOptions(rt_priority=priority, slice=args.slice_ms * 1e-3)
+                    probe.reset()
                     result = Executor(backend, arm, options=loop).execute(motion)
                     run = figures(result, period)
+                    causes = probe.late_causes(period)
+                    run["late_waited"], run["late_held"] = causes["waited"], causes["held"]
                     run["tracking_max_mm"] = result.tracking.max_tcp * 1e3
                     runs.append(run)
                     rows.append(make_row(f"run {r + 1}", run))
@@ -72,6 +77,7 @@ def run_ur(args, arm, motion, core, make_row, figures) -> tuple[list, list, dict
             simulator = _simulator_timing(sim)
         finally:
             backend.close()
+            probe.close()
     details = {
         **simulator,
         "injected": injected,

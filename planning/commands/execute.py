@@ -134,6 +134,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "at this priority, the ur_rtde receive threads one above; without the privilege one "
         "warning and normal scheduling (default 0: normal)",
     )
+    p.add_argument(
+        "--slice-ms",
+        type=float,
+        default=None,
+        help="at normal priority, the EEVDF time slice [ms] the loop (and the ur_rtde receive "
+        "threads) ask for, so that they run at once on waking beside a busy process (0.1..100, "
+        "0 = the kernel's default; default 0.1; Linux >= 6.12, else the default)",
+    )
     p.add_argument("--log", default=None, metavar="CSV", help="write the per-cycle log")
     p.add_argument(
         "--fault-report",
@@ -246,8 +254,10 @@ def run_execute(args: argparse.Namespace) -> int:
         if not value > 0:
             raise InvalidInput(f"--{name.replace('_', '-')}", value, "a positive number")
     _check_rt_priority(args.rt_priority)
+    slice_s = _slice_seconds(args)
     options = ExecutorOptions(
         rt_priority=args.rt_priority,
+        slice=slice_s,
         deceleration=args.deceleration,
         tracking_limit_tcp=args.tracking_limit_mm * 1e-3,
         tracking_limit_joint=args.tracking_limit_rad,
@@ -283,6 +293,7 @@ def run_execute(args: argparse.Namespace) -> int:
             gain=args.gain,
             watchdog_hz=watchdog or None,
             rt_priority=_client_priority(args.rt_priority),
+            slice=slice_s,
         )
         kind = URScriptBackend if args.ur_mode == "script" else URBackend
         backend = kind(args.host, options=ur_options)
@@ -412,6 +423,16 @@ def _check_rt_priority(priority: int) -> None:
 def _check_slice(slice_ms: float) -> None:
     if not (slice_ms == 0 or 0.1 <= slice_ms <= 100):
         raise InvalidInput("--slice-ms", slice_ms, "0 (the kernel's default) or 0.1..100 [ms]")
+
+
+def _slice_seconds(args) -> float:
+    """``--slice-ms`` checked, in [s] (None: the executor's default)."""
+    if args.slice_ms is None:
+        from arm.controller.time_slice import DEFAULT_SLICE
+
+        args.slice_ms = DEFAULT_SLICE * 1e3
+    _check_slice(args.slice_ms)
+    return args.slice_ms * 1e-3
 
 
 def _client_priority(priority: int) -> int:
@@ -583,11 +604,7 @@ def run_bench(args: argparse.Namespace) -> int:
     check_output_path("--out", args.out)
     core = pin_to_one_core()
     _check_rt_priority(args.rt_priority)
-    if args.slice_ms is None:
-        from arm.controller.time_slice import DEFAULT_SLICE
-
-        args.slice_ms = DEFAULT_SLICE * 1e3
-    _check_slice(args.slice_ms)
+    _slice_seconds(args)
     scheduling = _scheduling(args.rt_priority, args.slice_ms)
     arm = load_arm(args.arm)
     motion = picking_motion(arm.limits, speed=0.8)
@@ -639,7 +656,7 @@ def _measure(args, arm, motion, core: int, scheduling: str) -> tuple[dict, str]:
         med["tracking_max_mm"] = median([run["tracking_max_mm"] for run in runs])
         med["completed"] = sum(run["status"] == "completed" for run in runs)
     causes = ""
-    if args.backend == "sim" and runs and runs[0].get("late_waited") is not None:
+    if runs and runs[0].get("late_waited") is not None:
         waited = sum(run["late_waited"] for run in runs)
         held = sum(run["late_held"] for run in runs)
         causes = (
@@ -647,8 +664,8 @@ def _measure(args, arm, motion, core: int, scheduling: str) -> tuple[dict, str]:
             f"process on the core), {held} held up without waiting for it (the machine: "
             "hypervisor or kernel)\n"
         )
-    elif args.backend == "ur":
-        causes = (
+    if args.backend == "ur":
+        causes += (
             f"simulator (the arm's controller, core {details.get('simulator_core')}, "
             f"{details['simulator_fifo_threads']} of {details['simulator_threads']} threads "
             f"SCHED_FIFO): {details['simulator_late_ticks']} controller cycles late, RTDE "
