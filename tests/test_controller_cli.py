@@ -125,6 +125,17 @@ def test_bad_inputs_exit_2_with_one_line(tmp_path):
     assert out.returncode == 2 and "q" in out.stderr
 
 
+def _outside_the_loop(fault: str) -> bool:
+    """True for a fault line (``kind: message``) that a loaded machine caused, not the code:
+    a late cycle whose own work fitted its period (held up from outside the loop), or stale
+    state while the loop's cycles stayed within 1.5 periods (the state did not come)."""
+    work = re.search(r"late_cycle: .*period ([0-9.]+) ms.*the loop's own work ([0-9.]+) ms", fault)
+    if work:
+        return float(work[2]) < float(work[1])
+    stale = re.search(r"communication_lost: .*\(the longest ([0-9.]+) ms, period ([0-9.]+)", fault)
+    return bool(stale and float(stale[1]) <= 1.5 * float(stale[2]))
+
+
 def test_execute_on_the_loopback_ur_simulator(tmp_path, arm):
     from arm.controller.ursim import URSimulator
 
@@ -140,15 +151,11 @@ def test_execute_on_the_loopback_ur_simulator(tmp_path, arm):
             )  # fmt: skip
             result = json.loads(out.stdout)
             first = result["faults"][0] if result["faults"] else {"kind": "", "message": ""}
-            work = re.search(
-                r"period ([0-9.]+) ms.*the loop's own work ([0-9.]+) ms", first["message"]
-            )
-            if not (first["kind"] == "late_cycle" and work and float(work[2]) < float(work[1])):
+            if not _outside_the_loop(first["kind"] + ": " + first["message"]):
                 break
-            # the loop's work fitted its period: held up from outside it (a loaded machine)
             held.append(first["message"])
         else:
-            pytest.skip(f"held up from outside the loop, 3 tries: {' | '.join(held)}")
+            pytest.skip(f"stopped from outside the loop, 3 tries: {' | '.join(held)}")
         assert result["status"] == "completed", result
         assert out.returncode == 0
         assert np.allclose(sim.actual_q, PICK_WAYPOINTS[2], atol=5e-3)

@@ -259,6 +259,8 @@ def test_communication_loss_stops_executor_and_arm_watchdog_stops_arm(arm):
     assert result.faults[0].kind == "communication_lost"
     # three cycles in a row without a fresh sample (the one at 0.5 s is the last fresh one)
     assert result.faults[0].time == pytest.approx(0.5 + 3 * sim.period, abs=1e-9)
+    # the loop read on time (simulated time: every cycle one period): the message says so
+    assert "(the longest 2.00 ms, period 2.00 ms)" in result.faults[0].message
     # the arm, receiving nothing, stops on its own watchdog (12 ms) at its own deceleration
     t_arm, cause = sim.events.arm_stops[0]
     assert cause == "watchdog" and t_arm <= 0.5 + 0.012 + sim.period

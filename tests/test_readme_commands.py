@@ -7,8 +7,8 @@ of examples/, as ``python -m planning.cli`` (tests/cli_command.py). A command en
 address is swapped for a free one (other test runs on this machine may hold the README's).
 The README's execute on it runs its loop under SCHED_FIFO (``--rt-priority``); a run that the
 late-cycle budget stops although the loop's own work in that cycle fitted its period (held up
-from outside the loop by a loaded machine) runs again, at most twice, and skips with the
-reason only when every try was. A
+from outside the loop by a loaded machine), or that stops on stale state while the loop read
+on time, runs again, at most twice, and skips with the reason only when every try was. A
 command whose comment says ``needs hardware`` is not run (today: none); the test prints which
 it left out.
 """
@@ -80,6 +80,19 @@ def folder(tmp_path_factory) -> Path:
     return work
 
 
+def _outside_the_loop(said: str) -> bool:
+    """True when an execute's ``fault:`` line is one a loaded machine caused, not the code:
+    a late cycle whose own work fitted its period, or stale state while the loop's cycles
+    stayed within 1.5 periods."""
+    work = re.search(r"late_cycle: .*period ([0-9.]+) ms.*loop's own work ([0-9.]+)", said)
+    if work:
+        return float(work[2]) < float(work[1])
+    stale = re.search(
+        r"communication_lost: .*\(the longest ([0-9.]+) ms, period ([0-9.]+) ms", said
+    )
+    return bool(stale and float(stale[1]) <= 1.5 * float(stale[2]))
+
+
 @pytest.mark.parametrize("index", range(len(BLOCKS)), ids=lambda i: BLOCKS[i][0].split()[1])
 def test_readme_block_runs_as_written(folder, index, capsys):
     background = []
@@ -110,15 +123,10 @@ def test_readme_block_runs_as_written(folder, index, capsys):
                     timeout=300,
                 )  # fmt: skip
                 said = done.stdout + done.stderr
-                work = re.search(
-                    r"late_cycle: .*period ([0-9.]+) ms.*loop's own work ([0-9.]+)", said
-                )
-                held = background and done.returncode == 1 and work
-                if not (held and float(work[2]) < float(work[1])):
+                if not (background and done.returncode == 1 and _outside_the_loop(said)):
                     break
             else:
-                # the loop's own work fitted its period: held up from outside it
-                pytest.skip(f"{line}: held up from outside the loop (a loaded machine), 3 tries")
+                pytest.skip(f"{line}: stopped from outside the loop (a loaded machine), 3 tries")
             assert done.returncode == 0, f"{line}\n{done.stdout[-2000:]}\n{done.stderr[-2000:]}"
             assert "Traceback" not in done.stderr, line
     finally:

@@ -372,6 +372,7 @@ class Executor:
         t0 = prev_start = None
         t = 0.0
         last_state_time, stale, k, calm = None, 0, -1, 0
+        stale_dt = 0.0  # the longest cycle since the last fresh state [s]
         t_prev_cmd = None
         settle_end, timeout_end = duration + o.hold, duration + o.settle_timeout
         prepare = getattr(backend, "prepare_stream", None)
@@ -400,10 +401,13 @@ class Executor:
             fresh = state.connected and state.time != last_state_time
             last_state_time = state.time
             stale = 0 if fresh else stale + 1
+            stale_dt = 0.0 if fresh or math.isnan(cycle_dt) else max(stale_dt, cycle_dt)
             if fault is None and stale >= o.stale_cycles:
+                # the loop's own timing says whether it read late or the state did not come
                 fault = Fault(
                     fk.COMMUNICATION_LOST,
-                    f"no fresh arm state for {stale} cycles: communication lost",
+                    f"no fresh arm state for {stale} cycles (the longest {stale_dt * 1e3:.2f} "
+                    f"ms, period {period * 1e3:.2f} ms): communication lost",
                     t,
                 )
             if fault is None and state.faults:
