@@ -54,15 +54,19 @@ class RunQueueProbe:
             os.close(self._fd)
             self._fd = None
 
-    def late_causes(self, period: float, late_factor: float = 1.5) -> dict:
+    def late_causes(
+        self, period: float, late_factor: float = 1.5, cycles: int | None = None
+    ) -> dict:
         """Late cycles (longer than ``late_factor`` periods) by cause: ``waited`` for another
         process on the core, or ``held`` without waiting (the machine); None when the
-        run-queue delay is not available (not Linux)."""
+        run-queue delay is not available (not Linux). ``cycles``: only the first ones (the
+        tracking cycles, not those that followed a stop)."""
         if not self.probing:
             return {"waited": None, "held": None}
+        n = self.n if cycles is None else min(self.n, cycles)
         # the executor does not judge its first cycles (watchdog_grace: 2): neither here
-        dt = np.diff(self.starts[: self.n])[1:]
-        wait = np.diff(self.waits[: self.n])[1:]
+        dt = np.diff(self.starts[:n])[1:]
+        wait = np.diff(self.waits[:n])[1:]
         late = dt > late_factor * period
         waited = int(np.sum(late & (wait >= WAITED)))
         return {"waited": waited, "held": int(np.sum(late)) - waited}

@@ -20,8 +20,11 @@ NUDGE, HOLD = 0.08, 0.5
 
 def run_ur(args, arm, motion, core, make_row, figures) -> tuple[list, list, dict]:
     """Run ``args.repeats`` executions; returns (table rows, runs, details)."""
+    import numpy as np
+
     from arm.controller import Executor, ExecutorOptions
     from arm.controller.busy import busy_processes
+    from arm.controller.result import PHASE_TRACK
     from arm.controller.ur import URBackend, UROptions
     from arm.controller.ur_script import URScriptBackend
     from arm.controller.ursim import SimOptions as URSimOptions
@@ -64,7 +67,8 @@ def run_ur(args, arm, motion, core, make_row, figures) -> tuple[list, list, dict
                     probe.reset()
                     result = Executor(backend, arm, options=loop).execute(motion)
                     run = figures(result, period)
-                    causes = probe.late_causes(period)
+                    tracking = int(np.sum(result.log.phase == PHASE_TRACK))
+                    causes = probe.late_causes(period, cycles=tracking)
                     run["late_waited"], run["late_held"] = causes["waited"], causes["held"]
                     run["tracking_max_mm"] = result.tracking.max_tcp * 1e3
                     runs.append(run)
