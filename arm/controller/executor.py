@@ -582,7 +582,13 @@ class Executor:
                 table.p[i], p_act, cycle_dt, clock() - c0,
             )  # fmt: skip
             if fault is not None:
-                return self._stop(fault, rec, t0, t, state, late, report)
+                # the program runs on while the state is stale or late: the arm may be
+                # faster by the stop than its last state says; the table says how fast
+                acts = backend.command_latency if o.lead is None else o.lead
+                ahead = (t - fresh_at + acts + 2 * monitor) / period
+                lo = min(max(row, 0), table.n - 1)
+                top = float(np.max(np.abs(table.qd[lo : lo + int(math.ceil(ahead)) + 1])))
+                return self._stop(fault, rec, t0, t, state, late, report, top)
             if done:
                 ended_at = t if ended_at is None else ended_at
                 d_end = float(np.max(np.abs(state.q - q_end)))
@@ -613,17 +619,21 @@ class Executor:
         reason = f"ran to the end ({error:.4f} rad from the end point, {speed:.4f} rad/s)"
         return self._result("completed", reason, rec, (), None, late, report)
 
-    def _stop(self, fault, rec, t0, t_detect, state, late, report) -> ExecutionResult:
+    def _stop(
+        self, fault, rec, t0, t_detect, state, late, report, speed_hint: float = 0.0
+    ) -> ExecutionResult:
         """Stop in the detecting cycle, then follow the arm until it is at rest.
 
         A backend that fails while stopping or being watched ends the watch at once: the
         result then says the stop could not be confirmed. A stop that ends after its bound
-        (or is never confirmed) adds a ``stop_overrun`` fault.
+        (or is never confirmed) adds a ``stop_overrun`` fault. The bound's speed is the
+        state's, or ``speed_hint`` [rad/s] when higher (script mode: the program's top
+        speed over the rows it may have run since the last fresh state).
         """
         o, backend = self.options, self.backend
         log.info("stopping: %s: %s", fault.kind, fault.message)
         self._latched = fault
-        speed = float(np.max(np.abs(state.qd)))
+        speed = max(float(np.max(np.abs(state.qd))), speed_hint)
         stop_error = None
         try:
             backend.stop(o.deceleration)
