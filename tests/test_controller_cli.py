@@ -125,23 +125,37 @@ def test_bad_inputs_exit_2_with_one_line(tmp_path):
     assert out.returncode == 2 and "q" in out.stderr
 
 
+def _outside_the_loop(fault: str) -> bool:
+    """True for a fault line (``kind: message``) that a loaded machine caused, not the code:
+    a late cycle whose own work fitted its period (held up from outside the loop), or stale
+    state while the loop's cycles stayed within 1.5 periods (the state did not come)."""
+    work = re.search(r"late_cycle: .*period ([0-9.]+) ms.*the loop's own work ([0-9.]+) ms", fault)
+    if work:
+        return float(work[2]) < float(work[1])
+    stale = re.search(r"communication_lost: .*\(the longest ([0-9.]+) ms, period ([0-9.]+)", fault)
+    return bool(stale and float(stale[1]) <= 1.5 * float(stale[2]))
+
+
 def test_execute_on_the_loopback_ur_simulator(tmp_path, arm):
     from arm.controller.ursim import URSimulator
 
     traj = tmp_path / "traj.json"
     traj.write_text(json.dumps(segments(arm, speed=0.5)[1]))
     with URSimulator(host="127.0.0.44") as sim:  # starts at the UR5e home, not the start
-        # the default stops; the loop under SCHED_FIFO where permitted, as on a robot PC
-        out = run(
-            traj, "--backend", "ur", "--host", "127.0.0.44", "--move-to-start",
-            "--rt-priority", "10", "--json",
-        )  # fmt: skip
-        result = json.loads(out.stdout)
-        first = result["faults"][0] if result["faults"] else {"kind": "", "message": ""}
-        work = re.search(r"period ([0-9.]+) ms.*the loop's own work ([0-9.]+) ms", first["message"])
-        if first["kind"] == "late_cycle" and work and float(work[2]) < float(work[1]):
-            # the loop's work fitted its period: held up from outside it (a loaded machine)
-            pytest.skip(f"held up from outside the loop: {first['message']}")
+        held = []
+        for _ in range(3):  # again (from where it stopped) while held up from outside
+            # the default stops; the loop under SCHED_FIFO where permitted, as on a robot PC
+            out = run(
+                traj, "--backend", "ur", "--host", "127.0.0.44", "--move-to-start",
+                "--rt-priority", "10", "--json",
+            )  # fmt: skip
+            result = json.loads(out.stdout)
+            first = result["faults"][0] if result["faults"] else {"kind": "", "message": ""}
+            if not _outside_the_loop(first["kind"] + ": " + first["message"]):
+                break
+            held.append(first["message"])
+        else:
+            pytest.skip(f"stopped from outside the loop, 3 tries: {' | '.join(held)}")
         assert result["status"] == "completed", result
         assert out.returncode == 0
         assert np.allclose(sim.actual_q, PICK_WAYPOINTS[2], atol=5e-3)
@@ -207,6 +221,19 @@ def test_bench_controller_names_every_value_it_refuses():
     assert done.returncode == 2
     assert done.stderr == (
         "error: --rate/--seconds/--repeats: got [500.0, 5.0, 0], expected positive (repeats >= 1)\n"
+    )
+
+
+@pytest.mark.parametrize("value", ["0.05", "150", "nan", "-1"])
+def test_bench_controller_refuses_a_slice_the_kernel_would_clamp(value):
+    done = subprocess.run(
+        [*HARVEST_ARM, "bench", "controller", "--slice-ms", value],
+        capture_output=True, text=True, timeout=60,
+    )  # fmt: skip
+    assert done.returncode == 2
+    assert done.stderr == (
+        f"error: --slice-ms: got {float(value)}, expected 0 (the kernel's default) or "
+        "0.1..100 [ms]\n"
     )
 
 

@@ -65,6 +65,7 @@ from arm.controller.targets import (
     TargetTable,
     TcpPoint,
 )
+from arm.controller.time_slice import DEFAULT_SLICE, custom_slice
 from arm.errors import InvalidInput
 from arm.model import ArmModel
 from arm.trajectory import Trajectory
@@ -109,6 +110,9 @@ class ExecutorOptions:
         rt_priority: the control (or monitoring) loop runs under SCHED_FIFO at this priority
             where permitted (:mod:`arm.controller.realtime`), normal scheduling before and
             after it; 0: normal throughout.
+        slice: at normal priority the loop's thread asks the kernel for this EEVDF time
+            slice [s] (:mod:`arm.controller.time_slice`: it then preempts a busy process on
+            waking), its previous slice after; 0, or a kernel that refuses: the default.
         check_jerk: fail the preflight on jerk above the spec's ``max_jerk`` and guard every
             command's jerk; refused for a spec without ``max_jerk`` (see
             :mod:`arm.controller.safety` for why it is off by default).
@@ -135,6 +139,7 @@ class ExecutorOptions:
     rest_speed: float = 1e-3
     stop_timeout: float = 0.5
     rt_priority: int = 0
+    slice: float = DEFAULT_SLICE
     check_jerk: bool = False
 
     def __post_init__(self) -> None:
@@ -152,6 +157,10 @@ class ExecutorOptions:
         value = self.rt_priority
         if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= 99:
             raise InvalidInput("executor.rt_priority", value, "1..99, or 0 for normal scheduling")
+        if not (isinstance(self.slice, int | float) and (
+            self.slice == 0 or 0.0001 <= self.slice <= 0.1
+        )):
+            raise InvalidInput("executor.slice", self.slice, "0 or 0.0001..0.1 [s]")
         if self.workspace is not None and not isinstance(self.workspace, Workspace):
             raise InvalidInput(
                 "executor.workspace", self.workspace, "a Workspace(lower, upper) box [m] or None"
@@ -230,9 +239,9 @@ class Executor:
             if table.first_bad < table.n:
                 kind, message = table.bad
                 return self._refused(f"{kind}: {message}", report)
-            with collector_paused(), realtime_scheduling(self.options.rt_priority):
+            with self._loop_scheduling():
                 return self._run_program(table, report)
-        with collector_paused(), realtime_scheduling(self.options.rt_priority):
+        with self._loop_scheduling():
             return self._stream(
                 lambda q0: (table, TableCommands(table, self.guard, q0), table.q[-1]),
                 table.duration,
@@ -260,7 +269,7 @@ class Executor:
             live = LiveTargets(source, self.arm, self.guard, duration, q0, collision_check)
             return live, live, live.q_end
 
-        with collector_paused(), realtime_scheduling(self.options.rt_priority):
+        with self._loop_scheduling():
             return self._stream(make, duration, None)
 
     def fail(self, message: str) -> ExecutionResult:
@@ -308,6 +317,14 @@ class Executor:
         )
 
     # ---- the loop -----------------------------------------------------------------------
+
+    @contextmanager
+    def _loop_scheduling(self):
+        """The loop's conditions: the collector paused, the slice, then SCHED_FIFO if asked
+        (undone in reverse order)."""
+        with collector_paused(), custom_slice(self.options.slice):
+            with realtime_scheduling(self.options.rt_priority):
+                yield
 
     def _refused(self, reason: str, report=None) -> ExecutionResult:
         log.warning("refused: %s", reason)
@@ -358,6 +375,7 @@ class Executor:
         t0 = prev_start = None
         t = 0.0
         last_state_time, stale, k, calm = None, 0, -1, 0
+        stale_dt = 0.0  # the longest cycle since the last fresh state [s]
         t_prev_cmd = None
         settle_end, timeout_end = duration + o.hold, duration + o.settle_timeout
         prepare = getattr(backend, "prepare_stream", None)
@@ -386,10 +404,13 @@ class Executor:
             fresh = state.connected and state.time != last_state_time
             last_state_time = state.time
             stale = 0 if fresh else stale + 1
+            stale_dt = 0.0 if fresh or math.isnan(cycle_dt) else max(stale_dt, cycle_dt)
             if fault is None and stale >= o.stale_cycles:
+                # the loop's own timing says whether it read late or the state did not come
                 fault = Fault(
                     fk.COMMUNICATION_LOST,
-                    f"no fresh arm state for {stale} cycles: communication lost",
+                    f"no fresh arm state for {stale} cycles (the longest {stale_dt * 1e3:.2f} "
+                    f"ms, period {period * 1e3:.2f} ms): communication lost",
                     t,
                 )
             if fault is None and state.faults:
@@ -564,7 +585,13 @@ class Executor:
                 table.p[i], p_act, cycle_dt, clock() - c0,
             )  # fmt: skip
             if fault is not None:
-                return self._stop(fault, rec, t0, t, state, late, report)
+                # the program runs on while the state is stale or late: the arm may be
+                # faster by the stop than its last state says; the table says how fast
+                acts = backend.command_latency if o.lead is None else o.lead
+                ahead = (t - fresh_at + acts + 2 * monitor) / period
+                lo = min(max(row, 0), table.n - 1)
+                top = float(np.max(np.abs(table.qd[lo : lo + int(math.ceil(ahead)) + 1])))
+                return self._stop(fault, rec, t0, t, state, late, report, top)
             if done:
                 ended_at = t if ended_at is None else ended_at
                 d_end = float(np.max(np.abs(state.q - q_end)))
@@ -595,17 +622,21 @@ class Executor:
         reason = f"ran to the end ({error:.4f} rad from the end point, {speed:.4f} rad/s)"
         return self._result(ExecutionStatus.COMPLETED, reason, rec, (), None, late, report)
 
-    def _stop(self, fault, rec, t0, t_detect, state, late, report) -> ExecutionResult:
+    def _stop(
+        self, fault, rec, t0, t_detect, state, late, report, speed_hint: float = 0.0
+    ) -> ExecutionResult:
         """Stop in the detecting cycle, then follow the arm until it is at rest.
 
         A backend that fails while stopping or being watched ends the watch at once: the
         result then says the stop could not be confirmed. A stop that ends after its bound
-        (or is never confirmed) adds a ``stop_overrun`` fault.
+        (or is never confirmed) adds a ``stop_overrun`` fault. The bound's speed is the
+        state's, or ``speed_hint`` [rad/s] when higher (script mode: the program's top
+        speed over the rows it may have run since the last fresh state).
         """
         o, backend = self.options, self.backend
         log.info("stopping: %s: %s", fault.kind, fault.message)
         self._latched = fault
-        speed = float(np.max(np.abs(state.qd)))
+        speed = max(float(np.max(np.abs(state.qd))), speed_hint)
         stop_error = None
         try:
             backend.stop(o.deceleration)

@@ -20,12 +20,16 @@ NUDGE, HOLD = 0.08, 0.5
 
 def run_ur(args, arm, motion, core, make_row, figures) -> tuple[list, list, dict]:
     """Run ``args.repeats`` executions; returns (table rows, runs, details)."""
+    import numpy as np
+
     from arm.controller import Executor, ExecutorOptions
     from arm.controller.busy import busy_processes
+    from arm.controller.result import PHASE_TRACK
     from arm.controller.ur import URBackend, UROptions
     from arm.controller.ur_script import URScriptBackend
     from arm.controller.ursim import SimOptions as URSimOptions
     from arm.controller.ursim import URSimulator
+    from planning.commands.bench_probe import probe_backend
 
     rows, runs = [], []
     priority = args.rt_priority
@@ -49,6 +53,7 @@ def run_ur(args, arm, motion, core, make_row, figures) -> tuple[list, list, dict
         backend = kind(HOST, options=options)
         backend.connect()
         period = getattr(backend, "monitor_period", backend.period)
+        probe = probe_backend(backend, int((motion.duration + 2.0) / period) + 64)
         try:
             with busy_processes(args.load, core):
                 if args.load:
@@ -57,20 +62,26 @@ def run_ur(args, arm, motion, core, make_row, figures) -> tuple[list, list, dict
                     time.sleep(0.5)
                 for r in range(args.repeats):
                     sim.set_q(motion.q_start)
-                    loop = ExecutorOptions(rt_priority=priority)  # the default stops
+                    # the default stops
+                    loop = ExecutorOptions(rt_priority=priority, slice=args.slice_ms * 1e-3)
+                    probe.reset()
                     result = Executor(backend, arm, options=loop).execute(motion)
                     run = figures(result, period)
+                    tracking = int(np.sum(result.log.phase == PHASE_TRACK))
+                    causes = probe.late_causes(period, cycles=tracking)
+                    run["late_waited"], run["late_held"] = causes["waited"], causes["held"]
                     run["tracking_max_mm"] = result.tracking.max_tcp * 1e3
                     runs.append(run)
                     rows.append(make_row(f"run {r + 1}", run))
                 injected = []
                 if getattr(args, "inject", False):
                     for what in INJECTED:
-                        loop = ExecutorOptions(rt_priority=priority)
+                        loop = ExecutorOptions(rt_priority=priority, slice=args.slice_ms * 1e-3)
                         injected.append(_injected(what, sim, backend, arm, motion, loop))
             simulator = _simulator_timing(sim)
         finally:
             backend.close()
+            probe.close()
     details = {
         **simulator,
         "injected": injected,
