@@ -16,7 +16,7 @@ import pytest
 from arm.model import load_arm
 from planning.picking import stages
 from planning.picking.context import PickContext
-from planning.picking.corridor import Corridors
+from planning.picking.corridor import CORRIDOR_MARGIN, Corridors
 from planning.picking.grasps import round_fruit_grasps
 from planning.picking.gripper import Gripper
 from planning.picking.orchard import orchard_scene
@@ -49,7 +49,8 @@ def _ends(p) -> tuple[np.ndarray, np.ndarray]:
 def test_corridor_matches_closed_form_sweeps():
     """For 240 approach lines around a fruit beside a hard branch and a soft neighbour (2 cm
     budget), the corridor test says free exactly when the gripper's and the held sphere's
-    swept capsules keep clear of the branch and of the neighbour shrunk by its budget."""
+    swept capsules keep CORRIDOR_MARGIN from the branch and from the neighbour shrunk by its
+    budget."""
     c, r = np.array([0.55, 0.15, 0.35]), 0.04
     doc = {
         "obstacles": [
@@ -90,13 +91,65 @@ def test_corridor_matches_closed_form_sweeps():
             float(_point_segment(nb[None], g0, g1)[0]) - rb - gripper.radius,
             float(_point_segment(nb[None], h0, h1)[0]) - rb - r,
         ]
-        if min(abs(g) for g in gaps) < 1e-4:
+        if min(abs(g - CORRIDOR_MARGIN) for g in gaps) < 1e-4:
             continue  # too near the boundary for the reference's accuracy
         compared += 1
-        expected = min(gaps) > 0
+        expected = min(gaps) > CORRIDOR_MARGIN
         free_count += expected
         assert corridors.free(cand) == expected, (cand.direction, gaps)
     assert compared > 200 and 0 < free_count < compared  # both outcomes were exercised
+
+
+def _line_under_branch(gap: float):
+    """(context, candidate, closed-form gap [m]): a fruit approached along +x under a hard
+    branch (a capsule across the line, parallel to y) whose surface is ``gap`` above the
+    held sphere's swept capsule (the branch's axis over the middle of the sweep)."""
+    from types import SimpleNamespace
+
+    from planning.picking.grasps import frame_from_axes
+
+    c, r, rb = np.array([0.6, 0.0, 0.4]), 0.04, 0.015
+    a = np.array([1.0, 0.0, 0.0])
+    z_branch = c[2] + r + rb + gap
+    doc = {
+        "obstacles": [
+            {
+                "name": "branch0",
+                "type": "capsule",
+                "radius": rb,
+                "from": [c[0] - 0.05, -0.2, z_branch],
+                "to": [c[0] - 0.05, 0.2, z_branch],
+            },
+        ],  # fmt: skip
+        "fruits": [{"id": "a", "kind": "apple", "center": c.tolist(), "radius": r}],
+    }
+    scene = scene_from_dict(doc)
+    gripper = Gripper()
+    context = PickContext(ARM, scene, gripper)
+    p_BT = c - (r + gripper.surface_offset) * a - gripper.reach * a
+    X_BT = frame_from_axes(a, np.array([0.0, 1.0, 0.0]), p_BT)
+    X_pre = X_BT.copy()
+    X_pre[:3, 3] = p_BT - 0.1 * a
+    # the reference: the held sphere's centre sweeps c - 0.1 a -> c (radius r), the
+    # gripper body (radius 0.035 < r) on the same axis behind it
+    z_held = gripper.held_fruit(r)["center"][2]
+    h0, h1 = X_pre[:3, 3] + z_held * a, X_BT[:3, 3] + z_held * a
+    b0, b1 = np.array(doc["obstacles"][0]["from"]), np.array(doc["obstacles"][0]["to"])
+    closed = _segment_segment(h0, h1, b0, b1) - rb - r
+    return context, SimpleNamespace(X_BT=X_BT, X_BT_pre=X_pre), closed
+
+
+@pytest.mark.parametrize("gap", [0.0005, 0.0015, 0.0025, 0.005])
+def test_corridor_keeps_its_margin_from_a_branch(gap):
+    """A line whose held-fruit sweep passes a hard branch closer than CORRIDOR_MARGIN (2 mm)
+    is refused, a line farther from it is free (the gap measured in closed form); without
+    the margin the 0.5 and 1.5 mm lines were free (bench orchard seed 11 apple11: the lines
+    the dense search kept grazed branch7, and the certified approach of each then failed on
+    it; with the margin a line clear of it is kept and the fruit is planned)."""
+    context, cand, closed = _line_under_branch(gap)
+    assert abs(closed - gap) < 1e-6  # the scene is what the reference says
+    assert Corridors(context, "a").free(cand) == (closed > CORRIDOR_MARGIN)
+    assert Corridors(context, "a", margin=0.0).free(cand)
 
 
 def _near_fruit(seed: int, fruit_id: str, radius: float):

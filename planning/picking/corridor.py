@@ -23,6 +23,11 @@ import numpy as np
 
 from planning.collision.exact import obstacle_object
 from planning.collision.soft import eroded
+from planning.picking.checking import MIN_CLEARANCE
+
+#: Clearance [m] a free corridor keeps from every body: twice the least clearance of a grasp
+#: (the certified approach line needs its chord margin on top of that).
+CORRIDOR_MARGIN = 2 * MIN_CLEARANCE
 
 
 def _capsule(a: np.ndarray, b: np.ndarray, radius: float) -> tuple:
@@ -45,11 +50,17 @@ class Corridors:
     Args:
         context: the pick context (scene, gripper, picked fruits).
         fruit_id: the target fruit (ignored, with the fruits already picked).
+        margin: clearance [m] the swept volume must keep from every body (its capsules are
+            inflated by it): the grasp must keep
+            :data:`planning.picking.checking.MIN_CLEARANCE` from everything but the target, so
+            a line that passes a branch closer than that is refused here, before it takes
+            one of the dense search's few IK slots.
     """
 
-    def __init__(self, context, fruit_id: str):
+    def __init__(self, context, fruit_id: str, *, margin: float = CORRIDOR_MARGIN):
         from planning.collision.soft import _allowed
 
+        self.margin = float(margin)
         skip = set(context.target_ignores(fruit_id))
         prims = [
             eroded(p) if p.soft else p
@@ -78,7 +89,7 @@ class Corridors:
             sweeps.append((p0 + z_held * z, p1 + z_held * z, r_held))
         request = fcl.CollisionRequest()
         for a, b, r in sweeps:
-            obj, centre, reach = _capsule(a, b, r)
+            obj, centre, reach = _capsule(a, b, r + self.margin)
             near = np.flatnonzero(
                 np.linalg.norm(self._centres - centre, axis=1) < self._radii + reach
             )
