@@ -24,7 +24,8 @@ MIN_DEPTH = 1e-6
 
 
 def _fcl_body(entry: dict):
-    """(fcl geometry, X_TG its pose in the TCP frame (4, 4), bounding radius [m])."""
+    """(fcl geometry, X_TG its pose in the TCP frame (4, 4), its axis end points in T (2, 3)
+    (a sphere's centre twice), its radius [m])."""
     import fcl
 
     from arm.transforms import frame_along
@@ -34,10 +35,27 @@ def _fcl_body(entry: dict):
         length = float(np.linalg.norm(b - a))
         X = frame_along(a, b)
         X[:3, 3] = (a + b) / 2
-        return fcl.Capsule(float(entry["radius"]), length), X, length / 2 + entry["radius"]
+        return fcl.Capsule(float(entry["radius"]), length), X, np.array([a, b]), entry["radius"]
     X = np.eye(4)
     X[:3, 3] = entry["center"]
-    return fcl.Sphere(float(entry["radius"])), X, float(entry["radius"])
+    c = np.asarray(entry["center"], float)
+    return fcl.Sphere(float(entry["radius"])), X, np.array([c, c]), float(entry["radius"])
+
+
+def _near(X_BT: np.ndarray, ends_T: np.ndarray, radius: float, centres, radii) -> np.ndarray:
+    """(N, M) bool: the attached body (axis ``ends_T`` (2, 3) in T, ``radius`` [m]) at each
+    TCP pose X_BT (N, 4, 4) can reach each soft body's bounding sphere (``centres`` (M, 3),
+    ``radii`` (M,)): the distance from the sphere's centre to the body's axis segment is
+    under the two radii (a body apart from that test cannot touch the soft one)."""
+    a = X_BT[:, :3, :3] @ ends_T[0] + X_BT[:, :3, 3]  # (N, 3)
+    b = X_BT[:, :3, :3] @ ends_T[1] + X_BT[:, :3, 3]
+    ab = b - a
+    L2 = np.einsum("ij,ij->i", ab, ab)
+    rel = centres[None, :, :] - a[:, None, :]  # (N, M, 3)
+    s = np.einsum("nmk,nk->nm", rel, ab) / np.where(L2 > 0, L2, 1.0)[:, None]
+    s = np.clip(s, 0.0, 1.0)
+    d = np.linalg.norm(rel - s[:, :, None] * ab[:, None, :], axis=2)
+    return d < radii[None, :] + radius
 
 
 def tcp_speeds(arm, Q: np.ndarray, QD: np.ndarray) -> np.ndarray:
@@ -69,16 +87,35 @@ def stage_contacts(context, stage) -> list[dict]:
     speed = tcp_speeds(context.arm, samples.q, samples.qd)
     centres = np.array([p.center for p in soft])
     radii = np.array([p.bounding_radius() for p in soft])
-    objects = [obstacle_object(p) for p in soft]
+    # only the soft bodies whose bounding spheres meet the box every attached body stays in
+    # over the stage (a stage's motion is short: a handful of the canopy's bodies)
+    ends = np.concatenate(
+        [np.einsum("nij,kj->nki", X_BT[:, :3, :3], e) + X_BT[:, None, :3, 3] for *_, e, _ in bodies]
+    )
+    reach = max(r for *_, r in bodies)
+    lo, hi = ends.reshape(-1, 3).min(axis=0) - reach, ends.reshape(-1, 3).max(axis=0) + reach
+    keep = np.flatnonzero(
+        np.all((centres + radii[:, None] > lo) & (centres - radii[:, None] < hi), axis=1)
+    )
+    if not keep.size:
+        return []
+    soft = [soft[k] for k in keep]
+    centres, radii = centres[keep], radii[keep]
+    objects: dict[int, object] = {}  # built at first need: most soft bodies are never near
     request = fcl.DistanceRequest(enable_signed_distance=True)
     deepest: dict[int, tuple[float, str, int]] = {}
     fastest: dict[int, float] = {}
-    for i, X in enumerate(X_BT):
-        for (geometry, X_TG, reach), name in zip(bodies, names, strict=True):
-            X_BG = X @ X_TG
-            near = np.flatnonzero(np.linalg.norm(centres - X_BG[:3, 3], axis=1) < radii + reach)
+    # the exact distances only where a body's axis comes within reach of a soft one (a
+    # bounding-sphere test per sample, as before, let most samples of the long gripper
+    # capsule through to python-fcl)
+    masks = [_near(X_BT, ends, r, centres, radii) for _, _, ends, r in bodies]
+    for i in np.flatnonzero(np.any(np.hstack(masks), axis=1)):
+        X = X_BT[i]
+        for (geometry, X_TG, _, _), name, mask in zip(bodies, names, masks, strict=True):
+            near = np.flatnonzero(mask[i])
             if not near.size:
                 continue
+            X_BG = X @ X_TG
             body = fcl.CollisionObject(
                 geometry,
                 fcl.Transform(
@@ -87,6 +124,8 @@ def stage_contacts(context, stage) -> list[dict]:
             )
             for o in near:
                 result = fcl.DistanceResult()
+                if o not in objects:
+                    objects[o] = obstacle_object(soft[o])
                 depth = -float(fcl.distance(body, objects[o], request, result))
                 if depth <= MIN_DEPTH:
                     continue
