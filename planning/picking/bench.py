@@ -175,6 +175,27 @@ def stage_times(fruit_plan) -> dict[str, float]:
     return out
 
 
+#: The stages that swing between the canopy and the bin.
+SWING_STAGES = ("transit", "place")
+
+
+def swing_floor(fruit_plan, limits) -> float:
+    """Least possible arm time [s] of a planned fruit's transit and place: for each, the
+    slowest joint's time-optimal rest-to-rest move between its ends at the arm's full
+    ``limits`` (:func:`planning.picking.floor.motion_floor`, no jerk limit), whatever the
+    path; a transit joined at speed into the approach still has to cover the same joint
+    distances, so the floor bounds it too up to the junction speed."""
+    from planning.picking.floor import motion_floor
+
+    return float(
+        sum(
+            motion_floor(s.trajectory.q_start, s.trajectory.q_end, limits, jerk=False)
+            for s in fruit_plan.segments
+            if s.name in SWING_STAGES
+        )
+    )
+
+
 def reach_checker(context, radius: float | None = None):
     """The checker of *reachable*: gripper and a held-fruit sphere of ``radius`` [m] (None:
     the largest fruit's) attached, every fruit and every soft body allowed."""
@@ -311,6 +332,7 @@ def run_orchard_bench(options: BenchOptions, png: str | None = None) -> dict:
     rows, per_scene, records = [], [], []
     all_plan_ms, all_arm_s = [], []
     by_stage: dict[str, list[float]] = {}
+    swing_floors: list[float] = []
     totals = dict(
         fruits=0,
         pickable=0,
@@ -369,6 +391,7 @@ def run_orchard_bench(options: BenchOptions, png: str | None = None) -> dict:
             if f.status == "planned":
                 for name, duration in stage_times(f).items():
                     by_stage.setdefault(name, []).append(duration)
+                swing_floors.append(swing_floor(f, arm.limits))
         missed = [
             {"id": f.fruit.id, "status": f.status, "reason": f.reason}
             for f in plan.fruits
@@ -480,6 +503,13 @@ def run_orchard_bench(options: BenchOptions, png: str | None = None) -> dict:
     breakdown = "arm time per stage (mean per planned fruit / median when present): " + ", ".join(
         f"{name} {st['mean_per_fruit_s']:.2f}/{st['median_s']:.2f} s" for name, st in stages.items()
     )
+    swing = sum(stages[n]["mean_per_fruit_s"] for n in SWING_STAGES if n in stages)
+    floor = float(np.mean(swing_floors)) if swing_floors else float("nan")
+    breakdown += (
+        f"; transit + place {swing:.2f} s, their floor {floor:.2f} s (each the slowest "
+        f"joint's rest-to-rest time between its ends at the full limits): with both at "
+        f"their floor a pick would still take {floor + (arm_per_fruit or 0.0) - swing:.2f} s"
+    )
     table = "\n".join(
         [
             format_table(headers, rows),
@@ -505,6 +535,7 @@ def run_orchard_bench(options: BenchOptions, png: str | None = None) -> dict:
         "arm_s_per_planned_fruit": arm_per_fruit,
         "arm_s_per_fruit_median": median(all_arm_s) if all_arm_s else None,
         "arm_s_by_stage": stages,
+        "swing_floor_s_per_planned_fruit": float(np.mean(swing_floors)) if swing_floors else None,
         "totals": totals,
         "categories": categories,
         "scenes": per_scene,
