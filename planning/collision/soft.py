@@ -62,6 +62,28 @@ def eroded(p: Primitive) -> Primitive:
     return Primitive(**fields)
 
 
+#: Scenes whose eroded primitives are kept (:func:`eroded_primitives`), most recent last.
+_ERODED: dict[int, tuple[Scene, tuple, list[Primitive]]] = {}
+_ERODED_SCENES = 4
+
+
+def eroded_primitives(scene: Scene) -> list[Primitive]:
+    """:func:`eroded` of every primitive of ``scene``, computed once per scene object (every
+    pick builds soft checkers of its own over the same scene; eroding a canopy's hundreds
+    of leaves took about as long as building the checker). The planner leaves a picked
+    fruit out through ``allowed``; a scene whose lists were replaced or resized since is
+    eroded again."""
+    mark = tuple((id(x), len(x)) for x in (scene.obstacles, scene.fruits))
+    hit = _ERODED.get(id(scene))
+    if hit is not None and hit[0] is scene and hit[1] == mark:
+        return hit[2]
+    prims = [eroded(p) for p in scene.primitives()]
+    if len(_ERODED) >= _ERODED_SCENES:
+        _ERODED.pop(next(iter(_ERODED)))
+    _ERODED[id(scene)] = (scene, mark, prims)  # the scene is kept alive: its id stays its own
+    return prims
+
+
 def shrinks(half: np.ndarray, d: float) -> np.ndarray:
     """How much [m] each of a box's half extents ``half`` (k,) (or a cylinder's radius and
     half length) may shrink so that the body stays inside the shrunk one dilated by ``d``
@@ -124,7 +146,7 @@ class SoftContactChecker:
     def tool(self) -> CollisionChecker:
         """Every body against the hard and the eroded soft bodies."""
         s = self.scene
-        tool_scene = Scene([eroded(p) for p in s.primitives()], [], s.home, None, s.name)
+        tool_scene = Scene(list(eroded_primitives(s)), [], s.home, None, s.name)
         known = set(tool_scene.names())
         return CollisionChecker(
             self.arm,
