@@ -796,15 +796,23 @@ def time_shortened(context: PickContext, checker, path: np.ndarray) -> TransitRe
 SAMPLED_CLEARANCE = 1e-3
 
 
+#: End conditions of the splines a transit with corners is timed along: clamped (zero path
+#: tangent at the ends), not-a-knot and natural (zero curvature at the ends: the spline
+#: leaves the first corner straighter, so toppra keeps more speed through it). With natural
+#: added, bench orchard seeds 2, 3, 5 and 8 planned the same fruits in 4.716, 4.283, 3.841
+#: and 4.961 s of arm time per fruit (4.754, 4.285, 3.841 and 4.974 s without it).
+CORNER_ENDS = ("clamped", "not-a-knot", "natural")
+
+
 def time_path(context: PickContext, checker, path: np.ndarray) -> TransitResult:
     """Time a certified joint path with toppra and check the result.
 
-    A path with corners is timed along two splines (clamped and not-a-knot ends); the
-    faster one that passes the verifier and the collision certificate is kept, else the
-    fastest fallback that passes (:func:`planning.picking.checking.check_motion`).
+    A path with corners is timed along three splines (:data:`CORNER_ENDS`); the fastest
+    one that passes the verifier and the collision certificate is kept, else the fastest
+    fallback that passes (:func:`planning.picking.checking.check_motion`).
     """
     path = np.asarray(path)
-    bc_types = ("clamped", "not-a-knot") if path.shape[0] > 2 else ("clamped",)
+    bc_types = CORNER_ENDS if path.shape[0] > 2 else ("clamped",)
     trajs = [timing.transit_trajectory(path, context.limits, bc_type=bc) for bc in bc_types]
     check = check_motion(
         context,
