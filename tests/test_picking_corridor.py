@@ -139,11 +139,11 @@ def _line_under_branch(gap: float):
     return context, SimpleNamespace(X_BT=X_BT, X_BT_pre=X_pre), closed
 
 
-@pytest.mark.parametrize("gap", [0.0005, 0.0015, 0.0025, 0.005])
+@pytest.mark.parametrize("gap", [0.0005, 0.0009, 0.0011, 0.0015, 0.005])
 def test_corridor_keeps_its_margin_from_a_branch(gap):
-    """A line whose held-fruit sweep passes a hard branch closer than CORRIDOR_MARGIN (2 mm)
+    """A line whose held-fruit sweep passes a hard branch closer than CORRIDOR_MARGIN (1 mm)
     is refused, a line farther from it is free (the gap measured in closed form); without
-    the margin the 0.5 and 1.5 mm lines were free (bench orchard seed 11 apple11: the lines
+    the margin the 0.5 mm line was free (bench orchard seed 11 apple11: the lines
     the dense search kept grazed branch7, and the certified approach of each then failed on
     it; with the margin a line clear of it is kept and the fruit is planned)."""
     context, cand, closed = _line_under_branch(gap)

@@ -25,9 +25,11 @@ from planning.collision.exact import obstacle_object
 from planning.collision.soft import eroded
 from planning.picking.checking import MIN_CLEARANCE
 
-#: Clearance [m] a free corridor keeps from every body: twice the least clearance of a grasp
-#: (the certified approach line needs its chord margin on top of that).
-CORRIDOR_MARGIN = 2 * MIN_CLEARANCE
+#: Clearance [m] a free corridor keeps from every body: the least clearance of a grasp. Not
+#: more: a fruit resting on a branch is held as a sphere that keeps MIN_CLEARANCE plus
+#: :data:`planning.picking.resting.DEFICIT_MARGIN` from it on the far side, so a 2 mm margin
+#: refused every line to such fruit (bench orchard seed 1 apple10 and seed 8 apple11 lost).
+CORRIDOR_MARGIN = MIN_CLEARANCE
 
 
 def _capsule(a: np.ndarray, b: np.ndarray, radius: float) -> tuple:
