@@ -12,7 +12,7 @@ grasp, detach, retreat, place, release. Failures are values with a DESIGN.md sta
 
 from planning.picking.gripper import GRAPE_CUTTER, Gripper
 from planning.picking.options import PickOptions, SequenceOptions
-from planning.picking.pick import PickResult, plan_pick
+from planning.picking.pick import PickResult
 from planning.picking.planner import plan_fruits
 from planning.picking.session import FruitPlan, PickPlan, plan_picks
 from planning.picking.stage import PickState, StageResult
@@ -30,6 +30,5 @@ __all__ = [
     "SequenceOptions",
     "StageResult",
     "plan_fruits",
-    "plan_pick",
     "plan_picks",
 ]

@@ -1,11 +1,6 @@
-"""Access to the planners of :mod:`planning` (plan_motion, cartesian_path), with fallbacks.
-
-When ``planning.plan_motion`` / ``planning.cartesian_path`` are available they are used. If
-they are not (an older checkout), small fallbacks keep the picking pipeline working: a
-straight joint segment to the nearest certifiable goal for transits, and IK stepping along
-the TCP line (nearest solution at each step) for Cartesian stages, each certified with the
-checker's ``certify_path``.
-"""
+"""The picking stages' access to the planners of :mod:`planning`: joint-space transits
+(:func:`planning.motion.plan_motion`) and certified TCP lines
+(:func:`planning.cartesian.cartesian_path`), as :class:`Motion` results."""
 
 from __future__ import annotations
 
@@ -44,10 +39,8 @@ def transit_path(
     same path whatever the load); ``time_cap``: its wall-clock safety cap [s].
     ``planner``: a :class:`planning.motion.PlannerOptions` planner name (None: its default).
     """
-    try:
-        from planning.motion import PlannerOptions, plan_motion
-    except ImportError:
-        return _straight_transit(checker, q_from, goal)
+    from planning.motion import PlannerOptions, plan_motion
+
     options = PlannerOptions(timeout=time_cap, max_iterations=iterations)
     if planner is not None:
         options = PlannerOptions(timeout=time_cap, max_iterations=iterations, planner=planner)
@@ -58,53 +51,11 @@ def transit_path(
 
 def line_path(checker, q_from: np.ndarray, X_BT_goal: np.ndarray, *, step: float) -> Motion:
     """Joint waypoints moving the TCP on the straight line to ``X_BT_goal`` (4x4)."""
-    try:
-        from planning.cartesian import cartesian_path
-    except ImportError:
-        return _stepped_line(checker, q_from, X_BT_goal, step)
+    from planning.cartesian import cartesian_path
+
     plan = cartesian_path(checker, q_from, X_BT_goal, step=step)
     if plan.status == "no_solution" and "joint jump" in plan.reason:
         # near a wrist singularity a TCP step needs a large joint step: finer steps keep the
         # IK on its branch (the joint-step bound of the line follower holds per waypoint)
         plan = cartesian_path(checker, q_from, X_BT_goal, step=step / 4)
     return Motion(plan.status, plan.reason, None if plan.path is None else np.asarray(plan.path))
-
-
-def _straight_transit(checker, q_from, goal) -> Motion:
-    goals = np.atleast_2d(np.asarray(goal, dtype=float))
-    if checker.in_collision(q_from):
-        return Motion("start_in_collision", f"start touches {checker.colliding_pairs(q_from)[:1]}")
-    order = np.argsort(np.linalg.norm(goals - q_from, axis=1))
-    reason = "no goal"
-    for k in order:
-        path = np.vstack([q_from, goals[k]])
-        cert = checker.certify_path(path)
-        if cert.ok:
-            return Motion("ok", "", path)
-        reason = cert.reason
-    return Motion("no_solution", f"straight transit blocked: {reason}")
-
-
-def _stepped_line(checker, q_from, X_goal, step) -> Motion:
-    from arm.ik import ik
-
-    arm = checker.arm
-    X0 = arm.fk(q_from)
-    p0, p1 = X0[:3, 3], X_goal[:3, 3]
-    n = max(2, int(np.ceil(np.linalg.norm(p1 - p0) / step)) + 1)
-    path = [np.asarray(q_from, dtype=float)]
-    for s in np.linspace(0.0, 1.0, n)[1:]:
-        X = X_goal.copy()
-        X[:3, 3] = p0 + s * (p1 - p0)
-        result = ik(arm, X, path[-1])
-        if not result.ok:
-            return Motion("no_solution", f"no IK at {s:.0%} of the line: {result.reason}")
-        q = result.solutions[0]
-        if np.max(np.abs(q - path[-1])) > 0.3:
-            return Motion("no_solution", f"IK branch jump at {s:.0%} of the line")
-        path.append(q)
-    path = np.array(path)
-    cert = checker.certify_path(path)
-    if not cert.ok:
-        return Motion("no_solution", cert.reason)
-    return Motion("ok", "", path)

@@ -49,7 +49,6 @@ class PickOptions:
         velocity_scale: fraction of the joint velocity limits used for planning (the plan is
             verified against the full limits; the margin absorbs resampling).
         acceleration_scale: the same for accelerations.
-        max_ik_goals: most pre-grasp IK solutions handed to the transit planner as a goal set.
         min_confidence: fruits whose detection confidence is below this are rejected.
         min_maturity: fruits whose maturity is below this are rejected (None: no filter).
         transit_iterations: work budget of one transit planning query: search iterations of
@@ -86,7 +85,6 @@ class PickOptions:
     cartesian_step: float = 0.01
     velocity_scale: float = 0.95
     acceleration_scale: float = 0.95
-    max_ik_goals: int = 4
     min_confidence: float = 0.5
     min_maturity: float | None = None
     transit_iterations: int = TRANSIT_ITERATIONS
@@ -121,8 +119,7 @@ class PickOptions:
                 raise InvalidInput(f"options.{name}", value, "a distance >= 0 [m]")
         if not 0 <= self.cone_half_angle < np.pi / 2:
             raise InvalidInput("options.cone_half_angle", self.cone_half_angle, "in [0, pi/2) rad")
-        for name in ("n_directions", "n_rolls", "max_ik_goals", "transit_iterations",
-                     "retry_iterations"):  # fmt: skip
+        for name in ("n_directions", "n_rolls", "transit_iterations", "retry_iterations"):
             if int(getattr(self, name)) < 1:
                 raise InvalidInput(f"options.{name}", getattr(self, name), "an integer >= 1")
         for name in ("wide_directions", "wide_rolls", "blocked_directions", "blocked_rolls"):
@@ -149,13 +146,11 @@ class SequenceOptions:
         two_opt_rounds: most improvement rounds of 2-opt on the nearest-neighbour tour.
         defer_occluded: a fruit whose every approach is blocked only by fruits still to be
             picked is retried after those are picked.
-        return_home: end the run with a transit back to the start configuration.
     """
 
     drop_every: int = 1
     two_opt_rounds: int = 50
     defer_occluded: bool = True
-    return_home: bool = False
 
     def __post_init__(self) -> None:
         if int(self.drop_every) < 1:

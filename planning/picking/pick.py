@@ -1,16 +1,16 @@
 """One pick as a sequence of named stages, and its result.
 
-:func:`pick_stages` builds the stages for one fruit; :func:`plan_pick` runs them in planning
-order, stops at the first failure and returns a :class:`PickResult` whose status and reason
-are the failing stage's (prefixed with the stage name), or ``planned`` with the timed
-segments in execution order. Two join stages re-time the transit and the approach, and the
+:func:`pick_stages` builds the stages for one fruit; the session
+(:func:`planning.picking.session.plan_picks`) runs them in planning order with
+:func:`run_stage`, backtracking over grasp options, and returns a :class:`PickResult` whose
+status and reason are the failing stage's (prefixed with the stage name), or ``planned`` with
+the timed segments in execution order. Two join stages re-time the transit and the approach, and the
 detach (or retreat) and the place, to meet at speed where that is faster and passes every check.
 """
 
 from __future__ import annotations
 
 import logging
-import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -138,32 +138,6 @@ def run_stage(stage, context: PickContext, state: PickState) -> StageResult:
         result = StageResult(stage.name, FAILED, f"{type(error).__name__}: {error}")
     state.done[result.name] = result
     return result
-
-
-def plan_pick(
-    context: PickContext, fruit, q_start: np.ndarray, *, drop_goal: np.ndarray | None
-) -> PickResult:
-    """Plan every stage of picking ``fruit`` from ``q_start`` [rad] (6,).
-
-    Never raises for a planning failure: an unexpected error inside a stage becomes status
-    ``failed`` with the error as the reason, so one bad fruit never stops the others.
-    """
-    start = time.perf_counter()
-    state = PickState(q_start=np.asarray(q_start, dtype=float), fruit_id=fruit.id)
-    results: list[StageResult] = []
-    for stage in pick_stages(context, fruit, drop_goal=drop_goal):
-        result = run_stage(stage, context, state)
-        results.append(result)
-        if not result.ok:
-            return PickResult(
-                fruit,
-                result.status,
-                f"{stage.name}: {result.reason}",
-                results,
-                time.perf_counter() - start,
-            )
-    pick = PickResult(fruit, PLANNED, "", results, time.perf_counter() - start, state.q)
-    return finished(context, pick)
 
 
 def finished(context: PickContext, pick: PickResult) -> PickResult:
