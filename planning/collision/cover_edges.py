@@ -132,12 +132,18 @@ def item_distances(q, m, mask, idx, cnt, core, cap_b, cap_p, tight_b, tight_p, d
     for b in range(cov.b_first.shape[0] - 1):
         if not mask[b]:
             continue
+        if K.body_far(W, m, b, cap_b[b]):
+            d_body[b] = cap_b[b]
+            continue
         best = K.body_obstacles(W, P, m, b, cap_b[b], tight_b[b])[0]
         if best <= 0.0:
             return False
         d_body[b] = best
     for k in range(cnt):
         p = idx[k]
+        if not core[p] and K.pair_far(W, cov, m.pairs, p, cap_p[k]):
+            d_pair[k] = cap_p[k]
+            continue
         d = K.pair_clearance(q, m, p, W, P, cap_p[k], cap_p[k], tight_p[k], core[p])
         if d <= 0.0:
             return False

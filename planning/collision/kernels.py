@@ -227,7 +227,8 @@ def _place(W, P, joint, local, s):
 
 @nb.njit(cache=True, _nrt=False)
 def world_spheres(q, C, cov, W, P):
-    """Coarse and bounding sphere centres in B (W rows >= coarse0) at q (chain constants C);
+    """Coarse and bounding sphere centres and capsule ends in B (W rows >= coarse0) at q
+    (chain constants C);
     fine spheres are placed on demand by :func:`_fine`."""
     prefix_frames(q, C, P)
     joint, local = cov.joint, cov.local
@@ -238,9 +239,12 @@ def world_spheres(q, C, cov, W, P):
 
 @nb.njit(cache=True, _nrt=False)
 def place_body(W, P, cov, b):
-    """Place body b's bounding and coarse spheres at the frames P (fine ones on demand)."""
+    """Place body b's bounding sphere, capsule and coarse spheres at the frames P (fine ones
+    on demand)."""
     joint, local, coarse0 = cov.joint, cov.local, cov.coarse0
     _place(W, P, joint, local, cov.bound0 + b)
+    _place(W, P, joint, local, cov.cap0 + 2 * b)
+    _place(W, P, joint, local, cov.cap0 + 2 * b + 1)
     for c in range(cov.b_first[b], cov.b_first[b + 1]):
         _place(W, P, joint, local, coarse0 + c)
         W[coarse0 + c, 4] = 0.0
@@ -284,6 +288,35 @@ def _apart(W, i, j, best):
 
 
 @nb.njit(cache=True, inline="always")
+def _cap_point(W, s, x, y, z):
+    """Distance [m] from the point (x, y, z) to the segment from row s to row s + 1 of W
+    (a body's capsule axis; at the clamped foot of the perpendicular, so exact up to
+    rounding)."""
+    ux = W[s + 1, 0] - W[s, 0]
+    uy = W[s + 1, 1] - W[s, 1]
+    uz = W[s + 1, 2] - W[s, 2]
+    px = x - W[s, 0]
+    py = y - W[s, 1]
+    pz = z - W[s, 2]
+    uu = ux * ux + uy * uy + uz * uz
+    t = 0.0
+    if uu > 0.0:
+        t = min(max((px * ux + py * uy + pz * uz) / uu, 0.0), 1.0)
+    dx = px - t * ux
+    dy = py - t * uy
+    dz = pz - t * uz
+    return math.sqrt(dx * dx + dy * dy + dz * dz)
+
+
+@nb.njit(cache=True, inline="always")
+def _cap_far(W, cap0, b, k, best):
+    """True when body b's capsule is certainly at least ``best`` from sphere row k of W
+    (1e-12 m below the computed distance: rounding cannot make the test pass wrongly)."""
+    s = cap0 + 2 * b
+    return _cap_point(W, s, W[k, 0], W[k, 1], W[k, 2]) - W[s, 3] - W[k, 3] - 1e-12 >= best
+
+
+@nb.njit(cache=True, inline="always")
 def _far(W, k, o, kind, centre, radius, best):
     """True when bounding sphere k is certainly at least ``best`` from obstacle o (centre test)."""
     if kind[o] == HALFSPACE:
@@ -301,6 +334,30 @@ def _far_pair(W, ka, kb, best):
     dy = W[ka, 1] - W[kb, 1]
     dz = W[ka, 2] - W[kb, 2]
     return math.sqrt(dx * dx + dy * dy + dz * dz) - W[ka, 3] - W[kb, 3] >= best
+
+
+@nb.njit(cache=True, inline="always")
+def pair_far(W, cov, pairs, p, best):
+    """True when self pair p has no clearance table and its bounding spheres are certainly
+    at least ``best`` > 0 apart: :func:`pair_clearance` with that skip would return it. The
+    callers test this inline before the call, whose fixed cost (the records passed field by
+    field) was most of a state check: ~100 ns for each of the ~50 pairs a free state prunes."""
+    return not has_table(pairs, p) and _apart(
+        W, cov.bound0 + pairs[p, 0], cov.bound0 + pairs[p, 1], best
+    )
+
+
+@nb.njit(cache=True, inline="always")
+def body_far(W, m, b, best):
+    """True when body b's bounding sphere is certainly at least ``best`` from every obstacle:
+    :func:`body_obstacles` capped at ``best`` would return ``best`` (tested inline, as
+    :func:`pair_far`)."""
+    obs = m.obstacles
+    k = m.covers.bound0 + b
+    for o in range(obs.kind.shape[0]):
+        if not _far(W, k, o, obs.kind, obs.centre, obs.radius, best):
+            return False
+    return True
 
 
 @nb.njit(cache=True, inline="always")
@@ -379,6 +436,8 @@ def body_pair(W, P, cov, a, b, best, tight):
     kb = cov.bound0 + b
     if _ss(W, ka, kb) >= thr:
         return best
+    if _cap_far(W, cov.cap0, a, kb, thr) or _cap_far(W, cov.cap0, b, ka, thr):
+        return best  # a long link's capsule prunes where its bounding sphere cannot
     for ca in range(b_first[a], b_first[a + 1]):
         sa = coarse0 + ca
         if _apart(W, sa, kb, thr) or _ss(W, sa, kb) >= thr:
@@ -440,9 +499,14 @@ def state_free(q, m, W, P):
     cov = m.covers
     world_spheres(q, m.bodies.C, cov, W, P)
     for b in range(cov.b_first.shape[0] - 2, -1, -1):  # distal bodies first: they meet most
-        if m.bodies.obs_mask[b] and body_obstacles(W, P, m, b, 1e-9, 0.0)[0] <= 0.0:
+        if not m.bodies.obs_mask[b] or body_far(W, m, b, 1e-9):
+            continue
+        if body_obstacles(W, P, m, b, 1e-9, 0.0)[0] <= 0.0:
             return False
-    for p in range(m.pairs.shape[0]):
+    pairs = m.pairs
+    for p in range(pairs.shape[0]):
+        if pair_far(W, cov, pairs, p, 1e-9):
+            continue
         if pair_clearance(q, m, p, W, P, 1e-9, 1e-9, 0.0, False) <= 0.0:
             return False
     return True

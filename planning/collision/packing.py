@@ -27,11 +27,31 @@ def enclosing(spheres: np.ndarray) -> list[float]:
     return [*centre, r * (1 + 1e-12) + 1e-12]
 
 
+def bounding_capsule(spheres: np.ndarray) -> list[list[float]]:
+    """A capsule containing every sphere of ``spheres`` (S, 4), as two rows (end point, radius)
+    [m]: its axis the principal axis of the centres between their extreme projections, its
+    radius the largest distance of a sphere's far side from that segment. A long link's
+    capsule is far tighter than its bounding sphere (the UR5 upper arm: ~7 cm against ~30 cm)."""
+    c = spheres[:, :3]
+    mean = c.mean(0)
+    u = np.array([1.0, 0.0, 0.0])
+    if len(c) > 1 and np.ptp(c, axis=0).max() > 0.0:
+        u = np.linalg.svd(c - mean, full_matrices=False)[2][0]
+    t = (c - mean) @ u
+    p0, p1 = mean + t.min() * u, mean + t.max() * u
+    seg = p1 - p0
+    ss = float(seg @ seg)
+    s = np.clip((c - p0) @ seg / ss, 0.0, 1.0) if ss > 0.0 else np.zeros(len(c))
+    r = float(np.max(np.linalg.norm(c - (p0 + s[:, None] * seg), axis=1) + spheres[:, 3]))
+    r = r * (1 + 1e-12) + 1e-12
+    return [[*p0, r], [*p1, r]]
+
+
 def pack_covers(bodies: list[RobotBody], coarse_cell: float = COARSE_CELL) -> Covers:
     """The :class:`Covers` of ``bodies`` (arm and attached, spheres in their prefix frames):
     each body's fine spheres grouped by a grid of ``coarse_cell`` [m] under coarse spheres,
-    plus one bounding sphere per body."""
-    fine, coarse, bound, f_joint, c_joint = [], [], [], [], []
+    plus one bounding sphere and one bounding capsule (two end rows) per body."""
+    fine, coarse, bound, caps, f_joint, c_joint = [], [], [], [], [], []
     c_first, b_first = [0], [0]
     for body in bodies:
         sp = body.spheres
@@ -45,19 +65,22 @@ def pack_covers(bodies: list[RobotBody], coarse_cell: float = COARSE_CELL) -> Co
             c_first.append(c_first[-1] + len(members))
         b_first.append(len(coarse))
         bound.append(enclosing(sp))
+        caps += bounding_capsule(sp)
         f_joint += [body.joint] * len(sp)
         c_joint += [body.joint] * (b_first[-1] - b_first[-2])
     fine_arr = np.concatenate(fine) if fine else np.zeros((0, 4))
     coarse_arr = np.array(coarse).reshape(-1, 4)
     bound_arr = np.array(bound).reshape(-1, 4)
+    caps_arr = np.array(caps).reshape(-1, 4)
     joints = [b.joint for b in bodies]
     return Covers(
-        joint=np.array(f_joint + c_joint + joints, dtype=np.int64),
-        local=np.ascontiguousarray(np.concatenate([fine_arr, coarse_arr, bound_arr])),
+        joint=np.array(f_joint + c_joint + joints + [j for j in joints for _ in (0, 1)], np.int64),
+        local=np.ascontiguousarray(np.concatenate([fine_arr, coarse_arr, bound_arr, caps_arr])),
         c_first=np.array(c_first, dtype=np.int64),
         b_first=np.array(b_first, dtype=np.int64),
         coarse0=len(fine_arr),
         bound0=len(fine_arr) + len(coarse_arr),
+        cap0=len(fine_arr) + len(coarse_arr) + len(bound_arr),
     )
 
 

@@ -7,7 +7,8 @@ read by name). Its parts:
 - :class:`Covers`: the arm's (and attached bodies') cover spheres in their prefix frames.
   Spheres are stored fine, then coarse, then one bounding sphere per body; a coarse sphere
   contains its fine spheres and a bounding sphere its body's coarse spheres, so pruning by an
-  outer sphere never misses a closer inner pair.
+  outer sphere never misses a closer inner pair. Last come two rows per body, the end points
+  of a capsule containing the body's spheres (both rows carry its radius).
 - :class:`Bodies`: the chain constants and, per body, its joint, whether it is checked against
   obstacles, and its motion-bound rates.
 - :class:`Obstacles`: the scene's primitives, by :class:`ObstacleType`.
@@ -63,6 +64,8 @@ class Covers(NamedTuple):
         b_first: coarse index range of each body, shape (B+1,).
         coarse0: index in ``local`` of the first coarse sphere (coarse k is ``coarse0 + k``).
         bound0: index of the first bounding sphere (body b's is ``bound0 + b``).
+        cap0: index of the first capsule row (body b's capsule runs from row ``cap0 + 2 b``
+            to row ``cap0 + 2 b + 1``, radius in column 3 of both).
     """
 
     joint: np.ndarray
@@ -71,6 +74,7 @@ class Covers(NamedTuple):
     b_first: np.ndarray
     coarse0: int
     bound0: int
+    cap0: int
 
 
 class Bodies(NamedTuple):

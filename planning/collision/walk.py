@@ -124,6 +124,8 @@ def walk_point(q, dq, v, vp, max_step, m, over_b, over_p, W, P):
             d = over_b[b]
         else:
             cap = cap_of(step, v[b], A, S)
+            if K.body_far(W, m, b, cap):
+                continue
             d = K.body_obstacles(W, P, m, b, cap, 0.0)[0]
             if d >= cap:
                 continue
@@ -137,6 +139,8 @@ def walk_point(q, dq, v, vp, max_step, m, over_b, over_p, W, P):
             d = over_p[p]
         else:
             need = cap_of(step, vp[p], A, S)
+            if K.pair_far(W, cov, m.pairs, p, need):
+                continue
             d = K.pair_clearance(q, m, p, W, P, need, min(need, PAIR_CAP), 0.0, False)
             if d >= need:
                 continue
