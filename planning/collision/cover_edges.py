@@ -19,7 +19,7 @@ from planning.collision import walk as WK
 
 refresh(__file__, [K.__file__, WK.__file__])  # recompile when the kernels change (see _numba_cache)
 
-MARGIN = 0.04  # [m] largest displacement of an item within half its sample spacing
+MARGIN = 0.08  # [m] largest displacement of an item within half its sample spacing
 # [m] the searches of a walk stop at this bound: a walk then takes more steps (each clears at
 # most WALK_CAP / v) but each costs far less than one searching to the whole remaining
 # interval's need (up to 2 MARGIN); 600 random 1 rad edges of a bookshelf scene, same

@@ -3,8 +3,9 @@
 All distances are signed lower bounds on the exact distances (the covers contain the bodies).
 Every kernel takes the checker's :class:`planning.collision.records.CoverModel` ``m`` whole
 (covers, obstacles, pair rows; see that module) and scratch arrays ``W`` (S, 5): sphere
-centres in B and radii, column 4 flags a coarse sphere whose fine spheres are placed, and
-``P`` (dof+1, 4, 4): the prefix frames at the current configuration.
+centres in B and radii, column 4 flags a coarse sphere whose fine spheres are placed (and a
+bounding sphere whose body's coarse spheres are), and ``P`` (dof+1, 4, 4): the prefix frames at
+the current configuration.
 Pair rows (P, >= 2): bodies a, b, and optionally the pair's clearance table (column 2 its
 joint's index in q, -1 none; column 3 its cell count n; columns 4-8 a residual sphere's holder
 body, centre and radius [nm], radius -1 none; then n lower bounds [nm], see
@@ -94,6 +95,7 @@ def residual_bound(row, W, P, cov, best):
     if _to_point(W, cov.bound0 + other, cx, cy, cz, r) >= best:
         return best
     joint, local, c_first, coarse0 = cov.joint, cov.local, cov.c_first, cov.coarse0
+    _coarse(W, P, joint, local, cov.b_first, coarse0, cov.bound0, other)
     for c in range(cov.b_first[other], cov.b_first[other + 1]):
         if _to_point(W, coarse0 + c, cx, cy, cz, r) >= best:
             continue
@@ -227,14 +229,26 @@ def _place(W, P, joint, local, s):
 
 @nb.njit(cache=True, _nrt=False)
 def world_spheres(q, C, cov, W, P):
-    """Coarse and bounding sphere centres and capsule ends in B (W rows >= coarse0) at q
-    (chain constants C);
-    fine spheres are placed on demand by :func:`_fine`."""
+    """Bounding sphere centres and capsule ends in B (W rows >= bound0) at q (chain
+    constants C); a body's coarse spheres are placed on demand by :func:`_coarse` (most
+    bodies are pruned by their bounding sphere or capsule: the UR5's 299 coarse spheres cost
+    more to place than the tests), fine spheres by :func:`_fine`."""
     prefix_frames(q, C, P)
     joint, local = cov.joint, cov.local
-    for s in range(cov.coarse0, local.shape[0]):
+    for s in range(cov.bound0, local.shape[0]):
         _place(W, P, joint, local, s)
         W[s, 4] = 0.0
+
+
+@nb.njit(cache=True, _nrt=False)
+def _coarse(W, P, joint, local, b_first, coarse0, bound0, b):
+    """Place body b's coarse spheres (once per configuration: column 4 of its bounding row
+    flags them placed; each coarse row's flags its fine spheres not yet placed)."""
+    if W[bound0 + b, 4] == 0.0:
+        for c in range(b_first[b], b_first[b + 1]):
+            _place(W, P, joint, local, coarse0 + c)
+            W[coarse0 + c, 4] = 0.0
+        W[bound0 + b, 4] = 1.0
 
 
 @nb.njit(cache=True, _nrt=False)
@@ -248,6 +262,7 @@ def place_body(W, P, cov, b):
     for c in range(cov.b_first[b], cov.b_first[b + 1]):
         _place(W, P, joint, local, coarse0 + c)
         W[coarse0 + c, 4] = 0.0
+    W[cov.bound0 + b, 4] = 1.0
 
 
 @nb.njit(cache=True, _nrt=False)
@@ -263,6 +278,8 @@ def _fine(W, P, joint, local, c_first, coarse0, c):
 def place_all(q, C, cov, W, P):
     """Every sphere placed (for callers that read W directly)."""
     world_spheres(q, C, cov, W, P)
+    for b in range(cov.b_first.shape[0] - 1):
+        _coarse(W, P, cov.joint, cov.local, cov.b_first, cov.coarse0, cov.bound0, b)
     for c in range(cov.c_first.shape[0] - 1):
         _fine(W, P, cov.joint, cov.local, cov.c_first, cov.coarse0, c)
 
@@ -381,6 +398,7 @@ def body_obstacle(W, P, cov, obs, b, o, best, thr, tight):
         return best, thr
     if _sphere_obstacle(W, k, t, X_OB, prm) >= thr:
         return best, thr
+    _coarse(W, P, joint, local, cov.b_first, coarse0, cov.bound0, b)
     for c in range(cov.b_first[b], cov.b_first[b + 1]):
         if _sphere_obstacle(W, coarse0 + c, t, X_OB, prm) >= thr:
             continue
@@ -438,6 +456,8 @@ def body_pair(W, P, cov, a, b, best, tight):
         return best
     if _cap_far(W, cov.cap0, a, kb, thr) or _cap_far(W, cov.cap0, b, ka, thr):
         return best  # a long link's capsule prunes where its bounding sphere cannot
+    _coarse(W, P, joint, local, b_first, coarse0, cov.bound0, a)
+    _coarse(W, P, joint, local, b_first, coarse0, cov.bound0, b)
     for ca in range(b_first[a], b_first[a + 1]):
         sa = coarse0 + ca
         if _apart(W, sa, kb, thr) or _ss(W, sa, kb) >= thr:
