@@ -30,6 +30,7 @@ HALFSPACE = int(R.ObstacleType.HALFSPACE)
 # numba's own switch for that): reading a record's arrays or a row view would otherwise cost
 # an atomic count per access, which measured 2x on the obstacle bounds of a state check.
 TABLE0 = 9  # first bound column of a pair row (planning.collision.pair_tables.HEAD)
+DEEP = 0.02  # [m] coarse sphere pairs overlapping by more than this are searched first
 
 
 @nb.njit(cache=True, _nrt=False)
@@ -458,28 +459,35 @@ def body_pair(W, P, cov, a, b, best, tight):
         return best  # a long link's capsule prunes where its bounding sphere cannot
     _coarse(W, P, joint, local, b_first, coarse0, cov.bound0, a)
     _coarse(W, P, joint, local, b_first, coarse0, cov.bound0, b)
-    for ca in range(b_first[a], b_first[a + 1]):
-        sa = coarse0 + ca
-        if _apart(W, sa, kb, thr) or _ss(W, sa, kb) >= thr:
-            continue
-        for cb in range(b_first[b], b_first[b + 1]):
-            sb = coarse0 + cb
-            if _apart(W, sa, sb, thr) or _ss(W, sa, sb) >= thr:
+    # two passes: coarse pairs overlapping by more than DEEP first (where contact usually
+    # is: a colliding state stops there), then the others; each pair is searched once, so
+    # the bound (and, above ``tight``, its value) does not depend on the order
+    for deep in (True, False):
+        for ca in range(b_first[a], b_first[a + 1]):
+            sa = coarse0 + ca
+            if _apart(W, sa, kb, thr) or _ss(W, sa, kb) >= thr:
                 continue
-            _fine(W, P, joint, local, c_first, coarse0, ca)
-            _fine(W, P, joint, local, c_first, coarse0, cb)
-            for fa in range(c_first[ca], c_first[ca + 1]):
-                if _apart(W, fa, sb, thr) or _ss(W, fa, sb) >= thr:
+            for cb in range(b_first[b], b_first[b + 1]):
+                sb = coarse0 + cb
+                if _apart(W, sa, sb, thr):
                     continue
-                for fb in range(c_first[cb], c_first[cb + 1]):
-                    if _apart(W, fa, fb, thr):
+                dc = _ss(W, sa, sb)
+                if dc >= thr or (dc <= -DEEP) != deep:
+                    continue
+                _fine(W, P, joint, local, c_first, coarse0, ca)
+                _fine(W, P, joint, local, c_first, coarse0, cb)
+                for fa in range(c_first[ca], c_first[ca + 1]):
+                    if _apart(W, fa, sb, thr) or _ss(W, fa, sb) >= thr:
                         continue
-                    d = _ss(W, fa, fb)
-                    if d < best:
-                        best = d
-                        if best <= 0.0:
-                            return best
-                        thr = 1e-9 if best <= tight else best
+                    for fb in range(c_first[cb], c_first[cb + 1]):
+                        if _apart(W, fa, fb, thr):
+                            continue
+                        d = _ss(W, fa, fb)
+                        if d < best:
+                            best = d
+                            if best <= 0.0:
+                                return best
+                            thr = 1e-9 if best <= tight else best
     return best
 
 
