@@ -19,7 +19,7 @@ from planning.collision import walk as WK
 
 refresh(__file__, [K.__file__, WK.__file__])  # recompile when the kernels change (see _numba_cache)
 
-MARGIN = 0.04  # [m] largest displacement of an item within half its sample spacing
+MARGIN = 0.08  # [m] largest displacement of an item within half its sample spacing
 # [m] the searches of a walk stop at this bound: a walk then takes more steps (each clears at
 # most WALK_CAP / v) but each costs far less than one searching to the whole remaining
 # interval's need (up to 2 MARGIN); 600 random 1 rad edges of a bookshelf scene, same
@@ -132,12 +132,18 @@ def item_distances(q, m, mask, idx, cnt, core, cap_b, cap_p, tight_b, tight_p, d
     for b in range(cov.b_first.shape[0] - 1):
         if not mask[b]:
             continue
+        if K.body_far(W, m, b, cap_b[b]):
+            d_body[b] = cap_b[b]
+            continue
         best = K.body_obstacles(W, P, m, b, cap_b[b], tight_b[b])[0]
         if best <= 0.0:
             return False
         d_body[b] = best
     for k in range(cnt):
         p = idx[k]
+        if not core[p] and K.pair_far(W, cov, m.pairs, p, cap_p[k]):
+            d_pair[k] = cap_p[k]
+            continue
         d = K.pair_clearance(q, m, p, W, P, cap_p[k], cap_p[k], tight_p[k], core[p])
         if d <= 0.0:
             return False

@@ -3,8 +3,9 @@
 All distances are signed lower bounds on the exact distances (the covers contain the bodies).
 Every kernel takes the checker's :class:`planning.collision.records.CoverModel` ``m`` whole
 (covers, obstacles, pair rows; see that module) and scratch arrays ``W`` (S, 5): sphere
-centres in B and radii, column 4 flags a coarse sphere whose fine spheres are placed, and
-``P`` (dof+1, 4, 4): the prefix frames at the current configuration.
+centres in B and radii, column 4 flags a coarse sphere whose fine spheres are placed (and a
+bounding sphere whose body's coarse spheres are), and ``P`` (dof+1, 4, 4): the prefix frames at
+the current configuration.
 Pair rows (P, >= 2): bodies a, b, and optionally the pair's clearance table (column 2 its
 joint's index in q, -1 none; column 3 its cell count n; columns 4-8 a residual sphere's holder
 body, centre and radius [nm], radius -1 none; then n lower bounds [nm], see
@@ -29,6 +30,7 @@ HALFSPACE = int(R.ObstacleType.HALFSPACE)
 # numba's own switch for that): reading a record's arrays or a row view would otherwise cost
 # an atomic count per access, which measured 2x on the obstacle bounds of a state check.
 TABLE0 = 9  # first bound column of a pair row (planning.collision.pair_tables.HEAD)
+DEEP = 0.02  # [m] coarse sphere pairs overlapping by more than this are searched first
 
 
 @nb.njit(cache=True, _nrt=False)
@@ -94,6 +96,7 @@ def residual_bound(row, W, P, cov, best):
     if _to_point(W, cov.bound0 + other, cx, cy, cz, r) >= best:
         return best
     joint, local, c_first, coarse0 = cov.joint, cov.local, cov.c_first, cov.coarse0
+    _coarse(W, P, joint, local, cov.b_first, coarse0, cov.bound0, other)
     for c in range(cov.b_first[other], cov.b_first[other + 1]):
         if _to_point(W, coarse0 + c, cx, cy, cz, r) >= best:
             continue
@@ -227,23 +230,40 @@ def _place(W, P, joint, local, s):
 
 @nb.njit(cache=True, _nrt=False)
 def world_spheres(q, C, cov, W, P):
-    """Coarse and bounding sphere centres in B (W rows >= coarse0) at q (chain constants C);
-    fine spheres are placed on demand by :func:`_fine`."""
+    """Bounding sphere centres and capsule ends in B (W rows >= bound0) at q (chain
+    constants C); a body's coarse spheres are placed on demand by :func:`_coarse` (most
+    bodies are pruned by their bounding sphere or capsule: the UR5's 299 coarse spheres cost
+    more to place than the tests), fine spheres by :func:`_fine`."""
     prefix_frames(q, C, P)
     joint, local = cov.joint, cov.local
-    for s in range(cov.coarse0, local.shape[0]):
+    for s in range(cov.bound0, local.shape[0]):
         _place(W, P, joint, local, s)
         W[s, 4] = 0.0
 
 
 @nb.njit(cache=True, _nrt=False)
+def _coarse(W, P, joint, local, b_first, coarse0, bound0, b):
+    """Place body b's coarse spheres (once per configuration: column 4 of its bounding row
+    flags them placed; each coarse row's flags its fine spheres not yet placed)."""
+    if W[bound0 + b, 4] == 0.0:
+        for c in range(b_first[b], b_first[b + 1]):
+            _place(W, P, joint, local, coarse0 + c)
+            W[coarse0 + c, 4] = 0.0
+        W[bound0 + b, 4] = 1.0
+
+
+@nb.njit(cache=True, _nrt=False)
 def place_body(W, P, cov, b):
-    """Place body b's bounding and coarse spheres at the frames P (fine ones on demand)."""
+    """Place body b's bounding sphere, capsule and coarse spheres at the frames P (fine ones
+    on demand)."""
     joint, local, coarse0 = cov.joint, cov.local, cov.coarse0
     _place(W, P, joint, local, cov.bound0 + b)
+    _place(W, P, joint, local, cov.cap0 + 2 * b)
+    _place(W, P, joint, local, cov.cap0 + 2 * b + 1)
     for c in range(cov.b_first[b], cov.b_first[b + 1]):
         _place(W, P, joint, local, coarse0 + c)
         W[coarse0 + c, 4] = 0.0
+    W[cov.bound0 + b, 4] = 1.0
 
 
 @nb.njit(cache=True, _nrt=False)
@@ -259,6 +279,8 @@ def _fine(W, P, joint, local, c_first, coarse0, c):
 def place_all(q, C, cov, W, P):
     """Every sphere placed (for callers that read W directly)."""
     world_spheres(q, C, cov, W, P)
+    for b in range(cov.b_first.shape[0] - 1):
+        _coarse(W, P, cov.joint, cov.local, cov.b_first, cov.coarse0, cov.bound0, b)
     for c in range(cov.c_first.shape[0] - 1):
         _fine(W, P, cov.joint, cov.local, cov.c_first, cov.coarse0, c)
 
@@ -284,6 +306,35 @@ def _apart(W, i, j, best):
 
 
 @nb.njit(cache=True, inline="always")
+def _cap_point(W, s, x, y, z):
+    """Distance [m] from the point (x, y, z) to the segment from row s to row s + 1 of W
+    (a body's capsule axis; at the clamped foot of the perpendicular, so exact up to
+    rounding)."""
+    ux = W[s + 1, 0] - W[s, 0]
+    uy = W[s + 1, 1] - W[s, 1]
+    uz = W[s + 1, 2] - W[s, 2]
+    px = x - W[s, 0]
+    py = y - W[s, 1]
+    pz = z - W[s, 2]
+    uu = ux * ux + uy * uy + uz * uz
+    t = 0.0
+    if uu > 0.0:
+        t = min(max((px * ux + py * uy + pz * uz) / uu, 0.0), 1.0)
+    dx = px - t * ux
+    dy = py - t * uy
+    dz = pz - t * uz
+    return math.sqrt(dx * dx + dy * dy + dz * dz)
+
+
+@nb.njit(cache=True, inline="always")
+def _cap_far(W, cap0, b, k, best):
+    """True when body b's capsule is certainly at least ``best`` from sphere row k of W
+    (1e-12 m below the computed distance: rounding cannot make the test pass wrongly)."""
+    s = cap0 + 2 * b
+    return _cap_point(W, s, W[k, 0], W[k, 1], W[k, 2]) - W[s, 3] - W[k, 3] - 1e-12 >= best
+
+
+@nb.njit(cache=True, inline="always")
 def _far(W, k, o, kind, centre, radius, best):
     """True when bounding sphere k is certainly at least ``best`` from obstacle o (centre test)."""
     if kind[o] == HALFSPACE:
@@ -301,6 +352,30 @@ def _far_pair(W, ka, kb, best):
     dy = W[ka, 1] - W[kb, 1]
     dz = W[ka, 2] - W[kb, 2]
     return math.sqrt(dx * dx + dy * dy + dz * dz) - W[ka, 3] - W[kb, 3] >= best
+
+
+@nb.njit(cache=True, inline="always")
+def pair_far(W, cov, pairs, p, best):
+    """True when self pair p has no clearance table and its bounding spheres are certainly
+    at least ``best`` > 0 apart: :func:`pair_clearance` with that skip would return it. The
+    callers test this inline before the call, whose fixed cost (the records passed field by
+    field) was most of a state check: ~100 ns for each of the ~50 pairs a free state prunes."""
+    return not has_table(pairs, p) and _apart(
+        W, cov.bound0 + pairs[p, 0], cov.bound0 + pairs[p, 1], best
+    )
+
+
+@nb.njit(cache=True, inline="always")
+def body_far(W, m, b, best):
+    """True when body b's bounding sphere is certainly at least ``best`` from every obstacle:
+    :func:`body_obstacles` capped at ``best`` would return ``best`` (tested inline, as
+    :func:`pair_far`)."""
+    obs = m.obstacles
+    k = m.covers.bound0 + b
+    for o in range(obs.kind.shape[0]):
+        if not _far(W, k, o, obs.kind, obs.centre, obs.radius, best):
+            return False
+    return True
 
 
 @nb.njit(cache=True, inline="always")
@@ -324,6 +399,7 @@ def body_obstacle(W, P, cov, obs, b, o, best, thr, tight):
         return best, thr
     if _sphere_obstacle(W, k, t, X_OB, prm) >= thr:
         return best, thr
+    _coarse(W, P, joint, local, cov.b_first, coarse0, cov.bound0, b)
     for c in range(cov.b_first[b], cov.b_first[b + 1]):
         if _sphere_obstacle(W, coarse0 + c, t, X_OB, prm) >= thr:
             continue
@@ -379,28 +455,39 @@ def body_pair(W, P, cov, a, b, best, tight):
     kb = cov.bound0 + b
     if _ss(W, ka, kb) >= thr:
         return best
-    for ca in range(b_first[a], b_first[a + 1]):
-        sa = coarse0 + ca
-        if _apart(W, sa, kb, thr) or _ss(W, sa, kb) >= thr:
-            continue
-        for cb in range(b_first[b], b_first[b + 1]):
-            sb = coarse0 + cb
-            if _apart(W, sa, sb, thr) or _ss(W, sa, sb) >= thr:
+    if _cap_far(W, cov.cap0, a, kb, thr) or _cap_far(W, cov.cap0, b, ka, thr):
+        return best  # a long link's capsule prunes where its bounding sphere cannot
+    _coarse(W, P, joint, local, b_first, coarse0, cov.bound0, a)
+    _coarse(W, P, joint, local, b_first, coarse0, cov.bound0, b)
+    # two passes: coarse pairs overlapping by more than DEEP first (where contact usually
+    # is: a colliding state stops there), then the others; each pair is searched once, so
+    # the bound (and, above ``tight``, its value) does not depend on the order
+    for deep in (True, False):
+        for ca in range(b_first[a], b_first[a + 1]):
+            sa = coarse0 + ca
+            if _apart(W, sa, kb, thr) or _ss(W, sa, kb) >= thr:
                 continue
-            _fine(W, P, joint, local, c_first, coarse0, ca)
-            _fine(W, P, joint, local, c_first, coarse0, cb)
-            for fa in range(c_first[ca], c_first[ca + 1]):
-                if _apart(W, fa, sb, thr) or _ss(W, fa, sb) >= thr:
+            for cb in range(b_first[b], b_first[b + 1]):
+                sb = coarse0 + cb
+                if _apart(W, sa, sb, thr):
                     continue
-                for fb in range(c_first[cb], c_first[cb + 1]):
-                    if _apart(W, fa, fb, thr):
+                dc = _ss(W, sa, sb)
+                if dc >= thr or (dc <= -DEEP) != deep:
+                    continue
+                _fine(W, P, joint, local, c_first, coarse0, ca)
+                _fine(W, P, joint, local, c_first, coarse0, cb)
+                for fa in range(c_first[ca], c_first[ca + 1]):
+                    if _apart(W, fa, sb, thr) or _ss(W, fa, sb) >= thr:
                         continue
-                    d = _ss(W, fa, fb)
-                    if d < best:
-                        best = d
-                        if best <= 0.0:
-                            return best
-                        thr = 1e-9 if best <= tight else best
+                    for fb in range(c_first[cb], c_first[cb + 1]):
+                        if _apart(W, fa, fb, thr):
+                            continue
+                        d = _ss(W, fa, fb)
+                        if d < best:
+                            best = d
+                            if best <= 0.0:
+                                return best
+                            thr = 1e-9 if best <= tight else best
     return best
 
 
@@ -440,9 +527,14 @@ def state_free(q, m, W, P):
     cov = m.covers
     world_spheres(q, m.bodies.C, cov, W, P)
     for b in range(cov.b_first.shape[0] - 2, -1, -1):  # distal bodies first: they meet most
-        if m.bodies.obs_mask[b] and body_obstacles(W, P, m, b, 1e-9, 0.0)[0] <= 0.0:
+        if not m.bodies.obs_mask[b] or body_far(W, m, b, 1e-9):
+            continue
+        if body_obstacles(W, P, m, b, 1e-9, 0.0)[0] <= 0.0:
             return False
-    for p in range(m.pairs.shape[0]):
+    pairs = m.pairs
+    for p in range(pairs.shape[0]):
+        if pair_far(W, cov, pairs, p, 1e-9):
+            continue
         if pair_clearance(q, m, p, W, P, 1e-9, 1e-9, 0.0, False) <= 0.0:
             return False
     return True
