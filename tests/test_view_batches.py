@@ -1,20 +1,13 @@
-"""Batched obstacles and fruits: each instance, placed as the browser places it (scale, then
-rotation, then translation), lies on the surface the scene file describes."""
+"""The unit shapes the viewer draws (closed, facing outwards, of unit size) and the ground's
+grid lines."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy.spatial.transform import Rotation
 
 from planning.scene import scene_from_dict
-from planning.view.batches import (
-    UNIT_MESHES,
-    obstacle_batches,
-    unit_box,
-    unit_cylinder,
-    unit_sphere,
-)
+from planning.view.batches import unit_box, unit_cylinder, unit_sphere
 
 SCENE = {
     "obstacles": [
@@ -29,20 +22,6 @@ SCENE = {
     ],
     "fruits": [],
 }  # fmt: skip
-
-
-def _placed(batch, k: int) -> np.ndarray:
-    """Vertices (V, 3) in B of instance k of ``batch``."""
-    V, _ = UNIT_MESHES[batch.shape]()
-    w, x, y, z = batch.wxyzs[k]
-    R = Rotation.from_quat([x, y, z, w]).as_matrix()
-    return (V * batch.scales[k]) @ R.T + batch.positions[k]
-
-
-def _segment_distance(P: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    ab = b - a
-    u = np.clip((P - a) @ ab / (ab @ ab), 0.0, 1.0)
-    return np.linalg.norm(P - (a + u[:, None] * ab), axis=1)
 
 
 @pytest.mark.parametrize("make", [unit_box, unit_cylinder, unit_sphere])
@@ -63,38 +42,6 @@ def test_unit_shapes_are_closed_and_face_outwards(make):
     else:
         extent = [0.5, 0.5, 0.5] if make is unit_box else [1, 1, 0.5]
         np.testing.assert_allclose(np.abs(V).max(axis=0), extent, atol=1e-12)
-
-
-def test_every_obstacle_is_drawn_on_its_surface():
-    scene = scene_from_dict(SCENE)
-    batches = obstacle_batches(scene)
-    assert set(batches) == {"hard", "soft"} and list(batches["soft"]) == ["box"]
-    by_name: dict[str, list] = {}
-    for shapes in batches.values():
-        for batch in shapes.values():
-            for k, name in enumerate(batch.ids):
-                by_name.setdefault(name, []).append(_placed(batch, k))
-    assert set(by_name) == {o["name"] for o in SCENE["obstacles"]} - {"ground"}  # grid lines
-    (stone,) = by_name["stone"]
-    np.testing.assert_allclose(np.linalg.norm(stone - [0.6, -0.8, -0.2], axis=1), 0.1, atol=1e-9)
-    # capsule: a cylinder and two end spheres, every vertex 3 cm from the segment
-    a, b = np.array([1.2, 0.0, 0.5]), np.array([0.8, 0.5, 0.9])
-    assert len(by_name["branch"]) == 3
-    for V in by_name["branch"]:
-        assert np.all(_segment_distance(V, a, b) <= 0.03 + 1e-9)
-    on_surface = np.concatenate([_segment_distance(V, a, b) for V in by_name["branch"]])
-    assert np.mean(np.isclose(on_surface, 0.03, atol=1e-9)) > 0.5
-    # box corners: the rotated half extents around the centre
-    (leaf,) = by_name["leaf"]
-    R = Rotation.from_euler("xyz", [0.2, 0.1, 0.4]).as_matrix()
-    local = (leaf - [0.9, 0.3, 0.8]) @ R
-    np.testing.assert_allclose(np.abs(local).max(axis=0), [0.03, 0.02, 0.005], atol=1e-9)
-    # cylinder: radius 8 cm about its axis, 0.9 m either side of the centre along it
-    (trunk,) = by_name["trunk"]
-    R = Rotation.from_euler("xyz", [0.1, 0.2, 0.3]).as_matrix()
-    local = (trunk - [1.2, 0.0, 0.3]) @ R
-    assert np.allclose(np.linalg.norm(local[:, :2], axis=1).max(), 0.08)
-    assert np.allclose(np.abs(local[:, 2]).max(), 0.9)
 
 
 def test_ground_grid_covers_the_scene_in_its_plane():

@@ -39,6 +39,12 @@ INSTANCES = """() => { const s = window.__viserSceneTree.getState(); const out =
     if (p && p.batched_positions) out[k] = Array.from(new Float32Array(p.batched_positions.buffer,
       p.batched_positions.byteOffset, p.batched_positions.byteLength / 4)); }
   return out; }"""
+#: Vertices (V, 3) of every plain mesh node under /scene/obstacles, from the page's scene tree.
+VERTICES = """() => { const s = window.__viserSceneTree.getState(); const out = {};
+  for (const [k, v] of Object.entries(s)) { const p = v && v.message && v.message.props;
+    if (k.startsWith('/scene/obstacles/') && p && p.vertices) out[k] = Array.from(
+      new Float32Array(p.vertices.buffer, p.vertices.byteOffset, p.vertices.byteLength / 4)); }
+  return out; }"""
 POSE = """(name) => { const o = window.__viserMutable.nodeRefFromName[name];
   return o ? [...o.position.toArray(), o.quaternion.w, o.quaternion.x, o.quaternion.y,
               o.quaternion.z] : null; }"""
@@ -147,6 +153,13 @@ RENDERING = """() => { const m = window.__viserMutable, c = m.canvas;
           m.scene.environment === null, new URLSearchParams(location.search).get('websocket')]; }"""
 
 
+#: True once the page holds viser's background quad and does not draw it.
+BACKGROUND_HIDDEN = """() => { const m = window.__viserMutable; let quads = 0, drawn = 0;
+  m.scene.traverse((o) => { if (o.material === m.backgroundMaterial) { quads++;
+    if (o.visible) drawn++; } });
+  return quads === 1 && drawn === 0 && !m.backgroundMaterial.uniforms.enabled.value; }"""
+
+
 def test_page_loads_without_errors_and_draws(live):
     viewer, page, problems = live
     pixels = _canvas(page)
@@ -155,6 +168,8 @@ def test_page_loads_without_errors_and_draws(live):
     # environment map; the scene came over viser's websocket, on a port of its own
     antialias, dpr, width, height, no_environment, websocket = page.evaluate(RENDERING)
     assert antialias is False and dpr == 1 and no_environment
+    # viser's background-image quad (a full-canvas pass) is not drawn while there is no image
+    page.wait_for_function(BACKGROUND_HIDDEN, timeout=10_000)
     box = page.evaluate("() => { const r = window.__viserMutable.canvas.getBoundingClientRect();"
                         " return [r.width, r.height]; }")  # fmt: skip
     assert (width, height) == (round(box[0]), round(box[1]))
@@ -170,41 +185,45 @@ def _instances(page) -> dict[str, np.ndarray]:
     return {k: np.array(v).reshape(-1, 3) for k, v in page.evaluate(INSTANCES).items()}
 
 
-def _expected_points(o: dict) -> list[np.ndarray]:
-    """Where the scene file puts an obstacle's pieces: a capsule's ends and middle, a plane's
-    point nearest the origin, any other shape's centre."""
+def _vertices(page) -> dict[str, np.ndarray]:
+    """Vertices (V, 3) [m] of each merged obstacle mesh in the page."""
+    return {k: np.array(v).reshape(-1, 3) for k, v in page.evaluate(VERTICES).items()}
+
+
+def _expected_centre(o: dict) -> np.ndarray:
+    """Where the scene file puts an obstacle: a capsule's middle, a plane's point nearest the
+    origin, any other shape's centre."""
     if o["type"] in ("capsule", "wire"):
-        a, b = np.array(o["from"], float), np.array(o["to"], float)
-        return [a, b, (a + b) / 2]
+        return (np.array(o["from"], float) + np.array(o["to"], float)) / 2
     if o["type"] == "plane":
-        return [np.array(o["normal"], float) * o["offset"]]
-    return [np.array(o.get("center", o.get("xyz")), float)]
+        return np.array(o["normal"], float) * o["offset"]
+    return np.array(o.get("center", o.get("xyz")), float)
 
 
 def test_every_obstacle_fruit_and_link_is_drawn(live, case):
-    """Obstacles and fruits are instances of batched nodes; the viewer's instance tables map
-    each instance to an obstacle or fruit, and every one of them is drawn where the scene
-    file puts it (positions read back from the page)."""
+    """Obstacles are pieces of merged meshes and fruits instances of a batched node; the
+    viewer's tables map each piece or instance to an obstacle or fruit, and every one of them
+    is drawn where the scene file puts it (vertices and positions read back from the page; a
+    piece's vertex mean is its centre: the shapes are symmetric)."""
     viewer, page, _ = live
     _, scene, _ = case
     keys = page.evaluate(TREE)
     assert _children(keys, "/scene/obstacles") == set(viewer.obstacle_nodes)
-    instances = _instances(page)
-    drawn: dict[str, list[np.ndarray]] = {}
-    for name, batch in viewer.obstacle_batches.items():
-        assert len(instances[name]) == len(batch.ids)
-        for k, oid in enumerate(batch.ids):
-            drawn.setdefault(oid, []).append(instances[name][k])
+    vertices = _vertices(page)
+    drawn: dict[str, np.ndarray] = {}
+    for name, mesh in viewer.obstacle_meshes.items():
+        assert len(vertices[name]) == mesh.starts[-1]
+        for k, oid in enumerate(mesh.ids):
+            drawn[oid] = vertices[name][mesh.starts[k] : mesh.starts[k + 1]].mean(axis=0)
     for name, oid in viewer.plane_nodes.items():  # grid lines posed at the plane's frame
-        drawn.setdefault(oid, []).append(_pose(page, name)[:3])
+        drawn[oid] = _pose(page, name)[:3]
     assert set(drawn) == {o["name"] for o in scene["obstacles"]}
     for o in scene["obstacles"]:
-        for p in _expected_points(o):
-            gaps = [np.linalg.norm(q - p) for q in drawn[o["name"]]]
-            assert min(gaps) < 1e-5, (o["name"], p, drawn[o["name"]])
+        gap = np.linalg.norm(drawn[o["name"]] - _expected_centre(o))
+        assert gap < 1e-5, (o["name"], drawn[o["name"]])
     assert viewer.fruit_ids == [f["id"] for f in scene["fruits"]]
     centers = np.array([f["center"] for f in scene["fruits"]])
-    np.testing.assert_allclose(instances["/scene/fruits"], centers, atol=1e-5)
+    np.testing.assert_allclose(_instances(page)["/scene/fruits"], centers, atol=1e-5)
     root = ET.parse(URDF_DIR / "ur5e.urdf").getroot()
     links = {
         f"/arm/{link.get('name')}" for link in root.iter("link") if link.find("visual") is not None
@@ -212,7 +231,7 @@ def test_every_obstacle_fruit_and_link_is_drawn(live, case):
     assert _children(keys, "/arm") == links | {"/arm/tcp"}
     # each node is mounted as a three.js object in the page
     mounted = page.evaluate("() => Object.keys(window.__viserMutable.nodeRefFromName)")
-    assert set(viewer.obstacle_batches) | {"/scene/fruits"} | links <= set(mounted)
+    assert set(viewer.obstacle_meshes) | {"/scene/fruits"} | links <= set(mounted)
 
 
 def test_timeline_to_the_end_moves_the_arm_to_the_last_pose(live, case):
@@ -310,15 +329,16 @@ def test_exported_file_plays_offline(case, browser, tmp_path):
     page, problems = _open(browser, path.as_uri(), offline=True)
     keys = page.evaluate(TREE)
     from planning.scene import load_scene
-    from planning.view.batches import obstacle_batches
+    from planning.view.merged import obstacle_meshes
 
-    expected = {  # the instance tables the live viewer builds from the same scene file
-        node_name("scene", "obstacles", f"{contact}_{shape}"): len(batch.ids)
-        for contact, shapes in obstacle_batches(load_scene(folder / "scene.yaml")).items()
-        for shape, batch in shapes.items()
+    expected = {  # the meshes the live viewer builds from the same scene file
+        node_name("scene", "obstacles", key): mesh.vertices
+        for key, mesh in obstacle_meshes(load_scene(folder / "scene.yaml")).items()
     }
-    counts = {k: len(v) for k, v in _instances(page).items() if k.startswith("/scene/obstacles/")}
-    assert counts == expected
+    drawn = _vertices(page)
+    assert set(drawn) == set(expected)
+    for name, V in expected.items():
+        np.testing.assert_allclose(drawn[name], V, atol=1e-6)
     assert "/scene/obstacles/plane_ground" in keys
     assert len(_instances(page)["/scene/fruits"]) == len(scene["fruits"])
     assert "/scene/reasons/apple1" in keys

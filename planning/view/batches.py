@@ -1,12 +1,11 @@
-"""Obstacles and fruits drawn as batched (instanced) meshes: one draw call per shape and class.
+"""Unit shapes, the fruits as one batched (instanced) mesh, and ground planes as grid lines.
 
-A browser draws each scene node with its own draw call; an orchard of 500 obstacles and 72
-fruits as one node each spent its frame time on those calls (software WebGL). Here every
-primitive is an instance of a unit shape (box, sphere, cylinder) scaled, turned and placed
-in B, and the instances of one shape and contact class share one node. A capsule is a
-cylinder and two end spheres. Each batch keeps the table from instance index to the obstacle
-or fruit it draws (:attr:`Batch.ids`), so a click reports which one and the tests can check
-that every obstacle and fruit is drawn.
+A browser draws each scene node with its own draw call; 72 fruits as one node each spent a
+software renderer's frame on those calls. The fruits are instances of a unit sphere scaled
+and placed in B, all in one node; the batch keeps the table from instance index to fruit id
+(:attr:`Batch.ids`), so a click reports which fruit, and moving a fruit (picked, in the bin)
+re-sends only the instance positions. Obstacles, which never move, are merged into plain
+meshes instead (:mod:`planning.view.merged`).
 """
 
 from __future__ import annotations
@@ -17,13 +16,14 @@ from dataclasses import dataclass, field
 import numpy as np
 import viser
 
-from planning.scene import Primitive, Scene
-from planning.view.scene_nodes import GROUND_THICKNESS, ground_size, node_name
+from planning.scene import Scene
+from planning.view.scene_nodes import ground_size, node_name
 from planning.view.scene_nodes import wxyz as quaternion
-from planning.view.style import RGB, contact_class, obstacle_color
+from planning.view.style import RGB, obstacle_color
 
-SHAPES = ("box", "sphere", "cylinder")
-GRID_CELL = 0.5  # [m] between the lines drawn for a ground plane
+#: [m] between the lines drawn for a ground plane (each long line costs a software renderer
+#: per scan line it crosses: 0.5 m took about twice as long)
+GRID_CELL = 1.0
 
 
 def unit_box() -> tuple[np.ndarray, np.ndarray]:
@@ -123,37 +123,6 @@ class Batch:
         self.ids.append(name)
 
 
-def _offset(X: np.ndarray, dz: float) -> np.ndarray:
-    out = X.copy()
-    out[:3, 3] = X[:3, 3] + dz * X[:3, 2]
-    return out
-
-
-def add_instances(
-    batches: dict[str, Batch], p: Primitive, color: RGB, *, plane_size: float
-) -> None:
-    """Add primitive ``p`` (pose X_BO in B) to ``batches`` (by shape) as one or more instances."""
-
-    def batch(shape: str) -> Batch:
-        return batches.setdefault(shape, Batch(shape))
-
-    X = np.asarray(p.X_BO, float)
-    if p.type == "box":
-        batch("box").add(X, p.size, color, p.name)
-    elif p.type == "sphere":
-        batch("sphere").add(X, p.radius, color, p.name)
-    elif p.type == "cylinder":
-        batch("cylinder").add(X, (p.radius, p.radius, p.length), color, p.name)
-    elif p.type == "capsule":
-        if p.length > 0:
-            batch("cylinder").add(X, (p.radius, p.radius, p.length), color, p.name)
-        for dz in ((-p.length / 2, p.length / 2) if p.length > 0 else (0.0,)):
-            batch("sphere").add(_offset(X, dz), p.radius, color, p.name)
-    else:  # plane: a thin square slab whose top face lies on the plane (local z is the normal)
-        slab = _offset(X, -GROUND_THICKNESS / 2)
-        batch("box").add(slab, (plane_size, plane_size, GROUND_THICKNESS), color, p.name)
-
-
 def grid_lines(size: float, cell: float = GRID_CELL) -> np.ndarray:
     """Line segments (L, 2, 3) [m] of a square grid of edge ``size`` in the local z = 0 plane,
     centred at the origin, lines ``cell`` apart (the outline included)."""
@@ -163,18 +132,6 @@ def grid_lines(size: float, cell: float = GRID_CELL) -> np.ndarray:
     lines = [((x, -half, 0.0), (x, half, 0.0)) for x in ticks]
     lines += [((-half, y, 0.0), (half, y, 0.0)) for y in ticks]
     return np.array(lines, dtype=float)
-
-
-def obstacle_batches(scene: Scene) -> dict[str, dict[str, Batch]]:
-    """The scene's obstacles but planes as batches: ``{contact class: {shape: Batch}}``."""
-    size = ground_size(scene)
-    out: dict[str, dict[str, Batch]] = {}
-    for o in scene.obstacles:
-        if o.type == "plane":
-            continue  # drawn as grid lines: a filled plane costs a software renderer dearly
-        color, _ = obstacle_color(o)
-        add_instances(out.setdefault(contact_class(o), {}), o, color, plane_size=size)
-    return out
 
 
 def draw_batch(
@@ -212,18 +169,4 @@ def add_planes(server: viser.ViserServer, scene: Scene) -> dict[str, str]:
             wxyz=quaternion(o.X_BO), position=o.X_BO[:3, 3],
         )  # fmt: skip
         drawn[name] = o.name
-    return drawn
-
-
-def add_obstacle_batches(server: viser.ViserServer, scene: Scene) -> dict[str, Batch]:
-    """Draw every obstacle but planes: ``/scene/obstacles/<class>_<shape>`` nodes; returns
-    them by name."""
-    from planning.view.style import SOFT_OPACITY
-
-    drawn = {}
-    for contact, shapes in obstacle_batches(scene).items():
-        for shape, batch in shapes.items():
-            name = node_name("scene", "obstacles", f"{contact}_{shape}")
-            draw_batch(server, name, batch, SOFT_OPACITY if contact == "soft" else None)
-            drawn[name] = batch
     return drawn

@@ -5,9 +5,11 @@ ships) with, before the client runs:
 
 - the render settings (:data:`RENDER_SCRIPT`): WebGL contexts are created without
   antialiasing (multisampling multiplies a software renderer's per-pixel work: on SwiftShader
-  it was about a third of a frame of the bench orchard) and the client draws at device pixel
+  it was about a third of a frame of the bench orchard), the client draws at device pixel
   ratio 1 with no adaptive resolution (viser's ``fixedDpr`` setting) unless the address
-  asks for another;
+  asks for another, and viser's background-image quad is drawn only while a background
+  image is set (otherwise it is a full-canvas pass that discards every pixel: 13-24 ms of a
+  1280x720 frame on SwiftShader);
 - for a live page, where the scene's websocket is (the page is served by
   :class:`planning.view.serve.PageServer`, the scene by viser on a port of its own);
 - the fruit tooltip (:mod:`planning.view.hover`).
@@ -37,6 +39,19 @@ RENDER_SCRIPT = """(function () {
   try {  // a file: or srcdoc page may refuse; it then keeps viser's defaults
     if (changed) window.history.replaceState(null, "", "?" + params.toString());
   } catch (error) {}
+  // viser's background-image quad covers the whole canvas and discards every pixel while no
+  // background image is set; it is drawn only while one is
+  let quad = null;
+  setInterval(() => {
+    const m = window.__viserMutable;
+    if (!m || !m.scene || !m.backgroundMaterial || (quad && quad.parent)) return;
+    m.scene.traverse((o) => {
+      if (o.material !== m.backgroundMaterial || o === quad) return;
+      const enabled = m.backgroundMaterial.uniforms.enabled;
+      Object.defineProperty(o, "visible", { get: () => enabled.value, set: () => {} });
+      quad = o;
+    });
+  }, 200);
 })();"""
 
 

@@ -1,21 +1,15 @@
-"""Static geometry in the viewer: scene obstacles, primitive meshes and node names.
-
-Every obstacle is one scene node ``/scene/obstacles/<name>``, every fruit one node
-``/scene/fruits/<id>``; poses are in the arm base frame B (the viewer's world).
-"""
+"""Helpers of the viewer's scene nodes: node names, quaternions, the capsule mesh and the size
+of the drawn ground; poses are in the arm base frame B (the viewer's world)."""
 
 from __future__ import annotations
 
 import re
 
 import numpy as np
-import viser
 
-from planning.scene import Primitive, Scene
-from planning.view.style import obstacle_color
+from planning.scene import Scene
 
 GROUND_MARGIN = 1.0  # [m] beyond the farthest obstacle or fruit
-GROUND_THICKNESS = 0.02  # [m]
 
 
 def node_name(*parts: str) -> str:
@@ -80,51 +74,3 @@ def ground_size(scene: Scene) -> float:
     points += [f.center[:2] for f in scene.fruits]
     reach = float(np.max(np.abs(points))) if points else 1.0
     return 2 * (max(reach, 1.0) + GROUND_MARGIN)
-
-
-def add_primitive(
-    server: viser.ViserServer,
-    name: str,
-    p: Primitive,
-    color: tuple[int, int, int],
-    opacity: float = 1.0,
-    *,
-    plane_size: float = 4.0,
-) -> viser.SceneNodeHandle:
-    """Draw primitive ``p`` (pose X_BO in B) as node ``name``; returns the viser handle."""
-    scene = server.scene
-    q, t = wxyz(p.X_BO), p.X_BO[:3, 3]
-    alpha = None if opacity >= 1.0 else opacity
-    common = dict(color=color, opacity=alpha, cast_shadow=False, receive_shadow=False)
-    if p.type == "box":
-        return scene.add_box(name, dimensions=tuple(p.size), wxyz=q, position=t, **common)
-    if p.type == "sphere":
-        return scene.add_icosphere(name, radius=p.radius, subdivisions=2, position=t, **common)
-    if p.type == "cylinder":
-        return scene.add_cylinder(
-            name, radius=p.radius, height=p.length, radial_segments=16, wxyz=q, position=t, **common
-        )
-    if p.type == "capsule":
-        V, F = capsule_mesh(p.radius, p.length, segments=12)
-        return scene.add_mesh_simple(name, V, F, wxyz=q, position=t, **common)
-    # plane: a thin square slab whose top face lies on the plane (local z is the normal)
-    top = p.X_BO @ np.array([0.0, 0.0, -GROUND_THICKNESS / 2, 1.0])
-    return scene.add_box(
-        name,
-        dimensions=(plane_size, plane_size, GROUND_THICKNESS),
-        wxyz=q,
-        position=top[:3],
-        **common,
-    )
-
-
-def add_obstacles(server: viser.ViserServer, scene: Scene) -> list[str]:
-    """One node per obstacle under ``/scene/obstacles``; returns the node names."""
-    size = ground_size(scene)
-    names = []
-    for o in scene.obstacles:
-        name = node_name("scene", "obstacles", o.name)
-        color, opacity = obstacle_color(o)
-        add_primitive(server, name, o, color, opacity, plane_size=size)
-        names.append(name)
-    return names

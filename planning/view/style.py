@@ -52,6 +52,19 @@ def contact_class(obstacle: Primitive) -> str:
     return "soft" if str(value) == "soft" else "hard"
 
 
+def obstacle_material(obstacle: Primitive) -> str:
+    """What an obstacle is drawn as (one mesh per contact class and material): ``canopy``
+    (every soft obstacle), ``wire``, ``wood`` (capsules and cylinders: trunk, branches),
+    ``ground`` (planes) or ``solid`` (boxes, spheres)."""
+    if contact_class(obstacle) == "soft":
+        return "canopy"
+    if obstacle.type == "capsule" and obstacle.radius <= WIRE_RADIUS:
+        return "wire"
+    if obstacle.type in ("capsule", "cylinder"):
+        return "wood"
+    return "ground" if obstacle.type == "plane" else "solid"
+
+
 def obstacle_color(obstacle: Primitive) -> tuple[RGB, float]:
     """(colour, opacity) of an obstacle: soft ones pale green and see-through."""
     if contact_class(obstacle) == "soft":

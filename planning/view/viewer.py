@@ -4,11 +4,11 @@ The viewer's world frame is the arm base frame B (z up); a workspace report is d
 world frame W with the arm at the report's base pose. Scene tree (the names tests and users
 rely on):
 
-- ``/scene/obstacles/<class>_<shape>``: the obstacles as batched meshes, one node per contact
-  class (``hard``, ``soft``: pale and see-through) and unit shape (``box``, ``sphere``,
-  ``cylinder``; a capsule is a cylinder and two spheres); :attr:`Viewer.obstacle_batches` maps
-  each node's instances to obstacle names (:mod:`planning.view.batches`); a plane (ground) is
-  grid lines, node ``/scene/obstacles/plane_<name>`` (:attr:`Viewer.plane_nodes`);
+- ``/scene/obstacles/<class>_<material>``: the obstacles merged into one mesh per contact
+  class (``hard``, ``soft``: pale and see-through) and material (``wood``, ``wire``,
+  ``solid``, ``canopy``); :attr:`Viewer.obstacle_meshes` maps each node's pieces to obstacle
+  names (:mod:`planning.view.merged`); a plane (ground) is grid lines, node
+  ``/scene/obstacles/plane_<name>`` (:attr:`Viewer.plane_nodes`);
 - ``/scene/fruits``: every fruit, one instance each (:attr:`Viewer.fruit_ids`), coloured by
   plan status; a fruit that was not planned has a label ``/scene/reasons/<id>`` with its id and
   status (its reason is in the hover tooltip and the panel; hidden at first when there are
@@ -39,8 +39,9 @@ from arm.model import ArmModel
 from planning.scene import Scene
 from planning.view import style
 from planning.view.arm_visuals import ArmVisuals, Visual
-from planning.view.batches import Batch, add_obstacle_batches, add_planes, draw_batch
+from planning.view.batches import Batch, add_planes, draw_batch
 from planning.view.execution_log import ExecutionTrace
+from planning.view.merged import add_obstacle_meshes
 from planning.view.plan_data import PlanData
 from planning.view.scene_nodes import capsule_mesh, node_name, wxyz
 from planning.view.timeline import Timeline
@@ -49,8 +50,10 @@ from planning.view.workspace_data import WorkspaceArm, WorkspaceData
 PLAY_RATE = 60.0  # [Hz] pose updates sent while playing
 PATH_STEP = 0.02  # [s] between TCP path samples
 PATH_TOLERANCE = 0.001  # [m] the drawn TCP path stays this close to the sampled one
-PATH_SPACING = 0.005  # [m] at most between the dots of a drawn path
-PATH_DOT = 0.006  # [m] diameter of a TCP path dot
+#: [m] at most between the dots of a drawn path: a software renderer pays for each dot (the
+#: bench plan's 111 m of TCP path was 23.6k dots at 5 mm, 24 ms of a 1280x720 frame)
+PATH_SPACING = 0.015
+PATH_DOT = 0.01  # [m] diameter of a TCP path dot
 HIDDEN_SCALE = 1e-6  # the held fruit's scale when none is held (drawn, covers no pixel)
 #: Labels of unplanned fruits are shown up to this many (more overlap into an unreadable
 #: cloud and cost a software renderer about a quarter of a frame: 56 on the bench orchard);
@@ -125,9 +128,9 @@ class Viewer:
         server.scene.set_up_direction("+z")
         _configure_lights(server)
         with server.atomic():
-            self.obstacle_batches = add_obstacle_batches(server, scene) if scene else {}
+            self.obstacle_meshes = add_obstacle_meshes(server, scene) if scene else {}
             self.plane_nodes = add_planes(server, scene) if scene else {}
-            self.obstacle_nodes = list(self.obstacle_batches) + list(self.plane_nodes)
+            self.obstacle_nodes = list(self.obstacle_meshes) + list(self.plane_nodes)
             self._draw_fruits()
             self.link_nodes: list[str] = []
             self._visuals = ArmVisuals(arm) if arm is not None else None
