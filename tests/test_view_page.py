@@ -1,5 +1,5 @@
 """The viewer's page and its server (no browser: tests/test_view_browser.py loads them), and
-the fruit labels that start hidden on a crowded plan."""
+the fruit labels left out of a crowded plan until the panel adds them."""
 
 from __future__ import annotations
 
@@ -80,7 +80,7 @@ def _crowded(n_unplanned: int) -> tuple[dict, dict]:
 
 
 @pytest.mark.parametrize("n_unplanned", [2, 13])
-def test_fruit_labels_start_hidden_beyond_the_limit_and_the_panel_shows_them(n_unplanned):
+def test_fruit_labels_are_left_out_beyond_the_limit_and_the_panel_adds_them(n_unplanned):
     from planning.scene import scene_from_dict
     from planning.view.api import load_inputs, serve
     from planning.view.viewer import LABEL_LIMIT
@@ -88,12 +88,17 @@ def test_fruit_labels_start_hidden_beyond_the_limit_and_the_panel_shows_them(n_u
     scene, plan = _crowded(n_unplanned)
     viewer = serve(load_inputs(scene_from_dict(scene), plan=plan, arm="ur5e"), "127.0.0.1", 0)
     try:
-        labels = viewer.fruit_labels
-        assert len(labels) == n_unplanned
-        assert all(h.visible == (n_unplanned <= LABEL_LIMIT) for h in labels)
+        scene_nodes = viewer.server.scene._handle_from_node_name
+        names = {f"/scene/reasons/{f['id']}" for f in plan["fruits"] if f["status"] != "planned"}
+        assert len(names) == n_unplanned
+        shown = n_unplanned <= LABEL_LIMIT
+        assert {h.name for h in viewer.fruit_labels} == (names if shown else set())
+        assert names & set(scene_nodes) == (names if shown else set())
         box = viewer._gui.labels
+        assert box.value == shown
         box.value = not box.value  # as a click in the panel does
-        assert all(h.visible == (n_unplanned > LABEL_LIMIT) for h in labels)
+        assert {h.name for h in viewer.fruit_labels} == (set() if shown else names)
+        assert names & set(scene_nodes) == (set() if shown else names)  # removed, or added
     finally:
         viewer.close()
 

@@ -33,14 +33,13 @@ class Panel:
         with gui.add_folder("Fruits"):
             ids = [f.id for f in viewer.fruits]
             self.jump = gui.add_dropdown("jump to fruit", (NO_FRUIT, *ids), initial_value=NO_FRUIT)
-            labels = viewer.fruit_labels
-            if labels:
-                self.labels = gui.add_checkbox("fruit labels", initial_value=labels[0].visible)
+            if viewer.labelled:
+                shown = bool(viewer.fruit_labels)
+                self.labels = gui.add_checkbox("fruit labels", initial_value=shown)
 
                 @self.labels.on_update
                 def _(_event) -> None:
-                    for handle in viewer.fruit_labels:
-                        handle.visible = self.labels.value
+                    viewer.show_fruit_labels(self.labels.value)
 
             self.selected = gui.add_markdown("")
             self.summary = gui.add_markdown(

@@ -11,8 +11,9 @@ rely on):
   ``/scene/obstacles/plane_<name>`` (:attr:`Viewer.plane_nodes`);
 - ``/scene/fruits``: every fruit, one instance each (:attr:`Viewer.fruit_ids`), coloured by
   plan status; a fruit that was not planned has a label ``/scene/reasons/<id>`` with its id and
-  status (its reason is in the hover tooltip and the panel; hidden at first when there are
-  more than :data:`LABEL_LIMIT`); a fruit being carried is drawn
+  status (its reason is in the hover tooltip and the panel; when there are more than
+  :data:`LABEL_LIMIT` the labels are added only once the panel's box asks for them, so an
+  exported file has none); a fruit being carried is drawn
   by ``/arm/tcp/held`` instead;
 - ``/arm``: the arm's base X_WB (identity in B); ``/arm/<link>``: one frame per link that has
   geometry, its pieces below it; ``/arm/tcp``: the TCP frame, with the gripper and a label
@@ -57,7 +58,7 @@ PATH_DOT = 0.01  # [m] diameter of a TCP path dot
 HIDDEN_SCALE = 1e-6  # the held fruit's scale when none is held (drawn, covers no pixel)
 #: Labels of unplanned fruits are shown up to this many (more overlap into an unreadable
 #: cloud and cost a software renderer about a quarter of a frame: 56 on the bench orchard);
-#: beyond it they start hidden, and the panel's "fruit labels" box shows them.
+#: beyond it they are left out, and the panel's "fruit labels" box adds them.
 LABEL_LIMIT = 12
 CAMERA_OFFSET = np.array([-1.3, -1.6, 1.1])  # initial camera from its target, per metre of spread
 
@@ -117,7 +118,8 @@ class Viewer:
         self._stop = threading.Event()
         self.fruits = self._fruit_list()
         self._fruits_handle = None
-        self.fruit_labels: list[viser.LabelHandle] = []  # of unplanned fruits
+        self.fruit_labels: list[viser.LabelHandle] = []  # of unplanned fruits, while shown
+        self.labelled: list[FruitView] = []  # the fruits that were not planned
         self._held_handle = None
         self._held_id: str | None = None
         self._p_TF: dict[str, np.ndarray] = {}
@@ -201,13 +203,20 @@ class Viewer:
             return
         self._fruits_handle = draw_batch(self.server, "/scene/fruits", batch)
         self._fruits_handle.on_click(self._on_fruit_click)
-        unplanned = [f for f in self.fruits if f.status not in (None, "planned")]
-        shown = len(unplanned) <= LABEL_LIMIT
-        for f in unplanned:  # short labels: the reason is in the tooltip and the panel
+        self.labelled = [f for f in self.fruits if f.status not in (None, "planned")]
+        self.show_fruit_labels(len(self.labelled) <= LABEL_LIMIT)
+
+    def show_fruit_labels(self, shown: bool) -> None:
+        """Add (``shown``) or remove the labels of the fruits that were not planned. Removed,
+        not hidden: a software renderer still pays for every glyph of a hidden label (the
+        bench orchard's 30 hidden labels took 10-12 ms of each frame)."""
+        for handle in self.fruit_labels:
+            handle.remove()
+        self.fruit_labels = []
+        for f in self.labelled if shown else []:  # short: the reason is in the tooltip
             above = f.center + np.array([0.0, 0.0, f.radius + 0.02])
             self.fruit_labels.append(self.server.scene.add_label(
                 node_name("scene", "reasons", f.id), f"{f.id}: {f.status}", position=above,
-                visible=shown,
             ))  # fmt: skip
 
     def _on_fruit_click(self, event) -> None:
