@@ -74,8 +74,10 @@ def browser():
         b.close()
 
 
-def _open(browser, url: str, *, offline: bool = False):
+def _open(browser, url: str, *, offline: bool = False, init_script: str | None = None):
     context = browser.new_context(viewport=VIEWPORT, offline=offline)
+    if init_script:  # runs before any of the page's own scripts
+        context.add_init_script(init_script)
     page = context.new_page()
     problems: list[str] = []
     page.on("console", lambda m: problems.append(m.text) if m.type == "error" else None)
@@ -321,12 +323,18 @@ def test_hovering_a_fruit_shows_its_id_status_and_reason(live, case):
         _hover_shows(page, fruits[entry["id"]], expected)
 
 
+#: Records the period [ms] of every timer the page starts (installed before the page's scripts).
+TIMERS = """(() => { const original = window.setInterval; window.__timerPeriods = [];
+  window.setInterval = function (f, ms, ...rest) { window.__timerPeriods.push(ms);
+    return original.call(window, f, ms, ...rest); }; })();"""
+
+
 def test_exported_file_plays_offline(case, browser, tmp_path):
     from planning.view import export_html
 
     folder, scene, _ = case
     path = export_html(tmp_path / "view.html", folder / "scene.yaml", plan=folder / "plan.json")
-    page, problems = _open(browser, path.as_uri(), offline=True)
+    page, problems = _open(browser, path.as_uri(), offline=True, init_script=TIMERS)
     keys = page.evaluate(TREE)
     from planning.scene import load_scene
     from planning.view.merged import obstacle_meshes
@@ -349,6 +357,9 @@ def test_exported_file_plays_offline(case, browser, tmp_path):
         time.sleep(0.25)
         moved = float(np.linalg.norm(_pose(page, "/arm/tcp")[:3] - first))
     assert moved > 0.05
+    # the player steps at twice the recording's 30 poses a second, not at viser's 120 Hz
+    periods = page.evaluate("() => window.__timerPeriods")
+    assert 1000 / 60 in periods and not any(abs(p - 1000 / 120) < 1e-6 for p in periods)
     page.keyboard.press("Space")  # pause the playback: an idle page renders on demand only
     apple2 = next(f for f in scene["fruits"] if f["id"] == "apple2")
     _hover_shows(page, apple2, f"apple2: in_collision - {cases.REASON_2}")

@@ -12,6 +12,7 @@ ships) with, before the client runs:
   1280x720 frame on SwiftShader);
 - for a live page, where the scene's websocket is (the page is served by
   :class:`planning.view.serve.PageServer`, the scene by viser on a port of its own);
+- for an exported file, its player's step rate (:data:`PLAYER_SCRIPT`);
 - the fruit tooltip (:mod:`planning.view.hover`).
 """
 
@@ -54,6 +55,18 @@ RENDER_SCRIPT = """(function () {
   }, 200);
 })();"""
 
+#: For an exported file: viser's player advances its recording every 1/120 s, and each step
+#: re-renders its timeline bar (React, on the main thread that also draws); the page runs that
+#: timer at __TICK__ Hz instead (twice the recording's pose rate). Only a timer of exactly
+#: 1000/120 ms is changed: no other timer of the client has that period.
+PLAYER_SCRIPT = """(function () {
+  const setInterval0 = window.setInterval;
+  window.setInterval = function (callback, delay, ...rest) {
+    if (typeof delay === "number" && Math.abs(delay - 1000 / 120) < 1e-9) delay = 1000 / __TICK__;
+    return setInterval0.call(window, callback, delay, ...rest);
+  };
+})();"""
+
 
 def client_html() -> str:
     """viser's client page (HTML) as its wheel ships it."""
@@ -69,13 +82,21 @@ def render_script(websocket_port: int | None = None) -> str:
 
 
 def viewer_page(
-    html: str, *, websocket_port: int | None = None, hover_texts: list[str] | None = None
+    html: str,
+    *,
+    websocket_port: int | None = None,
+    hover_texts: list[str] | None = None,
+    recording_rate: float | None = None,
 ) -> str:
     """``html`` (viser's client page, or its exported recording) with this viewer's scripts
-    added before ``</head>``; ``hover_texts``: the fruit tooltips in instance order."""
+    added before ``</head>``; ``hover_texts``: the fruit tooltips in instance order;
+    ``recording_rate``: the poses per second [Hz] of an exported recording (its player then
+    steps at twice that)."""
     from planning.view.hover import hover_script
 
     scripts = [render_script(websocket_port)]
+    if recording_rate is not None:
+        scripts.append(PLAYER_SCRIPT.replace("__TICK__", json.dumps(2.0 * recording_rate)))
     if hover_texts:
         scripts.append(hover_script(hover_texts))
     tags = "".join(f"<script>{s}</script>" for s in scripts)

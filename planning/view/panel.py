@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from typing import TYPE_CHECKING
 
 from planning.view.style import STATUS_COLORS
@@ -11,6 +12,10 @@ if TYPE_CHECKING:
 
 SPEEDS = ("0.25x", "0.5x", "1x", "2x", "4x")
 NO_FRUIT = "(pick a fruit)"
+#: [s] at least between two updates of the time controls while playing (each update re-lays
+#: out the page's panel; at the player's 60 Hz that took a software-rendering browser's main
+#: thread from drawing); a new stage and the time where playing stops are shown at once
+PLAYING_PERIOD = 0.1
 
 
 class Panel:
@@ -23,6 +28,7 @@ class Panel:
         gui = viewer.server.gui
         duration = max(viewer.duration, 0.01)
         self._updating = False
+        self._shown_at = -float("inf")  # time.monotonic() of the last time shown
         with gui.add_folder("Timeline"):
             self.time = gui.add_slider(
                 "time [s]", min=0.0, max=round(duration, 2) + 0.01, step=0.01, initial_value=0.0
@@ -64,8 +70,13 @@ class Panel:
             if self.jump.value != NO_FRUIT:
                 viewer.select(self.jump.value)
 
-    def show_time(self, t: float, stage: str) -> None:
-        """Mirror the viewer's time and stage in the controls."""
+    def show_time(self, t: float, stage: str, *, playing: bool = False) -> None:
+        """Mirror the viewer's time [s] and stage in the controls (while ``playing``, at most
+        every :data:`PLAYING_PERIOD` unless the stage changed)."""
+        now = time.monotonic()
+        if playing and stage == self.stage.value and now - self._shown_at < PLAYING_PERIOD:
+            return
+        self._shown_at = now
         self._updating = True
         try:
             if abs(self.time.value - t) > 1e-6:
@@ -76,8 +87,11 @@ class Panel:
             self._updating = False
 
     def show_playing(self, playing: bool) -> None:
-        """Label the play button by what it will do."""
+        """Label the play button by what it will do; on stopping, show the time reached."""
         self.play.label = "Pause" if playing else "Play"
+        if not playing:
+            t = self.viewer.time
+            self.show_time(t, self.viewer.stage_at(t))
 
     def show_fruit(self, fruit: FruitView, start: float | None) -> None:
         """Details of the picked fruit."""

@@ -52,9 +52,10 @@ PLAY_RATE = 60.0  # [Hz] pose updates sent while playing
 PATH_STEP = 0.02  # [s] between TCP path samples
 PATH_TOLERANCE = 0.001  # [m] the drawn TCP path stays this close to the sampled one
 #: [m] at most between the dots of a drawn path: a software renderer pays for each dot (the
-#: bench plan's 111 m of TCP path was 23.6k dots at 5 mm, 24 ms of a 1280x720 frame)
-PATH_SPACING = 0.015
-PATH_DOT = 0.01  # [m] diameter of a TCP path dot
+#: bench plan's 111 m of TCP path was 23.6k dots at 5 mm, 24 ms of a 1280x720 frame; 5.5k
+#: now), and from a metre or more away dots 2.4 cm apart still read as a line
+PATH_SPACING = 0.024
+PATH_DOT = 0.012  # [m] diameter of a TCP path dot
 HIDDEN_SCALE = 1e-6  # the held fruit's scale when none is held (drawn, covers no pixel)
 #: Labels of unplanned fruits are shown up to this many (more overlap into an unreadable
 #: cloud and cost a software renderer about a quarter of a frame: 56 on the bench orchard);
@@ -367,7 +368,7 @@ class Viewer:
                     self._stage_label.text = text
                     self._stage_text = text
             if self._gui is not None:
-                self._gui.show_time(t, self.stage_at(t))
+                self._gui.show_time(t, self.stage_at(t), playing=self.playing)
 
     def _move_fruits(self, t: float) -> None:
         """Fruits at ``t``: on the tree, carried (hidden in the batch, drawn at the TCP by
