@@ -22,9 +22,16 @@ from planning.view.batches import unit_box, unit_cylinder, unit_sphere
 from planning.view.scene_nodes import capsule_mesh, node_name
 from planning.view.style import RGB, contact_class, obstacle_color, obstacle_material
 
-CAPSULE_SEGMENTS = 8  # around a capsule's axis (144 triangles)
+#: Around a capsule's axis: 144 triangles, or 84 for one thinner than THIN_CAPSULE (branches,
+#: wires: a software renderer pays about a microsecond per triangle)
+CAPSULE_SEGMENTS = 8
+THIN_CAPSULE_SEGMENTS = 6
+THIN_CAPSULE = 0.05  # [m] radius
 SPHERE_SUBDIVISIONS = 1  # icosahedron splits: 80 triangles
 CYLINDER_SEGMENTS = 12
+#: [m] a box no thicker than this (a leaf) is drawn as its two broad faces: 4 triangles, not
+#: 12 (its four sides would be slivers; 474 leaves took 5-10 ms of a frame as whole boxes)
+LEAF_THICKNESS = 0.02
 
 
 @dataclass(frozen=True)
@@ -70,11 +77,23 @@ class MergedMesh:
         return self.vertices[self.starts[k] : self.starts[k + 1]]
 
 
+def broad_faces(size) -> tuple[np.ndarray, np.ndarray]:
+    """The two faces of the unit box across its thinnest axis (of a box of edges ``size``):
+    vertices (8, 3), triangles (4, 3), facing outwards."""
+    V, F = unit_box()
+    axis = int(np.argmin(size))
+    keep = [f for f in F if np.ptp(V[f, axis]) == 0.0]  # in the face at -1/2 or +1/2
+    used = np.unique(keep)
+    index = -np.ones(len(V), dtype=np.int64)
+    index[used] = np.arange(len(used))
+    return V[used], index[np.array(keep)]
+
+
 def primitive_mesh(p: Primitive) -> tuple[np.ndarray, np.ndarray]:
     """Vertices (V, 3) [m] in B and triangles (F, 3) of a box, sphere, cylinder or capsule
     posed at X_BO (a capsule or cylinder along the local z, centred at the origin)."""
     if p.type == "box":
-        V, F = unit_box()
+        V, F = unit_box() if min(p.size) > LEAF_THICKNESS else broad_faces(p.size)
         V = V * np.asarray(p.size, float)
     elif p.type == "sphere":
         V, F = unit_sphere(SPHERE_SUBDIVISIONS)
@@ -83,7 +102,8 @@ def primitive_mesh(p: Primitive) -> tuple[np.ndarray, np.ndarray]:
         V, F = unit_cylinder(CYLINDER_SEGMENTS)
         V = V * np.array([p.radius, p.radius, p.length])
     elif p.type == "capsule":
-        V, F = capsule_mesh(p.radius, p.length, CAPSULE_SEGMENTS)
+        thin = p.radius < THIN_CAPSULE
+        V, F = capsule_mesh(p.radius, p.length, THIN_CAPSULE_SEGMENTS if thin else CAPSULE_SEGMENTS)
     else:
         raise ValueError(f"no mesh for a {p.type}")
     X = np.asarray(p.X_BO, float)
