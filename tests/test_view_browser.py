@@ -360,6 +360,11 @@ def test_exported_file_plays_offline(case, browser, tmp_path):
     # the player steps at twice the recording's 30 poses a second, not at viser's 120 Hz
     periods = page.evaluate("() => window.__timerPeriods")
     assert 1000 / 60 in periods and not any(abs(p - 1000 / 120) < 1e-6 for p in periods)
+    # the built-in environment map was not decoded (it compiled shaders while the file played)
+    programs = page.evaluate(
+        "() => window.__viserTestpoints.rendererInfo.programs.map((p) => p.name)"
+    )
+    assert "GainMapDecoderMaterial" not in programs
     page.keyboard.press("Space")  # pause the playback: an idle page renders on demand only
     apple2 = next(f for f in scene["fruits"] if f["id"] == "apple2")
     _hover_shows(page, apple2, f"apple2: in_collision - {cases.REASON_2}")

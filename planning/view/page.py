@@ -7,9 +7,11 @@ ships) with, before the client runs:
   antialiasing (multisampling multiplies a software renderer's per-pixel work: on SwiftShader
   it was about a third of a frame of the bench orchard), the client draws at device pixel
   ratio 1 with no adaptive resolution (viser's ``fixedDpr`` setting) unless the address
-  asks for another, and viser's background-image quad is drawn only while a background
-  image is set (otherwise it is a full-canvas pass that discards every pixel: 13-24 ms of a
-  1280x720 frame on SwiftShader);
+  asks for another, viser's background-image quad is drawn only while a background image is
+  set (otherwise it is a full-canvas pass that discards every pixel: 13-24 ms of a 1280x720
+  frame on SwiftShader), and the client's built-in environment map is never loaded (an
+  exported file's player restored it at each pass, and its decoding compiled shaders while
+  the file played);
 - for a live page, where the scene's websocket is (the page is served by
   :class:`planning.view.serve.PageServer`, the scene by viser on a port of its own);
 - for an exported file, its player's step rate (:data:`PLAYER_SCRIPT`);
@@ -40,6 +42,16 @@ RENDER_SCRIPT = """(function () {
   try {  // a file: or srcdoc page may refuse; it then keeps viser's defaults
     if (changed) window.history.replaceState(null, "", "?" + params.toString());
   } catch (error) {}
+  // the client's built-in environment map (a JPEG inlined in its page, fetched from a data:
+  // URL) is never loaded: this viewer turns environment maps off, but an exported file's
+  // player restores the built-in one at the start of each pass until its recording turns it
+  // off again, and decoding it compiled shader programs while the file played
+  const fetch0 = window.fetch;
+  window.fetch = function (resource, ...rest) {
+    const url = typeof resource === "string" ? resource : resource && resource.url;
+    if (typeof url === "string" && url.startsWith("data:image/jpeg")) return new Promise(() => {});
+    return fetch0.call(this, resource, ...rest);
+  };
   // viser's background-image quad covers the whole canvas and discards every pixel while no
   // background image is set; it is drawn only while one is
   let quad = null;
