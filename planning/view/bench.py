@@ -300,24 +300,50 @@ def run_view_bench(
     seconds: float = 5.0,
     viewport: tuple[int, int] = (1280, 720),
 ) -> dict:
-    """Run the benchmark; returns the figures (medians over ``repeats``), each repeat
-    measuring, in this order, a bare WebGL page, an empty viewer page, the served view and
-    the exported file, so the baselines see the same machine load as the view."""
+    """Run the benchmark on the bench orchard and its plan (:func:`bench_scene`); returns the
+    figures of :func:`measure_view` with the scene's sizes."""
+    if repeats < 1 or not seconds > 0:
+        raise InvalidInput("--repeats/--seconds", (repeats, seconds), "repeats >= 1, seconds > 0")
+    _chromium()
+    scene_path, plan_path, sizes = bench_scene(work, seed=seed, fruits=fruits, leaves=leaves)
+    result = measure_view(
+        scene_path, plan_path, work=work, repeats=repeats, seconds=seconds, viewport=viewport
+    )
+    return {"scene": sizes, **result}
+
+
+def _chromium() -> str:
+    chromium = shutil.which("chromium") or shutil.which("chromium-browser")
+    if chromium is None:
+        raise InvalidInput("chromium", None, "Debian's chromium on PATH (apt-get install chromium)")
+    return chromium
+
+
+def measure_view(
+    scene_path: Path,
+    plan_path: Path,
+    *,
+    work: Path,
+    repeats: int = 3,
+    seconds: float = 5.0,
+    viewport: tuple[int, int] = (1280, 720),
+    pin: bool = True,
+) -> dict:
+    """Measure the view of a scene and plan (files); returns the figures (medians over
+    ``repeats``, and every run), each repeat measuring, in this order, a bare WebGL page, an
+    empty viewer page, the served view and the exported file (written into ``work``), so the
+    baselines see the same machine load as the view. ``pin``: run this process (the viewer's
+    Python side) on one core once the browser has started."""
     from playwright.sync_api import sync_playwright
 
     from arm.benchmark import pin_to_one_core
     from planning.view.api import load_inputs
 
-    chromium = shutil.which("chromium") or shutil.which("chromium-browser")
-    if chromium is None:
-        raise InvalidInput("chromium", None, "Debian's chromium on PATH (apt-get install chromium)")
-    if repeats < 1 or not seconds > 0:
-        raise InvalidInput("--repeats/--seconds", (repeats, seconds), "repeats >= 1, seconds > 0")
-    scene_path, plan_path, sizes = bench_scene(work, seed=seed, fruits=fruits, leaves=leaves)
+    chromium = _chromium()
     rows: dict[str, list[float]] = {k: [] for k in ROWS}
     with sync_playwright() as p:
         browser = p.chromium.launch(executable_path=chromium, args=CHROMIUM_ARGS)
-        core = pin_to_one_core()  # after the browser started: it keeps both cores
+        core = pin_to_one_core() if pin else None  # after the browser: it keeps both cores
         b = _Browser(browser, {"width": viewport[0], "height": viewport[1]}, seconds)
         try:
             inputs = load_inputs(scene_path, plan=plan_path, arm="ur5e")
@@ -329,7 +355,6 @@ def run_view_bench(
         finally:
             browser.close()
     return {
-        "scene": sizes,
         "viewport": f"{viewport[0]}x{viewport[1]}",
         "repeats": repeats,
         "play_seconds": seconds,
