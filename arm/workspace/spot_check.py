@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from arm.ik import analytic_solver, ik_batch
 from arm.ik.dls import dls_step
 from arm.model import ArmModel
 from arm.workspace import _kernel
@@ -77,11 +78,13 @@ def frames_with_z(z: np.ndarray, rolls: int) -> np.ndarray:
     return np.stack([x, y, zz], axis=-1)
 
 
-def _reach_with_ik_module(arm: ArmModel, p: np.ndarray, z: np.ndarray, rolls: int, frame: str):
-    from arm.ik import analytic_solver, ik_batch  # noqa: PLC0415 - optional module
-
+def _reach_closed_form(
+    arm: ArmModel, p: np.ndarray, z: np.ndarray, rolls: int, frame: str
+) -> tuple[str, np.ndarray] | None:
+    """(solver, reached (N,)) by the arm's closed-form IK over ``rolls`` rolls about each
+    approach axis z, or None when the arm has no closed-form IK."""
     if analytic_solver(arm, frame) is None:
-        raise ImportError("no closed-form IK for this arm")
+        return None
 
     R = frames_with_z(z, rolls)
     n = p.shape[0]
@@ -152,11 +155,12 @@ def spot_check(
     p = np.array(hit_p + miss_p).reshape(-1, 3)
     d = np.array(hit_d + miss_d).reshape(-1, 3)
     frame = ws.options.frame
-    try:
-        solver, ok = _reach_with_ik_module(arm, p, d, rolls, frame)
-    except ImportError:
+    found = _reach_closed_form(arm, p, d, rolls, frame)
+    if found is None:
         solver, ok = "dls-5d", reach_dls(arm, p, d, seed=seed, frame=frame)
         rolls = 0  # the 5-D task leaves the roll free
+    else:
+        solver, ok = found
     nh = len(hit_p)
     return SpotCheck(
         solver=solver,
