@@ -9,19 +9,13 @@ import pytest
 from planning.scene import scene_from_dict
 from planning.view.batches import unit_box, unit_cylinder, unit_sphere
 
-SCENE = {
+SCENE = {  # the ground and a stone 2.5 m out: the grid reaches beyond it
     "obstacles": [
         {"name": "ground", "type": "plane", "normal": [0, 0, 1], "offset": -0.3},
-        {"name": "trunk", "type": "cylinder", "radius": 0.08, "length": 1.8,
-         "xyz": [1.2, 0.0, 0.3], "rpy": [0.1, 0.2, 0.3]},
-        {"name": "branch", "type": "capsule", "from": [1.2, 0.0, 0.5], "to": [0.8, 0.5, 0.9],
-         "radius": 0.03},
-        {"name": "leaf", "type": "box", "size": [0.06, 0.04, 0.01], "xyz": [0.9, 0.3, 0.8],
-         "rpy": [0.2, 0.1, 0.4], "contact": "soft"},
-        {"name": "stone", "type": "sphere", "center": [0.6, -0.8, -0.2], "radius": 0.1},
+        {"name": "stone", "type": "sphere", "center": [2.5, -0.8, -0.2], "radius": 0.1},
     ],
     "fruits": [],
-}  # fmt: skip
+}
 
 
 @pytest.mark.parametrize("make", [unit_box, unit_cylinder, unit_sphere])

@@ -12,6 +12,7 @@ puts it. Ground planes are drawn as grid lines instead (:func:`planning.view.bat
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -77,7 +78,7 @@ class MergedMesh:
         return self.vertices[self.starts[k] : self.starts[k + 1]]
 
 
-def broad_faces(size) -> tuple[np.ndarray, np.ndarray]:
+def broad_faces(size: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
     """The two faces of the unit box across its thinnest axis (of a box of edges ``size``):
     vertices (8, 3), triangles (4, 3), facing outwards."""
     V, F = unit_box()
