@@ -323,7 +323,8 @@ def test_hovering_a_fruit_shows_its_id_status_and_reason(live, case):
         _hover_shows(page, fruits[entry["id"]], expected)
 
 
-#: Records the period [ms] of every timer the page starts (installed before the page's scripts).
+#: Records the period [ms] of every timer the page starts (installed before the page's scripts,
+#: so it sees the timers that reach the browser).
 TIMERS = """(() => { const original = window.setInterval; window.__timerPeriods = [];
   window.setInterval = function (f, ms, ...rest) { window.__timerPeriods.push(ms);
     return original.call(window, f, ms, ...rest); }; })();"""
@@ -357,9 +358,9 @@ def test_exported_file_plays_offline(case, browser, tmp_path):
         time.sleep(0.25)
         moved = float(np.linalg.norm(_pose(page, "/arm/tcp")[:3] - first))
     assert moved > 0.05
-    # the player steps at twice the recording's 30 poses a second, not at viser's 120 Hz
+    # the player steps on animation frames (the TCP moved), not on viser's 120 Hz timer
     periods = page.evaluate("() => window.__timerPeriods")
-    assert 1000 / 60 in periods and not any(abs(p - 1000 / 120) < 1e-6 for p in periods)
+    assert periods and not any(abs(p - 1000 / 120) < 1e-6 for p in periods)
     # the built-in environment map was not decoded (it compiled shaders while the file played)
     programs = page.evaluate(
         "() => window.__viserTestpoints.rendererInfo.programs.map((p) => p.name)"

@@ -185,7 +185,7 @@ def export_html(
         from planning.view.page import viewer_page
 
         texts = [fruit_text(f) for f in viewer.fruits]
-        html = viewer_page(recording.as_html(), hover_texts=texts, recording_rate=rate)
+        html = viewer_page(recording.as_html(), hover_texts=texts, recording=True)
     finally:
         stop_server(server)
     path = Path(path)

@@ -14,7 +14,7 @@ ships) with, before the client runs:
   the file played);
 - for a live page, where the scene's websocket is (the page is served by
   :class:`planning.view.serve.PageServer`, the scene by viser on a port of its own);
-- for an exported file, its player's step rate (:data:`PLAYER_SCRIPT`);
+- for an exported file, its player stepped once per animation frame (:data:`PLAYER_SCRIPT`);
 - the fruit tooltip (:mod:`planning.view.hover`).
 """
 
@@ -67,15 +67,31 @@ RENDER_SCRIPT = """(function () {
   }, 200);
 })();"""
 
-#: For an exported file: viser's player advances its recording every 1/120 s, and each step
-#: re-renders its timeline bar (React, on the main thread that also draws); the page runs that
-#: timer at __TICK__ Hz instead (twice the recording's pose rate). Only a timer of exactly
-#: 1000/120 ms is changed: no other timer of the client has that period.
+#: For an exported file: viser's player advances its recording on a 1/120 s timer, and each
+#: step re-renders its timeline bar (React, on the main thread that also draws); timers also
+#: fell between frames unevenly, so about half of the frames drawn showed no new pose. The
+#: page steps the player once per animation frame instead, just before the frame is drawn.
+#: Only a timer of exactly 1000/120 ms is replaced: no other timer of the client has it.
 PLAYER_SCRIPT = """(function () {
-  const setInterval0 = window.setInterval;
+  const setInterval0 = window.setInterval, clearInterval0 = window.clearInterval;
+  const loops = new Map();
+  let next = -1;  // negative ids: never those of a real timer
   window.setInterval = function (callback, delay, ...rest) {
-    if (typeof delay === "number" && Math.abs(delay - 1000 / 120) < 1e-9) delay = 1000 / __TICK__;
-    return setInterval0.call(window, callback, delay, ...rest);
+    if (!(typeof delay === "number" && Math.abs(delay - 1000 / 120) < 1e-9))
+      return setInterval0.call(window, callback, delay, ...rest);
+    const id = next--;
+    const step = () => {
+      if (!loops.has(id)) return;
+      callback(...rest);
+      if (loops.has(id)) loops.set(id, requestAnimationFrame(step));
+    };
+    loops.set(id, requestAnimationFrame(step));
+    return id;
+  };
+  window.clearInterval = function (id) {
+    if (!loops.has(id)) return clearInterval0.call(window, id);
+    cancelAnimationFrame(loops.get(id));
+    loops.delete(id);
   };
 })();"""
 
@@ -98,17 +114,17 @@ def viewer_page(
     *,
     websocket_port: int | None = None,
     hover_texts: list[str] | None = None,
-    recording_rate: float | None = None,
+    recording: bool = False,
 ) -> str:
     """``html`` (viser's client page, or its exported recording) with this viewer's scripts
     added before ``</head>``; ``hover_texts``: the fruit tooltips in instance order;
-    ``recording_rate``: the poses per second [Hz] of an exported recording (its player then
-    steps at twice that)."""
+    ``recording``: the page is an exported recording (its player steps once per animation
+    frame)."""
     from planning.view.hover import hover_script
 
     scripts = [render_script(websocket_port)]
-    if recording_rate is not None:
-        scripts.append(PLAYER_SCRIPT.replace("__TICK__", json.dumps(2.0 * recording_rate)))
+    if recording:
+        scripts.append(PLAYER_SCRIPT)
     if hover_texts:
         scripts.append(hover_script(hover_texts))
     tags = "".join(f"<script>{s}</script>" for s in scripts)
