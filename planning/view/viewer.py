@@ -4,15 +4,16 @@ The viewer's world frame is the arm base frame B (z up); a workspace report is d
 world frame W with the arm at the report's base pose. Scene tree (the names tests and users
 rely on):
 
-- ``/scene/obstacles/<class>_<shape>``: the obstacles as batched meshes, one node per contact
-  class (``hard``, ``soft``: pale and see-through) and unit shape (``box``, ``sphere``,
-  ``cylinder``; a capsule is a cylinder and two spheres); :attr:`Viewer.obstacle_batches` maps
-  each node's instances to obstacle names (:mod:`planning.view.batches`); a plane (ground) is
-  grid lines, node ``/scene/obstacles/plane_<name>`` (:attr:`Viewer.plane_nodes`);
+- ``/scene/obstacles/<class>_<material>``: the obstacles merged into one mesh per contact
+  class (``hard``, ``soft``: pale and see-through) and material (``wood``, ``wire``,
+  ``solid``, ``canopy``); :attr:`Viewer.obstacle_meshes` maps each node's pieces to obstacle
+  names (:mod:`planning.view.merged`); a plane (ground) is grid lines, node
+  ``/scene/obstacles/plane_<name>`` (:attr:`Viewer.plane_nodes`);
 - ``/scene/fruits``: every fruit, one instance each (:attr:`Viewer.fruit_ids`), coloured by
   plan status; a fruit that was not planned has a label ``/scene/reasons/<id>`` with its id and
-  status (its reason is in the hover tooltip and the panel; hidden at first when there are
-  more than :data:`LABEL_LIMIT`); a fruit being carried is drawn
+  status (its reason is in the hover tooltip and the panel; when there are more than
+  :data:`LABEL_LIMIT` the labels are added only once the panel's box asks for them, so an
+  exported file has none); a fruit being carried is drawn
   by ``/arm/tcp/held`` instead;
 - ``/arm``: the arm's base X_WB (identity in B); ``/arm/<link>``: one frame per link that has
   geometry, its pieces below it; ``/arm/tcp``: the TCP frame, with the gripper and a label
@@ -40,8 +41,9 @@ from arm.plan_document import PlanDocument
 from planning.scene import Scene
 from planning.view import style
 from planning.view.arm_visuals import ArmVisuals, Visual
-from planning.view.batches import Batch, add_obstacle_batches, add_planes, draw_batch
+from planning.view.batches import Batch, add_planes, draw_batch
 from planning.view.execution_log import ExecutionTrace
+from planning.view.merged import add_obstacle_meshes
 from planning.view.scene_nodes import capsule_mesh, node_name, wxyz
 from planning.view.timeline import Timeline
 from planning.view.workspace_data import WorkspaceArm, WorkspaceData
@@ -49,12 +51,15 @@ from planning.view.workspace_data import WorkspaceArm, WorkspaceData
 PLAY_RATE = 60.0  # [Hz] pose updates sent while playing
 PATH_STEP = 0.02  # [s] between TCP path samples
 PATH_TOLERANCE = 0.001  # [m] the drawn TCP path stays this close to the sampled one
-PATH_SPACING = 0.005  # [m] at most between the dots of a drawn path
-PATH_DOT = 0.006  # [m] diameter of a TCP path dot
+#: [m] at most between the dots of a drawn path: a software renderer pays for each dot (the
+#: bench plan's 111 m of TCP path was 23.6k dots at 5 mm, 24 ms of a 1280x720 frame; 5.5k
+#: now), and from a metre or more away dots 2.4 cm apart still read as a line
+PATH_SPACING = 0.024
+PATH_DOT = 0.012  # [m] diameter of a TCP path dot
 HIDDEN_SCALE = 1e-6  # the held fruit's scale when none is held (drawn, covers no pixel)
 #: Labels of unplanned fruits are shown up to this many (more overlap into an unreadable
 #: cloud and cost a software renderer about a quarter of a frame: 56 on the bench orchard);
-#: beyond it they start hidden, and the panel's "fruit labels" box shows them.
+#: beyond it they are left out, and the panel's "fruit labels" box adds them.
 LABEL_LIMIT = 12
 CAMERA_OFFSET = np.array([-1.3, -1.6, 1.1])  # initial camera from its target, per metre of spread
 
@@ -114,7 +119,8 @@ class Viewer:
         self._stop = threading.Event()
         self.fruits = self._fruit_list()
         self._fruits_handle = None
-        self.fruit_labels: list[viser.LabelHandle] = []  # of unplanned fruits
+        self.fruit_labels: list[viser.LabelHandle] = []  # of unplanned fruits, while shown
+        self.labelled: list[FruitView] = []  # the fruits that were not planned
         self._held_handle = None
         self._held_id: str | None = None
         self._p_TF: dict[str, np.ndarray] = {}
@@ -125,9 +131,9 @@ class Viewer:
         server.scene.set_up_direction("+z")
         _configure_lights(server)
         with server.atomic():
-            self.obstacle_batches = add_obstacle_batches(server, scene) if scene else {}
+            self.obstacle_meshes = add_obstacle_meshes(server, scene) if scene else {}
             self.plane_nodes = add_planes(server, scene) if scene else {}
-            self.obstacle_nodes = list(self.obstacle_batches) + list(self.plane_nodes)
+            self.obstacle_nodes = list(self.obstacle_meshes) + list(self.plane_nodes)
             self._draw_fruits()
             self.link_nodes: list[str] = []
             self._visuals = ArmVisuals(arm) if arm is not None else None
@@ -198,13 +204,20 @@ class Viewer:
             return
         self._fruits_handle = draw_batch(self.server, "/scene/fruits", batch)
         self._fruits_handle.on_click(self._on_fruit_click)
-        unplanned = [f for f in self.fruits if f.status not in (None, "planned")]
-        shown = len(unplanned) <= LABEL_LIMIT
-        for f in unplanned:  # short labels: the reason is in the tooltip and the panel
+        self.labelled = [f for f in self.fruits if f.status not in (None, "planned")]
+        self.show_fruit_labels(len(self.labelled) <= LABEL_LIMIT)
+
+    def show_fruit_labels(self, shown: bool) -> None:
+        """Add (``shown``) or remove the labels of the fruits that were not planned. Removed,
+        not hidden: a software renderer still pays for every glyph of a hidden label (the
+        bench orchard's 30 hidden labels took 10-12 ms of each frame)."""
+        for handle in self.fruit_labels:
+            handle.remove()
+        self.fruit_labels = []
+        for f in self.labelled if shown else []:  # short: the reason is in the tooltip
             above = f.center + np.array([0.0, 0.0, f.radius + 0.02])
             self.fruit_labels.append(self.server.scene.add_label(
                 node_name("scene", "reasons", f.id), f"{f.id}: {f.status}", position=above,
-                visible=shown,
             ))  # fmt: skip
 
     def _on_fruit_click(self, event) -> None:
@@ -355,7 +368,7 @@ class Viewer:
                     self._stage_label.text = text
                     self._stage_text = text
             if self._gui is not None:
-                self._gui.show_time(t, self.stage_at(t))
+                self._gui.show_time(t, self.stage_at(t), playing=self.playing)
 
     def _move_fruits(self, t: float) -> None:
         """Fruits at ``t``: on the tree, carried (hidden in the batch, drawn at the TCP by
