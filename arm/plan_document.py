@@ -367,7 +367,7 @@ def _stages(where: str, value: Any, duration: float) -> tuple[StageSpan, ...]:
         out.append(
             StageSpan(
                 name=str(entry.get("name", f"stage {k}")),
-                t0=max(0.0, float(span[0])),
+                t0=min(max(0.0, float(span[0])), duration),
                 t1=min(duration, float(span[1])),
                 allowed=_names(f"{at}.allowed", entry.get("allowed")),
                 attached=_names(f"{at}.attached", entry.get("attached")),

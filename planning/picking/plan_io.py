@@ -64,7 +64,7 @@ def segment_dict(segment) -> dict[str, Any]:
         allowed=tuple(segment.allowed),
         attached=tuple(segment.attached),
         held_radius=segment.held_radius,
-        soft=bool(getattr(segment, "soft", False)),
+        soft=segment.soft,
     )
     return record.to_dict()
 
@@ -93,7 +93,7 @@ def joined_segment(group: list) -> dict[str, Any]:
                 tuple(s.allowed),
                 tuple(s.attached),
                 s.held_radius,
-                bool(getattr(s, "soft", False)),
+                s.soft,
             )  # fmt: skip
         )
         t0 = t1

@@ -55,12 +55,10 @@ class Timeline:
         for fruit in plan.picked_order():
             for seg in fruit.segments:
                 traj = seg.trajectory
-                for span in seg.spans():
-                    name, a, b = span.name, span.t0, span.t1
-                    a = max(0.0, min(a, traj.duration))
-                    b = max(a, min(b, traj.duration))
+                for span in seg.spans():  # within [0, duration]: the plan reader checks it
+                    a, b = span.t0, span.t1
                     spans.append(
-                        Span(fruit.id, name, t + a, t + b, traj, a, traj.q_end, seg.attached)
+                        Span(fruit.id, span.name, t + a, t + b, traj, a, traj.q_end, seg.attached)
                     )
                 t += traj.duration
                 if seg.gripper is not None:
